@@ -2,4 +2,5 @@
 //! records and plots.
 #![forbid(unsafe_code)]
 
+pub mod plot;
 pub mod stats;
