@@ -183,6 +183,58 @@ pub fn sector8(angle_rad: f64) -> usize {
     ((shifted / step).floor() as usize) % SECTORS
 }
 
+/// The point of segment `a`–`b` nearest to `p` (`a` itself for a zero-length segment).
+pub fn closest_point_on_segment(p: Vec2, a: Vec2, b: Vec2) -> Vec2 {
+    let ab = b - a;
+    let len_sq = ab.norm_sq();
+    if len_sq <= 1e-24 {
+        return a;
+    }
+    let t = ((p - a).dot(ab) / len_sq).clamp(0.0, 1.0);
+    a + ab * t
+}
+
+/// Distance from `p` to segment `a`–`b`, cm.
+pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    p.dist(closest_point_on_segment(p, a, b))
+}
+
+/// True when segments `a`–`b` and `c`–`d` share at least one point (touching counts).
+pub fn segments_intersect(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
+    let orient = |p: Vec2, q: Vec2, r: Vec2| (q - p).cross(r - p);
+    let on_seg = |p: Vec2, q: Vec2, r: Vec2| {
+        // r collinear with p–q: is it within the bounding box?
+        r.x >= p.x.min(q.x) - 1e-12
+            && r.x <= p.x.max(q.x) + 1e-12
+            && r.y >= p.y.min(q.y) - 1e-12
+            && r.y <= p.y.max(q.y) + 1e-12
+    };
+    let d1 = orient(c, d, a);
+    let d2 = orient(c, d, b);
+    let d3 = orient(a, b, c);
+    let d4 = orient(a, b, d);
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
+        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
+    {
+        return true;
+    }
+    (d1 == 0.0 && on_seg(c, d, a))
+        || (d2 == 0.0 && on_seg(c, d, b))
+        || (d3 == 0.0 && on_seg(a, b, c))
+        || (d4 == 0.0 && on_seg(a, b, d))
+}
+
+/// Shortest distance between segments `a`–`b` and `c`–`d`, cm (0 when they intersect).
+pub fn segment_segment_distance(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> f64 {
+    if segments_intersect(a, b, c, d) {
+        return 0.0;
+    }
+    point_segment_distance(a, c, d)
+        .min(point_segment_distance(b, c, d))
+        .min(point_segment_distance(c, a, b))
+        .min(point_segment_distance(d, a, b))
+}
+
 /// Errors in building geometry from user parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GeomError {
@@ -277,6 +329,21 @@ impl ActionSet {
         beetle.pos + Vec2::from_angle(beetle.heading_rad + self.relative_angle(a)) * d
     }
 
+    /// Every action point for a beetle at `beetle`, written into `out[a]` (`out` must hold
+    /// at least `len()` entries; extra entries are left alone). Bitwise equal to
+    /// [`ActionSet::point`] for each `a`, but one `sin_cos` per direction instead of one
+    /// per action, so the learner's per-iteration separation check stays cheap.
+    pub fn points_into(&self, beetle: &Pose, out: &mut [Vec2]) {
+        let n = self.distances_cm.len();
+        for (dir, chunk) in out[..self.len()].chunks_exact_mut(n).enumerate() {
+            let rel = TAU * dir as f64 / self.directions as f64;
+            let unit = Vec2::from_angle(beetle.heading_rad + rel);
+            for (p, &d) in chunk.iter_mut().zip(&self.distances_cm) {
+                *p = beetle.pos + unit * d;
+            }
+        }
+    }
+
     /// The action whose point is nearest to (`relative_angle_rad`, `distance_cm`) in the
     /// beetle's frame; used by scripted policies that think in angles.
     pub fn nearest(&self, relative_angle_rad: f64, distance_cm: f64) -> usize {
@@ -319,7 +386,10 @@ mod tests {
         // Beetle at (50, 40) heading +y (90°). Action 0: straight ahead at 23 cm → (50, 63).
         let b = Pose::new(50.0, 40.0, deg(90.0));
         let p = set.point(&b, 0);
-        assert!((p.x - 50.0).abs() < 1e-9 && (p.y - 63.0).abs() < 1e-9, "{p:?}");
+        assert!(
+            (p.x - 50.0).abs() < 1e-9 && (p.y - 63.0).abs() < 1e-9,
+            "{p:?}"
+        );
         // Action 5: direction 1 (45° to the beetle's left) at 29 cm: heading 135°,
         // (50 − 29·√½, 40 + 29·√½) = (29.4939…, 60.5060…).
         let p = set.point(&b, 5);
@@ -338,6 +408,32 @@ mod tests {
             let (_, d) = set.decompose(a);
             assert_eq!(set.nearest(set.relative_angle(a), d), a);
         }
+    }
+
+    #[test]
+    fn segment_helpers_hand_values() {
+        let a = Vec2::new(0.0, 0.0);
+        let b = Vec2::new(10.0, 0.0);
+        // (3, 4) projects onto (3, 0): distance 4.
+        assert!((point_segment_distance(Vec2::new(3.0, 4.0), a, b) - 4.0).abs() < 1e-12);
+        // (13, 4) is beyond b: distance to (10, 0) = √(9 + 16) = 5.
+        assert!((point_segment_distance(Vec2::new(13.0, 4.0), a, b) - 5.0).abs() < 1e-12);
+        // A zero-length segment is its point: |(3, 4)| = 5.
+        assert!((point_segment_distance(Vec2::new(3.0, 4.0), a, a) - 5.0).abs() < 1e-12);
+        // Crossing segments: distance 0.
+        let (c, d) = (Vec2::new(5.0, -1.0), Vec2::new(5.0, 1.0));
+        assert!(segments_intersect(a, b, c, d));
+        assert_eq!(segment_segment_distance(a, b, c, d), 0.0);
+        // Touching at an endpoint counts as intersecting.
+        assert!(segments_intersect(a, b, b, Vec2::new(10.0, 5.0)));
+        // Parallel at height 2, overlapping in x: distance 2.
+        let (e, f) = (Vec2::new(2.0, 2.0), Vec2::new(8.0, 2.0));
+        assert!(!segments_intersect(a, b, e, f));
+        assert!((segment_segment_distance(a, b, e, f) - 2.0).abs() < 1e-12);
+        // Collinear, disjoint: (12, 0)–(15, 0) is 2 from b.
+        let (g, h) = (Vec2::new(12.0, 0.0), Vec2::new(15.0, 0.0));
+        assert!(!segments_intersect(a, b, g, h));
+        assert!((segment_segment_distance(a, b, g, h) - 2.0).abs() < 1e-12);
     }
 
     #[test]
@@ -367,6 +463,41 @@ mod tests {
             // Its bearing from the beetle is the action's direction.
             let rel = wrap_angle(b.bearing_to(set.point(&b, a)) - set.relative_angle(a));
             prop_assert!(rel.abs() < 1e-9);
+        }
+
+        #[test]
+        fn points_into_equals_point_bitwise(x in 0.0f64..120.0, y in 0.0f64..90.0, h in -7.0f64..7.0) {
+            let b = Pose::new(x, y, h);
+            for set in [ActionSet::paper24(), ActionSet::directions8(26.0).unwrap()] {
+                let mut out = vec![Vec2::ZERO; set.len()];
+                set.points_into(&b, &mut out);
+                for (a, p) in out.iter().enumerate() {
+                    let q = set.point(&b, a);
+                    prop_assert_eq!(p.x.to_bits(), q.x.to_bits());
+                    prop_assert_eq!(p.y.to_bits(), q.y.to_bits());
+                }
+            }
+        }
+
+        #[test]
+        fn segment_distance_is_symmetric_and_bounded(
+            ax in -50.0f64..50.0, ay in -50.0f64..50.0, bx in -50.0f64..50.0, by in -50.0f64..50.0,
+            cx in -50.0f64..50.0, cy in -50.0f64..50.0, dx in -50.0f64..50.0, dy in -50.0f64..50.0,
+        ) {
+            let (a, b, c, d) = (Vec2::new(ax, ay), Vec2::new(bx, by), Vec2::new(cx, cy), Vec2::new(dx, dy));
+            let d1 = segment_segment_distance(a, b, c, d);
+            let d2 = segment_segment_distance(c, d, a, b);
+            prop_assert!((d1 - d2).abs() < 1e-9);
+            // Never more than the distance between any two endpoints, never negative.
+            prop_assert!(d1 >= 0.0 && d1 <= a.dist(c) + 1e-9 && d1 <= b.dist(d) + 1e-9);
+            // Sampled points of both segments are never closer than the distance.
+            for i in 0..=10 {
+                for j in 0..=10 {
+                    let p = a + (b - a) * (i as f64 / 10.0);
+                    let q = c + (d - c) * (j as f64 / 10.0);
+                    prop_assert!(p.dist(q) >= d1 - 1e-9);
+                }
+            }
         }
 
         #[test]
