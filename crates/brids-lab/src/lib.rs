@@ -2,5 +2,12 @@
 //! records and plots.
 #![forbid(unsafe_code)]
 
+mod error;
+pub mod overrides;
+pub mod paper;
 pub mod plot;
+pub mod record;
 pub mod stats;
+pub mod summary;
+
+pub use error::LabError;

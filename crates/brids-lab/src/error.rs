@@ -1,0 +1,97 @@
+//! The crate's one error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in brids-lab. Each variant names the file, field or
+/// argument at fault. [`LabError::is_usage`] tells a command line whether the user's input
+/// was at fault (exit code 2) or the run itself failed (exit code 1).
+#[derive(Debug, thiserror::Error)]
+pub enum LabError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A preset could not be parsed (TOML syntax, unknown or mistyped field).
+    #[error("preset {path}: {message}")]
+    PresetParse {
+        /// The preset file.
+        path: PathBuf,
+        /// The parser's message (names the field, line and column).
+        message: String,
+    },
+    /// A preset parsed but some values are invalid; every problem is listed.
+    #[error("preset {path} is invalid:{}", .problems.iter().map(|p| format!("\n  - {p}")).collect::<String>())]
+    PresetInvalid {
+        /// The preset file.
+        path: PathBuf,
+        /// `field: problem`, one per problem.
+        problems: Vec<String>,
+    },
+    /// No preset of that name, and no such file.
+    #[error("no preset named `{name}` (known: {known}) and no file of that name")]
+    UnknownPreset {
+        /// What the user asked for.
+        name: String,
+        /// The presets that exist.
+        known: String,
+    },
+    /// A `--set KEY=VALUE` override is malformed or clashes with the preset.
+    #[error("--set {spec}: {message}")]
+    Override {
+        /// The override as given.
+        spec: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A run directory is missing a file or holds something unexpected.
+    #[error("run directory {path}: {message}")]
+    RunDir {
+        /// The run directory or file in it.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A record file (CSV, JSON) is malformed.
+    #[error("{path}: {message}")]
+    Record {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong (with line where known).
+        message: String,
+    },
+    /// The run was stopped on purpose before it finished (`stop_after_episodes`).
+    #[error("run stopped after {episodes} episodes as asked; `brids resume` continues it")]
+    Stopped {
+        /// Episodes completed in this process.
+        episodes: usize,
+    },
+    /// An argument is out of range.
+    #[error("{0}")]
+    Usage(String),
+}
+
+impl LabError {
+    /// Whether the user's input (preset, override, argument, run directory) is at fault.
+    pub fn is_usage(&self) -> bool {
+        match self {
+            LabError::PresetParse { .. }
+            | LabError::PresetInvalid { .. }
+            | LabError::UnknownPreset { .. }
+            | LabError::Override { .. }
+            | LabError::RunDir { .. }
+            | LabError::Usage(_) => true,
+            _ => false,
+        }
+    }
+
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        LabError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
