@@ -77,15 +77,15 @@ pub enum LabError {
 impl LabError {
     /// Whether the user's input (preset, override, argument, run directory) is at fault.
     pub fn is_usage(&self) -> bool {
-        match self {
+        matches!(
+            self,
             LabError::PresetParse { .. }
-            | LabError::PresetInvalid { .. }
-            | LabError::UnknownPreset { .. }
-            | LabError::Override { .. }
-            | LabError::RunDir { .. }
-            | LabError::Usage(_) => true,
-            _ => false,
-        }
+                | LabError::PresetInvalid { .. }
+                | LabError::UnknownPreset { .. }
+                | LabError::Override { .. }
+                | LabError::RunDir { .. }
+                | LabError::Usage(_)
+        )
     }
 
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {

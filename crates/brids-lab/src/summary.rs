@@ -243,7 +243,7 @@ pub fn compare_records(
 ) -> Option<ExperimentComparison> {
     let ra = per_seed_rates(a);
     let rb = per_seed_rates(b);
-    let test = stats::compare(&ra, &rb, RESAMPLES, PERMUTATIONS, 0xc0ff_ee)?;
+    let test = stats::compare(&ra, &rb, RESAMPLES, PERMUTATIONS, 0x00c0_ffee)?;
     Some(ExperimentComparison {
         a: a_id.to_string(),
         b: b_id.to_string(),
