@@ -7,6 +7,7 @@ pub mod overrides;
 pub mod paper;
 pub mod plot;
 pub mod record;
+pub mod report;
 pub mod stats;
 pub mod summary;
 
