@@ -1,0 +1,746 @@
+//! Evaluation: fuzzification, rule strengths, aggregation and exact defuzzification.
+
+use crate::error::EvalError;
+use crate::spec::{Aggregation, AndOp, Defuzzifier, Implication, OrOp, Universe};
+use crate::system::{Antecedent, COutput, Compiled, Entry, FuzzySystem, Op, Shape, Slot};
+use crate::term::Term;
+
+/// The crisp value of one output after an evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Defuzzified {
+    /// At least one rule concluding about the output fired (strength > 0).
+    Value(f64),
+    /// No rule fired and a default was set (by the file's `DEFAULT` or the caller).
+    Default(f64),
+    /// No rule fired and no default was set.
+    NoRuleFired,
+}
+
+impl Defuzzified {
+    /// The number, if there is one (a fired value or a default). Never NaN.
+    pub fn value(&self) -> Option<f64> {
+        match *self {
+            Defuzzified::Value(v) | Defuzzified::Default(v) => Some(v),
+            Defuzzified::NoRuleFired => None,
+        }
+    }
+
+    /// Whether some rule fired.
+    pub fn fired(&self) -> bool {
+        matches!(self, Defuzzified::Value(_))
+    }
+}
+
+/// One consequent set on one elementary interval, in local coordinate `t ∈ [0, 1]`.
+#[derive(Debug, Clone, Copy, Default)]
+struct Act {
+    /// Strength.
+    s: f64,
+    /// The term's value at `t = 0` and its slope in `t`.
+    l0: f64,
+    l1: f64,
+    /// Product implication (scale) rather than min (clip).
+    prod: bool,
+}
+
+impl Act {
+    #[inline(always)]
+    fn at(&self, t: f64) -> f64 {
+        let l = self.l0 + self.l1 * t;
+        if self.prod { self.s * l } else { l.min(self.s) }
+    }
+}
+
+/// Evaluates one [`FuzzySystem`] repeatedly without allocating: it owns the system and
+/// every scratch buffer an evaluation needs, sized once at construction.
+#[derive(Debug, Clone)]
+pub struct Evaluator {
+    system: FuzzySystem,
+    mu: Vec<f64>,
+    stack: Vec<f64>,
+    strength: Vec<f64>,
+    active: Vec<Act>,
+    points: Vec<f64>,
+    degrees: Vec<f64>,
+    defaults: Vec<Option<f64>>,
+    results: Vec<Defuzzified>,
+}
+
+impl Evaluator {
+    /// An evaluator for `system`, with the file's defaults.
+    pub fn new(system: FuzzySystem) -> Self {
+        let c = &system.compiled;
+        let max_active = c.outputs.iter().map(|o| o.max_active).max().unwrap_or(0);
+        // every pairwise crossing of 2 lines per set, plus the interval ends
+        let lines = 2 * max_active;
+        let points = 2 + lines * lines.saturating_sub(1) / 2 + lines;
+        let degrees = c
+            .outputs
+            .iter()
+            .map(|o| match &o.shape {
+                Shape::Singletons { positions, .. } => positions.len(),
+                _ => 0,
+            })
+            .max()
+            .unwrap_or(0);
+        Self {
+            mu: vec![0.0; c.input_terms.len()],
+            stack: vec![0.0; c.max_stack.max(1)],
+            strength: vec![0.0; c.total_slots],
+            active: Vec::with_capacity(max_active),
+            points: Vec::with_capacity(points),
+            degrees: vec![0.0; degrees],
+            defaults: c.outputs.iter().map(|o| o.default).collect(),
+            results: vec![Defuzzified::NoRuleFired; c.outputs.len()],
+            system,
+        }
+    }
+
+    /// The system evaluated.
+    pub fn system(&self) -> &FuzzySystem {
+        &self.system
+    }
+
+    /// Overrides the value output `output` reports when no rule fires (`None`: report
+    /// [`Defuzzified::NoRuleFired`]). Out-of-range indices are ignored.
+    pub fn set_default(&mut self, output: usize, default: Option<f64>) {
+        if let Some(d) = self.defaults.get_mut(output) {
+            *d = default.filter(|v| v.is_finite());
+        }
+    }
+
+    /// Evaluates the system at `inputs` (in the system's input order); one result per
+    /// output, in output order. Inputs outside their universe are clamped to it; NaN is
+    /// an error. Allocates nothing (except to describe an error).
+    pub fn evaluate(&mut self, inputs: &[f64]) -> Result<&[Defuzzified], EvalError> {
+        let c = &self.system.compiled;
+        if inputs.len() != c.input_universes.len() {
+            return Err(EvalError::InputCount {
+                expected: c.input_universes.len(),
+                got: inputs.len(),
+            });
+        }
+        for (i, &x) in inputs.iter().enumerate() {
+            if x.is_nan() {
+                return Err(EvalError::NanInput {
+                    name: self.system.inputs()[i].name.clone(),
+                });
+            }
+            let u = c.input_universes[i].clamp(x);
+            let (a, b) = (c.term_starts[i], c.term_starts[i + 1]);
+            for (m, t) in self.mu[a..b].iter_mut().zip(&c.input_terms[a..b]) {
+                *m = t.membership(u);
+            }
+        }
+        rule_strengths(c, &self.mu, &mut self.stack, &mut self.strength);
+        for (oi, o) in c.outputs.iter().enumerate() {
+            let s = &self.strength[o.slot_offset..o.slot_offset + o.slots.len()];
+            let value = if s.iter().any(|&w| w > 0.0) {
+                defuzzify(o, s, &mut self.active, &mut self.points, &mut self.degrees)
+            } else {
+                None
+            };
+            self.results[oi] = match (value, self.defaults[oi]) {
+                (Some(v), _) => Defuzzified::Value(v),
+                (None, Some(d)) => Defuzzified::Default(d),
+                (None, None) => Defuzzified::NoRuleFired,
+            };
+        }
+        Ok(&self.results)
+    }
+
+    /// Evaluates and returns output `output`'s result (see [`Evaluator::evaluate`]).
+    pub fn evaluate_one(
+        &mut self,
+        inputs: &[f64],
+        output: usize,
+    ) -> Result<Defuzzified, EvalError> {
+        let r = self.evaluate(inputs)?;
+        Ok(r.get(output).copied().unwrap_or(Defuzzified::NoRuleFired))
+    }
+
+    /// The strength (after `WITH` weights and aggregation of rules sharing a consequent)
+    /// with which each term of output `output` was activated by the last evaluation;
+    /// written into `out` (resized to the output's term count).
+    pub fn term_activations(&self, output: usize, out: &mut Vec<f64>) {
+        out.clear();
+        let Some(o) = self.system.compiled.outputs.get(output) else {
+            return;
+        };
+        out.resize(self.system.outputs()[output].terms.len(), 0.0);
+        for (k, slot) in o.slots.iter().enumerate() {
+            let s = self.strength[o.slot_offset + k];
+            let t = &mut out[slot.term as usize];
+            *t = match o.aggregation {
+                Aggregation::Max => t.max(s),
+                _ => *t + s,
+            };
+        }
+    }
+}
+
+#[inline(always)]
+fn and(op: AndOp, a: f64, b: f64) -> f64 {
+    match op {
+        AndOp::Min => a.min(b),
+        AndOp::Product => a * b,
+        AndOp::BoundedDifference => (a + b - 1.0).max(0.0),
+    }
+}
+
+#[inline(always)]
+fn or(op: OrOp, a: f64, b: f64) -> f64 {
+    match op {
+        OrOp::Max => a.max(b),
+        OrOp::ProbabilisticSum => a + b - a * b,
+        OrOp::BoundedSum => (a + b).min(1.0),
+    }
+}
+
+#[inline(always)]
+fn complement(m: f64, negated: bool) -> f64 {
+    if negated { 1.0 - m } else { m }
+}
+
+fn rule_strengths(c: &Compiled, mu: &[f64], stack: &mut [f64], strength: &mut [f64]) {
+    strength.fill(0.0);
+    for r in &c.rules {
+        let s = match r.antecedent {
+            Antecedent::Atoms { start, end } => {
+                let atoms = &c.atoms[start as usize..end as usize];
+                let mut s = complement(mu[atoms[0].term as usize], atoms[0].negated);
+                for a in &atoms[1..] {
+                    s = and(r.and, s, complement(mu[a.term as usize], a.negated));
+                }
+                s
+            }
+            Antecedent::Program { start, end } => {
+                let mut sp = 0usize;
+                for op in &c.ops[start as usize..end as usize] {
+                    match *op {
+                        Op::Atom { term, negated } => {
+                            stack[sp] = complement(mu[term as usize], negated);
+                            sp += 1;
+                        }
+                        Op::Not => stack[sp - 1] = 1.0 - stack[sp - 1],
+                        Op::And(n) | Op::Or(n) => {
+                            let base = sp - n as usize;
+                            let mut acc = stack[base];
+                            for &v in &stack[base + 1..sp] {
+                                acc = if matches!(op, Op::And(_)) {
+                                    and(r.and, acc, v)
+                                } else {
+                                    or(r.or, acc, v)
+                                };
+                            }
+                            stack[base] = acc;
+                            sp = base + 1;
+                        }
+                    }
+                }
+                stack[0]
+            }
+        };
+        if s > 0.0 {
+            for k in &c.consequents[r.cons_start as usize..r.cons_end as usize] {
+                let w = s * k.weight;
+                let slot = &mut strength[k.slot as usize];
+                *slot = if k.by_max { slot.max(w) } else { *slot + w };
+            }
+        }
+    }
+}
+
+/// The crisp value of one output whose strengths `s` are not all zero; `None` if the
+/// aggregated set has no area (strengths so small that the area underflows).
+fn defuzzify(
+    o: &COutput,
+    s: &[f64],
+    active: &mut Vec<Act>,
+    points: &mut Vec<f64>,
+    degrees: &mut [f64],
+) -> Option<f64> {
+    let u = o.universe;
+    let v = match &o.shape {
+        Shape::Linear {
+            xs,
+            starts,
+            entries,
+        } => {
+            let mut lin = Linear {
+                xs,
+                starts,
+                entries,
+                slots: &o.slots,
+                s,
+                aggregation: o.aggregation,
+                active,
+                points,
+            };
+            match o.method {
+                Defuzzifier::Centroid | Defuzzifier::CentroidOfSingletons => {
+                    let (mut area, mut moment) = (0.0, 0.0);
+                    lin.segments(|x0, m0, x1, m1| {
+                        let (a, m) = segment_integrals(x0, m0, x1, m1);
+                        area += a;
+                        moment += m;
+                        true
+                    });
+                    (area > 0.0).then(|| moment / area)?
+                }
+                Defuzzifier::Bisector => {
+                    let mut area = 0.0;
+                    lin.segments(|x0, m0, x1, m1| {
+                        area += 0.5 * (x1 - x0) * (m0 + m1);
+                        true
+                    });
+                    if area <= 0.0 {
+                        return None;
+                    }
+                    let half = 0.5 * area;
+                    let (mut cum, mut z) = (0.0, u.max);
+                    lin.segments(|x0, m0, x1, m1| {
+                        let a = 0.5 * (x1 - x0) * (m0 + m1);
+                        if cum + a >= half && a > 0.0 {
+                            z = x0 + split_linear(x0, m0, x1, m1, half - cum);
+                            return false;
+                        }
+                        cum += a;
+                        true
+                    });
+                    z
+                }
+                Defuzzifier::MeanOfMaximum
+                | Defuzzifier::SmallestOfMaximum
+                | Defuzzifier::LargestOfMaximum => {
+                    let mut h: f64 = 0.0;
+                    lin.segments(|_, m0, _, m1| {
+                        h = h.max(m0).max(m1);
+                        true
+                    });
+                    if h <= 0.0 {
+                        return None;
+                    }
+                    let eps = h * 1e-12;
+                    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                    lin.segments(|x0, m0, x1, m1| {
+                        if m0 >= h - eps {
+                            lo = lo.min(x0);
+                            hi = hi.max(x0);
+                        }
+                        if m1 >= h - eps {
+                            lo = lo.min(x1);
+                            hi = hi.max(x1);
+                        }
+                        true
+                    });
+                    pick_max(o.method, lo, hi)
+                }
+            }
+        }
+        Shape::Singletons {
+            positions,
+            slot_position,
+        } => {
+            let d = &mut degrees[..positions.len()];
+            d.fill(0.0);
+            for (k, &w) in s.iter().enumerate() {
+                if w > 0.0 {
+                    let p = &mut d[slot_position[k] as usize];
+                    *p = match o.aggregation {
+                        Aggregation::Max => p.max(w),
+                        _ => *p + w,
+                    };
+                }
+            }
+            if o.aggregation == Aggregation::BoundedSum {
+                d.iter_mut().for_each(|x| *x = x.min(1.0));
+            }
+            singleton_value(o.method, positions, d)?
+        }
+        Shape::Smooth { terms, knots } => {
+            let f = |x: f64| smooth_membership(terms, &o.slots, s, o.aggregation, x);
+            smooth_value(o.method, u, knots, &f)?
+        }
+    };
+    if v.is_finite() {
+        Some(v.clamp(u.min, u.max))
+    } else {
+        None
+    }
+}
+
+fn pick_max(method: Defuzzifier, lo: f64, hi: f64) -> f64 {
+    match method {
+        Defuzzifier::SmallestOfMaximum => lo,
+        Defuzzifier::LargestOfMaximum => hi,
+        _ => 0.5 * (lo + hi),
+    }
+}
+
+/// `∫μ` and `∫uμ` over `[x0, x1]` for μ linear from `m0` to `m1`.
+#[inline(always)]
+fn segment_integrals(x0: f64, m0: f64, x1: f64, m1: f64) -> (f64, f64) {
+    let w = x1 - x0;
+    (
+        0.5 * w * (m0 + m1),
+        w * (x0 * (2.0 * m0 + m1) + x1 * (m0 + 2.0 * m1)) / 6.0,
+    )
+}
+
+/// The distance `τ` into `[x0, x1]` (μ linear from `m0` to `m1`) where `∫_{x0}^{x0+τ} μ`
+/// reaches `r`.
+fn split_linear(x0: f64, m0: f64, x1: f64, m1: f64, r: f64) -> f64 {
+    let w = x1 - x0;
+    let k = (m1 - m0) / w;
+    // k/2 τ² + m0 τ − r = 0, in the form that does not cancel
+    let disc = (m0 * m0 + 2.0 * k * r).max(0.0);
+    let denom = m0 + disc.sqrt();
+    if denom > 0.0 {
+        (2.0 * r / denom).clamp(0.0, w)
+    } else {
+        0.0
+    }
+}
+
+/// An output of piecewise-linear terms under given strengths.
+struct Linear<'a> {
+    xs: &'a [f64],
+    starts: &'a [u32],
+    entries: &'a [Entry],
+    slots: &'a [Slot],
+    s: &'a [f64],
+    aggregation: Aggregation,
+    active: &'a mut Vec<Act>,
+    points: &'a mut Vec<f64>,
+}
+
+impl Linear<'_> {
+    /// Calls `f(x0, m0, x1, m1)` for consecutive pieces, left to right, on which the
+    /// aggregated membership is exactly linear from `m0` to `m1`; stops when `f` returns
+    /// false.
+    #[inline(always)]
+    fn segments(&mut self, mut f: impl FnMut(f64, f64, f64, f64) -> bool) {
+        let by_max = self.aggregation == Aggregation::Max;
+        for i in 0..self.xs.len() - 1 {
+            let es = &self.entries[self.starts[i] as usize..self.starts[i + 1] as usize];
+            self.active.clear();
+            for e in es {
+                let s = self.s[e.slot as usize];
+                if s > 0.0 {
+                    self.active.push(Act {
+                        s,
+                        l0: e.left,
+                        l1: e.right - e.left,
+                        prod: self.slots[e.slot as usize].implication == Implication::Product,
+                    });
+                }
+            }
+            if self.active.is_empty() {
+                continue;
+            }
+            let (a, b) = (self.xs[i], self.xs[i + 1]);
+            let w = b - a;
+            let act = &self.active[..];
+            let pts = &mut *self.points;
+            pts.clear();
+            pts.push(0.0);
+            pts.push(1.0);
+            let mut add = |p0: f64, p1: f64, q0: f64, q1: f64| {
+                let d = p1 - q1;
+                if d != 0.0 {
+                    let t = (q0 - p0) / d;
+                    if t > 0.0 && t < 1.0 {
+                        pts.push(t);
+                    }
+                }
+            };
+            for (j, x) in act.iter().enumerate() {
+                let (xl0, xl1) = if x.prod {
+                    (x.s * x.l0, x.s * x.l1)
+                } else {
+                    add(x.l0, x.l1, x.s, 0.0);
+                    (x.l0, x.l1)
+                };
+                if by_max {
+                    for y in &act[j + 1..] {
+                        let (yl0, yl1) = if y.prod {
+                            (y.s * y.l0, y.s * y.l1)
+                        } else {
+                            add(xl0, xl1, y.s, 0.0);
+                            (y.l0, y.l1)
+                        };
+                        add(xl0, xl1, yl0, yl1);
+                        if !x.prod {
+                            add(yl0, yl1, x.s, 0.0);
+                        }
+                    }
+                }
+            }
+            if pts.len() > 2 {
+                pts.sort_unstable_by(f64::total_cmp);
+            }
+            let g = |t: f64| -> f64 {
+                if by_max {
+                    act.iter().fold(0.0, |m, x| m.max(x.at(t)))
+                } else {
+                    act.iter().map(|x| x.at(t)).sum()
+                }
+            };
+            let bounded = self.aggregation == Aggregation::BoundedSum;
+            let mut t0 = pts[0];
+            let mut m0 = g(t0);
+            for &t1 in &pts[1..] {
+                if t1 <= t0 {
+                    continue;
+                }
+                let m1 = g(t1);
+                let (x0, x1) = (a + w * t0, if t1 == 1.0 { b } else { a + w * t1 });
+                if bounded && (m0 - 1.0) * (m1 - 1.0) < 0.0 {
+                    let tc = (1.0 - m0) / (m1 - m0);
+                    let xc = x0 + (x1 - x0) * tc;
+                    if !f(x0, m0.min(1.0), xc, 1.0) || !f(xc, 1.0, x1, m1.min(1.0)) {
+                        return;
+                    }
+                } else if !f(
+                    x0,
+                    if bounded { m0.min(1.0) } else { m0 },
+                    x1,
+                    if bounded { m1.min(1.0) } else { m1 },
+                ) {
+                    return;
+                }
+                t0 = t1;
+                m0 = m1;
+            }
+        }
+    }
+}
+
+fn singleton_value(method: Defuzzifier, x: &[f64], d: &[f64]) -> Option<f64> {
+    let total: f64 = d.iter().sum();
+    if total <= 0.0 {
+        return None;
+    }
+    Some(match method {
+        Defuzzifier::Centroid | Defuzzifier::CentroidOfSingletons => {
+            x.iter().zip(d).map(|(x, d)| x * d).sum::<f64>() / total
+        }
+        Defuzzifier::Bisector => {
+            let mut cum = 0.0;
+            let mut z = x[x.len() - 1];
+            for (xi, di) in x.iter().zip(d) {
+                cum += di;
+                if cum >= 0.5 * total {
+                    z = *xi;
+                    break;
+                }
+            }
+            z
+        }
+        _ => {
+            let h = d.iter().fold(0.0f64, |m, &v| m.max(v));
+            let lo = x.iter().zip(d).find(|(_, d)| **d == h).map(|p| *p.0)?;
+            let hi = x
+                .iter()
+                .zip(d)
+                .rev()
+                .find(|(_, d)| **d == h)
+                .map(|p| *p.0)?;
+            pick_max(method, lo, hi)
+        }
+    })
+}
+
+fn smooth_membership(terms: &[Term], slots: &[Slot], s: &[f64], agg: Aggregation, x: f64) -> f64 {
+    let mut acc = 0.0f64;
+    for (slot, &w) in slots.iter().zip(s) {
+        if w > 0.0 {
+            let m = terms[slot.term as usize].membership(x);
+            let v = match slot.implication {
+                Implication::Min => m.min(w),
+                Implication::Product => m * w,
+            };
+            acc = if agg == Aggregation::Max {
+                acc.max(v)
+            } else {
+                acc + v
+            };
+        }
+    }
+    if agg == Aggregation::BoundedSum {
+        acc.min(1.0)
+    } else {
+        acc
+    }
+}
+
+/// Relative tolerance of the adaptive integration of smooth outputs: each of `∫μ` and
+/// `∫uμ` is computed to within about `SMOOTH_TOL` times the universe's width (times its
+/// largest |bound| for `∫uμ`).
+pub const SMOOTH_TOL: f64 = 1e-11;
+/// Deepest bisection of one panel in the adaptive integration.
+const MAX_DEPTH: u32 = 40;
+/// Grid cells over which a smooth output's maximum is searched before refinement.
+pub const SMOOTH_MAX_GRID: usize = 4096;
+
+type Pair = (f64, f64);
+
+/// Adaptive Simpson over `[a, b]` for `(∫f, ∫u f)`, calling `visit(a, b, area, moment)`
+/// for each accepted panel in order; returns false when `visit` asked to stop.
+#[allow(clippy::too_many_arguments)]
+fn simpson(
+    f: &impl Fn(f64) -> f64,
+    a: f64,
+    b: f64,
+    fa: f64,
+    fm: f64,
+    fb: f64,
+    whole: Pair,
+    tol: Pair,
+    depth: u32,
+    visit: &mut impl FnMut(f64, f64, f64, f64) -> bool,
+) -> bool {
+    let m = 0.5 * (a + b);
+    let (lm, rm) = (0.5 * (a + m), 0.5 * (m + b));
+    let (flm, frm) = (f(lm), f(rm));
+    let left = simpson_rule(a, m, fa, flm, fm);
+    let right = simpson_rule(m, b, fm, frm, fb);
+    let da = left.0 + right.0 - whole.0;
+    let dm = left.1 + right.1 - whole.1;
+    if depth == 0 || (da.abs() <= 15.0 * tol.0 && dm.abs() <= 15.0 * tol.1) {
+        return visit(
+            a,
+            b,
+            left.0 + right.0 + da / 15.0,
+            left.1 + right.1 + dm / 15.0,
+        );
+    }
+    let half = (0.5 * tol.0, 0.5 * tol.1);
+    simpson(f, a, m, fa, flm, fm, left, half, depth - 1, visit)
+        && simpson(f, m, b, fm, frm, fb, right, half, depth - 1, visit)
+}
+
+fn simpson_rule(a: f64, b: f64, fa: f64, fm: f64, fb: f64) -> Pair {
+    let m = 0.5 * (a + b);
+    let h = (b - a) / 6.0;
+    (
+        h * (fa + 4.0 * fm + fb),
+        h * (a * fa + 4.0 * m * fm + b * fb),
+    )
+}
+
+fn smooth_panels(
+    u: Universe,
+    knots: &[f64],
+    f: &impl Fn(f64) -> f64,
+    visit: &mut impl FnMut(f64, f64, f64, f64) -> bool,
+) {
+    let scale = u.min.abs().max(u.max.abs()).max(u.width());
+    for w in knots.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let frac = (b - a) / u.width();
+        let tol = (
+            SMOOTH_TOL * u.width() * frac,
+            SMOOTH_TOL * u.width() * scale * frac,
+        );
+        let (fa, fm, fb) = (f(a), f(0.5 * (a + b)), f(b));
+        let whole = simpson_rule(a, b, fa, fm, fb);
+        if !simpson(f, a, b, fa, fm, fb, whole, tol, MAX_DEPTH, visit) {
+            return;
+        }
+    }
+}
+
+fn smooth_value(
+    method: Defuzzifier,
+    u: Universe,
+    knots: &[f64],
+    f: &impl Fn(f64) -> f64,
+) -> Option<f64> {
+    match method {
+        Defuzzifier::Centroid | Defuzzifier::CentroidOfSingletons => {
+            let (mut area, mut moment) = (0.0, 0.0);
+            smooth_panels(u, knots, f, &mut |_, _, a, m| {
+                area += a;
+                moment += m;
+                true
+            });
+            (area > 0.0).then(|| moment / area)
+        }
+        Defuzzifier::Bisector => {
+            let mut area = 0.0;
+            smooth_panels(u, knots, f, &mut |_, _, a, _| {
+                area += a;
+                true
+            });
+            if area <= 0.0 {
+                return None;
+            }
+            let half = 0.5 * area;
+            let mut cum = 0.0;
+            let mut z = u.max;
+            smooth_panels(u, knots, f, &mut |a, b, pa, _| {
+                if cum + pa >= half && pa > 0.0 {
+                    // the panel is small and resolved: bisect with Simpson on [a, z]
+                    let (mut lo, mut hi) = (a, b);
+                    for _ in 0..60 {
+                        let mid = 0.5 * (lo + hi);
+                        let part = simpson_rule(a, mid, f(a), f(0.5 * (a + mid)), f(mid)).0;
+                        if cum + part < half {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    z = 0.5 * (lo + hi);
+                    return false;
+                }
+                cum += pa;
+                true
+            });
+            Some(z)
+        }
+        _ => {
+            let n = SMOOTH_MAX_GRID;
+            let at = |k: usize| u.min + u.width() * k as f64 / n as f64;
+            let mut h = 0.0f64;
+            for k in 0..=n {
+                h = h.max(f(at(k)));
+            }
+            for &x in knots {
+                h = h.max(f(x));
+            }
+            if h <= 0.0 {
+                return None;
+            }
+            let eps = h * 1e-9;
+            let hit = |x: f64| f(x) >= h - eps;
+            let first = (0..=n).find(|&k| hit(at(k)));
+            let last = (0..=n).rev().find(|&k| hit(at(k)));
+            let refine = |k: usize, left: bool| -> f64 {
+                // bisect between the grid point outside and the one inside the maximum
+                let (mut outside, mut inside) = if left {
+                    (if k == 0 { at(0) } else { at(k - 1) }, at(k))
+                } else {
+                    (if k == n { at(n) } else { at(k + 1) }, at(k))
+                };
+                if outside == inside {
+                    return inside;
+                }
+                for _ in 0..60 {
+                    let mid = 0.5 * (outside + inside);
+                    if hit(mid) {
+                        inside = mid;
+                    } else {
+                        outside = mid;
+                    }
+                }
+                inside
+            };
+            let lo = refine(first?, true);
+            let hi = refine(last?, false);
+            Some(pick_max(method, lo, hi))
+        }
+    }
+}

@@ -1,0 +1,932 @@
+//! Validation of a [`SystemSpec`] into a [`FuzzySystem`], and what is precomputed then.
+
+use crate::error::{FuzzyError, Location, Problem};
+use crate::spec::*;
+use crate::term::{Term, points_limit};
+use std::path::Path;
+
+/// Words the FCL reader reserves; no variable or term may be called so.
+pub(crate) const RESERVED: &[&str] = &[
+    "FUNCTION_BLOCK",
+    "END_FUNCTION_BLOCK",
+    "VAR_INPUT",
+    "VAR_OUTPUT",
+    "END_VAR",
+    "FUZZIFY",
+    "END_FUZZIFY",
+    "DEFUZZIFY",
+    "END_DEFUZZIFY",
+    "RULEBLOCK",
+    "END_RULEBLOCK",
+    "TERM",
+    "RANGE",
+    "METHOD",
+    "DEFAULT",
+    "ACT",
+    "ACCU",
+    "AND",
+    "OR",
+    "NOT",
+    "IF",
+    "THEN",
+    "IS",
+    "WITH",
+    "RULE",
+    "REAL",
+    "NC",
+];
+
+pub(crate) fn is_identifier(s: &str) -> bool {
+    let mut c = s.chars();
+    match c.next() {
+        Some(f) if f.is_ascii_alphabetic() || f == '_' => {}
+        _ => return false,
+    }
+    c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+        && !RESERVED.iter().any(|r| r.eq_ignore_ascii_case(s))
+}
+
+/// Source locations of a spec's elements, parallel to its vectors.
+#[derive(Debug, Default, Clone)]
+pub(crate) struct SourceMap {
+    pub inputs: Vec<Option<Location>>,
+    pub input_terms: Vec<Vec<Option<Location>>>,
+    pub outputs: Vec<Option<Location>>,
+    pub output_terms: Vec<Vec<Option<Location>>>,
+    pub blocks: Vec<Option<Location>>,
+    pub rules: Vec<Vec<Option<Location>>>,
+}
+
+fn at<T: Copy>(v: &[T], i: usize) -> Option<T> {
+    v.get(i).copied()
+}
+
+fn at2(v: &[Vec<Option<Location>>], i: usize, j: usize) -> Option<Location> {
+    v.get(i).and_then(|x| x.get(j)).copied().flatten()
+}
+
+/// A validated, immutable Mamdani system. Build it from FCL or from a [`SystemSpec`];
+/// evaluate it with an [`crate::Evaluator`].
+#[derive(Debug, Clone)]
+pub struct FuzzySystem {
+    spec: SystemSpec,
+    pub(crate) compiled: Compiled,
+}
+
+impl PartialEq for FuzzySystem {
+    /// Two systems are equal when their descriptions are (the precomputed tables follow).
+    fn eq(&self, other: &Self) -> bool {
+        self.spec == other.spec
+    }
+}
+
+impl FuzzySystem {
+    /// Parses and validates FCL text. Never panics; errors carry line and column.
+    pub fn from_fcl_str(text: &str) -> Result<Self, FuzzyError> {
+        let (spec, map, problems) = crate::fcl::parse(text)?;
+        Self::build(spec, &map, problems)
+    }
+
+    /// Reads, parses and validates an FCL file; errors name the file.
+    pub fn from_fcl_file(path: &Path) -> Result<Self, FuzzyError> {
+        let text = std::fs::read_to_string(path).map_err(|source| FuzzyError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_fcl_str(&text).map_err(|e| e.in_file(path.to_path_buf()))
+    }
+
+    /// Validates a description built in code, reporting every problem at once.
+    pub fn from_spec(spec: SystemSpec) -> Result<Self, FuzzyError> {
+        Self::build(spec, &SourceMap::default(), Vec::new())
+    }
+
+    fn build(
+        spec: SystemSpec,
+        map: &SourceMap,
+        mut problems: Vec<Problem>,
+    ) -> Result<Self, FuzzyError> {
+        validate(&spec, map, &mut problems);
+        if !problems.is_empty() {
+            problems.sort_by_key(|p| p.location);
+            return Err(FuzzyError::Invalid {
+                file: None,
+                problems,
+            });
+        }
+        let compiled = compile(&spec);
+        Ok(Self { spec, compiled })
+    }
+
+    /// The system as canonical FCL; reading it back gives an equal system, and writing
+    /// that again gives the same text.
+    pub fn to_fcl(&self) -> String {
+        crate::fcl::write(&self.spec)
+    }
+
+    /// The description the system was built from.
+    pub fn spec(&self) -> &SystemSpec {
+        &self.spec
+    }
+
+    /// The function block's name.
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+
+    /// Inputs in evaluation order.
+    pub fn inputs(&self) -> &[InputVariable] {
+        &self.spec.inputs
+    }
+
+    /// Outputs in result order.
+    pub fn outputs(&self) -> &[OutputVariable] {
+        &self.spec.outputs
+    }
+
+    /// The rule blocks.
+    pub fn rule_blocks(&self) -> &[RuleBlock] {
+        &self.spec.rule_blocks
+    }
+
+    /// Total number of rules over all blocks.
+    pub fn rule_count(&self) -> usize {
+        self.spec.rule_blocks.iter().map(|b| b.rules.len()).sum()
+    }
+
+    /// Position of the input called `name`.
+    pub fn input_index(&self, name: &str) -> Option<usize> {
+        self.spec.inputs.iter().position(|v| v.name == name)
+    }
+
+    /// Position of the output called `name`.
+    pub fn output_index(&self, name: &str) -> Option<usize> {
+        self.spec.outputs.iter().position(|v| v.name == name)
+    }
+
+    /// Whether every term of output `index` is piecewise linear or a singleton, so that
+    /// its defuzzified value is exact (up to floating-point rounding).
+    pub fn output_is_exact(&self, index: usize) -> bool {
+        self.compiled
+            .outputs
+            .get(index)
+            .is_some_and(|o| !matches!(o.shape, Shape::Smooth { .. }))
+    }
+}
+
+// ---------------------------------------------------------------- validation
+
+fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
+    let mut push =
+        |location: Option<Location>, message: String| out.push(Problem { location, message });
+    if spec.inputs.is_empty() {
+        push(None, "the system has no input variable".into());
+    }
+    if spec.outputs.is_empty() {
+        push(None, "the system has no output variable".into());
+    }
+    // names
+    let mut seen: Vec<&str> = Vec::new();
+    let vars = spec
+        .inputs
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (&v.name, &v.terms, at(&map.inputs, i).flatten(), "input"))
+        .chain(
+            spec.outputs
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (&v.name, &v.terms, at(&map.outputs, i).flatten(), "output")),
+        );
+    for (name, terms, loc, kind) in vars {
+        if !is_identifier(name) {
+            push(
+                loc,
+                format!("{kind} name `{name}` is not a valid identifier or is reserved"),
+            );
+        }
+        if seen.contains(&name.as_str()) {
+            push(loc, format!("variable `{name}` is declared more than once"));
+        }
+        seen.push(name);
+        if terms.is_empty() {
+            push(loc, format!("{kind} `{name}` has no terms"));
+        }
+    }
+    for (i, v) in spec.inputs.iter().enumerate() {
+        let loc = at(&map.inputs, i).flatten();
+        check_universe(&v.name, v.universe, loc, &mut push);
+        check_terms(&v.name, &v.terms, i, &map.input_terms, &mut push);
+        if universe_ok(v.universe) {
+            for (j, t) in v.terms.iter().enumerate() {
+                if t.term.check().is_empty() && !term_reaches(&t.term, v.universe) {
+                    push(
+                        at2(&map.input_terms, i, j),
+                        format!(
+                            "term `{}` of `{}` lies outside its universe [{}, {}]",
+                            t.name, v.name, v.universe.min, v.universe.max
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    for (i, v) in spec.outputs.iter().enumerate() {
+        let loc = at(&map.outputs, i).flatten();
+        check_universe(&v.name, v.universe, loc, &mut push);
+        check_terms(&v.name, &v.terms, i, &map.output_terms, &mut push);
+        let singles = v.terms.iter().filter(|t| t.term.is_singleton()).count();
+        if singles > 0 && singles < v.terms.len() {
+            push(
+                loc,
+                format!(
+                    "output `{}` mixes singleton and non-singleton terms; a singleton has no \
+                     area, so its weight in a centroid would be undefined",
+                    v.name
+                ),
+            );
+        }
+        if v.method == Defuzzifier::CentroidOfSingletons && singles < v.terms.len() {
+            push(
+                loc,
+                format!(
+                    "output `{}` uses COGS but not all its terms are singletons",
+                    v.name
+                ),
+            );
+        }
+        if let Some(d) = v.default
+            && !d.is_finite()
+        {
+            push(loc, format!("output `{}` has a non-finite DEFAULT", v.name));
+        }
+        if universe_ok(v.universe) {
+            for (j, t) in v.terms.iter().enumerate() {
+                if !t.term.check().is_empty() {
+                    continue;
+                }
+                let ok = match &t.term {
+                    Term::Singleton(x) => *x >= v.universe.min && *x <= v.universe.max,
+                    term => match term.points() {
+                        Some(p) => area_within(&p, v.universe) > 0.0,
+                        None => true,
+                    },
+                };
+                if !ok {
+                    push(
+                        at2(&map.output_terms, i, j),
+                        format!(
+                            "term `{}` of output `{}` has no area inside its universe [{}, {}]",
+                            t.name, v.name, v.universe.min, v.universe.max
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    // rules
+    let mut total_rules = 0;
+    let mut block_names: Vec<&str> = Vec::new();
+    let mut aggregation: Vec<Option<(Aggregation, &str)>> = vec![None; spec.outputs.len()];
+    let mut used = vec![false; spec.outputs.len()];
+    for (bi, b) in spec.rule_blocks.iter().enumerate() {
+        let bloc = at(&map.blocks, bi).flatten();
+        if block_names.contains(&b.name.as_str()) {
+            push(
+                bloc,
+                format!("rule block `{}` is declared more than once", b.name),
+            );
+        }
+        block_names.push(&b.name);
+        let mut rule_names: Vec<&str> = Vec::new();
+        for (ri, r) in b.rules.iter().enumerate() {
+            total_rules += 1;
+            let loc = at2(&map.rules, bi, ri).or(bloc);
+            let who = format!("rule `{}` of block `{}`", r.name, b.name);
+            if rule_names.contains(&r.name.as_str()) {
+                push(loc, format!("{who} is declared more than once"));
+            }
+            rule_names.push(&r.name);
+            check_expr(spec, &r.antecedent, &who, loc, &mut push);
+            if r.consequents.is_empty() {
+                push(loc, format!("{who} has no consequent"));
+            }
+            for c in &r.consequents {
+                if !(c.weight.is_finite() && (0.0..=1.0).contains(&c.weight)) {
+                    push(loc, format!("{who}: weight {} is not in [0, 1]", c.weight));
+                }
+                match spec.outputs.iter().position(|o| o.name == c.variable) {
+                    Some(oi) => {
+                        used[oi] = true;
+                        if !spec.outputs[oi].terms.iter().any(|t| t.name == c.term) {
+                            push(
+                                loc,
+                                format!("{who}: output `{}` has no term `{}`", c.variable, c.term),
+                            );
+                        }
+                        match aggregation[oi] {
+                            None => aggregation[oi] = Some((b.aggregation, &b.name)),
+                            Some((a, other)) if a != b.aggregation => push(
+                                bloc,
+                                format!(
+                                    "blocks `{other}` and `{}` aggregate output `{}` differently",
+                                    b.name, c.variable
+                                ),
+                            ),
+                            _ => {}
+                        }
+                    }
+                    None if spec.inputs.iter().any(|v| v.name == c.variable) => push(
+                        loc,
+                        format!("{who} concludes about `{}`, which is an input", c.variable),
+                    ),
+                    None => push(
+                        loc,
+                        format!("{who}: unknown output variable `{}`", c.variable),
+                    ),
+                }
+            }
+        }
+    }
+    if total_rules == 0 {
+        push(None, "the system has no rules".into());
+    }
+    for (oi, o) in spec.outputs.iter().enumerate() {
+        if !used[oi] {
+            push(
+                at(&map.outputs, oi).flatten(),
+                format!("output `{}` is the consequent of no rule", o.name),
+            );
+        }
+    }
+}
+
+fn universe_ok(u: Universe) -> bool {
+    u.min.is_finite() && u.max.is_finite() && u.min < u.max
+}
+
+fn check_universe(
+    name: &str,
+    u: Universe,
+    loc: Option<Location>,
+    push: &mut impl FnMut(Option<Location>, String),
+) {
+    if !(u.min.is_finite() && u.max.is_finite()) {
+        push(loc, format!("the RANGE of `{name}` is not finite"));
+    } else if u.min >= u.max {
+        push(
+            loc,
+            format!(
+                "the RANGE of `{name}` is empty or inverted: ({} .. {})",
+                u.min, u.max
+            ),
+        );
+    }
+}
+
+fn check_terms(
+    var: &str,
+    terms: &[NamedTerm],
+    vi: usize,
+    locs: &[Vec<Option<Location>>],
+    push: &mut impl FnMut(Option<Location>, String),
+) {
+    let mut names: Vec<&str> = Vec::new();
+    for (j, t) in terms.iter().enumerate() {
+        let loc = at2(locs, vi, j);
+        if !is_identifier(&t.name) {
+            push(
+                loc,
+                format!(
+                    "term name `{}` of `{var}` is not a valid identifier or is reserved",
+                    t.name
+                ),
+            );
+        }
+        if names.contains(&t.name.as_str()) {
+            push(
+                loc,
+                format!("term `{}` of `{var}` is defined more than once", t.name),
+            );
+        }
+        names.push(&t.name);
+        for m in t.term.check() {
+            push(loc, format!("term `{}` of `{var}`: {m}", t.name));
+        }
+    }
+}
+
+fn check_expr(
+    spec: &SystemSpec,
+    e: &Expr,
+    who: &str,
+    loc: Option<Location>,
+    push: &mut impl FnMut(Option<Location>, String),
+) {
+    match e {
+        Expr::Is { variable, term, .. } => match spec.inputs.iter().find(|v| &v.name == variable) {
+            Some(v) => {
+                if !v.terms.iter().any(|t| &t.name == term) {
+                    push(
+                        loc,
+                        format!("{who}: input `{variable}` has no term `{term}`"),
+                    );
+                }
+            }
+            None if spec.outputs.iter().any(|v| &v.name == variable) => push(
+                loc,
+                format!(
+                    "{who} uses output `{variable}` in its condition; only inputs may appear there"
+                ),
+            ),
+            None => push(loc, format!("{who}: unknown input variable `{variable}`")),
+        },
+        Expr::Not(inner) => check_expr(spec, inner, who, loc, push),
+        Expr::And(v) | Expr::Or(v) => {
+            if v.len() < 2 {
+                push(loc, format!("{who}: AND/OR needs at least two operands"));
+            }
+            for x in v {
+                check_expr(spec, x, who, loc, push);
+            }
+        }
+    }
+}
+
+/// Whether a term is non-zero somewhere in the universe.
+fn term_reaches(t: &Term, u: Universe) -> bool {
+    match t {
+        Term::Singleton(x) => *x >= u.min && *x <= u.max,
+        term => match term.points() {
+            Some(p) => {
+                let mut xs: Vec<f64> = p.iter().map(|q| q.0.clamp(u.min, u.max)).collect();
+                xs.push(u.min);
+                xs.push(u.max);
+                xs.iter().any(|&x| crate::term::points_eval(&p, x) > 0.0)
+                    || area_within(&p, u) > 0.0
+            }
+            None => true,
+        },
+    }
+}
+
+/// `∫ μ` over the universe for a point list.
+pub(crate) fn area_within(p: &[(f64, f64)], u: Universe) -> f64 {
+    let xs = breakpoints(std::slice::from_ref(&p.to_vec()), u);
+    xs.windows(2)
+        .map(|w| {
+            let l = points_limit(p, w[0], true);
+            let r = points_limit(p, w[1], false);
+            0.5 * (w[1] - w[0]) * (l + r)
+        })
+        .sum()
+}
+
+/// Sorted distinct breakpoints of point lists inside the universe, with its ends.
+fn breakpoints(lists: &[Vec<(f64, f64)>], u: Universe) -> Vec<f64> {
+    let mut xs = vec![u.min, u.max];
+    for p in lists {
+        for &(x, _) in p {
+            if x > u.min && x < u.max {
+                xs.push(x);
+            }
+        }
+    }
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    xs
+}
+
+// ---------------------------------------------------------------- compiled form
+
+/// One input term in the form fastest to evaluate.
+#[derive(Debug, Clone)]
+pub(crate) enum FastTerm {
+    Trapezoid { a: f64, b: f64, c: f64, d: f64 },
+    Other(Term),
+}
+
+impl FastTerm {
+    #[inline(always)]
+    pub(crate) fn membership(&self, u: f64) -> f64 {
+        match self {
+            FastTerm::Trapezoid { a, b, c, d } => crate::term::trapezoid(u, *a, *b, *c, *d),
+            FastTerm::Other(t) => t.membership(u),
+        }
+    }
+}
+
+/// A step of a rule condition in postfix form.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Op {
+    /// Push the membership of input term `term` (global index), or its complement.
+    Atom {
+        term: u32,
+        negated: bool,
+    },
+    Not,
+    And(u32),
+    Or(u32),
+}
+
+/// How a rule's strength is computed.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Antecedent {
+    /// Conjunction of atoms `atoms[start..end]`.
+    Atoms { start: u32, end: u32 },
+    /// Postfix program `ops[start..end]`.
+    Program { start: u32, end: u32 },
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Atom {
+    pub term: u32,
+    pub negated: bool,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct CRule {
+    pub antecedent: Antecedent,
+    pub and: AndOp,
+    pub or: OrOp,
+    /// Consequents `consequents[start..end]`.
+    pub cons_start: u32,
+    pub cons_end: u32,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CCons {
+    /// Index into the evaluator's flat strength buffer.
+    pub slot: u32,
+    pub weight: f64,
+    /// Whether strengths meeting in the slot combine by max (else by sum).
+    pub by_max: bool,
+}
+
+/// A consequent set as it enters the aggregation: a term under an implication.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Slot {
+    pub term: u32,
+    pub implication: Implication,
+}
+
+/// One term's linear piece on one elementary interval of an output.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Entry {
+    /// Slot index local to the output.
+    pub slot: u32,
+    /// One-sided limits at the interval's ends.
+    pub left: f64,
+    pub right: f64,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) enum Shape {
+    /// Every term piecewise linear: elementary intervals `xs[i]..xs[i+1]`, on which each
+    /// term is one linear piece; `entries[starts[i]..starts[i+1]]` lists the non-zero ones.
+    Linear {
+        xs: Vec<f64>,
+        starts: Vec<u32>,
+        entries: Vec<Entry>,
+    },
+    /// Every term a singleton: sorted distinct positions, and each slot's position.
+    Singletons {
+        positions: Vec<f64>,
+        slot_position: Vec<u32>,
+    },
+    /// Some term smooth: adaptive integration; `knots` split the universe first.
+    Smooth { terms: Vec<Term>, knots: Vec<f64> },
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct COutput {
+    pub universe: Universe,
+    pub method: Defuzzifier,
+    pub aggregation: Aggregation,
+    pub default: Option<f64>,
+    /// First slot in the evaluator's flat strength buffer.
+    pub slot_offset: usize,
+    pub slots: Vec<Slot>,
+    pub shape: Shape,
+    /// Most entries on one elementary interval (Linear only).
+    pub max_active: usize,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct Compiled {
+    pub input_universes: Vec<Universe>,
+    /// Input terms, flattened over inputs; input `i` owns `term_starts[i]..term_starts[i+1]`.
+    pub input_terms: Vec<FastTerm>,
+    pub term_starts: Vec<usize>,
+    pub rules: Vec<CRule>,
+    pub atoms: Vec<Atom>,
+    pub ops: Vec<Op>,
+    pub consequents: Vec<CCons>,
+    pub outputs: Vec<COutput>,
+    pub total_slots: usize,
+    pub max_stack: usize,
+}
+
+fn compile(spec: &SystemSpec) -> Compiled {
+    let mut input_terms = Vec::new();
+    let mut term_starts = vec![0];
+    for v in &spec.inputs {
+        for t in &v.terms {
+            input_terms.push(match t.term {
+                Term::Triangle { a, b, c } => FastTerm::Trapezoid { a, b, c: b, d: c },
+                Term::Trapezoid { a, b, c, d } => FastTerm::Trapezoid { a, b, c, d },
+                ref other => FastTerm::Other(other.clone()),
+            });
+        }
+        term_starts.push(input_terms.len());
+    }
+    let term_index = |var: &str, term: &str| -> u32 {
+        let vi = spec.inputs.iter().position(|v| v.name == var).unwrap_or(0);
+        let ti = spec.inputs[vi]
+            .terms
+            .iter()
+            .position(|t| t.name == term)
+            .unwrap_or(0);
+        (term_starts[vi] + ti) as u32
+    };
+
+    // slots per output
+    let mut slots: Vec<Vec<Slot>> = vec![Vec::new(); spec.outputs.len()];
+    let mut aggregation = vec![Aggregation::Max; spec.outputs.len()];
+    for b in &spec.rule_blocks {
+        for r in &b.rules {
+            for c in &r.consequents {
+                if let Some(oi) = spec.outputs.iter().position(|o| o.name == c.variable) {
+                    aggregation[oi] = b.aggregation;
+                }
+            }
+        }
+    }
+    let mut rules = Vec::new();
+    let mut atoms = Vec::new();
+    let mut ops = Vec::new();
+    let mut consequents_local: Vec<(usize, u32, f64)> = Vec::new();
+    let mut max_stack = 1;
+    for b in &spec.rule_blocks {
+        for r in &b.rules {
+            let antecedent = match conjunction_atoms(&r.antecedent) {
+                Some(list) => {
+                    let start = atoms.len() as u32;
+                    for (var, term, negated) in list {
+                        atoms.push(Atom {
+                            term: term_index(var, term),
+                            negated,
+                        });
+                    }
+                    Antecedent::Atoms {
+                        start,
+                        end: atoms.len() as u32,
+                    }
+                }
+                None => {
+                    let start = ops.len() as u32;
+                    let depth = emit(&r.antecedent, &mut ops, &term_index);
+                    max_stack = max_stack.max(depth);
+                    Antecedent::Program {
+                        start,
+                        end: ops.len() as u32,
+                    }
+                }
+            };
+            let cons_start = consequents_local.len() as u32;
+            for c in &r.consequents {
+                let oi = spec
+                    .outputs
+                    .iter()
+                    .position(|o| o.name == c.variable)
+                    .unwrap_or(0);
+                let term = spec.outputs[oi]
+                    .terms
+                    .iter()
+                    .position(|t| t.name == c.term)
+                    .unwrap_or(0) as u32;
+                let share =
+                    aggregation[oi] == Aggregation::Max || b.implication == Implication::Product;
+                let found = if share {
+                    slots[oi]
+                        .iter()
+                        .position(|s| s.term == term && s.implication == b.implication)
+                } else {
+                    None
+                };
+                let slot = match found {
+                    Some(s) => s,
+                    None => {
+                        slots[oi].push(Slot {
+                            term,
+                            implication: b.implication,
+                        });
+                        slots[oi].len() - 1
+                    }
+                };
+                consequents_local.push((oi, slot as u32, c.weight));
+            }
+            rules.push(CRule {
+                antecedent,
+                and: b.and,
+                or: b.or,
+                cons_start,
+                cons_end: consequents_local.len() as u32,
+            });
+        }
+    }
+    let mut outputs = Vec::new();
+    let mut offset = 0;
+    for (oi, o) in spec.outputs.iter().enumerate() {
+        let s = std::mem::take(&mut slots[oi]);
+        let (shape, max_active) = output_shape(o, &s);
+        outputs.push(COutput {
+            universe: o.universe,
+            method: o.method,
+            aggregation: aggregation[oi],
+            default: o.default,
+            slot_offset: offset,
+            shape,
+            max_active,
+            slots: s,
+        });
+        offset += outputs[oi].slots.len();
+    }
+    let consequents = consequents_local
+        .into_iter()
+        .map(|(oi, slot, weight)| CCons {
+            slot: (outputs[oi].slot_offset as u32) + slot,
+            weight,
+            by_max: outputs[oi].aggregation == Aggregation::Max,
+        })
+        .collect();
+    Compiled {
+        input_universes: spec.inputs.iter().map(|v| v.universe).collect(),
+        input_terms,
+        term_starts,
+        rules,
+        atoms,
+        ops,
+        consequents,
+        outputs,
+        total_slots: offset,
+        max_stack,
+    }
+}
+
+/// The atoms of a condition that is one atom or a conjunction of atoms.
+fn conjunction_atoms(e: &Expr) -> Option<Vec<(&str, &str, bool)>> {
+    match e {
+        Expr::Is {
+            variable,
+            term,
+            negated,
+        } => Some(vec![(variable.as_str(), term.as_str(), *negated)]),
+        Expr::And(v) => v
+            .iter()
+            .map(|x| match x {
+                Expr::Is {
+                    variable,
+                    term,
+                    negated,
+                } => Some((variable.as_str(), term.as_str(), *negated)),
+                _ => None,
+            })
+            .collect(),
+        _ => None,
+    }
+}
+
+/// Appends the postfix form of `e`; returns the stack depth it needs.
+fn emit(e: &Expr, ops: &mut Vec<Op>, idx: &impl Fn(&str, &str) -> u32) -> usize {
+    match e {
+        Expr::Is {
+            variable,
+            term,
+            negated,
+        } => {
+            ops.push(Op::Atom {
+                term: idx(variable, term),
+                negated: *negated,
+            });
+            1
+        }
+        Expr::Not(inner) => {
+            let d = emit(inner, ops, idx);
+            ops.push(Op::Not);
+            d
+        }
+        Expr::And(v) | Expr::Or(v) => {
+            let mut depth = 0;
+            for (k, x) in v.iter().enumerate() {
+                depth = depth.max(k + emit(x, ops, idx));
+            }
+            ops.push(if matches!(e, Expr::And(_)) {
+                Op::And(v.len() as u32)
+            } else {
+                Op::Or(v.len() as u32)
+            });
+            depth
+        }
+    }
+}
+
+fn output_shape(o: &OutputVariable, slots: &[Slot]) -> (Shape, usize) {
+    let u = o.universe;
+    if o.terms.iter().all(|t| t.term.is_singleton()) {
+        let mut positions: Vec<f64> = o
+            .terms
+            .iter()
+            .map(|t| match t.term {
+                Term::Singleton(x) => x,
+                _ => 0.0,
+            })
+            .collect();
+        positions.sort_by(f64::total_cmp);
+        positions.dedup();
+        let slot_position = slots
+            .iter()
+            .map(|s| {
+                let x = match o.terms[s.term as usize].term {
+                    Term::Singleton(x) => x,
+                    _ => 0.0,
+                };
+                positions.iter().position(|&p| p == x).unwrap_or(0) as u32
+            })
+            .collect();
+        return (
+            Shape::Singletons {
+                positions,
+                slot_position,
+            },
+            0,
+        );
+    }
+    let lists: Option<Vec<Vec<(f64, f64)>>> = o.terms.iter().map(|t| t.term.points()).collect();
+    match lists {
+        Some(lists) => {
+            let xs = breakpoints(&lists, u);
+            let mut starts = vec![0u32];
+            let mut entries = Vec::new();
+            let mut max_active = 0;
+            for w in xs.windows(2) {
+                let before = entries.len();
+                for (si, s) in slots.iter().enumerate() {
+                    let p = &lists[s.term as usize];
+                    let left = points_limit(p, w[0], true);
+                    let right = points_limit(p, w[1], false);
+                    if left > 0.0 || right > 0.0 {
+                        entries.push(Entry {
+                            slot: si as u32,
+                            left,
+                            right,
+                        });
+                    }
+                }
+                max_active = max_active.max(entries.len() - before);
+                starts.push(entries.len() as u32);
+            }
+            (
+                Shape::Linear {
+                    xs,
+                    starts,
+                    entries,
+                },
+                max_active,
+            )
+        }
+        None => {
+            let mut knots = vec![u.min, u.max];
+            for t in &o.terms {
+                let extra: Vec<f64> = match &t.term {
+                    Term::Gaussian { mean, .. } => vec![*mean],
+                    Term::Bell { a, c, .. } => vec![*c - *a, *c, *c + *a],
+                    Term::Sigmoid { center, .. } => vec![*center],
+                    Term::Singleton(x) => vec![*x],
+                    other => other
+                        .points()
+                        .map(|p| p.iter().map(|q| q.0).collect())
+                        .unwrap_or_default(),
+                };
+                knots.extend(extra.into_iter().filter(|&x| x > u.min && x < u.max));
+            }
+            // a uniform grid so that no feature narrower than the universe hides
+            // between samples
+            for k in 1..SMOOTH_PANELS {
+                knots.push(u.min + u.width() * k as f64 / SMOOTH_PANELS as f64);
+            }
+            knots.sort_by(f64::total_cmp);
+            knots.dedup();
+            (
+                Shape::Smooth {
+                    terms: o.terms.iter().map(|t| t.term.clone()).collect(),
+                    knots,
+                },
+                0,
+            )
+        }
+    }
+}
+
+/// Uniform panels the universe of a smooth output is cut into before adaptive refinement.
+pub(crate) const SMOOTH_PANELS: usize = 64;
