@@ -1,0 +1,174 @@
+//! ε-greedy action selection over feasible actions (SPEC §7).
+
+use rand::Rng;
+
+/// Picks an action for one robot from its Q-row `q_row` (one value per action), among the
+/// actions whose `mask` entry is true: with probability `epsilon` a uniformly random
+/// feasible action, otherwise a feasible action of highest Q, ties broken uniformly at
+/// random. A state whose feasible values are all still 0 thus gets a uniformly random
+/// action ("learned knowledge is empty"). Returns `None` when no action is feasible.
+///
+/// Draws one f64 for the ε coin, then one index unless a single candidate remains.
+/// `q_row` and `mask` must have the same length (checked in debug builds; the team checks
+/// it for callers).
+pub fn epsilon_greedy<R: Rng + ?Sized>(
+    q_row: &[f64],
+    mask: &[bool],
+    epsilon: f64,
+    rng: &mut R,
+) -> Option<usize> {
+    debug_assert_eq!(q_row.len(), mask.len());
+    let feasible = mask.iter().filter(|&&m| m).count();
+    if feasible == 0 {
+        return None;
+    }
+    let explore = rng.random::<f64>() < epsilon;
+    if explore {
+        let pick = if feasible == 1 {
+            0
+        } else {
+            rng.random_range(0..feasible)
+        };
+        return mask
+            .iter()
+            .enumerate()
+            .filter(|&(_, &m)| m)
+            .nth(pick)
+            .map(|(a, _)| a);
+    }
+    let mut best = f64::NEG_INFINITY;
+    let mut ties = 0usize;
+    for (&q, &m) in q_row.iter().zip(mask) {
+        if !m {
+            continue;
+        }
+        if q > best {
+            best = q;
+            ties = 1;
+        } else if q == best {
+            ties += 1;
+        }
+    }
+    let pick = if ties == 1 {
+        0
+    } else {
+        rng.random_range(0..ties)
+    };
+    q_row
+        .iter()
+        .zip(mask)
+        .enumerate()
+        .filter(|&(_, (&q, &m))| m && q == best)
+        .nth(pick)
+        .map(|(a, _)| a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn epsilon_zero_picks_the_argmax() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let q = [0.1, -0.5, 0.7, 0.3];
+        for _ in 0..100 {
+            assert_eq!(epsilon_greedy(&q, &[true; 4], 0.0, &mut rng), Some(2));
+        }
+        // With the argmax masked out, the best feasible one.
+        let mask = [true, true, false, true];
+        for _ in 0..100 {
+            assert_eq!(epsilon_greedy(&q, &mask, 0.0, &mut rng), Some(3));
+        }
+    }
+
+    #[test]
+    fn ties_spread_over_all_tied_actions() {
+        // Actions 1, 3 and 4 tie at 0.5 (4 is the only other with a value, 0.5 too);
+        // action 0 is lower; 20 000 draws: each tied action expects 6 667 with standard
+        // deviation sqrt(20000·(1/3)·(2/3)) ≈ 66.7, so ±400 is six sigmas.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let q = [0.2, 0.5, 0.1, 0.5, 0.5];
+        let mut counts = [0usize; 5];
+        for _ in 0..20_000 {
+            counts[epsilon_greedy(&q, &[true; 5], 0.0, &mut rng).unwrap()] += 1;
+        }
+        assert_eq!(counts[0] + counts[2], 0);
+        for a in [1, 3, 4] {
+            assert!((counts[a] as i64 - 6667).abs() < 400, "{counts:?}");
+        }
+    }
+
+    #[test]
+    fn empty_knowledge_is_uniform_over_feasible_actions() {
+        // All Q = 0, four feasible of six: each expects 5 000 of 20 000 (σ ≈ 61).
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mask = [true, false, true, true, false, true];
+        let mut counts = [0usize; 6];
+        for _ in 0..20_000 {
+            counts[epsilon_greedy(&[0.0; 6], &mask, 0.0, &mut rng).unwrap()] += 1;
+        }
+        for (a, &c) in counts.iter().enumerate() {
+            if mask[a] {
+                assert!((c as i64 - 5000).abs() < 400, "{counts:?}");
+            } else {
+                assert_eq!(c, 0);
+            }
+        }
+    }
+
+    #[test]
+    fn epsilon_one_explores_uniformly() {
+        // ε = 1: the argmax (action 0) gets no preference: 4 actions, 1/4 each of 20 000.
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let q = [5.0, 0.0, 0.0, 0.0];
+        let mut counts = [0usize; 4];
+        for _ in 0..20_000 {
+            counts[epsilon_greedy(&q, &[true; 4], 1.0, &mut rng).unwrap()] += 1;
+        }
+        for &c in &counts {
+            assert!((c as i64 - 5000).abs() < 400, "{counts:?}");
+        }
+    }
+
+    #[test]
+    fn exploration_rate_matches_epsilon() {
+        // ε = 0.3 over 3 actions with a unique argmax: the argmax is chosen with
+        // probability 0.7 + 0.3/3 = 0.8, i.e. 16 000 of 20 000 (σ ≈ 57).
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let q = [0.0, 1.0, 0.0];
+        let best = (0..20_000)
+            .filter(|_| epsilon_greedy(&q, &[true; 3], 0.3, &mut rng) == Some(1))
+            .count();
+        assert!((best as i64 - 16_000).abs() < 350, "{best}");
+    }
+
+    #[test]
+    fn nothing_feasible_gives_none() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        assert_eq!(
+            epsilon_greedy(&[1.0, 2.0], &[false, false], 0.5, &mut rng),
+            None
+        );
+    }
+
+    proptest! {
+        #[test]
+        fn masked_actions_are_never_chosen(
+            q in proptest::collection::vec(-2.0f64..2.0, 24),
+            mask in proptest::collection::vec(any::<bool>(), 24),
+            eps in 0.0f64..=1.0,
+            seed in any::<u64>(),
+        ) {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            for _ in 0..20 {
+                match epsilon_greedy(&q, &mask, eps, &mut rng) {
+                    Some(a) => prop_assert!(mask[a]),
+                    None => prop_assert!(mask.iter().all(|&m| !m)),
+                }
+            }
+        }
+    }
+}
