@@ -461,3 +461,55 @@ struct RngFile {
     /// A u128 as a decimal string (JSON numbers lose precision beyond 2^53 in most readers).
     word_pos: String,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+
+    #[test]
+    fn every_f64_round_trips_exactly() {
+        // Random bit patterns (finite ones) across the whole range, plus awkward values.
+        let params = crate::LearnerParams::paper();
+        let mut st = LearnerState::new(&params, 42);
+        let mut rng = ChaCha8Rng::seed_from_u64(99);
+        let n = st.q.shape().len();
+        let mut values: Vec<f64> = vec![
+            0.1,
+            1.0 / 3.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            f64::MIN,
+            0.85 - 0.008 * 7.0,
+            2.2250738585072011e-308,
+            9007199254740993.0,
+        ];
+        while values.len() < n {
+            let v = f64::from_bits(rng.random::<u64>());
+            if v.is_finite() {
+                values.push(v);
+            }
+        }
+        st.q = QTable::from_vec(st.q.shape(), values.clone()).unwrap();
+        st.alpha = 0.6020000000000003;
+        st.expertise[3].record(0.8333333333333334, 0.1);
+        st.expertise[3].record(-0.123456789012345678, 0.1);
+        // Advance the RNG so its word position is not 0.
+        for _ in 0..1001 {
+            st.rng.random::<u32>();
+        }
+        let back = LearnerState::from_json(&st.to_json(), &params, Path::new("<t>")).unwrap();
+        for (a, b) in back.q.as_slice().iter().zip(&values) {
+            assert_eq!(a.to_bits(), b.to_bits(), "{b:e}");
+        }
+        assert_eq!(back, st);
+        assert_eq!(back.alpha.to_bits(), st.alpha.to_bits());
+        // And the RNG continues identically.
+        let (mut r1, mut r2) = (st.rng.clone(), back.rng.clone());
+        for _ in 0..100 {
+            assert_eq!(r1.random::<u64>(), r2.random::<u64>());
+        }
+    }
+}

@@ -1,0 +1,150 @@
+//! Criterion benchmarks of brids-learn (figures in docs/BENCHMARKS.md).
+//!
+//! - `learner_step`: one full iteration for two robots with the paper's parameters:
+//!   select (ε-greedy with the 15 cm separation rule), fuzzy rewards for both robots,
+//!   expertise bookkeeping and the Q update. Target ≤ 1 µs.
+//! - `sharing_round`: one fuzzy-expertise sharing round (2 robots × 4 fields × 64 states
+//!   × 24 actions, eight expertise-FIS evaluations) plus the α/ε decay of the episode end.
+//!   Target ≤ 20 µs.
+//! - `select_only`, `observe_only`, `simple_step`: the parts, for attribution.
+
+use brids_fuzzy::FuzzySystem;
+use brids_geom::{Pose, Vec2};
+use brids_learn::{BeetleView, FisModels, LearnerParams, RewardKind, Snapshot, StepReport, Team};
+use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use std::path::PathBuf;
+
+fn fis(name: &str) -> FuzzySystem {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../configs/fis")
+        .join(name);
+    FuzzySystem::from_fcl_file(&p).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn models() -> FisModels {
+    FisModels::none()
+        .with_reward(fis("reward.fcl"), "reward.fcl")
+        .unwrap()
+        .with_expertise(fis("expertise.fcl"), "expertise.fcl")
+        .unwrap()
+}
+
+/// Sixteen situations (start, t_s, t_e) with varied headings, reactions and fields.
+fn situations() -> Vec<(Snapshot, Snapshot, Snapshot)> {
+    (0..16)
+        .map(|i| {
+            let f = i as f64;
+            let h = f * 0.7;
+            let beetle = Pose::new(30.0 + 3.0 * f, 20.0 + 2.0 * f, h);
+            let view = |pose: Pose| BeetleView {
+                pose,
+                field: i % 4,
+                subgoal: Vec2::new(90.0, 72.0),
+            };
+            let robots = vec![Pose::new(10.0, 10.0, 0.0), Pose::new(80.0, 60.0, 1.0)];
+            let start = Snapshot {
+                beetle: view(beetle),
+                robots: robots.clone(),
+            };
+            let ts_robots = vec![
+                Pose::new(
+                    beetle.pos.x + 23.0 * h.cos(),
+                    beetle.pos.y + 23.0 * h.sin(),
+                    0.0,
+                ),
+                Pose::new(beetle.pos.x - 26.0, beetle.pos.y, 0.0),
+            ];
+            let ts = Snapshot {
+                beetle: view(beetle),
+                robots: ts_robots.clone(),
+            };
+            let moved = Pose::new(
+                beetle.pos.x + (f - 8.0) * 0.9 * h.cos(),
+                beetle.pos.y + (f - 8.0) * 0.9 * h.sin(),
+                h + 0.3,
+            );
+            let te = Snapshot {
+                beetle: view(moved),
+                robots: ts_robots,
+            };
+            (start, ts, te)
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let models = models();
+    let sits = situations();
+    let masks = vec![vec![true; 24]; 2];
+
+    let mut team = Team::new(LearnerParams::paper(), &models, 1).unwrap();
+    let mut actions = vec![0usize; 2];
+    let mut report = StepReport::default();
+    let mut i = 0usize;
+    c.bench_function("learner_step", |b| {
+        b.iter(|| {
+            let (start, ts, te) = &sits[i % sits.len()];
+            i += 1;
+            team.select_into(black_box(start), &masks, &mut actions)
+                .unwrap();
+            team.observe_into(ts, te, &actions, false, &mut report)
+                .unwrap();
+            black_box(report.rewards[1])
+        })
+    });
+
+    c.bench_function("select_only", |b| {
+        b.iter(|| {
+            let (start, _, _) = &sits[i % sits.len()];
+            i += 1;
+            team.select_into(black_box(start), &masks, &mut actions)
+                .unwrap();
+            black_box(actions[1])
+        })
+    });
+
+    c.bench_function("observe_only", |b| {
+        b.iter(|| {
+            let (start, ts, te) = &sits[i % sits.len()];
+            i += 1;
+            let r = team
+                .learn(black_box(start), ts, te, &[3, 17], false)
+                .unwrap();
+            black_box(r.rewards[1])
+        })
+    });
+
+    let mut cfg = LearnerParams::paper().config().clone();
+    cfg.reward.model = RewardKind::Simple;
+    let mut simple = Team::new(cfg.validate("<bench>").unwrap(), &models, 1).unwrap();
+    c.bench_function("simple_step", |b| {
+        b.iter(|| {
+            let (start, ts, te) = &sits[i % sits.len()];
+            i += 1;
+            simple
+                .select_into(black_box(start), &masks, &mut actions)
+                .unwrap();
+            simple
+                .observe_into(ts, te, &actions, false, &mut report)
+                .unwrap();
+            black_box(report.rewards[1])
+        })
+    });
+
+    // Experience in every (robot, field), and non-trivial tables, before sharing.
+    let mut sharer = Team::new(LearnerParams::paper(), &models, 2).unwrap();
+    for _ in 0..20 {
+        for (start, ts, te) in &sits {
+            sharer.select_into(start, &masks, &mut actions).unwrap();
+            sharer
+                .observe_into(ts, te, &actions, false, &mut report)
+                .unwrap();
+        }
+    }
+    c.bench_function("sharing_round", |b| {
+        b.iter(|| black_box(sharer.end_episode().unwrap().episode))
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,279 @@
+//! The team's per-iteration API on constructed situations.
+
+mod common;
+
+use brids_geom::{Pose, Vec2, deg};
+use brids_learn::{
+    BeetleView, FisModels, LearnError, LearnerConfig, LearnerParams, RewardKind, SharingKind,
+    Snapshot, StateEncoding, Team,
+};
+use proptest::prelude::*;
+
+fn params(edit: impl FnOnce(&mut LearnerConfig)) -> LearnerParams {
+    let mut c = LearnerConfig::default();
+    c.reward.model = RewardKind::Simple;
+    c.sharing.strategy = SharingKind::Average;
+    edit(&mut c);
+    c.validate("<test>").unwrap()
+}
+
+fn team(edit: impl FnOnce(&mut LearnerConfig), seed: u64) -> Team {
+    Team::new(params(edit), &FisModels::none(), seed).unwrap()
+}
+
+fn snap(beetle: Pose, field: usize, subgoal: Vec2, robots: &[(f64, f64)]) -> Snapshot {
+    Snapshot {
+        beetle: BeetleView {
+            pose: beetle,
+            field,
+            subgoal,
+        },
+        robots: robots.iter().map(|&(x, y)| Pose::new(x, y, 0.0)).collect(),
+    }
+}
+
+#[test]
+fn hand_computed_updates_through_the_team() {
+    // Simple reward (±1 beyond 1 cm), α = 0.85, γ = 0.95, paper encoding.
+    let mut t = team(|_| {}, 1);
+    let goal = Vec2::new(100.0, 40.0);
+    // Iteration 1 starts in field 1 with the beetle at (50, 40) heading 0° toward the
+    // goal straight ahead: s1 = 8·0 + 0 = 0. During travel the beetle drifted into
+    // "field 2" and the camera reports another sub-goal: neither may be used.
+    let start = snap(
+        Pose::new(50.0, 40.0, 0.0),
+        1,
+        goal,
+        &[(0.0, 0.0), (0.0, 0.0)],
+    );
+    let ts = snap(
+        Pose::new(50.0, 40.0, 0.0),
+        2,
+        Vec2::new(0.0, 0.0),
+        &[(73.0, 40.0), (50.0, 14.0)],
+    );
+    // At t_e the beetle moved 4 cm toward (100, 40) and now heads 90° with its sub-goal at
+    // 0°: ŝ = 8·2 + 0 = 16.
+    let te = snap(
+        Pose::new(54.0, 40.0, deg(90.0)),
+        1,
+        Vec2::new(100.0, 40.0),
+        &[(73.0, 40.0), (50.0, 14.0)],
+    );
+    let r = t.learn(&start, &ts, &te, &[0, 19], false).unwrap();
+    assert_eq!((r.field, r.state, r.next_state), (1, 0, 16));
+    // d = |(50,40)−(100,40)| − |(54,40)−(100,40)| = 50 − 46 = 4 → ρ = +1 for both.
+    assert!((r.d_cm - 4.0).abs() < 1e-12);
+    // e_0 = 23 − 19 = 4; e_1 = 26 − hypot(4, 26) = 26 − 26.30589… = −0.30589…
+    assert!((r.e_cm[0] - 4.0).abs() < 1e-12);
+    assert!((r.e_cm[1] - (26.0 - 4f64.hypot(26.0))).abs() < 1e-12);
+    assert_eq!(r.rewards, vec![1.0, 1.0]);
+    // Q = 0.15·0 + 0.85·(1 + 0.95·max Q(16, ·) = 0) = 0.85.
+    assert_eq!(t.q().get(0, 1, 0, 0), 0.85);
+    assert_eq!(t.q().get(1, 1, 0, 19), 0.85);
+    assert_eq!(t.state().expertise(0, 1).iterations, 1);
+    assert_eq!(t.state().expertise(0, 2).iterations, 0);
+
+    // Iteration 2 starts in state 16 and ends back in state 0, moving away from the goal:
+    // d = 46 − 50 = −4 → ρ = −1. Robot 0 (action 3): max Q(0, ·) = 0.85 →
+    // 0.85·(−1 + 0.95·0.85) = 0.85·(−0.1925) = −0.163625.
+    let r = t.learn(&te, &te, &start, &[3, 3], false).unwrap();
+    assert_eq!((r.state, r.next_state), (16, 0));
+    assert_eq!(r.rewards, vec![-1.0, -1.0]);
+    assert!((t.q().get(0, 1, 16, 3) - (-0.163625)).abs() < 1e-12);
+    // Robot 1's best in state 0 is its own 0.85 too (action 19).
+    assert!((t.q().get(1, 1, 16, 3) - (-0.163625)).abs() < 1e-12);
+
+    // A terminal iteration from state 0, action 0: target ρ = +1 alone:
+    // 0.15·0.85 + 0.85·1 = 0.1275 + 0.85 = 0.9775.
+    let r = t.learn(&start, &ts, &te, &[0, 0], true).unwrap();
+    assert!((r.q_updated[0] - 0.9775).abs() < 1e-12);
+    // Robot 1 had 0 at action 0: 0.85.
+    assert!((r.q_updated[1] - 0.85).abs() < 1e-12);
+    let rec = t.state().expertise(1, 1);
+    assert_eq!((rec.iterations, rec.sum_cnt), (3, 2));
+    assert!((rec.sum_reward - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn observe_uses_the_selection_snapshot() {
+    let mut t = team(|_| {}, 5);
+    let goal = Vec2::new(100.0, 40.0);
+    let start = snap(
+        Pose::new(50.0, 40.0, 0.0),
+        3,
+        goal,
+        &[(0.0, 0.0), (0.0, 0.0)],
+    );
+    let masks = vec![vec![true; 24]; 2];
+    let err = t.observe(&start, &start, &[0, 0], false).unwrap_err();
+    assert!(matches!(err, LearnError::NoPendingSelection));
+    let actions = t.select(&start, &masks).unwrap();
+    let ts = snap(
+        Pose::new(50.0, 40.0, 0.0),
+        0,
+        Vec2::ZERO,
+        &[(0.0, 0.0), (0.0, 0.0)],
+    );
+    let te = snap(
+        Pose::new(60.0, 40.0, 0.0),
+        0,
+        Vec2::ZERO,
+        &[(0.0, 0.0), (0.0, 0.0)],
+    );
+    let r = t.observe(&ts, &te, &actions, false).unwrap();
+    // Field and sub-goal come from the selection: d = 50 − 40 = 10.
+    assert_eq!(r.field, 3);
+    assert!((r.d_cm - 10.0).abs() < 1e-12);
+    assert_eq!(t.state().expertise(0, 3).iterations, 1);
+    // One observe per select.
+    assert!(matches!(
+        t.observe(&ts, &te, &actions, false),
+        Err(LearnError::NoPendingSelection)
+    ));
+}
+
+#[test]
+fn bad_inputs_are_named() {
+    let mut t = team(|_| {}, 1);
+    let good = snap(
+        Pose::new(50.0, 40.0, 0.0),
+        0,
+        Vec2::ZERO,
+        &[(0.0, 0.0), (1.0, 1.0)],
+    );
+    let masks = vec![vec![true; 24]; 2];
+    let msg = |e: LearnError| e.to_string();
+    let one_robot = snap(Pose::new(50.0, 40.0, 0.0), 0, Vec2::ZERO, &[(0.0, 0.0)]);
+    assert!(msg(t.select(&one_robot, &masks).unwrap_err()).contains("1 robots, the team 2"));
+    let far_field = snap(
+        Pose::new(50.0, 40.0, 0.0),
+        4,
+        Vec2::ZERO,
+        &[(0.0, 0.0), (1.0, 1.0)],
+    );
+    assert!(msg(t.select(&far_field, &masks).unwrap_err()).contains("field 4"));
+    let nan = snap(
+        Pose::new(f64::NAN, 40.0, 0.0),
+        0,
+        Vec2::ZERO,
+        &[(0.0, 0.0), (1.0, 1.0)],
+    );
+    assert!(msg(t.select(&nan, &masks).unwrap_err()).contains("not finite"));
+    let short = vec![vec![true; 24], vec![true; 8]];
+    assert!(msg(t.select(&good, &short).unwrap_err()).contains("robot 1 has 8 entries"));
+    assert!(msg(t.select(&good, &masks[..1]).unwrap_err()).contains("1 static masks"));
+    let e = t.learn(&good, &good, &good, &[0, 24], false).unwrap_err();
+    assert!(msg(e).contains("action 24 of robot 1"));
+    let e = t.learn(&good, &good, &good, &[0], false).unwrap_err();
+    assert!(msg(e).contains("1 actions for 2 robots"));
+    // Nothing was learned from the refused calls.
+    assert_eq!(t.state().expertise(0, 0).iterations, 0);
+}
+
+#[test]
+fn fallbacks_when_separation_leaves_nothing() {
+    let mut t = team(|_| {}, 3);
+    let s = snap(
+        Pose::new(60.0, 45.0, 0.0),
+        0,
+        Vec2::new(100.0, 45.0),
+        &[(0.0, 0.0), (0.0, 0.0)],
+    );
+    // Only action 7 is statically feasible for both: robot 1 cannot keep 15 cm from
+    // robot 0's point, so it falls back to its static mask and takes action 7 too.
+    let mut only7 = vec![false; 24];
+    only7[7] = true;
+    let a = t.select(&s, &[only7.clone(), only7.clone()]).unwrap();
+    assert_eq!(a, vec![7, 7]);
+    // An empty static mask: every action is allowed.
+    let a = t.select(&s, &[only7, vec![false; 24]]).unwrap();
+    assert_eq!(a[0], 7);
+    assert!(a[1] < 24);
+    let rep = t.end_episode().unwrap();
+    assert_eq!((rep.fallbacks_static, rep.fallbacks_all), (1, 1));
+}
+
+#[test]
+fn end_episode_decays_alpha_and_epsilon() {
+    let mut t = team(|_| {}, 3);
+    let r = t.end_episode().unwrap();
+    assert_eq!((r.episode, r.alpha_used, r.epsilon_used), (1, 0.85, 0.3));
+    assert!((r.alpha_next - 0.842).abs() < 1e-12 && (r.epsilon_next - 0.28).abs() < 1e-12);
+    for _ in 0..40 {
+        t.end_episode().unwrap();
+    }
+    assert_eq!((t.state().alpha(), t.state().epsilon()), (0.6, 0.03));
+    assert_eq!(t.state().episodes_completed(), 41);
+}
+
+#[test]
+fn epsilon_zero_team_exploits_learned_values() {
+    let mut t = team(
+        |c| {
+            c.epsilon.start = 0.0;
+            c.epsilon.floor = 0.0;
+            c.robots = 1;
+        },
+        9,
+    );
+    let goal = Vec2::new(100.0, 40.0);
+    let start = snap(Pose::new(50.0, 40.0, 0.0), 0, goal, &[(0.0, 0.0)]);
+    let better = snap(Pose::new(55.0, 40.0, 0.0), 0, goal, &[(0.0, 0.0)]);
+    // Reward action 13 once: Q(0, 13) = 0.85, every other action 0.
+    t.learn(&start, &start, &better, &[13], true).unwrap();
+    for _ in 0..50 {
+        assert_eq!(t.select(&start, &[vec![true; 24]]).unwrap(), vec![13]);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn chosen_actions_respect_masks_and_separation(
+        x in 10.0f64..110.0, y in 10.0f64..80.0, h in -3.2f64..3.2,
+        robots in 1usize..4,
+        masks in proptest::collection::vec(proptest::collection::vec(any::<bool>(), 24), 3),
+        eps in 0.0f64..=1.0,
+        seed in any::<u64>(),
+    ) {
+        let mut t = team(|c| { c.robots = robots; c.epsilon.start = eps; c.epsilon.floor = 0.0; }, seed);
+        let s = Snapshot {
+            beetle: BeetleView { pose: Pose::new(x, y, h), field: 0, subgoal: Vec2::new(100.0, 45.0) },
+            robots: vec![Pose::default(); robots],
+        };
+        let masks = &masks[..robots];
+        let set = t.params().action_set().clone();
+        for _ in 0..5 {
+            let a = t.select(&s, masks).unwrap();
+            for k in 0..robots {
+                let any_static = masks[k].iter().any(|&m| m);
+                if any_static {
+                    prop_assert!(masks[k][a[k]], "robot {} took masked action {}", k, a[k]);
+                }
+                // Separation holds whenever some statically feasible action had it.
+                let sep_ok = |b: usize| (0..k).all(|j| set.point(&s.beetle.pose, b).dist(set.point(&s.beetle.pose, a[j])) >= 15.0 - 1e-9);
+                if (0..24).any(|b| masks[k][b] && sep_ok(b)) {
+                    prop_assert!(sep_ok(a[k]), "robot {} too close", k);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn relative_encoding_has_eight_states() {
+    let mut t = team(|c| c.state_encoding = StateEncoding::Relative, 2);
+    let s = snap(
+        Pose::new(50.0, 40.0, deg(90.0)),
+        0,
+        Vec2::new(100.0, 40.0),
+        &[(0.0, 0.0), (0.0, 0.0)],
+    );
+    // Goal at 0°, heading 90°: (0 − 2) mod 8 = 6.
+    assert_eq!(t.encode(&s.beetle), 6);
+    let a = t.select(&s, &vec![vec![true; 24]; 2]).unwrap();
+    let r = t.observe(&s, &s, &a, false).unwrap();
+    assert_eq!(r.state, 6);
+    assert_eq!(t.q().shape().states, 8);
+}
