@@ -197,7 +197,7 @@ pub enum SharingKind {
     FuzzyExpertise,
     /// Plain average over the robots with experience in the field.
     Average,
-    /// Weighted strategy sharing, expertness Σρ shifted by its minimum over the robots.
+    /// Weighted strategy sharing, expertness max(Σρ, 0).
     WssNormal,
     /// Weighted strategy sharing, expertness Σ|ρ|.
     WssAbsolute,

@@ -335,3 +335,36 @@ impl FisModels {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qtable::{QTable, Shape};
+    use crate::sharing::{ShareScratch, share_round};
+
+    #[test]
+    fn robot_without_experience_gets_weight_zero() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/fis/expertise.fcl");
+        let mut strategy = FuzzyExpertise::new(ExpertiseFis::from_file(&path).unwrap());
+        let shape = Shape {
+            robots: 2,
+            fields: 1,
+            states: 1,
+            actions: 3,
+        };
+        let mut q = QTable::from_vec(shape, vec![0.1, 0.2, 0.3, 9.0, 9.0, 9.0]).unwrap();
+        let mut good = ExpertiseRecord::default();
+        good.record(0.9, 0.1);
+        let records = [good, ExpertiseRecord::default()];
+        let rep = share_round(
+            &mut strategy,
+            &mut q,
+            &records,
+            &mut ShareScratch::default(),
+        )
+        .unwrap();
+        assert_eq!(rep.fields[0].scores[1], 0.0);
+        assert_eq!(rep.fields[0].weights, Some(vec![1.0, 0.0]));
+        assert_eq!(q.block(1, 0), &[0.1, 0.2, 0.3]);
+    }
+}

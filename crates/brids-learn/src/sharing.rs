@@ -70,8 +70,8 @@ impl SharingStrategy for Average {
 /// each summed per (robot, field) since the experiment began.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Expertness {
-    /// Σρ. It can be negative, so it is shifted: e_k − min_j e_j over the robots with
-    /// experience in the field (the least expert of them gets weight 0).
+    /// Σρ, clipped at 0 (a robot whose rewards sum to less than nothing teaches nothing;
+    /// weights stay proportional, so equal expertness gives the plain average).
     Normal,
     /// Σ|ρ|.
     Absolute,
@@ -119,14 +119,8 @@ impl SharingStrategy for Wss {
             };
         }
         if self.expertness == Expertness::Normal {
-            let min = scores
-                .iter()
-                .zip(records)
-                .filter(|(_, r)| r.has_experience())
-                .map(|(s, _)| *s)
-                .fold(f64::INFINITY, f64::min);
-            for (s, r) in scores.iter_mut().zip(records) {
-                *s = if r.has_experience() { *s - min } else { 0.0 };
+            for s in scores.iter_mut() {
+                *s = s.max(0.0);
             }
         }
         Ok(())
@@ -274,7 +268,7 @@ mod tests {
             rec(&[]),
         ];
         let cases: [(Expertness, [f64; 2]); 4] = [
-            // Normal: shifted by min −0.1: (0.4, 0) → weights (1, 0).
+            // Normal: (0.3, −0.1) clipped at 0: (0.3, 0) → weights (1, 0).
             (Expertness::Normal, [1.0, 0.0]),
             // Absolute: 0.7 / 2.6, 1.9 / 2.6.
             (Expertness::Absolute, [0.7 / 2.6, 1.9 / 2.6]),

@@ -483,7 +483,7 @@ mod tests {
             f64::MAX,
             f64::MIN,
             0.85 - 0.008 * 7.0,
-            2.2250738585072011e-308,
+            f64::from_bits(0x000f_ffff_ffff_ffff), // largest subnormal
             9007199254740993.0,
         ];
         while values.len() < n {
@@ -495,7 +495,7 @@ mod tests {
         st.q = QTable::from_vec(st.q.shape(), values.clone()).unwrap();
         st.alpha = 0.6020000000000003;
         st.expertise[3].record(0.8333333333333334, 0.1);
-        st.expertise[3].record(-0.123456789012345678, 0.1);
+        st.expertise[3].record(-0.123_456_789_012_345_68, 0.1);
         // Advance the RNG so its word position is not 0.
         for _ in 0..1001 {
             st.rng.random::<u32>();
