@@ -47,6 +47,20 @@ pub enum LabError {
         /// What is wrong.
         message: String,
     },
+    /// The learner rejected its configuration or failed.
+    #[error("learner: {0}")]
+    Learn(#[from] brids_learn::LearnError),
+    /// The simulator rejected its configuration or failed.
+    #[error("simulator: {0}")]
+    Sim(#[from] brids_sim::SimError),
+    /// A fuzzy system file could not be loaded.
+    #[error("fuzzy system {path}: {message}")]
+    Fis {
+        /// The FCL file.
+        path: PathBuf,
+        /// The parser's message (line and column).
+        message: String,
+    },
     /// A run directory is missing a file or holds something unexpected.
     #[error("run directory {path}: {message}")]
     RunDir {
@@ -85,6 +99,14 @@ impl LabError {
                 | LabError::Override { .. }
                 | LabError::RunDir { .. }
                 | LabError::Usage(_)
+                | LabError::Fis { .. }
+                | LabError::Learn(
+                    brids_learn::LearnError::ConfigParse { .. }
+                        | brids_learn::LearnError::ConfigInvalid { .. }
+                )
+                | LabError::Sim(
+                    brids_sim::SimError::Parse { .. } | brids_sim::SimError::Invalid { .. }
+                )
         )
     }
 

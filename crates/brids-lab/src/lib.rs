@@ -1,13 +1,24 @@
 //! brids-lab: experiment presets, the runner, replications over seeds, statistics,
 //! records and plots.
+//!
+//! A preset (TOML, [`preset`]) says who acts, on which beetles, for how many episodes,
+//! with which learner and simulator parameters. [`run::run`] repeats each preset over
+//! many seeds in parallel and writes a run directory (records, `summary.json`,
+//! `report.md`, SVG figures) that [`run::resume`] can continue after an interruption.
+//! docs/EXPERIMENTS.md is the user's guide.
 #![forbid(unsafe_code)]
 
+pub mod adapter;
 mod error;
+mod glue;
 pub mod overrides;
 pub mod paper;
 pub mod plot;
+pub mod preset;
 pub mod record;
 pub mod report;
+pub mod run;
+pub mod seeds;
 pub mod stats;
 pub mod summary;
 

@@ -160,7 +160,7 @@ pub struct Panel {
 const W: f64 = 760.0;
 const PANEL_H: f64 = 300.0;
 const LEFT: f64 = 70.0;
-const RIGHT: f64 = 190.0;
+const RIGHT: f64 = 230.0;
 const TOP: f64 = 40.0;
 const BOTTOM: f64 = 50.0;
 
@@ -408,7 +408,7 @@ pub fn bar_chart(title: &str, y_label: &str, reference_label: &str, bars: &[Bar]
     let slot = pw / bars.len().max(1) as f64;
     for (i, b) in bars.iter().enumerate() {
         let cx = LEFT + slot * (i as f64 + 0.5);
-        let bw = slot * 0.55;
+        let bw = (slot * 0.55).min(70.0);
         let _ = writeln!(
             out,
             r#"<rect x="{:.1}" y="{:.1}" width="{bw:.1}" height="{:.1}" fill="{}"/>"#,

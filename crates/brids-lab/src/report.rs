@@ -46,7 +46,7 @@ pub fn episode_figure(
         let mut series = vec![Series {
             marks: Some(marks.clone()),
             ..Series::line(
-                format!("brids r{replication} (dot = success, × = failure)"),
+                format!("brids r{replication} (● success, × failure)"),
                 plot::PALETTE[0],
                 ours,
             )
@@ -58,7 +58,9 @@ pub fn episode_figure(
             });
         }
         Panel {
-            title: format!("Experiment {id}: {label} per episode (seed {seed})"),
+            title: format!(
+                "Experiment {id}: {label} per episode (replication {replication}, seed {seed})"
+            ),
             x: Axis::new(0.5, n + 0.5, "episode"),
             y: Axis::new(0.0, ymax * 1.08, label),
             series,

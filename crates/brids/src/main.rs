@@ -5,20 +5,137 @@
 #![forbid(unsafe_code)]
 
 mod fis;
+mod progress;
 
+use anyhow::Context as _;
+use brids_lab::LabError;
+use brids_lab::overrides::Override;
+use brids_lab::preset::{self, DEFAULT_RUN};
+use brids_lab::run::{self, CheckpointMode, RunOptions};
 use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Cooperative robots that learn, together, to guide a living insect.
+///
+/// With no command, brids reproduces the paper's Table 2 on the simulator: every
+/// experiment (I, II, III, IV, A, B) plus the random and operator references, each
+/// repeated over 200 seeds, and prints the table with 95 % intervals beside the paper's
+/// numbers. Records, figures and report.md go to a new directory under runs/.
 #[derive(Debug, Parser)]
-#[command(name = "brids", version, about, long_about = None)]
+#[command(name = "brids", version, about, long_about)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// Options of the default run (when no command is given).
+    #[command(flatten)]
+    default: CommonRunArgs,
+}
+
+/// Options shared by `brids` (no command) and `brids run`.
+#[derive(Debug, clap::Args)]
+struct CommonRunArgs {
+    /// Replications (seeds) per experiment; default: each preset's `experiment.seeds`
+    /// (200 in the shipped presets).
+    #[arg(long)]
+    seeds: Option<usize>,
+    /// Run seed: every replication's seed derives from it, the experiment id and the
+    /// replication index only.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads (0 = one per core). Results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Run directory to create (must not exist or be empty); default runs/<UTC time>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override any preset field: `--set learner.epsilon.start=0.2` (repeatable; TOML
+    /// values, bare words are strings). Recorded in the run.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// When to save progress: `replication` (after each finished replication; an
+    /// interrupted one is re-run from its seed on resume, giving the same result) or
+    /// `episode` (also the learner state after every episode, as on hardware).
+    #[arg(long, value_enum, default_value_t = CheckpointArg::Replication)]
+    checkpoint: CheckpointArg,
+    /// No progress bar on stderr.
+    #[arg(long)]
+    quiet: bool,
+    /// Testing aid: stop (exit 1) after this many episodes, leaving a resumable run.
+    #[arg(long, hide = true)]
+    stop_after_episodes: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum CheckpointArg {
+    Replication,
+    Episode,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run one or more experiment presets over many seeds and write a run directory.
+    ///
+    /// PRESET is a name from configs/experiments/ (I, II, III, IV, A, B, random, operator)
+    /// or a path to a preset file. Several presets run side by side; A and B, and II and
+    /// III, are compared when both are present.
+    Run {
+        /// Preset names or files.
+        #[arg(required = true, value_name = "PRESET_OR_FILE")]
+        presets: Vec<String>,
+        #[command(flatten)]
+        args: CommonRunArgs,
+    },
+    /// Compare the success rates of two runs (difference, bootstrap interval,
+    /// permutation p-value; the replication is the unit).
+    ///
+    /// By default compares every experiment id present in both runs; with --a and --b,
+    /// experiment A of the first run against experiment B of the second (the two run
+    /// directories may be the same).
+    Compare {
+        /// The baseline run directory.
+        run_a: PathBuf,
+        /// The run directory compared against it.
+        run_b: PathBuf,
+        /// Experiment id in the first run.
+        #[arg(long)]
+        a: Option<String>,
+        /// Experiment id in the second run.
+        #[arg(long)]
+        b: Option<String>,
+    },
+    /// Run one episode with its full trajectory, for inspection.
+    ///
+    /// Replays replication 0 of PRESET under run seed S through episodes 1..E−1 (so the
+    /// learner has learned what it would have by then) and records episode E's trajectory
+    /// (every control step: poses, beetle behaviour, pumps) to a CSV file.
+    Episode {
+        /// Preset name or file.
+        preset: String,
+        /// Run seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Episode number, 1-based.
+        #[arg(long, default_value_t = 1)]
+        episode: usize,
+        /// Trajectory CSV to write.
+        #[arg(long)]
+        trace: PathBuf,
+        /// Override any preset field (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Continue an interrupted run to the result an uninterrupted run would have given.
+    Resume {
+        /// The run directory.
+        run_dir: PathBuf,
+        /// Worker threads (0 = one per core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// No progress bar on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Fuzzy inference systems: check, evaluate and plot FCL files.
     #[command(subcommand)]
     Fis(fis::FisCommand),
@@ -35,17 +152,153 @@ impl std::fmt::Display for UsageError {
 }
 impl std::error::Error for UsageError {}
 
+/// Lifts a library error into anyhow, marking the user's mistakes for exit code 2.
+fn lab(e: LabError) -> anyhow::Error {
+    if e.is_usage() {
+        anyhow::Error::new(UsageError(anyhow::Error::new(e)))
+    } else {
+        anyhow::Error::new(e)
+    }
+}
+
+fn command_line() -> String {
+    std::env::args().collect::<Vec<_>>().join(" ")
+}
+
+fn run_presets(names: &[String], args: CommonRunArgs, default_run: bool) -> anyhow::Result<()> {
+    let root = preset::repo_root();
+    let overrides = args
+        .set
+        .iter()
+        .map(|s| Override::parse(s))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(lab)?;
+    let mut presets = Vec::new();
+    for name in names {
+        let path = preset::find_preset(name, &root).map_err(lab)?;
+        presets.push(preset::load(&path, &overrides, &root).map_err(lab)?);
+    }
+    let out = match args.out {
+        Some(o) => o,
+        None => run::new_run_dir(&root.join("runs")).map_err(lab)?,
+    };
+    let total: usize = presets
+        .iter()
+        .map(|p| p.episodes() * args.seeds.unwrap_or(p.file.experiment.seeds))
+        .sum();
+    let bar = (!args.quiet).then(|| progress::Bar::start(total));
+    let opts = RunOptions {
+        seeds: args.seeds,
+        run_seed: args.seed,
+        threads: args.threads,
+        checkpoint: match args.checkpoint {
+            CheckpointArg::Replication => CheckpointMode::Replication,
+            CheckpointArg::Episode => CheckpointMode::Episode,
+        },
+        stop_after_episodes: args.stop_after_episodes,
+        command: command_line(),
+        progress: bar.as_ref().map(|b| b.counter()),
+    };
+    let result = run::run(&presets, &out, &opts);
+    if let Some(b) = bar {
+        b.finish();
+    }
+    let output = result.map_err(lab)?;
+    print_result(&output, default_run);
+    Ok(())
+}
+
+fn print_result(output: &run::RunOutput, default_run: bool) {
+    if default_run {
+        println!(
+            "Table 2 reproduced on the simulator ({} s):\n",
+            output.wall_s_rounded()
+        );
+    }
+    print!("{}", brids_lab::report::table2_markdown(&output.summaries));
+    if !output.comparisons.is_empty() {
+        println!();
+        print!(
+            "{}",
+            brids_lab::report::comparisons_markdown(&output.comparisons)
+        );
+    }
+    println!("\nrun directory: {}", output.dir.display());
+}
+
+fn dispatch(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        None => {
+            let names: Vec<String> = DEFAULT_RUN.iter().map(|s| s.to_string()).collect();
+            run_presets(&names, cli.default, true)
+        }
+        Some(Command::Run { presets, args }) => run_presets(&presets, args, false),
+        Some(Command::Compare { run_a, run_b, a, b }) => {
+            let cmps =
+                run::compare_dirs(&run_a, &run_b, a.as_deref(), b.as_deref()).map_err(lab)?;
+            print!("{}", brids_lab::report::comparisons_markdown(&cmps));
+            Ok(())
+        }
+        Some(Command::Episode {
+            preset: name,
+            seed,
+            episode,
+            trace,
+            set,
+        }) => {
+            let root = preset::repo_root();
+            let overrides = set
+                .iter()
+                .map(|s| Override::parse(s))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(lab)?;
+            let path = preset::find_preset(&name, &root).map_err(lab)?;
+            let p = preset::load(&path, &overrides, &root).map_err(lab)?;
+            let rec = run::episode_trace(&p, seed, episode, &trace).map_err(lab)?;
+            println!(
+                "episode {} of {} (seed {}): beetle {}, {} after {} iterations, {:.0} s; trajectory in {}",
+                rec.episode,
+                rec.experiment,
+                rec.seed,
+                rec.beetle,
+                rec.reason,
+                rec.iterations,
+                rec.lap_time_s,
+                trace.display()
+            );
+            Ok(())
+        }
+        Some(Command::Resume {
+            run_dir,
+            threads,
+            quiet,
+        }) => {
+            let pending = run::pending_episodes(&run_dir).map_err(lab)?;
+            let bar = (!quiet).then(|| progress::Bar::start(pending));
+            let result = run::resume(&run_dir, threads, bar.as_ref().map(|b| b.counter()));
+            if let Some(b) = bar {
+                b.finish();
+            }
+            let output = result
+                .map_err(lab)
+                .with_context(|| format!("resuming {}", run_dir.display()))?;
+            print_result(&output, false);
+            Ok(())
+        }
+        Some(Command::Fis(cmd)) => fis::run(cmd),
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
-        None => fis::default_summary(),
-        Some(Command::Fis(cmd)) => fis::run(cmd),
-    };
-    match result {
+    match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("error: {err:#}");
-            if err.downcast_ref::<UsageError>().is_some() {
+            if err
+                .chain()
+                .any(|e| e.downcast_ref::<UsageError>().is_some())
+            {
                 ExitCode::from(2)
             } else {
                 ExitCode::from(1)

@@ -1,0 +1,316 @@
+//! Experiment presets: TOML files that say who acts, on which beetles, for how long, with
+//! which learner and simulator parameters.
+//!
+//! Loading is two-pass so that every error can be named precisely: the file's text is
+//! deserialized first (toml's messages give the field, line and column), then the
+//! `--set` overrides are applied to the value tree and it is deserialized again (an error
+//! there names the override). Validation then reports every problem at once.
+
+use crate::LabError;
+use crate::overrides::Override;
+use brids_learn::{LearnerConfig, LearnerParams};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The presets shipped in `configs/experiments/`, in the order of the default run.
+pub const DEFAULT_RUN: [&str; 8] = ["I", "II", "III", "IV", "A", "B", "random", "operator"];
+
+/// Who chooses the robots' action points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Actor {
+    /// The cooperative learner of brids-learn (`[learner]`).
+    Learner,
+    /// The simulator's scripted operator (SPEC §13, Experiment I; `[operator]`).
+    Operator,
+    /// Uniformly random feasible action points.
+    Random,
+}
+
+impl Actor {
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Actor::Learner => "learner",
+            Actor::Operator => "operator",
+            Actor::Random => "random",
+        }
+    }
+}
+
+/// `[experiment]`: the plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentSection {
+    /// Short id used in records and reports (`B`). Required.
+    pub id: String,
+    /// Human-readable name. Default: the id.
+    #[serde(default)]
+    pub name: String,
+    /// `learner`, `operator` or `random`. Default `learner`.
+    #[serde(default = "default_actor")]
+    pub actor: Actor,
+    /// Episodes per replication (the paper: 30 for A and B). Required.
+    pub episodes: usize,
+    /// Beetles per replication; their traits are drawn from the replication's beetle seed
+    /// and kept across its episodes. Default 4.
+    #[serde(default = "default_beetles")]
+    pub beetles: usize,
+    /// Beetle (1-based) used in each episode, cycled if shorter than `episodes`
+    /// (Tables 5 and 6 of the paper for A and B). Default: 1, 2, ..., `beetles`.
+    #[serde(default)]
+    pub beetle_order: Vec<usize>,
+    /// Replications `brids run` uses when `--seeds` is not given. Default 200.
+    #[serde(default = "default_seeds")]
+    pub seeds: usize,
+    /// The paper's success rate for this experiment, as a fraction, for reports. Optional.
+    #[serde(default)]
+    pub paper_success_rate: Option<f64>,
+}
+
+fn default_actor() -> Actor {
+    Actor::Learner
+}
+fn default_beetles() -> usize {
+    4
+}
+fn default_seeds() -> usize {
+    200
+}
+
+/// A whole preset file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PresetFile {
+    /// The plan.
+    pub experiment: ExperimentSection,
+    /// Learner parameters (brids-learn's `LearnerConfig`; its `robots` and `actions` also
+    /// apply to the scripted actors). Default: the paper's (Experiment B).
+    #[serde(default)]
+    pub learner: LearnerConfig,
+    /// Simulator parameters.
+    #[serde(default)]
+    pub sim: crate::adapter::SimSection,
+    /// Scripted operator parameters (used when `actor = "operator"`).
+    #[serde(default)]
+    pub operator: crate::adapter::OperatorSection,
+}
+
+/// A loaded, validated preset.
+#[derive(Debug, Clone)]
+pub struct Preset {
+    /// Where it came from (a file, or `<resolved>` for a run directory's copy).
+    pub path: PathBuf,
+    /// The file's contents with every default written out and paths made absolute.
+    pub file: PresetFile,
+    /// Overrides applied on top of the file.
+    pub overrides: Vec<Override>,
+    /// The learner's validated parameters.
+    pub learner: LearnerParams,
+    /// The simulator's parameters (defaults, `params` file and inline tables merged).
+    pub sim: brids_sim::SimConfig,
+    /// The beetle of each episode, 0-based, `episodes` long.
+    pub beetle_of_episode: Vec<usize>,
+}
+
+impl Preset {
+    /// The experiment id.
+    pub fn id(&self) -> &str {
+        &self.file.experiment.id
+    }
+    /// Episodes per replication.
+    pub fn episodes(&self) -> usize {
+        self.file.experiment.episodes
+    }
+    /// The resolved preset as TOML (every default written out).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.file).expect("a preset always serializes")
+    }
+}
+
+/// The repository root that holds `configs/`: `$BRIDS_ROOT` if set, else the nearest
+/// ancestor of the working directory with `configs/experiments/`, else the source tree
+/// this binary was built from.
+pub fn repo_root() -> PathBuf {
+    if let Some(r) = std::env::var_os("BRIDS_ROOT") {
+        return PathBuf::from(r);
+    }
+    if let Ok(cwd) = std::env::current_dir() {
+        for dir in cwd.ancestors() {
+            if dir.join("configs/experiments").is_dir() {
+                return dir.to_path_buf();
+            }
+        }
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Names of the presets in `configs/experiments/`, sorted.
+pub fn known_presets(root: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(root.join("configs/experiments"))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let p = e.path();
+            if p.extension()? != "toml" {
+                return None;
+            }
+            Some(p.file_stem()?.to_string_lossy().into_owned())
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+/// Finds a preset: an existing file path, or a name in `configs/experiments/`.
+pub fn find_preset(name_or_file: &str, root: &Path) -> Result<PathBuf, LabError> {
+    let p = Path::new(name_or_file);
+    if p.is_file() {
+        return Ok(p.to_path_buf());
+    }
+    let named = root
+        .join("configs/experiments")
+        .join(format!("{name_or_file}.toml"));
+    if named.is_file() {
+        return Ok(named);
+    }
+    Err(LabError::UnknownPreset {
+        name: name_or_file.to_string(),
+        known: known_presets(root).join(", "),
+    })
+}
+
+/// Makes a relative path absolute: relative to the working directory if it exists there,
+/// else relative to the repository root (where the shipped presets' paths point).
+pub fn resolve_path(p: &Path, root: &Path) -> PathBuf {
+    if p.is_absolute() || p.as_os_str().is_empty() {
+        return p.to_path_buf();
+    }
+    if p.exists() {
+        if let Ok(abs) = std::path::absolute(p) {
+            return abs;
+        }
+    }
+    let joined = root.join(p);
+    std::path::absolute(&joined).unwrap_or(joined)
+}
+
+/// Loads a preset file, applies overrides, resolves paths, validates.
+pub fn load(path: &Path, overrides: &[Override], root: &Path) -> Result<Preset, LabError> {
+    let text = std::fs::read_to_string(path).map_err(|e| LabError::io(path, e))?;
+    load_str(&text, path, overrides, root)
+}
+
+/// As [`load`], from text; `path` names it in errors.
+pub fn load_str(
+    text: &str,
+    path: &Path,
+    overrides: &[Override],
+    root: &Path,
+) -> Result<Preset, LabError> {
+    let parse_err = |message: String| LabError::PresetParse {
+        path: path.to_path_buf(),
+        message,
+    };
+    // Pass 1: the file as written, for messages with line and column.
+    let mut file: PresetFile = toml::from_str(text).map_err(|e| parse_err(e.to_string()))?;
+    // Pass 2: with overrides.
+    if !overrides.is_empty() {
+        let mut tree: toml::Table = text.parse().map_err(|e| parse_err(format!("{e}")))?;
+        for o in overrides {
+            o.apply(&mut tree)?;
+        }
+        file =
+            PresetFile::deserialize(toml::Value::Table(tree)).map_err(|e| LabError::Override {
+                spec: overrides
+                    .iter()
+                    .map(|o| o.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" --set "),
+                message: format!("{} (in preset {})", e.message(), path.display()),
+            })?;
+    }
+    file.learner.reward.fis = resolve_path(&file.learner.reward.fis, root);
+    file.learner.expertise.fis = resolve_path(&file.learner.expertise.fis, root);
+    let sim = file.sim.resolve(root);
+    let e = &mut file.experiment;
+    if e.name.is_empty() {
+        e.name = e.id.clone();
+    }
+    if e.beetle_order.is_empty() {
+        e.beetle_order = (1..=e.beetles).collect();
+    }
+    // Validation: every problem at once.
+    let mut problems = Vec::new();
+    if e.id.trim().is_empty()
+        || !e
+            .id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        problems.push(format!(
+            "experiment.id: `{}` must be non-empty letters, digits, `_` or `-`",
+            e.id
+        ));
+    }
+    if e.episodes == 0 {
+        problems.push("experiment.episodes: must be at least 1".to_string());
+    }
+    if e.beetles == 0 {
+        problems.push("experiment.beetles: must be at least 1".to_string());
+    }
+    if e.seeds == 0 {
+        problems.push("experiment.seeds: must be at least 1".to_string());
+    }
+    for (i, b) in e.beetle_order.iter().enumerate() {
+        if *b == 0 || *b > e.beetles {
+            problems.push(format!(
+                "experiment.beetle_order[{i}]: beetle {b} is not in 1..={}",
+                e.beetles
+            ));
+        }
+    }
+    if let Some(r) = e.paper_success_rate {
+        if !(0.0..=1.0).contains(&r) {
+            problems.push(format!(
+                "experiment.paper_success_rate: {r} must lie in [0, 1]"
+            ));
+        }
+    }
+    let sim = match sim {
+        Ok(c) => Some(c),
+        Err(p) => {
+            problems.extend(p);
+            None
+        }
+    };
+    problems.extend(file.operator.problems());
+    let learner = file.learner.validate(&path.display().to_string());
+    let learner = match learner {
+        Ok(l) => Some(l),
+        Err(brids_learn::LearnError::ConfigInvalid { problems: lp, .. }) => {
+            problems.extend(lp.iter().map(|p| format!("learner.{p}")));
+            None
+        }
+        Err(other) => return Err(other.into()),
+    };
+    if !problems.is_empty() {
+        return Err(LabError::PresetInvalid {
+            path: path.to_path_buf(),
+            problems,
+        });
+    }
+    let e = &file.experiment;
+    let beetle_of_episode = (0..e.episodes)
+        .map(|i| e.beetle_order[i % e.beetle_order.len()] - 1)
+        .collect();
+    Ok(Preset {
+        path: path.to_path_buf(),
+        learner: learner.expect("no problems means validated"),
+        sim: sim.expect("no problems means resolved"),
+        overrides: overrides.to_vec(),
+        beetle_of_episode,
+        file,
+    })
+}
