@@ -1,0 +1,725 @@
+//! The environment: `reset(seed, beetles)` and `step(actions)` (SPEC §5, §9).
+
+use crate::SimError;
+use crate::arena::Arena;
+use crate::beetle::{Beetle, BeetleTraits, Behaviour, Source};
+use crate::config::SimParams;
+use crate::robot::{self, Disc, Nav, Phase, Robot};
+use crate::trajectory::{BeetleFrame, Frame, RobotFrame, TrajPhase, Trajectory};
+use brids_geom::{ActionSet, Pose, Vec2, deg, wrap_angle};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Why an episode ended (SPEC §9).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum EndReason {
+    /// The target beetle reached the final goal zone (terminated).
+    Success,
+    /// The target beetle entered a restricted zone (terminated).
+    RestrictedZone,
+    /// The target beetle left the platform (terminated; only without outer walls).
+    LeftPlatform,
+    /// The iteration cap was reached (truncated).
+    IterationCap,
+    /// The episode time cap was reached (truncated).
+    TimeCap,
+    /// The beetle moved too little for too many iterations (truncated).
+    Exhausted,
+}
+
+impl EndReason {
+    /// True for success.
+    pub fn is_success(self) -> bool {
+        self == EndReason::Success
+    }
+
+    /// True for the reasons that end the task itself (Gymnasium's `terminated`):
+    /// success, restricted zone, left platform. The others are limits (`truncated`).
+    pub fn is_terminal(self) -> bool {
+        matches!(
+            self,
+            EndReason::Success | EndReason::RestrictedZone | EndReason::LeftPlatform
+        )
+    }
+
+    /// A short name for records.
+    pub fn name(self) -> &'static str {
+        match self {
+            EndReason::Success => "success",
+            EndReason::RestrictedZone => "restricted_zone",
+            EndReason::LeftPlatform => "left_platform",
+            EndReason::IterationCap => "iteration_cap",
+            EndReason::TimeCap => "time_cap",
+            EndReason::Exhausted => "exhausted",
+        }
+    }
+}
+
+/// What the camera and host computer know of one beetle.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BeetleObs {
+    /// Position and heading.
+    pub pose: Pose,
+    /// The area (field) holding it, 0-based; when it stands in no area (on a gap of a
+    /// user arena), the last area it was seen in.
+    pub field: usize,
+    /// The sub-goal of that field (Algorithm 3), cm.
+    pub subgoal: Vec2,
+}
+
+/// The observation at the start of an iteration (after `reset`, or at t_e of the
+/// previous iteration).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    /// Every beetle; beetle 0 is the target the robots entice and the actions refer to.
+    pub beetles: Vec<BeetleObs>,
+    /// Every robot's pose.
+    pub robots: Vec<Pose>,
+    /// Static feasibility per robot and action (SPEC §4): the action point (around
+    /// beetle 0) is on the platform, at least `episode.action_wall_clearance_cm` from
+    /// every wall and outside restricted zones. The rows are equal for all robots; the
+    /// 15 cm separation between robots' points is left to whoever chooses, in robot order.
+    pub feasible: Vec<Vec<bool>>,
+    /// Iterations completed in this episode.
+    pub iteration: u32,
+    /// Episode time, s.
+    pub time_s: f64,
+}
+
+/// Poses of everything at one instant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    /// Episode time, s.
+    pub time_s: f64,
+    /// Every beetle's pose.
+    pub beetles: Vec<Pose>,
+    /// Every robot's pose.
+    pub robots: Vec<Pose>,
+}
+
+/// The outcome of one iteration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Step {
+    /// At t_s: travel over, pumps on (if the episode ended during travel, t_s = t_e).
+    pub t_s: Snapshot,
+    /// At t_e: pumps off (or the moment the episode ended).
+    pub t_e: Snapshot,
+    /// The observation for the next iteration (at t_e).
+    pub observation: Observation,
+    /// The task ended: success, restricted zone or left platform.
+    pub terminated: bool,
+    /// A limit ended the episode: iteration cap, time cap, exhausted.
+    pub truncated: bool,
+    /// Why the episode ended, if it did.
+    pub end: Option<EndReason>,
+    /// Travel time, s (t_s minus the iteration's start).
+    pub travel_s: f64,
+    /// Spray time, s (t_e − t_s; shorter than `timing.spray_s` when the episode ended).
+    pub spray_s: f64,
+    /// The action point each robot drove to, cm.
+    pub targets: Vec<Vec2>,
+    /// Per robot: its action was infeasible and was replaced by the nearest feasible
+    /// action point (or, with none feasible, by its point moved onto the platform).
+    pub clamped: Vec<bool>,
+    /// Per robot: it reached its point before the travel time limit.
+    pub arrived: Vec<bool>,
+    /// Robot–beetle contacts (shocks) during the iteration.
+    pub shocks: u32,
+}
+
+/// The arena simulator. One `Env` runs one episode at a time; it owns its random
+/// generator, seeded at every `reset`, so two runs with one seed are identical.
+#[derive(Debug, Clone)]
+pub struct Env {
+    arena: Arena,
+    params: SimParams,
+    actions: ActionSet,
+    n_robots: usize,
+    nav: Nav,
+    rng: ChaCha8Rng,
+    beetles: Vec<Beetle>,
+    robots: Vec<Robot>,
+    fields: Vec<usize>,
+    contact: Vec<bool>,
+    discs: Vec<Disc>,
+    sources: Vec<Source>,
+    iteration: u32,
+    tick: u64,
+    time_s: f64,
+    still_iterations: u32,
+    end: Option<EndReason>,
+    started: bool,
+    shocks_total: u32,
+    recording: bool,
+    trajectory: Option<Trajectory>,
+}
+
+impl Env {
+    /// An environment for `n_robots` robots on `arena` with action set `action_set`
+    /// (actions are relative to beetle 0). The number of beetles comes with `reset`.
+    pub fn new(
+        arena: Arena,
+        params: SimParams,
+        n_robots: usize,
+        action_set: ActionSet,
+    ) -> Result<Env, SimError> {
+        if n_robots == 0 {
+            return Err(SimError::BadCall(
+                "an environment needs at least one robot".into(),
+            ));
+        }
+        let nav = Nav::new(&arena, &params.robot);
+        Ok(Env {
+            arena,
+            params,
+            actions: action_set,
+            n_robots,
+            nav,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            beetles: Vec::new(),
+            robots: Vec::new(),
+            fields: Vec::new(),
+            contact: Vec::new(),
+            discs: Vec::new(),
+            sources: Vec::new(),
+            iteration: 0,
+            tick: 0,
+            time_s: 0.0,
+            still_iterations: 0,
+            end: None,
+            started: false,
+            shocks_total: 0,
+            recording: false,
+            trajectory: None,
+        })
+    }
+
+    /// The arena.
+    pub fn arena(&self) -> &Arena {
+        &self.arena
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// The action set.
+    pub fn action_set(&self) -> &ActionSet {
+        &self.actions
+    }
+
+    /// Number of robots.
+    pub fn n_robots(&self) -> usize {
+        self.n_robots
+    }
+
+    /// Episode time, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Iterations completed.
+    pub fn iteration(&self) -> u32 {
+        self.iteration
+    }
+
+    /// Why the current episode ended, if it has.
+    pub fn end_reason(&self) -> Option<EndReason> {
+        self.end
+    }
+
+    /// Shocks (robot–beetle contacts) so far in this episode.
+    pub fn shocks(&self) -> u32 {
+        self.shocks_total
+    }
+
+    /// The hidden behaviour state of beetle `b` (ground truth for analysis and plots; a
+    /// camera cannot see it, so learners must not use it). `None` before `reset` or for
+    /// a beetle that does not exist.
+    pub fn beetle_behaviour(&self, b: usize) -> Option<Behaviour> {
+        self.beetles.get(b).map(|x| x.state)
+    }
+
+    /// Record a trajectory (every control step) from the next `reset` on.
+    pub fn set_recording(&mut self, on: bool) {
+        self.recording = on;
+        if !on {
+            self.trajectory = None;
+        }
+    }
+
+    /// The trajectory of the current episode, when recording.
+    pub fn trajectory(&self) -> Option<&Trajectory> {
+        self.trajectory.as_ref()
+    }
+
+    /// Takes the trajectory of the current episode out of the environment.
+    pub fn take_trajectory(&mut self) -> Option<Trajectory> {
+        self.trajectory.take()
+    }
+
+    /// Starts an episode: seeds the generator with `seed`, places the beetles (one per
+    /// entry of `beetles`, with those traits; beetle 0 is the target) and the robots.
+    pub fn reset(&mut self, seed: u64, beetles: &[BeetleTraits]) -> Result<Observation, SimError> {
+        if beetles.is_empty() {
+            return Err(SimError::BadCall("reset needs at least one beetle".into()));
+        }
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        let start = &self.arena.config().start.beetle;
+        let center = Vec2::new(start.center_cm[0], start.center_cm[1]);
+        let j = start.jitter_cm;
+        let fixed_heading = start.heading_deg.map(deg);
+        self.beetles.clear();
+        for traits in beetles {
+            let dx = (self.rng.random::<f64>() * 2.0 - 1.0) * j;
+            let dy = (self.rng.random::<f64>() * 2.0 - 1.0) * j;
+            let h =
+                fixed_heading.unwrap_or_else(|| self.rng.random::<f64>() * std::f64::consts::TAU);
+            let pose = Pose {
+                pos: center + Vec2::new(dx, dy),
+                heading_rad: wrap_angle(h),
+            };
+            let b = Beetle::new(pose, *traits, self.params.beetle(), &mut self.rng);
+            self.beetles.push(b);
+        }
+        self.fields.clear();
+        for b in &self.beetles {
+            self.fields
+                .push(self.arena.area_of(b.pose.pos).unwrap_or(0));
+        }
+        self.place_robots();
+        self.contact.clear();
+        self.contact
+            .resize(self.n_robots * self.beetles.len(), false);
+        self.iteration = 0;
+        self.tick = 0;
+        self.time_s = 0.0;
+        self.still_iterations = 0;
+        self.end = None;
+        self.started = true;
+        self.shocks_total = 0;
+        self.trajectory = self
+            .recording
+            .then(|| Trajectory::new(self.n_robots, self.beetles.len()));
+        self.record(TrajPhase::Start);
+        Ok(self.observation())
+    }
+
+    fn place_robots(&mut self) {
+        let rs = &self.arena.config().start.robots;
+        let area = &self.arena.areas()[self.arena.robot_start_area()].shape;
+        let (lo, hi) = bbox(area.vertices());
+        self.robots.clear();
+        for _ in 0..self.n_robots {
+            let mut best: Option<(f64, Vec2)> = None;
+            for _try in 0..10_000 {
+                let p = Vec2::new(
+                    lo.x + self.rng.random::<f64>() * (hi.x - lo.x),
+                    lo.y + self.rng.random::<f64>() * (hi.y - lo.y),
+                );
+                if !area.contains(p) || !self.arena.point_feasible(p, rs.wall_clearance_cm) {
+                    continue;
+                }
+                // Slack: how far the tightest distance rule is satisfied.
+                let mut slack = self
+                    .beetles
+                    .iter()
+                    .map(|b| b.pose.pos.dist(p) - rs.min_beetle_distance_cm)
+                    .fold(f64::INFINITY, f64::min);
+                for r in &self.robots {
+                    slack = slack.min(r.pose.pos.dist(p) - rs.min_robot_distance_cm);
+                }
+                if slack >= 0.0 {
+                    best = Some((slack, p));
+                    break;
+                }
+                if best.is_none_or(|(s, _)| slack > s) {
+                    best = Some((slack, p));
+                }
+            }
+            // The start area is validated to exist; with no free point at all (a tiny
+            // user area), fall back to the area's first vertex moved toward its centre.
+            let p = best.map(|(_, p)| p).unwrap_or((lo + hi) * 0.5);
+            let h = self.rng.random::<f64>() * std::f64::consts::TAU;
+            self.robots.push(Robot::new(Pose {
+                pos: p,
+                heading_rad: wrap_angle(h),
+            }));
+        }
+    }
+
+    /// The current observation.
+    pub fn observation(&self) -> Observation {
+        let beetles = self
+            .beetles
+            .iter()
+            .zip(&self.fields)
+            .map(|(b, &f)| BeetleObs {
+                pose: b.pose,
+                field: f,
+                subgoal: self.arena.subgoal(f),
+            })
+            .collect();
+        let mask = self.feasible_mask();
+        Observation {
+            beetles,
+            robots: self.robots.iter().map(|r| r.pose).collect(),
+            feasible: vec![mask; self.n_robots],
+            iteration: self.iteration,
+            time_s: self.time_s,
+        }
+    }
+
+    /// The static feasibility of every action around beetle 0 now.
+    pub fn feasible_mask(&self) -> Vec<bool> {
+        let Some(b0) = self.beetles.first() else {
+            return vec![false; self.actions.len()];
+        };
+        let clear = self.params.episode.action_wall_clearance_cm;
+        (0..self.actions.len())
+            .map(|a| {
+                self.arena
+                    .point_feasible(self.actions.point(&b0.pose, a), clear)
+            })
+            .collect()
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            time_s: self.time_s,
+            beetles: self.beetles.iter().map(|b| b.pose).collect(),
+            robots: self.robots.iter().map(|r| r.pose).collect(),
+        }
+    }
+
+    /// Runs one iteration: every robot drives to its action point (`actions[k]`, an
+    /// index into the action set, relative to beetle 0 now), then all pumps blow for
+    /// `timing.spray_s`. An infeasible action is replaced by the nearest feasible action
+    /// point (see [`Step::clamped`]).
+    pub fn step(&mut self, actions: &[usize]) -> Result<Step, SimError> {
+        if !self.started {
+            return Err(SimError::BadCall("call reset before step".into()));
+        }
+        if self.end.is_some() {
+            return Err(SimError::EpisodeOver);
+        }
+        if actions.len() != self.n_robots {
+            return Err(SimError::BadCall(format!(
+                "step got {} actions for {} robots",
+                actions.len(),
+                self.n_robots
+            )));
+        }
+        if let Some(&a) = actions.iter().find(|&&a| a >= self.actions.len()) {
+            return Err(SimError::BadCall(format!(
+                "action {a} is out of range 0..{}",
+                self.actions.len()
+            )));
+        }
+        let iter_start_time = self.time_s;
+        let b0_start = self.beetles[0].pose.pos;
+        let clear = self.params.episode.action_wall_clearance_cm;
+        let b0 = self.beetles[0].pose;
+        let mut targets = Vec::with_capacity(self.n_robots);
+        let mut clamped = Vec::with_capacity(self.n_robots);
+        for &a in actions {
+            let p = self.actions.point(&b0, a);
+            if self.arena.point_feasible(p, clear) {
+                targets.push(p);
+                clamped.push(false);
+            } else {
+                targets.push(self.clamp_point(&b0, p, clear));
+                clamped.push(true);
+            }
+        }
+        for (k, r) in self.robots.iter_mut().enumerate() {
+            r.route_idx = 0;
+            r.detour = None;
+            r.arrived = false;
+            r.phase = Phase::Moving;
+            self.nav
+                .plan(&self.arena, r.pose.pos, targets[k], &mut r.route);
+        }
+        let shocks_before = self.shocks_total;
+        let dt = self.params.timing.control_period_s;
+
+        // Travel.
+        let max_travel_ticks = (self.params.robot.max_travel_s / dt).round() as u64;
+        let mut ticks = 0;
+        while self.end.is_none()
+            && ticks < max_travel_ticks
+            && self.robots.iter().any(|r| r.phase != Phase::Ready)
+        {
+            self.tick_once(false);
+            ticks += 1;
+        }
+        let arrived = self.robots.iter().map(|r| r.arrived).collect();
+        let t_s = self.snapshot();
+        let travel_s = self.time_s - iter_start_time;
+
+        // Spray.
+        if self.end.is_none() {
+            for r in &mut self.robots {
+                r.pump_on = true;
+                r.phase = Phase::Ready;
+            }
+            let spray_ticks = (self.params.timing.spray_s / dt).round() as u64;
+            for _ in 0..spray_ticks {
+                self.tick_once(true);
+                if self.end.is_some() {
+                    break;
+                }
+            }
+            for r in &mut self.robots {
+                r.pump_on = false;
+            }
+        }
+        let t_e = self.snapshot();
+        let spray_s = t_e.time_s - t_s.time_s;
+        self.iteration += 1;
+
+        // Episode-end rules that look at whole iterations.
+        if self.end.is_none() {
+            let moved = self.beetles[0].pose.pos.dist(b0_start);
+            if moved <= self.params.episode.exhausted_displacement_cm {
+                self.still_iterations += 1;
+            } else {
+                self.still_iterations = 0;
+            }
+            if self.still_iterations >= self.params.episode.exhausted_iterations {
+                self.end = Some(EndReason::Exhausted);
+            } else if self.iteration >= self.params.episode.max_iterations {
+                self.end = Some(EndReason::IterationCap);
+            }
+        }
+        for (k, b) in self.beetles.iter().enumerate() {
+            if let Some(f) = self.arena.area_of(b.pose.pos) {
+                self.fields[k] = f;
+            }
+        }
+        self.record(TrajPhase::End);
+        let end = self.end;
+        Ok(Step {
+            t_s,
+            t_e,
+            observation: self.observation(),
+            terminated: end.is_some_and(|e| e.is_terminal()),
+            truncated: end.is_some_and(|e| !e.is_terminal()),
+            end,
+            travel_s,
+            spray_s,
+            targets,
+            clamped,
+            arrived,
+            shocks: self.shocks_total - shocks_before,
+        })
+    }
+
+    /// The nearest feasible action point to `p`; with none feasible, `p` moved onto the
+    /// platform's inner rectangle at the wall clearance.
+    fn clamp_point(&self, b0: &Pose, p: Vec2, clear: f64) -> Vec2 {
+        let mut best: Option<(f64, Vec2)> = None;
+        for a in 0..self.actions.len() {
+            let q = self.actions.point(b0, a);
+            if self.arena.point_feasible(q, clear) {
+                let d = q.dist(p);
+                if best.is_none_or(|(bd, _)| d < bd) {
+                    best = Some((d, q));
+                }
+            }
+        }
+        best.map(|(_, q)| q).unwrap_or_else(|| {
+            let (w, h) = (self.arena.width_cm(), self.arena.height_cm());
+            let c = clear.min(w / 2.0).min(h / 2.0);
+            Vec2::new(p.x.clamp(c, w - c), p.y.clamp(c, h - c))
+        })
+    }
+
+    /// One control step: robots move (or aim), beetles live every `beetle_dt_s`,
+    /// contacts shock, end conditions are checked.
+    fn tick_once(&mut self, spraying: bool) {
+        let cfg = &self.params.robot;
+        let dt = self.params.timing.control_period_s;
+        let n_b = self.beetles.len();
+        let aim_tol = deg(cfg.aim_tolerance_deg);
+        let b0 = self.beetles[0].pose.pos;
+        for k in 0..self.robots.len() {
+            let pose = self.robots[k].pose;
+            let wheels = if spraying {
+                let to_b = b0 - pose.pos;
+                let err = wrap_angle(to_b.angle() - pose.heading_rad);
+                let close = to_b.norm() < cfg.spray_keep_distance_cm;
+                if close {
+                    // Back away along the jet axis, steering to stay aimed.
+                    let (l, r) = robot::turn_toward(err, cfg);
+                    let v = -cfg.cruise_speed_cm_s * err.cos().max(0.0);
+                    (l + v, r + v)
+                } else if !cfg.track_during_spray || err.abs() <= aim_tol {
+                    continue;
+                } else {
+                    robot::turn_toward(err, cfg)
+                }
+            } else {
+                match self.robots[k].phase {
+                    Phase::Ready => continue,
+                    Phase::Aiming => {
+                        let err = wrap_angle((b0 - pose.pos).angle() - pose.heading_rad);
+                        if err.abs() <= aim_tol {
+                            self.robots[k].phase = Phase::Ready;
+                            continue;
+                        }
+                        robot::turn_toward(err, cfg)
+                    }
+                    Phase::Moving => {
+                        let goal = self.robots[k].goal();
+                        // Its point has come too near a moving beetle: stop short.
+                        let near_beetle = self.beetles.iter().any(|b| {
+                            b.pose.pos.dist(goal) < cfg.beetle_clearance_cm
+                                && b.pose.pos.dist(pose.pos) < cfg.stop_near_beetle_cm
+                        });
+                        if pose.pos.dist(goal) <= cfg.arrive_tolerance_cm || near_beetle {
+                            self.robots[k].arrived =
+                                !near_beetle || pose.pos.dist(goal) <= cfg.arrive_tolerance_cm;
+                            self.robots[k].phase = Phase::Aiming;
+                            continue;
+                        }
+                        self.discs.clear();
+                        for (i, b) in self.beetles.iter().enumerate() {
+                            self.discs.push(Disc {
+                                center: b.pose.pos,
+                                radius: cfg.beetle_clearance_cm,
+                                id: i,
+                            });
+                        }
+                        for (j, other) in self.robots.iter().enumerate() {
+                            if j != k {
+                                self.discs.push(Disc {
+                                    center: other.pose.pos,
+                                    radius: 2.0 * cfg.body_radius_cm + cfg.robot_gap_cm,
+                                    id: n_b + j,
+                                });
+                            }
+                        }
+                        let aim = robot::steer_point(
+                            &mut self.robots[k],
+                            &self.nav,
+                            &self.arena,
+                            &self.discs,
+                        );
+                        let last = aim == goal;
+                        robot::drive_toward(&pose, aim, last, cfg)
+                    }
+                }
+            };
+            let next = robot::integrate(&pose, wheels, dt, cfg, &mut self.rng);
+            let body = 2.0 * cfg.body_radius_cm;
+            // A move is refused when it would bring the body into a wall or a
+            // restricted zone, or closer to another robot's body than touching.
+            let blocked = (!self.nav.free(&self.arena, next.pos)
+                && self.nav.free(&self.arena, pose.pos))
+                || self.robots.iter().enumerate().any(|(j, o)| {
+                    j != k
+                        && o.pose.pos.dist(next.pos) < body
+                        && o.pose.pos.dist(next.pos) < o.pose.pos.dist(pose.pos)
+                });
+            let r = &mut self.robots[k];
+            if blocked {
+                r.pose.heading_rad = next.heading_rad;
+            } else {
+                r.pose = next;
+            }
+        }
+        self.tick += 1;
+        self.time_s = self.tick as f64 * dt;
+        if self.tick % self.params.ticks_per_beetle_step() as u64 == 0 {
+            self.sources.clear();
+            for r in &self.robots {
+                self.sources.push(Source {
+                    pos: r.pose.pos,
+                    jet_heading_rad: r.pose.heading_rad,
+                    pump_on: r.pump_on,
+                });
+            }
+            let bdt = self.params.timing.beetle_dt_s;
+            for b in &mut self.beetles {
+                b.step(
+                    self.params.beetle(),
+                    &self.arena,
+                    &self.sources,
+                    bdt,
+                    &mut self.rng,
+                );
+            }
+            let p0 = self.beetles[0].pose.pos;
+            if self.arena.in_goal(p0) {
+                self.end = Some(EndReason::Success);
+            } else if self.arena.in_restricted(p0) {
+                self.end = Some(EndReason::RestrictedZone);
+            } else if !self.arena.on_platform(p0) {
+                self.end = Some(EndReason::LeftPlatform);
+            }
+        }
+        // Contacts shock the beetle on their first control step.
+        let contact_d = self.params.robot.contact_distance_cm;
+        for (bi, b) in self.beetles.iter_mut().enumerate() {
+            for (k, r) in self.robots.iter().enumerate() {
+                let touching = r.pose.pos.dist(b.pose.pos) < contact_d;
+                let idx = bi * self.n_robots + k;
+                if touching && !self.contact[idx] {
+                    b.shock(r.pose.pos, self.params.beetle(), &mut self.rng);
+                    self.shocks_total += 1;
+                }
+                self.contact[idx] = touching;
+            }
+        }
+        if self.end.is_none() && self.time_s >= self.params.episode.max_time_s - 1e-9 {
+            self.end = Some(EndReason::TimeCap);
+        }
+        self.record(if spraying {
+            TrajPhase::Spray
+        } else {
+            TrajPhase::Travel
+        });
+    }
+
+    fn record(&mut self, phase: TrajPhase) {
+        let Some(t) = self.trajectory.as_mut() else {
+            return;
+        };
+        t.frames.push(Frame {
+            time_s: self.time_s,
+            iteration: self.iteration,
+            phase,
+            robots: self
+                .robots
+                .iter()
+                .map(|r| RobotFrame {
+                    pose: r.pose,
+                    pump_on: r.pump_on,
+                })
+                .collect(),
+            beetles: self
+                .beetles
+                .iter()
+                .map(|b| BeetleFrame {
+                    pose: b.pose,
+                    behaviour: b.state,
+                    fear: b.fear,
+                    adaptation: b.adaptation,
+                })
+                .collect(),
+        });
+    }
+}
+
+fn bbox(v: &[Vec2]) -> (Vec2, Vec2) {
+    let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
+    let mut hi = Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for p in v {
+        lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
+        hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
+    }
+    (lo, hi)
+}

@@ -1,0 +1,537 @@
+//! e-puck robots (SPEC §11): unicycle kinematics with midpoint integration, a travel
+//! planner (a visibility graph around walls and restricted zones, plus reactive
+//! circumnavigation of beetles and other robots), and the pump.
+
+use crate::arena::Arena;
+use crate::config::RobotConfig;
+use brids_geom::{Pose, Vec2, deg, point_segment_distance, segment_segment_distance, wrap_angle};
+use rand::Rng;
+use rand_distr::StandardNormal;
+
+/// What a robot is doing in the current iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Phase {
+    /// Driving along its route.
+    Moving,
+    /// At its point, turning to aim the pump at the beetle.
+    Aiming,
+    /// Arrived and aimed (or gave up); waits for the spray.
+    Ready,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct Robot {
+    pub pose: Pose,
+    pub pump_on: bool,
+    pub phase: Phase,
+    /// Waypoints, the action point last.
+    pub route: Vec<Vec2>,
+    pub route_idx: usize,
+    /// Side (+1 counter-clockwise, −1 clockwise) and obstacle id of the current detour.
+    pub detour: Option<(i8, usize)>,
+    pub arrived: bool,
+}
+
+impl Robot {
+    pub fn new(pose: Pose) -> Self {
+        Self {
+            pose,
+            pump_on: false,
+            phase: Phase::Ready,
+            route: Vec::with_capacity(16),
+            route_idx: 0,
+            detour: None,
+            arrived: false,
+        }
+    }
+
+    pub fn goal(&self) -> Vec2 {
+        self.route.last().copied().unwrap_or(self.pose.pos)
+    }
+}
+
+/// The static part of the planner: free-space tests and a visibility graph over the
+/// corners of inflated inner walls and restricted zones.
+#[derive(Debug, Clone)]
+pub(crate) struct Nav {
+    /// Robot centre clearance from walls, cm.
+    wall_clear: f64,
+    zone_margin: f64,
+    nodes: Vec<Vec2>,
+    /// visible[i * n + j].
+    visible: Vec<bool>,
+    // Scratch for Dijkstra (start = n, goal = n + 1).
+    dist: Vec<f64>,
+    prev: Vec<usize>,
+    done: Vec<bool>,
+    vis_start: Vec<bool>,
+    vis_goal: Vec<bool>,
+}
+
+impl Nav {
+    pub fn new(arena: &Arena, robot: &RobotConfig) -> Self {
+        let wall_clear = robot.body_radius_cm + robot.wall_margin_cm;
+        let zone_margin = robot.wall_margin_cm;
+        let node_off = wall_clear + 0.5;
+        let mut cand = Vec::new();
+        let n_inner = arena.config().walls.len();
+        for w in &arena.walls()[..n_inner] {
+            let Some(t) = (w.b - w.a).normalized() else {
+                continue;
+            };
+            let n = Vec2::new(-t.y, t.x);
+            for (end, dir) in [(w.a, -1.0), (w.b, 1.0)] {
+                cand.push(end + t * (dir * node_off) + n * node_off);
+                cand.push(end + t * (dir * node_off) - n * node_off);
+            }
+        }
+        for z in arena.restricted() {
+            let v = z.shape.vertices();
+            let k = v.len();
+            let area: f64 = (0..k).map(|i| v[i].cross(v[(i + 1) % k])).sum::<f64>() / 2.0;
+            let orient = area.signum();
+            for i in 0..k {
+                let (p, c, nx) = (v[(i + k - 1) % k], v[i], v[(i + 1) % k]);
+                let e1 = c - p;
+                let e2 = nx - c;
+                // Convex corner (for the polygon's orientation)?
+                if e1.cross(e2) * orient <= 0.0 {
+                    continue;
+                }
+                // Outward normals: rotate edges clockwise for a counter-clockwise polygon.
+                let out = |e: Vec2| {
+                    let u = e.normalized().unwrap_or(Vec2::ZERO);
+                    Vec2::new(u.y, -u.x) * orient
+                };
+                cand.push(c + (out(e1) + out(e2)) * (zone_margin + 0.5));
+            }
+        }
+        let mut nav = Self {
+            wall_clear,
+            zone_margin,
+            nodes: Vec::new(),
+            visible: Vec::new(),
+            dist: Vec::new(),
+            prev: Vec::new(),
+            done: Vec::new(),
+            vis_start: Vec::new(),
+            vis_goal: Vec::new(),
+        };
+        nav.nodes = cand.into_iter().filter(|&p| nav.free(arena, p)).collect();
+        let n = nav.nodes.len();
+        nav.visible = vec![false; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                nav.visible[i * n + j] =
+                    i != j && nav.segment_clear(arena, nav.nodes[i], nav.nodes[j], wall_clear);
+            }
+        }
+        nav.dist = vec![0.0; n + 2];
+        nav.prev = vec![0; n + 2];
+        nav.done = vec![false; n + 2];
+        nav.vis_start = vec![false; n];
+        nav.vis_goal = vec![false; n];
+        nav
+    }
+
+    /// True when a robot centre may stand at `p`.
+    pub fn free(&self, arena: &Arena, p: Vec2) -> bool {
+        arena.on_platform(p)
+            && arena
+                .walls()
+                .iter()
+                .all(|w| w.distance(p) >= self.wall_clear)
+            && arena
+                .restricted()
+                .iter()
+                .all(|z| z.shape.distance(p) >= self.zone_margin)
+    }
+
+    /// True when a robot centre may move along `a`–`b` keeping `clear` from walls.
+    fn segment_clear(&self, arena: &Arena, a: Vec2, b: Vec2, clear: f64) -> bool {
+        arena.on_platform(a)
+            && arena.on_platform(b)
+            && arena
+                .walls()
+                .iter()
+                .all(|w| segment_segment_distance(a, b, w.a, w.b) >= clear - 1e-9)
+            && arena
+                .restricted()
+                .iter()
+                .all(|z| !z.shape.intersects_segment(a, b))
+    }
+
+    /// Plans a route from `start` to `goal` into `route` (waypoints, `goal` last).
+    pub fn plan(&mut self, arena: &Arena, start: Vec2, goal: Vec2, route: &mut Vec<Vec2>) {
+        route.clear();
+        // A robot pressed against a wall may leave it: clear from its own position.
+        let start_clear = self.wall_clear.min(arena.wall_distance(start)) - 1e-6;
+        let clear = self.wall_clear;
+        if self.segment_clear(arena, start, goal, start_clear.min(clear)) {
+            route.push(goal);
+            return;
+        }
+        let n = self.nodes.len();
+        for i in 0..n {
+            self.vis_start[i] = self.segment_clear(arena, start, self.nodes[i], start_clear);
+            self.vis_goal[i] = self.segment_clear(arena, self.nodes[i], goal, clear);
+        }
+        // Dijkstra over nodes 0..n, start = n, goal = n + 1 (O(n²), n is small).
+        let (s, g) = (n, n + 1);
+        for i in 0..n + 2 {
+            self.dist[i] = f64::INFINITY;
+            self.done[i] = false;
+            self.prev[i] = usize::MAX;
+        }
+        self.dist[s] = 0.0;
+        let pos = |nav: &Nav, i: usize| {
+            if i == s {
+                start
+            } else if i == g {
+                goal
+            } else {
+                nav.nodes[i]
+            }
+        };
+        loop {
+            let mut u = usize::MAX;
+            let mut best = f64::INFINITY;
+            for i in 0..n + 2 {
+                if !self.done[i] && self.dist[i] < best {
+                    best = self.dist[i];
+                    u = i;
+                }
+            }
+            if u == usize::MAX || u == g {
+                break;
+            }
+            self.done[u] = true;
+            let pu = pos(self, u);
+            for v in 0..n + 2 {
+                if self.done[v] || v == s {
+                    continue;
+                }
+                let linked = match (u, v) {
+                    (u, v) if u == s && v == g => false,
+                    (u, v) if u == s => self.vis_start[v],
+                    (u, v) if v == g => u < n && self.vis_goal[u],
+                    (u, v) => self.visible[u * n + v],
+                };
+                if linked {
+                    let d = best + pu.dist(pos(self, v));
+                    if d < self.dist[v] {
+                        self.dist[v] = d;
+                        self.prev[v] = u;
+                    }
+                }
+            }
+        }
+        if self.dist[g].is_finite() {
+            let mut v = g;
+            while v != s {
+                route.push(pos(self, v));
+                v = self.prev[v];
+            }
+            route.reverse();
+        } else {
+            // Unreachable: head straight for it; the reactive layer and the travel time
+            // limit deal with the rest.
+            route.push(goal);
+        }
+    }
+}
+
+/// A disc a travelling robot keeps out of.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Disc {
+    pub center: Vec2,
+    pub radius: f64,
+    pub id: usize,
+}
+
+/// Chooses where robot `k` should head this control step. `discs` holds the keep-out
+/// discs of beetles and other robots (not robot `k` itself).
+pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[Disc]) -> Vec2 {
+    let p = robot.pose.pos;
+    // Advance along the route.
+    while robot.route_idx + 1 < robot.route.len() && p.dist(robot.route[robot.route_idx]) < 2.0 {
+        robot.route_idx += 1;
+    }
+    let w = robot.route[robot.route_idx.min(robot.route.len() - 1)];
+    // Inside a disc: get out first, unless the waypoint itself leads away.
+    for d in discs {
+        let rel = p - d.center;
+        if rel.norm() < d.radius - 0.5 && w.dist(d.center) >= d.radius {
+            if (w - p).dot(rel) > 0.0 && nav.free(arena, p + (w - p) * 0.5) {
+                return w;
+            }
+            return escape_point(p, w, d, nav, arena);
+        }
+    }
+    // The nearest disc blocking the straight way to the waypoint.
+    let mut block: Option<(f64, Disc)> = None;
+    for d in discs {
+        if w.dist(d.center) < d.radius || p.dist(d.center) < d.radius - 0.5 {
+            continue;
+        }
+        if point_segment_distance(d.center, p, w) < d.radius {
+            let along = (d.center - p).dot(w - p);
+            if block.is_none_or(|(a, _)| along < a) {
+                block = Some((along, *d));
+            }
+        }
+    }
+    let Some((_, d)) = block else {
+        robot.detour = None;
+        return w;
+    };
+    let side = match robot.detour {
+        Some((s, id)) if id == d.id => s,
+        _ => {
+            let s0: i8 = if (w - p).cross(d.center - p) >= 0.0 {
+                1
+            } else {
+                -1
+            };
+            // Prefer the shorter side unless its way round is not free.
+            let s = if nav.free(arena, detour_point(p, &d, s0, 0.6)) {
+                s0
+            } else {
+                -s0
+            };
+            robot.detour = Some((s, d.id));
+            s
+        }
+    };
+    detour_point(p, &d, side, 0.35)
+}
+
+/// Where to leave disc `d` from inside it: the free rim point (of 12) that makes the
+/// shortest way robot → rim → waypoint, preferring points on the robot's side.
+fn escape_point(p: Vec2, w: Vec2, d: &Disc, nav: &Nav, arena: &Arena) -> Vec2 {
+    let r = d.radius + 2.0;
+    let base = (p - d.center).angle();
+    let mut best: Option<(f64, Vec2)> = None;
+    for i in 0..12 {
+        let q = d.center + Vec2::from_angle(base + i as f64 * std::f64::consts::TAU / 12.0) * r;
+        if !nav.free(arena, q) || !nav.free(arena, (p + q) * 0.5) {
+            continue;
+        }
+        // Passing close by the centre is what the disc is for: penalise it.
+        let graze = point_segment_distance(d.center, p, q);
+        let cost = p.dist(q) + q.dist(w) + 3.0 * (d.radius - graze).max(0.0);
+        if best.is_none_or(|(c, _)| cost < c) {
+            best = Some((cost, q));
+        }
+    }
+    best.map(|(_, q)| q).unwrap_or(w)
+}
+
+/// A point on the disc's rim ahead of the robot's tangent point on side `side`.
+fn detour_point(p: Vec2, d: &Disc, side: i8, lead_rad: f64) -> Vec2 {
+    let rel = p - d.center;
+    let dist = rel.norm().max(1e-9);
+    let r = d.radius + 1.0;
+    let alpha = if dist > r { (r / dist).acos() } else { 0.0 };
+    let phi = rel.angle() + side as f64 * (alpha + lead_rad);
+    d.center + Vec2::from_angle(phi) * r
+}
+
+/// Wheel speeds (left, right), cm/s, that drive toward `aim`. `final_goal`: slow down.
+pub(crate) fn drive_toward(
+    pose: &Pose,
+    aim: Vec2,
+    final_goal: bool,
+    cfg: &RobotConfig,
+) -> (f64, f64) {
+    let to = aim - pose.pos;
+    let dist = to.norm();
+    let mut err = wrap_angle(to.angle() - pose.heading_rad);
+    // An e-puck drives backwards as well as forwards: a point behind is reached in
+    // reverse rather than after a half turn.
+    let dir = if cfg.allow_reverse && err.abs() > std::f64::consts::FRAC_PI_2 {
+        err = wrap_angle(err - std::f64::consts::PI);
+        -1.0
+    } else {
+        1.0
+    };
+    let half_base = cfg.wheel_base_cm / 2.0;
+    let omega_max = cfg.cruise_speed_cm_s / half_base;
+    let omega = (cfg.turn_gain_per_s * err).clamp(-omega_max, omega_max);
+    let v = if err.abs() > deg(cfg.turn_in_place_deg) {
+        0.0
+    } else {
+        let slow = if final_goal {
+            (dist / cfg.slow_radius_cm).clamp(0.15, 1.0)
+        } else {
+            1.0
+        };
+        dir * cfg.cruise_speed_cm_s * slow * err.cos().max(0.0)
+    };
+    wheels(v, omega, cfg)
+}
+
+/// Wheel speeds that turn on the spot toward bearing error `err`.
+pub(crate) fn turn_toward(err: f64, cfg: &RobotConfig) -> (f64, f64) {
+    let half_base = cfg.wheel_base_cm / 2.0;
+    let omega_max = cfg.cruise_speed_cm_s / half_base;
+    wheels(
+        0.0,
+        (cfg.turn_gain_per_s * err).clamp(-omega_max, omega_max),
+        cfg,
+    )
+}
+
+fn wheels(v: f64, omega: f64, cfg: &RobotConfig) -> (f64, f64) {
+    let half_base = cfg.wheel_base_cm / 2.0;
+    let (mut l, mut r) = (v - omega * half_base, v + omega * half_base);
+    let m = l.abs().max(r.abs());
+    if m > cfg.max_wheel_speed_cm_s {
+        let k = cfg.max_wheel_speed_cm_s / m;
+        l *= k;
+        r *= k;
+    }
+    (l, r)
+}
+
+/// One control step of unicycle kinematics with midpoint integration; returns the new
+/// pose (the caller decides whether the move is allowed).
+pub(crate) fn integrate<R: Rng + ?Sized>(
+    pose: &Pose,
+    wheels: (f64, f64),
+    dt: f64,
+    cfg: &RobotConfig,
+    rng: &mut R,
+) -> Pose {
+    let (mut l, mut r) = wheels;
+    if cfg.wheel_noise_frac > 0.0 {
+        let zl: f64 = rng.sample(StandardNormal);
+        let zr: f64 = rng.sample(StandardNormal);
+        l *= 1.0 + cfg.wheel_noise_frac * zl;
+        r *= 1.0 + cfg.wheel_noise_frac * zr;
+        l = l.clamp(-cfg.max_wheel_speed_cm_s, cfg.max_wheel_speed_cm_s);
+        r = r.clamp(-cfg.max_wheel_speed_cm_s, cfg.max_wheel_speed_cm_s);
+    }
+    let v = (l + r) / 2.0;
+    let omega = (r - l) / cfg.wheel_base_cm;
+    let mid = pose.heading_rad + omega * dt / 2.0;
+    Pose {
+        pos: pose.pos + Vec2::from_angle(mid) * (v * dt),
+        heading_rad: wrap_angle(pose.heading_rad + omega * dt),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn quiet() -> RobotConfig {
+        RobotConfig {
+            wheel_noise_frac: 0.0,
+            ..RobotConfig::default()
+        }
+    }
+
+    #[test]
+    fn midpoint_unicycle_hand_values() {
+        let cfg = quiet();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        // Straight: both wheels 8 cm/s for 0.05 s → 0.4 cm along +x.
+        let p = integrate(&Pose::new(0.0, 0.0, 0.0), (8.0, 8.0), 0.05, &cfg, &mut rng);
+        assert!((p.pos.x - 0.4).abs() < 1e-12 && p.pos.y.abs() < 1e-12);
+        // Spin: (−2.65, 2.65) → ω = 5.3 / 5.3 = 1 rad/s; 0.05 s → 0.05 rad, no move.
+        let p = integrate(
+            &Pose::new(0.0, 0.0, 0.0),
+            (-2.65, 2.65),
+            0.05,
+            &cfg,
+            &mut rng,
+        );
+        assert!((p.heading_rad - 0.05).abs() < 1e-12 && p.pos.norm() < 1e-12);
+        // Arc: l = 7, r = 9 → v = 8, ω = 2/5.3; midpoint heading ω·dt/2 = 0.009434;
+        // x = 0.4 cos(0.009434) = 0.399982, y = 0.4 sin(0.009434) = 0.0037735.
+        let p = integrate(&Pose::new(0.0, 0.0, 0.0), (7.0, 9.0), 0.05, &cfg, &mut rng);
+        let mid: f64 = 2.0 / 5.3 * 0.025;
+        assert!((p.pos.x - 0.4 * mid.cos()).abs() < 1e-12);
+        assert!((p.pos.y - 0.4 * mid.sin()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn wheel_speeds_respect_the_limit() {
+        let cfg = quiet();
+        for e in [-3.0, -1.0, -0.1, 0.0, 0.3, 2.0] {
+            let aim = Vec2::from_angle(e) * 50.0;
+            let (l, r) = drive_toward(&Pose::new(0.0, 0.0, 0.0), aim, false, &cfg);
+            assert!(
+                l.abs() <= 12.8 + 1e-12 && r.abs() <= 12.8 + 1e-12,
+                "{l} {r}"
+            );
+        }
+    }
+
+    #[test]
+    fn route_goes_around_the_divider() {
+        let arena = Arena::v1();
+        let mut nav = Nav::new(&arena, &quiet());
+        let mut route = Vec::new();
+        // From area 1 (40, 30) to area 4 (80, 30): the wall x = 60, y ≤ 45 is in the way.
+        nav.plan(
+            &arena,
+            Vec2::new(40.0, 30.0),
+            Vec2::new(80.0, 30.0),
+            &mut route,
+        );
+        assert!(route.len() >= 2, "{route:?}");
+        assert_eq!(*route.last().unwrap(), Vec2::new(80.0, 30.0));
+        // Every leg keeps the robot clear of the wall and out of the restricted zone.
+        let mut prev = Vec2::new(40.0, 30.0);
+        for &w in &route {
+            assert!(
+                nav.segment_clear(&arena, prev, w, 4.2 - 1e-6),
+                "{prev:?} → {w:?}"
+            );
+            assert!(w.y > 45.0 || w == Vec2::new(80.0, 30.0));
+            prev = w;
+        }
+        // A clear straight line stays one leg.
+        nav.plan(
+            &arena,
+            Vec2::new(10.0, 10.0),
+            Vec2::new(40.0, 30.0),
+            &mut route,
+        );
+        assert_eq!(route, vec![Vec2::new(40.0, 30.0)]);
+    }
+
+    #[test]
+    fn detours_keep_out_of_the_beetle_disc() {
+        let arena = Arena::v1();
+        let cfg = quiet();
+        let nav = Nav::new(&arena, &cfg);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        // Beetle at (60, 65); robot from (30, 65) to (90, 65), straight through it.
+        let disc = [Disc {
+            center: Vec2::new(60.0, 65.0),
+            radius: 20.0,
+            id: 0,
+        }];
+        let mut r = Robot::new(Pose::new(30.0, 65.0, 0.0));
+        r.route.push(Vec2::new(90.0, 65.0));
+        let mut min_d = f64::INFINITY;
+        let mut reached = false;
+        for _ in 0..2000 {
+            let aim = steer_point(&mut r, &nav, &arena, &disc);
+            let w = drive_toward(&r.pose, aim, true, &cfg);
+            r.pose = integrate(&r.pose, w, 0.05, &cfg, &mut rng);
+            min_d = min_d.min(r.pose.pos.dist(disc[0].center));
+            if r.pose.pos.dist(Vec2::new(90.0, 65.0)) < 1.0 {
+                reached = true;
+                break;
+            }
+        }
+        assert!(reached, "ended at {:?}", r.pose);
+        assert!(min_d >= 19.5, "came within {min_d} cm");
+    }
+}
