@@ -5,8 +5,9 @@ Usage: python3 compare.py --ours OURS.csv --timings TIMINGS.txt
 
 OURS.csv and every peer file are CSV with `d,e,reward` (reward empty where no rule fired).
 Points are matched by their (d, e) values; a peer may cover a subset of our grid.
-TIMINGS.txt holds lines `NAME ns_per_eval_...=X ...` as the timing programs print them; the
-name of a timing line matches a peer name, and `brids-grid` is our own grid timing.
+TIMINGS.txt holds lines `NAME ns_per_eval_...=X ...` as the timing programs print them (a
+name may repeat: its median is used); the name of a timing line matches a peer name, and
+`brids-grid` is our own grid timing.
 Prints, per peer: time per evaluation, its ratio to ours (to the criterion median and to our
 grid timing, measured the same way as fuzzylite's), and mean and max absolute error against
 our output, which is exact (analytic centroid), so the errors are the peers' own.
@@ -16,6 +17,7 @@ import argparse
 import csv
 import math
 import re
+import statistics
 import sys
 
 
@@ -38,13 +40,14 @@ def read_outputs(path: str) -> dict:
 
 
 def read_timings(path: str) -> dict:
-    times = {}
+    """Per name, the median of its timing lines (run.sh alternates engines over rounds)."""
+    runs = {}
     with open(path) as f:
         for line in f:
             m = re.match(r"^(\S+) ns_per_eval_\w+=([0-9.eE+-]+)", line.strip())
             if m:
-                times[m.group(1)] = float(m.group(2))
-    return times
+                runs.setdefault(m.group(1), []).append(float(m.group(2)))
+    return {name: statistics.median(v) for name, v in runs.items()}
 
 
 def fmt_ns(ns: float) -> str:

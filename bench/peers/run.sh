@@ -9,7 +9,8 @@
 #   SK_GRID_N          points per axis for scikit-fuzzy, which takes ms per evaluation
 #                      (default 51: every other point of the 101 grid)
 #   SK_POINTS          output-universe samples for scikit-fuzzy runs (default "101 201")
-#   FL_PASSES          timed passes over the grid for fuzzylite and ours (default 20)
+#   FL_PASSES          timed passes over the grid per round, fuzzylite and ours (default 10)
+#   ROUNDS             alternating rounds of ours then fuzzylite (default 5)
 #   SKIP_CRITERION=1   do not run the criterion benchmark (ratios then use the grid timing)
 #   SKIP_INSTALL=1     never install; fail with a message if something is missing
 #
@@ -26,7 +27,8 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/target-peers}"
 GRID_N="${GRID_N:-101}"
 SK_GRID_N="${SK_GRID_N:-51}"
 SK_POINTS="${SK_POINTS:-101 201}"
-FL_PASSES="${FL_PASSES:-20}"
+FL_PASSES="${FL_PASSES:-10}"
+ROUNDS="${ROUNDS:-5}"
 mkdir -p "$build"
 
 say() { printf '\n== %s\n' "$*" >&2; }
@@ -90,7 +92,6 @@ say "building the grid timer for brids-fuzzy (release)"
 cargo build --release -q --manifest-path "$here/grid_timer/Cargo.toml"
 timings="$build/timings.txt"
 : >"$timings"
-"$CARGO_TARGET_DIR/release/brids-peers-grid-timer" "$fcl" "$build/grid.csv" "$FL_PASSES" | tee -a "$timings"
 
 crit_ns=""
 if [ "${SKIP_CRITERION:-}" != 1 ]; then
@@ -106,10 +107,16 @@ if [ "${SKIP_CRITERION:-}" != 1 ]; then
 fi
 
 # --- fuzzylite ---------------------------------------------------------------------------
-say "building and running fuzzylite_reward"
+say "building fuzzylite_reward"
 g++ -O2 -std=c++11 "$here/fuzzylite_reward.cpp" -o "$build/fuzzylite_reward" \
     $(pkg-config --cflags --libs fuzzylite 2>/dev/null || echo -lfuzzylite)
-"$build/fuzzylite_reward" "$build/grid.csv" "$build/fuzzylite.csv" "$FL_PASSES" | tee -a "$timings"
+# Ours and fuzzylite alternate over rounds, so load from other processes hits both alike;
+# compare.py takes each one's median over the rounds.
+say "timing brids-fuzzy and fuzzylite over the grid, $ROUNDS alternating rounds of $FL_PASSES passes"
+for _ in $(seq "$ROUNDS"); do
+    "$CARGO_TARGET_DIR/release/brids-peers-grid-timer" "$fcl" "$build/grid.csv" "$FL_PASSES" | tee -a "$timings"
+    "$build/fuzzylite_reward" "$build/grid.csv" "$build/fuzzylite.csv" "$FL_PASSES" | tee -a "$timings"
+done
 
 # --- scikit-fuzzy --------------------------------------------------------------------------
 peers=(--peer "fuzzylite=$build/fuzzylite.csv")
