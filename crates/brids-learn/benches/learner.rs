@@ -7,12 +7,31 @@
 //!   × 24 actions, eight expertise-FIS evaluations) plus the α/ε decay of the episode end.
 //!   Target ≤ 20 µs.
 //! - `select_only`, `observe_only`, `simple_step`: the parts, for attribution.
+//! - `learner_step_cpu`, `sharing_round_cpu`: the same two, timed with this thread's CPU
+//!   clock instead of the wall clock. The sandbox has 2 cores shared by several builds, so
+//!   wall-clock figures include time the thread spent waiting for a core; CPU time does not.
 
 use brids_fuzzy::FuzzySystem;
 use brids_geom::{Pose, Vec2};
 use brids_learn::{BeetleView, FisModels, LearnerParams, RewardKind, Snapshot, StepReport, Team};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use std::path::PathBuf;
+use std::time::Duration;
+
+/// This thread's CPU time, ns.
+fn thread_cpu_ns() -> u128 {
+    let t = rustix::time::clock_gettime(rustix::time::ClockId::ThreadCPUTime);
+    t.tv_sec as u128 * 1_000_000_000 + t.tv_nsec as u128
+}
+
+/// Runs `f` `iters` times and returns the thread CPU time it took.
+fn cpu_timed(iters: u64, mut f: impl FnMut()) -> Duration {
+    let t0 = thread_cpu_ns();
+    for _ in 0..iters {
+        f();
+    }
+    Duration::from_nanos((thread_cpu_ns() - t0) as u64)
+}
 
 fn fis(name: &str) -> FuzzySystem {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -93,6 +112,20 @@ fn bench(c: &mut Criterion) {
         })
     });
 
+    c.bench_function("learner_step_cpu", |b| {
+        b.iter_custom(|iters| {
+            cpu_timed(iters, || {
+                let (start, ts, te) = &sits[i % sits.len()];
+                i += 1;
+                team.select_into(black_box(start), &masks, &mut actions)
+                    .unwrap();
+                team.observe_into(ts, te, &actions, false, &mut report)
+                    .unwrap();
+                black_box(report.rewards[1]);
+            })
+        })
+    });
+
     c.bench_function("select_only", |b| {
         b.iter(|| {
             let (start, _, _) = &sits[i % sits.len()];
@@ -143,6 +176,13 @@ fn bench(c: &mut Criterion) {
     }
     c.bench_function("sharing_round", |b| {
         b.iter(|| black_box(sharer.end_episode().unwrap().episode))
+    });
+    c.bench_function("sharing_round_cpu", |b| {
+        b.iter_custom(|iters| {
+            cpu_timed(iters, || {
+                black_box(sharer.end_episode().unwrap().episode);
+            })
+        })
     });
 }
 

@@ -18,47 +18,39 @@ pub fn epsilon_greedy<R: Rng + ?Sized>(
     rng: &mut R,
 ) -> Option<usize> {
     debug_assert_eq!(q_row.len(), mask.len());
-    let feasible = mask.iter().filter(|&&m| m).count();
+    // One pass for the feasible count, the best value and its ties.
+    let (mut feasible, mut ties) = (0usize, 0usize);
+    let mut best = f64::NEG_INFINITY;
+    for (&q, &m) in q_row.iter().zip(mask) {
+        if m {
+            feasible += 1;
+            if q > best {
+                best = q;
+                ties = 1;
+            } else if q == best {
+                ties += 1;
+            }
+        }
+    }
     if feasible == 0 {
         return None;
     }
     let explore = rng.random::<f64>() < epsilon;
-    if explore {
-        let pick = if feasible == 1 {
-            0
-        } else {
-            rng.random_range(0..feasible)
-        };
-        return mask
-            .iter()
-            .enumerate()
-            .filter(|&(_, &m)| m)
-            .nth(pick)
-            .map(|(a, _)| a);
-    }
-    let mut best = f64::NEG_INFINITY;
-    let mut ties = 0usize;
-    for (&q, &m) in q_row.iter().zip(mask) {
-        if !m {
-            continue;
-        }
-        if q > best {
-            best = q;
-            ties = 1;
-        } else if q == best {
-            ties += 1;
-        }
-    }
-    let pick = if ties == 1 {
+    let (count, pick_best) = if explore {
+        (feasible, false)
+    } else {
+        (ties, true)
+    };
+    let pick = if count == 1 {
         0
     } else {
-        rng.random_range(0..ties)
+        rng.random_range(0..count)
     };
     q_row
         .iter()
         .zip(mask)
         .enumerate()
-        .filter(|&(_, (&q, &m))| m && q == best)
+        .filter(|&(_, (&q, &m))| m && (!pick_best || q == best))
         .nth(pick)
         .map(|(a, _)| a)
 }

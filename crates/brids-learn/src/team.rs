@@ -105,8 +105,10 @@ pub struct Team {
     sharing: Box<dyn SharingStrategy>,
     pending: Option<Pending>,
     stats: EpisodeStats,
-    points: Vec<Vec2>,
-    chosen: Vec<Vec2>,
+    /// `too_close[a · A + c]`: action points a and c lie closer than `min_separation_cm`.
+    /// The distance between two action points does not depend on the beetle's pose (both
+    /// are the beetle's position plus a body-frame offset), so the table is built once.
+    too_close: Vec<bool>,
     mask: Vec<bool>,
     share: ShareScratch,
 }
@@ -185,9 +187,17 @@ impl Team {
         sharing: Box<dyn SharingStrategy>,
     ) -> Self {
         let a = params.actions();
+        let set = params.action_set();
+        let origin = Pose::default();
+        let sep = params.min_separation_cm();
+        let mut too_close = vec![false; a * a];
+        for i in 0..a {
+            for j in 0..a {
+                too_close[i * a + j] = set.point(&origin, i).dist(set.point(&origin, j)) < sep;
+            }
+        }
         Self {
-            points: vec![Vec2::ZERO; a],
-            chosen: Vec::with_capacity(params.robots()),
+            too_close,
             mask: vec![false; a],
             share: ShareScratch::default(),
             pending: None,
@@ -236,8 +246,8 @@ impl Team {
     ///
     /// Robot k may choose action a when `static_masks[k][a]` is true (the environment's
     /// static rule: on the platform, away from walls and restricted zones) and a's point
-    /// (computed with [`brids_geom::ActionSet::points_into`] on the beetle's pose) lies at
-    /// least `min_separation_cm` from the points robots 0..k chose this iteration. If that
+    /// ([`brids_geom::ActionSet::point`] on the beetle's pose) lies at least
+    /// `min_separation_cm` from the points robots 0..k chose this iteration. If that
     /// leaves nothing, the static mask alone is used; if that is empty too, every action
     /// is allowed; both fallbacks are counted in the [`EpisodeReport`].
     pub fn select<M: AsRef<[bool]>>(
@@ -288,25 +298,13 @@ impl Team {
         }
         let field = at.beetle.field;
         let state = self.encode(&at.beetle);
-        let sep = self.params.min_separation_cm();
-        let sep_sq = sep * sep;
-        let separate = n > 1 && sep > 0.0;
-        if separate {
-            self.params
-                .action_set()
-                .points_into(&at.beetle.pose, &mut self.points);
-        }
-        self.chosen.clear();
         let epsilon = self.state.epsilon;
-        for (k, slot) in out.iter_mut().enumerate() {
-            let stat = static_masks[k].as_ref();
+        for (k, stat) in static_masks.iter().enumerate() {
+            let stat = stat.as_ref();
+            let (earlier, rest) = out.split_at_mut(k);
             for (a, m) in self.mask.iter_mut().enumerate() {
-                *m = stat[a]
-                    && !(separate
-                        && self
-                            .chosen
-                            .iter()
-                            .any(|c| (self.points[a] - *c).norm_sq() < sep_sq));
+                let close = &self.too_close[a * a_len..(a + 1) * a_len];
+                *m = stat[a] && !earlier.iter().any(|&c| close[c]);
             }
             if !self.mask.iter().any(|&m| m) {
                 if stat.iter().any(|&m| m) {
@@ -318,12 +316,8 @@ impl Team {
                 }
             }
             let row = self.state.q.row(k, field, state);
-            let a = epsilon_greedy(row, &self.mask, epsilon, &mut self.state.rng)
+            rest[0] = epsilon_greedy(row, &self.mask, epsilon, &mut self.state.rng)
                 .expect("mask has a feasible action");
-            *slot = a;
-            if separate {
-                self.chosen.push(self.points[a]);
-            }
         }
         self.pending = Some(Pending {
             state,
