@@ -277,3 +277,25 @@ fn relative_encoding_has_eight_states() {
     assert_eq!(r.state, 6);
     assert_eq!(t.q().shape().states, 8);
 }
+
+#[test]
+fn shipped_example_config_is_the_paper_defaults_and_loads() {
+    // configs/learner.toml documents every field with the paper's value.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let c = LearnerConfig::from_toml_file(&root.join("configs/learner.toml")).unwrap();
+    assert_eq!(c, LearnerConfig::default());
+    // Its FIS paths are relative to the working directory: from the repository root
+    // they load.
+    let mut abs = c.clone();
+    abs.reward.fis = root.join(&c.reward.fis);
+    abs.expertise.fis = root.join(&c.expertise.fis);
+    let p = abs.validate("configs/learner.toml").unwrap();
+    let models = FisModels::load(&p).unwrap();
+    assert!(models.reward_system().is_some() && models.expertise_system().is_some());
+    Team::new(p, &models, 1).unwrap();
+    // A missing file is named.
+    let mut missing = c;
+    missing.reward.fis = root.join("configs/fis/none.fcl");
+    let err = FisModels::load(&missing.validate("x").unwrap()).unwrap_err();
+    assert!(err.to_string().contains("none.fcl"), "{err}");
+}
