@@ -48,9 +48,11 @@ const LEARNER_SALT: u64 = 0x1ea7_4e75;
 /// Salt of scripted policies' per-episode RNG.
 const POLICY_SALT: u64 = 0x5c21_9700;
 
-/// Everything an experiment's replications share, loaded once: the preset, the fuzzy
-/// systems, the arena and the simulator parameters.
-pub(crate) struct Context {
+/// An experiment ready to run: everything its replications share, loaded once (the
+/// preset, the fuzzy systems, the arena, the simulator parameters). `Sync`, so one
+/// value serves every worker thread.
+pub struct Experiment {
+    /// The preset.
     pub preset: Preset,
     models: FisModels,
     arena: Arena,
@@ -66,7 +68,9 @@ fn load_fis(path: &Path) -> Result<FuzzySystem, LabError> {
     })
 }
 
-impl Context {
+impl Experiment {
+    /// Loads what the preset names (FIS files, arena) and validates the simulator
+    /// parameters.
     pub fn new(preset: &Preset) -> Result<Self, LabError> {
         let lp = &preset.learner;
         let mut models = FisModels::none();
@@ -93,7 +97,7 @@ impl Context {
             ),
             _ => (lp.action_set().clone(), lp.robots()),
         };
-        Ok(Context {
+        Ok(Experiment {
             preset: preset.clone(),
             models,
             arena,
@@ -103,6 +107,7 @@ impl Context {
         })
     }
 
+    /// The experiment's description for summaries.
     pub fn meta(&self) -> ExperimentMeta {
         let e = &self.preset.file.experiment;
         let learner = e.actor == Actor::Learner;
@@ -161,8 +166,19 @@ impl Context {
         })
     }
 
+    /// Runs replication `r` of a run with seed `run_seed` in memory: its episodes'
+    /// records, a pure function of (run seed, experiment id, r).
+    pub fn replicate(&self, run_seed: u64, r: u32) -> Result<Vec<EpisodeRecord>, LabError> {
+        let hooks = Hooks {
+            checkpoint_dir: None,
+            progress: None,
+            budget: None,
+        };
+        self.run_replication(run_seed, r, &hooks)
+    }
+
     /// Runs replication `r` (or its remainder, from an episode checkpoint).
-    pub fn run_replication(
+    pub(crate) fn run_replication(
         &self,
         run_seed: u64,
         r: u32,
@@ -327,7 +343,7 @@ impl Context {
 
     /// Runs episodes 1..=`episode` of replication 0, recording the last, and writes its
     /// trajectory.
-    pub fn trace_episode(
+    pub(crate) fn trace_episode(
         &self,
         run_seed: u64,
         episode: usize,

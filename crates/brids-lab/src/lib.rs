@@ -23,3 +23,4 @@ pub mod stats;
 pub mod summary;
 
 pub use error::LabError;
+pub use glue::Experiment;

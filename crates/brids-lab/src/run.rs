@@ -24,7 +24,7 @@
 //! continues from the last saved episode. Both give the result of an uninterrupted run.
 
 use crate::LabError;
-use crate::glue::{Context, Hooks};
+use crate::glue::{Experiment, Hooks};
 use crate::preset::{Preset, PresetFile};
 use crate::record::{self, EpisodeRecord, write_atomic};
 use crate::report::{self, Figure, ReportHeader};
@@ -325,18 +325,26 @@ pub fn run(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<RunOutpu
     execute(out, manifest, presets, opts)
 }
 
-/// Episodes still to run in a run directory (for a progress bar).
+/// Episodes still to run in a run directory (for a progress bar): those of unfinished
+/// replications, less the episodes their checkpoints hold.
 pub fn pending_episodes(dir: &Path) -> Result<usize, LabError> {
     let m = read_manifest(dir)?;
-    Ok(m.experiments
-        .iter()
-        .map(|e| {
-            (0..e.seeds as u32)
-                .filter(|r| !rep_file(dir, &e.id, *r).is_file())
-                .count()
-                * e.episodes
-        })
-        .sum())
+    let mut n = 0;
+    for e in &m.experiments {
+        for r in 0..e.seeds as u32 {
+            if rep_file(dir, &e.id, r).is_file() {
+                continue;
+            }
+            let cp = checkpoint_dir(dir, &e.id, r).join("episodes.csv");
+            let saved = if cp.is_file() {
+                record::read_episodes_csv(&cp)?.len()
+            } else {
+                0
+            };
+            n += e.episodes.saturating_sub(saved);
+        }
+    }
+    Ok(n)
 }
 
 /// Continues an interrupted run in `dir`.
@@ -375,7 +383,7 @@ fn execute(
     let started = Instant::now();
     let contexts = presets
         .iter()
-        .map(Context::new)
+        .map(Experiment::new)
         .collect::<Result<Vec<_>, _>>()?;
     let budget = opts
         .stop_after_episodes
@@ -437,7 +445,7 @@ fn execute(
 fn finalize(
     dir: &Path,
     manifest: &Manifest,
-    contexts: &[Context],
+    contexts: &[Experiment],
     all: &[EpisodeRecord],
     started: Instant,
 ) -> Result<RunOutput, LabError> {
@@ -596,5 +604,5 @@ pub fn episode_trace(
             preset.episodes()
         )));
     }
-    Context::new(preset)?.trace_episode(run_seed, episode, trace)
+    Experiment::new(preset)?.trace_episode(run_seed, episode, trace)
 }
