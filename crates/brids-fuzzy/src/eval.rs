@@ -2,7 +2,7 @@
 
 use crate::error::EvalError;
 use crate::spec::{Aggregation, AndOp, Defuzzifier, Implication, OrOp, Universe};
-use crate::system::{Antecedent, COutput, Compiled, Entry, FuzzySystem, Op, Shape, Slot};
+use crate::system::{Antecedent, CBlock, COutput, Compiled, Entry, FuzzySystem, Op, Shape, Slot};
 use crate::term::Term;
 
 /// The crisp value of one output after an evaluation.
@@ -47,7 +47,11 @@ impl Act {
     #[inline(always)]
     fn at(&self, t: f64) -> f64 {
         let l = self.l0 + self.l1 * t;
-        if self.prod { self.s * l } else { l.min(self.s) }
+        if self.prod {
+            self.s * l
+        } else {
+            fmin(l, self.s)
+        }
     }
 }
 
@@ -84,11 +88,11 @@ impl Evaluator {
             .max()
             .unwrap_or(0);
         Self {
-            mu: vec![0.0; c.input_terms.len()],
+            mu: vec![0.0; 2 * c.input_terms.len()],
             stack: vec![0.0; c.max_stack.max(1)],
             strength: vec![0.0; c.total_slots],
-            active: Vec::with_capacity(max_active),
-            points: Vec::with_capacity(points),
+            active: vec![Act::default(); max_active],
+            points: vec![0.0; points],
             degrees: vec![0.0; degrees],
             defaults: c.outputs.iter().map(|o| o.default).collect(),
             results: vec![Defuzzified::NoRuleFired; c.outputs.len()],
@@ -130,6 +134,13 @@ impl Evaluator {
             let (a, b) = (c.term_starts[i], c.term_starts[i + 1]);
             for (m, t) in self.mu[a..b].iter_mut().zip(&c.input_terms[a..b]) {
                 *m = t.membership(u);
+            }
+        }
+        if c.complements {
+            let n = c.input_terms.len();
+            let (m, comp) = self.mu.split_at_mut(n);
+            for (x, y) in comp.iter_mut().zip(m.iter()) {
+                *x = 1.0 - y;
             }
         }
         rule_strengths(c, &self.mu, &mut self.stack, &mut self.strength);
@@ -179,74 +190,191 @@ impl Evaluator {
     }
 }
 
+/// `min` for values known not to be NaN (one instruction, unlike `f64::min`).
+#[inline(always)]
+fn fmin(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
+/// `max` for values known not to be NaN.
+#[inline(always)]
+fn fmax(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
 #[inline(always)]
 fn and(op: AndOp, a: f64, b: f64) -> f64 {
     match op {
-        AndOp::Min => a.min(b),
+        AndOp::Min => fmin(a, b),
         AndOp::Product => a * b,
-        AndOp::BoundedDifference => (a + b - 1.0).max(0.0),
+        AndOp::BoundedDifference => fmax(a + b - 1.0, 0.0),
     }
 }
 
 #[inline(always)]
 fn or(op: OrOp, a: f64, b: f64) -> f64 {
     match op {
-        OrOp::Max => a.max(b),
+        OrOp::Max => fmax(a, b),
         OrOp::ProbabilisticSum => a + b - a * b,
-        OrOp::BoundedSum => (a + b).min(1.0),
+        OrOp::BoundedSum => fmin(a + b, 1.0),
     }
 }
 
+/// Rules of one simple block: conjunctions of `K` atoms, one consequent each, grouped
+/// by first atom.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn complement(m: f64, negated: bool) -> f64 {
-    if negated { 1.0 - m } else { m }
+fn simple_rules<const K: usize>(
+    groups: &[(u32, u32, u32)],
+    atoms: &[u32],
+    slots: &[u32],
+    weights: &[f64],
+    mu: &[f64],
+    strength: &mut [f64],
+    and: impl Fn(f64, f64) -> f64,
+    combine: impl Fn(f64, f64) -> f64,
+) {
+    for &(first, start, end) in groups {
+        let m = mu[first as usize];
+        if m == 0.0 {
+            continue;
+        }
+        let (start, end) = (start as usize, end as usize);
+        let atoms = &atoms[start * K..end * K];
+        for ((a, &slot), &w) in atoms
+            .chunks_exact(K)
+            .zip(&slots[start..end])
+            .zip(&weights[start..end])
+        {
+            let mut s = m;
+            for &x in &a[1..] {
+                s = and(s, mu[x as usize]);
+            }
+            let t = &mut strength[slot as usize];
+            *t = combine(*t, s * w);
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn simple_block<const K: usize>(
+    and: AndOp,
+    by_max: bool,
+    groups: &[(u32, u32, u32)],
+    atoms: &[u32],
+    slots: &[u32],
+    weights: &[f64],
+    mu: &[f64],
+    strength: &mut [f64],
+) {
+    let (g, a, sl, w) = (groups, atoms, slots, weights);
+    match (and, by_max) {
+        (AndOp::Min, true) => simple_rules::<K>(g, a, sl, w, mu, strength, fmin, fmax),
+        (op, true) => {
+            simple_rules::<K>(g, a, sl, w, mu, strength, |x, y| self::and(op, x, y), fmax)
+        }
+        (op, false) => simple_rules::<K>(
+            g,
+            a,
+            sl,
+            w,
+            mu,
+            strength,
+            |x, y| self::and(op, x, y),
+            |x, y| x + y,
+        ),
+    }
 }
 
 fn rule_strengths(c: &Compiled, mu: &[f64], stack: &mut [f64], strength: &mut [f64]) {
     strength.fill(0.0);
-    for r in &c.rules {
-        let s = match r.antecedent {
-            Antecedent::Atoms { start, end } => {
-                let atoms = &c.atoms[start as usize..end as usize];
-                let mut s = complement(mu[atoms[0].term as usize], atoms[0].negated);
-                for a in &atoms[1..] {
-                    s = and(r.and, s, complement(mu[a.term as usize], a.negated));
-                }
-                s
-            }
-            Antecedent::Program { start, end } => {
-                let mut sp = 0usize;
-                for op in &c.ops[start as usize..end as usize] {
-                    match *op {
-                        Op::Atom { term, negated } => {
-                            stack[sp] = complement(mu[term as usize], negated);
-                            sp += 1;
-                        }
-                        Op::Not => stack[sp - 1] = 1.0 - stack[sp - 1],
-                        Op::And(n) | Op::Or(n) => {
-                            let base = sp - n as usize;
-                            let mut acc = stack[base];
-                            for &v in &stack[base + 1..sp] {
-                                acc = if matches!(op, Op::And(_)) {
-                                    and(r.and, acc, v)
-                                } else {
-                                    or(r.or, acc, v)
-                                };
+    for b in &c.blocks {
+        match b {
+            CBlock::Simple {
+                arity,
+                groups,
+                and,
+                by_max,
+                atoms,
+                slots,
+                weights,
+            } => {
+                let (and, by_max) = (*and, *by_max);
+                let (g, a, sl, w) = (groups, atoms, slots, weights);
+                match arity {
+                    1 => simple_block::<1>(and, by_max, g, a, sl, w, mu, strength),
+                    2 => simple_block::<2>(and, by_max, g, a, sl, w, mu, strength),
+                    3 => simple_block::<3>(and, by_max, g, a, sl, w, mu, strength),
+                    4 => simple_block::<4>(and, by_max, g, a, sl, w, mu, strength),
+                    &k => {
+                        for ((a, &slot), &w) in atoms.chunks_exact(k).zip(slots).zip(weights) {
+                            let mut s = mu[a[0] as usize];
+                            for &x in &a[1..] {
+                                s = self::and(and, s, mu[x as usize]);
                             }
-                            stack[base] = acc;
-                            sp = base + 1;
+                            let t = &mut strength[slot as usize];
+                            *t = if by_max { fmax(*t, s * w) } else { *t + s * w };
                         }
                     }
                 }
-                stack[0]
             }
-        };
-        if s > 0.0 {
-            for k in &c.consequents[r.cons_start as usize..r.cons_end as usize] {
-                let w = s * k.weight;
-                let slot = &mut strength[k.slot as usize];
-                *slot = if k.by_max { slot.max(w) } else { *slot + w };
+            CBlock::General { start, end } => {
+                for r in &c.rules[*start as usize..*end as usize] {
+                    general_rule(c, r, mu, stack, strength);
+                }
             }
+        }
+    }
+}
+
+fn general_rule(
+    c: &Compiled,
+    r: &crate::system::CRule,
+    mu: &[f64],
+    stack: &mut [f64],
+    strength: &mut [f64],
+) {
+    let s = match r.antecedent {
+        Antecedent::Atoms { start, end } => {
+            let atoms = &c.atoms[start as usize..end as usize];
+            let mut s = mu[atoms[0] as usize];
+            for &a in &atoms[1..] {
+                s = and(r.and, s, mu[a as usize]);
+            }
+            s
+        }
+        Antecedent::Program { start, end } => {
+            let mut sp = 0usize;
+            for op in &c.ops[start as usize..end as usize] {
+                match *op {
+                    Op::Atom(i) => {
+                        stack[sp] = mu[i as usize];
+                        sp += 1;
+                    }
+                    Op::Not => stack[sp - 1] = 1.0 - stack[sp - 1],
+                    Op::And(n) | Op::Or(n) => {
+                        let base = sp - n as usize;
+                        let mut acc = stack[base];
+                        for &v in &stack[base + 1..sp] {
+                            acc = if matches!(op, Op::And(_)) {
+                                and(r.and, acc, v)
+                            } else {
+                                or(r.or, acc, v)
+                            };
+                        }
+                        stack[base] = acc;
+                        sp = base + 1;
+                    }
+                }
+            }
+            stack[0]
+        }
+    };
+    if s > 0.0 {
+        for k in &c.consequents[r.cons_start as usize..r.cons_end as usize] {
+            let w = s * k.weight;
+            let slot = &mut strength[k.slot as usize];
+            *slot = if k.by_max { fmax(*slot, w) } else { *slot + w };
         }
     }
 }
@@ -256,8 +384,8 @@ fn rule_strengths(c: &Compiled, mu: &[f64], stack: &mut [f64], strength: &mut [f
 fn defuzzify(
     o: &COutput,
     s: &[f64],
-    active: &mut Vec<Act>,
-    points: &mut Vec<f64>,
+    active: &mut [Act],
+    points: &mut [f64],
     degrees: &mut [f64],
 ) -> Option<f64> {
     let u = o.universe;
@@ -411,8 +539,8 @@ struct Linear<'a> {
     slots: &'a [Slot],
     s: &'a [f64],
     aggregation: Aggregation,
-    active: &'a mut Vec<Act>,
-    points: &'a mut Vec<f64>,
+    active: &'a mut [Act],
+    points: &'a mut [f64],
 }
 
 impl Linear<'_> {
@@ -422,36 +550,60 @@ impl Linear<'_> {
     #[inline(always)]
     fn segments(&mut self, mut f: impl FnMut(f64, f64, f64, f64) -> bool) {
         let by_max = self.aggregation == Aggregation::Max;
+        let bounded = self.aggregation == Aggregation::BoundedSum;
         for i in 0..self.xs.len() - 1 {
             let es = &self.entries[self.starts[i] as usize..self.starts[i + 1] as usize];
-            self.active.clear();
+            let mut n = 0;
             for e in es {
                 let s = self.s[e.slot as usize];
                 if s > 0.0 {
-                    self.active.push(Act {
+                    self.active[n] = Act {
                         s,
                         l0: e.left,
                         l1: e.right - e.left,
                         prod: self.slots[e.slot as usize].implication == Implication::Product,
-                    });
+                    };
+                    n += 1;
                 }
             }
-            if self.active.is_empty() {
+            if n == 0 {
                 continue;
             }
             let (a, b) = (self.xs[i], self.xs[i + 1]);
             let w = b - a;
-            let act = &self.active[..];
+            if n == 1 && !bounded {
+                // one set: clipped (two linear pieces at most) or scaled
+                let x = self.active[0];
+                let (m0, m1) = (x.at(0.0), x.at(1.0));
+                let cont = if !x.prod && x.l1 != 0.0 {
+                    let t = (x.s - x.l0) / x.l1;
+                    if t > 0.0 && t < 1.0 {
+                        let xc = a + w * t;
+                        f(a, m0, xc, x.s) && f(xc, x.s, b, m1)
+                    } else {
+                        f(a, m0, b, m1)
+                    }
+                } else {
+                    f(a, m0, b, m1)
+                };
+                if !cont {
+                    return;
+                }
+                continue;
+            }
+            let act = &self.active[..n];
             let pts = &mut *self.points;
-            pts.clear();
-            pts.push(0.0);
-            pts.push(1.0);
+            pts[0] = 0.0;
+            let mut np = 1;
+            // every point inside (0, 1) where two of the lines (activated term, clip
+            // level) cross: between them the aggregate is linear
             let mut add = |p0: f64, p1: f64, q0: f64, q1: f64| {
                 let d = p1 - q1;
                 if d != 0.0 {
                     let t = (q0 - p0) / d;
                     if t > 0.0 && t < 1.0 {
-                        pts.push(t);
+                        pts[np] = t;
+                        np += 1;
                     }
                 }
             };
@@ -477,41 +629,51 @@ impl Linear<'_> {
                     }
                 }
             }
-            if pts.len() > 2 {
-                pts.sort_unstable_by(f64::total_cmp);
+            pts[np] = 1.0;
+            np += 1;
+            let pts = &mut pts[..np];
+            // insertion sort: a handful of points
+            for k in 2..np - 1 {
+                let v = pts[k];
+                let mut m = k;
+                while m > 1 && pts[m - 1] > v {
+                    pts[m] = pts[m - 1];
+                    m -= 1;
+                }
+                pts[m] = v;
             }
             let g = |t: f64| -> f64 {
                 if by_max {
-                    act.iter().fold(0.0, |m, x| m.max(x.at(t)))
+                    act.iter().fold(0.0, |m, x| fmax(m, x.at(t)))
                 } else {
                     act.iter().map(|x| x.at(t)).sum()
                 }
             };
-            let bounded = self.aggregation == Aggregation::BoundedSum;
-            let mut t0 = pts[0];
-            let mut m0 = g(t0);
+            let mut t0 = 0.0;
+            let mut m0 = g(0.0);
+            let mut x0 = a;
             for &t1 in &pts[1..] {
                 if t1 <= t0 {
                     continue;
                 }
                 let m1 = g(t1);
-                let (x0, x1) = (a + w * t0, if t1 == 1.0 { b } else { a + w * t1 });
+                let x1 = if t1 == 1.0 { b } else { a + w * t1 };
                 if bounded && (m0 - 1.0) * (m1 - 1.0) < 0.0 {
                     let tc = (1.0 - m0) / (m1 - m0);
                     let xc = x0 + (x1 - x0) * tc;
-                    if !f(x0, m0.min(1.0), xc, 1.0) || !f(xc, 1.0, x1, m1.min(1.0)) {
+                    if !f(x0, fmin(m0, 1.0), xc, 1.0) || !f(xc, 1.0, x1, fmin(m1, 1.0)) {
                         return;
                     }
-                } else if !f(
-                    x0,
-                    if bounded { m0.min(1.0) } else { m0 },
-                    x1,
-                    if bounded { m1.min(1.0) } else { m1 },
-                ) {
+                } else if bounded {
+                    if !f(x0, fmin(m0, 1.0), x1, fmin(m1, 1.0)) {
+                        return;
+                    }
+                } else if !f(x0, m0, x1, m1) {
                     return;
                 }
                 t0 = t1;
                 m0 = m1;
+                x0 = x1;
             }
         }
     }

@@ -519,11 +519,8 @@ impl FastTerm {
 /// A step of a rule condition in postfix form.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Op {
-    /// Push the membership of input term `term` (global index), or its complement.
-    Atom {
-        term: u32,
-        negated: bool,
-    },
+    /// Push `mu[index]` (memberships, then their complements).
+    Atom(u32),
     Not,
     And(u32),
     Or(u32),
@@ -532,16 +529,31 @@ pub(crate) enum Op {
 /// How a rule's strength is computed.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum Antecedent {
-    /// Conjunction of atoms `atoms[start..end]`.
+    /// Conjunction of `mu[atoms[start..end]]`.
     Atoms { start: u32, end: u32 },
     /// Postfix program `ops[start..end]`.
     Program { start: u32, end: u32 },
 }
 
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Atom {
-    pub term: u32,
-    pub negated: bool,
+/// A rule block compiled for speed.
+#[derive(Debug, Clone)]
+pub(crate) enum CBlock {
+    /// Every rule a conjunction of `arity` atoms with one consequent: rule `r` reads
+    /// `mu[atoms[r*arity..(r+1)*arity]]` and feeds `slots[r]` with weight `weights[r]`.
+    /// Rules are sorted by their first atom; `groups` lists `(first atom, first rule,
+    /// end rule)`, so that a zero first membership skips the whole group (every AND
+    /// operator gives 0 when one operand is 0).
+    Simple {
+        arity: usize,
+        groups: Vec<(u32, u32, u32)>,
+        and: AndOp,
+        by_max: bool,
+        atoms: Vec<u32>,
+        slots: Vec<u32>,
+        weights: Vec<f64>,
+    },
+    /// Rules `rules[start..end]`, evaluated one by one.
+    General { start: u32, end: u32 },
 }
 
 #[derive(Debug, Clone)]
@@ -618,8 +630,11 @@ pub(crate) struct Compiled {
     /// Input terms, flattened over inputs; input `i` owns `term_starts[i]..term_starts[i+1]`.
     pub input_terms: Vec<FastTerm>,
     pub term_starts: Vec<usize>,
+    /// Whether some condition negates a term (complements are then computed).
+    pub complements: bool,
+    pub blocks: Vec<CBlock>,
     pub rules: Vec<CRule>,
-    pub atoms: Vec<Atom>,
+    pub atoms: Vec<u32>,
     pub ops: Vec<Op>,
     pub consequents: Vec<CCons>,
     pub outputs: Vec<COutput>,
@@ -640,14 +655,15 @@ fn compile(spec: &SystemSpec) -> Compiled {
         }
         term_starts.push(input_terms.len());
     }
-    let term_index = |var: &str, term: &str| -> u32 {
+    let n_terms = input_terms.len();
+    let term_index = |var: &str, term: &str, negated: bool| -> u32 {
         let vi = spec.inputs.iter().position(|v| v.name == var).unwrap_or(0);
         let ti = spec.inputs[vi]
             .terms
             .iter()
             .position(|t| t.name == term)
             .unwrap_or(0);
-        (term_starts[vi] + ti) as u32
+        (term_starts[vi] + ti + if negated { n_terms } else { 0 }) as u32
     };
 
     // slots per output
@@ -673,10 +689,7 @@ fn compile(spec: &SystemSpec) -> Compiled {
                 Some(list) => {
                     let start = atoms.len() as u32;
                     for (var, term, negated) in list {
-                        atoms.push(Atom {
-                            term: term_index(var, term),
-                            negated,
-                        });
+                        atoms.push(term_index(var, term, negated));
                     }
                     Antecedent::Atoms {
                         start,
@@ -752,7 +765,7 @@ fn compile(spec: &SystemSpec) -> Compiled {
         });
         offset += outputs[oi].slots.len();
     }
-    let consequents = consequents_local
+    let consequents: Vec<CCons> = consequents_local
         .into_iter()
         .map(|(oi, slot, weight)| CCons {
             slot: (outputs[oi].slot_offset as u32) + slot,
@@ -760,7 +773,71 @@ fn compile(spec: &SystemSpec) -> Compiled {
             by_max: outputs[oi].aggregation == Aggregation::Max,
         })
         .collect();
+    // blocks of plain conjunctions with one consequent each take the fast path
+    let mut blocks = Vec::new();
+    let mut first = 0usize;
+    for b in &spec.rule_blocks {
+        let range = first..first + b.rules.len();
+        first = range.end;
+        let simple = b.rules.iter().all(|r| r.consequents.len() == 1)
+            && range
+                .clone()
+                .all(|k| matches!(rules[k].antecedent, Antecedent::Atoms { .. }));
+        let arity = |k: usize| match rules[k].antecedent {
+            Antecedent::Atoms { start, end } => (end - start) as usize,
+            Antecedent::Program { .. } => 0,
+        };
+        let a0 = range.clone().next().map(arity).unwrap_or(0);
+        let by_max = |k: usize| consequents[rules[k].cons_start as usize].by_max;
+        let m0 = range.clone().next().map(by_max).unwrap_or(true);
+        if simple && !range.is_empty() && range.clone().all(|k| arity(k) == a0 && by_max(k) == m0) {
+            let mut at = Vec::new();
+            let (mut sl, mut wt) = (Vec::new(), Vec::new());
+            let mut order: Vec<usize> = range.collect();
+            let first_atom = |k: usize| match rules[k].antecedent {
+                Antecedent::Atoms { start, .. } => atoms[start as usize],
+                Antecedent::Program { .. } => 0,
+            };
+            order.sort_by_key(|&k| (first_atom(k), k));
+            let mut groups: Vec<(u32, u32, u32)> = Vec::new();
+            for (pos, &k) in order.iter().enumerate() {
+                let f = first_atom(k);
+                match groups.last_mut() {
+                    Some(g) if g.0 == f => g.2 = pos as u32 + 1,
+                    _ => groups.push((f, pos as u32, pos as u32 + 1)),
+                }
+            }
+            for k in order {
+                if let Antecedent::Atoms { start, end } = rules[k].antecedent {
+                    at.extend_from_slice(&atoms[start as usize..end as usize]);
+                }
+                let c = consequents[rules[k].cons_start as usize];
+                sl.push(c.slot);
+                wt.push(c.weight);
+            }
+            blocks.push(CBlock::Simple {
+                arity: a0,
+                groups,
+                and: b.and,
+                by_max: m0,
+                atoms: at,
+                slots: sl,
+                weights: wt,
+            });
+        } else {
+            blocks.push(CBlock::General {
+                start: range.start as u32,
+                end: range.end as u32,
+            });
+        }
+    }
+    let complements = atoms.iter().any(|&a| a as usize >= n_terms)
+        || ops
+            .iter()
+            .any(|o| matches!(o, Op::Atom(a) if *a as usize >= n_terms));
     Compiled {
+        complements,
+        blocks,
         input_universes: spec.inputs.iter().map(|v| v.universe).collect(),
         input_terms,
         term_starts,
@@ -798,17 +875,14 @@ fn conjunction_atoms(e: &Expr) -> Option<Vec<(&str, &str, bool)>> {
 }
 
 /// Appends the postfix form of `e`; returns the stack depth it needs.
-fn emit(e: &Expr, ops: &mut Vec<Op>, idx: &impl Fn(&str, &str) -> u32) -> usize {
+fn emit(e: &Expr, ops: &mut Vec<Op>, idx: &impl Fn(&str, &str, bool) -> u32) -> usize {
     match e {
         Expr::Is {
             variable,
             term,
             negated,
         } => {
-            ops.push(Op::Atom {
-                term: idx(variable, term),
-                negated: *negated,
-            });
+            ops.push(Op::Atom(idx(variable, term, *negated)));
             1
         }
         Expr::Not(inner) => {

@@ -1,0 +1,113 @@
+//! The defuzzified values against brute-force midpoint integration with 10^6 cells, on
+//! random systems (terms, operators, implication and aggregation all drawn at random).
+
+mod common;
+
+use brids_fuzzy::{Defuzzified, Defuzzifier, Evaluator};
+use common::*;
+use proptest::prelude::*;
+
+const CELLS: usize = 1_000_000;
+
+fn check(kind: OutputKind, seed: u64, input_seed: u64, tol: f64) -> Result<(), TestCaseError> {
+    let system = random_system(seed, kind);
+    let x = random_inputs(&system, input_seed);
+    let width = system.outputs()[0].universe.width();
+    let (area, centroid, bisector) = midpoint_reference(&system, &x, CELLS);
+    let mut eval = Evaluator::new(system.clone());
+    let r = eval.evaluate(&x).unwrap()[0];
+    match r {
+        Defuzzified::Value(v) => {
+            prop_assert!(area > 0.0, "engine fired but reference area is 0");
+            prop_assert!(
+                (v - centroid).abs() <= tol * width,
+                "centroid {v} vs reference {centroid} (area {area})\n{}",
+                system.to_fcl()
+            );
+        }
+        other => {
+            prop_assert!(
+                area == 0.0,
+                "engine says {other:?} but reference area is {area}\n{}",
+                system.to_fcl()
+            );
+            let d = system.outputs()[0].default;
+            prop_assert_eq!(other.value(), d);
+        }
+    }
+    if kind == OutputKind::PiecewiseLinear && area > 1e-6 * width {
+        let mut b = Evaluator::new(with_method(&system, Defuzzifier::Bisector));
+        let v = b.evaluate(&x).unwrap()[0].value().unwrap();
+        // the reference bisector interpolates within a cell: accurate to about one cell
+        prop_assert!(
+            (v - bisector).abs() <= 1e-5 * width,
+            "bisector {v} vs reference {bisector}\n{}",
+            system.to_fcl()
+        );
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 40, ..ProptestConfig::default() })]
+
+    #[test]
+    fn piecewise_linear_centroid_is_exact(seed in any::<u64>(), input_seed in any::<u64>()) {
+        // breakpoints lie on the reference grid, so the reference itself is accurate to
+        // O(h²) at the kinks: far below this tolerance
+        check(OutputKind::PiecewiseLinear, seed, input_seed, 1e-7)?;
+    }
+
+    #[test]
+    fn smooth_centroid_meets_its_tolerance(seed in any::<u64>(), input_seed in any::<u64>()) {
+        check(OutputKind::Smooth, seed, input_seed, 1e-7)?;
+    }
+
+    #[test]
+    fn singleton_centroid_is_the_weighted_mean(seed in any::<u64>(), input_seed in any::<u64>()) {
+        let system = random_system(seed, OutputKind::Singletons);
+        let x = random_inputs(&system, input_seed);
+        let (acts, agg) = activations(&system, &x);
+        // weighted mean of the singleton positions, degrees aggregated per position
+        let out = &system.outputs()[0];
+        let mut pos: Vec<(f64, f64)> = Vec::new();
+        for &(t, w, _) in &acts {
+            if w <= 0.0 { continue; }
+            let xpos = match out.terms[t].term { brids_fuzzy::Term::Singleton(p) => p, _ => unreachable!() };
+            match pos.iter_mut().find(|p| p.0 == xpos) {
+                Some(p) => p.1 = if agg == brids_fuzzy::Aggregation::Max { p.1.max(w) } else { p.1 + w },
+                None => pos.push((xpos, w)),
+            }
+        }
+        if agg == brids_fuzzy::Aggregation::BoundedSum {
+            pos.iter_mut().for_each(|p| p.1 = p.1.min(1.0));
+        }
+        let total: f64 = pos.iter().map(|p| p.1).sum();
+        let r = Evaluator::new(system.clone()).evaluate(&x).unwrap()[0];
+        if total > 0.0 {
+            let want = pos.iter().map(|p| p.0 * p.1).sum::<f64>() / total;
+            let got = r.value().unwrap();
+            prop_assert!(r.fired());
+            prop_assert!((got - want).abs() <= 1e-12 * out.universe.width().max(1.0), "{got} vs {want}");
+        } else {
+            prop_assert!(!r.fired());
+        }
+    }
+
+    #[test]
+    fn values_are_never_nan_and_stay_in_the_universe(seed in any::<u64>(), input_seed in any::<u64>(), k in 0..3usize) {
+        let kind = [OutputKind::PiecewiseLinear, OutputKind::Smooth, OutputKind::Singletons][k];
+        let system = random_system(seed, kind);
+        let u = system.outputs()[0].universe;
+        for method in [Defuzzifier::Centroid, Defuzzifier::Bisector, Defuzzifier::MeanOfMaximum,
+                       Defuzzifier::SmallestOfMaximum, Defuzzifier::LargestOfMaximum] {
+            let mut e = Evaluator::new(with_method(&system, method));
+            for j in 0..8 {
+                let x = random_inputs(&system, input_seed.wrapping_add(j));
+                if let Some(v) = e.evaluate(&x).unwrap()[0].value() {
+                    prop_assert!(v.is_finite() && v >= u.min && v <= u.max, "{method:?} gave {v}");
+                }
+            }
+        }
+    }
+}
