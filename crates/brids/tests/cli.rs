@@ -1,0 +1,187 @@
+//! The `brids` binary: exit codes, error messages, and the commands end to end.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn brids(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_brids"))
+        .args(args)
+        .current_dir(cwd)
+        .env("BRIDS_ROOT", concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .output()
+        .expect("the binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn malformed_preset_exits_2_naming_file_and_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[experiment]\nid = \"X\"\nepisodes = 3\n[learner.sharing]\nstrategy = \"fuzzy\"\n",
+    )
+    .unwrap();
+    let out = brids(&["run", bad.to_str().unwrap(), "--seeds", "1"], tmp.path());
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("strategy"),
+        "{err}"
+    );
+    assert!(err.contains("line 5"), "{err}");
+    // Invalid values: every problem named.
+    std::fs::write(
+        &bad,
+        "[experiment]\nid = \"X\"\nepisodes = 0\n[learner.alpha]\nfloor = 2.0\n",
+    )
+    .unwrap();
+    let out = brids(&["run", bad.to_str().unwrap()], tmp.path());
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("experiment.episodes") && err.contains("learner.alpha.floor"),
+        "{err}"
+    );
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = brids(&["run", "nosuchpreset"], tmp.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("no preset named `nosuchpreset`"));
+    let out = brids(&["run", "B", "--set", "novalue"], tmp.path());
+    assert_eq!(out.status.code(), Some(2));
+    let out = brids(
+        &["run", "B", "--set", "learner.alpah.start=0.1"],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("alpah"), "{}", text(&out.stderr));
+    let out = brids(&["--frobnicate"], tmp.path());
+    assert_eq!(out.status.code(), Some(2));
+    let out = brids(&["resume", tmp.path().to_str().unwrap()], tmp.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("run.json"));
+}
+
+#[test]
+fn every_command_explains_itself() {
+    let tmp = tempfile::tempdir().unwrap();
+    for cmd in [
+        vec!["--help"],
+        vec!["run", "--help"],
+        vec!["compare", "--help"],
+        vec!["episode", "--help"],
+        vec!["resume", "--help"],
+    ] {
+        let out = brids(&cmd, tmp.path());
+        assert_eq!(out.status.code(), Some(0), "{cmd:?}");
+        assert!(
+            text(&out.stdout).len() > 200,
+            "{cmd:?}: {}",
+            text(&out.stdout)
+        );
+    }
+}
+
+#[test]
+fn run_compare_episode_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    let out = brids(
+        &[
+            "run",
+            "random",
+            "--seeds",
+            "3",
+            "--out",
+            a.to_str().unwrap(),
+            "--quiet",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("| random |") && stdout.contains(a.to_str().unwrap()),
+        "{stdout}"
+    );
+    // A changed parameter, compared.
+    let out = brids(
+        &[
+            "run",
+            "random",
+            "--seeds",
+            "3",
+            "--out",
+            b.to_str().unwrap(),
+            "--quiet",
+            "--set",
+            "sim.timing.spray_s=12",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let out = brids(
+        &["compare", a.to_str().unwrap(), b.to_str().unwrap()],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("random vs random"),
+        "{}",
+        text(&out.stdout)
+    );
+    // One episode with its trajectory.
+    let trace = tmp.path().join("trace.csv");
+    let out = brids(
+        &[
+            "episode",
+            "B",
+            "--seed",
+            "3",
+            "--episode",
+            "2",
+            "--trace",
+            trace.to_str().unwrap(),
+        ],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(&trace).unwrap();
+    assert!(
+        csv.starts_with("time_s,iteration,phase"),
+        "{}",
+        &csv[..80.min(csv.len())]
+    );
+    assert!(csv.lines().count() > 10);
+    // Interrupted with exit 1, resumed to the uninterrupted result.
+    let c = tmp.path().join("c");
+    let out = brids(
+        &[
+            "run",
+            "random",
+            "--seeds",
+            "3",
+            "--out",
+            c.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "1",
+            "--stop-after-episodes",
+            "40",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let out = brids(&["resume", c.to_str().unwrap(), "--quiet"], tmp.path());
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let read = |d: &Path| std::fs::read_to_string(d.join("episodes.csv")).unwrap();
+    assert_eq!(read(&a), read(&c));
+}
