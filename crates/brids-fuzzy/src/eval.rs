@@ -878,16 +878,32 @@ fn smooth_value(
             }
             let eps = h * 1e-9;
             let hit = |x: f64| f(x) >= h - eps;
-            let first = (0..=n).find(|&k| hit(at(k)));
-            let last = (0..=n).rev().find(|&k| hit(at(k)));
-            let refine = |k: usize, left: bool| -> f64 {
-                // bisect between the grid point outside and the one inside the maximum
-                let (mut outside, mut inside) = if left {
-                    (if k == 0 { at(0) } else { at(k - 1) }, at(k))
+            // the first and last sample (grid points and knots) at the maximum
+            let mut first = (0..=n).map(at).find(|&x| hit(x)).unwrap_or(u.max);
+            let mut last = (0..=n).rev().map(at).find(|&x| hit(x)).unwrap_or(u.min);
+            if let Some(&x) = knots.iter().find(|&&x| x < first && hit(x)) {
+                first = x;
+            }
+            if let Some(&x) = knots.iter().rev().find(|&&x| x > last && hit(x)) {
+                last = x;
+            }
+            if first > last {
+                return None;
+            }
+            let cell = u.width() / n as f64;
+            // bisect between the grid point outside the maximum and the sample inside
+            let refine = |inside: f64, left: bool| -> f64 {
+                let k = ((inside - u.min) / cell).floor();
+                let mut outside = if left {
+                    let g = u.min + k * cell;
+                    if g < inside { g } else { g - cell }
                 } else {
-                    (if k == n { at(n) } else { at(k + 1) }, at(k))
+                    let g = u.min + (k + 1.0) * cell;
+                    if g > inside { g } else { g + cell }
                 };
-                if outside == inside {
+                outside = outside.clamp(u.min, u.max);
+                let mut inside = inside;
+                if outside == inside || hit(outside) {
                     return inside;
                 }
                 for _ in 0..60 {
@@ -900,8 +916,8 @@ fn smooth_value(
                 }
                 inside
             };
-            let lo = refine(first?, true);
-            let hi = refine(last?, false);
+            let lo = refine(first, true);
+            let hi = refine(last, false);
             Some(pick_max(method, lo, hi))
         }
     }

@@ -179,6 +179,15 @@ impl FuzzySystem {
 fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
     let mut push =
         |location: Option<Location>, message: String| out.push(Problem { location, message });
+    if !spec.name.is_empty() && !is_identifier(&spec.name) {
+        push(
+            None,
+            format!(
+                "function block name `{}` is not a valid identifier",
+                spec.name
+            ),
+        );
+    }
     if spec.inputs.is_empty() {
         push(None, "the system has no input variable".into());
     }
@@ -291,6 +300,15 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
     let mut used = vec![false; spec.outputs.len()];
     for (bi, b) in spec.rule_blocks.iter().enumerate() {
         let bloc = at(&map.blocks, bi).flatten();
+        if !is_identifier(&b.name) {
+            push(
+                bloc,
+                format!(
+                    "rule block name `{}` is not a valid identifier or is reserved",
+                    b.name
+                ),
+            );
+        }
         if block_names.contains(&b.name.as_str()) {
             push(
                 bloc,
@@ -303,6 +321,13 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
             total_rules += 1;
             let loc = at2(&map.rules, bi, ri).or(bloc);
             let who = format!("rule `{}` of block `{}`", r.name, b.name);
+            let numeric = !r.name.is_empty() && r.name.chars().all(|c| c.is_ascii_digit());
+            if !numeric && !is_identifier(&r.name) {
+                push(
+                    loc,
+                    format!("{who}: a rule name must be a number or an identifier"),
+                );
+            }
             if rule_names.contains(&r.name.as_str()) {
                 push(loc, format!("{who} is declared more than once"));
             }
