@@ -3,16 +3,22 @@
 use crate::error::LearnError;
 use brids_geom::Vec2;
 
+/// Euclidean distance, cm, as √(dx² + dy²): `hypot`'s overflow care is not needed at
+/// arena scale and costs twice as much in the per-step hot path.
+fn dist(a: Vec2, b: Vec2) -> f64 {
+    (a - b).norm_sq().sqrt()
+}
+
 /// d (eq. 2): how much closer the beetle got to its sub-goal between t_s and t_e, cm.
 /// Positive when it approached the goal.
 pub fn goal_progress_cm(beetle_ts: Vec2, beetle_te: Vec2, subgoal: Vec2) -> f64 {
-    beetle_ts.dist(subgoal) - beetle_te.dist(subgoal)
+    dist(beetle_ts, subgoal) - dist(beetle_te, subgoal)
 }
 
 /// e (eq. 3): how much closer beetle and robot got between t_s and t_e, cm. Positive
 /// when the beetle approached the robot (it followed the odor).
 pub fn robot_approach_cm(beetle_ts: Vec2, robot_ts: Vec2, beetle_te: Vec2, robot_te: Vec2) -> f64 {
-    beetle_ts.dist(robot_ts) - beetle_te.dist(robot_te)
+    dist(beetle_ts, robot_ts) - dist(beetle_te, robot_te)
 }
 
 /// A reward and whether the model had a rule for the reaction.

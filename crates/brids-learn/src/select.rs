@@ -18,15 +18,16 @@ pub fn epsilon_greedy<R: Rng + ?Sized>(
     rng: &mut R,
 ) -> Option<usize> {
     debug_assert_eq!(q_row.len(), mask.len());
-    // One pass for the feasible count, the best value and its ties.
-    let (mut feasible, mut ties) = (0usize, 0usize);
+    // One pass for the feasible count, the best value, its ties and its first index.
+    let (mut feasible, mut ties, mut first_best) = (0usize, 0usize, 0usize);
     let mut best = f64::NEG_INFINITY;
-    for (&q, &m) in q_row.iter().zip(mask) {
+    for (a, (&q, &m)) in q_row.iter().zip(mask).enumerate() {
         if m {
             feasible += 1;
             if q > best {
                 best = q;
                 ties = 1;
+                first_best = a;
             } else if q == best {
                 ties += 1;
             }
@@ -36,6 +37,9 @@ pub fn epsilon_greedy<R: Rng + ?Sized>(
         return None;
     }
     let explore = rng.random::<f64>() < epsilon;
+    if !explore && ties == 1 {
+        return Some(first_best);
+    }
     let (count, pick_best) = if explore {
         (feasible, false)
     } else {

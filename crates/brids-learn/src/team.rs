@@ -302,11 +302,22 @@ impl Team {
         for (k, stat) in static_masks.iter().enumerate() {
             let stat = stat.as_ref();
             let (earlier, rest) = out.split_at_mut(k);
-            for (a, m) in self.mask.iter_mut().enumerate() {
-                let close = &self.too_close[a * a_len..(a + 1) * a_len];
-                *m = stat[a] && !earlier.iter().any(|&c| close[c]);
+            let mut allowed = 0usize;
+            if earlier.is_empty() {
+                self.mask.copy_from_slice(stat);
+                allowed = stat.iter().filter(|&&m| m).count();
+            } else {
+                for ((m, &st), close) in self
+                    .mask
+                    .iter_mut()
+                    .zip(stat)
+                    .zip(self.too_close.chunks_exact(a_len))
+                {
+                    *m = st && !earlier.iter().any(|&c| close[c]);
+                    allowed += *m as usize;
+                }
             }
-            if !self.mask.iter().any(|&m| m) {
+            if allowed == 0 {
                 if stat.iter().any(|&m| m) {
                     self.stats.fallbacks_static += 1;
                     self.mask.copy_from_slice(stat);
