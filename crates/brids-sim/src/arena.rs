@@ -2,7 +2,8 @@
 //! regions (SPEC §2), read from TOML and validated into an [`Arena`] that cannot be invalid.
 
 use crate::SimError;
-use brids_geom::{Vec2, point_segment_distance, segment_segment_distance, segments_intersect};
+use crate::fast::{FastVec, seg_dist, seg_seg_dist};
+use brids_geom::{Vec2, segments_intersect};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -170,7 +171,7 @@ pub struct Segment {
 impl Segment {
     /// Distance from `p` to this segment, cm.
     pub fn distance(&self, p: Vec2) -> f64 {
-        point_segment_distance(p, self.a, self.b)
+        seg_dist(p, self.a, self.b)
     }
 }
 
@@ -234,10 +235,7 @@ impl Polygon {
         if self.is_rect {
             return true;
         }
-        if self
-            .edges()
-            .any(|(a, b)| point_segment_distance(p, a, b) < 1e-12)
-        {
+        if self.edges().any(|(a, b)| seg_dist(p, a, b) < 1e-12) {
             return true;
         }
         self.strictly_contains(p)
@@ -277,8 +275,17 @@ impl Polygon {
             return 0.0;
         }
         self.edges()
-            .map(|(a, b)| point_segment_distance(p, a, b))
+            .map(|(a, b)| seg_dist(p, a, b))
             .fold(f64::INFINITY, f64::min)
+    }
+
+    /// True when `p` is within `margin` of the bounding box (a quick reject for
+    /// distance tests).
+    pub fn near_bbox(&self, p: Vec2, margin: f64) -> bool {
+        p.x >= self.min.x - margin
+            && p.x <= self.max.x + margin
+            && p.y >= self.min.y - margin
+            && p.y <= self.max.y + margin
     }
 
     /// Signed area (positive counter-clockwise), cm².
@@ -365,7 +372,7 @@ impl ArenaConfig {
                 continue;
             }
             let (a, b) = (v2(wall.from_cm), v2(wall.to_cm));
-            if a.dist(b) < 1e-9 {
+            if a.fdist(b) < 1e-9 {
                 problems.push(format!("walls[{i}]: from_cm and to_cm are the same point"));
             }
             if !on_platform(a) || !on_platform(b) {
@@ -591,7 +598,7 @@ impl ArenaConfig {
                 .map(|wall| {
                     let mut d = f64::INFINITY;
                     for i in 0..4 {
-                        d = d.min(segment_segment_distance(
+                        d = d.min(seg_seg_dist(
                             wall.a,
                             wall.b,
                             corners[i],
@@ -618,7 +625,7 @@ impl ArenaConfig {
             if finite2(g.center_cm)
                 && corners
                     .iter()
-                    .any(|&q| q.dist(v2(g.center_cm)) <= g.radius_cm)
+                    .any(|&q| q.fdist(v2(g.center_cm)) <= g.radius_cm)
             {
                 problems.push("start.beetle: the start square touches the goal zone".into());
             }
@@ -681,7 +688,7 @@ impl Polygon {
 
     fn distance_to_border(&self, p: Vec2) -> f64 {
         self.edges()
-            .map(|(a, b)| point_segment_distance(p, a, b))
+            .map(|(a, b)| seg_dist(p, a, b))
             .fold(f64::INFINITY, f64::min)
     }
 }
@@ -779,7 +786,7 @@ impl Arena {
 
     /// True when `p` lies in the final goal zone.
     pub fn in_goal(&self, p: Vec2) -> bool {
-        p.dist(self.goal_center) <= self.config.goal.radius_cm
+        p.fdist(self.goal_center) <= self.config.goal.radius_cm
     }
 
     /// Distance from `p` to the nearest wall, cm (infinite without walls).

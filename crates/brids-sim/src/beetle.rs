@@ -2,7 +2,8 @@
 //! drive, transitions, motion, shocks, and individual traits.
 
 use crate::arena::Arena;
-use brids_geom::{Pose, Vec2, deg, wrap_angle};
+use crate::fast::{FastVec, wrap};
+use brids_geom::{Pose, Vec2, deg};
 use rand::Rng;
 use rand_distr::{Beta, Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -34,13 +35,15 @@ pub struct BeetleConfig {
     pub compression_k: f64,
 
     // --- distance window ------------------------------------------------------------
-    /// Width of the distance window beyond the preferred distance d*, cm (2).
+    /// Width of the distance window beyond the preferred distance d*, cm (1.5; SPEC 2,
+    /// tuned in model 1.0.0 so that 29 cm is clearly worse than 26 cm).
     pub sigma_far_cm: f64,
     /// Width of the distance window inside d*, cm (6).
     pub sigma_near_cm: f64,
 
     // --- transition rates -------------------------------------------------------------
-    /// Idle/Explore → Follow rate per unit drive F, 1/s (0.6).
+    /// Idle/Explore → Follow rate per unit drive F, 1/s (1.2; SPEC 0.6, tuned in model
+    /// 1.0.0: the operator succeeded in too few episodes).
     pub follow_gain_per_s: f64,
     /// Idle → Explore rate, 1/s (1/60).
     pub explore_rate_per_s: f64,
@@ -55,8 +58,9 @@ pub struct BeetleConfig {
     /// Follow → Idle extra rate when the source is off the beetle's heading,
     /// multiplied by (1 − f_θ), 1/s (0.2).
     pub follow_lose_rate_per_s: f64,
-    /// Follow → Idle extra rate while no pump is on (the source is gone), 1/s (0.2: as
-    /// for a source straight behind, f_θ = 0) [reconstruction: SPEC §12 is silent].
+    /// Follow → Idle extra rate while no pump is on (the source is gone), 1/s (0.02: a
+    /// follower walks on through the robots' travel; tuned in model 1.0.0 from 0.2)
+    /// [reconstruction: SPEC §12 is silent].
     pub follow_no_source_rate_per_s: f64,
 
     // --- motion -----------------------------------------------------------------------
@@ -104,11 +108,14 @@ pub struct BeetleConfig {
     pub rho_beta_b: f64,
     /// ρ_ind of an unmotivated beetle ~ U(0, this) (0.02).
     pub rho_unmotivated_max: f64,
-    /// Median of τ_wake, s (45).
+    /// Median of τ_wake, s (20; SPEC 45, tuned in model 1.0.0: long hiding spells ended
+    /// too many episodes by exhaustion).
     pub tau_wake_median_s: f64,
     /// σ of τ_wake's log-normal factor (0.5).
     pub tau_wake_log_sd: f64,
-    /// Median of κ, the angular sharpness in f_θ = exp(κ (cos β − 1)) (2.3).
+    /// Median of κ, the angular sharpness in f_θ = exp(κ (cos β − 1)) (1.5; SPEC 2.3,
+    /// tuned in model 1.0.0: beetles facing a wall, with only side points feasible,
+    /// hardly ever turned).
     pub kappa_median: f64,
     /// σ of κ's log-normal factor (0.25).
     pub kappa_log_sd: f64,
@@ -130,16 +137,16 @@ impl Default for BeetleConfig {
             walls_block_odor: true,
             adaptation_tau_s: 10.0,
             compression_k: 0.5,
-            sigma_far_cm: 2.0,
+            sigma_far_cm: 1.5,
             sigma_near_cm: 6.0,
-            follow_gain_per_s: 0.6,
+            follow_gain_per_s: 1.2,
             explore_rate_per_s: 1.0 / 60.0,
             explore_end_rate_per_s: 1.0 / 30.0,
             hide_rate_per_s: 1.0 / 150.0,
             wake_odor_gain: 2.0,
             follow_end_rate_per_s: 1.0 / 80.0,
             follow_lose_rate_per_s: 0.2,
-            follow_no_source_rate_per_s: 0.2,
+            follow_no_source_rate_per_s: 0.02,
             follow_turn_gain_rad_s: 0.7,
             follow_heading_noise_rad: 0.25,
             follow_speed_cm_s: 2.0,
@@ -160,9 +167,9 @@ impl Default for BeetleConfig {
             rho_beta_a: 6.0,
             rho_beta_b: 2.0,
             rho_unmotivated_max: 0.02,
-            tau_wake_median_s: 45.0,
+            tau_wake_median_s: 20.0,
             tau_wake_log_sd: 0.5,
-            kappa_median: 2.3,
+            kappa_median: 1.5,
             kappa_log_sd: 0.25,
             d_star_mean_cm: 26.0,
             d_star_sd_cm: 2.5,
@@ -489,6 +496,8 @@ impl Beetle {
         let mut best_ftheta = 0.0;
         let mut followed_ftheta = None;
         let mut any_on = false;
+        // Whether the followed robot's odor reaches the beetle this step.
+        let mut followed_perceived = false;
         let fear_factor = (-self.fear).exp();
         for (k, s) in sources.iter().enumerate() {
             if !s.pump_on {
@@ -496,7 +505,7 @@ impl Beetle {
             }
             any_on = true;
             let to_beetle = self.pose.pos - s.pos;
-            let dist = to_beetle.norm();
+            let dist = to_beetle.fnorm();
             if p.walls_block_odor && arena.crosses_wall(s.pos, self.pose.pos).is_some() {
                 continue;
             }
@@ -530,6 +539,7 @@ impl Beetle {
             }
             if self.followed == Some(k) {
                 followed_ftheta = Some(ftheta);
+                followed_perceived = true;
             }
         }
         let c_total = i_total / (i_total + p.compression_k + self.adaptation);
@@ -575,6 +585,7 @@ impl Beetle {
                 if best_k.is_some() {
                     self.followed = best_k;
                     followed_ftheta = Some(best_ftheta);
+                    followed_perceived = true;
                 }
                 let lose = match (any_on, followed_ftheta) {
                     (true, Some(ft)) => p.follow_lose_rate_per_s * (1.0 - ft),
@@ -605,17 +616,16 @@ impl Beetle {
         let sqrt_dt = dt.sqrt();
         let speed = match self.state {
             Follow => {
+                // Steer toward the followed source only while its odor reaches the beetle;
+                // otherwise walk on (persistence).
                 let mut turn = 0.0;
-                if any_on {
-                    if let Some(k) = self.followed {
-                        let s = &sources[k];
-                        if s.pump_on {
-                            turn = p.follow_turn_gain_rad_s * self.pose.bearing_to(s.pos).sin();
-                        }
+                if followed_perceived {
+                    if let Some(s) = self.followed.and_then(|k| sources.get(k)) {
+                        turn = p.follow_turn_gain_rad_s * self.pose.bearing_to(s.pos).sin();
                     }
                 }
                 let z: f64 = rng.sample(StandardNormal);
-                self.pose.heading_rad = wrap_angle(
+                self.pose.heading_rad = wrap(
                     self.pose.heading_rad + turn * dt + p.follow_heading_noise_rad * sqrt_dt * z,
                 );
                 p.follow_speed_cm_s
@@ -623,13 +633,13 @@ impl Beetle {
             Explore => {
                 let z: f64 = rng.sample(StandardNormal);
                 self.pose.heading_rad =
-                    wrap_angle(self.pose.heading_rad + p.explore_heading_noise_rad * sqrt_dt * z);
+                    wrap(self.pose.heading_rad + p.explore_heading_noise_rad * sqrt_dt * z);
                 p.explore_speed_cm_s
             }
             Flee => {
                 let z: f64 = rng.sample(StandardNormal);
                 self.pose.heading_rad =
-                    wrap_angle(self.pose.heading_rad + p.flee_heading_noise_rad * sqrt_dt * z);
+                    wrap(self.pose.heading_rad + p.flee_heading_noise_rad * sqrt_dt * z);
                 p.flee_speed_cm_s
             }
             Idle | Hidden | Freeze => 0.0,
@@ -649,7 +659,7 @@ impl Beetle {
                 // Only walls we approach block (a beetle already touching may walk away).
                 if d_next < w.distance(self.pose.pos) || d_next < 1e-9 {
                     let wall_dir = (w.b - w.a).angle();
-                    self.pose.heading_rad = wrap_angle(2.0 * wall_dir - self.pose.heading_rad);
+                    self.pose.heading_rad = wrap(2.0 * wall_dir - self.pose.heading_rad);
                     return;
                 }
             }
@@ -661,6 +671,7 @@ impl Beetle {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use brids_geom::wrap_angle;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -684,10 +695,10 @@ mod tests {
         // Beta(6, 2) mean 6/8 = 0.75, sd √(12/(64·9)) ≈ 0.144; se ≈ 0.0011.
         assert!((mean - 0.75).abs() < 0.006, "{mean}");
         assert!(draws.iter().filter(|t| !t.motivated).all(|t| t.rho <= 0.02));
-        // Medians of the log-normals: τ_wake 45 s, κ 2.3.
+        // Median of the log-normal τ_wake: the default 20 s.
         let mut tw: Vec<f64> = draws.iter().map(|t| t.tau_wake_s).collect();
         tw.sort_by(f64::total_cmp);
-        assert!((tw[n / 2] / 45.0 - 1.0).abs() < 0.03, "{}", tw[n / 2]);
+        assert!((tw[n / 2] / 20.0 - 1.0).abs() < 0.03, "{}", tw[n / 2]);
         let ds = draws.iter().map(|t| t.d_star_cm).sum::<f64>() / n as f64;
         assert!((ds - 26.0).abs() < 0.1, "{ds}");
     }
@@ -751,9 +762,9 @@ mod tests {
             }
             followed_behind += (b.pose.pos.x < 27.0) as u32;
         }
-        // Ahead: F ≈ C · 1 · 1 · 0.75 ≈ 0.4 → rate ≈ 0.24/s; P(follow within 8 s) ≈ 0.85.
+        // Ahead: F ≈ C · w_d · 1 · 0.75 ≈ 0.4 → rate ≈ 0.5/s; P(follow within 8 s) > 0.9.
         assert!(followed_ahead > 120, "{followed_ahead}");
-        // Behind: f_θ = exp(2.3 · (−2)) ≈ 0.01, so F is ~100× smaller.
+        // Behind: f_θ = exp(1.5 · (−2)) ≈ 0.05, so F is ~20× smaller.
         assert!(followed_behind < 20, "{followed_behind}");
     }
 

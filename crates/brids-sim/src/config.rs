@@ -120,6 +120,11 @@ pub struct EpisodeConfig {
     pub exhausted_displacement_cm: f64,
     /// An action point must be at least this far from every wall, cm (6).
     pub action_wall_clearance_cm: f64,
+    /// Whether an action point must also be in sight of the beetle: the segment from the
+    /// beetle to the point crosses no wall (true; beyond SPEC §4, which lists platform,
+    /// walls and restricted zones only: a robot behind a wall cannot blow odor at the
+    /// beetle, and walls block odor in this model).
+    pub action_line_of_sight: bool,
     /// Least distance between two robots' action points in one iteration, cm (15). The
     /// environment does not enforce it (policies and learners choose in robot order);
     /// it is here so that every policy reads the same value.
@@ -134,6 +139,7 @@ impl Default for EpisodeConfig {
             exhausted_iterations: 10,
             exhausted_displacement_cm: 3.0,
             action_wall_clearance_cm: 6.0,
+            action_line_of_sight: true,
             action_separation_cm: 15.0,
         }
     }

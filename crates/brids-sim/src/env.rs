@@ -4,6 +4,7 @@ use crate::SimError;
 use crate::arena::Arena;
 use crate::beetle::{Beetle, BeetleTraits, Behaviour, Source};
 use crate::config::SimParams;
+use crate::fast::{FastVec, wrap};
 use crate::robot::{self, Disc, Nav, Phase, Robot};
 use crate::trajectory::{BeetleFrame, Frame, RobotFrame, TrajPhase, Trajectory};
 use brids_geom::{ActionSet, Pose, Vec2, deg, wrap_angle};
@@ -78,7 +79,9 @@ pub struct Observation {
     pub robots: Vec<Pose>,
     /// Static feasibility per robot and action (SPEC §4): the action point (around
     /// beetle 0) is on the platform, at least `episode.action_wall_clearance_cm` from
-    /// every wall and outside restricted zones. The rows are equal for all robots; the
+    /// every wall, outside restricted zones and (with `episode.action_line_of_sight`,
+    /// the default) not behind a wall seen from the beetle. The rows are equal for all
+    /// robots; the
     /// 15 cm separation between robots' points is left to whoever chooses, in robot order.
     pub feasible: Vec<Vec<bool>>,
     /// Iterations completed in this episode.
@@ -326,10 +329,10 @@ impl Env {
                 let mut slack = self
                     .beetles
                     .iter()
-                    .map(|b| b.pose.pos.dist(p) - rs.min_beetle_distance_cm)
+                    .map(|b| b.pose.pos.fdist(p) - rs.min_beetle_distance_cm)
                     .fold(f64::INFINITY, f64::min);
                 for r in &self.robots {
-                    slack = slack.min(r.pose.pos.dist(p) - rs.min_robot_distance_cm);
+                    slack = slack.min(r.pose.pos.fdist(p) - rs.min_robot_distance_cm);
                 }
                 if slack >= 0.0 {
                     best = Some((slack, p));
@@ -377,13 +380,16 @@ impl Env {
         let Some(b0) = self.beetles.first() else {
             return vec![false; self.actions.len()];
         };
-        let clear = self.params.episode.action_wall_clearance_cm;
         (0..self.actions.len())
-            .map(|a| {
-                self.arena
-                    .point_feasible(self.actions.point(&b0.pose, a), clear)
-            })
+            .map(|a| self.action_feasible(&b0.pose, self.actions.point(&b0.pose, a)))
             .collect()
+    }
+
+    /// The static rule for one action point `p` around a beetle at `b`.
+    fn action_feasible(&self, b: &Pose, p: Vec2) -> bool {
+        let e = &self.params.episode;
+        self.arena.point_feasible(p, e.action_wall_clearance_cm)
+            && !(e.action_line_of_sight && self.arena.crosses_wall(b.pos, p).is_some())
     }
 
     fn snapshot(&self) -> Snapshot {
@@ -426,7 +432,7 @@ impl Env {
         let mut clamped = Vec::with_capacity(self.n_robots);
         for &a in actions {
             let p = self.actions.point(&b0, a);
-            if self.arena.point_feasible(p, clear) {
+            if self.action_feasible(&b0, p) {
                 targets.push(p);
                 clamped.push(false);
             } else {
@@ -464,6 +470,7 @@ impl Env {
             for r in &mut self.robots {
                 r.pump_on = true;
                 r.phase = Phase::Ready;
+                r.settled = false;
             }
             let spray_ticks = (self.params.timing.spray_s / dt).round() as u64;
             for _ in 0..spray_ticks {
@@ -482,7 +489,7 @@ impl Env {
 
         // Episode-end rules that look at whole iterations.
         if self.end.is_none() {
-            let moved = self.beetles[0].pose.pos.dist(b0_start);
+            let moved = self.beetles[0].pose.pos.fdist(b0_start);
             if moved <= self.params.episode.exhausted_displacement_cm {
                 self.still_iterations += 1;
             } else {
@@ -523,8 +530,8 @@ impl Env {
         let mut best: Option<(f64, Vec2)> = None;
         for a in 0..self.actions.len() {
             let q = self.actions.point(b0, a);
-            if self.arena.point_feasible(q, clear) {
-                let d = q.dist(p);
+            if self.action_feasible(b0, q) {
+                let d = q.fdist(p);
                 if best.is_none_or(|(bd, _)| d < bd) {
                     best = Some((d, q));
                 }
@@ -548,15 +555,19 @@ impl Env {
         for k in 0..self.robots.len() {
             let pose = self.robots[k].pose;
             let wheels = if spraying {
+                if self.robots[k].settled {
+                    continue;
+                }
                 let to_b = b0 - pose.pos;
-                let err = wrap_angle(to_b.angle() - pose.heading_rad);
-                let close = to_b.norm() < cfg.spray_keep_distance_cm;
+                let err = wrap(to_b.angle() - pose.heading_rad);
+                let close = to_b.fnorm() < cfg.spray_keep_distance_cm;
                 if close {
                     // Back away along the jet axis, steering to stay aimed.
                     let (l, r) = robot::turn_toward(err, cfg);
                     let v = -cfg.cruise_speed_cm_s * err.cos().max(0.0);
                     (l + v, r + v)
                 } else if !cfg.track_during_spray || err.abs() <= aim_tol {
+                    self.robots[k].settled = true;
                     continue;
                 } else {
                     robot::turn_toward(err, cfg)
@@ -565,7 +576,7 @@ impl Env {
                 match self.robots[k].phase {
                     Phase::Ready => continue,
                     Phase::Aiming => {
-                        let err = wrap_angle((b0 - pose.pos).angle() - pose.heading_rad);
+                        let err = wrap((b0 - pose.pos).angle() - pose.heading_rad);
                         if err.abs() <= aim_tol {
                             self.robots[k].phase = Phase::Ready;
                             continue;
@@ -576,12 +587,12 @@ impl Env {
                         let goal = self.robots[k].goal();
                         // Its point has come too near a moving beetle: stop short.
                         let near_beetle = self.beetles.iter().any(|b| {
-                            b.pose.pos.dist(goal) < cfg.beetle_clearance_cm
-                                && b.pose.pos.dist(pose.pos) < cfg.stop_near_beetle_cm
+                            b.pose.pos.fdist(goal) < cfg.beetle_clearance_cm
+                                && b.pose.pos.fdist(pose.pos) < cfg.stop_near_beetle_cm
                         });
-                        if pose.pos.dist(goal) <= cfg.arrive_tolerance_cm || near_beetle {
+                        if pose.pos.fdist(goal) <= cfg.arrive_tolerance_cm || near_beetle {
                             self.robots[k].arrived =
-                                !near_beetle || pose.pos.dist(goal) <= cfg.arrive_tolerance_cm;
+                                !near_beetle || pose.pos.fdist(goal) <= cfg.arrive_tolerance_cm;
                             self.robots[k].phase = Phase::Aiming;
                             continue;
                         }
@@ -621,8 +632,8 @@ impl Env {
                 && self.nav.free(&self.arena, pose.pos))
                 || self.robots.iter().enumerate().any(|(j, o)| {
                     j != k
-                        && o.pose.pos.dist(next.pos) < body
-                        && o.pose.pos.dist(next.pos) < o.pose.pos.dist(pose.pos)
+                        && o.pose.pos.fdist(next.pos) < body
+                        && o.pose.pos.fdist(next.pos) < o.pose.pos.fdist(pose.pos)
                 });
             let r = &mut self.robots[k];
             if blocked {
@@ -643,6 +654,9 @@ impl Env {
                 });
             }
             let bdt = self.params.timing.beetle_dt_s;
+            for r in &mut self.robots {
+                r.settled = false;
+            }
             for b in &mut self.beetles {
                 b.step(
                     self.params.beetle(),
@@ -665,7 +679,7 @@ impl Env {
         let contact_d = self.params.robot.contact_distance_cm;
         for (bi, b) in self.beetles.iter_mut().enumerate() {
             for (k, r) in self.robots.iter().enumerate() {
-                let touching = r.pose.pos.dist(b.pose.pos) < contact_d;
+                let touching = r.pose.pos.fdist(b.pose.pos) < contact_d;
                 let idx = bi * self.n_robots + k;
                 if touching && !self.contact[idx] {
                     b.shock(r.pose.pos, self.params.beetle(), &mut self.rng);

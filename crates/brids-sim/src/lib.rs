@@ -31,6 +31,7 @@ pub mod beetle;
 pub mod config;
 pub mod env;
 mod error;
+mod fast;
 pub mod policy;
 mod robot;
 pub mod trajectory;

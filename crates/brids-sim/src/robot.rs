@@ -4,7 +4,8 @@
 
 use crate::arena::Arena;
 use crate::config::RobotConfig;
-use brids_geom::{Pose, Vec2, deg, point_segment_distance, segment_segment_distance, wrap_angle};
+use crate::fast::{self, FastVec, seg_dist, seg_seg_dist, wrap};
+use brids_geom::{Pose, Vec2, deg};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -30,6 +31,8 @@ pub(crate) struct Robot {
     /// Side (+1 counter-clockwise, −1 clockwise) and obstacle id of the current detour.
     pub detour: Option<(i8, usize)>,
     pub arrived: bool,
+    /// Spray phase: aimed and not too close; nothing to do until a beetle moves.
+    pub settled: bool,
 }
 
 impl Robot {
@@ -42,6 +45,7 @@ impl Robot {
             route_idx: 0,
             detour: None,
             arrived: false,
+            settled: false,
         }
     }
 
@@ -136,15 +140,21 @@ impl Nav {
 
     /// True when a robot centre may stand at `p`.
     pub fn free(&self, arena: &Arena, p: Vec2) -> bool {
-        arena.on_platform(p)
-            && arena
-                .walls()
+        let c = self.wall_clear;
+        let n_inner = arena.config().walls.len();
+        // Outer walls (the platform's border) reduce to coordinate tests.
+        let inside = if arena.config().platform.outer_walls {
+            p.x >= c && p.x <= arena.width_cm() - c && p.y >= c && p.y <= arena.height_cm() - c
+        } else {
+            arena.on_platform(p)
+        };
+        inside
+            && arena.walls()[..n_inner]
                 .iter()
-                .all(|w| w.distance(p) >= self.wall_clear)
-            && arena
-                .restricted()
-                .iter()
-                .all(|z| z.shape.distance(p) >= self.zone_margin)
+                .all(|w| fast::seg_dist_sq(p, w.a, w.b) >= c * c)
+            && arena.restricted().iter().all(|z| {
+                !z.shape.near_bbox(p, self.zone_margin) || z.shape.distance(p) >= self.zone_margin
+            })
     }
 
     /// True when a robot centre may move along `a`–`b` keeping `clear` from walls.
@@ -154,7 +164,7 @@ impl Nav {
             && arena
                 .walls()
                 .iter()
-                .all(|w| segment_segment_distance(a, b, w.a, w.b) >= clear - 1e-9)
+                .all(|w| seg_seg_dist(a, b, w.a, w.b) >= clear - 1e-9)
             && arena
                 .restricted()
                 .iter()
@@ -218,7 +228,7 @@ impl Nav {
                     (u, v) => self.visible[u * n + v],
                 };
                 if linked {
-                    let d = best + pu.dist(pos(self, v));
+                    let d = best + pu.fdist(pos(self, v));
                     if d < self.dist[v] {
                         self.dist[v] = d;
                         self.prev[v] = u;
@@ -254,14 +264,14 @@ pub(crate) struct Disc {
 pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[Disc]) -> Vec2 {
     let p = robot.pose.pos;
     // Advance along the route.
-    while robot.route_idx + 1 < robot.route.len() && p.dist(robot.route[robot.route_idx]) < 2.0 {
+    while robot.route_idx + 1 < robot.route.len() && p.fdist(robot.route[robot.route_idx]) < 2.0 {
         robot.route_idx += 1;
     }
     let w = robot.route[robot.route_idx.min(robot.route.len() - 1)];
     // Inside a disc: get out first, unless the waypoint itself leads away.
     for d in discs {
         let rel = p - d.center;
-        if rel.norm() < d.radius - 0.5 && w.dist(d.center) >= d.radius {
+        if rel.fnorm() < d.radius - 0.5 && w.fdist(d.center) >= d.radius {
             if (w - p).dot(rel) > 0.0 && nav.free(arena, p + (w - p) * 0.5) {
                 return w;
             }
@@ -271,10 +281,10 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
     // The nearest disc blocking the straight way to the waypoint.
     let mut block: Option<(f64, Disc)> = None;
     for d in discs {
-        if w.dist(d.center) < d.radius || p.dist(d.center) < d.radius - 0.5 {
+        if w.fdist(d.center) < d.radius || p.fdist(d.center) < d.radius - 0.5 {
             continue;
         }
-        if point_segment_distance(d.center, p, w) < d.radius {
+        if seg_dist(d.center, p, w) < d.radius {
             let along = (d.center - p).dot(w - p);
             if block.is_none_or(|(a, _)| along < a) {
                 block = Some((along, *d));
@@ -318,8 +328,8 @@ fn escape_point(p: Vec2, w: Vec2, d: &Disc, nav: &Nav, arena: &Arena) -> Vec2 {
             continue;
         }
         // Passing close by the centre is what the disc is for: penalise it.
-        let graze = point_segment_distance(d.center, p, q);
-        let cost = p.dist(q) + q.dist(w) + 3.0 * (d.radius - graze).max(0.0);
+        let graze = seg_dist(d.center, p, q);
+        let cost = p.fdist(q) + q.fdist(w) + 3.0 * (d.radius - graze).max(0.0);
         if best.is_none_or(|(c, _)| cost < c) {
             best = Some((cost, q));
         }
@@ -330,7 +340,7 @@ fn escape_point(p: Vec2, w: Vec2, d: &Disc, nav: &Nav, arena: &Arena) -> Vec2 {
 /// A point on the disc's rim ahead of the robot's tangent point on side `side`.
 fn detour_point(p: Vec2, d: &Disc, side: i8, lead_rad: f64) -> Vec2 {
     let rel = p - d.center;
-    let dist = rel.norm().max(1e-9);
+    let dist = rel.fnorm().max(1e-9);
     let r = d.radius + 1.0;
     let alpha = if dist > r { (r / dist).acos() } else { 0.0 };
     let phi = rel.angle() + side as f64 * (alpha + lead_rad);
@@ -345,12 +355,12 @@ pub(crate) fn drive_toward(
     cfg: &RobotConfig,
 ) -> (f64, f64) {
     let to = aim - pose.pos;
-    let dist = to.norm();
-    let mut err = wrap_angle(to.angle() - pose.heading_rad);
+    let dist = to.fnorm();
+    let mut err = wrap(to.angle() - pose.heading_rad);
     // An e-puck drives backwards as well as forwards: a point behind is reached in
     // reverse rather than after a half turn.
     let dir = if cfg.allow_reverse && err.abs() > std::f64::consts::FRAC_PI_2 {
-        err = wrap_angle(err - std::f64::consts::PI);
+        err = wrap(err - std::f64::consts::PI);
         -1.0
     } else {
         1.0
@@ -417,7 +427,7 @@ pub(crate) fn integrate<R: Rng + ?Sized>(
     let mid = pose.heading_rad + omega * dt / 2.0;
     Pose {
         pos: pose.pos + Vec2::from_angle(mid) * (v * dt),
-        heading_rad: wrap_angle(pose.heading_rad + omega * dt),
+        heading_rad: wrap(pose.heading_rad + omega * dt),
     }
 }
 
@@ -449,7 +459,7 @@ mod tests {
             &cfg,
             &mut rng,
         );
-        assert!((p.heading_rad - 0.05).abs() < 1e-12 && p.pos.norm() < 1e-12);
+        assert!((p.heading_rad - 0.05).abs() < 1e-12 && p.pos.fnorm() < 1e-12);
         // Arc: l = 7, r = 9 → v = 8, ω = 2/5.3; midpoint heading ω·dt/2 = 0.009434;
         // x = 0.4 cos(0.009434) = 0.399982, y = 0.4 sin(0.009434) = 0.0037735.
         let p = integrate(&Pose::new(0.0, 0.0, 0.0), (7.0, 9.0), 0.05, &cfg, &mut rng);
@@ -525,8 +535,8 @@ mod tests {
             let aim = steer_point(&mut r, &nav, &arena, &disc);
             let w = drive_toward(&r.pose, aim, true, &cfg);
             r.pose = integrate(&r.pose, w, 0.05, &cfg, &mut rng);
-            min_d = min_d.min(r.pose.pos.dist(disc[0].center));
-            if r.pose.pos.dist(Vec2::new(90.0, 65.0)) < 1.0 {
+            min_d = min_d.min(r.pose.pos.fdist(disc[0].center));
+            if r.pose.pos.fdist(Vec2::new(90.0, 65.0)) < 1.0 {
                 reached = true;
                 break;
             }

@@ -56,7 +56,7 @@ fn mixed_scenario_digest() -> u64 {
 }
 
 /// Re-mint with `BRIDS_REMINT=1 cargo test -p brids-sim --release --test env digest -- --nocapture`.
-const MIXED_SCENARIO_DIGEST: u64 = 0x9ad9845e631c7157;
+const MIXED_SCENARIO_DIGEST: u64 = 0x639973c2856c70a6;
 
 #[test]
 fn behaviour_digest_is_unchanged() {
@@ -168,6 +168,12 @@ fn feasibility_mask_matches_hand_geometry() {
             brids_geom::point_segment_distance(p, Vec2::new(60.0, 0.0), Vec2::new(60.0, 45.0))
                 < 6.0;
         let restricted = (56.0..=64.0).contains(&p.x) && (0.0..=40.0).contains(&p.y);
+        // Line of sight: the beetle–point segment must not cross the divider x = 60, y ≤ 45.
+        let crosses = (b.pos.x - 60.0) * (p.x - 60.0) < 0.0 && {
+            let t = (60.0 - b.pos.x) / (p.x - b.pos.x);
+            b.pos.y + t * (p.y - b.pos.y) <= 45.0
+        };
+        let restricted = restricted || crosses;
         assert_eq!(
             obs.feasible[0][a],
             inside && !near_divider && !restricted,
