@@ -158,9 +158,11 @@ impl LearnerState {
             expertise,
             q,
         };
-        let mut text = serde_json::to_string_pretty(&file).expect("state always serializes");
-        text.push('\n');
-        text
+        let mut buf = Vec::with_capacity(32 * shape.len() + 4096);
+        let mut ser = serde_json::Serializer::with_formatter(&mut buf, RowFormatter::default());
+        file.serialize(&mut ser).expect("state always serializes");
+        buf.push(b'\n');
+        String::from_utf8(buf).expect("serde_json writes UTF-8")
     }
 
     /// Parses a state file's text and checks it against `params`; `origin` names it in
@@ -389,6 +391,93 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LearnError> 
         .and_then(|d| d.sync_all())
         .map_err(io("syncing directory", &dir))?;
     Ok(())
+}
+
+/// Pretty JSON, two-space indent, except that containers nested five deep or more (the
+/// rows `q[k][l][s]`, one line of action values per state) are written on one line.
+#[derive(Default)]
+struct RowFormatter {
+    depth: usize,
+    has_value: bool,
+}
+
+impl RowFormatter {
+    const INLINE_DEPTH: usize = 5;
+
+    fn inline(&self) -> bool {
+        self.depth >= Self::INLINE_DEPTH
+    }
+
+    fn open<W: ?Sized + Write>(&mut self, w: &mut W, bracket: &[u8]) -> std::io::Result<()> {
+        self.depth += 1;
+        self.has_value = false;
+        w.write_all(bracket)
+    }
+
+    fn close<W: ?Sized + Write>(&mut self, w: &mut W, bracket: &[u8]) -> std::io::Result<()> {
+        if !self.inline() && self.has_value {
+            w.write_all(b"\n")?;
+            self.indent(w, self.depth - 1)?;
+        }
+        self.depth -= 1;
+        w.write_all(bracket)
+    }
+
+    fn item<W: ?Sized + Write>(&mut self, w: &mut W, first: bool) -> std::io::Result<()> {
+        if self.inline() {
+            w.write_all(if first { b"" } else { b", " })
+        } else {
+            w.write_all(if first { b"\n" } else { b",\n" })?;
+            self.indent(w, self.depth)
+        }
+    }
+
+    fn indent<W: ?Sized + Write>(&self, w: &mut W, depth: usize) -> std::io::Result<()> {
+        for _ in 0..depth {
+            w.write_all(b"  ")?;
+        }
+        Ok(())
+    }
+}
+
+impl serde_json::ser::Formatter for RowFormatter {
+    fn begin_array<W: ?Sized + Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.open(w, b"[")
+    }
+    fn end_array<W: ?Sized + Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.close(w, b"]")
+    }
+    fn begin_array_value<W: ?Sized + Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        self.item(w, first)
+    }
+    fn end_array_value<W: ?Sized + Write>(&mut self, _: &mut W) -> std::io::Result<()> {
+        self.has_value = true;
+        Ok(())
+    }
+    fn begin_object<W: ?Sized + Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.open(w, b"{")
+    }
+    fn end_object<W: ?Sized + Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.close(w, b"}")
+    }
+    fn begin_object_key<W: ?Sized + Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        self.item(w, first)
+    }
+    fn begin_object_value<W: ?Sized + Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        w.write_all(b": ")
+    }
+    fn end_object_value<W: ?Sized + Write>(&mut self, _: &mut W) -> std::io::Result<()> {
+        self.has_value = true;
+        Ok(())
+    }
 }
 
 fn hex(bytes: &[u8]) -> String {

@@ -211,3 +211,44 @@ fn inner_shape_errors_name_their_position() {
     );
     assert!(msg.contains("expertise[0][3] is inconsistent"), "{msg}");
 }
+
+/// The team of docs/LEARNER.md's example: 1 robot, 1 field, relative encoding,
+/// 2 directions × [23, 26] cm, one rewarded iteration, one episode.
+fn doc_example() -> Team {
+    use brids_geom::{Pose, Vec2};
+    use brids_learn::{BeetleView, Snapshot};
+    let mut c = LearnerConfig {
+        robots: 1,
+        fields: 1,
+        state_encoding: StateEncoding::Relative,
+        ..Default::default()
+    };
+    c.actions.directions = 2;
+    c.actions.distances_cm = vec![23.0, 26.0];
+    c.reward.model = RewardKind::Simple;
+    c.sharing.strategy = SharingKind::None;
+    let mut t = Team::new(c.validate("x").unwrap(), &FisModels::none(), 7).unwrap();
+    let at = |x: f64| Snapshot {
+        beetle: BeetleView {
+            pose: Pose::new(x, 40.0, 0.0),
+            field: 0,
+            subgoal: Vec2::new(100.0, 40.0),
+        },
+        robots: vec![Pose::default()],
+    };
+    let a = t.select(&at(50.0), &[vec![true; 4]]).unwrap();
+    t.observe(&at(50.0), &at(55.0), &a, false).unwrap();
+    t.end_episode().unwrap();
+    t
+}
+
+#[test]
+fn version_1_layout_matches_the_golden_file() {
+    // If this fails the file layout changed: bump STATE_VERSION and update
+    // docs/LEARNER.md and tests/golden/state_v1.json together.
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/state_v1.json");
+    let text = fs::read_to_string(&golden).unwrap();
+    let t = doc_example();
+    assert_eq!(t.state().to_json(), text);
+    assert_eq!(&LearnerState::load(&golden, t.params()).unwrap(), t.state());
+}
