@@ -549,6 +549,39 @@ mod tests {
     }
 
     #[test]
+    fn kind_names_match_the_toml_spelling() {
+        use SharingKind::*;
+        for kind in [
+            None,
+            FuzzyExpertise,
+            Average,
+            WssNormal,
+            WssAbsolute,
+            WssPositive,
+            WssNegative,
+        ] {
+            let text = format!("[sharing]\nstrategy = \"{}\"\n", kind.name());
+            let c = LearnerConfig::from_toml_str(&text, "<t>").unwrap();
+            assert_eq!(c.sharing.strategy, kind);
+        }
+        for enc in [StateEncoding::Paper, StateEncoding::Relative] {
+            let text = format!("state_encoding = \"{}\"\n", enc.name());
+            assert_eq!(
+                LearnerConfig::from_toml_str(&text, "<t>")
+                    .unwrap()
+                    .state_encoding,
+                enc
+            );
+        }
+        let e =
+            LearnerConfig::from_toml_str("[sharing]\nstrategy = \"wss\"\n", "p.toml").unwrap_err();
+        assert!(
+            e.to_string().contains("wss") && e.to_string().contains("p.toml"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn toml_round_trip() {
         let mut c = LearnerConfig {
             state_encoding: StateEncoding::Relative,

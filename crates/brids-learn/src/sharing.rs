@@ -406,6 +406,52 @@ mod tests {
         );
     }
 
+    proptest::proptest! {
+        #[test]
+        fn shared_tables_are_convex_combinations(
+            rewards in proptest::collection::vec(proptest::collection::vec(-1.0f64..1.0, 0..5), 6),
+            q in proptest::collection::vec(-5.0f64..5.0, 3 * 2 * 4),
+            which in 0usize..5,
+        ) {
+            // 3 robots × 2 fields × 2 states × 2 actions; records [k·2 + l].
+            let shape = Shape { robots: 3, fields: 2, states: 2, actions: 2 };
+            let mut table = QTable::from_vec(shape, q).unwrap();
+            let before = table.clone();
+            let expertise: Vec<ExpertiseRecord> = rewards.iter().map(|r| rec(r)).collect();
+            let mut strategy: Box<dyn SharingStrategy> = match which {
+                0 => Box::new(Average),
+                1 => Box::new(Wss::new(Expertness::Normal)),
+                2 => Box::new(Wss::new(Expertness::Absolute)),
+                3 => Box::new(Wss::new(Expertness::Positive)),
+                _ => Box::new(Wss::new(Expertness::Negative)),
+            };
+            let rep = share_round(strategy.as_mut(), &mut table, &expertise, &mut ShareScratch::default()).unwrap();
+            for (l, f) in rep.fields.iter().enumerate() {
+                match &f.weights {
+                    None => for k in 0..3 {
+                        proptest::prop_assert_eq!(table.block(k, l), before.block(k, l));
+                    },
+                    Some(w) => {
+                        proptest::prop_assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+                        for k in 0..3 {
+                            if !expertise[k * 2 + l].has_experience() {
+                                proptest::prop_assert_eq!(w[k], 0.0);
+                            }
+                            proptest::prop_assert_eq!(table.block(k, l), table.block(0, l));
+                        }
+                        for i in 0..4 {
+                            let vals: Vec<f64> = (0..3).filter(|&k| w[k] > 0.0).map(|k| before.block(k, l)[i]).collect();
+                            let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
+                            let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                            let v = table.block(0, l)[i];
+                            proptest::prop_assert!(v >= lo - 1e-12 && v <= hi + 1e-12);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn identical_tables_stay_identical_bitwise() {
         let shape = Shape {

@@ -250,6 +250,9 @@ impl Team {
     /// `min_separation_cm` from the points robots 0..k chose this iteration. If that
     /// leaves nothing, the static mask alone is used; if that is empty too, every action
     /// is allowed; both fallbacks are counted in the [`EpisodeReport`].
+    ///
+    /// The field, state and sub-goal of `at` are kept for the next [`Team::observe`]; a
+    /// second `select` before it replaces them.
     pub fn select<M: AsRef<[bool]>>(
         &mut self,
         at: &Snapshot,
