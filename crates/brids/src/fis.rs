@@ -371,7 +371,11 @@ fn eval_once(system: FuzzySystem, items: &[String]) -> anyhow::Result<()> {
     let mut act = Vec::new();
     for (oi, (o, r)) in system.outputs().iter().zip(&results).enumerate() {
         let text = match r {
-            Defuzzified::Value(v) => format!("{v}"),
+            Defuzzified::Value(v) => {
+                let mut b = String::new();
+                write_number(&mut b, *v);
+                b
+            }
             Defuzzified::Default(v) => format!("{v} (no rule fired; the DEFAULT)"),
             Defuzzified::NoRuleFired => "none: no rule fired and no DEFAULT is set".into(),
         };
@@ -389,6 +393,17 @@ fn eval_once(system: FuzzySystem, items: &[String]) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The shortest text that reads back as exactly `v`: positional for ordinary
+/// magnitudes, scientific below 1e-5 and from 1e16 (where positional text runs long).
+fn write_number(buf: &mut String, v: f64) {
+    let a = v.abs();
+    if a != 0.0 && !(1e-5..1e16).contains(&a) {
+        let _ = write!(buf, "{v:e}");
+    } else {
+        let _ = write!(buf, "{v}");
+    }
 }
 
 fn round(v: f64) -> f64 {
@@ -483,7 +498,7 @@ pub fn eval_csv(
         for r in results {
             buf.clear();
             if let Defuzzified::Value(v) = r {
-                let _ = write!(buf, "{v}");
+                write_number(&mut buf, *v);
             }
             out.push_field(buf.as_bytes());
         }
