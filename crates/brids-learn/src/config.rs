@@ -74,7 +74,7 @@ pub struct ActionsConfig {
     /// Number of directions, ≥ 1. Default 8 (every 45°).
     pub directions: usize,
     /// Distances of the action points from the beetle's centre, cm, each > 0.
-    /// Default [23, 26, 29] (24 actions); Experiments II–IV use [26] (8 actions).
+    /// Default `[23, 26, 29]` (24 actions); Experiments II–IV use `[26]` (8 actions).
     pub distances_cm: Vec<f64>,
 }
 
