@@ -8,6 +8,7 @@ use rand::Rng;
 /// random. A state whose feasible values are all still 0 thus gets a uniformly random
 /// action ("learned knowledge is empty"). Returns `None` when no action is feasible.
 ///
+/// NaN values are never the best (a row of only NaN is treated as unlearned).
 /// Draws one f64 for the ε coin, then one index unless a single candidate remains.
 /// `q_row` and `mask` must have the same length (checked in debug builds; the team checks
 /// it for callers).
@@ -40,7 +41,8 @@ pub fn epsilon_greedy<R: Rng + ?Sized>(
     if !explore && ties == 1 {
         return Some(first_best);
     }
-    let (count, pick_best) = if explore {
+    // ties = 0 only when every feasible value is NaN: then nothing is best, pick uniformly.
+    let (count, pick_best) = if explore || ties == 0 {
         (feasible, false)
     } else {
         (ties, true)
@@ -50,13 +52,16 @@ pub fn epsilon_greedy<R: Rng + ?Sized>(
     } else {
         rng.random_range(0..count)
     };
-    q_row
-        .iter()
-        .zip(mask)
-        .enumerate()
-        .filter(|&(_, (&q, &m))| m && (!pick_best || q == best))
-        .nth(pick)
-        .map(|(a, _)| a)
+    let mut left = pick;
+    for (a, (&q, &m)) in q_row.iter().zip(mask).enumerate() {
+        if m && (!pick_best || q == best) {
+            if left == 0 {
+                return Some(a);
+            }
+            left -= 1;
+        }
+    }
+    unreachable!("the pick is below the candidate count")
 }
 
 #[cfg(test)]
@@ -139,6 +144,22 @@ mod tests {
             .filter(|_| epsilon_greedy(&q, &[true; 3], 0.3, &mut rng) == Some(1))
             .count();
         assert!((best as i64 - 16_000).abs() < 350, "{best}");
+    }
+
+    #[test]
+    fn nan_values_are_never_preferred() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let q = [f64::NAN, -1.0, f64::NAN];
+        for _ in 0..50 {
+            assert_eq!(epsilon_greedy(&q, &[true; 3], 0.0, &mut rng), Some(1));
+        }
+        let all_nan = [f64::NAN; 3];
+        for _ in 0..50 {
+            assert!(
+                epsilon_greedy(&all_nan, &[true, false, true], 0.0, &mut rng)
+                    .is_some_and(|a| a != 1)
+            );
+        }
     }
 
     #[test]
