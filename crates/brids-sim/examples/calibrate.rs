@@ -1,25 +1,14 @@
 //! Prints the calibration table of docs/MODEL.md: the scripted operator at 23, 26 and 29 cm
-//! and random action points on arena_v1 with the default beetle, fresh beetle traits per
-//! episode.
+//! and random action points on arena_v1 with the default beetle, a fresh beetle per
+//! episode (the same beetle for every policy in episode `seed`). Runs the four policies
+//! on separate threads; results do not depend on the thread count.
 //!
 //!     cargo run --release -p brids-sim --example calibrate -- [episodes] [first_seed]
+//!
+//! `BRIDS_SIM_CONFIG=path.toml` replaces the default simulator parameters (for tuning).
 
-use brids_geom::ActionSet;
-use brids_sim::{
-    Arena, BeetleTraits, EndReason, Env, OperatorPolicy, RandomPolicy, Scripted, SimParams,
-    run_scripted,
-};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-
-const REASONS: [EndReason; 6] = [
-    EndReason::Success,
-    EndReason::RestrictedZone,
-    EndReason::LeftPlatform,
-    EndReason::IterationCap,
-    EndReason::TimeCap,
-    EndReason::Exhausted,
-];
+use brids_sim::calibration::{END_REASONS, paired_difference, run_batch};
+use brids_sim::{Arena, OperatorPolicy, RandomPolicy, Scripted, SimParams};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -48,54 +37,54 @@ fn main() {
         ),
         ("random", Scripted::Random(RandomPolicy::default())),
     ];
+    let stats: Vec<_> = std::thread::scope(|scope| {
+        let handles: Vec<_> = policies
+            .iter()
+            .map(|(_, p)| scope.spawn(|| run_batch(&arena, &params, p, first..first + n)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("no panic").expect("valid calls"))
+            .collect()
+    });
     println!(
-        "{n} episodes each, seeds {first}..{}, fresh beetle per episode, arena_v1, model {}",
+        "{n} episodes per policy, seeds {first}..{}, one robot, fresh beetle per episode, arena_v1, model {}",
         first + n,
         brids_sim::MODEL_VERSION
     );
     println!(
-        "| policy | success % (95% CI) | iterations (successes, mean) | s / iteration | travel s / it | shocks / ep | {} |",
-        REASONS.map(|r| r.name()).join(" | ")
+        "\n| policy | success % (95% CI) | iterations (successes) | s / iteration (successes) | travel s / iteration | shocks / episode | {} |",
+        END_REASONS.map(|r| format!("{} %", r.name())).join(" | ")
     );
-    println!("|---|---|---|---|---|---|{}", "---|".repeat(REASONS.len()));
-    for (name, policy) in &policies {
-        let mut env =
-            Env::new(arena.clone(), params.clone(), 1, ActionSet::paper24()).expect("one robot");
-        let mut counts = [0u32; 6];
-        let (mut it_succ, mut n_succ) = (0u64, 0u64);
-        let (mut time, mut iters, mut travel, mut shocks) = (0.0, 0u64, 0.0, 0u64);
-        for s in first..first + n {
-            let mut trng = ChaCha8Rng::seed_from_u64(s.wrapping_mul(0x2545_F491_4F6C_DD1D));
-            let beetle = BeetleTraits::draw(params.beetle(), &mut trng);
-            let sum = run_scripted(&mut env, policy, s, &[beetle]).expect("valid calls");
-            counts[REASONS.iter().position(|&r| r == sum.end).unwrap()] += 1;
-            if sum.end.is_success() {
-                it_succ += sum.iterations as u64;
-                n_succ += 1;
-            }
-            time += sum.time_s;
-            iters += sum.iterations as u64;
-            travel += sum.travel_s;
-            shocks += sum.shocks as u64;
-        }
-        let p = counts[0] as f64 / n as f64;
-        let se = (p * (1.0 - p) / n as f64).sqrt();
+    println!(
+        "|---|---|---|---|---|---|{}",
+        "---|".repeat(END_REASONS.len())
+    );
+    for ((name, _), s) in policies.iter().zip(&stats) {
+        let p = s.success();
+        let se = s.success_se();
         println!(
             "| {name} | {:.1} ({:.1}–{:.1}) | {:.1} | {:.2} | {:.2} | {:.2} | {} |",
             100.0 * p,
             100.0 * (p - 1.96 * se),
             100.0 * (p + 1.96 * se),
-            if n_succ > 0 {
-                it_succ as f64 / n_succ as f64
-            } else {
-                f64::NAN
-            },
-            time / iters as f64,
-            travel / iters as f64,
-            shocks as f64 / n as f64,
-            counts
-                .map(|c| format!("{:.1}", 100.0 * c as f64 / n as f64))
+            s.mean_success_iterations(),
+            s.success_seconds_per_iteration(),
+            s.travel_seconds_per_iteration(),
+            s.shocks_per_episode(),
+            END_REASONS
+                .map(|r| format!("{:.1}", 100.0 * s.share(r)))
                 .join(" | ")
+        );
+    }
+    for (i, j) in [(1, 0), (1, 2), (1, 3)] {
+        let (d, se) = paired_difference(&stats[i], &stats[j]);
+        println!(
+            "\npaired difference {} − {}: {:+.1} points (se {:.1})",
+            policies[i].0,
+            policies[j].0,
+            100.0 * d,
+            100.0 * se
         );
     }
 }

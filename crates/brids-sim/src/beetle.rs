@@ -42,7 +42,7 @@ pub struct BeetleConfig {
     pub sigma_near_cm: f64,
 
     // --- transition rates -------------------------------------------------------------
-    /// Idle/Explore → Follow rate per unit drive F, 1/s (1.2; SPEC 0.6, tuned in model
+    /// Idle/Explore → Follow rate per unit drive F, 1/s (2.5; SPEC 0.6, tuned in model
     /// 1.0.0: the operator succeeded in too few episodes).
     pub follow_gain_per_s: f64,
     /// Idle → Explore rate, 1/s (1/60).
@@ -84,7 +84,8 @@ pub struct BeetleConfig {
     pub body_radius_cm: f64,
 
     // --- shocks -----------------------------------------------------------------------
-    /// Fear added by one shock (1).
+    /// Fear added by one shock (3; SPEC 1, tuned in model 1.0.0: a shocked beetle shuns
+    /// odor for minutes, which separates careless policies from careful ones).
     pub fear_per_shock: f64,
     /// Fear decay time constant, s (120).
     pub fear_tau_s: f64,
@@ -139,7 +140,7 @@ impl Default for BeetleConfig {
             compression_k: 0.5,
             sigma_far_cm: 1.5,
             sigma_near_cm: 6.0,
-            follow_gain_per_s: 1.2,
+            follow_gain_per_s: 2.5,
             explore_rate_per_s: 1.0 / 60.0,
             explore_end_rate_per_s: 1.0 / 30.0,
             hide_rate_per_s: 1.0 / 150.0,
@@ -156,7 +157,7 @@ impl Default for BeetleConfig {
             flee_mean_s: 8.0,
             flee_heading_noise_rad: 0.25,
             body_radius_cm: 2.5,
-            fear_per_shock: 1.0,
+            fear_per_shock: 3.0,
             fear_tau_s: 120.0,
             flee_prob_scale: 0.6,
             freeze_scale_s: 60.0,
@@ -793,7 +794,7 @@ mod tests {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let mut b = idle_beetle(Pose::new(30.0, 20.0, 0.0));
             b.shock(Vec2::new(25.0, 20.0), &p, &mut rng);
-            assert_eq!(b.fear, 1.0);
+            assert_eq!(b.fear, 3.0);
             match b.state {
                 Behaviour::Flee => {
                     flee += 1;

@@ -28,6 +28,7 @@
 
 pub mod arena;
 pub mod beetle;
+pub mod calibration;
 pub mod config;
 pub mod env;
 mod error;

@@ -1,0 +1,68 @@
+//! Calibration targets of issue 4 / SPEC §12 on arena_v1 with the default beetle, over
+//! 400 episodes per policy (seeds 1..=400, a fresh beetle per episode, the same beetle for
+//! every policy in one episode so the comparisons are paired). Bounds allow for sampling
+//! noise: 2.5 standard errors of a 400-episode proportion beyond each target band. The
+//! full table (2000 episodes) is in docs/MODEL.md; reproduce it with
+//! `cargo run --release -p brids-sim --example calibrate -- 2000`.
+
+use brids_sim::calibration::{BatchStats, paired_difference, run_batch};
+use brids_sim::{Arena, OperatorPolicy, RandomPolicy, Scripted, SimParams};
+
+const N: u64 = 400;
+
+fn batch(policy: Scripted) -> BatchStats {
+    run_batch(&Arena::v1(), &SimParams::default(), &policy, 1..N + 1).expect("valid calls")
+}
+
+/// 2.5 standard errors of a proportion near `p` over `N` episodes.
+fn tol(p: f64) -> f64 {
+    2.5 * (p * (1.0 - p) / N as f64).sqrt()
+}
+
+#[test]
+fn operator_random_and_distance_targets() {
+    let op23 = batch(Scripted::Operator(OperatorPolicy::new(23.0)));
+    let op26 = batch(Scripted::Operator(OperatorPolicy::new(26.0)));
+    let op29 = batch(Scripted::Operator(OperatorPolicy::new(29.0)));
+    let random = batch(Scripted::Random(RandomPolicy::default()));
+    let (s23, s26, s29, sr) = (
+        op23.success(),
+        op26.success(),
+        op29.success(),
+        random.success(),
+    );
+    eprintln!("success: 23 cm {s23:.3}, 26 cm {s26:.3}, 29 cm {s29:.3}, random {sr:.3}");
+
+    // The operator succeeds in 75–85 % (tolerance 2.5 se at p = 0.8: ±0.05).
+    assert!(
+        (0.75 - tol(0.8)..=0.85 + tol(0.8)).contains(&s26),
+        "operator at 26 cm: {s26:.3}, target 0.75–0.85"
+    );
+    // Random action points: at most 15 % (+ 2.5 se at p = 0.15: 0.045).
+    assert!(sr <= 0.15 + tol(0.15), "random: {sr:.3}, target ≤ 0.15");
+
+    // The distance matters: 29 cm is clearly worse than 26 cm (paired, > 2.5 se and by
+    // at least 3 points). 23 cm is not clearly better than 26 cm either.
+    let (d2629, se2629) = paired_difference(&op26, &op29);
+    assert!(
+        d2629 > 2.5 * se2629 && d2629 >= 0.03,
+        "26 − 29 cm: {d2629:.3} (se {se2629:.3})"
+    );
+    let (d2623, se2623) = paired_difference(&op26, &op23);
+    assert!(
+        d2623 > -2.5 * se2623 - 0.02,
+        "26 − 23 cm: {d2623:.3} (se {se2623:.3})"
+    );
+
+    // Successful operator episodes: about 10–30 iterations, about 10 s per iteration.
+    let it = op26.mean_success_iterations();
+    assert!(
+        (10.0..=30.0).contains(&it),
+        "mean iterations of successes: {it:.1}"
+    );
+    let spi = op26.success_seconds_per_iteration();
+    assert!(
+        (8.5..=13.0).contains(&spi),
+        "seconds per iteration: {spi:.2}"
+    );
+}
