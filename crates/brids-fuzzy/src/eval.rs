@@ -2,7 +2,9 @@
 
 use crate::error::EvalError;
 use crate::spec::{Aggregation, AndOp, Defuzzifier, Implication, OrOp, Universe};
-use crate::system::{Antecedent, CBlock, COutput, Compiled, Entry, FuzzySystem, Op, Shape, Slot};
+use crate::system::{
+    Antecedent, CBlock, COutput, Compiled, Entry, FuzzySystem, Op, Shape, SimpleRule, Slot,
+};
 use crate::term::Term;
 
 /// The crisp value of one output after an evaluation.
@@ -132,8 +134,17 @@ impl Evaluator {
             }
             let u = c.input_universes[i].clamp(x);
             let (a, b) = (c.term_starts[i], c.term_starts[i + 1]);
-            for (m, t) in self.mu[a..b].iter_mut().zip(&c.input_terms[a..b]) {
-                *m = t.membership(u);
+            match &c.trapezoids {
+                Some(tr) => {
+                    for (m, t) in self.mu[a..b].iter_mut().zip(&tr[a..b]) {
+                        *m = crate::term::trapezoid(u, t[0], t[1], t[2], t[3]);
+                    }
+                }
+                None => {
+                    for (m, t) in self.mu[a..b].iter_mut().zip(&c.input_terms[a..b]) {
+                        *m = t.membership(u);
+                    }
+                }
             }
         }
         if c.complements {
@@ -221,14 +232,11 @@ fn or(op: OrOp, a: f64, b: f64) -> f64 {
 }
 
 /// Rules of one simple block: conjunctions of `K` atoms, one consequent each, grouped
-/// by first atom.
-#[allow(clippy::too_many_arguments)]
+/// by first atom (a zero first membership skips the group).
 #[inline(always)]
 fn simple_rules<const K: usize>(
     groups: &[(u32, u32, u32)],
-    atoms: &[u32],
-    slots: &[u32],
-    weights: &[f64],
+    rules: &[SimpleRule],
     mu: &[f64],
     strength: &mut [f64],
     and: impl Fn(f64, f64) -> f64,
@@ -239,45 +247,38 @@ fn simple_rules<const K: usize>(
         if m == 0.0 {
             continue;
         }
-        let (start, end) = (start as usize, end as usize);
-        let atoms = &atoms[start * K..end * K];
-        for ((a, &slot), &w) in atoms
-            .chunks_exact(K)
-            .zip(&slots[start..end])
-            .zip(&weights[start..end])
-        {
+        for r in &rules[start as usize..end as usize] {
             let mut s = m;
-            for &x in &a[1..] {
+            for &x in &r.atoms[1..K] {
                 s = and(s, mu[x as usize]);
             }
-            let t = &mut strength[slot as usize];
-            *t = combine(*t, s * w);
+            let t = &mut strength[r.slot as usize];
+            *t = combine(*t, s * r.weight);
         }
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn simple_block<const K: usize>(
     and: AndOp,
     by_max: bool,
     groups: &[(u32, u32, u32)],
-    atoms: &[u32],
-    slots: &[u32],
-    weights: &[f64],
+    rules: &[SimpleRule],
     mu: &[f64],
     strength: &mut [f64],
 ) {
-    let (g, a, sl, w) = (groups, atoms, slots, weights);
     match (and, by_max) {
-        (AndOp::Min, true) => simple_rules::<K>(g, a, sl, w, mu, strength, fmin, fmax),
-        (op, true) => {
-            simple_rules::<K>(g, a, sl, w, mu, strength, |x, y| self::and(op, x, y), fmax)
-        }
+        (AndOp::Min, true) => simple_rules::<K>(groups, rules, mu, strength, fmin, fmax),
+        (op, true) => simple_rules::<K>(
+            groups,
+            rules,
+            mu,
+            strength,
+            |x, y| self::and(op, x, y),
+            fmax,
+        ),
         (op, false) => simple_rules::<K>(
-            g,
-            a,
-            sl,
-            w,
+            groups,
+            rules,
             mu,
             strength,
             |x, y| self::and(op, x, y),
@@ -287,7 +288,9 @@ fn simple_block<const K: usize>(
 }
 
 fn rule_strengths(c: &Compiled, mu: &[f64], stack: &mut [f64], strength: &mut [f64]) {
-    strength.fill(0.0);
+    for s in strength.iter_mut() {
+        *s = 0.0;
+    }
     for b in &c.blocks {
         match b {
             CBlock::Simple {
@@ -295,27 +298,14 @@ fn rule_strengths(c: &Compiled, mu: &[f64], stack: &mut [f64], strength: &mut [f
                 groups,
                 and,
                 by_max,
-                atoms,
-                slots,
-                weights,
+                rules,
             } => {
                 let (and, by_max) = (*and, *by_max);
-                let (g, a, sl, w) = (groups, atoms, slots, weights);
                 match arity {
-                    1 => simple_block::<1>(and, by_max, g, a, sl, w, mu, strength),
-                    2 => simple_block::<2>(and, by_max, g, a, sl, w, mu, strength),
-                    3 => simple_block::<3>(and, by_max, g, a, sl, w, mu, strength),
-                    4 => simple_block::<4>(and, by_max, g, a, sl, w, mu, strength),
-                    &k => {
-                        for ((a, &slot), &w) in atoms.chunks_exact(k).zip(slots).zip(weights) {
-                            let mut s = mu[a[0] as usize];
-                            for &x in &a[1..] {
-                                s = self::and(and, s, mu[x as usize]);
-                            }
-                            let t = &mut strength[slot as usize];
-                            *t = if by_max { fmax(*t, s * w) } else { *t + s * w };
-                        }
-                    }
+                    1 => simple_block::<1>(and, by_max, groups, rules, mu, strength),
+                    2 => simple_block::<2>(and, by_max, groups, rules, mu, strength),
+                    3 => simple_block::<3>(and, by_max, groups, rules, mu, strength),
+                    _ => simple_block::<4>(and, by_max, groups, rules, mu, strength),
                 }
             }
             CBlock::General { start, end } => {
@@ -407,14 +397,15 @@ fn defuzzify(
             };
             match o.method {
                 Defuzzifier::Centroid | Defuzzifier::CentroidOfSingletons => {
-                    let (mut area, mut moment) = (0.0, 0.0);
+                    // 2∫μ and 6∫uμ, scaled once at the end
+                    let (mut area2, mut moment6) = (0.0, 0.0);
                     lin.segments(|x0, m0, x1, m1| {
-                        let (a, m) = segment_integrals(x0, m0, x1, m1);
-                        area += a;
-                        moment += m;
+                        let (a, m) = segment_integrals_scaled(x0, m0, x1, m1);
+                        area2 += a;
+                        moment6 += m;
                         true
                     });
-                    (area > 0.0).then(|| moment / area)?
+                    (area2 > 0.0).then(|| moment6 / (3.0 * area2))?
                 }
                 Defuzzifier::Bisector => {
                     let mut area = 0.0;
@@ -506,13 +497,14 @@ fn pick_max(method: Defuzzifier, lo: f64, hi: f64) -> f64 {
     }
 }
 
-/// `∫μ` and `∫uμ` over `[x0, x1]` for μ linear from `m0` to `m1`.
+/// `2∫μ` and `6∫uμ` over `[x0, x1]` for μ linear from `m0` to `m1` (exact formulas,
+/// scaled to save divisions).
 #[inline(always)]
-fn segment_integrals(x0: f64, m0: f64, x1: f64, m1: f64) -> (f64, f64) {
+fn segment_integrals_scaled(x0: f64, m0: f64, x1: f64, m1: f64) -> (f64, f64) {
     let w = x1 - x0;
     (
-        0.5 * w * (m0 + m1),
-        w * (x0 * (2.0 * m0 + m1) + x1 * (m0 + 2.0 * m1)) / 6.0,
+        w * (m0 + m1),
+        w * (x0 * (2.0 * m0 + m1) + x1 * (m0 + 2.0 * m1)),
     )
 }
 
@@ -598,9 +590,12 @@ impl Linear<'_> {
             // every point inside (0, 1) where two of the lines (activated term, clip
             // level) cross: between them the aggregate is linear
             let mut add = |p0: f64, p1: f64, q0: f64, q1: f64| {
-                let d = p1 - q1;
-                if d != 0.0 {
-                    let t = (q0 - p0) / d;
+                // the lines cross inside (0, 1) iff their difference changes sign there;
+                // test before dividing
+                let d0 = q0 - p0;
+                let d1 = d0 + q1 - p1;
+                if (d0 < 0.0 && d1 > 0.0) || (d0 > 0.0 && d1 < 0.0) {
+                    let t = d0 / (p1 - q1);
                     if t > 0.0 && t < 1.0 {
                         pts[np] = t;
                         np += 1;

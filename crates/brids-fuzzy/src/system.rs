@@ -560,6 +560,17 @@ pub(crate) enum Antecedent {
     Program { start: u32, end: u32 },
 }
 
+/// A conjunction of up to [`SIMPLE_ATOMS`] atoms with one consequent.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SimpleRule {
+    pub atoms: [u32; SIMPLE_ATOMS],
+    pub slot: u32,
+    pub weight: f64,
+}
+
+/// Most atoms of a rule on the fast path.
+pub(crate) const SIMPLE_ATOMS: usize = 4;
+
 /// A rule block compiled for speed.
 #[derive(Debug, Clone)]
 pub(crate) enum CBlock {
@@ -573,9 +584,7 @@ pub(crate) enum CBlock {
         groups: Vec<(u32, u32, u32)>,
         and: AndOp,
         by_max: bool,
-        atoms: Vec<u32>,
-        slots: Vec<u32>,
-        weights: Vec<f64>,
+        rules: Vec<SimpleRule>,
     },
     /// Rules `rules[start..end]`, evaluated one by one.
     General { start: u32, end: u32 },
@@ -654,6 +663,8 @@ pub(crate) struct Compiled {
     pub input_universes: Vec<Universe>,
     /// Input terms, flattened over inputs; input `i` owns `term_starts[i]..term_starts[i+1]`.
     pub input_terms: Vec<FastTerm>,
+    /// The same terms as `[a, b, c, d]` when every one is a triangle or trapezoid.
+    pub trapezoids: Option<Vec<[f64; 4]>>,
     pub term_starts: Vec<usize>,
     /// Whether some condition negates a term (complements are then computed).
     pub complements: bool,
@@ -815,9 +826,12 @@ fn compile(spec: &SystemSpec) -> Compiled {
         let a0 = range.clone().next().map(arity).unwrap_or(0);
         let by_max = |k: usize| consequents[rules[k].cons_start as usize].by_max;
         let m0 = range.clone().next().map(by_max).unwrap_or(true);
-        if simple && !range.is_empty() && range.clone().all(|k| arity(k) == a0 && by_max(k) == m0) {
-            let mut at = Vec::new();
-            let (mut sl, mut wt) = (Vec::new(), Vec::new());
+        if simple
+            && !range.is_empty()
+            && a0 <= SIMPLE_ATOMS
+            && range.clone().all(|k| arity(k) == a0 && by_max(k) == m0)
+        {
+            let mut simple_rules = Vec::new();
             let mut order: Vec<usize> = range.collect();
             let first_atom = |k: usize| match rules[k].antecedent {
                 Antecedent::Atoms { start, .. } => atoms[start as usize],
@@ -833,21 +847,23 @@ fn compile(spec: &SystemSpec) -> Compiled {
                 }
             }
             for k in order {
+                let mut a = [0u32; SIMPLE_ATOMS];
                 if let Antecedent::Atoms { start, end } = rules[k].antecedent {
-                    at.extend_from_slice(&atoms[start as usize..end as usize]);
+                    a[..a0].copy_from_slice(&atoms[start as usize..end as usize]);
                 }
                 let c = consequents[rules[k].cons_start as usize];
-                sl.push(c.slot);
-                wt.push(c.weight);
+                simple_rules.push(SimpleRule {
+                    atoms: a,
+                    slot: c.slot,
+                    weight: c.weight,
+                });
             }
             blocks.push(CBlock::Simple {
                 arity: a0,
                 groups,
                 and: b.and,
                 by_max: m0,
-                atoms: at,
-                slots: sl,
-                weights: wt,
+                rules: simple_rules,
             });
         } else {
             blocks.push(CBlock::General {
@@ -860,7 +876,15 @@ fn compile(spec: &SystemSpec) -> Compiled {
         || ops
             .iter()
             .any(|o| matches!(o, Op::Atom(a) if *a as usize >= n_terms));
+    let trapezoids = input_terms
+        .iter()
+        .map(|t| match *t {
+            FastTerm::Trapezoid { a, b, c, d } => Some([a, b, c, d]),
+            FastTerm::Other(_) => None,
+        })
+        .collect();
     Compiled {
+        trapezoids,
         complements,
         blocks,
         input_universes: spec.inputs.iter().map(|v| v.universe).collect(),
