@@ -810,9 +810,14 @@ impl Arena {
 
     /// True when segment `a`–`b` crosses a wall.
     pub fn crosses_wall(&self, a: Vec2, b: Vec2) -> Option<usize> {
-        self.walls
-            .iter()
-            .position(|w| segments_intersect(a, b, w.a, w.b))
+        self.walls.iter().position(|w| {
+            // Bounding-box reject first: most segments are nowhere near most walls.
+            a.x.max(b.x) >= w.a.x.min(w.b.x)
+                && a.x.min(b.x) <= w.a.x.max(w.b.x)
+                && a.y.max(b.y) >= w.a.y.min(w.b.y)
+                && a.y.min(b.y) <= w.a.y.max(w.b.y)
+                && segments_intersect(a, b, w.a, w.b)
+        })
     }
 }
 

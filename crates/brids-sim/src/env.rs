@@ -473,8 +473,23 @@ impl Env {
                 r.settled = false;
             }
             let spray_ticks = (self.params.timing.spray_s / dt).round() as u64;
-            for _ in 0..spray_ticks {
+            let per_beetle = self.params.ticks_per_beetle_step() as u64;
+            let cap_tick = (self.params.episode.max_time_s / dt - 1e-9).ceil() as u64;
+            let mut done = 0;
+            while done < spray_ticks {
+                // With every robot settled (aimed, not too close) and nothing recorded,
+                // the control steps before the next beetle step change nothing: skip
+                // them (the results are bit-for-bit those of stepping through).
+                if self.trajectory.is_none() && self.robots.iter().all(|r| r.settled) {
+                    let next_beetle = (self.tick / per_beetle + 1) * per_beetle;
+                    let skip = (next_beetle - 1 - self.tick)
+                        .min(spray_ticks - done - 1)
+                        .min(cap_tick.saturating_sub(self.tick + 1));
+                    self.tick += skip;
+                    done += skip;
+                }
                 self.tick_once(true);
+                done += 1;
                 if self.end.is_some() {
                     break;
                 }

@@ -74,11 +74,9 @@ impl OperatorPolicy {
         // none feasible, what it wants (the environment then clamps).
         let first = (0..actions.len())
             .filter(|&a| mask[a])
-            .min_by(|&a, &b| {
-                let da = actions.point(&origin, a).dist(target);
-                let db = actions.point(&origin, b).dist(target);
-                da.total_cmp(&db)
-            })
+            .map(|a| (a, (actions.point(&origin, a) - target).norm_sq()))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(a, _)| a)
             .unwrap_or_else(|| actions.nearest(angle, dist));
         let mut chosen = vec![first];
         random_rest(obs, actions, self.separation_cm, &mut chosen, rng);

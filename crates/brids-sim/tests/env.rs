@@ -420,3 +420,30 @@ fn committed_configs_are_the_defaults() {
         .to_string();
     assert!(err.contains("no_such.toml"), "{err}");
 }
+
+#[test]
+fn recording_does_not_change_results() {
+    // Without recording the spray phase skips idle control steps; every Step must be
+    // identical to a recorded run's.
+    let run = |record: bool, seed: u64| {
+        let mut env = Env::new(Arena::v1(), SimParams::default(), 2, ActionSet::paper24()).unwrap();
+        env.set_recording(record);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut obs = env.reset(seed, &[traits(seed)]).unwrap();
+        let op = OperatorPolicy::new(26.0);
+        let mut steps = Vec::new();
+        loop {
+            let a = op.act(&obs, env.action_set(), &mut rng);
+            let s = env.step(&a).unwrap();
+            obs = s.observation.clone();
+            let end = s.end;
+            steps.push(s);
+            if end.is_some() {
+                return steps;
+            }
+        }
+    };
+    for seed in 0..12 {
+        assert_eq!(run(true, seed), run(false, seed), "seed {seed}");
+    }
+}
