@@ -301,10 +301,13 @@ pub fn run(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<RunOutpu
          # Each top-level table is one experiment's preset (see docs/EXPERIMENTS.md).\n\n",
     );
     let mut table = toml::Table::new();
-    for p in presets {
+    for (p, e) in presets.iter().zip(&manifest.experiments) {
+        // The seeds actually run, so that the file alone describes the run.
+        let mut file = p.file.clone();
+        file.experiment.seeds = e.seeds;
         table.insert(
             p.id().to_string(),
-            toml::Value::try_from(&p.file).expect("a preset always serializes"),
+            toml::Value::try_from(&file).expect("a preset always serializes"),
         );
     }
     resolved.push_str(&toml::to_string(&table).expect("a table always serializes"));
