@@ -252,3 +252,16 @@ fn version_1_layout_matches_the_golden_file() {
     assert_eq!(t.state().to_json(), text);
     assert_eq!(&LearnerState::load(&golden, t.params()).unwrap(), t.state());
 }
+
+#[test]
+fn resume_checks_an_in_memory_state() {
+    let t = trained(2, 1);
+    let state = t.state().clone();
+    let other = params(|c| c.fields = 3);
+    let err = Team::resume(other, &FisModels::none(), state.clone()).unwrap_err();
+    assert!(err.to_string().contains("fields: 3"), "{err}");
+    let mut same = Team::resume(t.params().clone(), &FisModels::none(), state).unwrap();
+    assert_eq!(same.state(), t.state());
+    common::run_episode(&mut same, 9);
+    assert_eq!(same.state().episodes_completed(), 2);
+}
