@@ -345,8 +345,12 @@ pub fn render_panels(panels: &[Panel]) -> String {
                     s.color
                 );
             }
+            // A marker in the legend only when the series uses one kind (otherwise the
+            // legend text names them).
             if let Some(m) = s.marks.as_ref().and_then(|m| m.first()) {
-                mark_svg(&mut out, *m, lx + 11.0, y, &s.color);
+                if s.marks.iter().flatten().all(|x| x == m) {
+                    mark_svg(&mut out, *m, lx + 11.0, y, &s.color);
+                }
             }
             let _ = writeln!(
                 out,
@@ -502,8 +506,8 @@ mod tests {
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
         assert!(svg.contains("A &lt;&amp;&gt; B"));
         assert!(!svg.contains("NaN"));
-        // One dot in the plot, one in the legend.
-        assert_eq!(svg.matches("<circle").count(), 2);
+        // One dot in the plot; none in the legend, as the series mixes marks.
+        assert_eq!(svg.matches("<circle").count(), 1);
         let bars = bar_chart(
             "t",
             "rate",

@@ -268,14 +268,19 @@ pub fn table1_markdown(summaries: &[ExperimentSummary]) -> String {
 /// The comparisons as a Markdown table.
 pub fn comparisons_markdown(comparisons: &[ExperimentComparison]) -> String {
     let mut out = String::new();
-    out.push_str(
-        "| Comparison | rate a | rate b | b − a | bootstrap 95 % CI | permutation p | seeds |\n",
-    );
-    out.push_str("|---|---|---|---|---|---|---|\n");
+    out.push_str("| Comparison | rate a | rate b | b − a | bootstrap 95 % CI | permutation p | paired CI (same beetles) | paired p | seeds |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|\n");
     for c in comparisons {
+        let (pci, pp) = match &c.paired {
+            Some(p) => (
+                format!("[{:+.1}, {:+.1}] pp", 100.0 * p.ci_low, 100.0 * p.ci_high),
+                format!("{:.4}", p.p_value),
+            ),
+            None => ("–".into(), "–".into()),
+        };
         let _ = writeln!(
             out,
-            "| {} vs {} | {} | {} | {:+.1} pp | [{:+.1}, {:+.1}] pp | {:.4} | {} / {} |",
+            "| {} vs {} | {} | {} | {:+.1} pp | [{:+.1}, {:+.1}] pp | {:.4} | {pci} | {pp} | {} / {} |",
             c.b,
             c.a,
             pct(c.rate_a),

@@ -466,7 +466,7 @@ fn finalize(
         .collect();
     let comparisons: Vec<ExperimentComparison> = COMPARISONS
         .iter()
-        .filter_map(|(a, b)| summary::compare_records(a, by_exp.get(a)?, b, by_exp.get(b)?))
+        .filter_map(|(a, b)| summary::compare_records(a, by_exp.get(a)?, b, by_exp.get(b)?, true))
         .collect();
     #[derive(Serialize)]
     struct SummaryFile<'a> {
@@ -535,7 +535,7 @@ pub fn compare_dirs(
     a_id: Option<&str>,
     b_id: Option<&str>,
 ) -> Result<Vec<ExperimentComparison>, LabError> {
-    let load = |dir: &Path| -> Result<BTreeMap<String, Vec<EpisodeRecord>>, LabError> {
+    let load = |dir: &Path| -> Result<(u64, BTreeMap<String, Vec<EpisodeRecord>>), LabError> {
         let m = read_manifest(dir)?;
         if m.status != "complete" {
             return Err(LabError::RunDir {
@@ -547,10 +547,12 @@ pub fn compare_dirs(
         for r in record::read_episodes_csv(&dir.join("episodes.csv"))? {
             map.entry(r.experiment.clone()).or_default().push(r);
         }
-        Ok(map)
+        Ok((m.run_seed, map))
     };
-    let ra = load(a)?;
-    let rb = load(b)?;
+    let (seed_a, ra) = load(a)?;
+    let (seed_b, rb) = load(b)?;
+    // One run seed: replication r faced the same beetles in both runs.
+    let same_beetles = seed_a == seed_b;
     let pairs: Vec<(String, String)> = match (a_id, b_id) {
         (Some(x), Some(y)) => vec![(x.to_string(), y.to_string())],
         (Some(x), None) | (None, Some(x)) => vec![(x.to_string(), x.to_string())],
@@ -587,7 +589,7 @@ pub fn compare_dirs(
             }
             let va: Vec<&EpisodeRecord> = get(&ra, x, a)?.iter().collect();
             let vb: Vec<&EpisodeRecord> = get(&rb, y, b)?.iter().collect();
-            summary::compare_records(x, &va, y, &vb)
+            summary::compare_records(x, &va, y, &vb, same_beetles)
                 .ok_or_else(|| LabError::Usage(format!("experiments {x} and {y} have no episodes")))
         })
         .collect()

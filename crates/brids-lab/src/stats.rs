@@ -255,6 +255,50 @@ pub fn compare(
     })
 }
 
+/// Paired comparison of `b[i]` against `a[i]` (the same replication index, hence the same
+/// beetles, in both): difference = mean(b − a); percentile bootstrap 95 % interval
+/// resampling the pairs; two-sided sign-flip permutation p-value
+/// `(1 + #{|mean(±dᵢ)| ≥ |mean(d)|}) / (1 + permutations)`. `None` if the slices are empty
+/// or of different lengths.
+pub fn paired_compare(
+    a: &[f64],
+    b: &[f64],
+    resamples: usize,
+    permutations: usize,
+    seed: u64,
+) -> Option<Comparison> {
+    if a.is_empty() || a.len() != b.len() || resamples == 0 {
+        return None;
+    }
+    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| y - x).collect();
+    let n = d.len();
+    let observed = mean(&d);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut boot: Vec<f64> = (0..resamples)
+        .map(|_| (0..n).map(|_| d[rng.random_range(0..n)]).sum::<f64>() / n as f64)
+        .collect();
+    boot.sort_by(f64::total_cmp);
+    let mut extreme = 0usize;
+    for _ in 0..permutations {
+        let m = d
+            .iter()
+            .map(|x| if rng.random::<bool>() { *x } else { -*x })
+            .sum::<f64>()
+            / n as f64;
+        if m.abs() >= observed.abs() - 1e-12 {
+            extreme += 1;
+        }
+    }
+    Some(Comparison {
+        difference: observed,
+        ci_low: quantile_sorted(&boot, 0.025)?,
+        ci_high: quantile_sorted(&boot, 0.975)?,
+        p_value: (1 + extreme) as f64 / (1 + permutations) as f64,
+        resamples,
+        permutations,
+    })
+}
+
 /// Counts of each label, in label order (deterministic, unlike a hash map).
 pub fn tally<'a, I: IntoIterator<Item = &'a str>>(labels: I) -> BTreeMap<String, u64> {
     let mut out = BTreeMap::new();
@@ -359,6 +403,21 @@ mod tests {
         assert!((x.difference - 0.32).abs() < 1e-12);
         assert!(x.ci_low > 0.0 && x.ci_low < 0.32 && x.ci_high > 0.32);
         assert!((x.p_value - 2.0 / 252.0).abs() < 0.01, "{}", x.p_value);
+    }
+
+    #[test]
+    fn paired_by_hand() {
+        // d = b − a = (0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1): every bootstrap mean is 0.1;
+        // only the all-plus and all-minus sign patterns reach |0.1|: p ≈ 2/2⁸ = 0.0078.
+        let a = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8];
+        let b: Vec<f64> = a.iter().map(|x| x + 0.1).collect();
+        let c = paired_compare(&a, &b, 500, 4000, 5).unwrap();
+        assert!((c.difference - 0.1).abs() < 1e-12);
+        assert!((c.ci_low - 0.1).abs() < 1e-9 && (c.ci_high - 0.1).abs() < 1e-9);
+        assert!((c.p_value - 2.0 / 256.0).abs() < 0.006, "{}", c.p_value);
+        // Unpaired, the same data overlap heavily: no evidence.
+        assert!(permutation_p(&a, &b, 2000, 5).unwrap() > 0.3);
+        assert!(paired_compare(&a, &b[..3], 10, 10, 1).is_none());
     }
 
     #[test]

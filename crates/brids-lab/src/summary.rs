@@ -229,21 +229,36 @@ pub struct ExperimentComparison {
     pub seeds_a: usize,
     /// Seeds of b.
     pub seeds_b: usize,
-    /// Difference, interval and p-value.
+    /// Difference, interval and p-value, replications of a and b taken as independent.
     #[serde(flatten)]
     pub test: Comparison,
+    /// The same, pairing replication r of a with replication r of b, when both faced the
+    /// same beetles (one run seed) and have the same replications; `None` otherwise.
+    pub paired: Option<Comparison>,
 }
 
-/// Compares the records of experiments `a` and `b` (replication = unit).
+/// Compares the records of experiments `a` and `b` (replication = unit). `same_beetles`:
+/// replication r of a and of b faced the same beetles (they come from one run seed), which
+/// allows the paired test.
 pub fn compare_records(
     a_id: &str,
     a: &[&EpisodeRecord],
     b_id: &str,
     b: &[&EpisodeRecord],
+    same_beetles: bool,
 ) -> Option<ExperimentComparison> {
     let ra = per_seed_rates(a);
     let rb = per_seed_rates(b);
     let test = stats::compare(&ra, &rb, RESAMPLES, PERMUTATIONS, 0x00c0_ffee)?;
+    let reps = |v: &[&EpisodeRecord]| {
+        let mut r: Vec<u32> = v.iter().map(|x| x.replication).collect();
+        r.sort_unstable();
+        r.dedup();
+        r
+    };
+    let paired = (same_beetles && reps(a) == reps(b))
+        .then(|| stats::paired_compare(&ra, &rb, RESAMPLES, PERMUTATIONS, 0x0bad_5eed))
+        .flatten();
     Some(ExperimentComparison {
         a: a_id.to_string(),
         b: b_id.to_string(),
@@ -252,6 +267,7 @@ pub fn compare_records(
         seeds_a: ra.len(),
         seeds_b: rb.len(),
         test,
+        paired,
     })
 }
 
@@ -332,8 +348,17 @@ mod tests {
         // per-seed rates 2/3 and 1/3: the bootstrap interval lies within them
         assert!(s.success_ci_seed_low >= 1.0 / 3.0 - 1e-12);
         assert!(s.success_ci_seed_high <= 2.0 / 3.0 + 1e-12);
-        let cmp = compare_records("X", &refs, "X", &refs).unwrap();
+        let cmp = compare_records("X", &refs, "X", &refs, true).unwrap();
         assert_eq!(cmp.test.difference, 0.0);
         assert_eq!(cmp.test.p_value, 1.0);
+        // Paired with itself: every difference is 0, every sign flip as extreme.
+        let p = cmp.paired.unwrap();
+        assert_eq!((p.difference, p.p_value), (0.0, 1.0));
+        assert!(
+            compare_records("X", &refs, "X", &refs, false)
+                .unwrap()
+                .paired
+                .is_none()
+        );
     }
 }

@@ -23,7 +23,13 @@ use std::process::ExitCode;
 /// repeated over 200 seeds, and prints the table with 95 % intervals beside the paper's
 /// numbers. Records, figures and report.md go to a new directory under runs/.
 #[derive(Debug, Parser)]
-#[command(name = "brids", version, about, long_about)]
+#[command(
+    name = "brids",
+    version,
+    about,
+    long_about,
+    args_conflicts_with_subcommands = true
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
