@@ -43,6 +43,13 @@ fn file_prefix(file: &Option<PathBuf>) -> String {
     }
 }
 
+fn file_label(file: &Option<PathBuf>) -> String {
+    match file {
+        Some(p) => format!("{}: ", p.display()),
+        None => String::new(),
+    }
+}
+
 fn list_problems(problems: &[Problem]) -> String {
     let mut s = String::new();
     for p in problems {
@@ -68,7 +75,7 @@ pub enum FuzzyError {
         message: String,
     },
     /// The system is well formed but inconsistent; every problem is listed.
-    #[error("{}{} problem(s) in the fuzzy system:{}", file_prefix(file), problems.len(), list_problems(problems))]
+    #[error("{}{} problem(s) in the fuzzy system:{}", file_label(file), problems.len(), list_problems(problems))]
     Invalid {
         /// The file, when the system came from one.
         file: Option<PathBuf>,

@@ -553,7 +553,8 @@ fn esc(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
+/// Round tick positions in `[lo, hi]`, with their labels.
+fn nice_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
     let span = hi - lo;
     let raw = span / 5.0;
     let mag = 10f64.powf(raw.log10().floor());
@@ -562,13 +563,26 @@ fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
         .map(|m| m * mag)
         .find(|s| span / s <= 6.0)
         .unwrap_or(10.0 * mag);
-    let mut v = (lo / step).ceil() * step;
-    let mut out = Vec::new();
-    while v <= hi + step * 1e-9 {
-        out.push(if v.abs() < step * 1e-9 { 0.0 } else { v });
-        v += step;
-    }
-    out
+    // enough decimals for steps like 0.25
+    let decimals = (-(step.log10().floor()) + 1.0).max(0.0) as usize;
+    let first = (lo / step - 1e-9).ceil() as i64;
+    let last = (hi / step + 1e-9).floor() as i64;
+    (first..=last)
+        .map(|k| {
+            let v = k as f64 * step;
+            let mut label = format!("{v:.decimals$}");
+            if label.contains('.') {
+                label = label
+                    .trim_end_matches('0')
+                    .trim_end_matches('.')
+                    .to_string();
+            }
+            if label == "-0" {
+                label = "0".into();
+            }
+            (v, label)
+        })
+        .collect()
 }
 
 pub fn surface_svg(
@@ -750,7 +764,7 @@ fn render_svg(
         }
     }
     // axes
-    for v in nice_ticks(xv.universe.min, xv.universe.max) {
+    for (v, label) in nice_ticks(xv.universe.min, xv.universe.max) {
         let x = px(v);
         let _ = writeln!(
             s,
@@ -758,10 +772,10 @@ fn render_svg(
             top + size,
             top + size + 6.0,
             top + size + 21.0,
-            v
+            label
         );
     }
-    for v in nice_ticks(yv.universe.min, yv.universe.max) {
+    for (v, label) in nice_ticks(yv.universe.min, yv.universe.max) {
         let y = py(v);
         let _ = writeln!(
             s,
@@ -769,7 +783,7 @@ fn render_svg(
             left - 6.0,
             left - 9.0,
             y + 4.0,
-            v
+            label
         );
     }
     let _ = writeln!(
@@ -805,7 +819,7 @@ fn render_svg(
         r#"<rect x="{bar_x}" y="{top}" width="{bar_w}" height="{size}" fill="none" stroke="black"/>"#
     );
     let by = |v: f64| top + size - norm(v) * size;
-    for v in nice_ticks(olo, ohi) {
+    for (v, label) in nice_ticks(olo, ohi) {
         let _ = writeln!(
             s,
             r#"<line x1="{0}" y1="{1:.2}" x2="{2}" y2="{1:.2}" stroke="black"/><text x="{3}" y="{4:.2}">{5}</text>"#,
@@ -814,7 +828,7 @@ fn render_svg(
             bar_x + bar_w + 5.0,
             bar_x + bar_w + 8.0,
             by(v) + 4.0,
-            v
+            label
         );
     }
     for t in &ov.terms {
