@@ -443,6 +443,9 @@ impl Env {
         for (k, r) in self.robots.iter_mut().enumerate() {
             r.route_idx = 0;
             r.detour = None;
+            r.blocked_ticks = 0;
+            r.best_dist = f64::INFINITY;
+            r.stall_ticks = 0;
             r.arrived = false;
             r.phase = Phase::Moving;
             self.nav
@@ -653,8 +656,43 @@ impl Env {
             let r = &mut self.robots[k];
             if blocked {
                 r.pose.heading_rad = next.heading_rad;
+                r.blocked_ticks += 1;
             } else {
                 r.pose = next;
+                r.blocked_ticks = 0;
+            }
+            if !spraying && r.phase == Phase::Moving {
+                // Unsticking: a robot whose moves keep being refused, or that has not
+                // come 1 cm closer to its point for 2 s, replans from where it is and
+                // tries the other side of what it is going round.
+                let d = r.pose.pos.fdist(r.goal());
+                if d < r.best_dist - 1.0 {
+                    r.best_dist = d;
+                    r.stall_ticks = 0;
+                } else {
+                    r.stall_ticks += 1;
+                }
+                if r.blocked_ticks >= 5 || r.stall_ticks >= 40 {
+                    r.blocked_ticks = 0;
+                    r.stall_ticks = 0;
+                    r.best_dist = d;
+                    r.detour = r.detour.map(|(s, id)| (-s, id));
+                    let goal = r.goal();
+                    r.route_idx = 0;
+                    let found = self.nav.plan_with_discs(
+                        &self.arena,
+                        r.pose.pos,
+                        goal,
+                        &self.discs,
+                        &mut r.route,
+                    );
+                    if !found {
+                        // Its point cannot be reached without passing closer to a beetle
+                        // than the clearance (a beetle near a corner, say): stop here.
+                        r.phase = Phase::Aiming;
+                        r.arrived = false;
+                    }
+                }
             }
         }
         self.tick += 1;

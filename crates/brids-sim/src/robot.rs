@@ -33,6 +33,12 @@ pub(crate) struct Robot {
     pub arrived: bool,
     /// Spray phase: aimed and not too close; nothing to do until a beetle moves.
     pub settled: bool,
+    /// Consecutive control steps whose move was refused.
+    pub blocked_ticks: u32,
+    /// Travel progress watchdog: the best distance to the point so far, and the control
+    /// steps since it last improved by a centimetre.
+    pub best_dist: f64,
+    pub stall_ticks: u32,
 }
 
 impl Robot {
@@ -46,6 +52,9 @@ impl Robot {
             detour: None,
             arrived: false,
             settled: false,
+            blocked_ticks: 0,
+            best_dist: f64::INFINITY,
+            stall_ticks: 0,
         }
     }
 
@@ -53,6 +62,9 @@ impl Robot {
         self.route.last().copied().unwrap_or(self.pose.pos)
     }
 }
+
+/// Extra distance planned routes keep from walls, beyond body radius and wall margin, cm.
+const PLAN_MARGIN_CM: f64 = 1.5;
 
 /// The static part of the planner: free-space tests and a visibility graph over the
 /// corners of inflated inner walls and restricted zones.
@@ -70,13 +82,16 @@ pub(crate) struct Nav {
     done: Vec<bool>,
     vis_start: Vec<bool>,
     vis_goal: Vec<bool>,
+    dyn_nodes: Vec<Vec2>,
 }
 
 impl Nav {
     pub fn new(arena: &Arena, robot: &RobotConfig) -> Self {
         let wall_clear = robot.body_radius_cm + robot.wall_margin_cm;
         let zone_margin = robot.wall_margin_cm;
-        let node_off = wall_clear + 0.5;
+        // Nodes and planned legs keep PLAN_MARGIN_CM more than the hard clearance, so
+        // that wheel noise and the controller's overshoot do not graze a wall end.
+        let node_off = wall_clear + PLAN_MARGIN_CM + 0.5;
         let mut cand = Vec::new();
         let n_inner = arena.config().walls.len();
         for w in &arena.walls()[..n_inner] {
@@ -120,14 +135,20 @@ impl Nav {
             done: Vec::new(),
             vis_start: Vec::new(),
             vis_goal: Vec::new(),
+            dyn_nodes: Vec::new(),
         };
         nav.nodes = cand.into_iter().filter(|&p| nav.free(arena, p)).collect();
         let n = nav.nodes.len();
         nav.visible = vec![false; n * n];
         for i in 0..n {
             for j in 0..n {
-                nav.visible[i * n + j] =
-                    i != j && nav.segment_clear(arena, nav.nodes[i], nav.nodes[j], wall_clear);
+                nav.visible[i * n + j] = i != j
+                    && nav.segment_clear(
+                        arena,
+                        nav.nodes[i],
+                        nav.nodes[j],
+                        wall_clear + PLAN_MARGIN_CM,
+                    );
             }
         }
         nav.dist = vec![0.0; n + 2];
@@ -171,12 +192,108 @@ impl Nav {
                 .all(|z| !z.shape.intersects_segment(a, b))
     }
 
+    /// Plans a route from `start` to `goal` around the static obstacles *and* the keep-out
+    /// `discs` as they are now (each approximated by a circumscribed polygon), into
+    /// `route`. Used when the reactive layer is stuck (a robot parked on the rim of the
+    /// beetle's disc, say). Returns false, leaving a static route, when no such route
+    /// exists.
+    pub fn plan_with_discs(
+        &mut self,
+        arena: &Arena,
+        start: Vec2,
+        goal: Vec2,
+        discs: &[Disc],
+        route: &mut Vec<Vec2>,
+    ) -> bool {
+        let clear = self.wall_clear + PLAN_MARGIN_CM;
+        let start_clear = clear.min(arena.wall_distance(start)) - 1e-6;
+        let mut pts = std::mem::take(&mut self.dyn_nodes);
+        pts.clear();
+        pts.extend_from_slice(&self.nodes);
+        for d in discs {
+            let n = if d.radius > 12.0 { 12 } else { 8 };
+            let r = (d.radius + 1.0) / (std::f64::consts::PI / n as f64).cos();
+            for i in 0..n {
+                let q =
+                    d.center + Vec2::from_angle(i as f64 * std::f64::consts::TAU / n as f64) * r;
+                if self.free(arena, q) && discs.iter().all(|o| q.fdist(o.center) >= o.radius) {
+                    pts.push(q);
+                }
+            }
+        }
+        let n = pts.len();
+        let (s, g) = (n, n + 1);
+        let node = |i: usize| {
+            if i == s {
+                start
+            } else if i == g {
+                goal
+            } else {
+                pts[i]
+            }
+        };
+        // Discs holding the start (the robot is leaving them) or the goal do not block.
+        let linked = |u: usize, v: usize| {
+            let (a, b) = (node(u), node(v));
+            let c = if u == s || v == s { start_clear } else { clear };
+            self.segment_clear(arena, a, b, c)
+                && discs.iter().all(|d| {
+                    start.fdist(d.center) < d.radius
+                        || goal.fdist(d.center) < d.radius
+                        || seg_dist(d.center, a, b) >= d.radius
+                })
+        };
+        let mut dist = vec![f64::INFINITY; n + 2];
+        let mut prev = vec![usize::MAX; n + 2];
+        let mut done = vec![false; n + 2];
+        dist[s] = 0.0;
+        loop {
+            let mut u = usize::MAX;
+            let mut best = f64::INFINITY;
+            for i in 0..n + 2 {
+                if !done[i] && dist[i] < best {
+                    best = dist[i];
+                    u = i;
+                }
+            }
+            if u == usize::MAX || u == g {
+                break;
+            }
+            done[u] = true;
+            for v in 0..n + 2 {
+                if done[v] || v == s {
+                    continue;
+                }
+                let d = best + node(u).fdist(node(v));
+                if d < dist[v] && linked(u, v) {
+                    dist[v] = d;
+                    prev[v] = u;
+                }
+            }
+        }
+        route.clear();
+        if dist[g].is_finite() {
+            let mut v = g;
+            while v != s {
+                route.push(node(v));
+                v = prev[v];
+            }
+            route.reverse();
+            self.dyn_nodes = pts;
+            true
+        } else {
+            self.dyn_nodes = pts;
+            self.plan(arena, start, goal, route);
+            false
+        }
+    }
+
     /// Plans a route from `start` to `goal` into `route` (waypoints, `goal` last).
     pub fn plan(&mut self, arena: &Arena, start: Vec2, goal: Vec2, route: &mut Vec<Vec2>) {
         route.clear();
         // A robot pressed against a wall may leave it: clear from its own position.
-        let start_clear = self.wall_clear.min(arena.wall_distance(start)) - 1e-6;
-        let clear = self.wall_clear;
+        let clear = self.wall_clear + PLAN_MARGIN_CM;
+        let start_clear = clear.min(arena.wall_distance(start)) - 1e-6;
         if self.segment_clear(arena, start, goal, start_clear.min(clear)) {
             route.push(goal);
             return;
@@ -275,7 +392,7 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
             if (w - p).dot(rel) > 0.0 && nav.free(arena, p + (w - p) * 0.5) {
                 return w;
             }
-            return escape_point(p, w, d, nav, arena);
+            return escape_point(p, w, d, discs, nav, arena);
         }
     }
     // The nearest disc blocking the straight way to the waypoint.
@@ -318,13 +435,20 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
 
 /// Where to leave disc `d` from inside it: the free rim point (of 12) that makes the
 /// shortest way robot → rim → waypoint, preferring points on the robot's side.
-fn escape_point(p: Vec2, w: Vec2, d: &Disc, nav: &Nav, arena: &Arena) -> Vec2 {
+fn escape_point(p: Vec2, w: Vec2, d: &Disc, discs: &[Disc], nav: &Nav, arena: &Arena) -> Vec2 {
     let r = d.radius + 2.0;
     let base = (p - d.center).angle();
     let mut best: Option<(f64, Vec2)> = None;
     for i in 0..12 {
         let q = d.center + Vec2::from_angle(base + i as f64 * std::f64::consts::TAU / 12.0) * r;
         if !nav.free(arena, q) || !nav.free(arena, (p + q) * 0.5) {
+            continue;
+        }
+        // Not through another disc the robot is not already in.
+        let crosses_other = discs.iter().any(|o| {
+            o.id != d.id && p.fdist(o.center) >= o.radius && seg_dist(o.center, p, q) < o.radius
+        });
+        if crosses_other {
             continue;
         }
         // Passing close by the centre is what the disc is for: penalise it.
