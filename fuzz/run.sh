@@ -21,4 +21,4 @@ cd "$here"
 # accept them. nice: the fuzzer takes a whole core that others may need.
 RUSTC_BOOTSTRAP=1 exec nice -n 19 cargo fuzz run \
     --target-dir "${CARGO_TARGET_DIR:-$repo/target-peers}/fuzz" \
-    fcl_parse "$corpus" -- -max_total_time="$secs" -max_len=8192 "$@"
+    fcl_parse "$corpus" -- -max_total_time="$secs" -max_len=8192 -dict="$here/fcl.dict" "$@"
