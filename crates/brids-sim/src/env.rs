@@ -620,6 +620,8 @@ impl Env {
                                 center: b.pose.pos,
                                 radius: cfg.beetle_clearance_cm,
                                 id: i,
+                                robot: false,
+                                priority: false,
                             });
                         }
                         for (j, other) in self.robots.iter().enumerate() {
@@ -628,6 +630,8 @@ impl Env {
                                     center: other.pose.pos,
                                     radius: 2.0 * cfg.body_radius_cm + cfg.robot_gap_cm,
                                     id: n_b + j,
+                                    robot: true,
+                                    priority: j < k && other.phase == Phase::Moving,
                                 });
                             }
                         }

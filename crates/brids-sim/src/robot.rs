@@ -374,6 +374,10 @@ pub(crate) struct Disc {
     pub center: Vec2,
     pub radius: f64,
     pub id: usize,
+    /// The disc is another robot's.
+    pub robot: bool,
+    /// That robot has the right of way (a lower index, and moving): give way to it.
+    pub priority: bool,
 }
 
 /// Chooses where robot `k` should head this control step. `discs` holds the keep-out
@@ -385,9 +389,25 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
         robot.route_idx += 1;
     }
     let w = robot.route[robot.route_idx.min(robot.route.len() - 1)];
-    // Inside a disc: get out first, unless the waypoint itself leads away.
+    // Too close to a robot with the right of way: back off from it (or step aside).
     for d in discs {
         let rel = p - d.center;
+        if d.priority && rel.fnorm() < d.radius {
+            let away = rel.normalized().unwrap_or(Vec2::new(1.0, 0.0));
+            for dir in [away, Vec2::new(-away.y, away.x), Vec2::new(away.y, -away.x)] {
+                if nav.free(arena, p + dir * 3.0) {
+                    return p + dir * 10.0;
+                }
+            }
+        }
+    }
+    // Inside a disc: get out first, unless the waypoint itself leads away. A robot
+    // with the right of way does not leave another robot's disc: that one backs off.
+    for d in discs {
+        let rel = p - d.center;
+        if d.robot && !d.priority {
+            continue;
+        }
         if rel.fnorm() < d.radius - 0.5 && w.fdist(d.center) >= d.radius {
             if (w - p).dot(rel) > 0.0 && nav.free(arena, p + (w - p) * 0.5) {
                 return w;
@@ -650,6 +670,8 @@ mod tests {
             center: Vec2::new(60.0, 65.0),
             radius: 20.0,
             id: 0,
+            robot: false,
+            priority: false,
         }];
         let mut r = Robot::new(Pose::new(30.0, 65.0, 0.0));
         r.route.push(Vec2::new(90.0, 65.0));

@@ -56,7 +56,7 @@ fn mixed_scenario_digest() -> u64 {
 }
 
 /// Re-mint with `BRIDS_REMINT=1 cargo test -p brids-sim --release --test env digest -- --nocapture`.
-const MIXED_SCENARIO_DIGEST: u64 = 0x1d27c633b5f9c0f5;
+const MIXED_SCENARIO_DIGEST: u64 = 0xa7aaa17f1e8651f8;
 
 #[test]
 fn behaviour_digest_is_unchanged() {
