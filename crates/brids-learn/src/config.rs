@@ -241,10 +241,37 @@ impl Default for SharingConfig {
 
 impl LearnerConfig {
     /// Parses TOML; `origin` names the text in errors (a path, or `<string>`).
+    ///
+    /// Invalid TOML is a [`LearnError::ConfigParse`] with line and column. Valid TOML
+    /// with unknown fields, mistyped values or unknown names is a
+    /// [`LearnError::ConfigInvalid`] listing every such field and, with those fields
+    /// taken at their defaults, every value [`LearnerConfig::validate`] would refuse, so
+    /// one attempt shows every problem of the file.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, LearnError> {
-        toml::from_str(text).map_err(|e| LearnError::ConfigParse {
+        let first = match toml::from_str(text) {
+            Ok(c) => return Ok(c),
+            Err(e) => e,
+        };
+        let parse_err = |message: String| LearnError::ConfigParse {
             origin: origin.to_string(),
-            message: e.to_string(),
+            message,
+        };
+        let Ok(mut table) = text.parse::<toml::Table>() else {
+            return Err(parse_err(first.to_string()));
+        };
+        let mut problems = Vec::new();
+        check_tree(&mut table, &default_tree(), "", &mut problems);
+        // Anything the walk does not know about keeps serde's own message.
+        let cleaned = match Self::deserialize(toml::Value::Table(table)) {
+            Ok(c) if !problems.is_empty() => c,
+            _ => return Err(parse_err(first.to_string())),
+        };
+        if let Err(LearnError::ConfigInvalid { problems: more, .. }) = cleaned.validate(origin) {
+            problems.extend(more);
+        }
+        Err(LearnError::ConfigInvalid {
+            origin: origin.to_string(),
+            problems,
         })
     }
 
@@ -398,6 +425,109 @@ impl LearnerConfig {
     }
 }
 
+/// The defaults as a TOML tree: every known field with a value of its type.
+fn default_tree() -> toml::Table {
+    match toml::Value::try_from(LearnerConfig::default()) {
+        Ok(toml::Value::Table(t)) => t,
+        _ => unreachable!("a LearnerConfig serializes to a table"),
+    }
+}
+
+/// Compares `user` with the defaults' tree `reference` and moves every unknown field,
+/// mistyped value or unknown name out of `user` (so the rest can be read) into
+/// `problems`. Integers are accepted where a float is expected, as serde does.
+fn check_tree(
+    user: &mut toml::Table,
+    reference: &toml::Table,
+    prefix: &str,
+    problems: &mut Vec<ConfigProblem>,
+) {
+    let keys: Vec<String> = user.keys().cloned().collect();
+    for key in keys {
+        let path = format!("{prefix}{key}");
+        let mut bad = |message: String| {
+            problems.push(ConfigProblem {
+                field: path.clone(),
+                message,
+            })
+        };
+        let Some(want) = reference.get(&key) else {
+            let known: Vec<&str> = reference.keys().map(String::as_str).collect();
+            bad(format!(
+                "unknown field, expected one of {}",
+                known.join(", ")
+            ));
+            user.remove(&key);
+            continue;
+        };
+        let got = &mut user[&key];
+        let ok = match (want, &mut *got) {
+            (toml::Value::Table(w), toml::Value::Table(g)) => {
+                check_tree(g, w, &format!("{path}."), problems);
+                true
+            }
+            (toml::Value::Array(w), toml::Value::Array(g)) => {
+                let mut ok = true;
+                if let Some(w0) = w.first() {
+                    for (i, v) in g.iter().enumerate() {
+                        if !same_kind(w0, v) {
+                            problems.push(ConfigProblem {
+                                field: format!("{path}[{i}]"),
+                                message: format!(
+                                    "expected a {}, found a {}",
+                                    w0.type_str(),
+                                    v.type_str()
+                                ),
+                            });
+                            ok = false;
+                        }
+                    }
+                }
+                ok
+            }
+            (w, g) if !same_kind(w, g) => {
+                bad(format!(
+                    "expected a {}, found a {}",
+                    w.type_str(),
+                    g.type_str()
+                ));
+                false
+            }
+            (toml::Value::Integer(_), toml::Value::Integer(i)) if *i < 0 => {
+                bad(format!("{i} must be a non-negative integer"));
+                false
+            }
+            (_, g) => match name_problem(&path, g) {
+                Some(m) => {
+                    bad(m);
+                    false
+                }
+                None => true,
+            },
+        };
+        if !ok {
+            user.remove(&key);
+        }
+    }
+}
+
+fn same_kind(want: &toml::Value, got: &toml::Value) -> bool {
+    use toml::Value::{Float, Integer};
+    matches!((want, got), (Float(_), Integer(_))) || want.type_str() == got.type_str()
+}
+
+/// For the fields that take a name from a fixed list, serde's message when `v` is none.
+fn name_problem(path: &str, v: &toml::Value) -> Option<String> {
+    let v = v.clone();
+    let err = match path {
+        "state_encoding" => StateEncoding::deserialize(v).err(),
+        "reward.model" => RewardKind::deserialize(v).err(),
+        "sharing.strategy" => SharingKind::deserialize(v).err(),
+        _ => None,
+    };
+    err.map(|e| e.message().to_string())
+}
+
 /// A validated [`LearnerConfig`]: every value is in range, the action set is built.
 /// Obtain one from [`LearnerConfig::validate`].
 #[derive(Debug, Clone, PartialEq)]
@@ -545,6 +675,72 @@ mod tests {
                 "alpha.floor",
                 "epsilon.step"
             ]
+        );
+    }
+
+    #[test]
+    fn every_bad_field_of_a_file_is_named_at_once() {
+        // Two unknown fields, three mistyped values, an unknown name, and two values
+        // validate refuses (robots = 0; alpha.floor 0.9 > alpha.start 0.85): all eight
+        // in one error, with the file's name; mistyped fields are not reported twice.
+        let text = r#"
+            robots = 0
+            robotz = 3
+            gamma = "high"
+            state_encoding = "absolute"
+            [actions]
+            distances_cm = [23.0, "far"]
+            [alpha]
+            floor = 0.9
+            strat = 0.5
+            [epsilon]
+            step = true
+        "#;
+        let err = LearnerConfig::from_toml_str(text, "bad.toml").unwrap_err();
+        let msg = err.to_string();
+        let LearnError::ConfigInvalid { origin, problems } = err else {
+            panic!("{msg}")
+        };
+        assert_eq!(origin, "bad.toml");
+        let mut fields: Vec<&str> = problems.iter().map(|p| p.field.as_str()).collect();
+        fields.sort_unstable();
+        assert_eq!(
+            fields,
+            [
+                "actions.distances_cm[1]",
+                "alpha.floor",
+                "alpha.strat",
+                "epsilon.step",
+                "gamma",
+                "robots",
+                "robotz",
+                "state_encoding",
+            ],
+            "{msg}"
+        );
+        assert!(msg.contains("bad.toml"), "{msg}");
+        assert!(msg.contains("robotz: unknown field"), "{msg}");
+        assert!(
+            msg.contains("gamma: expected a float, found a string"),
+            "{msg}"
+        );
+        assert!(msg.contains("absolute"), "{msg}");
+        // Integers where floats are expected are fine, negative counts are not.
+        assert!(LearnerConfig::from_toml_str("gamma = 1", "<t>").is_ok());
+        let msg = LearnerConfig::from_toml_str("fields = -2", "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("f.toml") && msg.contains("fields: -2"),
+            "{msg}"
+        );
+        // Broken TOML keeps the parser's line and column.
+        let msg = LearnerConfig::from_toml_str("robots = \n", "syntax.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("syntax.toml") && msg.contains("line 1"),
+            "{msg}"
         );
     }
 

@@ -299,3 +299,155 @@ fn shipped_example_config_is_the_paper_defaults_and_loads() {
     let err = FisModels::load(&missing.validate("x").unwrap()).unwrap_err();
     assert!(err.to_string().contains("none.fcl"), "{err}");
 }
+
+/// A team whose Q-tables are set from `(robot, field, state, row)` entries, by editing a
+/// fresh state's file form (the public way to put values into a table).
+fn team_with_rows(
+    edit: impl FnOnce(&mut LearnerConfig),
+    rows: &[(usize, usize, usize, Vec<f64>)],
+) -> Team {
+    let p = params(edit);
+    let fresh = Team::new(p.clone(), &FisModels::none(), 1).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&fresh.state().to_json()).unwrap();
+    for (k, l, s, row) in rows {
+        v["q"][*k][*l][*s] = serde_json::json!(row);
+    }
+    let state =
+        brids_learn::LearnerState::from_json(&v.to_string(), &p, std::path::Path::new("<rows>"))
+            .unwrap();
+    Team::resume(p, &FisModels::none(), state).unwrap()
+}
+
+#[test]
+fn field_change_during_an_iteration_updates_the_starting_fields_table() {
+    // One robot, simple reward, paper encoding. The iteration starts in field 1 with
+    // the beetle at (50, 40) heading 0° and its sub-goal (100, 40) straight ahead:
+    // s = 8·0 + 0 = 0. By t_e it walked to (54, 40), turned to 90° (sector 2) and
+    // crossed into field 2, whose sub-goal (54, 0) lies at −90° (sector 6):
+    // ŝ = 8·2 + 6 = 22 (with the old sub-goal it would be 8·2 + 0 = 16).
+    let row = |v: f64| {
+        let mut r = vec![0.0; 24];
+        r[5] = v;
+        r
+    };
+    let mut t = team_with_rows(
+        |c| c.robots = 1,
+        &[
+            (0, 1, 22, row(0.4)),
+            (0, 1, 16, row(0.2)),
+            (0, 2, 22, row(3.0)),
+            (0, 2, 16, row(3.0)),
+        ],
+    );
+    let start = snap(
+        Pose::new(50.0, 40.0, 0.0),
+        1,
+        Vec2::new(100.0, 40.0),
+        &[(0.0, 0.0)],
+    );
+    let te = snap(
+        Pose::new(54.0, 40.0, deg(90.0)),
+        2,
+        Vec2::new(54.0, 0.0),
+        &[(0.0, 0.0)],
+    );
+    let before = t.q().clone();
+    let r = t.learn(&start, &start, &te, &[7], false).unwrap();
+    assert_eq!((r.field, r.state, r.next_state), (1, 0, 22));
+    // d uses the starting sub-goal: |(50,40)−(100,40)| − |(54,40)−(100,40)| = 50 − 46 = 4
+    // → ρ = +1. Target 1 + 0.95·max Q^{0,1}(22, ·) = 1 + 0.95·0.4 = 1.38;
+    // Q^{0,1}(0, 7) = 0.15·0 + 0.85·1.38 = 1.173. (Field 2's table would give
+    // 0.85·(1 + 2.85) = 3.2725, the old sub-goal's ŝ = 16 would give 0.85·1.19 = 1.0115.)
+    assert!((r.d_cm - 4.0).abs() < 1e-12);
+    assert!((t.q().get(0, 1, 0, 7) - 1.173).abs() < 1e-12, "{r:?}");
+    // Field 2's table and its expertise record are untouched.
+    assert_eq!(t.q().block(0, 2), before.block(0, 2));
+    assert_eq!(t.state().expertise(0, 1).iterations, 1);
+    assert_eq!(t.state().expertise(0, 2).iterations, 0);
+    // The next iteration starts in field 2 (the observation at t_e): its state is ŝ.
+    let masks = [vec![true; 24]];
+    t.select(&te, &masks).unwrap();
+    let r = t.observe(&te, &te, &[0], true).unwrap();
+    assert_eq!((r.field, r.state), (2, 22));
+    assert_eq!(t.state().expertise(0, 2).iterations, 1);
+}
+
+#[test]
+fn separation_is_at_least_min_separation_in_robot_index_order() {
+    // 2 directions (0°, 180°) × [7.5, 20] cm: a0 = 7.5 ahead, a1 = 20 ahead, a2 = 7.5
+    // behind, a3 = 20 behind. From a0: a1 is 12.5 cm away (too close), a2 exactly 15 cm
+    // (allowed: the rule is "at least 15"), a3 27.5 cm.
+    let cfg = |sep: f64| {
+        move |c: &mut LearnerConfig| {
+            c.actions.directions = 2;
+            c.actions.distances_cm = vec![7.5, 20.0];
+            c.min_separation_cm = sep;
+            c.epsilon.start = 1.0; // every choice is a uniform random allowed action
+        }
+    };
+    let s = snap(
+        Pose::new(60.0, 45.0, 0.7),
+        0,
+        Vec2::new(100.0, 45.0),
+        &[(0.0, 0.0), (0.0, 0.0)],
+    );
+    let r0 = vec![true, false, false, false];
+    let r1 = vec![true, true, true, false];
+    let mut t = team(cfg(15.0), 4);
+    for _ in 0..50 {
+        // Robot 0 chooses first, unconstrained by robot 1; robot 1 keeps 15 cm from it.
+        assert_eq!(t.select(&s, &[r0.clone(), r1.clone()]).unwrap(), vec![0, 2]);
+    }
+    // Robot 0 is never constrained by a later robot: with its point free to be a1 it
+    // still takes it even though robot 1 could then only use a3.
+    let mut seen = [false; 4];
+    for _ in 0..50 {
+        let a = t
+            .select(&s, &[vec![false, true, false, false], vec![true; 4]])
+            .unwrap();
+        assert_eq!(a[0], 1);
+        // From a1 (20 ahead): a0 12.5, a2 27.5, a3 40 → robot 1 never takes a0 or a1.
+        assert!(a[1] == 2 || a[1] == 3, "{a:?}");
+        seen[a[1]] = true;
+    }
+    assert!(seen[2] && seen[3]);
+    assert_eq!(t.end_episode().unwrap().fallbacks_static, 0);
+    // A hair more than 15 cm required: a2 is too close now, nothing is left for robot 1,
+    // so it falls back to its static mask (counted).
+    let mut t = team(cfg(15.0 + 1e-9), 4);
+    let a = t.select(&s, &[r0, r1]).unwrap();
+    assert_eq!(a[0], 0);
+    assert!(a[1] <= 2);
+    assert_eq!(t.end_episode().unwrap().fallbacks_static, 1);
+}
+
+#[test]
+fn expertise_sums_run_since_the_experiment_began() {
+    // Simple reward; two episodes in field 0 for one robot: ρ = +1, then ρ = −1 and 0.
+    // After both, M = 3, Σρ = 0, Σcnt = 1 (only the +1 exceeds δ = 0.1), Σpst = 1:
+    // end_episode must not reset the records.
+    let mut t = team(
+        |c| {
+            c.robots = 1;
+            c.sharing.strategy = SharingKind::None;
+        },
+        6,
+    );
+    let goal = Vec2::new(100.0, 40.0);
+    let at = |x: f64| snap(Pose::new(x, 40.0, 0.0), 0, goal, &[(0.0, 0.0)]);
+    t.learn(&at(50.0), &at(50.0), &at(54.0), &[0], false)
+        .unwrap(); // d = +4
+    t.end_episode().unwrap();
+    t.learn(&at(50.0), &at(50.0), &at(46.0), &[0], false)
+        .unwrap(); // d = −4
+    t.learn(&at(50.0), &at(50.0), &at(50.5), &[0], true)
+        .unwrap(); // d = 0.5, dead band
+    t.end_episode().unwrap();
+    let r = t.state().expertise(0, 0);
+    assert_eq!((r.iterations, r.sum_cnt), (3, 1));
+    assert_eq!((r.sum_reward, r.sum_pst), (0.0, 1.0));
+    // avg = 0/3, pst_avg = 1/3, cnt_avg = 1/3.
+    let (a, p, c) = r.averages().unwrap();
+    assert_eq!(a, 0.0);
+    assert!((p - 1.0 / 3.0).abs() < 1e-15 && (c - 1.0 / 3.0).abs() < 1e-15);
+}
