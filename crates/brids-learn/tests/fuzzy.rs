@@ -155,6 +155,32 @@ fn expertise_scores_for_hand_made_histories() {
 }
 
 #[test]
+fn expertise_inputs_are_avg_pst_cnt_in_that_order() {
+    // score(avg, pst_avg, cnt_avg). (0, 0.25, 0.5) is the mixed history above: B at 0.5,
+    // C at 0.5, D at 0.25. With pst and cnt swapped, (0, 0.5, 0.25): avg NM 1; pst 0.5 is
+    // GD 1; cnt 0.25 is BD (0.4 − 0.25)/0.2 = 0.75 and NM (0.25 − 0.2)/0.2 = 0.25. Rules
+    // (avg N, cnt B, pst G) → C at 0.75 and (avg N, cnt N, pst G) → B at 0.25.
+    let mut fis = expertise();
+    let (b, c, d) = (
+        tri(0.5, 0.75, 1.0),
+        tri(0.25, 0.5, 0.75),
+        tri(0.0, 0.25, 0.5),
+    );
+    let straight = fis.score(0.0, 0.25, 0.5).unwrap();
+    let expect = centroid(|u| b(u).min(0.5).max(c(u).min(0.5)).max(d(u).min(0.25)));
+    assert!((straight - expect).abs() < 1e-6, "{straight} vs {expect}");
+    let swapped = fis.score(0.0, 0.5, 0.25).unwrap();
+    let expect = centroid(|u| c(u).min(0.75).max(b(u).min(0.25)));
+    assert!((swapped - expect).abs() < 1e-6, "{swapped} vs {expect}");
+    assert!((straight - swapped).abs() > 0.01);
+    // avg matters on its own: a well rewarded history (avg GD) outranks a punished one
+    // with the same pst and cnt memberships (avg BD): (0.9, 0.9, 1) → A, (−0.9, 0.9, 1)
+    // → C (rule F19 as printed): centroids 2.75/3 and 0.5.
+    assert!((fis.score(0.9, 0.9, 1.0).unwrap() - 2.75 / 3.0).abs() < 1e-9);
+    assert!((fis.score(-0.9, 0.9, 1.0).unwrap() - 0.5).abs() < 1e-9);
+}
+
+#[test]
 fn fuzzy_sharing_weights_and_rules() {
     let mut params = LearnerParams::paper().config().clone();
     params.sharing.strategy = SharingKind::FuzzyExpertise;
