@@ -52,5 +52,66 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// For scale, measured in the same run: the same evaluation, but defuzzified the way
+/// sampling engines do it (fuzzylite's default: the aggregated set at 100 points of the
+/// universe), from the engine's term activations. Not a target; a ratio.
+fn sampled_centroid(eval: &mut Evaluator, x: &[f64], act: &mut Vec<f64>) -> f64 {
+    eval.evaluate(x).expect("valid input");
+    eval.term_activations(0, act);
+    let out = &eval.system().outputs()[0];
+    let (lo, hi) = (out.universe.min, out.universe.max);
+    let n = 100;
+    let dx = (hi - lo) / n as f64;
+    let (mut area, mut moment) = (0.0, 0.0);
+    for k in 0..n {
+        let u = lo + (k as f64 + 0.5) * dx;
+        let mut m: f64 = 0.0;
+        for (t, &s) in out.terms.iter().zip(act.iter()) {
+            if s > 0.0 {
+                m = m.max(t.term.membership(u).min(s));
+            }
+        }
+        area += m;
+        moment += m * u;
+    }
+    moment / area
+}
+
+fn bench_sampled(c: &mut Criterion) {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let points: Vec<[f64; 2]> = (0..1024)
+        .map(|_| [rng.random_range(-10.0..10.0), rng.random_range(-10.0..10.0)])
+        .collect();
+    let mut reward = Evaluator::new(load("reward.fcl"));
+    let mut act = Vec::with_capacity(8);
+    // how far the sampled centroid is from the exact one on these points
+    let (mut sum, mut max) = (0.0f64, 0.0f64);
+    for p in &points {
+        let exact = reward.evaluate(p).expect("valid input")[0]
+            .value()
+            .unwrap_or(0.0);
+        let err = (sampled_centroid(&mut reward, p, &mut act) - exact).abs();
+        sum += err;
+        max = max.max(err);
+    }
+    eprintln!(
+        "100-point sampled centroid vs exact on {} random (d, e): mean |error| {:.2e}, max {:.2e}",
+        points.len(),
+        sum / points.len() as f64,
+        max
+    );
+    let mut k = 0;
+    c.bench_function("reward_fis_sampled100", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            black_box(sampled_centroid(
+                &mut reward,
+                black_box(&points[k]),
+                &mut act,
+            ))
+        })
+    });
+}
+
+criterion_group!(benches, bench, bench_sampled);
 criterion_main!(benches);
