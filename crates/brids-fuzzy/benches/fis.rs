@@ -1,11 +1,34 @@
 //! One evaluation of each shipped system (SPEC §6 reward, §8 expertise), with inputs
 //! cycling over a fixed pseudo-random set so that branch prediction cannot learn one
 //! point.
+//!
+//! - `reward_fis`, `expertise_fis`: wall clock (the targets).
+//! - `reward_fis_cpu`, `expertise_fis_cpu`: the same loops timed with this thread's CPU
+//!   clock, which leaves out the time spent waiting for a core on a shared machine (not
+//!   the sharing of caches).
+//! - `reward_fis_sampled100`: for scale, the centroid sampled at 100 points as sampling
+//!   engines do.
 
 use brids_fuzzy::{Evaluator, FuzzySystem};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::time::Duration;
+
+/// This thread's CPU time, ns.
+fn thread_cpu_ns() -> u128 {
+    let t = rustix::time::clock_gettime(rustix::time::ClockId::ThreadCPUTime);
+    t.tv_sec as u128 * 1_000_000_000 + t.tv_nsec as u128
+}
+
+/// Runs `f` `iters` times and returns the thread CPU time it took.
+fn cpu_timed(iters: u64, mut f: impl FnMut()) -> Duration {
+    let t0 = thread_cpu_ns();
+    for _ in 0..iters {
+        f();
+    }
+    Duration::from_nanos((thread_cpu_ns() - t0) as u64)
+}
 
 fn load(name: &str) -> FuzzySystem {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -40,6 +63,17 @@ fn bench(c: &mut Criterion) {
             black_box(r[0])
         })
     });
+    c.bench_function("reward_fis_cpu", |b| {
+        b.iter_custom(|iters| {
+            cpu_timed(iters, || {
+                k = (k + 1) & 1023;
+                let r = reward
+                    .evaluate(black_box(&reward_points[k]))
+                    .expect("valid input");
+                black_box(r[0]);
+            })
+        })
+    });
     let mut expertise = Evaluator::new(load("expertise.fcl"));
     c.bench_function("expertise_fis", |b| {
         b.iter(|| {
@@ -48,6 +82,17 @@ fn bench(c: &mut Criterion) {
                 .evaluate(black_box(&expertise_points[k]))
                 .expect("valid input");
             black_box(r[0])
+        })
+    });
+    c.bench_function("expertise_fis_cpu", |b| {
+        b.iter_custom(|iters| {
+            cpu_timed(iters, || {
+                k = (k + 1) & 1023;
+                let r = expertise
+                    .evaluate(black_box(&expertise_points[k]))
+                    .expect("valid input");
+                black_box(r[0]);
+            })
         })
     });
 }
