@@ -252,21 +252,36 @@ impl LearnerConfig {
             Ok(c) => return Ok(c),
             Err(e) => e,
         };
-        let parse_err = |message: String| LearnError::ConfigParse {
+        let with_line = || LearnError::ConfigParse {
             origin: origin.to_string(),
-            message,
+            message: first.to_string(),
         };
-        let Ok(mut table) = text.parse::<toml::Table>() else {
-            return Err(parse_err(first.to_string()));
+        let Ok(table) = text.parse::<toml::Table>() else {
+            return Err(with_line());
         };
+        match Self::from_toml_table(table, origin) {
+            // Keep the parser's line and column where the walk found nothing to add.
+            Err(LearnError::ConfigParse { .. }) | Ok(_) => Err(with_line()),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// [`LearnerConfig::from_toml_str`] for a table already parsed, e.g. the
+    /// `[learner]` table of a larger file (prefix nothing: fields are named as in a
+    /// learner file). Unknown fields, mistyped values, unknown names and invalid values
+    /// are all listed in one [`LearnError::ConfigInvalid`].
+    pub fn from_toml_table(mut table: toml::Table, origin: &str) -> Result<Self, LearnError> {
         let mut problems = Vec::new();
         check_tree(&mut table, &default_tree(), "", &mut problems);
-        // Anything the walk does not know about keeps serde's own message.
-        let cleaned = match Self::deserialize(toml::Value::Table(table)) {
-            Ok(c) if !problems.is_empty() => c,
-            _ => return Err(parse_err(first.to_string())),
-        };
-        if let Err(LearnError::ConfigInvalid { problems: more, .. }) = cleaned.validate(origin) {
+        let config =
+            Self::deserialize(toml::Value::Table(table)).map_err(|e| LearnError::ConfigParse {
+                origin: origin.to_string(),
+                message: e.message().to_string(),
+            })?;
+        if problems.is_empty() {
+            return Ok(config);
+        }
+        if let Err(LearnError::ConfigInvalid { problems: more, .. }) = config.validate(origin) {
             problems.extend(more);
         }
         Err(LearnError::ConfigInvalid {
@@ -474,9 +489,9 @@ fn check_tree(
                             problems.push(ConfigProblem {
                                 field: format!("{path}[{i}]"),
                                 message: format!(
-                                    "expected a {}, found a {}",
-                                    w0.type_str(),
-                                    v.type_str()
+                                    "expected {}, found {}",
+                                    with_article(w0),
+                                    with_article(v)
                                 ),
                             });
                             ok = false;
@@ -487,9 +502,9 @@ fn check_tree(
             }
             (w, g) if !same_kind(w, g) => {
                 bad(format!(
-                    "expected a {}, found a {}",
-                    w.type_str(),
-                    g.type_str()
+                    "expected {}, found {}",
+                    with_article(w),
+                    with_article(g)
                 ));
                 false
             }
@@ -509,6 +524,17 @@ fn check_tree(
             user.remove(&key);
         }
     }
+}
+
+/// "a string", "an integer", ... for messages.
+fn with_article(v: &toml::Value) -> String {
+    let kind = v.type_str();
+    let article = if kind.starts_with(['a', 'i']) {
+        "an"
+    } else {
+        "a"
+    };
+    format!("{article} {kind}")
 }
 
 fn same_kind(want: &toml::Value, got: &toml::Value) -> bool {
@@ -721,6 +747,10 @@ mod tests {
         assert!(msg.contains("bad.toml"), "{msg}");
         assert!(msg.contains("robotz: unknown field"), "{msg}");
         assert!(
+            msg.contains("alpha.strat: unknown field, expected one of floor, start, step"),
+            "{msg}"
+        );
+        assert!(
             msg.contains("gamma: expected a float, found a string"),
             "{msg}"
         );
@@ -734,6 +764,25 @@ mod tests {
             msg.contains("f.toml") && msg.contains("fields: -2"),
             "{msg}"
         );
+        // The same through a table parsed elsewhere (a preset's `[learner]`).
+        let table: toml::Table = text.parse().unwrap();
+        let Err(LearnError::ConfigInvalid {
+            problems: again, ..
+        }) = LearnerConfig::from_toml_table(table, "preset.toml")
+        else {
+            panic!("expected ConfigInvalid")
+        };
+        assert_eq!(again.len(), 8);
+        let msg = LearnerConfig::from_toml_str("alpha = 3", "s.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("alpha: expected a table, found an integer"),
+            "{msg}"
+        );
+        let ok: toml::Table = "robots = 3\n[alpha]\nstart = 0.9\n".parse().unwrap();
+        let c = LearnerConfig::from_toml_table(ok, "<t>").unwrap();
+        assert_eq!((c.robots, c.alpha.start, c.alpha.floor), (3, 0.9, 0.6));
         // Broken TOML keeps the parser's line and column.
         let msg = LearnerConfig::from_toml_str("robots = \n", "syntax.toml")
             .unwrap_err()
