@@ -63,6 +63,28 @@ mod tests {
     }
 
     #[test]
+    fn sector_boundaries_belong_to_the_counter_clockwise_sector() {
+        // Sector i covers [45i − 22.5°, 45i + 22.5°). Heading exactly 22.5° is sector 1,
+        // −22.5° (= 337.5°) sector 0, 22.4° sector 0.
+        let goal = |deg_: f64| Vec2::from_angle(deg(deg_)) * 10.0;
+        let at = |h: f64| Pose::new(0.0, 0.0, deg(h));
+        // h = 1; goal at 22.6° → g = 1: 8·1 + 1 = 9; 22.4° → g = 0: 8; −22.6° → g = 7: 15.
+        assert_eq!(StateEncoding::Paper.encode(&at(22.5), goal(22.6)), 9);
+        assert_eq!(StateEncoding::Paper.encode(&at(22.5), goal(22.4)), 8);
+        assert_eq!(StateEncoding::Paper.encode(&at(22.5), goal(-22.6)), 15);
+        // Relative: (1 − 1) = 0, (0 − 1) mod 8 = 7, (7 − 1) = 6.
+        assert_eq!(StateEncoding::Relative.encode(&at(22.5), goal(22.6)), 0);
+        assert_eq!(StateEncoding::Relative.encode(&at(22.5), goal(22.4)), 7);
+        assert_eq!(StateEncoding::Relative.encode(&at(22.5), goal(-22.6)), 6);
+        // h = 0 for −22.5°, 337.5° and 22.4°; goal at −22.4° → g = 0: state 0.
+        for h in [-22.5, 337.5, 22.4] {
+            assert_eq!(StateEncoding::Paper.encode(&at(h), goal(-22.4)), 0, "{h}");
+        }
+        // Heading −22.6° is sector 7: 8·7 + 0 = 56.
+        assert_eq!(StateEncoding::Paper.encode(&at(-22.6), goal(0.0)), 56);
+    }
+
+    #[test]
     fn every_state_is_reachable_and_in_range() {
         for enc in [StateEncoding::Paper, StateEncoding::Relative] {
             let mut seen = vec![false; enc.states()];
