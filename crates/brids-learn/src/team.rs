@@ -343,9 +343,11 @@ impl Team {
 
     /// Learns from the iteration begun by the last [`Team::select`] (Algorithm 1, steps
     /// 5–7): `ts` and `te` are the snapshots at t_s (all robots arrived, pumps on) and t_e
-    /// (pumps off); `actions` the actions executed; `terminal` true when the episode
-    /// ended in this iteration by success or failure (not by a cap on iterations or time,
-    /// which is a truncation: pass false then).
+    /// (pumps off); `actions` the actions executed; `terminal` true when the task ended
+    /// in this iteration (success, restricted zone, left the platform: the simulator's
+    /// `terminated`). An end by a limit (iteration or time cap, "exhausted": the
+    /// simulator's `truncated`) is not terminal: pass false then, so the step bootstraps
+    /// from ŝ (docs/LEARNER.md, "Where this differs from SPEC").
     ///
     /// d uses the sub-goal the iteration started with; the field and state are those at
     /// the iteration's start; ŝ is encoded from `te`; a terminal step's target is ρ alone.
