@@ -384,8 +384,21 @@ fn defuzzify(
             xs,
             starts,
             entries,
+            spans,
         } => {
+            // the intervals some active set touches
+            let (mut first, mut end) = (u32::MAX, 0u32);
+            for (&(f, e), &w) in spans.iter().zip(s) {
+                if w > 0.0 {
+                    first = first.min(f);
+                    end = end.max(e);
+                }
+            }
+            if first >= end {
+                return None;
+            }
             let mut lin = Linear {
+                span: (first as usize, end as usize),
                 xs,
                 starts,
                 entries,
@@ -525,6 +538,8 @@ fn split_linear(x0: f64, m0: f64, x1: f64, m1: f64, r: f64) -> f64 {
 
 /// An output of piecewise-linear terms under given strengths.
 struct Linear<'a> {
+    /// The elementary intervals to visit.
+    span: (usize, usize),
     xs: &'a [f64],
     starts: &'a [u32],
     entries: &'a [Entry],
@@ -543,7 +558,7 @@ impl Linear<'_> {
     fn segments(&mut self, mut f: impl FnMut(f64, f64, f64, f64) -> bool) {
         let by_max = self.aggregation == Aggregation::Max;
         let bounded = self.aggregation == Aggregation::BoundedSum;
-        for i in 0..self.xs.len() - 1 {
+        for i in self.span.0..self.span.1 {
             let es = &self.entries[self.starts[i] as usize..self.starts[i + 1] as usize];
             let mut n = 0;
             for e in es {

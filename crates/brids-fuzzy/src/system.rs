@@ -634,6 +634,9 @@ pub(crate) enum Shape {
         xs: Vec<f64>,
         starts: Vec<u32>,
         entries: Vec<Entry>,
+        /// Per slot, the elementary intervals `first..end` where its term is non-zero
+        /// (only those touched by some active slot are visited).
+        spans: Vec<(u32, u32)>,
     },
     /// Every term a singleton: sorted distinct positions, and each slot's position.
     Singletons {
@@ -992,13 +995,16 @@ fn output_shape(o: &OutputVariable, slots: &[Slot]) -> (Shape, usize) {
             let mut starts = vec![0u32];
             let mut entries = Vec::new();
             let mut max_active = 0;
-            for w in xs.windows(2) {
+            let mut spans = vec![(u32::MAX, 0u32); slots.len()];
+            for (wi, w) in xs.windows(2).enumerate() {
                 let before = entries.len();
                 for (si, s) in slots.iter().enumerate() {
                     let p = &lists[s.term as usize];
                     let left = points_limit(p, w[0], true);
                     let right = points_limit(p, w[1], false);
                     if left > 0.0 || right > 0.0 {
+                        spans[si].0 = spans[si].0.min(wi as u32);
+                        spans[si].1 = wi as u32 + 1;
                         entries.push(Entry {
                             slot: si as u32,
                             left,
@@ -1014,6 +1020,7 @@ fn output_shape(o: &OutputVariable, slots: &[Slot]) -> (Shape, usize) {
                     xs,
                     starts,
                     entries,
+                    spans,
                 },
                 max_active,
             )
