@@ -7,7 +7,9 @@ shape (trian, trape, ramp, rect, point lists, gauss, gbell, sigm); output terms 
 linear (trian, trape, ramp, rect, point lists) or, for a fifth of the systems, smooth (gauss,
 gbell); random antecedents with AND / OR / NOT / parentheses and WITH weights; random AND
 (MIN, PROD, BDIF), OR (MAX, ASUM, BSUM), ACT (MIN, PROD) and ACCU (MAX, BSUM, NSUM);
-METHOD COG. Each system is evaluated by `BRIDS fis eval` at P random points (some outside
+METHOD COG (or, with --methods, one drawn from the list for piecewise-linear outputs: COA,
+and MM / LM / RM as brids-fuzzy defines them, MM = midpoint of the smallest and largest
+maximiser). Each system is evaluated by `BRIDS fis eval` at P random points (some outside
 the universe, to exercise clamping), and each value is compared with a reference computed
 here from the standard Mamdani definitions, pointwise: the implied set of every rule, then
 the aggregation, then ∫uμ/∫μ: exactly for piecewise-linear outputs (see exact_reference;
@@ -154,7 +156,8 @@ def expr_val(e, mus, ops):
 
 
 # ------------------------------------------------------------------ systems
-def rand_system(rng, idx):
+def rand_system(rng, idx, methods=("COG",)):
+    methods = list(methods)
     smooth_out = rng.random() < 0.2
     inputs = {}
     uni = {}
@@ -189,8 +192,11 @@ def rand_system(rng, idx):
     if len(rules) >= 2 and rng.random() < 0.5:
         e, _, w = rules[-1]
         rules[-1] = (e, rules[0][1], w)
-    return {"inputs": inputs, "uni": uni, "out_uni": out_uni, "out_terms": out_terms,
+    sysd = {"inputs": inputs, "uni": uni, "out_uni": out_uni, "out_terms": out_terms,
             "ops": ops, "rules": rules, "name": f"rand{idx}"}
+    if methods != ["COG"] and not smooth_out:
+        sysd["method"] = rng.choice(methods)
+    return sysd
 
 
 def system_fcl(s):
@@ -205,7 +211,7 @@ def system_fcl(s):
     lo, hi = s["out_uni"]
     lines += ["DEFUZZIFY z", f"    RANGE := ({lo!r} .. {hi!r});"]
     lines += [f"    TERM {n} := {term_fcl(t)};" for n, t in s["out_terms"].items()]
-    lines += ["    METHOD : COG;", "END_DEFUZZIFY", "RULEBLOCK rules"]
+    lines += [f"    METHOD : {s.get('method', 'COG')};", "END_DEFUZZIFY", "RULEBLOCK rules"]
     lines += [f"    {k} : {v};" for k, v in s["ops"].items()]
     for i, (e, t, w) in enumerate(s["rules"], start=1):
         with_ = f" WITH {w!r}" if w != 1.0 else ""
@@ -307,6 +313,7 @@ def exact_reference(s, x, y):
     final = sorted(final)
     g = 0.5 / math.sqrt(3.0)
     area = moment = 0.0
+    segs = []  # (a, b, limit at a, limit at b): the aggregate is linear inside each
     for a, b in zip(final, final[1:]):
         if b <= a:
             continue
@@ -315,9 +322,29 @@ def exact_reference(s, x, y):
         f1, f2 = (aggregate(implied, act, accu, u) for u in (u1, u2))
         area += 0.5 * h * (f1 + f2)
         moment += 0.5 * h * (u1 * f1 + u2 * f2)
+        slope = (f2 - f1) / (u2 - u1) if u2 > u1 else 0.0
+        segs.append((a, b, f1 - slope * (u1 - a), f2 + slope * (b - u2)))
     if area <= 0:
         return None, True
-    return moment / area, True
+    method = s.get("method", "COG")
+    if method == "COG":
+        return moment / area, True
+    if method == "COA":
+        half, cum = 0.5 * area, 0.0
+        for a, b, fa, fb in segs:
+            piece = 0.5 * (b - a) * (fa + fb)
+            if cum + piece >= half and piece > 0:
+                r, k = half - cum, (fb - fa) / (b - a)
+                # k/2 τ² + fa τ = r
+                tau = r / fa if k == 0 else (-fa + math.sqrt(max(fa * fa + 2 * k * r, 0.0))) / k
+                return a + min(max(tau, 0.0), b - a), True
+            cum += piece
+        return segs[-1][1], True
+    top = max(max(fa, fb) for _, _, fa, fb in segs)
+    tol = top * 1e-12
+    at_max = [x for a, b, fa, fb in segs for x, f in ((a, fa), (b, fb)) if f >= top - tol]
+    lo_m, hi_m = min(at_max), max(at_max)
+    return {"LM": lo_m, "RM": hi_m, "MM": 0.5 * (lo_m + hi_m)}[method], True
 
 
 def interior_line(t, st, act, a, b):
@@ -347,6 +374,8 @@ def main() -> None:
     ap.add_argument("--systems", type=int, default=40)
     ap.add_argument("--points", type=int, default=25)
     ap.add_argument("--seed", type=int, default=20261213)
+    ap.add_argument("--methods", default="COG",
+                    help="comma-separated METHODs for piecewise-linear outputs: COG,COA,MM,LM,RM")
     ap.add_argument("--keep", default=None, help="write each generated FCL into this folder")
     args = ap.parse_args()
     rng = random.Random(args.seed)
@@ -354,7 +383,7 @@ def main() -> None:
     failures = 0
     evaluated = 0
     for k in range(args.systems):
-        s = rand_system(rng, k)
+        s = rand_system(rng, k, args.methods.split(","))
         fcl = system_fcl(s)
         path = os.path.join(args.keep or "/tmp", f"random_check_{k}.fcl")
         if args.keep:

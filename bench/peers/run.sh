@@ -77,6 +77,9 @@ fi
 # --- inputs ------------------------------------------------------------------------------
 say "grids: ${GRID_N}x${GRID_N} (fuzzylite, ours), ${SK_GRID_N}x${SK_GRID_N} (scikit-fuzzy)"
 python3 "$here/grid.py" "$GRID_N" "$build/grid.csv"
+# The timed passes walk the same points in a seeded random order, as criterion's reward_fis
+# does (in grid order, neighbouring points fire the same rules and branch prediction learns).
+python3 "$here/grid.py" "$GRID_N" "$build/grid_shuffled.csv" --shuffle 1
 python3 "$here/grid.py" "$SK_GRID_N" "$build/grid_sk.csv"
 fcl="$repo/configs/fis/reward.fcl"
 [ -f "$fcl" ] || die "$fcl not found"
@@ -98,10 +101,11 @@ if [ "${SKIP_CRITERION:-}" != 1 ]; then
     bench_file="$(grep -l 'reward_fis' "$repo"/crates/brids-fuzzy/benches/*.rs 2>/dev/null | head -n1 || true)"
     [ -n "$bench_file" ] || die "no benchmark with id reward_fis in crates/brids-fuzzy/benches/ (SKIP_CRITERION=1 to go on without)"
     bench_name="$(basename "$bench_file" .rs)"
-    say "criterion: cargo bench -p brids-fuzzy --bench $bench_name -- reward_fis"
-    (cd "$repo" && cargo bench -q -p brids-fuzzy --bench "$bench_name" -- reward_fis) | tee "$build/criterion.txt"
-    est="$(find "$CARGO_TARGET_DIR/criterion" -path '*reward_fis*/new/estimates.json' 2>/dev/null | head -n1)"
-    [ -n "$est" ] || die "criterion ran but left no reward_fis estimates.json under $CARGO_TARGET_DIR/criterion"
+    # --exact: only the id reward_fis, not others that start with it (reward_fis_cpu, ...)
+    say "criterion: cargo bench -p brids-fuzzy --bench $bench_name -- --exact reward_fis"
+    (cd "$repo" && cargo bench -q -p brids-fuzzy --bench "$bench_name" -- --exact reward_fis) | tee "$build/criterion.txt"
+    est="$CARGO_TARGET_DIR/criterion/reward_fis/new/estimates.json"
+    [ -f "$est" ] || die "criterion ran but left no $est"
     crit_ns="$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["median"]["point_estimate"])' "$est")"
     echo "brids-criterion ns_per_eval_median=$crit_ns" | tee -a "$timings"
 fi
@@ -114,8 +118,8 @@ g++ -O2 -std=c++11 "$here/fuzzylite_reward.cpp" -o "$build/fuzzylite_reward" \
 # compare.py takes each one's median over the rounds.
 say "timing brids-fuzzy and fuzzylite over the grid, $ROUNDS alternating rounds of $FL_PASSES passes"
 for _ in $(seq "$ROUNDS"); do
-    "$CARGO_TARGET_DIR/release/brids-peers-grid-timer" "$fcl" "$build/grid.csv" "$FL_PASSES" | tee -a "$timings"
-    "$build/fuzzylite_reward" "$build/grid.csv" "$build/fuzzylite.csv" "$FL_PASSES" | tee -a "$timings"
+    "$CARGO_TARGET_DIR/release/brids-peers-grid-timer" "$fcl" "$build/grid_shuffled.csv" "$FL_PASSES" | tee -a "$timings"
+    "$build/fuzzylite_reward" "$build/grid_shuffled.csv" "$build/fuzzylite.csv" "$FL_PASSES" | tee -a "$timings"
 done
 
 # --- scikit-fuzzy --------------------------------------------------------------------------
