@@ -12,6 +12,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+/// Stalls (2 s without progress, or 5 refused moves) after which a travelling robot gives
+/// up and stops where it is in this iteration.
+const MAX_REPLANS: u32 = 6;
+
 /// Why an episode ended (SPEC §9).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum EndReason {
@@ -440,16 +444,44 @@ impl Env {
                 clamped.push(true);
             }
         }
+        // Prioritised planning: every robot plans around the points where the others will
+        // stand (their keep-out discs), so that no route runs through a parked robot.
+        let keep_out = 2.0 * self.params.robot.body_radius_cm + self.params.robot.robot_gap_cm;
+        let n_b = self.beetles.len();
         for (k, r) in self.robots.iter_mut().enumerate() {
             r.route_idx = 0;
             r.detour = None;
             r.blocked_ticks = 0;
             r.best_dist = f64::INFINITY;
             r.stall_ticks = 0;
+            r.replans = 0;
             r.arrived = false;
             r.phase = Phase::Moving;
-            self.nav
-                .plan(&self.arena, r.pose.pos, targets[k], &mut r.route);
+            self.discs.clear();
+            for (j, &t) in targets.iter().enumerate() {
+                if j != k && t.fdist(targets[k]) >= keep_out {
+                    self.discs.push(Disc {
+                        center: t,
+                        radius: keep_out,
+                        id: n_b + j,
+                        robot: true,
+                        priority: false,
+                    });
+                }
+            }
+            if self.discs.is_empty() {
+                self.nav
+                    .plan(&self.arena, r.pose.pos, targets[k], &mut r.route);
+            } else {
+                // Without such a route it plans around the static obstacles only.
+                self.nav.plan_with_discs(
+                    &self.arena,
+                    r.pose.pos,
+                    targets[k],
+                    &self.discs,
+                    &mut r.route,
+                );
+            }
         }
         let shocks_before = self.shocks_total;
         let dt = self.params.timing.control_period_s;
@@ -680,6 +712,7 @@ impl Env {
                     r.blocked_ticks = 0;
                     r.stall_ticks = 0;
                     r.best_dist = d;
+                    r.replans += 1;
                     r.detour = r.detour.map(|(s, id)| (-s, id));
                     let goal = r.goal();
                     r.route_idx = 0;
@@ -690,7 +723,9 @@ impl Env {
                         &self.discs,
                         &mut r.route,
                     );
-                    if !found {
+                    // Deadlock breaker: after MAX_REPLANS stalls in one iteration the
+                    // robot stops where it is rather than circling until the time limit.
+                    if !found || r.replans > MAX_REPLANS {
                         // Its point cannot be reached without passing closer to a beetle
                         // than the clearance (a beetle near a corner, say): stop here.
                         r.phase = Phase::Aiming;

@@ -39,6 +39,8 @@ pub(crate) struct Robot {
     /// steps since it last improved by a centimetre.
     pub best_dist: f64,
     pub stall_ticks: u32,
+    /// Replans caused by stalls in this iteration (the deadlock breaker counts them).
+    pub replans: u32,
 }
 
 impl Robot {
@@ -55,6 +57,7 @@ impl Robot {
             blocked_ticks: 0,
             best_dist: f64::INFINITY,
             stall_ticks: 0,
+            replans: 0,
         }
     }
 

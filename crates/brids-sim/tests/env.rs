@@ -56,7 +56,7 @@ fn mixed_scenario_digest() -> u64 {
 }
 
 /// Re-mint with `BRIDS_REMINT=1 cargo test -p brids-sim --release --test env digest -- --nocapture`.
-const MIXED_SCENARIO_DIGEST: u64 = 0xa7aaa17f1e8651f8;
+const MIXED_SCENARIO_DIGEST: u64 = 0xf7f8d94e4af03a06;
 
 #[test]
 fn behaviour_digest_is_unchanged() {
@@ -446,4 +446,40 @@ fn recording_does_not_change_results() {
     for seed in 0..12 {
         assert_eq!(run(true, seed), run(false, seed), "seed {seed}");
     }
+}
+
+/// Two robots with random points (Experiments IV, A, B): the deadlock breaker and the
+/// prioritised routes keep travel-limit hits rare. Model 1.0.0 hit the 20 s limit in
+/// 8 % of these iterations; 1.1.0 in about 1 % over 1000 episodes (docs/MODEL.md §10).
+/// Over 40 episodes (~1300 iterations) the bound of 4 % is more than 6 standard errors
+/// from 1 % and about 4 below 8 %.
+#[test]
+fn two_robots_rarely_hit_the_travel_limit() {
+    let params = SimParams::default();
+    let limit = params.robot.max_travel_s;
+    let mut env = Env::new(Arena::v1(), params, 2, ActionSet::paper24()).unwrap();
+    let policy = RandomPolicy::default();
+    let (mut iterations, mut at_limit) = (0u32, 0u32);
+    for seed in 1..=40u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5bd1);
+        let mut obs = env.reset(seed, &[traits(seed)]).unwrap();
+        loop {
+            let step = env
+                .step(&policy.act(&obs, env.action_set(), &mut rng))
+                .unwrap();
+            iterations += 1;
+            at_limit += (step.travel_s >= limit - 1e-6) as u32;
+            // Both robots stand apart, whatever the travel gave.
+            assert!(step.t_s.robots[0].pos.dist(step.t_s.robots[1].pos) >= 7.4 - 1e-6);
+            obs = step.observation;
+            if step.end.is_some() {
+                break;
+            }
+        }
+    }
+    let share = at_limit as f64 / iterations as f64;
+    assert!(
+        share < 0.04,
+        "{at_limit} of {iterations} iterations hit the travel limit"
+    );
 }
