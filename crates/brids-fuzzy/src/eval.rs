@@ -171,7 +171,8 @@ impl Evaluator {
         Ok(&self.results)
     }
 
-    /// Evaluates and returns output `output`'s result (see [`Evaluator::evaluate`]).
+    /// Evaluates and returns output `output`'s result (see [`Evaluator::evaluate`]); an
+    /// out-of-range `output` gives [`Defuzzified::NoRuleFired`].
     pub fn evaluate_one(
         &mut self,
         inputs: &[f64],
