@@ -493,7 +493,13 @@ fn defuzzify(
         }
         Shape::Smooth { terms, knots } => {
             let f = |x: f64| smooth_membership(terms, &o.slots, s, o.aggregation, x);
-            smooth_value(o.method, u, knots, &f)?
+            // a bound on the aggregate, so that the tolerance is relative to its height
+            let height = match o.aggregation {
+                Aggregation::Max => s.iter().fold(0.0f64, |m, &w| fmax(m, w)),
+                Aggregation::BoundedSum => fmin(s.iter().sum(), 1.0),
+                Aggregation::NormalizedSum => s.iter().sum(),
+            };
+            smooth_value(o.method, u, height, knots, &f)?
         }
     };
     if v.is_finite() {
@@ -749,8 +755,9 @@ fn smooth_membership(terms: &[Term], slots: &[Slot], s: &[f64], agg: Aggregation
 }
 
 /// Relative tolerance of the adaptive integration of smooth outputs: each of `∫μ` and
-/// `∫uμ` is computed to within about `SMOOTH_TOL` times the universe's width (times its
-/// largest |bound| for `∫uμ`).
+/// `∫uμ` is computed to within about `SMOOTH_TOL` times the aggregate's height bound
+/// (the largest strength under `MAX`, the capped sum of strengths under the sums) times
+/// the universe's width (times its largest |bound| for `∫uμ`).
 pub const SMOOTH_TOL: f64 = 1e-11;
 /// Deepest bisection of one panel in the adaptive integration.
 const MAX_DEPTH: u32 = 40;
@@ -805,6 +812,7 @@ fn simpson_rule(a: f64, b: f64, fa: f64, fm: f64, fb: f64) -> Pair {
 
 fn smooth_panels(
     u: Universe,
+    height: f64,
     knots: &[f64],
     f: &impl Fn(f64) -> f64,
     visit: &mut impl FnMut(f64, f64, f64, f64) -> bool,
@@ -814,8 +822,8 @@ fn smooth_panels(
         let (a, b) = (w[0], w[1]);
         let frac = (b - a) / u.width();
         let tol = (
-            SMOOTH_TOL * u.width() * frac,
-            SMOOTH_TOL * u.width() * scale * frac,
+            SMOOTH_TOL * height * u.width() * frac,
+            SMOOTH_TOL * height * u.width() * scale * frac,
         );
         let (fa, fm, fb) = (f(a), f(0.5 * (a + b)), f(b));
         let whole = simpson_rule(a, b, fa, fm, fb);
@@ -828,13 +836,14 @@ fn smooth_panels(
 fn smooth_value(
     method: Defuzzifier,
     u: Universe,
+    height: f64,
     knots: &[f64],
     f: &impl Fn(f64) -> f64,
 ) -> Option<f64> {
     match method {
         Defuzzifier::Centroid | Defuzzifier::CentroidOfSingletons => {
             let (mut area, mut moment) = (0.0, 0.0);
-            smooth_panels(u, knots, f, &mut |_, _, a, m| {
+            smooth_panels(u, height, knots, f, &mut |_, _, a, m| {
                 area += a;
                 moment += m;
                 true
@@ -843,7 +852,7 @@ fn smooth_value(
         }
         Defuzzifier::Bisector => {
             let mut area = 0.0;
-            smooth_panels(u, knots, f, &mut |_, _, a, _| {
+            smooth_panels(u, height, knots, f, &mut |_, _, a, _| {
                 area += a;
                 true
             });
@@ -853,7 +862,7 @@ fn smooth_value(
             let half = 0.5 * area;
             let mut cum = 0.0;
             let mut z = u.max;
-            smooth_panels(u, knots, f, &mut |a, b, pa, _| {
+            smooth_panels(u, height, knots, f, &mut |a, b, pa, _| {
                 if cum + pa >= half && pa > 0.0 {
                     // the panel is small and resolved: bisect with Simpson on [a, z]
                     let (mut lo, mut hi) = (a, b);

@@ -64,6 +64,39 @@ proptest! {
     }
 
     #[test]
+    fn maxima_are_maximisers(seed in any::<u64>(), input_seed in any::<u64>()) {
+        // LM, RM and MM on random piecewise-linear systems: the aggregate at LM and RM
+        // reaches the largest value seen at the midpoints of a 10^5-cell grid (never on a
+        // breakpoint, so never a one-point spike at a step), LM ≤ RM, MM is their middle
+        let system = random_system(seed, OutputKind::PiecewiseLinear);
+        let x = random_inputs(&system, input_seed);
+        let (acts, agg) = activations(&system, &x);
+        let u = system.outputs()[0].universe;
+        let n = 100_000;
+        let sampled_max = (0..n)
+            .map(|k| aggregated(&system, &acts, agg, u.min + u.width() * (k as f64 + 0.5) / n as f64))
+            .fold(0.0f64, f64::max);
+        let get = |m| Evaluator::new(with_method(&system, m)).evaluate(&x).unwrap()[0];
+        let (lm, rm, mm) = (
+            get(Defuzzifier::SmallestOfMaximum),
+            get(Defuzzifier::LargestOfMaximum),
+            get(Defuzzifier::MeanOfMaximum),
+        );
+        if !lm.fired() {
+            prop_assert!(sampled_max == 0.0);
+            return Ok(());
+        }
+        let (lm, rm, mm) = (lm.value().unwrap(), rm.value().unwrap(), mm.value().unwrap());
+        prop_assert!(lm <= rm);
+        prop_assert!((mm - 0.5 * (lm + rm)).abs() <= 1e-12 * u.width());
+        for p in [lm, rm] {
+            let at = aggregated(&system, &acts, agg, p);
+            prop_assert!(at >= sampled_max * (1.0 - 1e-9) - 1e-12,
+                "μ({p}) = {at} below the sampled maximum {sampled_max}\n{}", system.to_fcl());
+        }
+    }
+
+    #[test]
     fn singleton_centroid_is_the_weighted_mean(seed in any::<u64>(), input_seed in any::<u64>()) {
         let system = random_system(seed, OutputKind::Singletons);
         let x = random_inputs(&system, input_seed);
