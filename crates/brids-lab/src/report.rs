@@ -54,7 +54,15 @@ pub fn episode_figure(
         if let Some(t) = theirs {
             series.push(Series {
                 dashed: true,
-                ..Series::line("paper (Table 5/6)", "#777777", t)
+                ..Series::line(
+                    match id {
+                        "A" => "paper (Table 5)",
+                        "B" => "paper (Table 6)",
+                        _ => "paper",
+                    },
+                    "#777777",
+                    t,
+                )
             });
         }
         Panel {
