@@ -35,10 +35,11 @@ pub struct BeetleConfig {
     pub compression_k: f64,
 
     // --- distance window ------------------------------------------------------------
-    /// Width of the distance window beyond the preferred distance d*, cm (1.5; SPEC 2,
-    /// tuned in model 1.0.0 so that 29 cm is clearly worse than 26 cm).
+    /// Width of the distance window beyond the preferred distance d*, cm (1.0; SPEC 2,
+    /// tuned in models 1.0.0 and 1.2.0 so that 29 cm is clearly worse than 26 cm).
     pub sigma_far_cm: f64,
-    /// Width of the distance window inside d*, cm (6).
+    /// Width of the distance window inside d*, cm (2.0; SPEC 6, tuned in model 1.2.0 so
+    /// that 23 cm is clearly worse than 26 cm: with 6 cm they did not differ).
     pub sigma_near_cm: f64,
 
     // --- transition rates -------------------------------------------------------------
@@ -49,7 +50,9 @@ pub struct BeetleConfig {
     pub explore_rate_per_s: f64,
     /// Explore → Idle rate, 1/s (1/30).
     pub explore_end_rate_per_s: f64,
-    /// Idle → Hidden rate at zero odor, 1/s (1/150; multiplied by 1 − C).
+    /// Idle → Hidden rate at zero odor, 1/s (1/400; multiplied by 1 − C; SPEC 1/150,
+    /// tuned in model 1.2.0 to win back the operator's success lost to the narrower
+    /// distance window without helping careless policies).
     pub hide_rate_per_s: f64,
     /// Hidden → Idle: rate (1/τ_wake)(1 + gain · C); this is the gain (2).
     pub wake_odor_gain: f64,
@@ -109,20 +112,22 @@ pub struct BeetleConfig {
     pub rho_beta_b: f64,
     /// ρ_ind of an unmotivated beetle ~ U(0, this) (0.02).
     pub rho_unmotivated_max: f64,
-    /// Median of τ_wake, s (20; SPEC 45, tuned in model 1.0.0: long hiding spells ended
-    /// too many episodes by exhaustion).
+    /// Median of τ_wake, s (10; SPEC 45, tuned in models 1.0.0 and 1.2.0: long hiding
+    /// spells ended too many episodes by exhaustion).
     pub tau_wake_median_s: f64,
     /// σ of τ_wake's log-normal factor (0.5).
     pub tau_wake_log_sd: f64,
-    /// Median of κ, the angular sharpness in f_θ = exp(κ (cos β − 1)) (1.5; SPEC 2.3,
-    /// tuned in model 1.0.0: beetles facing a wall, with only side points feasible,
-    /// hardly ever turned).
+    /// Median of κ, the angular sharpness in f_θ = exp(κ (cos β − 1)) (1.2; SPEC 2.3,
+    /// tuned in models 1.0.0 and 1.2.0: beetles facing a wall, with only side points
+    /// feasible, hardly ever turned).
     pub kappa_median: f64,
     /// σ of κ's log-normal factor (0.25).
     pub kappa_log_sd: f64,
     /// Mean of the preferred distance d*, cm (26).
     pub d_star_mean_cm: f64,
-    /// Standard deviation of d*, cm (2.5).
+    /// Standard deviation of d*, cm (1.0; SPEC 2.5, tuned in model 1.2.0: with a wide
+    /// spread no single distance is best for most beetles, so the distance mattered
+    /// little).
     pub d_star_sd_cm: f64,
     /// Probability that a beetle starts an episode Hidden (else Idle) (0.5).
     pub start_hidden_prob: f64,
@@ -138,12 +143,12 @@ impl Default for BeetleConfig {
             walls_block_odor: true,
             adaptation_tau_s: 10.0,
             compression_k: 0.5,
-            sigma_far_cm: 1.5,
-            sigma_near_cm: 6.0,
+            sigma_far_cm: 1.0,
+            sigma_near_cm: 2.0,
             follow_gain_per_s: 2.5,
             explore_rate_per_s: 1.0 / 60.0,
             explore_end_rate_per_s: 1.0 / 30.0,
-            hide_rate_per_s: 1.0 / 150.0,
+            hide_rate_per_s: 1.0 / 400.0,
             wake_odor_gain: 2.0,
             follow_end_rate_per_s: 1.0 / 80.0,
             follow_lose_rate_per_s: 0.2,
@@ -168,12 +173,12 @@ impl Default for BeetleConfig {
             rho_beta_a: 6.0,
             rho_beta_b: 2.0,
             rho_unmotivated_max: 0.02,
-            tau_wake_median_s: 20.0,
+            tau_wake_median_s: 10.0,
             tau_wake_log_sd: 0.5,
-            kappa_median: 1.5,
+            kappa_median: 1.2,
             kappa_log_sd: 0.25,
             d_star_mean_cm: 26.0,
-            d_star_sd_cm: 2.5,
+            d_star_sd_cm: 1.0,
             start_hidden_prob: 0.5,
         }
     }
@@ -696,12 +701,20 @@ mod tests {
         // Beta(6, 2) mean 6/8 = 0.75, sd √(12/(64·9)) ≈ 0.144; se ≈ 0.0011.
         assert!((mean - 0.75).abs() < 0.006, "{mean}");
         assert!(draws.iter().filter(|t| !t.motivated).all(|t| t.rho <= 0.02));
-        // Median of the log-normal τ_wake: the default 20 s.
+        // Median of the log-normal τ_wake: the default 10 s (σ 0.5: the sample median's
+        // relative se ≈ 1.2533 · 0.5 / √20000 ≈ 0.0044; allow 0.03).
         let mut tw: Vec<f64> = draws.iter().map(|t| t.tau_wake_s).collect();
         tw.sort_by(f64::total_cmp);
-        assert!((tw[n / 2] / 20.0 - 1.0).abs() < 0.03, "{}", tw[n / 2]);
+        assert!((tw[n / 2] / 10.0 - 1.0).abs() < 0.03, "{}", tw[n / 2]);
+        // d* ~ N(26, 1.0²): mean se 0.007, sd se 0.005; allow 0.05.
         let ds = draws.iter().map(|t| t.d_star_cm).sum::<f64>() / n as f64;
-        assert!((ds - 26.0).abs() < 0.1, "{ds}");
+        assert!((ds - 26.0).abs() < 0.05, "{ds}");
+        let var = draws
+            .iter()
+            .map(|t| (t.d_star_cm - ds).powi(2))
+            .sum::<f64>()
+            / (n - 1) as f64;
+        assert!((var.sqrt() - 1.0).abs() < 0.05, "{}", var.sqrt());
     }
 
     #[test]

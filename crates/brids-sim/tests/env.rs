@@ -56,7 +56,7 @@ fn mixed_scenario_digest() -> u64 {
 }
 
 /// Re-mint with `BRIDS_REMINT=1 cargo test -p brids-sim --release --test env digest -- --nocapture`.
-const MIXED_SCENARIO_DIGEST: u64 = 0xf7f8d94e4af03a06;
+const MIXED_SCENARIO_DIGEST: u64 = 0x68f1266aa5886874;
 
 #[test]
 fn behaviour_digest_is_unchanged() {
