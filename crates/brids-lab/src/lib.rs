@@ -7,6 +7,7 @@
 //! `report.md`, SVG figures) that [`run::resume`] can continue after an interruption.
 //! docs/EXPERIMENTS.md is the user's guide.
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
 pub mod adapter;
 mod error;
