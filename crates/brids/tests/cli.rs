@@ -133,11 +133,11 @@ fn run_compare_episode_resume() {
         tmp.path(),
     );
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
-    assert!(
-        text(&out.stdout).contains("random vs random"),
-        "{}",
-        text(&out.stdout)
-    );
+    let table = text(&out.stdout);
+    assert!(table.contains("random vs random"), "{table}");
+    // One run seed: replication r faced the same beetles in both runs, so the paired test
+    // is reported too.
+    assert!(!table.contains("| – | – |"), "{table}");
     // One episode with its trajectory.
     let trace = tmp.path().join("trace.csv");
     let out = brids(
