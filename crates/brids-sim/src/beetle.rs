@@ -495,7 +495,8 @@ impl Beetle {
         rng: &mut R,
     ) {
         // Perception: stimulus per robot, adaptation on the total (SPEC §12).
-        let cos_jet = deg(p.jet_half_angle_deg).cos();
+        // Computed at the first pump that is on (most steps have none).
+        let mut cos_jet = f64::NAN;
         let mut i_total = 0.0;
         let mut best_f = 0.0;
         let mut best_k = None;
@@ -504,10 +505,18 @@ impl Beetle {
         let mut any_on = false;
         // Whether the followed robot's odor reaches the beetle this step.
         let mut followed_perceived = false;
-        let fear_factor = (-self.fear).exp();
+        // exp(−0) = 1 exactly: skip the call for a beetle without fear.
+        let fear_factor = if self.fear == 0.0 {
+            1.0
+        } else {
+            (-self.fear).exp()
+        };
         for (k, s) in sources.iter().enumerate() {
             if !s.pump_on {
                 continue;
+            }
+            if !any_on {
+                cos_jet = deg(p.jet_half_angle_deg).cos();
             }
             any_on = true;
             let to_beetle = self.pose.pos - s.pos;
@@ -550,7 +559,9 @@ impl Beetle {
         }
         let c_total = i_total / (i_total + p.compression_k + self.adaptation);
         self.adaptation += (i_total - self.adaptation) / p.adaptation_tau_s * dt;
-        self.fear *= (-dt / p.fear_tau_s).exp();
+        if self.fear != 0.0 {
+            self.fear *= (-dt / p.fear_tau_s).exp();
+        }
 
         // Transitions (competing exponential risks over dt).
         use Behaviour::*;

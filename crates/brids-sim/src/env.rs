@@ -384,8 +384,11 @@ impl Env {
         let Some(b0) = self.beetles.first() else {
             return vec![false; self.actions.len()];
         };
-        (0..self.actions.len())
-            .map(|a| self.action_feasible(&b0.pose, self.actions.point(&b0.pose, a)))
+        // One sin_cos per direction (bitwise equal to `ActionSet::point`).
+        let mut pts = vec![Vec2::ZERO; self.actions.len()];
+        self.actions.points_into(&b0.pose, &mut pts);
+        pts.iter()
+            .map(|&p| self.action_feasible(&b0.pose, p))
             .collect()
     }
 
@@ -578,8 +581,9 @@ impl Env {
     /// platform's inner rectangle at the wall clearance.
     fn clamp_point(&self, b0: &Pose, p: Vec2, clear: f64) -> Vec2 {
         let mut best: Option<(f64, Vec2)> = None;
-        for a in 0..self.actions.len() {
-            let q = self.actions.point(b0, a);
+        let mut pts = vec![Vec2::ZERO; self.actions.len()];
+        self.actions.points_into(b0, &mut pts);
+        for &q in &pts {
             if self.action_feasible(b0, q) {
                 let d = q.fdist(p);
                 if best.is_none_or(|(bd, _)| d < bd) {
@@ -790,7 +794,15 @@ impl Env {
         });
     }
 
+    /// Records a frame when recording (inlined so that the common case costs a test).
+    #[inline]
     fn record(&mut self, phase: TrajPhase) {
+        if self.trajectory.is_some() {
+            self.record_frame(phase);
+        }
+    }
+
+    fn record_frame(&mut self, phase: TrajPhase) {
         let Some(t) = self.trajectory.as_mut() else {
             return;
         };

@@ -70,11 +70,13 @@ impl OperatorPolicy {
         let target = Vec2::from_angle(angle) * dist;
         let origin = brids_geom::Pose::default();
         let mask = &obs.feasible[0];
+        let mut pts = vec![Vec2::ZERO; actions.len()];
+        actions.points_into(&origin, &mut pts);
         // The feasible action nearest to what it wants (in the beetle's frame); with
         // none feasible, what it wants (the environment then clamps).
         let first = (0..actions.len())
             .filter(|&a| mask[a])
-            .map(|a| (a, (actions.point(&origin, a) - target).norm_sq()))
+            .map(|a| (a, (pts[a] - target).norm_sq()))
             .min_by(|x, y| x.1.total_cmp(&y.1))
             .map(|(a, _)| a)
             .unwrap_or_else(|| actions.nearest(angle, dist));
@@ -124,15 +126,13 @@ fn random_rest<R: Rng + ?Sized>(
 ) {
     let b = &obs.beetles[0].pose;
     let mut pool = Vec::with_capacity(actions.len());
+    // Every action point once (bitwise equal to `ActionSet::point`).
+    let mut pts = vec![Vec2::ZERO; actions.len()];
+    actions.points_into(b, &mut pts);
     while chosen.len() < obs.robots.len() {
         let k = chosen.len();
         let mask = &obs.feasible[k];
-        let far = |a: usize| {
-            let p = actions.point(b, a);
-            chosen
-                .iter()
-                .all(|&c| actions.point(b, c).dist(p) >= separation_cm)
-        };
+        let far = |a: usize| chosen.iter().all(|&c| pts[c].dist(pts[a]) >= separation_cm);
         pool.clear();
         pool.extend((0..actions.len()).filter(|&a| mask[a] && far(a)));
         if pool.is_empty() {
