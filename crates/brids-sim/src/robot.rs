@@ -183,12 +183,19 @@ impl Nav {
 
     /// True when a robot centre may move along `a`–`b` keeping `clear` from walls.
     fn segment_clear(&self, arena: &Arena, a: Vec2, b: Vec2, clear: f64) -> bool {
+        let (lo_x, hi_x) = (a.x.min(b.x) - clear, a.x.max(b.x) + clear);
+        let (lo_y, hi_y) = (a.y.min(b.y) - clear, a.y.max(b.y) + clear);
         arena.on_platform(a)
             && arena.on_platform(b)
-            && arena
-                .walls()
-                .iter()
-                .all(|w| seg_seg_dist(a, b, w.a, w.b) >= clear - 1e-9)
+            && arena.walls().iter().all(|w| {
+                // Bounding boxes at least `clear` apart: the distance is at least `clear`
+                // (the same answer as the exact test, which allows 1e-9 of rounding).
+                w.a.x.max(w.b.x) < lo_x
+                    || w.a.x.min(w.b.x) > hi_x
+                    || w.a.y.max(w.b.y) < lo_y
+                    || w.a.y.min(w.b.y) > hi_y
+                    || seg_seg_dist(a, b, w.a, w.b) >= clear - 1e-9
+            })
             && arena
                 .restricted()
                 .iter()
@@ -236,10 +243,17 @@ impl Nav {
             }
         };
         // Discs holding the start (the robot is leaving them) or the goal do not block.
+        // Legs between two static nodes reuse the static visibility (the same test).
+        let n_static = self.nodes.len();
         let linked = |u: usize, v: usize| {
             let (a, b) = (node(u), node(v));
             let c = if u == s || v == s { start_clear } else { clear };
-            self.segment_clear(arena, a, b, c)
+            let statically_clear = if u < n_static && v < n_static {
+                self.visible[u * n_static + v]
+            } else {
+                self.segment_clear(arena, a, b, c)
+            };
+            statically_clear
                 && discs.iter().all(|d| {
                     start.fdist(d.center) < d.radius
                         || goal.fdist(d.center) < d.radius
