@@ -341,10 +341,22 @@ def exact_reference(s, x, y):
             cum += piece
         return segs[-1][1], True
     top = max(max(fa, fb) for _, _, fa, fb in segs)
-    tol = top * 1e-12
-    at_max = [x for a, b, fa, fb in segs for x, f in ((a, fa), (b, fb)) if f >= top - tol]
-    lo_m, hi_m = min(at_max), max(at_max)
-    return {"LM": lo_m, "RM": hi_m, "MM": 0.5 * (lo_m + hi_m)}[method], True
+
+    def pick(rel):
+        at_max = [x for a, b, fa, fb in segs for x, f in ((a, fa), (b, fb)) if f >= top * (1 - rel)]
+        lo_m, hi_m = min(at_max), max(at_max)
+        return {"LM": lo_m, "RM": hi_m, "MM": 0.5 * (lo_m + hi_m)}[method]
+
+    # Extrapolating a steep piece's Gauss-point line to its end costs ~1e-16 · slope · |u|,
+    # so near-ties (a plateau within 1e-9 of the top, as 0.99999999987 beside 1) cannot be
+    # judged here: such points are skipped (AMBIGUOUS), the others must match.
+    loose, strict = pick(1e-9), pick(1e-14)
+    if loose != strict:
+        return AMBIGUOUS, True
+    return loose, True
+
+
+AMBIGUOUS = "ambiguous"
 
 
 def interior_line(t, st, act, a, b):
@@ -382,6 +394,7 @@ def main() -> None:
     worst = (0.0, None)
     failures = 0
     evaluated = 0
+    ambiguous = 0
     for k in range(args.systems):
         s = rand_system(rng, k, args.methods.split(","))
         fcl = system_fcl(s)
@@ -415,6 +428,9 @@ def main() -> None:
             else:
                 ref, fired = reference(s, a, b, N_FINE)
             ours = None if r[2] == "" else float(r[2])
+            if ref is AMBIGUOUS:
+                ambiguous += 1
+                continue
             evaluated += 1
             if ref is None or ours is None:
                 if (ref is None) != (ours is None):
@@ -434,7 +450,8 @@ def main() -> None:
                 failures += 1
                 print(f"MISMATCH system {k} ({path}) at x={a!r} y={b!r}: brids {ours!r}, "
                       f"reference {ref!r} (±{allowed:.1e}), diff {err:.3e}")
-    print(f"evaluated {evaluated} points over {args.systems} systems; worst |brids - reference| / "
+    print(f"evaluated {evaluated} points over {args.systems} systems ({ambiguous} near-tie "
+          f"maxima skipped); worst |brids - reference| / "
           f"width = {worst[0]:.2e}" + (f" (system {worst[1][0]})" if worst[1] else ""))
     if failures:
         print(f"{failures} mismatch(es)")
