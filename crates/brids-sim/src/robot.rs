@@ -69,6 +69,10 @@ impl Robot {
 /// Extra distance planned routes keep from walls, beyond body radius and wall margin, cm.
 const PLAN_MARGIN_CM: f64 = 1.5;
 
+/// Slack on the wall boxes, cm: far more than the rounding of the exact distance test,
+/// so the box test never disagrees with it.
+const BOX_SLACK_CM: f64 = 1e-6;
+
 /// The static part of the planner: free-space tests and a visibility graph over the
 /// corners of inflated inner walls and restricted zones.
 #[derive(Debug, Clone)]
@@ -76,6 +80,9 @@ pub(crate) struct Nav {
     /// Robot centre clearance from walls, cm.
     wall_clear: f64,
     zone_margin: f64,
+    /// Bounding boxes (low, high corner) of the inner walls grown by `wall_clear` and
+    /// `BOX_SLACK_CM`: a point outside one is certainly clear of that wall.
+    wall_boxes: Vec<(Vec2, Vec2)>,
     nodes: Vec<Vec2>,
     /// visible[i * n + j].
     visible: Vec<bool>,
@@ -128,9 +135,20 @@ impl Nav {
                 cand.push(c + (out(e1) + out(e2)) * (zone_margin + 0.5));
             }
         }
+        let grow = wall_clear + BOX_SLACK_CM;
+        let wall_boxes = arena.walls()[..n_inner]
+            .iter()
+            .map(|w| {
+                (
+                    Vec2::new(w.a.x.min(w.b.x) - grow, w.a.y.min(w.b.y) - grow),
+                    Vec2::new(w.a.x.max(w.b.x) + grow, w.a.y.max(w.b.y) + grow),
+                )
+            })
+            .collect();
         let mut nav = Self {
             wall_clear,
             zone_margin,
+            wall_boxes,
             nodes: Vec::new(),
             visible: Vec::new(),
             dist: Vec::new(),
@@ -175,7 +193,15 @@ impl Nav {
         inside
             && arena.walls()[..n_inner]
                 .iter()
-                .all(|w| fast::seg_dist_sq(p, w.a, w.b) >= c * c)
+                .zip(&self.wall_boxes)
+                .all(|(w, &(lo, hi))| {
+                    // Outside the grown box: farther than `c` (the exact test agrees).
+                    p.x < lo.x
+                        || p.x > hi.x
+                        || p.y < lo.y
+                        || p.y > hi.y
+                        || fast::seg_dist_sq(p, w.a, w.b) >= c * c
+                })
             && arena.restricted().iter().all(|z| {
                 !z.shape.near_bbox(p, self.zone_margin) || z.shape.distance(p) >= self.zone_margin
             })
@@ -226,7 +252,7 @@ impl Nav {
             for i in 0..n {
                 let q =
                     d.center + Vec2::from_angle(i as f64 * std::f64::consts::TAU / n as f64) * r;
-                if self.free(arena, q) && discs.iter().all(|o| q.fdist(o.center) >= o.radius) {
+                if discs.iter().all(|o| q.fdist(o.center) >= o.radius) && self.free(arena, q) {
                     pts.push(q);
                 }
             }
@@ -245,20 +271,23 @@ impl Nav {
         // Discs holding the start (the robot is leaving them) or the goal do not block.
         // Legs between two static nodes reuse the static visibility (the same test).
         let n_static = self.nodes.len();
+        let blocking: Vec<Disc> = discs
+            .iter()
+            .filter(|d| !(start.fdist(d.center) < d.radius || goal.fdist(d.center) < d.radius))
+            .copied()
+            .collect();
         let linked = |u: usize, v: usize| {
             let (a, b) = (node(u), node(v));
             let c = if u == s || v == s { start_clear } else { clear };
-            let statically_clear = if u < n_static && v < n_static {
-                self.visible[u * n_static + v]
-            } else {
-                self.segment_clear(arena, a, b, c)
-            };
-            statically_clear
-                && discs.iter().all(|d| {
-                    start.fdist(d.center) < d.radius
-                        || goal.fdist(d.center) < d.radius
-                        || seg_dist(d.center, a, b) >= d.radius
-                })
+            // Both tests are pure: the cheap disc test goes first.
+            blocking
+                .iter()
+                .all(|d| seg_dist(d.center, a, b) >= d.radius)
+                && if u < n_static && v < n_static {
+                    self.visible[u * n_static + v]
+                } else {
+                    self.segment_clear(arena, a, b, c)
+                }
         };
         let mut dist = vec![f64::INFINITY; n + 2];
         let mut prev = vec![usize::MAX; n + 2];
@@ -478,9 +507,9 @@ fn escape_point(p: Vec2, w: Vec2, d: &Disc, discs: &[Disc], nav: &Nav, arena: &A
     let mut best: Option<(f64, Vec2)> = None;
     for i in 0..12 {
         let q = d.center + Vec2::from_angle(base + i as f64 * std::f64::consts::TAU / 12.0) * r;
-        if !nav.free(arena, q) || !nav.free(arena, (p + q) * 0.5) {
-            continue;
-        }
+        // The tests are pure, so the cheap ones go first: a point that crosses another
+        // disc, or that would not beat the best so far, needs no free-space test (the
+        // same choice as testing free space first).
         // Not through another disc the robot is not already in.
         let crosses_other = discs.iter().any(|o| {
             o.id != d.id && p.fdist(o.center) >= o.radius && seg_dist(o.center, p, q) < o.radius
@@ -491,9 +520,13 @@ fn escape_point(p: Vec2, w: Vec2, d: &Disc, discs: &[Disc], nav: &Nav, arena: &A
         // Passing close by the centre is what the disc is for: penalise it.
         let graze = seg_dist(d.center, p, q);
         let cost = p.fdist(q) + q.fdist(w) + 3.0 * (d.radius - graze).max(0.0);
-        if best.is_none_or(|(c, _)| cost < c) {
-            best = Some((cost, q));
+        if !best.is_none_or(|(c, _)| cost < c) {
+            continue;
         }
+        if !nav.free(arena, q) || !nav.free(arena, (p + q) * 0.5) {
+            continue;
+        }
+        best = Some((cost, q));
     }
     best.map(|(_, q)| q).unwrap_or(w)
 }
