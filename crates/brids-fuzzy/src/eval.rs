@@ -557,6 +557,15 @@ struct Linear<'a> {
     points: &'a mut [f64],
 }
 
+/// A crossing known (by signs) to lie strictly inside (0, 1), kept there: the quotient
+/// that locates it may round onto an end (to 1.0 when a strength is below the epsilon),
+/// and a crossing on the end would lose the piece before it.
+#[inline(always)]
+fn inside_unit(t: f64) -> f64 {
+    const BELOW_ONE: f64 = 1.0 - f64::EPSILON / 2.0;
+    t.clamp(f64::MIN_POSITIVE, BELOW_ONE)
+}
+
 impl Linear<'_> {
     /// Calls `f(x0, m0, x1, m1)` for consecutive pieces, left to right, on which the
     /// aggregated membership is exactly linear from `m0` to `m1`; stops when `f` returns
@@ -589,14 +598,14 @@ impl Linear<'_> {
                 // one set: clipped (two linear pieces at most) or scaled
                 let x = self.active[0];
                 let (m0, m1) = (x.at(0.0), x.at(1.0));
-                let cont = if !x.prod && x.l1 != 0.0 {
-                    let t = (x.s - x.l0) / x.l1;
-                    if t > 0.0 && t < 1.0 {
-                        let xc = a + w * t;
-                        f(a, m0, xc, x.s) && f(xc, x.s, b, m1)
-                    } else {
-                        f(a, m0, b, m1)
-                    }
+                // the clip level crosses the term strictly inside the interval iff the
+                // term is above it at one end and below at the other; test the signs
+                // rather than the rounded quotient, which rounds to 1.0 for strengths
+                // below the epsilon and would lose the plateau
+                let (d0, d1) = (x.s - x.l0, x.s - (x.l0 + x.l1));
+                let cont = if !x.prod && ((d0 < 0.0 && d1 > 0.0) || (d0 > 0.0 && d1 < 0.0)) {
+                    let xc = a + w * inside_unit(d0 / x.l1);
+                    f(a, m0, xc, x.s) && f(xc, x.s, b, m1)
                 } else {
                     f(a, m0, b, m1)
                 };
@@ -617,11 +626,8 @@ impl Linear<'_> {
                 let d0 = q0 - p0;
                 let d1 = d0 + q1 - p1;
                 if (d0 < 0.0 && d1 > 0.0) || (d0 > 0.0 && d1 < 0.0) {
-                    let t = d0 / (p1 - q1);
-                    if t > 0.0 && t < 1.0 {
-                        pts[np] = t;
-                        np += 1;
-                    }
+                    pts[np] = inside_unit(d0 / (p1 - q1));
+                    np += 1;
                 }
             };
             for (j, x) in act.iter().enumerate() {
@@ -659,21 +665,47 @@ impl Linear<'_> {
                 }
                 pts[m] = v;
             }
-            let g = |t: f64| -> f64 {
-                if by_max {
-                    act.iter().fold(0.0, |m, x| fmax(m, x.at(t)))
+            // The aggregate is linear on each piece. Its values at the piece's ends come
+            // from the piece's own linear form (which set dominates, and whether each set
+            // is clipped, decided at the midpoint), not from the aggregate at the ends:
+            // there a clipped set meets its level and rounding may put it on either side,
+            // which for strengths near the epsilon would turn a plateau into a ramp.
+            let ends = |t0: f64, t1: f64| -> (f64, f64) {
+                let tm = 0.5 * (t0 + t1);
+                let form = |x: &Act| -> (f64, f64) {
+                    if x.prod {
+                        (x.s * x.l0, x.s * x.l1)
+                    } else if x.l0 + x.l1 * tm >= x.s {
+                        (x.s, 0.0)
+                    } else {
+                        (x.l0, x.l1)
+                    }
+                };
+                let (c0, c1) = if by_max {
+                    let mut best = act[0];
+                    let mut top = best.at(tm);
+                    for x in &act[1..] {
+                        let v = x.at(tm);
+                        if v > top {
+                            top = v;
+                            best = *x;
+                        }
+                    }
+                    form(&best)
                 } else {
-                    act.iter().map(|x| x.at(t)).sum()
-                }
+                    act.iter()
+                        .map(form)
+                        .fold((0.0, 0.0), |(p, q), (u, v)| (p + u, q + v))
+                };
+                (c0 + c1 * t0, c0 + c1 * t1)
             };
             let mut t0 = 0.0;
-            let mut m0 = g(0.0);
             let mut x0 = a;
             for &t1 in &pts[1..] {
                 if t1 <= t0 {
                     continue;
                 }
-                let m1 = g(t1);
+                let (m0, m1) = ends(t0, t1);
                 let x1 = if t1 == 1.0 { b } else { a + w * t1 };
                 if bounded && (m0 - 1.0) * (m1 - 1.0) < 0.0 {
                     let tc = (1.0 - m0) / (m1 - m0);
@@ -689,7 +721,6 @@ impl Linear<'_> {
                     return;
                 }
                 t0 = t1;
-                m0 = m1;
                 x0 = x1;
             }
         }

@@ -266,3 +266,42 @@ fn systems_are_send_sync_clone() {
     check::<FuzzySystem>();
     check::<Evaluator>();
 }
+
+/// Regression (found by bench/peers/random_check.py): a rule whose strength is below
+/// f64's epsilon. The clip crossing on the falling edge of trian(4, 5, 9) lies at
+/// t = 1 − 1e-17 of the piece [5, 9], which rounds to 1.0; the engine used to drop it and
+/// integrate the plateau as a ramp, giving 5.7222 instead of 6.5.
+#[test]
+fn strength_below_epsilon_keeps_its_plateau() {
+    for (with, extra) in [
+        ("1e-17", ""),
+        ("1e-17", "RULE 2 : IF x IS all THEN z IS b WITH 1e-18;"),
+    ] {
+        let text = format!(
+            "FUNCTION_BLOCK tiny
+VAR_INPUT x : REAL; END_VAR
+VAR_OUTPUT z : REAL; END_VAR
+FUZZIFY x
+    RANGE := (0 .. 1);
+    TERM all := trape 0 0 1 1;
+END_FUZZIFY
+DEFUZZIFY z
+    RANGE := (3.93 .. 10.04);
+    TERM a := trian 4 5 9;
+    TERM b := trian 4 6 9;
+    METHOD : COG;
+END_DEFUZZIFY
+RULEBLOCK rules
+    RULE 1 : IF x IS all THEN z IS a WITH {with};
+    {extra}
+END_RULEBLOCK
+END_FUNCTION_BLOCK"
+        );
+        let mut e = Evaluator::new(FuzzySystem::from_fcl_str(&text).unwrap());
+        // Clipped at s ≈ 1e-17 (and the second set at 1e-18, below the first), the
+        // aggregate is a plateau of height s over [4, 9] up to ramps ~1e-16 wide, so
+        // the centroid is the plateau's middle, (4 + 9) / 2 = 6.5, within ~1e-15.
+        let got = at(&mut e, 0.5);
+        assert!((got - 6.5).abs() < 1e-9, "got {got}, want 6.5 ({extra:?})");
+    }
+}
