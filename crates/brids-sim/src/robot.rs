@@ -83,6 +83,8 @@ pub(crate) struct Nav {
     /// Bounding boxes (low, high corner) of the inner walls grown by `wall_clear` and
     /// `BOX_SLACK_CM`: a point outside one is certainly clear of that wall.
     wall_boxes: Vec<(Vec2, Vec2)>,
+    /// Bounding boxes (low, high corner) of all walls, outer ones included.
+    seg_boxes: Vec<(Vec2, Vec2)>,
     nodes: Vec<Vec2>,
     /// visible[i * n + j].
     visible: Vec<bool>,
@@ -93,6 +95,11 @@ pub(crate) struct Nav {
     vis_start: Vec<bool>,
     vis_goal: Vec<bool>,
     dyn_nodes: Vec<Vec2>,
+    // Scratch for `plan_with_discs` (its node count varies with the discs).
+    dyn_dist: Vec<f64>,
+    dyn_prev: Vec<usize>,
+    dyn_done: Vec<bool>,
+    blocking: Vec<Disc>,
 }
 
 impl Nav {
@@ -149,6 +156,16 @@ impl Nav {
             wall_clear,
             zone_margin,
             wall_boxes,
+            seg_boxes: arena
+                .walls()
+                .iter()
+                .map(|w| {
+                    (
+                        Vec2::new(w.a.x.min(w.b.x), w.a.y.min(w.b.y)),
+                        Vec2::new(w.a.x.max(w.b.x), w.a.y.max(w.b.y)),
+                    )
+                })
+                .collect(),
             nodes: Vec::new(),
             visible: Vec::new(),
             dist: Vec::new(),
@@ -157,6 +174,10 @@ impl Nav {
             vis_start: Vec::new(),
             vis_goal: Vec::new(),
             dyn_nodes: Vec::new(),
+            dyn_dist: Vec::new(),
+            dyn_prev: Vec::new(),
+            dyn_done: Vec::new(),
+            blocking: Vec::new(),
         };
         nav.nodes = cand.into_iter().filter(|&p| nav.free(arena, p)).collect();
         let n = nav.nodes.len();
@@ -213,15 +234,20 @@ impl Nav {
         let (lo_y, hi_y) = (a.y.min(b.y) - clear, a.y.max(b.y) + clear);
         arena.on_platform(a)
             && arena.on_platform(b)
-            && arena.walls().iter().all(|w| {
-                // Bounding boxes at least `clear` apart: the distance is at least `clear`
-                // (the same answer as the exact test, which allows 1e-9 of rounding).
-                w.a.x.max(w.b.x) < lo_x
-                    || w.a.x.min(w.b.x) > hi_x
-                    || w.a.y.max(w.b.y) < lo_y
-                    || w.a.y.min(w.b.y) > hi_y
-                    || seg_seg_dist(a, b, w.a, w.b) >= clear - 1e-9
-            })
+            && arena
+                .walls()
+                .iter()
+                .zip(&self.seg_boxes)
+                .all(|(w, &(lo, hi))| {
+                    // Bounding boxes at least `clear` apart: the distance is at least
+                    // `clear` (the same answer as the exact test, which allows 1e-9 of
+                    // rounding).
+                    hi.x < lo_x
+                        || lo.x > hi_x
+                        || hi.y < lo_y
+                        || lo.y > hi_y
+                        || seg_seg_dist(a, b, w.a, w.b) >= clear - 1e-9
+                })
             && arena
                 .restricted()
                 .iter()
@@ -271,11 +297,19 @@ impl Nav {
         // Discs holding the start (the robot is leaving them) or the goal do not block.
         // Legs between two static nodes reuse the static visibility (the same test).
         let n_static = self.nodes.len();
-        let blocking: Vec<Disc> = discs
-            .iter()
-            .filter(|d| !(start.fdist(d.center) < d.radius || goal.fdist(d.center) < d.radius))
-            .copied()
-            .collect();
+        let (mut dist, mut prev, mut done) = (
+            std::mem::take(&mut self.dyn_dist),
+            std::mem::take(&mut self.dyn_prev),
+            std::mem::take(&mut self.dyn_done),
+        );
+        let mut blocking = std::mem::take(&mut self.blocking);
+        blocking.clear();
+        blocking.extend(
+            discs
+                .iter()
+                .filter(|d| !(start.fdist(d.center) < d.radius || goal.fdist(d.center) < d.radius))
+                .copied(),
+        );
         let linked = |u: usize, v: usize| {
             let (a, b) = (node(u), node(v));
             let c = if u == s || v == s { start_clear } else { clear };
@@ -289,9 +323,12 @@ impl Nav {
                     self.segment_clear(arena, a, b, c)
                 }
         };
-        let mut dist = vec![f64::INFINITY; n + 2];
-        let mut prev = vec![usize::MAX; n + 2];
-        let mut done = vec![false; n + 2];
+        dist.clear();
+        dist.resize(n + 2, f64::INFINITY);
+        prev.clear();
+        prev.resize(n + 2, usize::MAX);
+        done.clear();
+        done.resize(n + 2, false);
         dist[s] = 0.0;
         loop {
             let mut u = usize::MAX;
@@ -318,20 +355,24 @@ impl Nav {
             }
         }
         route.clear();
-        if dist[g].is_finite() {
+        let found = dist[g].is_finite();
+        if found {
             let mut v = g;
             while v != s {
                 route.push(node(v));
                 v = prev[v];
             }
             route.reverse();
-            self.dyn_nodes = pts;
-            true
-        } else {
-            self.dyn_nodes = pts;
-            self.plan(arena, start, goal, route);
-            false
         }
+        self.dyn_nodes = pts;
+        self.blocking = blocking;
+        self.dyn_dist = dist;
+        self.dyn_prev = prev;
+        self.dyn_done = done;
+        if !found {
+            self.plan(arena, start, goal, route);
+        }
+        found
     }
 
     /// Plans a route from `start` to `goal` into `route` (waypoints, `goal` last).
