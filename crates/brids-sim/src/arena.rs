@@ -800,12 +800,18 @@ impl Arena {
     /// The static feasibility of an action point (SPEC §4): on the platform, at least
     /// `wall_clearance_cm` from every wall and outside every restricted zone.
     pub fn point_feasible(&self, p: Vec2, wall_clearance_cm: f64) -> bool {
+        // A point outside a wall's bounding box grown by the clearance (and a slack far
+        // above the exact test's rounding) is certainly clear of it: the same answer.
+        let grow = wall_clearance_cm + 1e-6;
         self.on_platform(p)
             && !self.in_restricted(p)
-            && self
-                .walls
-                .iter()
-                .all(|w| w.distance(p) >= wall_clearance_cm)
+            && self.walls.iter().all(|w| {
+                p.x < w.a.x.min(w.b.x) - grow
+                    || p.x > w.a.x.max(w.b.x) + grow
+                    || p.y < w.a.y.min(w.b.y) - grow
+                    || p.y > w.a.y.max(w.b.y) + grow
+                    || w.distance(p) >= wall_clearance_cm
+            })
     }
 
     /// True when segment `a`–`b` crosses a wall.
