@@ -184,6 +184,7 @@ pub fn sector8(angle_rad: f64) -> usize {
 }
 
 /// The point of segment `a`–`b` nearest to `p` (`a` itself for a zero-length segment).
+#[inline]
 pub fn closest_point_on_segment(p: Vec2, a: Vec2, b: Vec2) -> Vec2 {
     let ab = b - a;
     let len_sq = ab.norm_sq();
@@ -194,9 +195,18 @@ pub fn closest_point_on_segment(p: Vec2, a: Vec2, b: Vec2) -> Vec2 {
     a + ab * t
 }
 
-/// Distance from `p` to segment `a`–`b`, cm.
+/// Squared distance from `p` to segment `a`–`b`, cm².
+#[inline]
+pub fn point_segment_distance_sq(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    (p - closest_point_on_segment(p, a, b)).norm_sq()
+}
+
+/// Distance from `p` to segment `a`–`b`, cm. A plain square root, not [`Vec2::norm`]'s
+/// `hypot`: its overflow guard is never needed at arena scale and costs several times
+/// more, and the simulator's inner loops call this.
+#[inline]
 pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
-    p.dist(closest_point_on_segment(p, a, b))
+    point_segment_distance_sq(p, a, b).sqrt()
 }
 
 /// True when segments `a`–`b` and `c`–`d` share at least one point (touching counts).
@@ -229,10 +239,11 @@ pub fn segment_segment_distance(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> f64 {
     if segments_intersect(a, b, c, d) {
         return 0.0;
     }
-    point_segment_distance(a, c, d)
-        .min(point_segment_distance(b, c, d))
-        .min(point_segment_distance(c, a, b))
-        .min(point_segment_distance(d, a, b))
+    point_segment_distance_sq(a, c, d)
+        .min(point_segment_distance_sq(b, c, d))
+        .min(point_segment_distance_sq(c, a, b))
+        .min(point_segment_distance_sq(d, a, b))
+        .sqrt()
 }
 
 /// Errors in building geometry from user parameters.

@@ -2,8 +2,9 @@
 //! regions (SPEC §2), read from TOML and validated into an [`Arena`] that cannot be invalid.
 
 use crate::SimError;
-use crate::fast::{FastVec, seg_dist, seg_seg_dist};
+use crate::fast::FastVec;
 use brids_geom::{Vec2, segments_intersect};
+use brids_geom::{point_segment_distance, segment_segment_distance};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -171,7 +172,7 @@ pub struct Segment {
 impl Segment {
     /// Distance from `p` to this segment, cm.
     pub fn distance(&self, p: Vec2) -> f64 {
-        seg_dist(p, self.a, self.b)
+        point_segment_distance(p, self.a, self.b)
     }
 }
 
@@ -235,7 +236,10 @@ impl Polygon {
         if self.is_rect {
             return true;
         }
-        if self.edges().any(|(a, b)| seg_dist(p, a, b) < 1e-12) {
+        if self
+            .edges()
+            .any(|(a, b)| point_segment_distance(p, a, b) < 1e-12)
+        {
             return true;
         }
         self.strictly_contains(p)
@@ -275,7 +279,7 @@ impl Polygon {
             return 0.0;
         }
         self.edges()
-            .map(|(a, b)| seg_dist(p, a, b))
+            .map(|(a, b)| point_segment_distance(p, a, b))
             .fold(f64::INFINITY, f64::min)
     }
 
@@ -598,7 +602,7 @@ impl ArenaConfig {
                 .map(|wall| {
                     let mut d = f64::INFINITY;
                     for i in 0..4 {
-                        d = d.min(seg_seg_dist(
+                        d = d.min(segment_segment_distance(
                             wall.a,
                             wall.b,
                             corners[i],
@@ -688,7 +692,7 @@ impl Polygon {
 
     fn distance_to_border(&self, p: Vec2) -> f64 {
         self.edges()
-            .map(|(a, b)| seg_dist(p, a, b))
+            .map(|(a, b)| point_segment_distance(p, a, b))
             .fold(f64::INFINITY, f64::min)
     }
 }

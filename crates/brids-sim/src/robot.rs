@@ -4,8 +4,9 @@
 
 use crate::arena::Arena;
 use crate::config::RobotConfig;
-use crate::fast::{self, FastVec, seg_dist, seg_seg_dist, wrap};
+use crate::fast::{FastVec, wrap};
 use brids_geom::{Pose, Vec2, deg};
+use brids_geom::{point_segment_distance, point_segment_distance_sq, segment_segment_distance};
 use rand::Rng;
 use rand_distr::StandardNormal;
 
@@ -221,7 +222,7 @@ impl Nav {
                         || p.x > hi.x
                         || p.y < lo.y
                         || p.y > hi.y
-                        || fast::seg_dist_sq(p, w.a, w.b) >= c * c
+                        || point_segment_distance_sq(p, w.a, w.b) >= c * c
                 })
             && arena.restricted().iter().all(|z| {
                 !z.shape.near_bbox(p, self.zone_margin) || z.shape.distance(p) >= self.zone_margin
@@ -246,7 +247,7 @@ impl Nav {
                         || lo.x > hi_x
                         || hi.y < lo_y
                         || lo.y > hi_y
-                        || seg_seg_dist(a, b, w.a, w.b) >= clear - 1e-9
+                        || segment_segment_distance(a, b, w.a, w.b) >= clear - 1e-9
                 })
             && arena
                 .restricted()
@@ -316,7 +317,7 @@ impl Nav {
             // Both tests are pure: the cheap disc test goes first.
             blocking
                 .iter()
-                .all(|d| seg_dist(d.center, a, b) >= d.radius)
+                .all(|d| point_segment_distance(d.center, a, b) >= d.radius)
                 && if u < n_static && v < n_static {
                     self.visible[u * n_static + v]
                 } else {
@@ -508,7 +509,7 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
         if w.fdist(d.center) < d.radius || p.fdist(d.center) < d.radius - 0.5 {
             continue;
         }
-        if seg_dist(d.center, p, w) < d.radius {
+        if point_segment_distance(d.center, p, w) < d.radius {
             let along = (d.center - p).dot(w - p);
             if block.is_none_or(|(a, _)| along < a) {
                 block = Some((along, *d));
@@ -553,13 +554,15 @@ fn escape_point(p: Vec2, w: Vec2, d: &Disc, discs: &[Disc], nav: &Nav, arena: &A
         // same choice as testing free space first).
         // Not through another disc the robot is not already in.
         let crosses_other = discs.iter().any(|o| {
-            o.id != d.id && p.fdist(o.center) >= o.radius && seg_dist(o.center, p, q) < o.radius
+            o.id != d.id
+                && p.fdist(o.center) >= o.radius
+                && point_segment_distance(o.center, p, q) < o.radius
         });
         if crosses_other {
             continue;
         }
         // Passing close by the centre is what the disc is for: penalise it.
-        let graze = seg_dist(d.center, p, q);
+        let graze = point_segment_distance(d.center, p, q);
         let cost = p.fdist(q) + q.fdist(w) + 3.0 * (d.radius - graze).max(0.0);
         if !best.is_none_or(|(c, _)| cost < c) {
             continue;
