@@ -203,19 +203,7 @@ impl Experiment {
             let b = self.preset.beetle_of_episode[e];
             let ep_seed = seeds::episode_seed(rep_seed, e);
             let out = self.episode(&mut env, &mut actor, &beetles[b], ep_seed, &mut scratch)?;
-            records.push(EpisodeRecord {
-                experiment: id.clone(),
-                replication: r,
-                seed: rep_seed,
-                episode: (e + 1) as u32,
-                beetle: (b + 1) as u32,
-                iterations: out.iterations,
-                lap_time_s: out.lap_time_s,
-                result: if out.success { "success" } else { "failure" }.into(),
-                reason: out.reason.into(),
-                alpha: out.alpha,
-                epsilon: out.epsilon,
-            });
+            records.push(out.record(id.clone(), r, rep_seed, (e + 1) as u32, (b + 1) as u32));
             if let Some(dir) = &hooks.checkpoint_dir {
                 self.save_checkpoint(dir, &actor, &records)?;
             }
@@ -369,19 +357,7 @@ impl Experiment {
                 traj.write_csv(&mut buf)
                     .map_err(|e| LabError::io(trace, e))?;
                 write_atomic(trace, &buf)?;
-                return Ok(EpisodeRecord {
-                    experiment: id,
-                    replication: 0,
-                    seed: rep_seed,
-                    episode: episode as u32,
-                    beetle: (b + 1) as u32,
-                    iterations: out.iterations,
-                    lap_time_s: out.lap_time_s,
-                    result: if out.success { "success" } else { "failure" }.into(),
-                    reason: out.reason.into(),
-                    alpha: out.alpha,
-                    epsilon: out.epsilon,
-                });
+                return Ok(out.record(id, 0, rep_seed, episode as u32, (b + 1) as u32));
             }
         }
         Err(LabError::Usage("--episode must be at least 1".into()))
@@ -425,4 +401,30 @@ struct EpisodeOutcome {
     reason: &'static str,
     alpha: Option<f64>,
     epsilon: Option<f64>,
+}
+
+impl EpisodeOutcome {
+    /// The `episodes.csv` row of this outcome (episode and beetle 1-based).
+    fn record(
+        &self,
+        experiment: String,
+        replication: u32,
+        seed: u64,
+        episode: u32,
+        beetle: u32,
+    ) -> EpisodeRecord {
+        EpisodeRecord {
+            experiment,
+            replication,
+            seed,
+            episode,
+            beetle,
+            iterations: self.iterations,
+            lap_time_s: self.lap_time_s,
+            result: if self.success { "success" } else { "failure" }.into(),
+            reason: self.reason.into(),
+            alpha: self.alpha,
+            epsilon: self.epsilon,
+        }
+    }
 }

@@ -172,6 +172,26 @@ fn header(out: &mut String, w: f64, h: f64) {
     let _ = writeln!(out, r#"<rect width="{w}" height="{h}" fill="white"/>"#);
 }
 
+/// Horizontal grid lines and y tick labels at `ticks`, for a plot `pw` wide whose y axis
+/// maps through `sy`.
+fn y_grid(out: &mut String, ticks: Vec<f64>, sy: impl Fn(f64) -> f64, pw: f64) {
+    for t in ticks {
+        let y = sy(t);
+        let _ = writeln!(
+            out,
+            "<line x1=\"{LEFT}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>",
+            LEFT + pw
+        );
+        let _ = writeln!(
+            out,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
+            LEFT - 6.0,
+            y + 4.0,
+            fmt_tick(t)
+        );
+    }
+}
+
 fn mark_svg(out: &mut String, m: Mark, x: f64, y: f64, color: &str) {
     match m {
         Mark::Dot => {
@@ -229,21 +249,7 @@ pub fn render_panels(panels: &[Panel]) -> String {
             escape(&p.title)
         );
         // Grid and ticks.
-        for t in nice_ticks(p.y.min, p.y.max, 5) {
-            let y = sy(t);
-            let _ = writeln!(
-                out,
-                "<line x1=\"{LEFT}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>",
-                LEFT + pw
-            );
-            let _ = writeln!(
-                out,
-                r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
-                LEFT - 6.0,
-                y + 4.0,
-                fmt_tick(t)
-            );
-        }
+        y_grid(&mut out, nice_ticks(p.y.min, p.y.max, 5), sy, pw);
         for t in nice_ticks(p.x.min, p.x.max, 8) {
             let x = sx(t);
             let _ = writeln!(
@@ -394,21 +400,7 @@ pub fn bar_chart(title: &str, y_label: &str, reference_label: &str, bars: &[Bar]
         TOP - 14.0,
         escape(title)
     );
-    for t in nice_ticks(0.0, 1.0, 5) {
-        let y = sy(t);
-        let _ = writeln!(
-            out,
-            "<line x1=\"{LEFT}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>",
-            LEFT + pw
-        );
-        let _ = writeln!(
-            out,
-            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
-            LEFT - 6.0,
-            y + 4.0,
-            fmt_tick(t)
-        );
-    }
+    y_grid(&mut out, nice_ticks(0.0, 1.0, 5), sy, pw);
     let slot = pw / bars.len().max(1) as f64;
     for (i, b) in bars.iter().enumerate() {
         let cx = LEFT + slot * (i as f64 + 0.5);
