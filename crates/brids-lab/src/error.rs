@@ -15,6 +15,17 @@ pub enum LabError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// A file could not be written; `action` names the step that failed.
+    #[error("{path}: {action}: {source}")]
+    Write {
+        /// The file or directory the step worked on (the target, its temporary file, or
+        /// its directory).
+        path: PathBuf,
+        /// The step (`creating directory`, `renaming temporary file over it`, ...).
+        action: &'static str,
+        /// The I/O error.
+        source: std::io::Error,
+    },
     /// A preset could not be parsed (TOML syntax, unknown or mistyped field).
     #[error("preset {path}: {message}")]
     PresetParse {

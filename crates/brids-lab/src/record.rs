@@ -2,7 +2,6 @@
 
 use crate::LabError;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::Path;
 
 /// One finished episode: one row of `episodes.csv`.
@@ -39,24 +38,22 @@ impl EpisodeRecord {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it, fsync, rename. A crash
-/// at any moment leaves either the old file or the new one, never a torn one.
+/// Writes `bytes` to `path` atomically with [`brids_learn::atomic::write_atomic`]
+/// (temporary file beside it, fsync, rename, fsync of the directory), creating the
+/// parent directory first if needed. A crash at any moment leaves either the old file or
+/// the new one, never a torn one; a failure leaves no temporary file and names the path
+/// and the step.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LabError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(d) = dir {
-        std::fs::create_dir_all(d).map_err(|e| LabError::io(d, e))?;
+    let write_error = |path, action, source| LabError::Write {
+        path,
+        action,
+        source,
+    };
+    if let Some(d) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(d)
+            .map_err(|e| write_error(d.to_path_buf(), "creating directory", e))?;
     }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "file".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let mut f = std::fs::File::create(&tmp).map_err(|e| LabError::io(&tmp, e))?;
-    f.write_all(bytes).map_err(|e| LabError::io(&tmp, e))?;
-    f.sync_all().map_err(|e| LabError::io(&tmp, e))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| LabError::io(path, e))?;
-    Ok(())
+    brids_learn::atomic::write_atomic(path, bytes, write_error)
 }
 
 /// The CSV text of `records`, with a header.
@@ -127,6 +124,32 @@ mod tests {
             std::fs::read_dir(path.parent().unwrap()).unwrap().count(),
             1
         );
+    }
+
+    #[test]
+    fn failed_write_names_path_and_step_and_leaves_no_temporary_file() {
+        // The target is a directory: the rename fails (as root too), after the
+        // temporary file was created beside it.
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("replications/B/r00000.csv");
+        std::fs::create_dir_all(&target).unwrap();
+        let e = write_atomic(&target, b"x\n").unwrap_err();
+        assert!(matches!(e, LabError::Write { .. }), "{e:?}");
+        let msg = e.to_string();
+        assert!(msg.contains("replications/B/r00000.csv: renaming"), "{msg}");
+        let left: Vec<_> = std::fs::read_dir(target.parent().unwrap())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(left, ["r00000.csv"]);
+        // A parent that cannot be created (a file stands in its place) is named with its
+        // own step.
+        let file = dir.path().join("plain");
+        std::fs::write(&file, "x").unwrap();
+        let msg = write_atomic(&file.join("episodes.csv"), b"x\n")
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("plain: creating directory"), "{msg}");
     }
 
     #[test]

@@ -1,10 +1,12 @@
 //! [`LearnerState`]: everything that persists between episodes (SPEC §10), and its file.
 //!
 //! The file is JSON (format `brids-learner-state`, version [`STATE_VERSION`]), written
-//! atomically: a temporary file in the same directory, fsync, rename over the target,
-//! fsync of the directory. A crash at any moment leaves the old file or the new one.
+//! atomically by [`crate::atomic::write_atomic`]: a temporary file in the same directory,
+//! fsync, rename over the target, fsync of the directory. A crash at any moment leaves
+//! the old file or the new one.
 //! docs/LEARNER.md describes every field.
 
+use crate::atomic::write_atomic;
 use crate::config::LearnerParams;
 use crate::encoding::StateEncoding;
 use crate::error::LearnError;
@@ -17,7 +19,6 @@ use serde::{Deserialize, Serialize};
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The `format` field of a state file.
 pub const STATE_FORMAT: &str = "brids-learner-state";
@@ -321,7 +322,13 @@ impl LearnerState {
     /// Writes the state to `path` atomically (temporary file beside it, fsync, rename,
     /// fsync of the directory). On error the previous file at `path` is untouched.
     pub fn save(&self, path: &Path) -> Result<(), LearnError> {
-        write_atomic(path, self.to_json().as_bytes())
+        write_atomic(path, self.to_json().as_bytes(), |path, action, source| {
+            LearnError::StateIo {
+                path,
+                action,
+                source,
+            }
+        })
     }
 
     /// Reads a state file and checks it against `params`.
@@ -342,55 +349,6 @@ fn shape_of(params: &LearnerParams) -> Shape {
         states: params.states(),
         actions: params.actions(),
     }
-}
-
-static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Writes `bytes` to `path` so that `path` holds either its old content or all of
-/// `bytes`, never a mixture, whatever happens.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), LearnError> {
-    let io = |action: &'static str, p: &Path| {
-        let p: PathBuf = p.to_path_buf();
-        move |source| LearnError::StateIo {
-            path: p,
-            action,
-            source,
-        }
-    };
-    let name = path.file_name().ok_or_else(|| LearnError::StateIo {
-        path: path.to_path_buf(),
-        action: "naming the file",
-        source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "path has no file name"),
-    })?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}-{}",
-        name.to_string_lossy(),
-        std::process::id(),
-        TMP_COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let result = (|| {
-        let mut f = fs::File::create(&tmp).map_err(io("creating temporary file", &tmp))?;
-        f.write_all(bytes)
-            .map_err(io("writing temporary file", &tmp))?;
-        f.sync_all().map_err(io("syncing temporary file", &tmp))?;
-        drop(f);
-        fs::rename(&tmp, path).map_err(io("renaming temporary file over it", path))
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-        return result;
-    }
-    // Make the rename itself durable. Directories cannot be opened for syncing on every
-    // platform; where they can, a failure is an error.
-    #[cfg(unix)]
-    fs::File::open(&dir)
-        .and_then(|d| d.sync_all())
-        .map_err(io("syncing directory", &dir))?;
-    Ok(())
 }
 
 /// Pretty JSON, two-space indent, except that containers nested five deep or more (the
