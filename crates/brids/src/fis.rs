@@ -5,6 +5,7 @@ use anyhow::{Context as _, anyhow, bail};
 use brids_fuzzy::{
     Defuzzified, Defuzzifier, Evaluator, FuzzySystem, InputVariable, OutputVariable, Term,
 };
+use brids_lab::plot::{Element, Svg, decimal, fixed};
 use clap::Subcommand;
 use std::fmt::Write as _;
 use std::io::{BufRead, Write};
@@ -209,9 +210,7 @@ fn summary(system: &FuzzySystem) -> anyhow::Result<()> {
 }
 
 fn fmt_short(v: f64) -> String {
-    let s = format!("{v:.2}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.into() }
+    decimal(v, 2)
 }
 
 fn mid(v: &InputVariable) -> f64 {
@@ -547,12 +546,6 @@ fn term_anchor(t: &Term) -> f64 {
     }
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
 /// Round tick positions in `[lo, hi]`, with their labels.
 fn nice_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
     let span = hi - lo;
@@ -570,17 +563,7 @@ fn nice_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
     (first..=last)
         .map(|k| {
             let v = k as f64 * step;
-            let mut label = format!("{v:.decimals$}");
-            if label.contains('.') {
-                label = label
-                    .trim_end_matches('0')
-                    .trim_end_matches('.')
-                    .to_string();
-            }
-            if label == "-0" {
-                label = "0".into();
-            }
-            (v, label)
+            (v, decimal(v, decimals))
         })
         .collect()
 }
@@ -666,12 +649,15 @@ fn render_svg(
     let norm = |v: f64| (v - olo) / (ohi - olo);
     let px = |u: f64| left + (u - xv.universe.min) / xv.universe.width() * size;
     let py = |u: f64| top + size - (u - yv.universe.min) / yv.universe.width() * size;
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif" font-size="13">"#
-    );
-    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    // Computed positions with two decimals; round ones as they are (`500`).
+    let f2 = |v: f64| fixed(v, 2);
+    let hex = |(r, g, b): (u8, u8, u8)| format!("#{r:02x}{g:02x}{b:02x}");
+    let mut s = Svg::new(width, height, 13);
+    s.el("rect")
+        .attr("width", "100%")
+        .attr("height", "100%")
+        .attr("fill", "white")
+        .end();
     let others: Vec<String> = ins
         .iter()
         .enumerate()
@@ -689,14 +675,12 @@ fn render_svg(
             others.join(", ")
         )
     };
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="30" text-anchor="middle" font-size="16">{}</text>"#,
-        left + size / 2.0,
-        esc(&title)
-    );
+    s.text(left + size / 2.0, 30)
+        .attr("text-anchor", "middle")
+        .attr("font-size", 16)
+        .content(title);
     // cells, one rect per run of equal colour in a row
-    let _ = writeln!(s, r#"<g shape-rendering="crispEdges">"#);
+    s.el("g").attr("shape-rendering", "crispEdges").open();
     for j in 0..cells {
         let yy = top + size - (j + 1) as f64 * cell;
         let mut i = 0;
@@ -706,159 +690,153 @@ fn render_svg(
             while k < cells && grid[j * cells + k].map(|v| colour(norm(v))) == c {
                 k += 1;
             }
-            let fill = match c {
-                Some((r, g, b)) => format!("#{r:02x}{g:02x}{b:02x}"),
-                None => "#d0d0d0".into(),
-            };
-            let _ = writeln!(
-                s,
-                r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{fill}"/>"#,
-                left + i as f64 * cell,
-                yy,
-                (k - i) as f64 * cell + 0.05,
-                cell + 0.05
-            );
+            let fill = c.map_or_else(|| "#d0d0d0".into(), hex);
+            s.rect(
+                f2(left + i as f64 * cell),
+                f2(yy),
+                f2((k - i) as f64 * cell + 0.05),
+                f2(cell + 0.05),
+            )
+            .attr("fill", fill)
+            .end();
             i = k;
         }
     }
-    let _ = writeln!(s, "</g>");
-    let _ = writeln!(
-        s,
-        r#"<rect x="{left}" y="{top}" width="{size}" height="{size}" fill="none" stroke="black"/>"#
-    );
+    s.close("g");
+    s.rect(left, top, size, size)
+        .attr("fill", "none")
+        .attr("stroke", "black")
+        .end();
     // term anchors: dashed guides and names along both axes
     for t in &xv.terms {
         let a = term_anchor(&t.term);
         if a >= xv.universe.min && a <= xv.universe.max {
-            let _ = writeln!(
-                s,
-                r##"<line x1="{0:.2}" y1="{top}" x2="{0:.2}" y2="{1}" stroke="white" stroke-opacity="0.5" stroke-dasharray="4 4"/>"##,
-                px(a),
-                top + size
-            );
-            let _ = writeln!(
-                s,
-                r##"<text x="{:.2}" y="{}" text-anchor="middle" font-weight="bold" fill="#333">{}</text>"##,
-                px(a),
-                top - 8.0,
-                esc(&t.name)
-            );
+            let x = f2(px(a));
+            guide(s.line(x, top, x, top + size));
+            term_name(s.text(x, top - 8.0).attr("text-anchor", "middle"), &t.name);
         }
     }
     for t in &yv.terms {
         let a = term_anchor(&t.term);
         if a >= yv.universe.min && a <= yv.universe.max {
-            let _ = writeln!(
-                s,
-                r##"<line x1="{left}" y1="{0:.2}" x2="{1}" y2="{0:.2}" stroke="white" stroke-opacity="0.5" stroke-dasharray="4 4"/>"##,
-                py(a),
-                left + size
-            );
-            let _ = writeln!(
-                s,
-                r##"<text x="{}" y="{:.2}" text-anchor="start" font-weight="bold" fill="#333">{}</text>"##,
-                left + size + 6.0,
-                py(a) + 4.0,
-                esc(&t.name)
-            );
+            let y = f2(py(a));
+            guide(s.line(left, y, left + size, y));
+            let e = s.text(left + size + 6.0, f2(py(a) + 4.0));
+            term_name(e.attr("text-anchor", "start"), &t.name);
         }
     }
     // axes
     for (v, label) in nice_ticks(xv.universe.min, xv.universe.max) {
-        let x = px(v);
-        let _ = writeln!(
-            s,
-            r#"<line x1="{x:.2}" y1="{0}" x2="{x:.2}" y2="{1}" stroke="black"/><text x="{x:.2}" y="{2}" text-anchor="middle">{3}</text>"#,
-            top + size,
-            top + size + 6.0,
-            top + size + 21.0,
-            label
-        );
+        let x = f2(px(v));
+        s.line(x, top + size, x, top + size + 6.0)
+            .attr("stroke", "black")
+            .end_inline();
+        s.text(x, top + size + 21.0)
+            .attr("text-anchor", "middle")
+            .content(label);
     }
     for (v, label) in nice_ticks(yv.universe.min, yv.universe.max) {
-        let y = py(v);
-        let _ = writeln!(
-            s,
-            r#"<line x1="{0}" y1="{y:.2}" x2="{left}" y2="{y:.2}" stroke="black"/><text x="{1}" y="{2:.2}" text-anchor="end">{3}</text>"#,
-            left - 6.0,
-            left - 9.0,
-            y + 4.0,
-            label
-        );
+        let y = f2(py(v));
+        s.line(left - 6.0, y, left, y)
+            .attr("stroke", "black")
+            .end_inline();
+        s.text(left - 9.0, f2(py(v) + 4.0))
+            .attr("text-anchor", "end")
+            .content(label);
     }
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle" font-size="15">{}</text>"#,
-        left + size / 2.0,
-        top + size + 45.0,
-        esc(&xv.name)
-    );
-    let _ = writeln!(
-        s,
-        r#"<text x="{0}" y="{1}" text-anchor="middle" font-size="15" transform="rotate(-90 {0} {1})">{2}</text>"#,
-        left - 55.0,
-        top + size / 2.0,
-        esc(&yv.name)
-    );
+    s.text(left + size / 2.0, top + size + 45.0)
+        .attr("text-anchor", "middle")
+        .attr("font-size", 15)
+        .content(&xv.name);
+    let (lx, ly) = (left - 55.0, top + size / 2.0);
+    s.text(lx, ly)
+        .attr("text-anchor", "middle")
+        .attr("font-size", 15)
+        .attr("transform", format_args!("rotate(-90 {lx} {ly})"))
+        .content(&yv.name);
     // colour bar
     let bar_w = 24.0;
     let steps = 100;
-    let _ = writeln!(s, r#"<g shape-rendering="crispEdges">"#);
+    s.el("g").attr("shape-rendering", "crispEdges").open();
     for k in 0..steps {
-        let (r, g, b) = colour((k as f64 + 0.5) / steps as f64);
-        let _ = writeln!(
-            s,
-            r##"<rect x="{bar_x}" y="{:.2}" width="{bar_w}" height="{:.2}" fill="#{r:02x}{g:02x}{b:02x}"/>"##,
-            top + size - (k + 1) as f64 * size / steps as f64,
-            size / steps as f64 + 0.05
-        );
+        s.rect(
+            bar_x,
+            f2(top + size - (k + 1) as f64 * size / steps as f64),
+            bar_w,
+            f2(size / steps as f64 + 0.05),
+        )
+        .attr("fill", hex(colour((k as f64 + 0.5) / steps as f64)))
+        .end();
     }
-    let _ = writeln!(s, "</g>");
-    let _ = writeln!(
-        s,
-        r#"<rect x="{bar_x}" y="{top}" width="{bar_w}" height="{size}" fill="none" stroke="black"/>"#
-    );
+    s.close("g");
+    s.rect(bar_x, top, bar_w, size)
+        .attr("fill", "none")
+        .attr("stroke", "black")
+        .end();
     let by = |v: f64| top + size - norm(v) * size;
     for (v, label) in nice_ticks(olo, ohi) {
-        let _ = writeln!(
-            s,
-            r#"<line x1="{0}" y1="{1:.2}" x2="{2}" y2="{1:.2}" stroke="black"/><text x="{3}" y="{4:.2}">{5}</text>"#,
-            bar_x + bar_w,
-            by(v),
-            bar_x + bar_w + 5.0,
-            bar_x + bar_w + 8.0,
-            by(v) + 4.0,
-            label
-        );
+        let y = f2(by(v));
+        s.line(bar_x + bar_w, y, bar_x + bar_w + 5.0, y)
+            .attr("stroke", "black")
+            .end_inline();
+        s.text(bar_x + bar_w + 8.0, f2(by(v) + 4.0)).content(label);
     }
     for t in &ov.terms {
         let a = term_anchor(&t.term);
         if a >= olo && a <= ohi {
-            let _ = writeln!(
-                s,
-                r##"<text x="{}" y="{:.2}" font-weight="bold" fill="#333">{}</text>"##,
-                bar_x + bar_w + 55.0,
-                by(a) + 4.0,
-                esc(&t.name)
-            );
+            term_name(s.text(bar_x + bar_w + 55.0, f2(by(a) + 4.0)), &t.name);
         }
     }
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle" font-size="15">{}</text>"#,
-        bar_x + bar_w / 2.0,
-        top - 25.0,
-        esc(&ov.name)
-    );
+    s.text(bar_x + bar_w / 2.0, top - 25.0)
+        .attr("text-anchor", "middle")
+        .attr("font-size", 15)
+        .content(&ov.name);
     if grid.iter().any(|v| v.is_none()) {
-        let _ = writeln!(
-            s,
-            r##"<rect x="{bar_x}" y="{0}" width="{bar_w}" height="14" fill="#d0d0d0" stroke="black"/><text x="{1}" y="{2}">no rule fired</text>"##,
-            top + size + 30.0,
-            bar_x + bar_w + 8.0,
-            top + size + 42.0
-        );
+        s.rect(bar_x, top + size + 30.0, bar_w, 14)
+            .attr("fill", "#d0d0d0")
+            .attr("stroke", "black")
+            .end_inline();
+        s.text(bar_x + bar_w + 8.0, top + size + 42.0)
+            .content("no rule fired");
     }
-    s.push_str("</svg>\n");
-    s
+    s.finish()
+}
+
+/// A dashed guide line at a term's anchor.
+fn guide(line: Element<'_>) {
+    line.attr("stroke", "white")
+        .attr("stroke-opacity", 0.5)
+        .attr("stroke-dasharray", "4 4")
+        .end();
+}
+
+/// A term's name beside an axis or the colour bar.
+fn term_name(text: Element<'_>, name: &str) {
+    text.attr("font-weight", "bold")
+        .attr("fill", "#333")
+        .content(name);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn surface_ticks_pick_a_round_step_and_label_it_short() {
+        // [0, 0.003]: span / 5 = 0.0006, magnitude 1e-4; steps 1, 2, 2.5 (× 1e-4) give
+        // 30, 15, 12 intervals (more than 6), 5e-4 gives 6: step 0.0005, shown with
+        // −floor(log10 5e-4) + 1 = 5 decimals, then trimmed.
+        let labels: Vec<String> = nice_ticks(0.0, 0.003).into_iter().map(|t| t.1).collect();
+        assert_eq!(
+            labels,
+            ["0", "0.0005", "0.001", "0.0015", "0.002", "0.0025", "0.003"]
+        );
+        // [−10, 10]: steps 1, 2, 2.5 give 20, 10, 8 intervals; 5 gives 4: −10 … 10.
+        let ticks = nice_ticks(-10.0, 10.0);
+        assert_eq!(
+            ticks,
+            [-10.0, -5.0, 0.0, 5.0, 10.0].map(|v| (v, decimal(v, 1)))
+        );
+        assert_eq!(ticks[0].1, "-10");
+    }
 }
