@@ -8,6 +8,8 @@
 //! bottom-left corner; angles in radians, counter-clockwise from +x.
 #![forbid(unsafe_code)]
 
+pub mod trig;
+
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
@@ -26,59 +28,70 @@ impl Vec2 {
     pub const ZERO: Vec2 = Vec2 { x: 0.0, y: 0.0 };
 
     /// A point from its coordinates in cm.
+    #[inline]
     pub const fn new(x: f64, y: f64) -> Self {
         Self { x, y }
     }
 
     /// The unit vector at `angle_rad` from +x.
+    #[inline]
     pub fn from_angle(angle_rad: f64) -> Self {
-        let (s, c) = angle_rad.sin_cos();
+        let (s, c) = trig::sin_cos(angle_rad);
         Self { x: c, y: s }
     }
 
     /// Dot product.
+    #[inline]
     pub fn dot(self, o: Vec2) -> f64 {
         self.x * o.x + self.y * o.y
     }
 
     /// z component of the cross product (positive when `o` is counter-clockwise of `self`).
+    #[inline]
     pub fn cross(self, o: Vec2) -> f64 {
         self.x * o.y - self.y * o.x
     }
 
     /// Euclidean length, cm.
+    #[inline]
     pub fn norm(self) -> f64 {
         self.x.hypot(self.y)
     }
 
     /// Squared length, cm².
+    #[inline]
     pub fn norm_sq(self) -> f64 {
         self.dot(self)
     }
 
     /// Distance to `o`, cm.
+    #[inline]
     pub fn dist(self, o: Vec2) -> f64 {
         (self - o).norm()
     }
 
     /// Direction of this vector, radians in (−π, π]; 0 for the zero vector.
+    #[inline]
     pub fn angle(self) -> f64 {
-        self.y.atan2(self.x)
+        trig::atan2(self.y, self.x)
     }
 
     /// This vector scaled to length 1, or `None` for a (near-)zero vector.
+    #[inline]
     pub fn normalized(self) -> Option<Vec2> {
         let n = self.norm();
         (n > 1e-12).then(|| self * (1.0 / n))
     }
 
     /// This vector rotated counter-clockwise by `angle_rad`.
+    #[inline]
     pub fn rotated(self, angle_rad: f64) -> Vec2 {
-        let (s, c) = angle_rad.sin_cos();
+        let (s, c) = trig::sin_cos(angle_rad);
         Vec2::new(c * self.x - s * self.y, s * self.x + c * self.y)
     }
 
     /// True when both coordinates are finite.
+    #[inline]
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite()
     }
@@ -86,11 +99,13 @@ impl Vec2 {
 
 impl Add for Vec2 {
     type Output = Vec2;
+    #[inline]
     fn add(self, o: Vec2) -> Vec2 {
         Vec2::new(self.x + o.x, self.y + o.y)
     }
 }
 impl AddAssign for Vec2 {
+    #[inline]
     fn add_assign(&mut self, o: Vec2) {
         self.x += o.x;
         self.y += o.y;
@@ -98,11 +113,13 @@ impl AddAssign for Vec2 {
 }
 impl Sub for Vec2 {
     type Output = Vec2;
+    #[inline]
     fn sub(self, o: Vec2) -> Vec2 {
         Vec2::new(self.x - o.x, self.y - o.y)
     }
 }
 impl SubAssign for Vec2 {
+    #[inline]
     fn sub_assign(&mut self, o: Vec2) {
         self.x -= o.x;
         self.y -= o.y;
@@ -110,12 +127,14 @@ impl SubAssign for Vec2 {
 }
 impl Mul<f64> for Vec2 {
     type Output = Vec2;
+    #[inline]
     fn mul(self, k: f64) -> Vec2 {
         Vec2::new(self.x * k, self.y * k)
     }
 }
 impl Neg for Vec2 {
     type Output = Vec2;
+    #[inline]
     fn neg(self) -> Vec2 {
         Vec2::new(-self.x, -self.y)
     }
@@ -132,6 +151,7 @@ pub struct Pose {
 
 impl Pose {
     /// A pose from x, y in cm and a heading in radians.
+    #[inline]
     pub const fn new(x: f64, y: f64, heading_rad: f64) -> Self {
         Self {
             pos: Vec2::new(x, y),
@@ -140,23 +160,27 @@ impl Pose {
     }
 
     /// Unit vector along the heading.
+    #[inline]
     pub fn forward(&self) -> Vec2 {
         Vec2::from_angle(self.heading_rad)
     }
 
     /// Bearing of `target` relative to this pose's heading, radians in (−π, π]
     /// (0 = straight ahead, positive = to the left).
+    #[inline]
     pub fn bearing_to(&self, target: Vec2) -> f64 {
         wrap_angle((target - self.pos).angle() - self.heading_rad)
     }
 
     /// True when position and heading are finite.
+    #[inline]
     pub fn is_finite(&self) -> bool {
         self.pos.is_finite() && self.heading_rad.is_finite()
     }
 }
 
 /// Wraps an angle to (−π, π].
+#[inline]
 pub fn wrap_angle(a: f64) -> f64 {
     let mut r = a.rem_euclid(TAU); // [0, 2π)
     if r > PI {
@@ -166,6 +190,7 @@ pub fn wrap_angle(a: f64) -> f64 {
 }
 
 /// Degrees to radians.
+#[inline]
 pub fn deg(d: f64) -> f64 {
     d.to_radians()
 }
@@ -176,6 +201,7 @@ pub const SECTORS: usize = 8;
 /// The 45° sector holding `angle_rad`: sector i covers [45i − 22.5°, 45i + 22.5°)
 /// (SPEC §3), so 0 is "along +x" (or "straight ahead" for a relative angle), 2 is +y,
 /// and the boundaries belong to the sector counter-clockwise of them.
+#[inline]
 pub fn sector8(angle_rad: f64) -> usize {
     let step = TAU / SECTORS as f64;
     let shifted = (angle_rad + step / 2.0).rem_euclid(TAU);
@@ -210,6 +236,7 @@ pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
 }
 
 /// True when segments `a`–`b` and `c`–`d` share at least one point (touching counts).
+#[inline]
 pub fn segments_intersect(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
     let orient = |p: Vec2, q: Vec2, r: Vec2| (q - p).cross(r - p);
     let on_seg = |p: Vec2, q: Vec2, r: Vec2| {
@@ -235,6 +262,7 @@ pub fn segments_intersect(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
 }
 
 /// Shortest distance between segments `a`–`b` and `c`–`d`, cm (0 when they intersect).
+#[inline]
 pub fn segment_segment_distance(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> f64 {
     if segments_intersect(a, b, c, d) {
         return 0.0;

@@ -33,6 +33,7 @@ fn main() {
         Env::new(Arena::v1(), params.clone(), robots, ActionSet::paper24()).expect("valid");
     let (mut iters, mut at_limit, mut short, mut travel, mut wins) = (0u64, 0u64, 0u64, 0.0, 0u64);
     let mut short_by_robot = vec![0u64; robots];
+    let mut travels: Vec<f64> = Vec::new();
     let t0 = std::time::Instant::now();
     for s in 1..=n {
         let beetle = calibration_beetle(&params, s);
@@ -48,6 +49,7 @@ fn main() {
             if step.end.is_none() || step.spray_s > 0.0 {
                 iters += 1;
                 travel += step.travel_s;
+                travels.push(step.travel_s);
                 at_limit += (step.travel_s >= limit - 1e-6) as u64;
                 short += step.arrived.iter().any(|a| !a) as u64;
                 for (k, a) in step.arrived.iter().enumerate() {
@@ -76,5 +78,17 @@ fn main() {
             .iter()
             .map(|&c| format!("{:.2} %", 100.0 * c as f64 / iters as f64))
             .collect::<Vec<_>>()
+    );
+    travels.sort_by(f64::total_cmp);
+    let q = |p: f64| travels[((travels.len() - 1) as f64 * p).round() as usize];
+    let long: f64 = travels.iter().filter(|&&t| t > 10.0).sum();
+    println!(
+        "travel per iteration: median {:.1} s, 90th percentile {:.1} s, 99th {:.1} s; \
+         iterations over 10 s: {:.1} % of iterations, {:.1} % of all travel time",
+        q(0.5),
+        q(0.9),
+        q(0.99),
+        100.0 * travels.iter().filter(|&&t| t > 10.0).count() as f64 / travels.len() as f64,
+        100.0 * long / travel
     );
 }

@@ -3,7 +3,7 @@
 
 use crate::arena::Arena;
 use crate::fast::{FastVec, wrap};
-use brids_geom::{Pose, Vec2, deg};
+use brids_geom::{Pose, Vec2, deg, trig};
 use rand::Rng;
 use rand_distr::{Beta, Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -416,7 +416,8 @@ impl Behaviour {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Source {
     pub pos: Vec2,
-    pub jet_heading_rad: f64,
+    /// Unit vector along the jet (the robot's heading).
+    pub jet_dir: Vec2,
     pub pump_on: bool,
 }
 
@@ -503,6 +504,7 @@ impl Beetle {
         let mut best_ftheta = 0.0;
         let mut followed_ftheta = None;
         let mut any_on = false;
+        let forward = self.pose.forward();
         // Whether the followed robot's odor reaches the beetle this step.
         let mut followed_perceived = false;
         // exp(−0) = 1 exactly: skip the call for a beetle without fear.
@@ -516,7 +518,7 @@ impl Beetle {
                 continue;
             }
             if !any_on {
-                cos_jet = deg(p.jet_half_angle_deg).cos();
+                cos_jet = trig::cos(deg(p.jet_half_angle_deg));
             }
             any_on = true;
             let to_beetle = self.pose.pos - s.pos;
@@ -525,7 +527,7 @@ impl Beetle {
                 continue;
             }
             let cos_off = if dist > 1e-9 {
-                to_beetle.dot(Vec2::from_angle(s.jet_heading_rad)) / dist
+                to_beetle.dot(s.jet_dir) / dist
             } else {
                 1.0
             };
@@ -537,8 +539,13 @@ impl Beetle {
             let i_k = p.stimulus_ref_cm / dist.max(p.stimulus_floor_cm) * cone;
             i_total += i_k;
             let c_k = i_k / (i_k + p.compression_k + self.adaptation);
-            let beta = self.pose.bearing_to(s.pos);
-            let ftheta = (self.traits.kappa * (beta.cos() - 1.0)).exp();
+            // cos of the bearing of the robot from the beetle's heading.
+            let cos_beta = if dist > 1e-9 {
+                -to_beetle.dot(forward) / dist
+            } else {
+                1.0
+            };
+            let ftheta = (self.traits.kappa * (cos_beta - 1.0)).exp();
             let sigma = if dist > self.traits.d_star_cm {
                 p.sigma_far_cm
             } else {
@@ -638,7 +645,15 @@ impl Beetle {
                 let mut turn = 0.0;
                 if followed_perceived {
                     if let Some(s) = self.followed.and_then(|k| sources.get(k)) {
-                        turn = p.follow_turn_gain_rad_s * self.pose.bearing_to(s.pos).sin();
+                        // sin of the bearing: the cross product of heading and direction.
+                        let to = s.pos - self.pose.pos;
+                        let d = to.fnorm();
+                        let sin_beta = if d > 1e-9 {
+                            self.pose.forward().cross(to) / d
+                        } else {
+                            0.0
+                        };
+                        turn = p.follow_turn_gain_rad_s * sin_beta;
                     }
                 }
                 let z: f64 = rng.sample(StandardNormal);
@@ -764,12 +779,12 @@ mod tests {
         // Beetle at (30, 20) heading +x; robot 26 cm ahead aiming back at it.
         let ahead = [Source {
             pos: Vec2::new(56.0 - 0.5, 20.0),
-            jet_heading_rad: std::f64::consts::PI,
+            jet_dir: Vec2::new(-1.0, 0.0),
             pump_on: true,
         }];
         let behind = [Source {
             pos: Vec2::new(4.5, 20.0),
-            jet_heading_rad: 0.0,
+            jet_dir: Vec2::new(1.0, 0.0),
             pump_on: true,
         }];
         let mut followed_ahead = 0;

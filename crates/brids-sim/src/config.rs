@@ -90,7 +90,10 @@ impl Default for RobotConfig {
 pub struct TimingConfig {
     /// Pumps on from t_s to t_e, s (8).
     pub spray_s: f64,
-    /// Robot control period, s (0.05).
+    /// Robot control period: how often the host reads the camera and commands the wheels,
+    /// s (0.125, 8 Hz; SPEC §11 reconstructs 0.05. Results move by at most 3 points of
+    /// success and no comparison between experiments changes, while the simulation costs
+    /// 2.4× less: docs/MODEL.md, "Control period").
     pub control_period_s: f64,
     /// Beetle integration step, s (0.5; a whole multiple of the control period).
     pub beetle_dt_s: f64,
@@ -100,7 +103,7 @@ impl Default for TimingConfig {
     fn default() -> Self {
         Self {
             spray_s: 8.0,
-            control_period_s: 0.05,
+            control_period_s: 0.125,
             beetle_dt_s: 0.5,
         }
     }
@@ -363,7 +366,7 @@ mod tests {
     fn defaults_are_the_spec_values() {
         let p = SimParams::default();
         assert_eq!(p.timing.spray_s, 8.0);
-        assert_eq!(p.ticks_per_beetle_step(), 10); // 0.5 s / 0.05 s
+        assert_eq!(p.ticks_per_beetle_step(), 4); // 0.5 s / 0.125 s
         assert_eq!(p.episode.max_iterations, 70);
         assert_eq!(p.robot.body_radius_cm, 3.7);
     }

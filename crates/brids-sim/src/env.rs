@@ -7,14 +7,27 @@ use crate::config::SimParams;
 use crate::fast::{FastVec, wrap};
 use crate::robot::{self, Disc, Nav, Phase, Robot};
 use crate::trajectory::{BeetleFrame, Frame, RobotFrame, TrajPhase, Trajectory};
-use brids_geom::{ActionSet, Pose, Vec2, deg, wrap_angle};
+use brids_geom::{ActionSet, Pose, Vec2, deg, point_segment_distance_sq, trig, wrap_angle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-/// Stalls (2 s without progress, or 5 refused moves) after which a travelling robot gives
-/// up and stops where it is in this iteration.
+/// Stalls after which a travelling robot gives up and stops where it is in this iteration.
 const MAX_REPLANS: u32 = 6;
+/// A travelling robot that has not come 1 cm closer to its point for this long stalls, s.
+const STALL_S: f64 = 2.0;
+/// A travelling robot whose moves have been refused for this long stalls, s.
+const BLOCKED_S: f64 = 0.25;
+
+/// Whole control steps in `s` seconds (at least one).
+#[inline]
+fn sq(x: f64) -> f64 {
+    x * x
+}
+
+fn ticks_in(s: f64, dt: f64) -> u32 {
+    ((s / dt + 0.5) as u32).max(1)
+}
 
 /// Why an episode ended (SPEC §9).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -160,6 +173,12 @@ pub struct Env {
     shocks_total: u32,
     recording: bool,
     trajectory: Option<Trajectory>,
+    /// Robot positions at the start of the current control step (contacts are tested
+    /// along the way each robot moved, not only where it ended).
+    tick_start: Vec<Vec2>,
+    /// `BLOCKED_S` and `STALL_S` in control steps.
+    blocked_limit: u32,
+    stall_limit: u32,
 }
 
 impl Env {
@@ -177,7 +196,11 @@ impl Env {
             ));
         }
         let nav = Nav::new(&arena, &params.robot);
+        let dt = params.timing.control_period_s;
         Ok(Env {
+            tick_start: Vec::new(),
+            blocked_limit: ticks_in(BLOCKED_S, dt),
+            stall_limit: ticks_in(STALL_S, dt),
             arena,
             params,
             actions: action_set,
@@ -370,10 +393,13 @@ impl Env {
             })
             .collect();
         let mask = self.feasible_mask();
+        let mut feasible = Vec::with_capacity(self.n_robots);
+        feasible.resize(self.n_robots.saturating_sub(1), mask.clone());
+        feasible.push(mask);
         Observation {
             beetles,
             robots: self.robots.iter().map(|r| r.pose).collect(),
-            feasible: vec![mask; self.n_robots],
+            feasible,
             iteration: self.iteration,
             time_s: self.time_s,
         }
@@ -384,9 +410,19 @@ impl Env {
         let Some(b0) = self.beetles.first() else {
             return vec![false; self.actions.len()];
         };
-        // One sin_cos per direction (bitwise equal to `ActionSet::point`).
-        let mut pts = vec![Vec2::ZERO; self.actions.len()];
-        self.actions.points_into(&b0.pose, &mut pts);
+        // One sin_cos per direction (bitwise equal to `ActionSet::point`); the points are
+        // computed in place in a small stack buffer when the set is small (24 in the
+        // paper), so the mask is the only allocation.
+        let n = self.actions.len();
+        let mut stack = [Vec2::ZERO; 64];
+        let mut heap = Vec::new();
+        let pts: &mut [Vec2] = if n <= stack.len() {
+            &mut stack[..n]
+        } else {
+            heap.resize(n, Vec2::ZERO);
+            &mut heap
+        };
+        self.actions.points_into(&b0.pose, pts);
         pts.iter()
             .map(|&p| self.action_feasible(&b0.pose, p))
             .collect()
@@ -452,6 +488,9 @@ impl Env {
         let keep_out = 2.0 * self.params.robot.body_radius_cm + self.params.robot.robot_gap_cm;
         let n_b = self.beetles.len();
         for (k, r) in self.robots.iter_mut().enumerate() {
+            // The heading's unit vector from the angle itself (it is advanced by rotations
+            // within the iteration).
+            r.fwd = r.pose.forward();
             r.route_idx = 0;
             r.detour = None;
             r.blocked_ticks = 0;
@@ -603,11 +642,25 @@ impl Env {
     fn tick_once(&mut self, spraying: bool) {
         let cfg = &self.params.robot;
         let dt = self.params.timing.control_period_s;
+        let (blocked_limit, stall_limit) = (self.blocked_limit, self.stall_limit);
         let n_b = self.beetles.len();
         let aim_tol = deg(cfg.aim_tolerance_deg);
         let b0 = self.beetles[0].pose.pos;
+        self.tick_start.clear();
+        self.tick_start
+            .extend(self.robots.iter().map(|r| r.pose.pos));
         for k in 0..self.robots.len() {
             let pose = self.robots[k].pose;
+            let idle = if spraying {
+                self.robots[k].settled
+            } else {
+                self.robots[k].phase == Phase::Ready
+            };
+            if idle {
+                continue;
+            }
+            // The heading's unit vector, for the controller and the integrator.
+            let fwd = self.robots[k].fwd;
             let wheels = if spraying {
                 if self.robots[k].settled {
                     continue;
@@ -618,7 +671,7 @@ impl Env {
                 if close {
                     // Back away along the jet axis, steering to stay aimed.
                     let (l, r) = robot::turn_toward(err, cfg);
-                    let v = -cfg.cruise_speed_cm_s * err.cos().max(0.0);
+                    let v = -cfg.cruise_speed_cm_s * trig::cos(err).max(0.0);
                     (l + v, r + v)
                 } else if !cfg.track_during_spray || err.abs() <= aim_tol {
                     self.robots[k].settled = true;
@@ -640,13 +693,14 @@ impl Env {
                     Phase::Moving => {
                         let goal = self.robots[k].goal();
                         // Its point has come too near a moving beetle: stop short.
+                        // (Squared distances throughout: no square roots on the hot path.)
                         let near_beetle = self.beetles.iter().any(|b| {
-                            b.pose.pos.fdist(goal) < cfg.beetle_clearance_cm
-                                && b.pose.pos.fdist(pose.pos) < cfg.stop_near_beetle_cm
+                            b.pose.pos.dist_sq(goal) < sq(cfg.beetle_clearance_cm)
+                                && b.pose.pos.dist_sq(pose.pos) < sq(cfg.stop_near_beetle_cm)
                         });
-                        if pose.pos.fdist(goal) <= cfg.arrive_tolerance_cm || near_beetle {
-                            self.robots[k].arrived =
-                                !near_beetle || pose.pos.fdist(goal) <= cfg.arrive_tolerance_cm;
+                        let at_goal = pose.pos.dist_sq(goal) <= sq(cfg.arrive_tolerance_cm);
+                        if at_goal || near_beetle {
+                            self.robots[k].arrived = at_goal || !near_beetle;
                             self.robots[k].phase = Phase::Aiming;
                             continue;
                         }
@@ -678,22 +732,22 @@ impl Env {
                             &self.discs,
                         );
                         let last = aim == goal;
-                        robot::drive_toward(&pose, aim, last, cfg)
+                        robot::drive_toward(&pose, fwd, aim, last, cfg)
                     }
                 }
             };
-            let next = robot::integrate(&pose, wheels, dt, cfg, &mut self.rng);
+            let (next, next_fwd) = robot::integrate(&pose, fwd, wheels, dt, cfg, &mut self.rng);
             let body = 2.0 * cfg.body_radius_cm;
             // A move is refused when it would bring the body into a wall or a
             // restricted zone, or closer to another robot's body than touching.
             let blocked = (!self.nav.free(&self.arena, next.pos)
                 && self.nav.free(&self.arena, pose.pos))
                 || self.robots.iter().enumerate().any(|(j, o)| {
-                    j != k
-                        && o.pose.pos.fdist(next.pos) < body
-                        && o.pose.pos.fdist(next.pos) < o.pose.pos.fdist(pose.pos)
+                    let d_next = o.pose.pos.dist_sq(next.pos);
+                    j != k && d_next < body * body && d_next < o.pose.pos.dist_sq(pose.pos)
                 });
             let r = &mut self.robots[k];
+            r.fwd = next_fwd;
             if blocked {
                 r.pose.heading_rad = next.heading_rad;
                 r.blocked_ticks += 1;
@@ -705,17 +759,19 @@ impl Env {
                 // Unsticking: a robot whose moves keep being refused, or that has not
                 // come 1 cm closer to its point for 2 s, replans from where it is and
                 // tries the other side of what it is going round.
-                let d = r.pose.pos.fdist(r.goal());
-                if d < r.best_dist - 1.0 {
-                    r.best_dist = d;
+                // (Compared squared; the root only when the best improves.)
+                let d2 = r.pose.pos.dist_sq(r.goal());
+                let better = r.best_dist - 1.0;
+                if better > 0.0 && d2 < better * better {
+                    r.best_dist = d2.sqrt();
                     r.stall_ticks = 0;
                 } else {
                     r.stall_ticks += 1;
                 }
-                if r.blocked_ticks >= 5 || r.stall_ticks >= 40 {
+                if r.blocked_ticks >= blocked_limit || r.stall_ticks >= stall_limit {
                     r.blocked_ticks = 0;
                     r.stall_ticks = 0;
-                    r.best_dist = d;
+                    r.best_dist = d2.sqrt();
                     r.replans += 1;
                     r.detour = r.detour.map(|(s, id)| (-s, id));
                     let goal = r.goal();
@@ -745,7 +801,7 @@ impl Env {
             for r in &self.robots {
                 self.sources.push(Source {
                     pos: r.pose.pos,
-                    jet_heading_rad: r.pose.heading_rad,
+                    jet_dir: r.fwd,
                     pump_on: r.pump_on,
                 });
             }
@@ -771,11 +827,15 @@ impl Env {
                 self.end = Some(EndReason::LeftPlatform);
             }
         }
-        // Contacts shock the beetle on their first control step.
+        // Contacts shock the beetle on their first control step. A robot touches when its
+        // path over the step (start to end) comes within the contact distance, so that
+        // a contact does not depend on where the control steps happen to sample it.
         let contact_d = self.params.robot.contact_distance_cm;
         for (bi, b) in self.beetles.iter_mut().enumerate() {
             for (k, r) in self.robots.iter().enumerate() {
-                let touching = r.pose.pos.fdist(b.pose.pos) < contact_d;
+                let from = self.tick_start[k];
+                let touching =
+                    point_segment_distance_sq(b.pose.pos, from, r.pose.pos) < contact_d * contact_d;
                 let idx = bi * self.n_robots + k;
                 if touching && !self.contact[idx] {
                     b.shock(r.pose.pos, self.params.beetle(), &mut self.rng);

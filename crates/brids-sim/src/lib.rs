@@ -47,7 +47,7 @@ pub use trajectory::{Fnv1a, Trajectory};
 
 /// Version of the simulator model (docs/MODEL.md). Bump it with every change that could
 /// change results, and note the change in the model card's change log.
-pub const MODEL_VERSION: &str = "1.2.0";
+pub const MODEL_VERSION: &str = "1.3.0";
 
 /// Summary of one scripted episode.
 #[derive(Debug, Clone, Copy, PartialEq)]

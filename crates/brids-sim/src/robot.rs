@@ -5,7 +5,7 @@
 use crate::arena::Arena;
 use crate::config::RobotConfig;
 use crate::fast::{FastVec, wrap};
-use brids_geom::{Pose, Vec2, deg};
+use brids_geom::{Pose, Vec2, deg, trig};
 use brids_geom::{point_segment_distance, point_segment_distance_sq, segment_segment_distance};
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -24,6 +24,10 @@ pub(crate) enum Phase {
 #[derive(Debug, Clone)]
 pub(crate) struct Robot {
     pub pose: Pose,
+    /// Unit vector of `pose.heading_rad`, advanced by rotation with each control step
+    /// (no sine per step) and set again from the angle at each iteration's start, so it
+    /// never drifts more than a few 1e-15 from it.
+    pub fwd: Vec2,
     pub pump_on: bool,
     pub phase: Phase,
     /// Waypoints, the action point last.
@@ -48,6 +52,7 @@ impl Robot {
     pub fn new(pose: Pose) -> Self {
         Self {
             pose,
+            fwd: pose.forward(),
             pump_on: false,
             phase: Phase::Ready,
             route: Vec::with_capacity(16),
@@ -100,7 +105,33 @@ pub(crate) struct Nav {
     dyn_dist: Vec<f64>,
     dyn_prev: Vec<usize>,
     dyn_done: Vec<bool>,
+    /// A* heuristic: straight-line distance from each node to the goal.
+    dyn_h: Vec<f64>,
     blocking: Vec<Disc>,
+}
+
+/// Unit vectors at `N` equal steps round the circle, the first along +x.
+fn rim_directions<const N: usize>() -> [Vec2; N] {
+    std::array::from_fn(|i| Vec2::from_angle(i as f64 * std::f64::consts::TAU / N as f64))
+}
+
+/// The 8 and 12 directions of the polygons round keep-out discs and of escape points, and
+/// the circumscribing factors 1 / cos(π/n) (computed once: they are constants).
+struct RimTables {
+    dir8: [Vec2; 8],
+    dir12: [Vec2; 12],
+    circum8: f64,
+    circum12: f64,
+}
+
+fn rim_tables() -> &'static RimTables {
+    static TABLES: std::sync::OnceLock<RimTables> = std::sync::OnceLock::new();
+    TABLES.get_or_init(|| RimTables {
+        dir8: rim_directions::<8>(),
+        dir12: rim_directions::<12>(),
+        circum8: 1.0 / trig::cos(std::f64::consts::PI / 8.0),
+        circum12: 1.0 / trig::cos(std::f64::consts::PI / 12.0),
+    })
 }
 
 impl Nav {
@@ -178,6 +209,7 @@ impl Nav {
             dyn_dist: Vec::new(),
             dyn_prev: Vec::new(),
             dyn_done: Vec::new(),
+            dyn_h: Vec::new(),
             blocking: Vec::new(),
         };
         nav.nodes = cand.into_iter().filter(|&p| nav.free(arena, p)).collect();
@@ -270,16 +302,37 @@ impl Nav {
     ) -> bool {
         let clear = self.wall_clear + PLAN_MARGIN_CM;
         let start_clear = clear.min(arena.wall_distance(start)) - 1e-6;
+        // The straight leg, when it is clear, is the shortest route: no graph needed.
+        // (The same test as the graph's start–goal edge below.)
+        let holds = |d: &Disc, p: Vec2| p.dist_sq(d.center) < d.radius * d.radius;
+        if discs.iter().all(|d| {
+            holds(d, start)
+                || holds(d, goal)
+                || point_segment_distance_sq(d.center, start, goal) >= d.radius * d.radius
+        }) && self.segment_clear(arena, start, goal, start_clear)
+        {
+            route.clear();
+            route.push(goal);
+            return true;
+        }
         let mut pts = std::mem::take(&mut self.dyn_nodes);
         pts.clear();
         pts.extend_from_slice(&self.nodes);
+        let rims = rim_tables();
         for d in discs {
-            let n = if d.radius > 12.0 { 12 } else { 8 };
-            let r = (d.radius + 1.0) / (std::f64::consts::PI / n as f64).cos();
-            for i in 0..n {
-                let q =
-                    d.center + Vec2::from_angle(i as f64 * std::f64::consts::TAU / n as f64) * r;
-                if discs.iter().all(|o| q.fdist(o.center) >= o.radius) && self.free(arena, q) {
+            let (dirs, circum): (&[Vec2], f64) = if d.radius > 12.0 {
+                (&rims.dir12, rims.circum12)
+            } else {
+                (&rims.dir8, rims.circum8)
+            };
+            let r = (d.radius + 1.0) * circum;
+            for &u in dirs {
+                let q = d.center + u * r;
+                if discs
+                    .iter()
+                    .all(|o| q.dist_sq(o.center) >= o.radius * o.radius)
+                    && self.free(arena, q)
+                {
                     pts.push(q);
                 }
             }
@@ -304,6 +357,7 @@ impl Nav {
             std::mem::take(&mut self.dyn_done),
         );
         let mut blocking = std::mem::take(&mut self.blocking);
+        let mut h = std::mem::take(&mut self.dyn_h);
         blocking.clear();
         blocking.extend(
             discs
@@ -317,7 +371,7 @@ impl Nav {
             // Both tests are pure: the cheap disc test goes first.
             blocking
                 .iter()
-                .all(|d| point_segment_distance(d.center, a, b) >= d.radius)
+                .all(|d| point_segment_distance_sq(d.center, a, b) >= d.radius * d.radius)
                 && if u < n_static && v < n_static {
                     self.visible[u * n_static + v]
                 } else {
@@ -330,13 +384,18 @@ impl Nav {
         prev.resize(n + 2, usize::MAX);
         done.clear();
         done.resize(n + 2, false);
+        // A*: the straight-line distance to the goal never overestimates and obeys the
+        // triangle inequality, so the first time the goal is taken its route is a
+        // shortest one, after far fewer nodes (and far fewer leg tests) than Dijkstra.
+        h.clear();
+        h.extend((0..n + 2).map(|i| node(i).fdist(goal)));
         dist[s] = 0.0;
         loop {
             let mut u = usize::MAX;
-            let mut best = f64::INFINITY;
+            let mut best_f = f64::INFINITY;
             for i in 0..n + 2 {
-                if !done[i] && dist[i] < best {
-                    best = dist[i];
+                if !done[i] && dist[i] + h[i] < best_f {
+                    best_f = dist[i] + h[i];
                     u = i;
                 }
             }
@@ -344,11 +403,13 @@ impl Nav {
                 break;
             }
             done[u] = true;
+            let best = dist[u];
+            let pu = node(u);
             for v in 0..n + 2 {
                 if done[v] || v == s {
                     continue;
                 }
-                let d = best + node(u).fdist(node(v));
+                let d = best + pu.fdist(node(v));
                 if d < dist[v] && linked(u, v) {
                     dist[v] = d;
                     prev[v] = u;
@@ -370,6 +431,7 @@ impl Nav {
         self.dyn_dist = dist;
         self.dyn_prev = prev;
         self.dyn_done = done;
+        self.dyn_h = h;
         if !found {
             self.plan(arena, start, goal, route);
         }
@@ -472,16 +534,27 @@ pub(crate) struct Disc {
 /// discs of beetles and other robots (not robot `k` itself).
 pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[Disc]) -> Vec2 {
     let p = robot.pose.pos;
-    // Advance along the route.
-    while robot.route_idx + 1 < robot.route.len() && p.fdist(robot.route[robot.route_idx]) < 2.0 {
+    // Advance along the route (within 2 cm of a waypoint: the next one).
+    while robot.route_idx + 1 < robot.route.len() && p.dist_sq(robot.route[robot.route_idx]) < 4.0 {
         robot.route_idx += 1;
     }
     let w = robot.route[robot.route_idx.min(robot.route.len() - 1)];
+    // Distances are compared squared (no square roots): r² for "within r", and
+    // `inner(d)²` for "more than 0.5 cm inside the rim".
+    let inner = |d: &Disc| {
+        let r = (d.radius - 0.5).max(0.0);
+        r * r
+    };
     // Too close to a robot with the right of way: back off from it (or step aside).
     for d in discs {
         let rel = p - d.center;
-        if d.priority && rel.fnorm() < d.radius {
-            let away = rel.normalized().unwrap_or(Vec2::new(1.0, 0.0));
+        let r2 = rel.norm_sq();
+        if d.priority && r2 < d.radius * d.radius {
+            let away = if r2 > 1e-24 {
+                rel * (1.0 / r2.sqrt())
+            } else {
+                Vec2::new(1.0, 0.0)
+            };
             for dir in [away, Vec2::new(-away.y, away.x), Vec2::new(away.y, -away.x)] {
                 if nav.free(arena, p + dir * 3.0) {
                     return p + dir * 10.0;
@@ -496,7 +569,7 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
         if d.robot && !d.priority {
             continue;
         }
-        if rel.fnorm() < d.radius - 0.5 && w.fdist(d.center) >= d.radius {
+        if rel.norm_sq() < inner(d) && w.dist_sq(d.center) >= d.radius * d.radius {
             if (w - p).dot(rel) > 0.0 && nav.free(arena, p + (w - p) * 0.5) {
                 return w;
             }
@@ -506,10 +579,11 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
     // The nearest disc blocking the straight way to the waypoint.
     let mut block: Option<(f64, Disc)> = None;
     for d in discs {
-        if w.fdist(d.center) < d.radius || p.fdist(d.center) < d.radius - 0.5 {
+        let r2 = d.radius * d.radius;
+        if w.dist_sq(d.center) < r2 || p.dist_sq(d.center) < inner(d) {
             continue;
         }
-        if point_segment_distance(d.center, p, w) < d.radius {
+        if point_segment_distance_sq(d.center, p, w) < r2 {
             let along = (d.center - p).dot(w - p);
             if block.is_none_or(|(a, _)| along < a) {
                 block = Some((along, *d));
@@ -529,7 +603,7 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
                 -1
             };
             // Prefer the shorter side unless its way round is not free.
-            let s = if nav.free(arena, detour_point(p, &d, s0, 0.6)) {
+            let s = if nav.free(arena, detour_point(p, &d, s0, LEAD_CHOOSE)) {
                 s0
             } else {
                 -s0
@@ -538,33 +612,41 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
             s
         }
     };
-    detour_point(p, &d, side, 0.35)
+    detour_point(p, &d, side, LEAD_STEER)
 }
 
 /// Where to leave disc `d` from inside it: the free rim point (of 12) that makes the
 /// shortest way robot → rim → waypoint, preferring points on the robot's side.
 fn escape_point(p: Vec2, w: Vec2, d: &Disc, discs: &[Disc], nav: &Nav, arena: &Arena) -> Vec2 {
     let r = d.radius + 2.0;
-    let base = (p - d.center).angle();
+    // The rim directions start from the robot's own bearing from the centre.
+    let rel = p - d.center;
+    let n = rel.fnorm();
+    let base = if n > 1e-12 {
+        rel * (1.0 / n)
+    } else {
+        Vec2::new(1.0, 0.0)
+    };
     let mut best: Option<(f64, Vec2)> = None;
-    for i in 0..12 {
-        let q = d.center + Vec2::from_angle(base + i as f64 * std::f64::consts::TAU / 12.0) * r;
+    for &u in &rim_tables().dir12 {
+        let q = d.center + rotate(u, base) * r;
         // The tests are pure, so the cheap ones go first: a point that crosses another
         // disc, or that would not beat the best so far, needs no free-space test (the
         // same choice as testing free space first).
         // Not through another disc the robot is not already in.
-        let crosses_other = discs.iter().any(|o| {
-            o.id != d.id
-                && p.fdist(o.center) >= o.radius
-                && point_segment_distance(o.center, p, q) < o.radius
-        });
-        if crosses_other {
-            continue;
-        }
         // Passing close by the centre is what the disc is for: penalise it.
         let graze = point_segment_distance(d.center, p, q);
         let cost = p.fdist(q) + q.fdist(w) + 3.0 * (d.radius - graze).max(0.0);
         if !best.is_none_or(|(c, _)| cost < c) {
+            continue;
+        }
+        let crosses_other = discs.iter().any(|o| {
+            let r2 = o.radius * o.radius;
+            o.id != d.id
+                && p.dist_sq(o.center) >= r2
+                && point_segment_distance_sq(o.center, p, q) < r2
+        });
+        if crosses_other {
             continue;
         }
         if !nav.free(arena, q) || !nav.free(arena, (p + q) * 0.5) {
@@ -576,24 +658,52 @@ fn escape_point(p: Vec2, w: Vec2, d: &Disc, discs: &[Disc], nav: &Nav, arena: &A
 }
 
 /// A point on the disc's rim ahead of the robot's tangent point on side `side`.
-fn detour_point(p: Vec2, d: &Disc, side: i8, lead_rad: f64) -> Vec2 {
+/// `lead` is (cos, sin) of the lead angle past the tangent point.
+fn detour_point(p: Vec2, d: &Disc, side: i8, lead: (f64, f64)) -> Vec2 {
     let rel = p - d.center;
     let dist = rel.fnorm().max(1e-9);
     let r = d.radius + 1.0;
-    let alpha = if dist > r { (r / dist).acos() } else { 0.0 };
-    let phi = rel.angle() + side as f64 * (alpha + lead_rad);
-    d.center + Vec2::from_angle(phi) * r
+    // The tangent point is at angle α = acos(r / dist) from the robot's bearing.
+    let (cos_a, sin_a) = if dist > r {
+        let c = r / dist;
+        (c, ((1.0 - c) * (1.0 + c)).sqrt())
+    } else {
+        (1.0, 0.0)
+    };
+    let s = side as f64;
+    // Rotation by s · (α + lead), composed from the two rotations' cosines and sines.
+    let rot = rotate(Vec2::new(cos_a, s * sin_a), Vec2::new(lead.0, s * lead.1));
+    d.center + rotate(rot, rel * (1.0 / dist)) * r
 }
 
+/// `u` rotated by the angle of the unit vector `by` (complex multiplication).
+#[inline]
+fn rotate(u: Vec2, by: Vec2) -> Vec2 {
+    Vec2::new(u.x * by.x - u.y * by.y, u.x * by.y + u.y * by.x)
+}
+
+/// (cos, sin) of the lead angles past the tangent point: 0.6 rad to choose a side,
+/// 0.35 rad to steer.
+const LEAD_CHOOSE: (f64, f64) = (0.8253356149096783, 0.5646424733950354);
+const LEAD_STEER: (f64, f64) = (0.9393727128473789, 0.34289780745545134);
+
 /// Wheel speeds (left, right), cm/s, that drive toward `aim`. `final_goal`: slow down.
+/// `fwd` is the unit vector of `pose.heading_rad` (computed once per control step).
 pub(crate) fn drive_toward(
     pose: &Pose,
+    fwd: Vec2,
     aim: Vec2,
     final_goal: bool,
     cfg: &RobotConfig,
 ) -> (f64, f64) {
     let to = aim - pose.pos;
+    // cos(err) from the vectors, not from err: it does not wait for the arc tangent.
     let dist = to.fnorm();
+    let cos_err = if dist > 1e-12 {
+        (fwd.dot(to) * (1.0 / dist)).clamp(-1.0, 1.0)
+    } else {
+        1.0
+    };
     let mut err = wrap(to.angle() - pose.heading_rad);
     // An e-puck drives backwards as well as forwards: a point behind is reached in
     // reverse rather than after a half turn.
@@ -610,11 +720,12 @@ pub(crate) fn drive_toward(
         0.0
     } else {
         let slow = if final_goal {
-            (dist / cfg.slow_radius_cm).clamp(0.15, 1.0)
+            (dist * (1.0 / cfg.slow_radius_cm)).clamp(0.15, 1.0)
         } else {
             1.0
         };
-        dir * cfg.cruise_speed_cm_s * slow * err.cos().max(0.0)
+        // Reversing turns the error by π: its cosine changes sign.
+        cfg.cruise_speed_cm_s * slow * (dir * cos_err).max(0.0) * dir
     };
     wheels(v, omega, cfg)
 }
@@ -644,13 +755,18 @@ fn wheels(v: f64, omega: f64, cfg: &RobotConfig) -> (f64, f64) {
 
 /// One control step of unicycle kinematics with midpoint integration; returns the new
 /// pose (the caller decides whether the move is allowed).
+/// `fwd` is the unit vector of `pose.heading_rad`; the robot moves along it turned by half
+/// the step's rotation (the midpoint heading), so only the small half-angle needs a sine.
+/// Returns the new pose and the new heading's unit vector (`fwd` turned by the whole
+/// rotation, from the half-angle's cosine and sine by the double-angle formulas).
 pub(crate) fn integrate<R: Rng + ?Sized>(
     pose: &Pose,
+    fwd: Vec2,
     wheels: (f64, f64),
     dt: f64,
     cfg: &RobotConfig,
     rng: &mut R,
-) -> Pose {
+) -> (Pose, Vec2) {
     let (mut l, mut r) = wheels;
     if cfg.wheel_noise_frac > 0.0 {
         let zl: f64 = rng.sample(StandardNormal);
@@ -661,12 +777,18 @@ pub(crate) fn integrate<R: Rng + ?Sized>(
         r = r.clamp(-cfg.max_wheel_speed_cm_s, cfg.max_wheel_speed_cm_s);
     }
     let v = (l + r) / 2.0;
-    let omega = (r - l) / cfg.wheel_base_cm;
-    let mid = pose.heading_rad + omega * dt / 2.0;
-    Pose {
-        pos: pose.pos + Vec2::from_angle(mid) * (v * dt),
-        heading_rad: wrap(pose.heading_rad + omega * dt),
-    }
+    // Times the reciprocal: the division does not wait for the wheel speeds.
+    let omega = (r - l) * (1.0 / cfg.wheel_base_cm);
+    let (s, c) = trig::sin_cos_small(omega * dt / 2.0);
+    let half = Vec2::new(c, s);
+    let mid = rotate(fwd, half);
+    (
+        Pose {
+            pos: pose.pos + mid * (v * dt),
+            heading_rad: wrap(pose.heading_rad + omega * dt),
+        },
+        rotate(mid, half),
+    )
 }
 
 #[cfg(test)]
@@ -686,21 +808,29 @@ mod tests {
     fn midpoint_unicycle_hand_values() {
         let cfg = quiet();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
+        // One 0.05 s step from the origin, heading +x.
+        let mut step = |wheels| {
+            integrate(
+                &Pose::new(0.0, 0.0, 0.0),
+                Vec2::new(1.0, 0.0),
+                wheels,
+                0.05,
+                &cfg,
+                &mut rng,
+            )
+        };
         // Straight: both wheels 8 cm/s for 0.05 s → 0.4 cm along +x.
-        let p = integrate(&Pose::new(0.0, 0.0, 0.0), (8.0, 8.0), 0.05, &cfg, &mut rng);
+        let (p, _) = step((8.0, 8.0));
         assert!((p.pos.x - 0.4).abs() < 1e-12 && p.pos.y.abs() < 1e-12);
         // Spin: (−2.65, 2.65) → ω = 5.3 / 5.3 = 1 rad/s; 0.05 s → 0.05 rad, no move.
-        let p = integrate(
-            &Pose::new(0.0, 0.0, 0.0),
-            (-2.65, 2.65),
-            0.05,
-            &cfg,
-            &mut rng,
-        );
+        let (p, fwd) = step((-2.65, 2.65));
         assert!((p.heading_rad - 0.05).abs() < 1e-12 && p.pos.fnorm() < 1e-12);
+        // The returned unit vector is that of the new heading: (cos 0.05, sin 0.05) =
+        // (0.99875026, 0.04997917).
+        assert!((fwd.x - 0.05f64.cos()).abs() < 1e-15 && (fwd.y - 0.05f64.sin()).abs() < 1e-15);
         // Arc: l = 7, r = 9 → v = 8, ω = 2/5.3; midpoint heading ω·dt/2 = 0.009434;
         // x = 0.4 cos(0.009434) = 0.399982, y = 0.4 sin(0.009434) = 0.0037735.
-        let p = integrate(&Pose::new(0.0, 0.0, 0.0), (7.0, 9.0), 0.05, &cfg, &mut rng);
+        let (p, _) = step((7.0, 9.0));
         let mid: f64 = 2.0 / 5.3 * 0.025;
         assert!((p.pos.x - 0.4 * mid.cos()).abs() < 1e-12);
         assert!((p.pos.y - 0.4 * mid.sin()).abs() < 1e-12);
@@ -711,7 +841,13 @@ mod tests {
         let cfg = quiet();
         for e in [-3.0, -1.0, -0.1, 0.0, 0.3, 2.0] {
             let aim = Vec2::from_angle(e) * 50.0;
-            let (l, r) = drive_toward(&Pose::new(0.0, 0.0, 0.0), aim, false, &cfg);
+            let (l, r) = drive_toward(
+                &Pose::new(0.0, 0.0, 0.0),
+                Vec2::new(1.0, 0.0),
+                aim,
+                false,
+                &cfg,
+            );
             assert!(
                 l.abs() <= 12.8 + 1e-12 && r.abs() <= 12.8 + 1e-12,
                 "{l} {r}"
@@ -773,8 +909,8 @@ mod tests {
         let mut reached = false;
         for _ in 0..2000 {
             let aim = steer_point(&mut r, &nav, &arena, &disc);
-            let w = drive_toward(&r.pose, aim, true, &cfg);
-            r.pose = integrate(&r.pose, w, 0.05, &cfg, &mut rng);
+            let w = drive_toward(&r.pose, r.fwd, aim, true, &cfg);
+            (r.pose, r.fwd) = integrate(&r.pose, r.fwd, w, 0.05, &cfg, &mut rng);
             min_d = min_d.min(r.pose.pos.fdist(disc[0].center));
             if r.pose.pos.fdist(Vec2::new(90.0, 65.0)) < 1.0 {
                 reached = true;

@@ -56,7 +56,7 @@ fn mixed_scenario_digest() -> u64 {
 }
 
 /// Re-mint with `BRIDS_REMINT=1 cargo test -p brids-sim --release --test env digest -- --nocapture`.
-const MIXED_SCENARIO_DIGEST: u64 = 0x68f1266aa5886874;
+const MIXED_SCENARIO_DIGEST: u64 = 0x7d773c6e99ce70f7;
 
 #[test]
 fn behaviour_digest_is_unchanged() {
@@ -369,16 +369,17 @@ fn trajectory_csv_has_one_row_per_control_step() {
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), t.frames.len());
     assert!(rows.iter().all(|r| r.split(',').count() == cols));
-    // Spray frames have the pumps on, travel frames off; each spray lasts 8 s = 160 steps.
+    // Spray frames have the pumps on, travel frames off; each spray lasts 8 s = 64 steps
+    // of 0.125 s.
     let spray = t
         .frames
         .iter()
         .filter(|f| f.phase == brids_sim::trajectory::TrajPhase::Spray);
     assert!(spray.clone().all(|f| f.robots.iter().all(|r| r.pump_on)));
-    assert!(spray.count() <= 3 * 160);
-    // Control steps are 50 ms apart.
+    assert!(spray.count() <= 3 * 64);
+    // Control steps are 125 ms apart.
     let times: Vec<f64> = t.frames.iter().map(|f| f.time_s).collect();
-    assert!(times.windows(2).all(|w| w[1] - w[0] < 0.05 + 1e-9));
+    assert!(times.windows(2).all(|w| w[1] - w[0] < 0.125 + 1e-9));
 }
 
 #[test]
