@@ -1,13 +1,14 @@
 //! Sine, cosine and arc tangent written with `+ − × ÷` and `sqrt` only.
 //!
-//! Why not the platform's libm: the simulator calls these a few hundred thousand times per
-//! experiment, and libm's versions (with their call overhead and special-case handling)
-//! were a quarter of its time; and libm's results differ in the last bit between C
-//! libraries and CPUs (glibc picks FMA or non-FMA code paths at run time), so a seeded run
-//! could give other trajectories on another machine. These functions give the same bits
-//! on every IEEE-754 machine (Rust never fuses `a * b + c` on its own), are within a few
-//! units in the last place of the exact value (tested against libm, see the tests), and
-//! cost about a third of libm's.
+//! Why not the platform's libm: libm's results differ in the last bit between C libraries
+//! and CPUs (glibc picks FMA or non-FMA code paths at run time), so a seeded run could give
+//! other trajectories on another machine; and its calls cannot be inlined into the
+//! simulator's control loop, where they were a quarter of the time. These functions give
+//! the same bits on every IEEE-754 machine (Rust never fuses `a * b + c` on its own), are
+//! within 1 ulp (sine, cosine) and 2 ulp (arc tangent) of glibc (tested, see the tests),
+//! and cost about what libm's do per call in a loop (criterion `trig` bench in
+//! docs/BENCHMARKS.md: sine-and-cosine a little less, arc tangent a little more), less
+//! where they inline into the caller.
 //!
 //! Domain: `sin_cos` reduces arguments with a three-part π/2 and is exact to a few ulp
 //! for |x| ≤ 10⁵ rad; beyond that (never reached by wrapped angles) it falls back to libm.

@@ -91,9 +91,9 @@ pub struct TimingConfig {
     /// Pumps on from t_s to t_e, s (8).
     pub spray_s: f64,
     /// Robot control period: how often the host reads the camera and commands the wheels,
-    /// s (0.125, 8 Hz; SPEC §11 reconstructs 0.05. Results move by at most 3 points of
-    /// success and no comparison between experiments changes, while the simulation costs
-    /// 2.4× less: docs/MODEL.md, "Control period").
+    /// s (0.125, 8 Hz; SPEC §11 reconstructs 0.05. Success rates move by up to 4 points,
+    /// no comparison between experiments changes, and the simulation costs
+    /// 1.7× less: docs/MODEL.md, "Control period").
     pub control_period_s: f64,
     /// Beetle integration step, s (0.5; a whole multiple of the control period).
     pub beetle_dt_s: f64,
