@@ -108,6 +108,18 @@ impl FuzzyReward {
     }
 }
 
+/// One evaluation, its error naming the system's file.
+fn evaluate<'a>(
+    eval: &'a mut Evaluator,
+    inputs: &[f64],
+    origin: &str,
+) -> Result<&'a [Defuzzified], LearnError> {
+    eval.evaluate(inputs).map_err(|err| LearnError::FisEval {
+        origin: origin.to_string(),
+        message: err.to_string(),
+    })
+}
+
 impl RewardModel for FuzzyReward {
     fn name(&self) -> &str {
         "fuzzy"
@@ -115,13 +127,7 @@ impl RewardModel for FuzzyReward {
     fn reward(&mut self, d_cm: f64, e_cm: f64) -> Result<Rewarded, LearnError> {
         self.inputs[self.d] = d_cm;
         self.inputs[self.e] = e_cm;
-        let r = self
-            .eval
-            .evaluate(&self.inputs)
-            .map_err(|err| LearnError::FisEval {
-                origin: self.origin.clone(),
-                message: err.to_string(),
-            })?;
+        let r = evaluate(&mut self.eval, &self.inputs, &self.origin)?;
         Ok(match r[self.out] {
             Defuzzified::Value(v) => Rewarded {
                 reward: v,
@@ -179,13 +185,7 @@ impl ExpertiseFis {
         for (i, v) in [avg, pst_avg, cnt_avg].into_iter().enumerate() {
             self.inputs[self.idx[i]] = v;
         }
-        let r = self
-            .eval
-            .evaluate(&self.inputs)
-            .map_err(|err| LearnError::FisEval {
-                origin: self.origin.clone(),
-                message: err.to_string(),
-            })?;
+        let r = evaluate(&mut self.eval, &self.inputs, &self.origin)?;
         Ok(r[self.out].value().unwrap_or(0.0).max(0.0))
     }
 
