@@ -12,8 +12,8 @@
 //!
 //! Domain: `sin_cos` reduces arguments with a three-part π/2 and is exact to a few ulp
 //! for |x| ≤ 10⁵ rad; beyond that (never reached by wrapped angles) it falls back to libm.
-//! `atan2` handles zeros, infinities and NaN as IEEE `atan2` does (by deferring those rare
-//! cases to libm).
+//! `atan2` handles zeros, infinities and NaN as IEEE `atan2` does, and magnitudes beyond
+//! 1e±300, by deferring those rare cases to libm.
 
 use std::f64::consts::{FRAC_2_PI, FRAC_PI_2, FRAC_PI_4, PI};
 
@@ -164,7 +164,10 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     let (ax, ay) = (x.abs(), y.abs());
     // Zeros, infinities and NaN keep IEEE's conventions (rare: defer to libm).
     // (`ax + ay` is NaN for a NaN and infinite for an infinity; `min` ignores NaN.)
-    if (ax + ay).is_nan() || ax + ay == f64::INFINITY || ax.min(ay) == 0.0 {
+    // So are magnitudes beyond 1e±300, where 16·mn below could overflow or the
+    // quotient lose bits to subnormals (never an arena's coordinates).
+    let big = ax.max(ay);
+    if (ax + ay).is_nan() || !(1e-300..=1e300).contains(&big) || ax.min(ay) == 0.0 {
         return y.atan2(x);
     }
     let swap = ay > ax;
@@ -274,6 +277,16 @@ mod tests {
         fn atan2_within_a_few_ulp_of_libm(y in -1e3f64..1e3, x in -1e3f64..1e3) {
             let (a, l) = (atan2(y, x), y.atan2(x));
             prop_assert!(ulps(a, l) <= 4.0, "atan2({y}, {x}): {a} vs {l}");
+        }
+
+        #[test]
+        fn atan2_of_huge_and_tiny_magnitudes(e in -320i32..308, a in -1.0f64..1.0, b in -1.0f64..1.0) {
+            // Same ratios at every scale: the reduction must not overflow or lose bits.
+            let (y, x) = (a * 10f64.powi(e), b * 10f64.powi(e));
+            if x != 0.0 || y != 0.0 {
+                let (r, l) = (atan2(y, x), y.atan2(x));
+                prop_assert!(ulps(r, l) <= 4.0, "atan2({y}, {x}): {r} vs {l}");
+            }
         }
 
         #[test]
