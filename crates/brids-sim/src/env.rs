@@ -19,12 +19,12 @@ const STALL_S: f64 = 2.0;
 /// A travelling robot whose moves have been refused for this long stalls, s.
 const BLOCKED_S: f64 = 0.25;
 
-/// Whole control steps in `s` seconds (at least one).
 #[inline]
 fn sq(x: f64) -> f64 {
     x * x
 }
 
+/// Whole control steps in `s` seconds (at least one).
 fn ticks_in(s: f64, dt: f64) -> u32 {
     ((s / dt + 0.5) as u32).max(1)
 }
@@ -662,9 +662,6 @@ impl Env {
             // The heading's unit vector, for the controller and the integrator.
             let fwd = self.robots[k].fwd;
             let wheels = if spraying {
-                if self.robots[k].settled {
-                    continue;
-                }
                 let to_b = b0 - pose.pos;
                 let err = wrap(to_b.angle() - pose.heading_rad);
                 let close = to_b.fnorm() < cfg.spray_keep_distance_cm;
@@ -681,7 +678,7 @@ impl Env {
                 }
             } else {
                 match self.robots[k].phase {
-                    Phase::Ready => continue,
+                    Phase::Ready => continue, // (idle: skipped above)
                     Phase::Aiming => {
                         let err = wrap((b0 - pose.pos).angle() - pose.heading_rad);
                         if err.abs() <= aim_tol {
