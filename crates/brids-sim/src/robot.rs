@@ -920,4 +920,54 @@ mod tests {
         assert!(reached, "ended at {:?}", r.pose);
         assert!(min_d >= 19.5, "came within {min_d} cm");
     }
+
+    #[test]
+    fn lead_constants_are_their_angles() {
+        // (cos 0.6, sin 0.6) and (cos 0.35, sin 0.35), to the last bit or one ulp.
+        for (lead, a) in [(LEAD_CHOOSE, 0.6f64), (LEAD_STEER, 0.35)] {
+            assert!((lead.0 - a.cos()).abs() < 2e-16 && (lead.1 - a.sin()).abs() < 2e-16);
+        }
+    }
+
+    #[test]
+    fn detour_point_by_hand() {
+        // Robot at (40, 0), disc of radius 20 at the origin: rim radius r = 21, the tangent
+        // point is at α = acos(21/40) = 58.33° from the robot's bearing (0°). With no lead:
+        // (21 · 0.525, ±21 · sin α) = (11.025, ±17.8717).
+        let d = Disc {
+            center: Vec2::ZERO,
+            radius: 20.0,
+            id: 0,
+            robot: false,
+            priority: false,
+        };
+        let sin_a = (1.0f64 - 0.525 * 0.525).sqrt();
+        for side in [1i8, -1] {
+            let q = detour_point(Vec2::new(40.0, 0.0), &d, side, (1.0, 0.0));
+            assert!((q.x - 11.025).abs() < 1e-12, "{q:?}");
+            assert!((q.y - side as f64 * 21.0 * sin_a).abs() < 1e-12, "{q:?}");
+        }
+        // A lead of 90° from there: the rim point at 58.33° + 90° = 148.33°.
+        let q = detour_point(Vec2::new(40.0, 0.0), &d, 1, (0.0, 1.0));
+        let phi = 0.525f64.acos() + std::f64::consts::FRAC_PI_2;
+        assert!((q.x - 21.0 * phi.cos()).abs() < 1e-12 && (q.y - 21.0 * phi.sin()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn heading_vector_stays_on_its_angle() {
+        // 2000 noisy steps of turning and driving: the rotated unit vector and the summed
+        // angle agree to rounding (the env resets the vector from the angle each
+        // iteration anyway, after about 100 steps).
+        let cfg = RobotConfig::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut pose = Pose::new(10.0, 10.0, 1.0);
+        let mut fwd = pose.forward();
+        for i in 0..2000 {
+            let w = if i % 3 == 0 { (-3.0, 5.0) } else { (8.0, 7.5) };
+            (pose, fwd) = integrate(&pose, fwd, w, 0.125, &cfg, &mut rng);
+        }
+        let exact = pose.forward();
+        assert!((fwd.x - exact.x).abs() < 1e-12 && (fwd.y - exact.y).abs() < 1e-12);
+        assert!((fwd.norm_sq() - 1.0).abs() < 1e-12);
+    }
 }
