@@ -70,6 +70,12 @@ impl Vec2 {
         (self - o).norm()
     }
 
+    /// Squared distance to `o`, cm² (compare it with a squared radius: no square root).
+    #[inline]
+    pub fn dist_sq(self, o: Vec2) -> f64 {
+        (self - o).norm_sq()
+    }
+
     /// Direction of this vector, radians in (−π, π]; 0 for the zero vector.
     #[inline]
     pub fn angle(self) -> f64 {

@@ -11,8 +11,6 @@ pub(crate) trait FastVec {
     fn fnorm(self) -> f64;
     /// Distance to `o`, cm.
     fn fdist(self, o: Vec2) -> f64;
-    /// Squared distance to `o`, cm² (compare it with a squared radius: no square root).
-    fn dist_sq(self, o: Vec2) -> f64;
 }
 
 impl FastVec for Vec2 {
@@ -23,10 +21,6 @@ impl FastVec for Vec2 {
     #[inline]
     fn fdist(self, o: Vec2) -> f64 {
         (self - o).norm_sq().sqrt()
-    }
-    #[inline]
-    fn dist_sq(self, o: Vec2) -> f64 {
-        (self - o).norm_sq()
     }
 }
 
