@@ -393,13 +393,10 @@ impl Env {
             })
             .collect();
         let mask = self.feasible_mask();
-        let mut feasible = Vec::with_capacity(self.n_robots);
-        feasible.resize(self.n_robots.saturating_sub(1), mask.clone());
-        feasible.push(mask);
         Observation {
             beetles,
             robots: self.robots.iter().map(|r| r.pose).collect(),
-            feasible,
+            feasible: vec![mask; self.n_robots],
             iteration: self.iteration,
             time_s: self.time_s,
         }
@@ -410,19 +407,9 @@ impl Env {
         let Some(b0) = self.beetles.first() else {
             return vec![false; self.actions.len()];
         };
-        // One sin_cos per direction (bitwise equal to `ActionSet::point`); the points are
-        // computed in place in a small stack buffer when the set is small (24 in the
-        // paper), so the mask is the only allocation.
-        let n = self.actions.len();
-        let mut stack = [Vec2::ZERO; 64];
-        let mut heap = Vec::new();
-        let pts: &mut [Vec2] = if n <= stack.len() {
-            &mut stack[..n]
-        } else {
-            heap.resize(n, Vec2::ZERO);
-            &mut heap
-        };
-        self.actions.points_into(&b0.pose, pts);
+        // One sin_cos per direction (bitwise equal to `ActionSet::point`).
+        let mut pts = vec![Vec2::ZERO; self.actions.len()];
+        self.actions.points_into(&b0.pose, &mut pts);
         pts.iter()
             .map(|&p| self.action_feasible(&b0.pose, p))
             .collect()
