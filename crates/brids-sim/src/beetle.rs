@@ -504,7 +504,7 @@ impl Beetle {
         let mut best_ftheta = 0.0;
         let mut followed_ftheta = None;
         let mut any_on = false;
-        let forward = self.pose.forward();
+        let mut forward = Vec2::ZERO;
         // Whether the followed robot's odor reaches the beetle this step.
         let mut followed_perceived = false;
         // exp(−0) = 1 exactly: skip the call for a beetle without fear.
@@ -519,6 +519,7 @@ impl Beetle {
             }
             if !any_on {
                 cos_jet = trig::cos(deg(p.jet_half_angle_deg));
+                forward = self.pose.forward();
             }
             any_on = true;
             let to_beetle = self.pose.pos - s.pos;
