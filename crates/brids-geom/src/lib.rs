@@ -70,6 +70,19 @@ impl Vec2 {
         (self - o).norm()
     }
 
+    /// Length by a plain square root, cm: no overflow guard (unlike [`Vec2::norm`]'s
+    /// `hypot`, several times slower), which arena-sized coordinates never need.
+    #[inline]
+    pub fn norm_plain(self) -> f64 {
+        self.norm_sq().sqrt()
+    }
+
+    /// Distance to `o` by a plain square root, cm (see [`Vec2::norm_plain`]).
+    #[inline]
+    pub fn dist_plain(self, o: Vec2) -> f64 {
+        (self - o).norm_sq().sqrt()
+    }
+
     /// Squared distance to `o`, cm² (compare it with a squared radius: no square root).
     #[inline]
     pub fn dist_sq(self, o: Vec2) -> f64 {
@@ -193,6 +206,27 @@ pub fn wrap_angle(a: f64) -> f64 {
         r -= TAU;
     }
     r
+}
+
+/// Wraps an angle already within (−3π, 3π] to (−π, π] without a division (the hot-path
+/// form of [`wrap_angle`], which handles any value and is used as the fallback).
+#[inline]
+pub fn wrap_angle_near(a: f64) -> f64 {
+    if a > PI {
+        if a - TAU <= PI {
+            a - TAU
+        } else {
+            wrap_angle(a)
+        }
+    } else if a <= -PI {
+        if a + TAU > -PI {
+            a + TAU
+        } else {
+            wrap_angle(a)
+        }
+    } else {
+        a
+    }
 }
 
 /// Degrees to radians.
@@ -550,6 +584,26 @@ mod tests {
             let s = sector8(a);
             let centre = s as f64 * TAU / 8.0;
             prop_assert!(wrap_angle(a - centre).abs() <= TAU / 16.0 + 1e-12);
+        }
+    }
+}
+
+#[cfg(test)]
+mod plain_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn plain_forms_agree_with_the_guarded_ones(
+            px in -200.0f64..200.0, py in -200.0f64..200.0,
+            ax in -200.0f64..200.0, ay in -200.0f64..200.0,
+        ) {
+            let (p, a) = (Vec2::new(px, py), Vec2::new(ax, ay));
+            prop_assert!((p.dist_plain(a) - p.dist(a)).abs() < 1e-9);
+            prop_assert!(((p - a).norm_plain() - (p - a).norm()).abs() < 1e-9);
+            let ang = px / 200.0 * 3.0 * std::f64::consts::PI;
+            prop_assert!((wrap_angle_near(ang) - wrap_angle(ang)).abs() < 1e-12);
         }
     }
 }

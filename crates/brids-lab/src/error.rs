@@ -64,6 +64,30 @@ pub enum LabError {
     /// The simulator rejected its configuration or failed.
     #[error("simulator: {0}")]
     Sim(#[from] brids_sim::SimError),
+    /// The arena file could not be read or is invalid.
+    #[error("arena: {0}")]
+    Arena(#[from] brids_env::EnvError),
+    /// The learner's tables have one field per arena area; the two files disagree.
+    #[error(
+        "preset {preset}: learner.fields = {fields}, but the arena {arena} has {areas} areas \
+         (one Q-table per robot and area: set learner.fields = {areas} or use another arena)"
+    )]
+    FieldCount {
+        /// The preset file.
+        preset: PathBuf,
+        /// The arena file.
+        arena: PathBuf,
+        /// `learner.fields`.
+        fields: usize,
+        /// Areas in the arena.
+        areas: usize,
+    },
+    /// The world (simulator or live platform) failed during an episode.
+    #[error("world: {0}")]
+    World(Box<dyn std::error::Error + Send + Sync>),
+    /// The actor (learner or scripted policy) failed during an episode.
+    #[error("actor: {0}")]
+    Actor(Box<dyn std::error::Error + Send + Sync>),
     /// A fuzzy system file could not be loaded.
     #[error("fuzzy system {path}: {message}")]
     Fis {
@@ -111,6 +135,10 @@ impl LabError {
                 | LabError::RunDir { .. }
                 | LabError::Usage(_)
                 | LabError::Fis { .. }
+                | LabError::FieldCount { .. }
+                | LabError::Arena(
+                    brids_env::EnvError::Parse { .. } | brids_env::EnvError::Invalid { .. }
+                )
                 | LabError::Learn(
                     brids_learn::LearnError::ConfigParse { .. }
                         | brids_learn::LearnError::ConfigInvalid { .. }

@@ -9,9 +9,10 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
-pub mod adapter;
+pub mod checkpoint;
+pub mod episode_loop;
 mod error;
-mod glue;
+mod experiment;
 pub mod overrides;
 pub mod paper;
 pub mod plot;
@@ -19,9 +20,10 @@ pub mod preset;
 pub mod record;
 pub mod report;
 pub mod run;
+pub mod sections;
 pub mod seeds;
 pub mod stats;
 pub mod summary;
 
 pub use error::LabError;
-pub use glue::Experiment;
+pub use experiment::Experiment;

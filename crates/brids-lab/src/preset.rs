@@ -90,10 +90,10 @@ pub struct PresetFile {
     pub learner: LearnerConfig,
     /// Simulator parameters.
     #[serde(default)]
-    pub sim: crate::adapter::SimSection,
+    pub sim: crate::sections::SimSection,
     /// Scripted operator parameters (used when `actor = "operator"`).
     #[serde(default)]
-    pub operator: crate::adapter::OperatorSection,
+    pub operator: crate::sections::OperatorSection,
 }
 
 /// A loaded, validated preset.

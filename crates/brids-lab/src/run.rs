@@ -24,7 +24,7 @@
 //! continues from the last saved episode. Both give the result of an uninterrupted run.
 
 use crate::LabError;
-use crate::glue::{Experiment, Hooks};
+use crate::experiment::{Experiment, Hooks};
 use crate::preset::{Preset, PresetFile};
 use crate::record::{self, EpisodeRecord, write_atomic};
 use crate::report::{self, Figure, ReportHeader};

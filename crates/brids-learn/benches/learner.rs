@@ -11,9 +11,10 @@
 //!   clock instead of the wall clock. The sandbox has 2 cores shared by several builds, so
 //!   wall-clock figures include time the thread spent waiting for a core; CPU time does not.
 
+use brids_env::{BeetleObs, Snapshot};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::{Pose, Vec2};
-use brids_learn::{BeetleView, FisModels, LearnerParams, RewardKind, Snapshot, StepReport, Team};
+use brids_learn::{FisModels, LearnerParams, RewardKind, StepReport, Team};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -55,14 +56,15 @@ fn situations() -> Vec<(Snapshot, Snapshot, Snapshot)> {
             let f = i as f64;
             let h = f * 0.7;
             let beetle = Pose::new(30.0 + 3.0 * f, 20.0 + 2.0 * f, h);
-            let view = |pose: Pose| BeetleView {
+            let view = |pose: Pose| BeetleObs {
                 pose,
                 field: i % 4,
                 subgoal: Vec2::new(90.0, 72.0),
             };
             let robots = vec![Pose::new(10.0, 10.0, 0.0), Pose::new(80.0, 60.0, 1.0)];
             let start = Snapshot {
-                beetle: view(beetle),
+                time_s: 0.0,
+                beetles: vec![view(beetle)],
                 robots: robots.clone(),
             };
             let ts_robots = vec![
@@ -74,7 +76,8 @@ fn situations() -> Vec<(Snapshot, Snapshot, Snapshot)> {
                 Pose::new(beetle.pos.x - 26.0, beetle.pos.y, 0.0),
             ];
             let ts = Snapshot {
-                beetle: view(beetle),
+                time_s: 0.0,
+                beetles: vec![view(beetle)],
                 robots: ts_robots.clone(),
             };
             let moved = Pose::new(
@@ -83,7 +86,8 @@ fn situations() -> Vec<(Snapshot, Snapshot, Snapshot)> {
                 h + 0.3,
             );
             let te = Snapshot {
-                beetle: view(moved),
+                time_s: 0.0,
+                beetles: vec![view(moved)],
                 robots: ts_robots,
             };
             (start, ts, te)

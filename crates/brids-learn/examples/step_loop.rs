@@ -7,8 +7,9 @@
 //! Modes: `select` (selection only), `step` (select + observe with the paper's fuzzy
 //! reward). Run from the repository root (it reads configs/fis/*.fcl).
 
+use brids_env::{BeetleObs, Snapshot};
 use brids_geom::{Pose, Vec2};
-use brids_learn::{BeetleView, FisModels, LearnerParams, Snapshot, StepReport, Team};
+use brids_learn::{FisModels, LearnerParams, StepReport, Team};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -65,7 +66,7 @@ fn situations() -> Vec<(Snapshot, Snapshot, Snapshot)> {
             let f = i as f64;
             let h = f * 0.7;
             let beetle = Pose::new(30.0 + 3.0 * f, 20.0 + 2.0 * f, h);
-            let view = |pose: Pose| BeetleView {
+            let view = |pose: Pose| BeetleObs {
                 pose,
                 field: i % 4,
                 subgoal: Vec2::new(90.0, 72.0),
@@ -86,15 +87,18 @@ fn situations() -> Vec<(Snapshot, Snapshot, Snapshot)> {
             );
             (
                 Snapshot {
-                    beetle: view(beetle),
+                    time_s: 0.0,
+                    beetles: vec![view(beetle)],
                     robots,
                 },
                 Snapshot {
-                    beetle: view(beetle),
+                    time_s: 0.0,
+                    beetles: vec![view(beetle)],
                     robots: at_spray.clone(),
                 },
                 Snapshot {
-                    beetle: view(moved),
+                    time_s: 0.0,
+                    beetles: vec![view(moved)],
                     robots: at_spray,
                 },
             )

@@ -2,9 +2,10 @@
 //! Q-learning per robot and field, rewards from the beetle's reaction (a fuzzy system or
 //! a simple rule), expertise bookkeeping, and knowledge sharing after each episode.
 //!
-//! It knows nothing of the simulator: a [`Team`] is handed [`Snapshot`]s (what an
+//! It knows nothing of the simulator: a [`Team`] is handed [`brids_env::Snapshot`]s (what an
 //! overhead camera sees) and static feasibility masks, and returns actions, so the same
-//! learner drives real robots. docs/LEARNER.md is the user's guide.
+//! learner drives real robots; it implements [`brids_env::Actor`], so the lab drives it
+//! like any other agent. docs/LEARNER.md is the user's guide.
 //!
 //! ```text
 //! let params = LearnerConfig::from_toml_file(path)?.validate(origin)?;
@@ -53,4 +54,4 @@ pub use sharing::{
     Average, Expertness, FieldSharing, NoSharing, SharingReport, SharingStrategy, Wss,
 };
 pub use state::{LearnerState, STATE_FORMAT, STATE_VERSION};
-pub use team::{BeetleView, EpisodeReport, Snapshot, StepReport, Team};
+pub use team::{EpisodeReport, StepReport, Team};

@@ -9,29 +9,11 @@ use crate::reward::{RewardModel, goal_progress_cm, robot_approach_cm};
 use crate::select::epsilon_greedy;
 use crate::sharing::{ShareScratch, SharingReport, SharingStrategy, share_round};
 use crate::state::LearnerState;
-use brids_geom::{Pose, Vec2};
-use serde::{Deserialize, Serialize};
+use brids_env::{
+    Actor, ActorEpisode, BeetleObs, Fallback, Observation, Separation, Snapshot, Step,
+};
+use brids_geom::Vec2;
 use std::path::Path;
-
-/// What the camera and host know of the beetle at one instant.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct BeetleView {
-    /// Position (cm) and heading (rad).
-    pub pose: Pose,
-    /// The field (area) holding the beetle, 0-based, < L.
-    pub field: usize,
-    /// The beetle's current sub-goal, cm.
-    pub subgoal: Vec2,
-}
-
-/// One instant: the beetle and every robot (in robot index order).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Snapshot {
-    /// The beetle.
-    pub beetle: BeetleView,
-    /// Every robot's pose, robot k at index k.
-    pub robots: Vec<Pose>,
-}
 
 /// What [`Team::observe`] computed for one iteration.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -105,12 +87,11 @@ pub struct Team {
     sharing: Box<dyn SharingStrategy>,
     pending: Option<Pending>,
     stats: EpisodeStats,
-    /// `too_close[a · A + c]`: action points a and c lie closer than `min_separation_cm`.
-    /// The distance between two action points does not depend on the beetle's pose (both
-    /// are the beetle's position plus a body-frame offset), so the table is built once.
-    too_close: Vec<bool>,
+    separation: Separation,
     mask: Vec<bool>,
     share: ShareScratch,
+    /// What the last [`Actor::observe`] computed (reused buffers).
+    last_report: StepReport,
 }
 
 impl std::fmt::Debug for Team {
@@ -187,17 +168,9 @@ impl Team {
         sharing: Box<dyn SharingStrategy>,
     ) -> Self {
         let a = params.actions();
-        let set = params.action_set();
-        let origin = Pose::default();
-        let sep = params.min_separation_cm();
-        let mut too_close = vec![false; a * a];
-        for i in 0..a {
-            for j in 0..a {
-                too_close[i * a + j] = set.point(&origin, i).dist(set.point(&origin, j)) < sep;
-            }
-        }
         Self {
-            too_close,
+            separation: Separation::new(params.action_set(), params.min_separation_cm()),
+            last_report: StepReport::default(),
             mask: vec![false; a],
             share: ShareScratch::default(),
             pending: None,
@@ -235,8 +208,8 @@ impl Team {
         self.state.save(path)
     }
 
-    /// The state index of a beetle view under this team's encoding.
-    pub fn encode(&self, beetle: &BeetleView) -> usize {
+    /// The state index of a beetle under this team's encoding.
+    pub fn encode(&self, beetle: &BeetleObs) -> usize {
         self.params
             .state_encoding()
             .encode(&beetle.pose, beetle.subgoal)
@@ -299,35 +272,19 @@ impl Team {
                 format!("output has {} slots for {n} robots", out.len()),
             ));
         }
-        let field = at.beetle.field;
-        let state = self.encode(&at.beetle);
+        let target = target(CALL, "snapshot", at)?;
+        let field = target.field;
+        let state = self.encode(target);
         let epsilon = self.state.epsilon;
         for (k, stat) in static_masks.iter().enumerate() {
-            let stat = stat.as_ref();
             let (earlier, rest) = out.split_at_mut(k);
-            let mut allowed = 0usize;
-            if earlier.is_empty() {
-                self.mask.copy_from_slice(stat);
-                allowed = stat.iter().filter(|&&m| m).count();
-            } else {
-                for ((m, &st), close) in self
-                    .mask
-                    .iter_mut()
-                    .zip(stat)
-                    .zip(self.too_close.chunks_exact(a_len))
-                {
-                    *m = st && !earlier.iter().any(|&c| close[c]);
-                    allowed += *m as usize;
-                }
-            }
-            if allowed == 0 {
-                if stat.iter().any(|&m| m) {
-                    self.stats.fallbacks_static += 1;
-                    self.mask.copy_from_slice(stat);
-                } else {
-                    self.stats.fallbacks_all += 1;
-                    self.mask.fill(true);
-                }
+            match self
+                .separation
+                .allowed_into(stat.as_ref(), earlier, &mut self.mask)
+            {
+                Fallback::None => {}
+                Fallback::StaticOnly => self.stats.fallbacks_static += 1,
+                Fallback::All => self.stats.fallbacks_all += 1,
             }
             let row = self.state.q.row(k, field, state);
             rest[0] = epsilon_greedy(row, &self.mask, epsilon, &mut self.state.rng)
@@ -336,7 +293,7 @@ impl Team {
         self.pending = Some(Pending {
             state,
             field,
-            subgoal: at.beetle.subgoal,
+            subgoal: target.subgoal,
         });
         Ok(())
     }
@@ -391,10 +348,11 @@ impl Team {
     ) -> Result<StepReport, LearnError> {
         const CALL: &str = "Team::learn";
         self.check_snapshot(CALL, "start", start)?;
+        let b = target(CALL, "start", start)?;
         let pending = Pending {
-            state: self.encode(&start.beetle),
-            field: start.beetle.field,
-            subgoal: start.beetle.subgoal,
+            state: self.encode(b),
+            field: b.field,
+            subgoal: b.subgoal,
         };
         let mut report = StepReport::default();
         self.learn_from(pending, CALL, ts, te, actions, terminal, &mut report)?;
@@ -428,19 +386,15 @@ impl Team {
                 format!("action {a} of robot {k} is not in 0..{a_len}"),
             ));
         }
-        let d = goal_progress_cm(ts.beetle.pose.pos, te.beetle.pose.pos, p.subgoal);
-        let next_state = self.encode(&te.beetle);
+        let (bs, be) = (target(call, "ts", ts)?, target(call, "te", te)?);
+        let d = goal_progress_cm(bs.pose.pos, be.pose.pos, p.subgoal);
+        let next_state = self.encode(be);
         // Rewards first, so a failing reward model leaves the state untouched.
         report.e_cm.clear();
         report.rewards.clear();
         report.fired.clear();
         for k in 0..n {
-            let e = robot_approach_cm(
-                ts.beetle.pose.pos,
-                ts.robots[k].pos,
-                te.beetle.pose.pos,
-                te.robots[k].pos,
-            );
+            let e = robot_approach_cm(bs.pose.pos, ts.robots[k].pos, be.pose.pos, te.robots[k].pos);
             let r = self.reward.reward(d, e)?;
             if !r.reward.is_finite() {
                 return Err(input(
@@ -524,17 +478,18 @@ impl Team {
                 format!("{name} has {} robots, the team {n}", s.robots.len()),
             ));
         }
-        if s.beetle.field >= self.params.fields() {
+        let b = target(call, name, s)?;
+        if b.field >= self.params.fields() {
             return Err(input(
                 call,
                 format!(
                     "{name}: beetle field {} is not in 0..{}",
-                    s.beetle.field,
+                    b.field,
                     self.params.fields()
                 ),
             ));
         }
-        if !s.beetle.pose.is_finite() || !s.beetle.subgoal.is_finite() {
+        if !b.pose.is_finite() || !b.subgoal.is_finite() {
             return Err(input(
                 call,
                 format!("{name}: beetle pose or sub-goal is not finite"),
@@ -547,6 +502,61 @@ impl Team {
             ));
         }
         Ok(())
+    }
+}
+
+/// The target beetle of `s`, or an error naming the call and the snapshot.
+fn target<'s>(
+    call: &'static str,
+    name: &str,
+    s: &'s Snapshot,
+) -> Result<&'s BeetleObs, LearnError> {
+    s.target()
+        .ok_or_else(|| input(call, format!("{name} has no beetle")))
+}
+
+/// The learning team as an agent: choose with [`Team::select_into`], learn from each
+/// step with [`Team::observe_into`] (terminal when the task ended, not when a limit
+/// cut the episode), share and decay at the episode's end.
+impl Actor for Team {
+    type Error = LearnError;
+
+    fn start_episode(&mut self, _seed: u64) -> Result<(), LearnError> {
+        // The team's generator lives in its saved state, so that a resumed run draws
+        // exactly what an uninterrupted one does.
+        Ok(())
+    }
+
+    fn act(&mut self, observation: &Observation, actions: &mut [usize]) -> Result<(), LearnError> {
+        self.select_into(&observation.now, &observation.feasible, actions)
+    }
+
+    fn observe(&mut self, step: &Step, actions: &[usize]) -> Result<(), LearnError> {
+        let mut report = std::mem::take(&mut self.last_report);
+        let r = self.observe_into(
+            &step.t_s,
+            step.t_e(),
+            actions,
+            step.status.is_terminated(),
+            &mut report,
+        );
+        self.last_report = report;
+        r
+    }
+
+    fn end_episode(&mut self) -> Result<ActorEpisode, LearnError> {
+        let rep = Team::end_episode(self)?;
+        Ok(ActorEpisode {
+            alpha: Some(rep.alpha_used),
+            epsilon: Some(rep.epsilon_used),
+        })
+    }
+}
+
+impl Team {
+    /// What the last step seen through [`Actor::observe`] computed (states, rewards).
+    pub fn last_report(&self) -> &StepReport {
+        &self.last_report
     }
 }
 

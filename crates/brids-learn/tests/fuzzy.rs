@@ -2,11 +2,12 @@
 
 mod common;
 
+use brids_env::{BeetleObs, Snapshot};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::{Pose, Vec2};
 use brids_learn::{
-    BeetleView, ExpertiseFis, ExpertiseRecord, FisModels, FuzzyExpertise, FuzzyReward, LearnError,
-    LearnerParams, RewardModel, SharingKind, Snapshot, Team,
+    ExpertiseFis, ExpertiseRecord, FisModels, FuzzyExpertise, FuzzyReward, LearnError,
+    LearnerParams, RewardModel, SharingKind, Team,
 };
 use proptest::prelude::*;
 use std::path::PathBuf;
@@ -73,18 +74,20 @@ fn team_rewards_the_robot_the_beetle_followed() {
     // d = 8, e = 8 → ≈ +0.83; for robot 1 e = 26 − 34 = −8 → E ≈ −0.83.
     let mut team = Team::new(LearnerParams::paper(), &models(), 1).unwrap();
     let goal = Vec2::new(100.0, 40.0);
-    let view = |x: f64| BeetleView {
+    let view = |x: f64| BeetleObs {
         pose: Pose::new(x, 40.0, 0.0),
         field: 0,
         subgoal: goal,
     };
     let robots = vec![Pose::new(73.0, 40.0, 0.0), Pose::new(24.0, 40.0, 0.0)];
     let ts = Snapshot {
-        beetle: view(50.0),
+        time_s: 0.0,
+        beetles: vec![view(50.0)],
         robots: robots.clone(),
     };
     let te = Snapshot {
-        beetle: view(58.0),
+        time_s: 0.0,
+        beetles: vec![view(58.0)],
         robots,
     };
     let r = team.learn(&ts, &ts, &te, &[0, 13], false).unwrap();
@@ -189,14 +192,15 @@ fn fuzzy_sharing_weights_and_rules() {
     // Both robots act in fields 0 and 1 (every robot records every iteration); fields
     // 2 and 3 see no iteration.
     let goal = Vec2::new(100.0, 40.0);
-    let view = |x: f64, field: usize| BeetleView {
+    let view = |x: f64, field: usize| BeetleObs {
         pose: Pose::new(x, 40.0, 0.0),
         field,
         subgoal: goal,
     };
     let robots = vec![Pose::new(73.0, 40.0, 0.0), Pose::new(24.0, 40.0, 0.0)];
     let s = |x, f| Snapshot {
-        beetle: view(x, f),
+        time_s: 0.0,
+        beetles: vec![view(x, f)],
         robots: robots.clone(),
     };
     team.learn(&s(50.0, 0), &s(50.0, 0), &s(58.0, 0), &[0, 13], false)
@@ -260,11 +264,12 @@ fn zero_total_score_leaves_tables_unchanged() {
     let goal = Vec2::new(100.0, 40.0);
     let robots = vec![Pose::new(73.0, 40.0, 0.0), Pose::new(24.0, 40.0, 0.0)];
     let s = |x: f64| Snapshot {
-        beetle: BeetleView {
+        time_s: 0.0,
+        beetles: vec![BeetleObs {
             pose: Pose::new(x, 40.0, 0.0),
             field: 0,
             subgoal: goal,
-        },
+        }],
         robots: robots.clone(),
     };
     team.learn(&s(50.0), &s(50.0), &s(58.0), &[0, 13], false)

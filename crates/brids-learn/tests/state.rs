@@ -215,8 +215,8 @@ fn inner_shape_errors_name_their_position() {
 /// The team of docs/LEARNER.md's example: 1 robot, 1 field, relative encoding,
 /// 2 directions × [23, 26] cm, one rewarded iteration, one episode.
 fn doc_example() -> Team {
+    use brids_env::{BeetleObs, Snapshot};
     use brids_geom::{Pose, Vec2};
-    use brids_learn::{BeetleView, Snapshot};
     let mut c = LearnerConfig {
         robots: 1,
         fields: 1,
@@ -229,11 +229,12 @@ fn doc_example() -> Team {
     c.sharing.strategy = SharingKind::None;
     let mut t = Team::new(c.validate("x").unwrap(), &FisModels::none(), 7).unwrap();
     let at = |x: f64| Snapshot {
-        beetle: BeetleView {
+        time_s: 0.0,
+        beetles: vec![BeetleObs {
             pose: Pose::new(x, 40.0, 0.0),
             field: 0,
             subgoal: Vec2::new(100.0, 40.0),
-        },
+        }],
         robots: vec![Pose::default()],
     };
     let a = t.select(&at(50.0), &[vec![true; 4]]).unwrap();

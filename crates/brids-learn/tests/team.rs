@@ -2,10 +2,11 @@
 
 mod common;
 
+use brids_env::{BeetleObs, Snapshot};
 use brids_geom::{Pose, Vec2, deg};
 use brids_learn::{
-    BeetleView, FisModels, LearnError, LearnerConfig, LearnerParams, RewardKind, SharingKind,
-    Snapshot, StateEncoding, Team,
+    FisModels, LearnError, LearnerConfig, LearnerParams, RewardKind, SharingKind, StateEncoding,
+    Team,
 };
 use proptest::prelude::*;
 
@@ -23,11 +24,12 @@ fn team(edit: impl FnOnce(&mut LearnerConfig), seed: u64) -> Team {
 
 fn snap(beetle: Pose, field: usize, subgoal: Vec2, robots: &[(f64, f64)]) -> Snapshot {
     Snapshot {
-        beetle: BeetleView {
+        time_s: 0.0,
+        beetles: vec![BeetleObs {
             pose: beetle,
             field,
             subgoal,
-        },
+        }],
         robots: robots.iter().map(|&(x, y)| Pose::new(x, y, 0.0)).collect(),
     }
 }
@@ -238,10 +240,7 @@ proptest! {
         seed in any::<u64>(),
     ) {
         let mut t = team(|c| { c.robots = robots; c.epsilon.start = eps; c.epsilon.floor = 0.0; }, seed);
-        let s = Snapshot {
-            beetle: BeetleView { pose: Pose::new(x, y, h), field: 0, subgoal: Vec2::new(100.0, 45.0) },
-            robots: vec![Pose::default(); robots],
-        };
+        let s = Snapshot { time_s: 0.0, beetles: vec![BeetleObs { pose: Pose::new(x, y, h), field: 0, subgoal: Vec2::new(100.0, 45.0) }], robots: vec![Pose::default(); robots] };
         let masks = &masks[..robots];
         let set = t.params().action_set().clone();
         for _ in 0..5 {
@@ -252,7 +251,7 @@ proptest! {
                     prop_assert!(masks[k][a[k]], "robot {} took masked action {}", k, a[k]);
                 }
                 // Separation holds whenever some statically feasible action had it.
-                let sep_ok = |b: usize| (0..k).all(|j| set.point(&s.beetle.pose, b).dist(set.point(&s.beetle.pose, a[j])) >= 15.0 - 1e-9);
+                let sep_ok = |b: usize| (0..k).all(|j| set.point(&s.beetles[0].pose, b).dist(set.point(&s.beetles[0].pose, a[j])) >= 15.0 - 1e-9);
                 if (0..24).any(|b| masks[k][b] && sep_ok(b)) {
                     prop_assert!(sep_ok(a[k]), "robot {} too close", k);
                 }
@@ -271,7 +270,7 @@ fn relative_encoding_has_eight_states() {
         &[(0.0, 0.0), (0.0, 0.0)],
     );
     // Goal at 0°, heading 90°: (0 − 2) mod 8 = 6.
-    assert_eq!(t.encode(&s.beetle), 6);
+    assert_eq!(t.encode(&s.beetles[0]), 6);
     let a = t.select(&s, &vec![vec![true; 24]; 2]).unwrap();
     let r = t.observe(&s, &s, &a, false).unwrap();
     assert_eq!(r.state, 6);

@@ -2,10 +2,9 @@
 //! beetle model, fresh traits per seed), one core. Seeds cycle over 256 episodes so the
 //! figure is a mean over successes and failures alike. Also `random_episode_2robots`.
 
+use brids_env::{Arena, OperatorPolicy, ScriptedPolicy};
 use brids_geom::ActionSet;
-use brids_sim::{
-    Arena, BeetleTraits, Env, OperatorPolicy, RandomPolicy, Scripted, SimParams, run_scripted,
-};
+use brids_sim::{BeetleTraits, Env, SimParams, run_scripted};
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -20,13 +19,9 @@ fn bench(c: &mut Criterion) {
         (
             "operator_episode",
             1,
-            Scripted::Operator(OperatorPolicy::new(26.0)),
+            ScriptedPolicy::Operator(OperatorPolicy::new(26.0)),
         ),
-        (
-            "random_episode_2robots",
-            2,
-            Scripted::Random(RandomPolicy::default()),
-        ),
+        ("random_episode_2robots", 2, ScriptedPolicy::Random),
     ] {
         let mut env =
             Env::new(Arena::v1(), params.clone(), n_robots, ActionSet::paper24()).expect("valid");

@@ -7,8 +7,9 @@
 //!
 //! `BRIDS_SIM_CONFIG=path.toml` replaces the default simulator parameters (for tuning).
 
+use brids_env::{Arena, OperatorPolicy, ScriptedPolicy};
+use brids_sim::SimParams;
 use brids_sim::calibration::{END_REASONS, paired_difference, run_batch};
-use brids_sim::{Arena, OperatorPolicy, RandomPolicy, Scripted, SimParams};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -25,17 +26,17 @@ fn main() {
     let policies = [
         (
             "operator 23 cm",
-            Scripted::Operator(OperatorPolicy::new(23.0)),
+            ScriptedPolicy::Operator(OperatorPolicy::new(23.0)),
         ),
         (
             "operator 26 cm",
-            Scripted::Operator(OperatorPolicy::new(26.0)),
+            ScriptedPolicy::Operator(OperatorPolicy::new(26.0)),
         ),
         (
             "operator 29 cm",
-            Scripted::Operator(OperatorPolicy::new(29.0)),
+            ScriptedPolicy::Operator(OperatorPolicy::new(29.0)),
         ),
-        ("random", Scripted::Random(RandomPolicy::default())),
+        ("random", ScriptedPolicy::Random),
     ];
     let stats: Vec<_> = std::thread::scope(|scope| {
         let handles: Vec<_> = policies

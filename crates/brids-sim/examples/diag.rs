@@ -3,8 +3,9 @@
 //!
 //!     cargo run --release -p brids-sim --example diag -- [episodes] [distance_cm]
 
+use brids_env::{Arena, OperatorPolicy, ScriptedPolicy};
 use brids_geom::ActionSet;
-use brids_sim::{Arena, BeetleTraits, Env, OperatorPolicy, Scripted, SimParams, run_scripted};
+use brids_sim::{BeetleTraits, Env, SimParams, run_scripted};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
@@ -22,7 +23,7 @@ fn main() {
     };
     let mut env = Env::new(Arena::v1(), params.clone(), 1, ActionSet::paper24()).expect("1 robot");
     env.set_recording(true);
-    let policy = Scripted::Operator(OperatorPolicy::new(dist));
+    let policy = ScriptedPolicy::Operator(OperatorPolicy::new(dist));
     let mut ends: BTreeMap<(bool, &str), u32> = BTreeMap::new();
     let mut states: BTreeMap<(bool, &str), u64> = BTreeMap::new();
     let mut iters_by_end: BTreeMap<&str, (u64, u64)> = BTreeMap::new();

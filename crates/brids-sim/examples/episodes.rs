@@ -5,17 +5,18 @@
 //!
 //!     perf stat -e task-clock target-sim/release/examples/episodes 2000 operator
 
+use brids_env::{Arena, OperatorPolicy, ScriptedPolicy};
 use brids_geom::ActionSet;
 use brids_sim::calibration::calibration_beetle;
-use brids_sim::{Arena, Env, OperatorPolicy, RandomPolicy, Scripted, SimParams, run_scripted};
+use brids_sim::{Env, SimParams, run_scripted};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(2000);
     let which = args.get(2).map(String::as_str).unwrap_or("operator");
     let (robots, policy) = match which {
-        "random2" => (2, Scripted::Random(RandomPolicy::default())),
-        _ => (1, Scripted::Operator(OperatorPolicy::new(26.0))),
+        "random2" => (2, ScriptedPolicy::Random),
+        _ => (1, ScriptedPolicy::Operator(OperatorPolicy::new(26.0))),
     };
     let params = SimParams::default();
     let mut env =

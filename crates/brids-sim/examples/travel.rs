@@ -6,11 +6,10 @@
 //!
 //! `BRIDS_SIM_CONFIG=path.toml` replaces the default simulator parameters.
 
+use brids_env::{Actor, Arena, OperatorPolicy, Scripted, ScriptedPolicy};
 use brids_geom::ActionSet;
 use brids_sim::calibration::calibration_beetle;
-use brids_sim::{Arena, Env, OperatorPolicy, RandomPolicy, Scripted, SimParams};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
+use brids_sim::{Env, SimParams};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -25,8 +24,8 @@ fn main() {
         Err(_) => SimParams::default(),
     };
     let policy = match which {
-        "operator" => Scripted::Operator(OperatorPolicy::new(26.0)),
-        _ => Scripted::Random(RandomPolicy::default()),
+        "operator" => ScriptedPolicy::Operator(OperatorPolicy::new(26.0)),
+        _ => ScriptedPolicy::Random,
     };
     let limit = params.robot.max_travel_s;
     let mut env =
@@ -37,16 +36,15 @@ fn main() {
     let t0 = std::time::Instant::now();
     for s in 1..=n {
         let beetle = calibration_beetle(&params, s);
-        let mut rng = ChaCha8Rng::seed_from_u64(s ^ 0x9E37_79B9_7F4A_7C15);
+        let mut actor = Scripted::new(policy.clone(), ActionSet::paper24(), 15.0);
+        let Ok(()) = actor.start_episode(s ^ 0x9E37_79B9_7F4A_7C15);
         let mut obs = env.reset(s, &[beetle]).expect("valid");
+        let mut actions = vec![0; robots];
         loop {
-            let actions = match &policy {
-                Scripted::Operator(p) => p.act(&obs, env.action_set(), &mut rng),
-                Scripted::Random(p) => p.act(&obs, env.action_set(), &mut rng),
-            };
+            let Ok(()) = actor.act(&obs, &mut actions);
             let step = env.step(&actions).expect("valid");
             // Iterations cut short by the episode's end during travel are not counted.
-            if step.end.is_none() || step.spray_s > 0.0 {
+            if step.status.end_reason().is_none() || step.spray_s > 0.0 {
                 iters += 1;
                 travel += step.travel_s;
                 travels.push(step.travel_s);
@@ -57,7 +55,7 @@ fn main() {
                 }
             }
             obs = step.observation;
-            if let Some(e) = step.end {
+            if let Some(e) = step.status.end_reason() {
                 wins += e.is_success() as u64;
                 break;
             }

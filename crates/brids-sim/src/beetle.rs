@@ -1,9 +1,8 @@
 //! The beetle model v1 (SPEC §12): behaviour states, odor perception with adaptation,
 //! drive, transitions, motion, shocks, and individual traits.
 
-use crate::arena::Arena;
-use crate::fast::{FastVec, wrap};
-use brids_geom::{Pose, Vec2, deg, trig};
+use brids_env::Arena;
+use brids_geom::{Pose, Vec2, deg, trig, wrap_angle_near};
 use rand::Rng;
 use rand_distr::{Beta, Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -523,7 +522,7 @@ impl Beetle {
             }
             any_on = true;
             let to_beetle = self.pose.pos - s.pos;
-            let dist = to_beetle.fnorm();
+            let dist = to_beetle.norm_plain();
             if p.walls_block_odor && arena.crosses_wall(s.pos, self.pose.pos).is_some() {
                 continue;
             }
@@ -648,7 +647,7 @@ impl Beetle {
                     if let Some(s) = self.followed.and_then(|k| sources.get(k)) {
                         // sin of the bearing: the cross product of heading and direction.
                         let to = s.pos - self.pose.pos;
-                        let d = to.fnorm();
+                        let d = to.norm_plain();
                         let sin_beta = if d > 1e-9 {
                             self.pose.forward().cross(to) / d
                         } else {
@@ -658,21 +657,22 @@ impl Beetle {
                     }
                 }
                 let z: f64 = rng.sample(StandardNormal);
-                self.pose.heading_rad = wrap(
+                self.pose.heading_rad = wrap_angle_near(
                     self.pose.heading_rad + turn * dt + p.follow_heading_noise_rad * sqrt_dt * z,
                 );
                 p.follow_speed_cm_s
             }
             Explore => {
                 let z: f64 = rng.sample(StandardNormal);
-                self.pose.heading_rad =
-                    wrap(self.pose.heading_rad + p.explore_heading_noise_rad * sqrt_dt * z);
+                self.pose.heading_rad = wrap_angle_near(
+                    self.pose.heading_rad + p.explore_heading_noise_rad * sqrt_dt * z,
+                );
                 p.explore_speed_cm_s
             }
             Flee => {
                 let z: f64 = rng.sample(StandardNormal);
                 self.pose.heading_rad =
-                    wrap(self.pose.heading_rad + p.flee_heading_noise_rad * sqrt_dt * z);
+                    wrap_angle_near(self.pose.heading_rad + p.flee_heading_noise_rad * sqrt_dt * z);
                 p.flee_speed_cm_s
             }
             Idle | Hidden | Freeze => 0.0,
@@ -692,7 +692,7 @@ impl Beetle {
                 // Only walls we approach block (a beetle already touching may walk away).
                 if d_next < w.distance(self.pose.pos) || d_next < 1e-9 {
                     let wall_dir = (w.b - w.a).angle();
-                    self.pose.heading_rad = wrap(2.0 * wall_dir - self.pose.heading_rad);
+                    self.pose.heading_rad = wrap_angle_near(2.0 * wall_dir - self.pose.heading_rad);
                     return;
                 }
             }

@@ -1,23 +1,14 @@
 //! Batches of scripted episodes for calibration (docs/MODEL.md): the operator at several
 //! distances and random action points, one robot, a fresh beetle per episode.
 
-use crate::{
-    Arena, BeetleTraits, EndReason, Env, EpisodeSummary, Scripted, SimError, SimParams,
-    run_scripted,
-};
+use crate::{BeetleTraits, Env, EpisodeSummary, SimError, SimParams, run_scripted};
+use brids_env::{Arena, EndReason, ScriptedPolicy};
 use brids_geom::ActionSet;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 /// Every end reason, in report order.
-pub const END_REASONS: [EndReason; 6] = [
-    EndReason::Success,
-    EndReason::RestrictedZone,
-    EndReason::LeftPlatform,
-    EndReason::IterationCap,
-    EndReason::TimeCap,
-    EndReason::Exhausted,
-];
+pub const END_REASONS: [EndReason; 6] = EndReason::ALL;
 
 /// The beetle of calibration episode `seed`: traits drawn from their own stream, so that
 /// every policy meets the same beetle in episode `seed` (paired comparisons).
@@ -97,7 +88,7 @@ impl BatchStats {
 pub fn run_batch(
     arena: &Arena,
     params: &SimParams,
-    policy: &Scripted,
+    policy: &ScriptedPolicy,
     seeds: std::ops::Range<u64>,
 ) -> Result<BatchStats, SimError> {
     let mut env = Env::new(arena.clone(), params.clone(), 1, ActionSet::paper24())?;

@@ -128,10 +128,6 @@ pub struct EpisodeConfig {
     /// walls and restricted zones only: a robot behind a wall cannot blow odor at the
     /// beetle, and walls block odor in this model).
     pub action_line_of_sight: bool,
-    /// Least distance between two robots' action points in one iteration, cm (15). The
-    /// environment does not enforce it (policies and learners choose in robot order);
-    /// it is here so that every policy reads the same value.
-    pub action_separation_cm: f64,
 }
 
 impl Default for EpisodeConfig {
@@ -143,7 +139,6 @@ impl Default for EpisodeConfig {
             exhausted_displacement_cm: 3.0,
             action_wall_clearance_cm: 6.0,
             action_line_of_sight: true,
-            action_separation_cm: 15.0,
         }
     }
 }
@@ -328,10 +323,7 @@ impl SimConfig {
                 problems.push(format!("episode.{name}: must be finite and > 0 (got {v})"));
             }
         }
-        for (name, v) in [
-            ("action_wall_clearance_cm", e.action_wall_clearance_cm),
-            ("action_separation_cm", e.action_separation_cm),
-        ] {
+        for (name, v) in [("action_wall_clearance_cm", e.action_wall_clearance_cm)] {
             if !(v.is_finite() && v >= 0.0) {
                 problems.push(format!("episode.{name}: must be finite and ≥ 0 (got {v})"));
             }

@@ -1,16 +1,16 @@
 //! The environment: `reset(seed, beetles)` and `step(actions)` (SPEC §5, §9).
 
 use crate::SimError;
-use crate::arena::Arena;
 use crate::beetle::{Beetle, BeetleTraits, Behaviour, Source};
 use crate::config::SimParams;
-use crate::fast::{FastVec, wrap};
 use crate::robot::{self, Disc, Nav, Phase, Robot};
 use crate::trajectory::{BeetleFrame, Frame, RobotFrame, TrajPhase, Trajectory};
-use brids_geom::{ActionSet, Pose, Vec2, deg, point_segment_distance_sq, trig, wrap_angle};
+use brids_env::{ActionRules, Arena, BeetleObs, Observation, Snapshot, Status, Step, Truncation};
+use brids_geom::{
+    ActionSet, Pose, Vec2, deg, point_segment_distance_sq, trig, wrap_angle, wrap_angle_near,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 /// Stalls after which a travelling robot gives up and stops where it is in this iteration.
 const MAX_REPLANS: u32 = 6;
@@ -27,125 +27,6 @@ fn sq(x: f64) -> f64 {
 /// Whole control steps in `s` seconds (at least one).
 fn ticks_in(s: f64, dt: f64) -> u32 {
     ((s / dt + 0.5) as u32).max(1)
-}
-
-/// Why an episode ended (SPEC §9).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum EndReason {
-    /// The target beetle reached the final goal zone (terminated).
-    Success,
-    /// The target beetle entered a restricted zone (terminated).
-    RestrictedZone,
-    /// The target beetle left the platform (terminated; only without outer walls).
-    LeftPlatform,
-    /// The iteration cap was reached (truncated).
-    IterationCap,
-    /// The episode time cap was reached (truncated).
-    TimeCap,
-    /// The beetle moved too little for too many iterations (truncated).
-    Exhausted,
-}
-
-impl EndReason {
-    /// True for success.
-    pub fn is_success(self) -> bool {
-        self == EndReason::Success
-    }
-
-    /// True for the reasons that end the task itself (Gymnasium's `terminated`):
-    /// success, restricted zone, left platform. The others are limits (`truncated`).
-    pub fn is_terminal(self) -> bool {
-        matches!(
-            self,
-            EndReason::Success | EndReason::RestrictedZone | EndReason::LeftPlatform
-        )
-    }
-
-    /// A short name for records.
-    pub fn name(self) -> &'static str {
-        match self {
-            EndReason::Success => "success",
-            EndReason::RestrictedZone => "restricted_zone",
-            EndReason::LeftPlatform => "left_platform",
-            EndReason::IterationCap => "iteration_cap",
-            EndReason::TimeCap => "time_cap",
-            EndReason::Exhausted => "exhausted",
-        }
-    }
-}
-
-/// What the camera and host computer know of one beetle.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct BeetleObs {
-    /// Position and heading.
-    pub pose: Pose,
-    /// The area (field) holding it, 0-based; when it stands in no area (on a gap of a
-    /// user arena), the last area it was seen in.
-    pub field: usize,
-    /// The sub-goal of that field (Algorithm 3), cm.
-    pub subgoal: Vec2,
-}
-
-/// The observation at the start of an iteration (after `reset`, or at t_e of the
-/// previous iteration).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Observation {
-    /// Every beetle; beetle 0 is the target the robots entice and the actions refer to.
-    pub beetles: Vec<BeetleObs>,
-    /// Every robot's pose.
-    pub robots: Vec<Pose>,
-    /// Static feasibility per robot and action (SPEC §4): the action point (around
-    /// beetle 0) is on the platform, at least `episode.action_wall_clearance_cm` from
-    /// every wall, outside restricted zones and (with `episode.action_line_of_sight`,
-    /// the default) not behind a wall seen from the beetle. The rows are equal for all
-    /// robots; the
-    /// 15 cm separation between robots' points is left to whoever chooses, in robot order.
-    pub feasible: Vec<Vec<bool>>,
-    /// Iterations completed in this episode.
-    pub iteration: u32,
-    /// Episode time, s.
-    pub time_s: f64,
-}
-
-/// Poses of everything at one instant.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Snapshot {
-    /// Episode time, s.
-    pub time_s: f64,
-    /// Every beetle's pose.
-    pub beetles: Vec<Pose>,
-    /// Every robot's pose.
-    pub robots: Vec<Pose>,
-}
-
-/// The outcome of one iteration.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Step {
-    /// At t_s: travel over, pumps on (if the episode ended during travel, t_s = t_e).
-    pub t_s: Snapshot,
-    /// At t_e: pumps off (or the moment the episode ended).
-    pub t_e: Snapshot,
-    /// The observation for the next iteration (at t_e).
-    pub observation: Observation,
-    /// The task ended: success, restricted zone or left platform.
-    pub terminated: bool,
-    /// A limit ended the episode: iteration cap, time cap, exhausted.
-    pub truncated: bool,
-    /// Why the episode ended, if it did.
-    pub end: Option<EndReason>,
-    /// Travel time, s (t_s minus the iteration's start).
-    pub travel_s: f64,
-    /// Spray time, s (t_e − t_s; shorter than `timing.spray_s` when the episode ended).
-    pub spray_s: f64,
-    /// The action point each robot drove to, cm.
-    pub targets: Vec<Vec2>,
-    /// Per robot: its action was infeasible and was replaced by the nearest feasible
-    /// action point (or, with none feasible, by its point moved onto the platform).
-    pub clamped: Vec<bool>,
-    /// Per robot: it reached its point before the travel time limit.
-    pub arrived: Vec<bool>,
-    /// Robot–beetle contacts (shocks) during the iteration.
-    pub shocks: u32,
 }
 
 /// The arena simulator. One `Env` runs one episode at a time; it owns its random
@@ -168,7 +49,7 @@ pub struct Env {
     tick: u64,
     time_s: f64,
     still_iterations: u32,
-    end: Option<EndReason>,
+    status: Status,
     started: bool,
     shocks_total: u32,
     recording: bool,
@@ -217,7 +98,7 @@ impl Env {
             tick: 0,
             time_s: 0.0,
             still_iterations: 0,
-            end: None,
+            status: Status::Running,
             started: false,
             shocks_total: 0,
             recording: false,
@@ -255,9 +136,19 @@ impl Env {
         self.iteration
     }
 
-    /// Why the current episode ended, if it has.
-    pub fn end_reason(&self) -> Option<EndReason> {
-        self.end
+    /// Where the current episode stands.
+    pub fn status(&self) -> Status {
+        self.status
+    }
+
+    /// The static rule for action points, from `episode.action_wall_clearance_cm` and
+    /// `episode.action_line_of_sight`.
+    pub fn action_rules(&self) -> ActionRules {
+        let e = &self.params.episode;
+        ActionRules {
+            wall_clearance_cm: e.action_wall_clearance_cm,
+            line_of_sight: e.action_line_of_sight,
+        }
     }
 
     /// Shocks (robot–beetle contacts) so far in this episode.
@@ -316,8 +207,7 @@ impl Env {
         }
         self.fields.clear();
         for b in &self.beetles {
-            self.fields
-                .push(self.arena.area_of(b.pose.pos).unwrap_or(0));
+            self.fields.push(self.arena.start_field(b.pose.pos));
         }
         self.place_robots();
         self.contact.clear();
@@ -327,7 +217,7 @@ impl Env {
         self.tick = 0;
         self.time_s = 0.0;
         self.still_iterations = 0;
-        self.end = None;
+        self.status = Status::Running;
         self.started = true;
         self.shocks_total = 0;
         self.trajectory = self
@@ -356,10 +246,10 @@ impl Env {
                 let mut slack = self
                     .beetles
                     .iter()
-                    .map(|b| b.pose.pos.fdist(p) - rs.min_beetle_distance_cm)
+                    .map(|b| b.pose.pos.dist_plain(p) - rs.min_beetle_distance_cm)
                     .fold(f64::INFINITY, f64::min);
                 for r in &self.robots {
-                    slack = slack.min(r.pose.pos.fdist(p) - rs.min_robot_distance_cm);
+                    slack = slack.min(r.pose.pos.dist_plain(p) - rs.min_robot_distance_cm);
                 }
                 if slack >= 0.0 {
                     best = Some((slack, p));
@@ -382,23 +272,11 @@ impl Env {
 
     /// The current observation.
     pub fn observation(&self) -> Observation {
-        let beetles = self
-            .beetles
-            .iter()
-            .zip(&self.fields)
-            .map(|(b, &f)| BeetleObs {
-                pose: b.pose,
-                field: f,
-                subgoal: self.arena.subgoal(f),
-            })
-            .collect();
         let mask = self.feasible_mask();
         Observation {
-            beetles,
-            robots: self.robots.iter().map(|r| r.pose).collect(),
+            now: self.snapshot(),
             feasible: vec![mask; self.n_robots],
             iteration: self.iteration,
-            time_s: self.time_s,
         }
     }
 
@@ -407,25 +285,25 @@ impl Env {
         let Some(b0) = self.beetles.first() else {
             return vec![false; self.actions.len()];
         };
-        // One sin_cos per direction (bitwise equal to `ActionSet::point`).
-        let mut pts = vec![Vec2::ZERO; self.actions.len()];
-        self.actions.points_into(&b0.pose, &mut pts);
-        pts.iter()
-            .map(|&p| self.action_feasible(&b0.pose, p))
-            .collect()
+        self.action_rules()
+            .mask(&self.arena, &self.actions, &b0.pose)
     }
 
-    /// The static rule for one action point `p` around a beetle at `b`.
-    fn action_feasible(&self, b: &Pose, p: Vec2) -> bool {
-        let e = &self.params.episode;
-        self.arena.point_feasible(p, e.action_wall_clearance_cm)
-            && !(e.action_line_of_sight && self.arena.crosses_wall(b.pos, p).is_some())
-    }
-
+    /// Every pose now, with each beetle's field and sub-goal as of the last iteration
+    /// boundary.
     fn snapshot(&self) -> Snapshot {
         Snapshot {
             time_s: self.time_s,
-            beetles: self.beetles.iter().map(|b| b.pose).collect(),
+            beetles: self
+                .beetles
+                .iter()
+                .zip(&self.fields)
+                .map(|(b, &f)| BeetleObs {
+                    pose: b.pose,
+                    field: f,
+                    subgoal: self.arena.subgoal(f),
+                })
+                .collect(),
             robots: self.robots.iter().map(|r| r.pose).collect(),
         }
     }
@@ -438,7 +316,7 @@ impl Env {
         if !self.started {
             return Err(SimError::BadCall("call reset before step".into()));
         }
-        if self.end.is_some() {
+        if !self.status.is_running() {
             return Err(SimError::EpisodeOver);
         }
         if actions.len() != self.n_robots {
@@ -456,17 +334,17 @@ impl Env {
         }
         let iter_start_time = self.time_s;
         let b0_start = self.beetles[0].pose.pos;
-        let clear = self.params.episode.action_wall_clearance_cm;
+        let rules = self.action_rules();
         let b0 = self.beetles[0].pose;
         let mut targets = Vec::with_capacity(self.n_robots);
         let mut clamped = Vec::with_capacity(self.n_robots);
         for &a in actions {
             let p = self.actions.point(&b0, a);
-            if self.action_feasible(&b0, p) {
+            if rules.allows(&self.arena, &b0, p) {
                 targets.push(p);
                 clamped.push(false);
             } else {
-                targets.push(self.clamp_point(&b0, p, clear));
+                targets.push(rules.replacement(&self.arena, &self.actions, &b0, p));
                 clamped.push(true);
             }
         }
@@ -488,7 +366,7 @@ impl Env {
             r.phase = Phase::Moving;
             self.discs.clear();
             for (j, &t) in targets.iter().enumerate() {
-                if j != k && t.fdist(targets[k]) >= keep_out {
+                if j != k && t.dist_plain(targets[k]) >= keep_out {
                     self.discs.push(Disc {
                         center: t,
                         radius: keep_out,
@@ -518,7 +396,7 @@ impl Env {
         // Travel.
         let max_travel_ticks = (self.params.robot.max_travel_s / dt).round() as u64;
         let mut ticks = 0;
-        while self.end.is_none()
+        while self.status.is_running()
             && ticks < max_travel_ticks
             && self.robots.iter().any(|r| r.phase != Phase::Ready)
         {
@@ -530,7 +408,7 @@ impl Env {
         let travel_s = self.time_s - iter_start_time;
 
         // Spray.
-        if self.end.is_none() {
+        if self.status.is_running() {
             for r in &mut self.robots {
                 r.pump_on = true;
                 r.phase = Phase::Ready;
@@ -554,7 +432,7 @@ impl Env {
                 }
                 self.tick_once(true);
                 done += 1;
-                if self.end.is_some() {
+                if !self.status.is_running() {
                     break;
                 }
             }
@@ -562,65 +440,37 @@ impl Env {
                 r.pump_on = false;
             }
         }
-        let t_e = self.snapshot();
-        let spray_s = t_e.time_s - t_s.time_s;
+        let spray_s = self.time_s - t_s.time_s;
         self.iteration += 1;
 
         // Episode-end rules that look at whole iterations.
-        if self.end.is_none() {
-            let moved = self.beetles[0].pose.pos.fdist(b0_start);
+        if self.status.is_running() {
+            let moved = self.beetles[0].pose.pos.dist_plain(b0_start);
             if moved <= self.params.episode.exhausted_displacement_cm {
                 self.still_iterations += 1;
             } else {
                 self.still_iterations = 0;
             }
             if self.still_iterations >= self.params.episode.exhausted_iterations {
-                self.end = Some(EndReason::Exhausted);
+                self.status = Status::Truncated(Truncation::Exhausted);
             } else if self.iteration >= self.params.episode.max_iterations {
-                self.end = Some(EndReason::IterationCap);
+                self.status = Status::Truncated(Truncation::IterationCap);
             }
         }
-        for (k, b) in self.beetles.iter().enumerate() {
-            if let Some(f) = self.arena.area_of(b.pose.pos) {
-                self.fields[k] = f;
-            }
+        for (b, f) in self.beetles.iter().zip(&mut self.fields) {
+            *f = self.arena.field_after(b.pose.pos, *f);
         }
         self.record(TrajPhase::End);
-        let end = self.end;
         Ok(Step {
             t_s,
-            t_e,
             observation: self.observation(),
-            terminated: end.is_some_and(|e| e.is_terminal()),
-            truncated: end.is_some_and(|e| !e.is_terminal()),
-            end,
+            status: self.status,
             travel_s,
             spray_s,
             targets,
             clamped,
             arrived,
             shocks: self.shocks_total - shocks_before,
-        })
-    }
-
-    /// The nearest feasible action point to `p`; with none feasible, `p` moved onto the
-    /// platform's inner rectangle at the wall clearance.
-    fn clamp_point(&self, b0: &Pose, p: Vec2, clear: f64) -> Vec2 {
-        let mut best: Option<(f64, Vec2)> = None;
-        let mut pts = vec![Vec2::ZERO; self.actions.len()];
-        self.actions.points_into(b0, &mut pts);
-        for &q in &pts {
-            if self.action_feasible(b0, q) {
-                let d = q.fdist(p);
-                if best.is_none_or(|(bd, _)| d < bd) {
-                    best = Some((d, q));
-                }
-            }
-        }
-        best.map(|(_, q)| q).unwrap_or_else(|| {
-            let (w, h) = (self.arena.width_cm(), self.arena.height_cm());
-            let c = clear.min(w / 2.0).min(h / 2.0);
-            Vec2::new(p.x.clamp(c, w - c), p.y.clamp(c, h - c))
         })
     }
 
@@ -650,8 +500,8 @@ impl Env {
             let fwd = self.robots[k].fwd;
             let wheels = if spraying {
                 let to_b = b0 - pose.pos;
-                let err = wrap(to_b.angle() - pose.heading_rad);
-                let close = to_b.fnorm() < cfg.spray_keep_distance_cm;
+                let err = wrap_angle_near(to_b.angle() - pose.heading_rad);
+                let close = to_b.norm_plain() < cfg.spray_keep_distance_cm;
                 if close {
                     // Back away along the jet axis, steering to stay aimed.
                     let (l, r) = robot::turn_toward(err, cfg);
@@ -667,7 +517,7 @@ impl Env {
                 match self.robots[k].phase {
                     Phase::Ready => continue, // (idle: skipped above)
                     Phase::Aiming => {
-                        let err = wrap((b0 - pose.pos).angle() - pose.heading_rad);
+                        let err = wrap_angle_near((b0 - pose.pos).angle() - pose.heading_rad);
                         if err.abs() <= aim_tol {
                             self.robots[k].phase = Phase::Ready;
                             continue;
@@ -802,13 +652,8 @@ impl Env {
                     &mut self.rng,
                 );
             }
-            let p0 = self.beetles[0].pose.pos;
-            if self.arena.in_goal(p0) {
-                self.end = Some(EndReason::Success);
-            } else if self.arena.in_restricted(p0) {
-                self.end = Some(EndReason::RestrictedZone);
-            } else if !self.arena.on_platform(p0) {
-                self.end = Some(EndReason::LeftPlatform);
+            if let Some(t) = self.arena.termination(self.beetles[0].pose.pos) {
+                self.status = Status::Terminated(t);
             }
         }
         // Contacts shock the beetle on their first control step. A robot touches when its
@@ -828,8 +673,8 @@ impl Env {
                 self.contact[idx] = touching;
             }
         }
-        if self.end.is_none() && self.time_s >= self.params.episode.max_time_s - 1e-9 {
-            self.end = Some(EndReason::TimeCap);
+        if self.status.is_running() && self.time_s >= self.params.episode.max_time_s - 1e-9 {
+            self.status = Status::Truncated(Truncation::TimeCap);
         }
         self.record(if spraying {
             TrajPhase::Spray

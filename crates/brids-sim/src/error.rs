@@ -32,6 +32,9 @@ pub enum SimError {
         /// One line per problem, each naming the field.
         problems: Vec<String>,
     },
+    /// The arena (brids-env) rejected its file.
+    #[error(transparent)]
+    Env(#[from] brids_env::EnvError),
     /// `step` or `reset` was called with arguments that do not fit this environment.
     #[error("bad call: {0}")]
     BadCall(String),

@@ -4,7 +4,8 @@
 //! results could change.
 //!
 //! ```
-//! use brids_sim::{Arena, BeetleTraits, Env, OperatorPolicy, SimParams};
+//! use brids_env::{Actor, Arena, OperatorPolicy, Scripted};
+//! use brids_sim::{BeetleTraits, Env, SimParams};
 //! use brids_geom::ActionSet;
 //! use rand::SeedableRng;
 //!
@@ -13,41 +14,42 @@
 //! let beetle = BeetleTraits::draw(params.beetle(), &mut rng);
 //! let mut env = Env::new(Arena::v1(), params, 1, ActionSet::paper24()).unwrap();
 //! let mut obs = env.reset(7, &[beetle]).unwrap();
-//! let operator = OperatorPolicy::new(26.0);
+//! let mut operator = Scripted::operator(OperatorPolicy::new(26.0), ActionSet::paper24(), 15.0);
+//! operator.start_episode(7).unwrap();
+//! let mut actions = [0];
 //! loop {
-//!     let actions = operator.act(&obs, env.action_set(), &mut rng);
+//!     operator.act(&obs, &mut actions).unwrap();
 //!     let step = env.step(&actions).unwrap();
 //!     obs = step.observation;
-//!     if step.terminated || step.truncated {
-//!         println!("{:?} after {} iterations", step.end, obs.iteration);
+//!     if let Some(end) = step.status.end_reason() {
+//!         println!("{end} after {} iterations", obs.iteration);
 //!         break;
 //!     }
 //! }
 //! ```
 #![forbid(unsafe_code)]
 
-pub mod arena;
 pub mod beetle;
 pub mod calibration;
 pub mod config;
 pub mod env;
 mod error;
-mod fast;
-pub mod policy;
 mod robot;
 pub mod trajectory;
+mod world;
 
-pub use arena::{Arena, ArenaConfig};
 pub use beetle::{BeetleConfig, BeetleParams, BeetleTraits, Behaviour};
 pub use config::{EpisodeConfig, RobotConfig, SimConfig, SimParams, TimingConfig};
-pub use env::{BeetleObs, EndReason, Env, Observation, Snapshot, Step};
+pub use env::Env;
 pub use error::SimError;
-pub use policy::{OperatorPolicy, RandomPolicy};
 pub use trajectory::{Fnv1a, Trajectory};
+pub use world::{SimReplication, SimWorld};
 
 /// Version of the simulator model (docs/MODEL.md). Bump it with every change that could
 /// change results, and note the change in the model card's change log.
 pub const MODEL_VERSION: &str = "1.3.0";
+
+use brids_env::{Actor, EndReason, SPEC_MIN_SEPARATION_CM, Scripted, ScriptedPolicy};
 
 /// Summary of one scripted episode.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,41 +66,35 @@ pub struct EpisodeSummary {
     pub shocks: u32,
 }
 
-/// Which scripted policy drives an episode.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Scripted {
-    /// The operator.
-    Operator(OperatorPolicy),
-    /// Random action points.
-    Random(RandomPolicy),
-}
-
 /// Runs one whole episode of `env` with a scripted policy: `reset(seed, beetles)`, then
 /// steps until it ends. The policy's generator is seeded from `seed` too (a different
-/// stream from the environment's), so the episode depends on `seed` alone.
+/// stream from the environment's), so the episode depends on `seed` alone. Robots after
+/// the first keep SPEC §4's 15 cm separation.
 pub fn run_scripted(
     env: &mut Env,
-    policy: &Scripted,
+    policy: &ScriptedPolicy,
     seed: u64,
     beetles: &[BeetleTraits],
 ) -> Result<EpisodeSummary, SimError> {
-    use rand::SeedableRng;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+    let mut actor = Scripted::new(
+        policy.clone(),
+        env.action_set().clone(),
+        SPEC_MIN_SEPARATION_CM,
+    );
+    let Ok(()) = actor.start_episode(seed ^ 0x9E37_79B9_7F4A_7C15);
     let mut obs = env.reset(seed, beetles)?;
+    let mut actions = vec![0; env.n_robots()];
     let mut travel_s = 0.0;
     loop {
-        let actions = match policy {
-            Scripted::Operator(p) => p.act(&obs, env.action_set(), &mut rng),
-            Scripted::Random(p) => p.act(&obs, env.action_set(), &mut rng),
-        };
+        let Ok(()) = actor.act(&obs, &mut actions);
         let step = env.step(&actions)?;
         travel_s += step.travel_s;
         obs = step.observation;
-        if let Some(end) = step.end {
+        if let Some(end) = step.status.end_reason() {
             return Ok(EpisodeSummary {
                 end,
                 iterations: obs.iteration,
-                time_s: obs.time_s,
+                time_s: obs.now.time_s,
                 travel_s,
                 shocks: env.shocks(),
             });

@@ -2,10 +2,9 @@
 //! planner (a visibility graph around walls and restricted zones, plus reactive
 //! circumnavigation of beetles and other robots), and the pump.
 
-use crate::arena::Arena;
 use crate::config::RobotConfig;
-use crate::fast::{FastVec, wrap};
-use brids_geom::{Pose, Vec2, deg, trig};
+use brids_env::Arena;
+use brids_geom::{Pose, Vec2, deg, trig, wrap_angle_near};
 use brids_geom::{point_segment_distance, point_segment_distance_sq, segment_segment_distance};
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -362,7 +361,9 @@ impl Nav {
         blocking.extend(
             discs
                 .iter()
-                .filter(|d| !(start.fdist(d.center) < d.radius || goal.fdist(d.center) < d.radius))
+                .filter(|d| {
+                    !(start.dist_plain(d.center) < d.radius || goal.dist_plain(d.center) < d.radius)
+                })
                 .copied(),
         );
         let linked = |u: usize, v: usize| {
@@ -388,7 +389,7 @@ impl Nav {
         // triangle inequality, so the first time the goal is taken its route is a
         // shortest one, after far fewer nodes (and far fewer leg tests) than Dijkstra.
         h.clear();
-        h.extend((0..n + 2).map(|i| node(i).fdist(goal)));
+        h.extend((0..n + 2).map(|i| node(i).dist_plain(goal)));
         dist[s] = 0.0;
         loop {
             let mut u = usize::MAX;
@@ -409,7 +410,7 @@ impl Nav {
                 if done[v] || v == s {
                     continue;
                 }
-                let d = best + pu.fdist(node(v));
+                let d = best + pu.dist_plain(node(v));
                 if d < dist[v] && linked(u, v) {
                     dist[v] = d;
                     prev[v] = u;
@@ -495,7 +496,7 @@ impl Nav {
                     (u, v) => self.visible[u * n + v],
                 };
                 if linked {
-                    let d = best + pu.fdist(pos(self, v));
+                    let d = best + pu.dist_plain(pos(self, v));
                     if d < self.dist[v] {
                         self.dist[v] = d;
                         self.prev[v] = u;
@@ -621,7 +622,7 @@ fn escape_point(p: Vec2, w: Vec2, d: &Disc, discs: &[Disc], nav: &Nav, arena: &A
     let r = d.radius + 2.0;
     // The rim directions start from the robot's own bearing from the centre.
     let rel = p - d.center;
-    let n = rel.fnorm();
+    let n = rel.norm_plain();
     let base = if n > 1e-12 {
         rel * (1.0 / n)
     } else {
@@ -636,7 +637,7 @@ fn escape_point(p: Vec2, w: Vec2, d: &Disc, discs: &[Disc], nav: &Nav, arena: &A
         // Not through another disc the robot is not already in.
         // Passing close by the centre is what the disc is for: penalise it.
         let graze = point_segment_distance(d.center, p, q);
-        let cost = p.fdist(q) + q.fdist(w) + 3.0 * (d.radius - graze).max(0.0);
+        let cost = p.dist_plain(q) + q.dist_plain(w) + 3.0 * (d.radius - graze).max(0.0);
         if !best.is_none_or(|(c, _)| cost < c) {
             continue;
         }
@@ -661,7 +662,7 @@ fn escape_point(p: Vec2, w: Vec2, d: &Disc, discs: &[Disc], nav: &Nav, arena: &A
 /// `lead` is (cos, sin) of the lead angle past the tangent point.
 fn detour_point(p: Vec2, d: &Disc, side: i8, lead: (f64, f64)) -> Vec2 {
     let rel = p - d.center;
-    let dist = rel.fnorm().max(1e-9);
+    let dist = rel.norm_plain().max(1e-9);
     let r = d.radius + 1.0;
     // The tangent point is at angle α = acos(r / dist) from the robot's bearing.
     let (cos_a, sin_a) = if dist > r {
@@ -698,17 +699,17 @@ pub(crate) fn drive_toward(
 ) -> (f64, f64) {
     let to = aim - pose.pos;
     // cos(err) from the vectors, not from err: it does not wait for the arc tangent.
-    let dist = to.fnorm();
+    let dist = to.norm_plain();
     let cos_err = if dist > 1e-12 {
         (fwd.dot(to) * (1.0 / dist)).clamp(-1.0, 1.0)
     } else {
         1.0
     };
-    let mut err = wrap(to.angle() - pose.heading_rad);
+    let mut err = wrap_angle_near(to.angle() - pose.heading_rad);
     // An e-puck drives backwards as well as forwards: a point behind is reached in
     // reverse rather than after a half turn.
     let dir = if cfg.allow_reverse && err.abs() > std::f64::consts::FRAC_PI_2 {
-        err = wrap(err - std::f64::consts::PI);
+        err = wrap_angle_near(err - std::f64::consts::PI);
         -1.0
     } else {
         1.0
@@ -785,7 +786,7 @@ pub(crate) fn integrate<R: Rng + ?Sized>(
     (
         Pose {
             pos: pose.pos + mid * (v * dt),
-            heading_rad: wrap(pose.heading_rad + omega * dt),
+            heading_rad: wrap_angle_near(pose.heading_rad + omega * dt),
         },
         rotate(mid, half),
     )
@@ -824,7 +825,7 @@ mod tests {
         assert!((p.pos.x - 0.4).abs() < 1e-12 && p.pos.y.abs() < 1e-12);
         // Spin: (−2.65, 2.65) → ω = 5.3 / 5.3 = 1 rad/s; 0.05 s → 0.05 rad, no move.
         let (p, fwd) = step((-2.65, 2.65));
-        assert!((p.heading_rad - 0.05).abs() < 1e-12 && p.pos.fnorm() < 1e-12);
+        assert!((p.heading_rad - 0.05).abs() < 1e-12 && p.pos.norm_plain() < 1e-12);
         // The returned unit vector is that of the new heading: (cos 0.05, sin 0.05) =
         // (0.99875026, 0.04997917).
         assert!((fwd.x - 0.05f64.cos()).abs() < 1e-15 && (fwd.y - 0.05f64.sin()).abs() < 1e-15);
@@ -911,8 +912,8 @@ mod tests {
             let aim = steer_point(&mut r, &nav, &arena, &disc);
             let w = drive_toward(&r.pose, r.fwd, aim, true, &cfg);
             (r.pose, r.fwd) = integrate(&r.pose, r.fwd, w, 0.05, &cfg, &mut rng);
-            min_d = min_d.min(r.pose.pos.fdist(disc[0].center));
-            if r.pose.pos.fdist(Vec2::new(90.0, 65.0)) < 1.0 {
+            min_d = min_d.min(r.pose.pos.dist_plain(disc[0].center));
+            if r.pose.pos.dist_plain(Vec2::new(90.0, 65.0)) < 1.0 {
                 reached = true;
                 break;
             }

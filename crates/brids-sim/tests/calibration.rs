@@ -5,12 +5,13 @@
 //! full table (2000 episodes) is in docs/MODEL.md; reproduce it with
 //! `cargo run --release -p brids-sim --example calibrate -- 2000`.
 
+use brids_env::{Arena, OperatorPolicy, ScriptedPolicy};
+use brids_sim::SimParams;
 use brids_sim::calibration::{BatchStats, paired_difference, run_batch};
-use brids_sim::{Arena, OperatorPolicy, RandomPolicy, Scripted, SimParams};
 
 const N: u64 = 800;
 
-fn batch(policy: Scripted) -> BatchStats {
+fn batch(policy: ScriptedPolicy) -> BatchStats {
     run_batch(&Arena::v1(), &SimParams::default(), &policy, 1..N + 1).expect("valid calls")
 }
 
@@ -21,10 +22,10 @@ fn tol(p: f64) -> f64 {
 
 #[test]
 fn operator_random_and_distance_targets() {
-    let op23 = batch(Scripted::Operator(OperatorPolicy::new(23.0)));
-    let op26 = batch(Scripted::Operator(OperatorPolicy::new(26.0)));
-    let op29 = batch(Scripted::Operator(OperatorPolicy::new(29.0)));
-    let random = batch(Scripted::Random(RandomPolicy::default()));
+    let op23 = batch(ScriptedPolicy::Operator(OperatorPolicy::new(23.0)));
+    let op26 = batch(ScriptedPolicy::Operator(OperatorPolicy::new(26.0)));
+    let op29 = batch(ScriptedPolicy::Operator(OperatorPolicy::new(29.0)));
+    let random = batch(ScriptedPolicy::Random);
     let (s23, s26, s29, sr) = (
         op23.success(),
         op26.success(),

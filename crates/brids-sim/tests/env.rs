@@ -1,11 +1,9 @@
 //! End-to-end behaviour of the environment: determinism, the behaviour digest, the API's
 //! contracts (errors, masks, clamping, end reasons) and trajectories.
 
+use brids_env::{Actor, Arena, EndReason, OperatorPolicy, Scripted, ScriptedPolicy};
 use brids_geom::{ActionSet, Pose, Vec2, deg};
-use brids_sim::{
-    Arena, BeetleTraits, EndReason, Env, OperatorPolicy, RandomPolicy, Scripted, SimConfig,
-    SimError, SimParams, Trajectory, run_scripted,
-};
+use brids_sim::{BeetleTraits, Env, SimConfig, SimError, SimParams, Trajectory, run_scripted};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -20,7 +18,7 @@ fn run_recorded(
     n_robots: usize,
     beetles: &[BeetleTraits],
     seed: u64,
-    policy: &Scripted,
+    policy: &ScriptedPolicy,
     max_it: u32,
 ) -> (Trajectory, Vec<EndReason>) {
     let mut cfg = SimConfig::default();
@@ -40,17 +38,11 @@ fn mixed_scenario_digest() -> u64 {
         1,
         &[traits(1)],
         5,
-        &Scripted::Operator(OperatorPolicy::new(26.0)),
+        &ScriptedPolicy::Operator(OperatorPolicy::new(26.0)),
         8,
     );
     t.hash_into(&mut h);
-    let (t, _) = run_recorded(
-        2,
-        &[traits(2), traits(3)],
-        11,
-        &Scripted::Random(RandomPolicy::default()),
-        8,
-    );
+    let (t, _) = run_recorded(2, &[traits(2), traits(3)], 11, &ScriptedPolicy::Random, 8);
     t.hash_into(&mut h);
     h.finish()
 }
@@ -78,7 +70,7 @@ fn behaviour_digest_is_unchanged() {
 
 #[test]
 fn one_seed_gives_identical_trajectories_and_another_differs() {
-    let p = Scripted::Random(RandomPolicy::default());
+    let p = ScriptedPolicy::Random;
     let (a, ea) = run_recorded(2, &[traits(7)], 42, &p, 70);
     let (b, eb) = run_recorded(2, &[traits(7)], 42, &p, 70);
     assert_eq!(ea, eb);
@@ -123,7 +115,7 @@ fn bad_calls_are_errors_not_panics() {
     .unwrap();
     env.reset(1, &[traits(1)]).unwrap();
     let s = env.step(&[0]).unwrap();
-    assert!(s.end.is_some());
+    assert!(!s.status.is_running());
     assert!(matches!(env.step(&[0]), Err(SimError::EpisodeOver)));
 }
 
@@ -132,16 +124,16 @@ fn reset_places_everything_by_the_arena_rules() {
     let mut env = Env::new(Arena::v1(), SimParams::default(), 2, ActionSet::paper24()).unwrap();
     for seed in 0..200 {
         let obs = env.reset(seed, &[traits(seed)]).unwrap();
-        let b = obs.beetles[0].pose.pos;
+        let b = obs.now.beetles[0].pose.pos;
         // (24, 20) ± 3 cm.
         assert!(
             (b.x - 24.0).abs() <= 3.0 && (b.y - 20.0).abs() <= 3.0,
             "{b:?}"
         );
-        assert_eq!(obs.beetles[0].field, 0);
-        assert_eq!(obs.beetles[0].subgoal, Vec2::new(30.0, 67.5));
-        assert_eq!((obs.iteration, obs.time_s), (0, 0.0));
-        let (r0, r1) = (obs.robots[0].pos, obs.robots[1].pos);
+        assert_eq!(obs.now.beetles[0].field, 0);
+        assert_eq!(obs.now.beetles[0].subgoal, Vec2::new(30.0, 67.5));
+        assert_eq!((obs.iteration, obs.now.time_s), (0, 0.0));
+        let (r0, r1) = (obs.now.robots[0].pos, obs.now.robots[1].pos);
         for r in [r0, r1] {
             assert!(r.x <= 60.0 && r.y <= 45.0, "robot outside area1: {r:?}");
             assert!(r.dist(b) >= 30.0 && env.arena().point_feasible(r, 6.0));
@@ -157,7 +149,7 @@ fn feasibility_mask_matches_hand_geometry() {
     let mut env = env1();
     let mut obs = env.reset(3, &[traits(3)]).unwrap();
     // Recompute by hand for the reset pose: point = beetle + d·(cos, sin)(h + 45°·dir).
-    let b = obs.beetles[0].pose;
+    let b = obs.now.beetles[0].pose;
     let set = ActionSet::paper24();
     for a in 0..24 {
         let (dir, d) = set.decompose(a);
@@ -195,7 +187,7 @@ fn infeasible_actions_are_clamped_to_the_nearest_feasible_point() {
     let step = env.step(&[bad]).unwrap();
     assert!(step.clamped[0]);
     let set = ActionSet::paper24();
-    let b = obs.beetles[0].pose;
+    let b = obs.now.beetles[0].pose;
     let wanted = set.point(&b, bad);
     let best = (0..24)
         .filter(|&a| obs.feasible[0][a])
@@ -205,30 +197,40 @@ fn infeasible_actions_are_clamped_to_the_nearest_feasible_point() {
     assert_eq!(step.targets[0], best);
 }
 
+/// The SPEC §13 operator at 26 cm with its generator seeded from `seed`.
+fn operator(seed: u64) -> Scripted {
+    let mut op = Scripted::operator(OperatorPolicy::new(26.0), ActionSet::paper24(), 15.0);
+    let Ok(()) = op.start_episode(seed);
+    op
+}
+
 #[test]
 fn iteration_timeline_and_end_flags() {
     let mut env = env1();
     let mut obs = env.reset(5, &[traits(5)]).unwrap();
-    let op = OperatorPolicy::new(26.0);
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let mut op = operator(1);
+    let mut a = [0];
     loop {
-        let a = op.act(&obs, env.action_set(), &mut rng);
+        let Ok(()) = op.act(&obs, &mut a);
         let s = env.step(&a).unwrap();
         // t_s − start = travel; t_e − t_s = spray (8 s unless the episode ended).
-        assert!((s.t_s.time_s - obs.time_s - s.travel_s).abs() < 1e-9);
-        assert!((s.t_e.time_s - s.t_s.time_s - s.spray_s).abs() < 1e-9);
-        if s.end.is_none() || s.end.is_some_and(|e| !e.is_terminal()) {
+        assert!((s.t_s.time_s - obs.now.time_s - s.travel_s).abs() < 1e-9);
+        assert!((s.t_e().time_s - s.t_s.time_s - s.spray_s).abs() < 1e-9);
+        if !s.status.is_terminated() {
             assert!((s.spray_s - 8.0).abs() < 1e-9, "{}", s.spray_s);
         }
         assert!(s.travel_s <= 20.0 + 1e-9);
         assert_eq!(s.observation.iteration, obs.iteration + 1);
-        assert_eq!(s.observation.time_s, s.t_e.time_s);
-        assert_eq!(s.t_e.beetles[0], s.observation.beetles[0].pose);
-        assert_eq!(s.terminated, s.end.is_some_and(|e| e.is_terminal()));
-        assert_eq!(s.truncated, s.end.is_some_and(|e| !e.is_terminal()));
-        assert!(!(s.terminated && s.truncated));
+        // At t_s the fields are those the iteration started with.
+        assert_eq!(s.t_s.beetles[0].field, obs.now.beetles[0].field);
+        assert_eq!(s.t_s.beetles[0].subgoal, obs.now.beetles[0].subgoal);
+        // The status and the end reason say the same thing.
+        assert_eq!(
+            s.status.end_reason().map(|e| e.status()),
+            (!s.status.is_running()).then_some(s.status)
+        );
         obs = s.observation;
-        if s.end.is_some() {
+        if !s.status.is_running() {
             break;
         }
     }
@@ -253,7 +255,7 @@ fn a_beetle_that_never_follows_is_exhausted_or_capped() {
     .unwrap();
     let s = run_scripted(
         &mut env,
-        &Scripted::Operator(OperatorPolicy::new(26.0)),
+        &ScriptedPolicy::Operator(OperatorPolicy::new(26.0)),
         4,
         &[t],
     )
@@ -271,7 +273,7 @@ fn a_beetle_that_never_follows_is_exhausted_or_capped() {
     .unwrap();
     let s = run_scripted(
         &mut env,
-        &Scripted::Operator(OperatorPolicy::new(26.0)),
+        &ScriptedPolicy::Operator(OperatorPolicy::new(26.0)),
         4,
         &[t],
     )
@@ -289,7 +291,7 @@ fn a_beetle_that_never_follows_is_exhausted_or_capped() {
     .unwrap();
     let s = run_scripted(
         &mut env,
-        &Scripted::Operator(OperatorPolicy::new(26.0)),
+        &ScriptedPolicy::Operator(OperatorPolicy::new(26.0)),
         4,
         &[t],
     )
@@ -302,7 +304,7 @@ fn a_beetle_that_never_follows_is_exhausted_or_capped() {
 fn beetle_walking_into_the_restricted_zone_fails_and_into_the_goal_succeeds() {
     // A beetle that explores fast and never stops, started next to the restricted zone
     // heading into it.
-    let text = brids_sim::arena::ARENA_V1_TOML.replace(
+    let text = brids_env::arena::ARENA_V1_TOML.replace(
         "center_cm = [24.0, 20.0]\njitter_cm = 3.0",
         "center_cm = [52.0, 20.0]\njitter_cm = 0.0\nheading_deg = 0.0",
     );
@@ -317,17 +319,11 @@ fn beetle_walking_into_the_restricted_zone_fails_and_into_the_goal_succeeds() {
     let mut t = traits(1);
     t.rho = 0.0;
     let mut env = Env::new(arena, params.clone(), 1, ActionSet::paper24()).unwrap();
-    let s = run_scripted(
-        &mut env,
-        &Scripted::Random(RandomPolicy::default()),
-        1,
-        &[t],
-    )
-    .unwrap();
+    let s = run_scripted(&mut env, &ScriptedPolicy::Random, 1, &[t]).unwrap();
     assert_eq!(s.end, EndReason::RestrictedZone);
     assert_eq!(s.iterations, 1);
     // Started just left of the goal zone heading into it: success.
-    let text = brids_sim::arena::ARENA_V1_TOML
+    let text = brids_env::arena::ARENA_V1_TOML
         .replace(
             "center_cm = [24.0, 20.0]\njitter_cm = 3.0",
             "center_cm = [80.0, 22.5]\njitter_cm = 0.0\nheading_deg = 0.0",
@@ -335,26 +331,14 @@ fn beetle_walking_into_the_restricted_zone_fails_and_into_the_goal_succeeds() {
         .replace("area = \"area1\"", "area = \"area4\"");
     let arena = Arena::from_toml_str(&text, "t").unwrap();
     let mut env = Env::new(arena, params, 1, ActionSet::paper24()).unwrap();
-    let s = run_scripted(
-        &mut env,
-        &Scripted::Random(RandomPolicy::default()),
-        1,
-        &[t],
-    )
-    .unwrap();
+    let s = run_scripted(&mut env, &ScriptedPolicy::Random, 1, &[t]).unwrap();
     assert_eq!(s.end, EndReason::Success);
     assert!(s.iterations <= 2);
 }
 
 #[test]
 fn trajectory_csv_has_one_row_per_control_step() {
-    let (t, _) = run_recorded(
-        2,
-        &[traits(4)],
-        8,
-        &Scripted::Random(RandomPolicy::default()),
-        3,
-    );
+    let (t, _) = run_recorded(2, &[traits(4)], 8, &ScriptedPolicy::Random, 3);
     let mut buf = Vec::new();
     t.write_csv(&mut buf).unwrap();
     let text = String::from_utf8(buf).unwrap();
@@ -391,13 +375,7 @@ fn robots_keep_clear_of_the_beetle_while_travelling() {
     let mut shocks = 0;
     let mut iterations = 0;
     for seed in 0..40 {
-        let s = run_scripted(
-            &mut env,
-            &Scripted::Random(RandomPolicy::default()),
-            seed,
-            &[traits(seed)],
-        )
-        .unwrap();
+        let s = run_scripted(&mut env, &ScriptedPolicy::Random, seed, &[traits(seed)]).unwrap();
         shocks += s.shocks;
         iterations += s.iterations;
     }
@@ -429,17 +407,17 @@ fn recording_does_not_change_results() {
     let run = |record: bool, seed: u64| {
         let mut env = Env::new(Arena::v1(), SimParams::default(), 2, ActionSet::paper24()).unwrap();
         env.set_recording(record);
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut obs = env.reset(seed, &[traits(seed)]).unwrap();
-        let op = OperatorPolicy::new(26.0);
+        let mut op = operator(seed);
+        let mut a = [0, 0];
         let mut steps = Vec::new();
         loop {
-            let a = op.act(&obs, env.action_set(), &mut rng);
+            let Ok(()) = op.act(&obs, &mut a);
             let s = env.step(&a).unwrap();
             obs = s.observation.clone();
-            let end = s.end;
+            let running = s.status.is_running();
             steps.push(s);
-            if end.is_some() {
+            if !running {
                 return steps;
             }
         }
@@ -459,21 +437,21 @@ fn two_robots_rarely_hit_the_travel_limit() {
     let params = SimParams::default();
     let limit = params.robot.max_travel_s;
     let mut env = Env::new(Arena::v1(), params, 2, ActionSet::paper24()).unwrap();
-    let policy = RandomPolicy::default();
+    let mut policy = Scripted::random(ActionSet::paper24(), 15.0);
     let (mut iterations, mut at_limit) = (0u32, 0u32);
+    let mut a = [0, 0];
     for seed in 1..=40u64 {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5bd1);
+        let Ok(()) = policy.start_episode(seed ^ 0x5bd1);
         let mut obs = env.reset(seed, &[traits(seed)]).unwrap();
         loop {
-            let step = env
-                .step(&policy.act(&obs, env.action_set(), &mut rng))
-                .unwrap();
+            let Ok(()) = policy.act(&obs, &mut a);
+            let step = env.step(&a).unwrap();
             iterations += 1;
             at_limit += (step.travel_s >= limit - 1e-6) as u32;
             // Both robots stand apart, whatever the travel gave.
             assert!(step.t_s.robots[0].pos.dist(step.t_s.robots[1].pos) >= 7.4 - 1e-6);
             obs = step.observation;
-            if step.end.is_some() {
+            if step.status.end_reason().is_some() {
                 break;
             }
         }

@@ -3,8 +3,9 @@
 //! heading with some seeded noise; the episode ends at the goal or after 25 iterations.
 #![allow(dead_code)]
 
+use brids_env::{BeetleObs, Snapshot};
 use brids_geom::{ActionSet, Pose, Vec2, wrap_angle};
-use brids_learn::{BeetleView, Snapshot, Team};
+use brids_learn::Team;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -46,11 +47,12 @@ impl FakeEnv {
 
     pub fn snapshot(&self) -> Snapshot {
         Snapshot {
-            beetle: BeetleView {
+            time_s: 0.0,
+            beetles: vec![BeetleObs {
                 pose: self.beetle,
                 field: self.field(),
                 subgoal: GOAL,
-            },
+            }],
             robots: self.robots.clone(),
         }
     }

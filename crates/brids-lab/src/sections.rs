@@ -1,7 +1,9 @@
-//! The `[sim]` and `[operator]` sections of a preset, mapped onto brids-sim's types.
+//! The `[sim]` and `[operator]` sections of a preset, mapped onto the simulator's
+//! parameters (brids-sim) and the scripted operator (brids-env).
 
 use crate::preset::resolve_path;
-use brids_sim::{OperatorPolicy, SimConfig};
+use brids_env::OperatorPolicy;
+use brids_sim::SimConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -107,8 +109,9 @@ impl SimSection {
     }
 }
 
-/// `[operator]`: the scripted operator of Experiment I (SPEC §13; brids-sim's
-/// `OperatorPolicy`).
+/// `[operator]`: the scripted operator of Experiment I (SPEC §13; brids-env's
+/// `OperatorPolicy`). Robots after the first choose at random, kept
+/// `learner.min_separation_cm` apart (the one place the separation is set).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OperatorSection {
@@ -122,9 +125,6 @@ pub struct OperatorSection {
     pub straight_half_angle_deg: f64,
     /// How far to the sub-goal's side the operator goes otherwise, degrees. Default 45.
     pub side_angle_deg: f64,
-    /// Least distance between robots' points (robots after the first act randomly), cm.
-    /// Default 15.
-    pub separation_cm: f64,
 }
 
 impl Default for OperatorSection {
@@ -135,7 +135,6 @@ impl Default for OperatorSection {
             heading_noise_deg: p.heading_noise_deg,
             straight_half_angle_deg: p.straight_half_angle_deg,
             side_angle_deg: p.side_angle_deg,
-            separation_cm: p.separation_cm,
         }
     }
 }
@@ -148,7 +147,6 @@ impl OperatorSection {
             heading_noise_deg: self.heading_noise_deg,
             straight_half_angle_deg: self.straight_half_angle_deg,
             side_angle_deg: self.side_angle_deg,
-            separation_cm: self.separation_cm,
         }
     }
 
@@ -164,7 +162,6 @@ impl OperatorSection {
                 false,
             ),
             ("side_angle_deg", self.side_angle_deg, false),
-            ("separation_cm", self.separation_cm, false),
         ] {
             let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
             if !ok {

@@ -1,8 +1,7 @@
 //! The arena: platform, walls, areas with their sub-goals, restricted zones, goal and start
 //! regions (SPEC §2), read from TOML and validated into an [`Arena`] that cannot be invalid.
 
-use crate::SimError;
-use crate::fast::FastVec;
+use crate::EnvError;
 use brids_geom::{Vec2, segments_intersect};
 use brids_geom::{point_segment_distance, segment_segment_distance};
 use serde::{Deserialize, Serialize};
@@ -339,9 +338,11 @@ pub struct Arena {
 /// about 5 cm long).
 const START_WALL_CLEARANCE_CM: f64 = 2.5;
 
-/// The text of `configs/arena_v1.toml`, compiled in so that tests and examples do not
-/// depend on the working directory.
-pub const ARENA_V1_TOML: &str = include_str!("../../../configs/arena_v1.toml");
+/// The text of the default arena, compiled in so that tests and examples do not depend on
+/// the working directory. The crate carries its own copy (`data/arena_v1.toml`, so that
+/// it packages on its own); a test keeps it byte-equal to `configs/arena_v1.toml`, the
+/// copy users read and edit.
+pub const ARENA_V1_TOML: &str = include_str!("../data/arena_v1.toml");
 
 fn v2(p: [f64; 2]) -> Vec2 {
     Vec2::new(p[0], p[1])
@@ -353,7 +354,7 @@ fn finite2(p: [f64; 2]) -> bool {
 
 impl ArenaConfig {
     /// Checks everything and builds the arena; `origin` names the file in messages.
-    pub fn validate(self, origin: &str) -> Result<Arena, SimError> {
+    pub fn validate(self, origin: &str) -> Result<Arena, EnvError> {
         let mut problems = Vec::new();
         let p = &self.platform;
         let platform_ok = p.width_cm.is_finite()
@@ -376,7 +377,7 @@ impl ArenaConfig {
                 continue;
             }
             let (a, b) = (v2(wall.from_cm), v2(wall.to_cm));
-            if a.fdist(b) < 1e-9 {
+            if a.dist_plain(b) < 1e-9 {
                 problems.push(format!("walls[{i}]: from_cm and to_cm are the same point"));
             }
             if !on_platform(a) || !on_platform(b) {
@@ -629,7 +630,7 @@ impl ArenaConfig {
             if finite2(g.center_cm)
                 && corners
                     .iter()
-                    .any(|&q| q.fdist(v2(g.center_cm)) <= g.radius_cm)
+                    .any(|&q| q.dist_plain(v2(g.center_cm)) <= g.radius_cm)
             {
                 problems.push("start.beetle: the start square touches the goal zone".into());
             }
@@ -663,7 +664,7 @@ impl ArenaConfig {
         }
 
         if !problems.is_empty() {
-            return Err(SimError::Invalid {
+            return Err(EnvError::Invalid {
                 origin: origin.to_string(),
                 what: "arena",
                 problems,
@@ -699,9 +700,9 @@ impl Polygon {
 
 impl Arena {
     /// Reads and validates an arena TOML file; errors name the file and the fields.
-    pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Arena, SimError> {
+    pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Arena, EnvError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+        let text = std::fs::read_to_string(path).map_err(|source| EnvError::Io {
             path: path.to_path_buf(),
             source,
         })?;
@@ -709,8 +710,8 @@ impl Arena {
     }
 
     /// Parses and validates arena TOML text; `origin` names it in messages.
-    pub fn from_toml_str(text: &str, origin: &str) -> Result<Arena, SimError> {
-        let cfg: ArenaConfig = toml::from_str(text).map_err(|e| SimError::Parse {
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Arena, EnvError> {
+        let cfg: ArenaConfig = toml::from_str(text).map_err(|e| EnvError::Parse {
             origin: origin.to_string(),
             message: e.to_string(),
         })?;
@@ -790,7 +791,7 @@ impl Arena {
 
     /// True when `p` lies in the final goal zone.
     pub fn in_goal(&self, p: Vec2) -> bool {
-        p.fdist(self.goal_center) <= self.config.goal.radius_cm
+        p.dist_plain(self.goal_center) <= self.config.goal.radius_cm
     }
 
     /// Distance from `p` to the nearest wall, cm (infinite without walls).
@@ -864,6 +865,19 @@ mod tests {
         assert!(!a.point_feasible(Vec2::new(55.0, 44.0), 6.0));
     }
 
+    #[test]
+    fn the_compiled_in_arena_is_the_shipped_config_file() {
+        let shipped =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/arena_v1.toml");
+        // Outside the repository (a packaged crate) there is no configs/ to compare with.
+        if let Ok(text) = std::fs::read_to_string(&shipped) {
+            assert_eq!(
+                text, ARENA_V1_TOML,
+                "configs/arena_v1.toml and crates/brids-env/data/arena_v1.toml differ: copy one over the other"
+            );
+        }
+    }
+
     fn v1_config() -> ArenaConfig {
         toml::from_str(ARENA_V1_TOML).unwrap()
     }
@@ -884,7 +898,7 @@ mod tests {
         });
         c.start.robots.area = "nowhere".into();
         let err = c.validate("test.toml").unwrap_err();
-        let SimError::Invalid {
+        let EnvError::Invalid {
             problems, origin, ..
         } = &err
         else {

@@ -1,0 +1,35 @@
+//! The one error type of brids-env.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong building an arena or checking a call against it.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// A file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file is not valid TOML for its schema (the message names line and column).
+    #[error("{origin}: {message}")]
+    Parse {
+        /// The file name, or "<string>".
+        origin: String,
+        /// The TOML parser's message, with line and column.
+        message: String,
+    },
+    /// A config parsed but failed validation; every problem found is listed.
+    #[error("{origin}: invalid {what}:\n  - {}", problems.join("\n  - "))]
+    Invalid {
+        /// The file name, or "<string>".
+        origin: String,
+        /// Which kind of config ("arena").
+        what: &'static str,
+        /// One line per problem, each naming the field.
+        problems: Vec<String>,
+    },
+}
