@@ -147,6 +147,12 @@ impl Experiment {
             episodes: e.episodes,
             beetles: e.beetles,
             paper_success_rate: e.paper_success_rate,
+            overrides: self
+                .preset
+                .overrides
+                .iter()
+                .map(|o| o.to_string())
+                .collect(),
         }
     }
 

@@ -103,6 +103,31 @@ pub struct Table1Row {
     pub episode_lap_time_s: [u32; 30],
     /// Beetle per episode (Table 5 / 6).
     pub episode_beetle: [u8; 30],
+    /// The paper's table with the per-episode detail ("Table 5").
+    pub detail_table: &'static str,
+    /// The paper's figure of iterations and lap time per episode ("11").
+    pub figure: &'static str,
+}
+
+/// The experiments of the paper's Table 1.
+pub const TABLE1: [Table1Row; 2] = [TABLE1_A, TABLE1_B];
+
+/// The Table 1 row (with per-episode detail) of experiment `id`, if the paper has one.
+pub fn table1(id: &str) -> Option<&'static Table1Row> {
+    TABLE1.iter().find(|r| r.id == id)
+}
+
+/// The comparisons the paper draws, baseline first: B against A (does sharing help?)
+/// and II against III (does the fuzzy reward help?). The default run reports these.
+pub fn comparisons() -> Vec<crate::summary::CompareSpec> {
+    [("A", "B"), ("III", "II")]
+        .into_iter()
+        .map(|(a, b)| crate::summary::CompareSpec {
+            a: a.into(),
+            b: b.into(),
+            paired: true,
+        })
+        .collect()
 }
 
 /// Experiment A (Tables 1 and 5).
@@ -124,6 +149,8 @@ pub const TABLE1_A: Table1Row = Table1Row {
     episode_beetle: [
         1, 1, 1, 2, 2, 2, 3, 4, 4, 4, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 1, 1, 1, 2, 2,
     ],
+    detail_table: "Table 5",
+    figure: "11",
 };
 
 /// Experiment B (Tables 1 and 6).
@@ -145,6 +172,8 @@ pub const TABLE1_B: Table1Row = Table1Row {
     episode_beetle: [
         1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 1, 1, 1, 1, 2, 2, 2, 2, 3, 4, 4, 1, 1, 2,
     ],
+    detail_table: "Table 6",
+    figure: "12",
 };
 
 #[cfg(test)]
@@ -153,7 +182,7 @@ mod tests {
 
     #[test]
     fn tables_5_and_6_add_up_to_table_1() {
-        for t in [TABLE1_A, TABLE1_B] {
+        for t in TABLE1 {
             let it: u32 = t.episode_iterations.iter().sum();
             assert_eq!(it as usize, t.iterations, "{}", t.id);
             let lap: u32 = t.episode_lap_time_s.iter().sum();

@@ -55,11 +55,7 @@ pub fn episode_figure(
             series.push(Series {
                 dashed: true,
                 ..Series::line(
-                    match id {
-                        "A" => "paper (Table 5)",
-                        "B" => "paper (Table 6)",
-                        _ => "paper",
-                    },
+                    format!("paper ({})", paper.map_or("", |p| p.detail_table)),
                     "#777777",
                     t,
                 )
@@ -96,11 +92,7 @@ pub fn episode_figure(
             .map(|(i, v)| ((i + 1) as f64, f64::from(*v)))
             .collect()
     });
-    let fig_no = match id {
-        "A" => "11",
-        "B" => "12",
-        _ => "",
-    };
+    let fig_no = paper.map_or("", |p| p.figure);
     Figure {
         file: if fig_no.is_empty() {
             format!("episodes_{id}.svg")
@@ -230,7 +222,7 @@ pub fn table1_markdown(summaries: &[ExperimentSummary]) -> String {
     let mut out = String::new();
     out.push_str("| | Episodes | Successes (rate) | Iterations | Lap time (s) | Beetle 1 | Beetle 2 | Beetle 3 | Beetle 4 |\n");
     out.push_str("|---|---|---|---|---|---|---|---|---|\n");
-    for t in [paper::TABLE1_A, paper::TABLE1_B] {
+    for t in paper::TABLE1 {
         let _ = writeln!(
             out,
             "| paper {} | {} | {} ({}) | {} | {} | {} | {} | {} | {} |",
@@ -344,9 +336,22 @@ pub fn report_markdown(
     out.push_str("Every experiment is repeated over independent seeds on the simulator; the paper ran each once on real beetles. Intervals are Wilson 95 % intervals over all episodes (see docs/EXPERIMENTS.md for the formulas).\n\n");
     out.push_str("## Table 2\n\n");
     out.push_str(&table2_markdown(summaries));
+    if summaries.iter().any(|s| !s.meta.overrides.is_empty()) {
+        out.push_str(
+            "\n## Overrides per experiment\n\n| Experiment | `--set` overrides |\n|---|---|\n",
+        );
+        for s in summaries {
+            let o = if s.meta.overrides.is_empty() {
+                "–".to_string()
+            } else {
+                format!("`{}`", s.meta.overrides.join("`, `"))
+            };
+            let _ = writeln!(out, "| {} | {o} |", s.meta.id);
+        }
+    }
     if summaries
         .iter()
-        .any(|s| s.meta.id == "A" || s.meta.id == "B")
+        .any(|s| paper::table1(&s.meta.id).is_some())
     {
         out.push_str("\n## Table 1 (Experiments A and B)\n\n");
         out.push_str(&table1_markdown(summaries));

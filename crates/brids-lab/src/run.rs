@@ -29,7 +29,7 @@ use crate::preset::{Preset, PresetFile};
 use crate::record::{self, EpisodeRecord, write_atomic};
 use crate::report::{self, Figure, ReportHeader};
 use crate::seeds;
-use crate::summary::{self, ExperimentComparison, ExperimentSummary};
+use crate::summary::{self, CompareSpec, ExperimentComparison, ExperimentMeta, ExperimentSummary};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -72,6 +72,9 @@ pub struct RunOptions {
     pub command: String,
     /// Incremented once per finished episode (for a progress bar).
     pub progress: Option<Arc<AtomicUsize>>,
+    /// The comparisons to report; `None`: the paper's whose experiments both run
+    /// ([`resolve_comparisons`]).
+    pub comparisons: Option<Vec<CompareSpec>>,
 }
 
 impl Default for RunOptions {
@@ -84,6 +87,7 @@ impl Default for RunOptions {
             stop_after_episodes: None,
             command: String::new(),
             progress: None,
+            comparisons: None,
         }
     }
 }
@@ -99,6 +103,9 @@ pub struct ManifestExperiment {
     pub seeds: usize,
     /// Episodes per replication.
     pub episodes: usize,
+    /// The `--set` overrides this experiment ran with.
+    #[serde(default)]
+    pub overrides: Vec<String>,
 }
 
 /// `run.json`.
@@ -120,6 +127,10 @@ pub struct Manifest {
     pub checkpoint: CheckpointMode,
     /// Experiments in report order.
     pub experiments: Vec<ManifestExperiment>,
+    /// The comparisons the reports show, baseline first (a run directory without the
+    /// list, from before it was recorded, reports the paper's).
+    #[serde(default = "crate::paper::comparisons")]
+    pub comparisons: Vec<CompareSpec>,
     /// `running` until every replication is saved and the reports are written, then
     /// `complete`.
     pub status: String,
@@ -146,7 +157,36 @@ impl RunOutput {
 }
 
 /// The pairs compared when both are present: (baseline, treatment).
-pub const COMPARISONS: [(&str, &str); 2] = [("A", "B"), ("III", "II")];
+/// The comparisons of a run: those asked for (each experiment must be in the run), or
+/// by default the paper's ([`crate::paper::comparisons`]) whose experiments both ran.
+pub fn resolve_comparisons(
+    asked: Option<&[CompareSpec]>,
+    presets: &[Preset],
+) -> Result<Vec<CompareSpec>, LabError> {
+    let has = |id: &str| presets.iter().any(|p| p.id() == id);
+    match asked {
+        None => Ok(crate::paper::comparisons()
+            .into_iter()
+            .filter(|c| has(&c.a) && has(&c.b))
+            .collect()),
+        Some(list) => {
+            let missing: Vec<String> = list
+                .iter()
+                .flat_map(|c| [&c.a, &c.b])
+                .filter(|id| !has(id))
+                .map(|id| format!("`{id}`"))
+                .collect();
+            if missing.is_empty() {
+                Ok(list.to_vec())
+            } else {
+                Err(LabError::Usage(format!(
+                    "--compare names {} which this run does not hold",
+                    missing.join(", ")
+                )))
+            }
+        }
+    }
+}
 
 /// A fresh directory `parent/<UTC yyyymmdd-hhmmss>[-n]`.
 pub fn new_run_dir(parent: &Path) -> Result<PathBuf, LabError> {
@@ -273,6 +313,7 @@ pub fn run(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<RunOutpu
             out.display()
         )));
     }
+    let comparisons = resolve_comparisons(opts.comparisons.as_deref(), presets)?;
     std::fs::create_dir_all(out).map_err(|e| LabError::io(out, e))?;
     let manifest = Manifest {
         format: RUN_FORMAT,
@@ -292,8 +333,10 @@ pub fn run(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<RunOutpu
                 source: p.path.display().to_string(),
                 seeds: opts.seeds.unwrap_or(p.file.experiment.seeds),
                 episodes: p.episodes(),
+                overrides: p.overrides.iter().map(|o| o.to_string()).collect(),
             })
             .collect(),
+        comparisons,
         status: "running".into(),
     };
     let mut resolved = String::from(
@@ -366,6 +409,7 @@ pub fn resume(
         stop_after_episodes: None,
         command: m.command.clone(),
         progress,
+        comparisons: Some(m.comparisons.clone()),
     };
     execute(dir, m, &presets, &opts)
 }
@@ -459,14 +503,25 @@ fn finalize(
     }
     let summaries: Vec<ExperimentSummary> = contexts
         .iter()
-        .map(|c| {
+        .zip(&manifest.experiments)
+        .map(|(c, e)| {
             let recs = by_exp.get(c.preset.id()).cloned().unwrap_or_default();
-            summary::summarise(c.meta(), &recs)
+            // The overrides as recorded at the start (a resumed run reloads its presets
+            // with them already applied).
+            let meta = ExperimentMeta {
+                overrides: e.overrides.clone(),
+                ..c.meta()
+            };
+            summary::summarise(meta, &recs)
         })
         .collect();
-    let comparisons: Vec<ExperimentComparison> = COMPARISONS
+    let comparisons: Vec<ExperimentComparison> = manifest
+        .comparisons
         .iter()
-        .filter_map(|(a, b)| summary::compare_records(a, by_exp.get(a)?, b, by_exp.get(b)?, true))
+        .filter_map(|c| {
+            let (a, b) = (by_exp.get(c.a.as_str())?, by_exp.get(c.b.as_str())?);
+            summary::compare_records(&c.a, a, &c.b, b, c.paired)
+        })
         .collect();
     #[derive(Serialize)]
     struct SummaryFile<'a> {
@@ -489,18 +544,15 @@ fn finalize(
         },
     )?;
     let mut figures: Vec<Figure> = Vec::new();
-    for id in ["A", "B"] {
-        if let Some(recs) = by_exp.get(id) {
+    // The paper's Figs. 11 and 12 for the experiments it has per-episode detail of.
+    for s in &summaries {
+        let id = s.meta.id.as_str();
+        if let (Some(paper), Some(recs)) = (crate::paper::table1(id), by_exp.get(id)) {
             let first: Vec<EpisodeRecord> = recs
                 .iter()
                 .filter(|r| r.replication == 0)
                 .map(|r| (*r).clone())
                 .collect();
-            let paper = if id == "A" {
-                &crate::paper::TABLE1_A
-            } else {
-                &crate::paper::TABLE1_B
-            };
             figures.push(report::episode_figure(id, 0, &first, Some(paper)));
         }
     }

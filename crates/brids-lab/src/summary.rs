@@ -28,6 +28,10 @@ pub struct ExperimentMeta {
     pub beetles: usize,
     /// The paper's success rate, as a fraction, if it reports one.
     pub paper_success_rate: Option<f64>,
+    /// The `--set` overrides this experiment ran with (each experiment of a run records
+    /// its own, so that a sweep's configurations tell themselves apart).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub overrides: Vec<String>,
 }
 
 /// Success count and rate of one beetle (1-based) over all replications.
@@ -237,6 +241,65 @@ pub struct ExperimentComparison {
     pub paired: Option<Comparison>,
 }
 
+/// A comparison a run reports: `b` against the baseline `a`, paired by replication or
+/// not. Written in `run.json` (`comparisons`); `brids run --compare A:B[:unpaired]`
+/// configures it, and the default run uses the paper's list
+/// ([`crate::paper::comparisons`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CompareSpec {
+    /// The baseline experiment id.
+    pub a: String,
+    /// The experiment compared against it.
+    pub b: String,
+    /// Also report the paired test (replication r of a against replication r of b, which
+    /// faced the same beetles). Default true.
+    #[serde(default = "yes")]
+    pub paired: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl std::str::FromStr for CompareSpec {
+    type Err = String;
+
+    /// `A:B` (paired) or `A:B:unpaired`.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let parts: Vec<&str> = s.split(':').collect();
+        let paired = match parts.get(2).copied() {
+            None | Some("paired") => true,
+            Some("unpaired") => false,
+            Some(other) => {
+                return Err(format!(
+                    "`{s}`: the third part must be `paired` or `unpaired`, not `{other}`"
+                ));
+            }
+        };
+        match parts[..] {
+            [a, b] | [a, b, _] if !a.is_empty() && !b.is_empty() => Ok(CompareSpec {
+                a: a.to_string(),
+                b: b.to_string(),
+                paired,
+            }),
+            _ => Err(format!(
+                "`{s}`: write BASELINE:OTHER, e.g. A:B (or A:B:unpaired)"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for CompareSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}", self.a, self.b)?;
+        if !self.paired {
+            f.write_str(":unpaired")?;
+        }
+        Ok(())
+    }
+}
+
 /// Compares the records of experiments `a` and `b` (replication = unit). `same_beetles`:
 /// replication r of a and of b faced the same beetles (they come from one run seed), which
 /// allows the paired test.
@@ -269,6 +332,24 @@ pub fn compare_records(
         test,
         paired,
     })
+}
+
+#[cfg(test)]
+mod compare_spec_tests {
+    use super::CompareSpec;
+
+    #[test]
+    fn compare_specs_parse_and_print_back() {
+        let s: CompareSpec = "A:B".parse().unwrap();
+        assert_eq!((s.a.as_str(), s.b.as_str(), s.paired), ("A", "B", true));
+        assert_eq!(s.to_string(), "A:B");
+        let u: CompareSpec = "III:II:unpaired".parse().unwrap();
+        assert!(!u.paired);
+        assert_eq!(u.to_string(), "III:II:unpaired");
+        for bad in ["A", "A:", ":B", "A:B:sideways", "A:B:paired:x"] {
+            assert!(bad.parse::<CompareSpec>().is_err(), "{bad}");
+        }
+    }
 }
 
 #[cfg(test)]
@@ -307,6 +388,7 @@ mod tests {
             episodes: 3,
             beetles: 2,
             paper_success_rate: None,
+            overrides: Vec::new(),
         }
     }
 

@@ -64,6 +64,11 @@ struct CommonRunArgs {
     /// `episode` (also the learner state after every episode, as on hardware).
     #[arg(long, value_enum, default_value_t = CheckpointArg::Replication)]
     checkpoint: CheckpointArg,
+    /// Report the comparison BASELINE:OTHER (paired by replication; `A:B:unpaired` for
+    /// the unpaired test only). Repeatable. Default: the paper's B vs A and II vs III,
+    /// where both experiments run.
+    #[arg(long = "compare", value_name = "A:B")]
+    compare: Vec<brids_lab::summary::CompareSpec>,
     /// No progress bar on stderr.
     #[arg(long)]
     quiet: bool,
@@ -84,7 +89,7 @@ enum Command {
     ///
     /// PRESET is a name from configs/experiments/ (I, II, III, IV, A, B, random, operator)
     /// or a path to a preset file. Several presets run side by side; A and B, and II and
-    /// III, are compared when both are present.
+    /// III, are compared when both are present, or the comparisons given with --compare.
     Run {
         /// Preset names or files.
         #[arg(required = true, value_name = "PRESET_OR_FILE")]
@@ -204,6 +209,7 @@ fn run_presets(names: &[String], args: CommonRunArgs, default_run: bool) -> anyh
         stop_after_episodes: args.stop_after_episodes,
         command: command_line(),
         progress: bar.as_ref().map(|b| b.counter()),
+        comparisons: (!args.compare.is_empty()).then(|| args.compare.clone()),
     };
     let result = run::run(&presets, &out, &opts);
     if let Some(b) = bar {
