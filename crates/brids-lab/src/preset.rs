@@ -196,6 +196,22 @@ pub fn resolve_path(p: &Path, root: &Path) -> PathBuf {
     std::path::absolute(&joined).unwrap_or(joined)
 }
 
+/// When a preset does not parse because of its `[learner]` table, every problem of that
+/// table at once (unknown fields, mistyped values, invalid values), as the learner's own
+/// loader lists them; `None` when `[learner]` is fine (the problem is elsewhere).
+fn learner_problems(tree: Option<&toml::Table>, path: &Path) -> Option<LabError> {
+    let learner = tree?.get("learner")?.as_table()?.clone();
+    match brids_learn::LearnerConfig::from_toml_table(learner, &path.display().to_string()) {
+        Err(brids_learn::LearnError::ConfigInvalid { problems, .. }) => {
+            Some(LabError::PresetInvalid {
+                path: path.to_path_buf(),
+                problems: problems.iter().map(|p| format!("learner.{p}")).collect(),
+            })
+        }
+        _ => None,
+    }
+}
+
 /// Loads a preset file, applies overrides, resolves paths, validates.
 pub fn load(path: &Path, overrides: &[Override], root: &Path) -> Result<Preset, LabError> {
     let text = std::fs::read_to_string(path).map_err(|e| LabError::io(path, e))?;
@@ -214,22 +230,34 @@ pub fn load_str(
         message,
     };
     // Pass 1: the file as written, for messages with line and column.
-    let mut file: PresetFile = toml::from_str(text).map_err(|e| parse_err(e.to_string()))?;
+    let mut file: PresetFile = match toml::from_str(text) {
+        Ok(f) => f,
+        Err(e) => {
+            let tree = text.parse::<toml::Table>().ok();
+            return Err(learner_problems(tree.as_ref(), path).unwrap_or(parse_err(e.to_string())));
+        }
+    };
     // Pass 2: with overrides.
     if !overrides.is_empty() {
         let mut tree: toml::Table = text.parse().map_err(|e| parse_err(format!("{e}")))?;
         for o in overrides {
             o.apply(&mut tree)?;
         }
-        file =
-            PresetFile::deserialize(toml::Value::Table(tree)).map_err(|e| LabError::Override {
-                spec: overrides
-                    .iter()
-                    .map(|o| o.to_string())
-                    .collect::<Vec<_>>()
-                    .join(" --set "),
-                message: format!("{} (in preset {})", e.message(), path.display()),
-            })?;
+        file = match PresetFile::deserialize(toml::Value::Table(tree.clone())) {
+            Ok(f) => f,
+            Err(e) => {
+                return Err(
+                    learner_problems(Some(&tree), path).unwrap_or(LabError::Override {
+                        spec: overrides
+                            .iter()
+                            .map(|o| o.to_string())
+                            .collect::<Vec<_>>()
+                            .join(" --set "),
+                        message: format!("{} (in preset {})", e.message(), path.display()),
+                    }),
+                );
+            }
+        };
     }
     file.learner.reward.fis = resolve_path(&file.learner.reward.fis, root);
     file.learner.expertise.fis = resolve_path(&file.learner.expertise.fis, root);
