@@ -12,6 +12,7 @@
 #![forbid(unsafe_code)]
 
 pub mod arena;
+pub mod draw;
 mod environment;
 mod error;
 mod observation;

@@ -8,7 +8,6 @@ use crate::separation::Separation;
 use brids_geom::{ActionSet, Pose, Vec2, deg, wrap_angle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 
 /// Never fails: scripted agents have no fallible step.
 #[derive(Debug, thiserror::Error)]
@@ -53,7 +52,7 @@ impl OperatorPolicy {
     /// angle plus its reading error.
     fn desired<R: Rng + ?Sized>(&self, obs: &Observation, rng: &mut R) -> (f64, f64) {
         let b = &obs.now.beetles[0];
-        let z: f64 = rng.sample(StandardNormal);
+        let z = crate::draw::standard_normal(rng);
         let error = deg(self.heading_noise_deg) * z;
         let read_heading = b.pose.heading_rad + error;
         let bearing = wrap_angle((b.subgoal - b.pose.pos).angle() - read_heading);

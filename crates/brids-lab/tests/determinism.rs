@@ -15,7 +15,7 @@ const SEEDS: u32 = 2;
 /// FNV-1a 64 of `episodes.csv` of the default run (every preset of `DEFAULT_RUN`,
 /// replications 0 and 1, run seed 1), as `brids run I II III IV A B random operator
 /// --seeds 2` writes it.
-const DEFAULT_RUN_DIGEST: u64 = 0x7a64_c2a6_3663_9be9;
+const DEFAULT_RUN_DIGEST: u64 = 0x23b4_ab8a_e03d_4e8f;
 
 #[test]
 fn default_run_records_are_unchanged() {

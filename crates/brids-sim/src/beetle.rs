@@ -2,9 +2,9 @@
 //! drive, transitions, motion, shocks, and individual traits.
 
 use brids_env::Arena;
+use brids_env::draw::{self, exp, ln, standard_normal};
 use brids_geom::{Pose, Vec2, deg, trig, wrap_angle_near};
 use rand::Rng;
-use rand_distr::{Beta, Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 /// Every parameter of the beetle model, as written in `configs/beetle.toml` (section
@@ -326,8 +326,7 @@ pub struct BeetleTraits {
 }
 
 fn lognormal_factor<R: Rng + ?Sized>(sd: f64, rng: &mut R) -> f64 {
-    let z: f64 = rng.sample(StandardNormal);
-    (sd * z).exp()
+    exp(sd * standard_normal(rng))
 }
 
 impl BeetleTraits {
@@ -337,17 +336,15 @@ impl BeetleTraits {
         let p = params.config();
         let motivated = rng.random::<f64>() < p.motivated_prob;
         let rho = if motivated {
-            // Both shapes are validated > 0, so Beta::new cannot fail.
-            Beta::new(p.rho_beta_a, p.rho_beta_b)
-                .map(|b| b.sample(rng))
-                .unwrap_or(0.0)
+            // Both shapes are validated > 0.
+            draw::beta(p.rho_beta_a, p.rho_beta_b, rng)
         } else {
             rng.random::<f64>() * p.rho_unmotivated_max
         };
         let tau_wake_s = p.tau_wake_median_s * lognormal_factor(p.tau_wake_log_sd, rng);
         let kappa = p.kappa_median * lognormal_factor(p.kappa_log_sd, rng);
         let bold = rng.random::<f64>();
-        let z: f64 = rng.sample(StandardNormal);
+        let z = standard_normal(rng);
         // d* below 1 cm would make no physical sense (the bodies touch at 6.5 cm).
         let d_star_cm = (p.d_star_mean_cm + p.d_star_sd_cm * z).max(1.0);
         Self {
@@ -476,7 +473,7 @@ impl Beetle {
             };
             self.pose.heading_rad = self.flee_heading_rad;
             let u: f64 = rng.random::<f64>();
-            self.timer_s = -p.flee_mean_s * (1.0 - u).ln();
+            self.timer_s = -p.flee_mean_s * ln(1.0 - u);
         } else {
             self.state = Behaviour::Freeze;
             self.timer_s = p.freeze_scale_s
@@ -510,7 +507,7 @@ impl Beetle {
         let fear_factor = if self.fear == 0.0 {
             1.0
         } else {
-            (-self.fear).exp()
+            exp(-self.fear)
         };
         for (k, s) in sources.iter().enumerate() {
             if !s.pump_on {
@@ -545,14 +542,14 @@ impl Beetle {
             } else {
                 1.0
             };
-            let ftheta = (self.traits.kappa * (cos_beta - 1.0)).exp();
+            let ftheta = exp(self.traits.kappa * (cos_beta - 1.0));
             let sigma = if dist > self.traits.d_star_cm {
                 p.sigma_far_cm
             } else {
                 p.sigma_near_cm
             };
             let z = (dist - self.traits.d_star_cm) / sigma;
-            let wd = (-0.5 * z * z).exp();
+            let wd = exp(-0.5 * z * z);
             let f = c_k * wd * ftheta * self.traits.rho * fear_factor;
             if f > best_f {
                 best_f = f;
@@ -567,7 +564,7 @@ impl Beetle {
         let c_total = i_total / (i_total + p.compression_k + self.adaptation);
         self.adaptation += (i_total - self.adaptation) / p.adaptation_tau_s * dt;
         if self.fear != 0.0 {
-            self.fear *= (-dt / p.fear_tau_s).exp();
+            self.fear *= exp(-dt / p.fear_tau_s);
         }
 
         // Transitions (competing exponential risks over dt).
@@ -575,7 +572,7 @@ impl Beetle {
         match self.state {
             Hidden => {
                 let r = (1.0 + p.wake_odor_gain * c_total) / self.traits.tau_wake_s;
-                if rng.random::<f64>() < 1.0 - (-r * dt).exp() {
+                if rng.random::<f64>() < 1.0 - exp(-r * dt) {
                     self.state = Idle;
                 }
             }
@@ -592,7 +589,7 @@ impl Beetle {
                     0.0
                 };
                 let total = r_follow + r_other + r_hide;
-                if total > 0.0 && rng.random::<f64>() < 1.0 - (-total * dt).exp() {
+                if total > 0.0 && rng.random::<f64>() < 1.0 - exp(-total * dt) {
                     let u = rng.random::<f64>() * total;
                     if u < r_follow {
                         self.state = Follow;
@@ -617,7 +614,7 @@ impl Beetle {
                     (false, _) => p.follow_no_source_rate_per_s,
                 };
                 let r = p.follow_end_rate_per_s + lose;
-                if rng.random::<f64>() < 1.0 - (-r * dt).exp() {
+                if rng.random::<f64>() < 1.0 - exp(-r * dt) {
                     self.state = Idle;
                     self.followed = None;
                 }
@@ -656,21 +653,21 @@ impl Beetle {
                         turn = p.follow_turn_gain_rad_s * sin_beta;
                     }
                 }
-                let z: f64 = rng.sample(StandardNormal);
+                let z = standard_normal(rng);
                 self.pose.heading_rad = wrap_angle_near(
                     self.pose.heading_rad + turn * dt + p.follow_heading_noise_rad * sqrt_dt * z,
                 );
                 p.follow_speed_cm_s
             }
             Explore => {
-                let z: f64 = rng.sample(StandardNormal);
+                let z = standard_normal(rng);
                 self.pose.heading_rad = wrap_angle_near(
                     self.pose.heading_rad + p.explore_heading_noise_rad * sqrt_dt * z,
                 );
                 p.explore_speed_cm_s
             }
             Flee => {
-                let z: f64 = rng.sample(StandardNormal);
+                let z = standard_normal(rng);
                 self.pose.heading_rad =
                     wrap_angle_near(self.pose.heading_rad + p.flee_heading_noise_rad * sqrt_dt * z);
                 p.flee_speed_cm_s

@@ -47,7 +47,7 @@ pub use world::{SimReplication, SimWorld};
 
 /// Version of the simulator model (docs/MODEL.md). Bump it with every change that could
 /// change results, and note the change in the model card's change log.
-pub const MODEL_VERSION: &str = "1.3.0";
+pub const MODEL_VERSION: &str = "1.4.0";
 
 use brids_env::{Actor, EndReason, SPEC_MIN_SEPARATION_CM, Scripted, ScriptedPolicy};
 

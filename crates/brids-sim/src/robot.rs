@@ -4,10 +4,10 @@
 
 use crate::config::RobotConfig;
 use brids_env::Arena;
+use brids_env::draw::standard_normal_pair;
 use brids_geom::{Pose, Vec2, deg, trig, wrap_angle_near};
 use brids_geom::{point_segment_distance, point_segment_distance_sq, segment_segment_distance};
 use rand::Rng;
-use rand_distr::StandardNormal;
 
 /// What a robot is doing in the current iteration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -770,8 +770,7 @@ pub(crate) fn integrate<R: Rng + ?Sized>(
 ) -> (Pose, Vec2) {
     let (mut l, mut r) = wheels;
     if cfg.wheel_noise_frac > 0.0 {
-        let zl: f64 = rng.sample(StandardNormal);
-        let zr: f64 = rng.sample(StandardNormal);
+        let (zl, zr) = standard_normal_pair(rng);
         l *= 1.0 + cfg.wheel_noise_frac * zl;
         r *= 1.0 + cfg.wheel_noise_frac * zr;
         l = l.clamp(-cfg.max_wheel_speed_cm_s, cfg.max_wheel_speed_cm_s);

@@ -48,7 +48,7 @@ fn mixed_scenario_digest() -> u64 {
 }
 
 /// Re-mint with `BRIDS_REMINT=1 cargo test -p brids-sim --release --test env digest -- --nocapture`.
-const MIXED_SCENARIO_DIGEST: u64 = 0x7d773c6e99ce70f7;
+const MIXED_SCENARIO_DIGEST: u64 = 0x723b31551ab6b1ab;
 
 #[test]
 fn behaviour_digest_is_unchanged() {
@@ -64,7 +64,8 @@ fn behaviour_digest_is_unchanged() {
          entry to docs/MODEL.md, and re-mint with \
          `BRIDS_REMINT=1 cargo test -p brids-sim --release --test env digest -- --nocapture`, \
          pasting the printed constant into crates/brids-sim/tests/env.rs. \
-         (f64 sin/cos/exp come from the platform's libm; a different platform may need its own digest.)"
+         (Every transcendental function and random draw comes from compiled-in code, \
+         brids-geom's trig and brids-env's draw, so the digest is the same on every platform.)"
     );
 }
 

@@ -1,0 +1,236 @@
+//! Random draws built only from IEEE-exact operations (+ − × ÷ √) and the `libm` crate's
+//! `log`, `exp` and `pow` (a pure-Rust port of musl's, compiled in): the same generator state gives the same bits on every machine and C
+//! library, which the committed determinism digests rely on. (`rand_distr`'s samplers
+//! call the platform's `exp` and `ln`, whose last bits differ between C libraries.)
+
+use rand::Rng;
+
+/// A uniform draw in (0, 1]: never 0, so that its logarithm is finite.
+#[inline]
+fn open_unit<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+    1.0 - rng.random::<f64>()
+}
+
+/// Layers of the ziggurat.
+const LAYERS: usize = 256;
+/// Where the base layer's tail starts, for 256 layers (Marsaglia & Tsang 2000).
+const TAIL_START: f64 = 3.654_152_885_361_009;
+/// The area of each layer, for 256 layers.
+const LAYER_AREA: f64 = 4.928_673_233_99e-3;
+
+/// The ziggurat's layer edges `x[i]` (x[0] is the base's equivalent width, x[256] = 0)
+/// and the ratios `x[i+1] / x[i]` under which a draw lies wholly inside layer i.
+struct Ziggurat {
+    x: [f64; LAYERS + 1],
+    ratio: [f64; LAYERS],
+}
+
+fn half_gauss(x: f64) -> f64 {
+    libm::exp(-0.5 * x * x)
+}
+
+fn ziggurat() -> &'static Ziggurat {
+    static TABLE: std::sync::OnceLock<Ziggurat> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut x = [0.0; LAYERS + 1];
+        let mut f = half_gauss(TAIL_START);
+        x[0] = LAYER_AREA / f;
+        x[1] = TAIL_START;
+        for i in 2..LAYERS {
+            x[i] = (-2.0 * libm::log(LAYER_AREA / x[i - 1] + f)).sqrt();
+            f = half_gauss(x[i]);
+        }
+        let mut ratio = [0.0; LAYERS];
+        for i in 0..LAYERS {
+            ratio[i] = x[i + 1] / x[i];
+        }
+        Ziggurat { x, ratio }
+    })
+}
+
+/// One standard normal draw by the ziggurat method (Marsaglia & Tsang 2000, in Doornik's
+/// 2005 form: the layer index and the uniform come from disjoint bits of one 64-bit
+/// draw). About 99 % of draws cost one multiplication; the rest use `libm`'s `exp` and
+/// `log`, so the result is the same everywhere.
+#[inline]
+pub fn standard_normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+    let z = ziggurat();
+    loop {
+        let bits = rng.next_u64();
+        let i = (bits & 0xff) as usize;
+        // 53 high bits: u uniform in [−1, 1).
+        let u = 2.0 * ((bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64)) - 1.0;
+        if u.abs() < z.ratio[i] {
+            return u * z.x[i];
+        }
+        if i == 0 {
+            return tail(u < 0.0, rng);
+        }
+        let x = u * z.x[i];
+        let f0 = libm::exp(-0.5 * (z.x[i] * z.x[i] - x * x));
+        let f1 = libm::exp(-0.5 * (z.x[i + 1] * z.x[i + 1] - x * x));
+        if f1 + rng.random::<f64>() * (f0 - f1) < 1.0 {
+            return x;
+        }
+    }
+}
+
+/// A draw from the normal tail beyond `TAIL_START` (Marsaglia 1964), negated when `negative`.
+fn tail<R: Rng + ?Sized>(negative: bool, rng: &mut R) -> f64 {
+    loop {
+        let x = libm::log(open_unit(rng)) / TAIL_START;
+        let y = libm::log(open_unit(rng));
+        if -2.0 * y >= x * x {
+            return if negative {
+                x - TAIL_START
+            } else {
+                TAIL_START - x
+            };
+        }
+    }
+}
+
+/// Two independent standard normal draws.
+#[inline]
+pub fn standard_normal_pair<R: Rng + ?Sized>(rng: &mut R) -> (f64, f64) {
+    let a = standard_normal(rng);
+    (a, standard_normal(rng))
+}
+
+/// e^x, the same bits on every machine.
+#[inline]
+pub fn exp(x: f64) -> f64 {
+    libm::exp(x)
+}
+
+/// ln x, the same bits on every machine.
+#[inline]
+pub fn ln(x: f64) -> f64 {
+    libm::log(x)
+}
+
+/// A Gamma(shape, 1) draw, shape > 0 (Marsaglia & Tsang 2000; shape < 1 boosted as
+/// Gamma(shape + 1) · U^{1/shape}).
+pub fn gamma<R: Rng + ?Sized>(shape: f64, rng: &mut R) -> f64 {
+    if shape < 1.0 {
+        let g = gamma(shape + 1.0, rng);
+        return g * libm::pow(open_unit(rng), 1.0 / shape);
+    }
+    let d = shape - 1.0 / 3.0;
+    let c = 1.0 / (9.0 * d).sqrt();
+    loop {
+        let x = standard_normal(rng);
+        let t = 1.0 + c * x;
+        if t <= 0.0 {
+            continue;
+        }
+        let v = t * t * t;
+        let u = open_unit(rng);
+        let x2 = x * x;
+        if u < 1.0 - 0.0331 * x2 * x2 || ln(u) < 0.5 * x2 + d * (1.0 - v + ln(v)) {
+            return d * v;
+        }
+    }
+}
+
+/// A Beta(a, b) draw, a, b > 0: X / (X + Y) with X ~ Gamma(a), Y ~ Gamma(b).
+pub fn beta<R: Rng + ?Sized>(a: f64, b: f64, rng: &mut R) -> f64 {
+    let x = gamma(a, rng);
+    let y = gamma(b, rng);
+    x / (x + y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn mean_var(v: &[f64]) -> (f64, f64) {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        (
+            m,
+            v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0),
+        )
+    }
+
+    #[test]
+    fn normal_draws_have_mean_0_variance_1_and_normal_tails() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let v: Vec<f64> = (0..200_000).map(|_| standard_normal(&mut rng)).collect();
+        let (m, var) = mean_var(&v);
+        // se of the mean 1/√200000 = 0.0022; of the variance √(2/200000) = 0.0032.
+        assert!(m.abs() < 0.01, "{m}");
+        assert!((var - 1.0).abs() < 0.015, "{var}");
+        // P(|Z| > 1.96) = 0.05: se √(0.05 · 0.95 / 200000) = 0.00049.
+        let tail = v.iter().filter(|z| z.abs() > 1.96).count() as f64 / v.len() as f64;
+        assert!((tail - 0.05).abs() < 0.0025, "{tail}");
+        // Beyond the base layer's edge (3.654): P(|Z| > 3.654) = 2.58e-4, about 52 of
+        // 200 000 (sd 7): the tail branch is taken and right.
+        let far = v.iter().filter(|z| z.abs() > TAIL_START).count();
+        assert!((25..=80).contains(&far), "{far}");
+        // The pair's two halves are uncorrelated.
+        let pairs: Vec<(f64, f64)> = (0..50_000)
+            .map(|_| standard_normal_pair(&mut rng))
+            .collect();
+        let r = pairs.iter().map(|(a, b)| a * b).sum::<f64>() / pairs.len() as f64;
+        assert!(r.abs() < 0.02, "{r}");
+    }
+
+    #[test]
+    fn beta_and_gamma_draws_have_their_moments() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        // Beta(6, 2): mean 6/8 = 0.75, variance ab/((a+b)²(a+b+1)) = 12/576 = 0.020833.
+        let v: Vec<f64> = (0..100_000).map(|_| beta(6.0, 2.0, &mut rng)).collect();
+        let (m, var) = mean_var(&v);
+        assert!((m - 0.75).abs() < 0.003, "{m}");
+        assert!((var - 12.0 / 576.0).abs() < 0.0008, "{var}");
+        assert!(v.iter().all(|x| (0.0..=1.0).contains(x)));
+        // Gamma(0.5): mean 0.5, variance 0.5 (the boosted branch).
+        let g: Vec<f64> = (0..100_000).map(|_| gamma(0.5, &mut rng)).collect();
+        let (m, var) = mean_var(&g);
+        assert!(
+            (m - 0.5).abs() < 0.01 && (var - 0.5).abs() < 0.03,
+            "{m} {var}"
+        );
+    }
+
+    #[test]
+    fn every_ziggurat_layer_has_the_same_area() {
+        // Layer i (1 ≤ i < 255) is the rectangle x[i] × (f(x[i+1]) − f(x[i])); the base
+        // is the rectangle x[1] × f(x[1]) plus the tail, whose area x[0] · f(x[1]) equals
+        // by construction. Each must be LAYER_AREA; the top layer closes at f(0) = 1.
+        let z = ziggurat();
+        for i in 1..LAYERS - 1 {
+            let a = z.x[i] * (half_gauss(z.x[i + 1]) - half_gauss(z.x[i]));
+            assert!((a - LAYER_AREA).abs() < 1e-12, "layer {i}: {a}");
+        }
+        let top = z.x[LAYERS - 1] * (1.0 - half_gauss(z.x[LAYERS - 1]));
+        assert!((top - LAYER_AREA).abs() < 1e-9, "top layer {top}");
+        assert!((z.x[0] * half_gauss(TAIL_START) - LAYER_AREA).abs() < 1e-15);
+        assert_eq!(z.x[LAYERS], 0.0);
+    }
+
+    #[test]
+    fn draws_are_pinned_bit_for_bit() {
+        // The first draws from seed 7, as every platform must give them; a change of
+        // algorithm or of the libm crate's results fails here.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let got = [
+            standard_normal(&mut rng),
+            beta(6.0, 2.0, &mut rng),
+            exp(0.5),
+            ln(3.0),
+        ];
+        let bits: Vec<u64> = got.iter().map(|x| x.to_bits()).collect();
+        assert_eq!(bits, PINNED, "draws {got:?}");
+    }
+
+    const PINNED: [u64; 4] = [
+        13_828_531_185_899_078_649,
+        4_603_374_245_934_795_354,
+        4_610_103_999_673_009_820,
+        4_607_626_529_066_517_258,
+    ];
+}
