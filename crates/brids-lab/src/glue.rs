@@ -323,7 +323,7 @@ impl Experiment {
             iterations: env.iteration(),
             lap_time_s: round(env.time_s(), 1e3),
             success: end.is_success(),
-            reason: end.name(),
+            reason: end,
             alpha,
             epsilon,
         })
@@ -398,7 +398,7 @@ struct EpisodeOutcome {
     iterations: u32,
     lap_time_s: f64,
     success: bool,
-    reason: &'static str,
+    reason: brids_sim::EndReason,
     alpha: Option<f64>,
     epsilon: Option<f64>,
 }
@@ -421,8 +421,8 @@ impl EpisodeOutcome {
             beetle,
             iterations: self.iterations,
             lap_time_s: self.lap_time_s,
-            result: if self.success { "success" } else { "failure" }.into(),
-            reason: self.reason.into(),
+            result: record::EpisodeResult::of(self.success),
+            reason: self.reason,
             alpha: self.alpha,
             epsilon: self.epsilon,
         }

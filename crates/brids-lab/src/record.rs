@@ -1,8 +1,30 @@
 //! Episode records and the files of a run directory, written atomically.
 
 use crate::LabError;
+pub use brids_sim::EndReason;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+/// Whether an episode succeeded: the `result` column (`success` or `failure`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeResult {
+    /// The beetle reached the goal.
+    Success,
+    /// It did not (the `reason` column says why).
+    Failure,
+}
+
+impl EpisodeResult {
+    /// `Success` when `success`, else `Failure`.
+    pub fn of(success: bool) -> Self {
+        if success {
+            EpisodeResult::Success
+        } else {
+            EpisodeResult::Failure
+        }
+    }
+}
 
 /// One finished episode: one row of `episodes.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -22,9 +44,9 @@ pub struct EpisodeRecord {
     /// Episode time, s (the paper's "lap time").
     pub lap_time_s: f64,
     /// `success` or `failure`.
-    pub result: String,
+    pub result: EpisodeResult,
     /// Why the episode ended: the simulator's end reason (`success`, `restricted_zone`, ...).
-    pub reason: String,
+    pub reason: EndReason,
     /// Learning rate α used during the episode (empty for scripted actors).
     pub alpha: Option<f64>,
     /// Exploration probability ε used during the episode (empty for scripted actors).
@@ -34,7 +56,7 @@ pub struct EpisodeRecord {
 impl EpisodeRecord {
     /// Whether the episode succeeded.
     pub fn success(&self) -> bool {
-        self.result == "success"
+        self.result == EpisodeResult::Success
     }
 }
 
@@ -100,8 +122,12 @@ mod tests {
             beetle: 2,
             iterations: 17,
             lap_time_s: 171.25,
-            result: if ok { "success" } else { "failure" }.into(),
-            reason: if ok { "success" } else { "iteration_cap" }.into(),
+            result: EpisodeResult::of(ok),
+            reason: if ok {
+                EndReason::Success
+            } else {
+                EndReason::IterationCap
+            },
             alpha: Some(0.842),
             epsilon: None,
         }

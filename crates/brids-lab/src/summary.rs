@@ -209,7 +209,7 @@ pub fn summarise(meta: ExperimentMeta, records: &[&EpisodeRecord]) -> Experiment
             records
                 .iter()
                 .filter(|r| !r.success())
-                .map(|r| r.reason.as_str()),
+                .map(|r| r.reason.name()),
         ),
     }
 }
@@ -284,11 +284,12 @@ mod tests {
             beetle,
             iterations: it,
             lap_time_s: f64::from(it) * 10.0,
-            result: if ok { "success" } else { "failure" }.into(),
-            reason: if ok {
-                "success".into()
-            } else {
-                format!("r{}", it % 2)
+            result: crate::record::EpisodeResult::of(ok),
+            // Two failure reasons, by the parity of the iterations.
+            reason: match (ok, it % 2) {
+                (true, _) => brids_sim::EndReason::Success,
+                (false, 0) => brids_sim::EndReason::TimeCap,
+                _ => brids_sim::EndReason::RestrictedZone,
             },
             alpha: None,
             epsilon: None,
@@ -342,9 +343,9 @@ mod tests {
         // learning curve: index 1 1/2, index 2 0/2, index 3 2/2
         let c: Vec<u64> = s.learning_curve.iter().map(|p| p.successes).collect();
         assert_eq!(c, vec![1, 0, 2]);
-        // failure reasons: 70 → r0, 31 → r1, 40 → r0
-        assert_eq!(s.failure_reasons.get("r0"), Some(&2));
-        assert_eq!(s.failure_reasons.get("r1"), Some(&1));
+        // failure reasons: 70 → time_cap, 31 → restricted_zone, 40 → time_cap
+        assert_eq!(s.failure_reasons.get("time_cap"), Some(&2));
+        assert_eq!(s.failure_reasons.get("restricted_zone"), Some(&1));
         // per-seed rates 2/3 and 1/3: the bootstrap interval lies within them
         assert!(s.success_ci_seed_low >= 1.0 / 3.0 - 1e-12);
         assert!(s.success_ci_seed_high <= 2.0 / 3.0 + 1e-12);

@@ -31,6 +31,7 @@ fn ticks_in(s: f64, dt: f64) -> u32 {
 
 /// Why an episode ended (SPEC §9).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum EndReason {
     /// The target beetle reached the final goal zone (terminated).
     Success,

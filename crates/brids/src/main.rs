@@ -267,7 +267,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
                 rec.experiment,
                 rec.seed,
                 rec.beetle,
-                rec.reason,
+                rec.reason.name(),
                 rec.iterations,
                 rec.lap_time_s,
                 trace.display()
