@@ -61,7 +61,7 @@ impl SimSection {
         let mut tree = toml::Table::new();
         if let Some(p) = &self.params {
             let p = resolve_path(p, root);
-            let text = std::fs::read_to_string(&p)
+            let text = crate::limits::read_text(&p, crate::limits::MAX_FILE_BYTES)
                 .map_err(|e| vec![format!("sim.params: cannot read {}: {e}", p.display())])?;
             tree = text
                 .parse()

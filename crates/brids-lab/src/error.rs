@@ -97,6 +97,48 @@ pub enum LabError {
     /// An argument is out of range.
     #[error("{0}")]
     Usage(String),
+    /// A file a preset names (arena, FIS, parameters) cannot be used: missing, not a
+    /// regular file, too large, not UTF-8.
+    #[error("{what} {path}: {message}")]
+    Input {
+        /// Who names it (`preset B: sim.arena`).
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// Another process holds the run directory's lock.
+    #[error(
+        "run directory {dir} is in use by another brids process ({}, holding {dir}/run.lock); wait for it to end or stop it",
+        .pid.map_or("pid unknown".to_string(), |p| format!("pid {p}"))
+    )]
+    Locked {
+        /// The run directory.
+        dir: PathBuf,
+        /// The holder's process id, as it wrote it in the lock file.
+        pid: Option<u32>,
+    },
+    /// `resume` found inputs or a build that differ from the run's record.
+    #[error(
+        "run directory {dir}: the inputs changed since the run started:{}\n`brids resume --accept-changed-inputs` continues anyway (recorded in run.json)",
+        .changes.iter().map(|c| format!("\n  - {c}")).collect::<String>()
+    )]
+    InputsChanged {
+        /// The run directory.
+        dir: PathBuf,
+        /// One line per changed file or build property.
+        changes: Vec<String>,
+    },
+    /// The run was interrupted (Ctrl-C) and stopped at an episode boundary.
+    #[error(
+        "interrupted: stopped at an episode boundary, every finished replication saved; continue with `brids resume {}`",
+        .dir.display()
+    )]
+    Interrupted {
+        /// The run directory.
+        dir: PathBuf,
+    },
 }
 
 impl LabError {
@@ -111,6 +153,8 @@ impl LabError {
                 | LabError::RunDir { .. }
                 | LabError::Usage(_)
                 | LabError::Fis { .. }
+                | LabError::Input { .. }
+                | LabError::InputsChanged { .. }
                 | LabError::Learn(
                     brids_learn::LearnError::ConfigParse { .. }
                         | brids_learn::LearnError::ConfigInvalid { .. }

@@ -12,6 +12,9 @@
 pub mod adapter;
 mod error;
 mod glue;
+pub mod inputs;
+pub mod limits;
+pub mod lock;
 pub mod overrides;
 pub mod paper;
 pub mod plot;
@@ -19,9 +22,12 @@ pub mod preset;
 pub mod record;
 pub mod report;
 pub mod run;
+pub mod rundir;
 pub mod seeds;
 pub mod stats;
+pub mod stop;
 pub mod summary;
+pub mod validate;
 
 pub use error::LabError;
 pub use glue::Experiment;

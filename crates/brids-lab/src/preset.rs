@@ -7,6 +7,7 @@
 //! there names the override). Validation then reports every problem at once.
 
 use crate::LabError;
+use crate::limits::{self, MAX_BEETLES, MAX_EPISODES, MAX_FILE_BYTES, MAX_SEEDS};
 use crate::overrides::Override;
 use brids_learn::{LearnerConfig, LearnerParams};
 use serde::{Deserialize, Serialize};
@@ -111,6 +112,8 @@ pub struct Preset {
     pub sim: brids_sim::SimConfig,
     /// The beetle of each episode, 0-based, `episodes` long.
     pub beetle_of_episode: Vec<usize>,
+    /// The `sim.params` file the simulator values were read from, if any (absolute).
+    pub params_file: Option<PathBuf>,
 }
 
 impl Preset {
@@ -198,7 +201,16 @@ pub fn resolve_path(p: &Path, root: &Path) -> PathBuf {
 
 /// Loads a preset file, applies overrides, resolves paths, validates.
 pub fn load(path: &Path, overrides: &[Override], root: &Path) -> Result<Preset, LabError> {
-    let text = std::fs::read_to_string(path).map_err(|e| LabError::io(path, e))?;
+    let text = limits::read_text(path, MAX_FILE_BYTES).map_err(|e| match e.kind() {
+        // Not text, or not a file one can read as a preset: the user's input is at fault.
+        std::io::ErrorKind::InvalidData | std::io::ErrorKind::InvalidInput => {
+            LabError::PresetParse {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            }
+        }
+        _ => LabError::io(path, e),
+    })?;
     load_str(&text, path, overrides, root)
 }
 
@@ -233,16 +245,32 @@ pub fn load_str(
     }
     file.learner.reward.fis = resolve_path(&file.learner.reward.fis, root);
     file.learner.expertise.fis = resolve_path(&file.learner.expertise.fis, root);
+    let params_file = file.sim.params.as_deref().map(|p| resolve_path(p, root));
     let sim = file.sim.resolve(root);
     let e = &mut file.experiment;
     if e.name.is_empty() {
         e.name = e.id.clone();
     }
+    // Validation: every problem at once; the limits first, before anything is sized by
+    // the values.
+    let mut problems: Vec<String> = [
+        ("experiment.episodes", e.episodes, MAX_EPISODES),
+        ("experiment.beetles", e.beetles, MAX_BEETLES),
+        ("experiment.seeds", e.seeds, MAX_SEEDS),
+        ("experiment.beetle_order (length)", e.beetle_order.len(), MAX_EPISODES),
+    ]
+    .into_iter()
+    .filter_map(|(what, v, max)| limits::check(what, v as u64, max as u64).err())
+    .collect();
+    if !problems.is_empty() {
+        return Err(LabError::PresetInvalid {
+            path: path.to_path_buf(),
+            problems,
+        });
+    }
     if e.beetle_order.is_empty() {
         e.beetle_order = (1..=e.beetles).collect();
     }
-    // Validation: every problem at once.
-    let mut problems = Vec::new();
     if e.id.trim().is_empty()
         || !e
             .id
@@ -311,6 +339,7 @@ pub fn load_str(
         sim: sim.expect("no problems means resolved"),
         overrides: overrides.to_vec(),
         beetle_of_episode,
+        params_file,
         file,
     })
 }

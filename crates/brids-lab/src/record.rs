@@ -93,21 +93,42 @@ pub fn episodes_csv(records: &[EpisodeRecord]) -> Result<Vec<u8>, LabError> {
     })
 }
 
-/// Reads an `episodes.csv`; errors name the file and line.
+/// Reads an `episodes.csv` (a regular file of at most
+/// [`MAX_FILE_BYTES`](crate::limits::MAX_FILE_BYTES)); errors name the file and line.
 pub fn read_episodes_csv(path: &Path) -> Result<Vec<EpisodeRecord>, LabError> {
-    let mut rd = csv::Reader::from_path(path).map_err(|e| LabError::Record {
+    read_episodes_csv_max(path, crate::limits::MAX_FILE_BYTES)
+}
+
+/// As [`read_episodes_csv`], with another size limit.
+pub fn read_episodes_csv_max(path: &Path, max_bytes: u64) -> Result<Vec<EpisodeRecord>, LabError> {
+    let bytes = crate::limits::read_regular(path, max_bytes).map_err(|e| LabError::Record {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
+    parse_episodes_csv(&bytes, path)
+}
+
+/// Parses the bytes of an `episodes.csv` read from `path` (named in errors, with the
+/// line). A file without the header, or with other columns, is an error; a malformed file
+/// is a bad run directory ([`LabError::RunDir`]).
+pub fn parse_episodes_csv(bytes: &[u8], path: &Path) -> Result<Vec<EpisodeRecord>, LabError> {
+    let err = |message: String| LabError::RunDir {
+        path: path.to_path_buf(),
+        message,
+    };
+    let mut rd = csv::Reader::from_reader(bytes);
+    let header = rd.headers().map_err(|e| err(e.to_string()))?;
+    if header.iter().ne(HEADER.split(',')) {
+        return Err(err(format!("line 1: expected the header `{HEADER}`")));
+    }
     rd.deserialize()
-        .map(|r| {
-            r.map_err(|e| LabError::Record {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })
-        })
+        .map(|r| r.map_err(|e| err(e.to_string())))
         .collect()
 }
+
+/// The header line of an `episodes.csv`.
+pub const HEADER: &str =
+    "experiment,replication,seed,episode,beetle,iterations,lap_time_s,result,reason,alpha,epsilon";
 
 #[cfg(test)]
 mod tests {

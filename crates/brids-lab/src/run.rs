@@ -25,25 +25,32 @@
 
 use crate::LabError;
 use crate::glue::{Experiment, Hooks};
-use crate::preset::{Preset, PresetFile};
+use crate::inputs::{self, InputRecord};
+use crate::limits::{self, MAX_EPISODES, MAX_FILE_BYTES, MAX_RUN_EPISODES, MAX_SEEDS};
+use crate::lock::RunLock;
+use crate::preset::{Actor, Preset, PresetFile};
 use crate::record::{self, EpisodeRecord, write_atomic};
 use crate::report::{self, Figure, ReportHeader};
-use crate::seeds;
+use crate::rundir::{self, Checksum, ChecksumLog};
+use crate::seeds::{self, fnv1a64};
+use crate::stop::StopSignal;
 use crate::summary::{self, ExperimentComparison, ExperimentSummary};
+use crate::validate::{self, Expected};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicIsize, AtomicUsize};
+use std::sync::atomic::AtomicUsize;
 use std::time::Instant;
 
 /// The brids version recorded in runs.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 /// The git commit this library was built from (`unknown` outside a git checkout).
 pub const GIT_COMMIT: &str = env!("BRIDS_GIT_COMMIT");
-/// Format version of `run.json`.
-pub const RUN_FORMAT: u32 = 1;
+/// Format version of `run.json`. Version 2 added the input hashes, the checksums and
+/// `accepted_changes`.
+pub const RUN_FORMAT: u32 = 2;
 
 /// When progress is saved (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -72,6 +79,8 @@ pub struct RunOptions {
     pub command: String,
     /// Incremented once per finished episode (for a progress bar).
     pub progress: Option<Arc<AtomicUsize>>,
+    /// Raised (by a Ctrl-C handler) to stop at the next episode boundary.
+    pub stop: Option<StopSignal>,
 }
 
 impl Default for RunOptions {
@@ -84,8 +93,45 @@ impl Default for RunOptions {
             stop_after_episodes: None,
             command: String::new(),
             progress: None,
+            stop: None,
         }
     }
+}
+
+/// Options of [`open_resume`].
+#[derive(Debug, Clone, Default)]
+pub struct ResumeOptions {
+    /// Worker threads; 0 = one per core.
+    pub threads: usize,
+    /// Resume although inputs or the build changed (the changes are recorded).
+    pub accept_changed_inputs: bool,
+    /// The command line, recorded with accepted changes.
+    pub command: String,
+    /// Raised to stop at the next episode boundary.
+    pub stop: Option<StopSignal>,
+}
+
+/// `run.json`'s `status`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RunStatus {
+    /// Replications are missing or the reports are not written yet.
+    Running,
+    /// Every replication is saved and the reports are written.
+    Complete,
+}
+
+/// One `brids resume --accept-changed-inputs` that found changes, in `run.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AcceptedChange {
+    /// Its command line.
+    pub command: String,
+    /// The build that resumed.
+    pub brids_version: String,
+    /// Its commit.
+    pub git_commit: String,
+    /// What had changed, one line per file or build property.
+    pub changes: Vec<String>,
 }
 
 /// One experiment of a run, as `run.json` lists it.
@@ -122,7 +168,52 @@ pub struct Manifest {
     pub experiments: Vec<ManifestExperiment>,
     /// `running` until every replication is saved and the reports are written, then
     /// `complete`.
-    pub status: String,
+    pub status: RunStatus,
+    /// The files the presets name, with their content hashes.
+    pub inputs: Vec<InputRecord>,
+    /// FNV-1a 64 of `config.resolved.toml`.
+    pub resolved_config_fnv1a64: String,
+    /// Resumes that accepted changed inputs or another build.
+    #[serde(default)]
+    pub accepted_changes: Vec<AcceptedChange>,
+    /// FNV-1a 64 of `episodes.csv`, once the run is complete.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub episodes_csv_fnv1a64: Option<String>,
+    /// FNV-1a 64 of this manifest's compact JSON with `checksum` empty: a file changed by
+    /// anything but brids is refused.
+    pub checksum: String,
+}
+
+impl Manifest {
+    /// The checksum this manifest's content calls for.
+    pub fn computed_checksum(&self) -> String {
+        let mut m = self.clone();
+        m.checksum.clear();
+        let text = serde_json::to_string(&m).expect("a manifest always serializes");
+        inputs::hex(fnv1a64(text.as_bytes()))
+    }
+
+    /// Sets `checksum` (after any change, before writing).
+    pub fn seal(&mut self) {
+        self.checksum = self.computed_checksum();
+    }
+
+    /// The build the run last ran under: the one that created it, or the last that
+    /// accepted changes.
+    fn build(&self) -> (&str, &str) {
+        match self.accepted_changes.last() {
+            Some(a) => (&a.brids_version, &a.git_commit),
+            None => (&self.brids_version, &self.git_commit),
+        }
+    }
+
+    /// Episodes of the whole run.
+    fn total_episodes(&self) -> u64 {
+        self.experiments
+            .iter()
+            .map(|e| e.seeds as u64 * e.episodes as u64)
+            .sum()
+    }
 }
 
 /// What a finished run produced.
@@ -185,10 +276,12 @@ pub fn new_run_dir(parent: &Path) -> Result<PathBuf, LabError> {
     unreachable!("some suffix is free")
 }
 
+fn rep_rel(id: &str, r: u32) -> String {
+    format!("replications/{id}/r{r:05}.csv")
+}
+
 fn rep_file(dir: &Path, id: &str, r: u32) -> PathBuf {
-    dir.join("replications")
-        .join(id)
-        .join(format!("r{r:05}.csv"))
+    dir.join(rep_rel(id, r))
 }
 
 /// The checkpoint directory of an unfinished replication.
@@ -204,77 +297,157 @@ fn write_json<T: Serialize>(path: &Path, v: &T) -> Result<(), LabError> {
     write_atomic(path, format!("{text}\n").as_bytes())
 }
 
-fn read_manifest(dir: &Path) -> Result<Manifest, LabError> {
-    let path = dir.join("run.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| LabError::RunDir {
-        path: path.clone(),
-        message: format!("cannot read run.json ({e}); is this a brids run directory?"),
-    })?;
-    let m: Manifest = serde_json::from_str(&text).map_err(|e| LabError::RunDir {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    if m.format != RUN_FORMAT {
-        return Err(LabError::RunDir {
-            path,
-            message: format!("format {} is not the supported {RUN_FORMAT}", m.format),
-        });
-    }
-    Ok(m)
+/// Seals and writes `run.json`.
+fn write_manifest(dir: &Path, m: &mut Manifest) -> Result<(), LabError> {
+    m.seal();
+    write_json(&dir.join("run.json"), m)
 }
 
-/// Loads the presets of a run directory from `config.resolved.toml`.
+fn refuse(path: PathBuf, message: impl Into<String>) -> LabError {
+    LabError::RunDir {
+        path,
+        message: message.into(),
+    }
+}
+
+/// Reads `run.json` and checks it: format, checksum, and experiments within the limits.
+fn read_manifest(dir: &Path) -> Result<Manifest, LabError> {
+    let path = dir.join("run.json");
+    let text = limits::read_text(&path, MAX_FILE_BYTES).map_err(|e| {
+        refuse(
+            path.clone(),
+            format!("cannot read run.json ({e}); is this a brids run directory?"),
+        )
+    })?;
+    #[derive(Deserialize)]
+    struct Format {
+        format: u32,
+    }
+    let f: Format = serde_json::from_str(&text).map_err(|e| refuse(path.clone(), e.to_string()))?;
+    if f.format != RUN_FORMAT {
+        return Err(refuse(
+            path,
+            format!("format {} is not the supported {RUN_FORMAT}", f.format),
+        ));
+    }
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| refuse(path.clone(), e.to_string()))?;
+    if m.checksum != m.computed_checksum() {
+        return Err(refuse(
+            path,
+            "its checksum does not match its content: the file was changed after brids wrote it",
+        ));
+    }
+    let mut problems = Vec::new();
+    let mut ids: Vec<&str> = m.experiments.iter().map(|e| e.id.as_str()).collect();
+    ids.sort_unstable();
+    if ids.is_empty() || ids.windows(2).any(|w| w[0] == w[1]) {
+        problems.push("experiments: empty, or an id appears twice".to_string());
+    }
+    for e in &m.experiments {
+        for (what, v, max) in [("seeds", e.seeds, MAX_SEEDS), ("episodes", e.episodes, MAX_EPISODES)] {
+            if v == 0 {
+                problems.push(format!("experiment {}: {what} is 0", e.id));
+            }
+            problems.extend(limits::check(&format!("experiment {}: {what}", e.id), v as u64, max as u64).err());
+        }
+    }
+    problems.extend(limits::check("episodes of the run", m.total_episodes(), MAX_RUN_EPISODES).err());
+    match problems.is_empty() {
+        true => Ok(m),
+        false => Err(refuse(path, problems.join("; "))),
+    }
+}
+
+/// Loads the presets of a run directory from `config.resolved.toml`, checked against
+/// its hash in `run.json` and against the manifest's experiments.
 fn read_presets(dir: &Path, m: &Manifest) -> Result<Vec<Preset>, LabError> {
     let path = dir.join("config.resolved.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| LabError::io(&path, e))?;
+    let text = limits::read_text(&path, MAX_FILE_BYTES).map_err(|e| LabError::io(&path, e))?;
+    if inputs::hex(fnv1a64(text.as_bytes())) != m.resolved_config_fnv1a64 {
+        return Err(refuse(
+            path,
+            "it does not match its hash in run.json: the file was changed after the run started",
+        ));
+    }
     let mut table: toml::Table = text.parse().map_err(|e| LabError::PresetParse {
         path: path.clone(),
         message: format!("{e}"),
     })?;
-    m.experiments
+    let presets = m
+        .experiments
         .iter()
         .map(|e| {
-            let v = table.remove(&e.id).ok_or_else(|| LabError::RunDir {
-                path: path.clone(),
-                message: format!("no section for experiment `{}`", e.id),
-            })?;
+            let v = table
+                .remove(&e.id)
+                .ok_or_else(|| refuse(path.clone(), format!("no section for experiment `{}`", e.id)))?;
             let file = PresetFile::deserialize(v).map_err(|err| LabError::PresetParse {
                 path: path.join(&e.id),
                 message: err.to_string(),
             })?;
             let text = toml::to_string(&file).expect("a preset always serializes");
             // Paths are already absolute; the root only matters for relative ones.
-            crate::preset::load_str(&text, &path.join(&e.id), &[], dir)
+            let p = crate::preset::load_str(&text, &path.join(&e.id), &[], dir)?;
+            let x = &p.file.experiment;
+            if (x.id.as_str(), x.seeds, x.episodes) != (e.id.as_str(), e.seeds, e.episodes) {
+                return Err(refuse(
+                    path.clone(),
+                    format!(
+                        "section `{}` says id `{}`, {} seeds, {} episodes; run.json says {} seeds, {} episodes",
+                        e.id, x.id, x.seeds, x.episodes, e.seeds, e.episodes
+                    ),
+                ));
+            }
+            Ok(p)
         })
-        .collect()
+        .collect::<Result<Vec<_>, LabError>>()?;
+    if let Some(extra) = table.keys().next() {
+        return Err(refuse(path, format!("section `{extra}` is not an experiment of run.json")));
+    }
+    Ok(presets)
 }
 
-/// Runs `presets` into a new run directory `out`.
-pub fn run(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<RunOutput, LabError> {
-    let mut ids: Vec<&str> = presets.iter().map(Preset::id).collect();
-    ids.sort_unstable();
-    if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
-        return Err(LabError::Usage(format!(
-            "experiment id `{}` appears twice in one run",
-            w[0]
-        )));
+fn check_threads(threads: usize) -> Result<(), LabError> {
+    limits::check("--threads", threads as u64, limits::MAX_THREADS as u64).map_err(LabError::Usage)
+}
+
+/// `config.resolved.toml`: every preset, with the seeds actually run.
+fn resolved_config(presets: &[Preset], experiments: &[ManifestExperiment]) -> String {
+    let mut resolved = String::from(
+        "# Every preset of this run with every default written out and overrides applied.\n\
+         # Each top-level table is one experiment's preset (see docs/EXPERIMENTS.md).\n\n",
+    );
+    let mut table = toml::Table::new();
+    for (p, e) in presets.iter().zip(experiments) {
+        // The seeds actually run, so that the file alone describes the run.
+        let mut file = p.file.clone();
+        file.experiment.seeds = e.seeds;
+        table.insert(
+            p.id().to_string(),
+            toml::Value::try_from(&file).expect("a preset always serializes"),
+        );
     }
-    if let Some(0) = opts.seeds {
-        return Err(LabError::Usage("--seeds must be at least 1".into()));
+    resolved.push_str(&toml::to_string(&table).expect("a table always serializes"));
+    resolved
+}
+
+fn seeds_csv(m: &Manifest) -> String {
+    let mut seeds_csv = String::from("experiment,replication,seed,beetle_seed\n");
+    for e in &m.experiments {
+        for r in 0..e.seeds as u32 {
+            seeds_csv.push_str(&format!(
+                "{},{r},{},{}\n",
+                e.id,
+                seeds::replication_seed(m.run_seed, &e.id, r),
+                seeds::beetle_seed(m.run_seed, r)
+            ));
+        }
     }
-    if out.exists()
-        && std::fs::read_dir(out)
-            .map_err(|e| LabError::io(out, e))?
-            .next()
-            .is_some()
-    {
-        return Err(LabError::Usage(format!(
-            "run directory {} exists and is not empty (use `brids resume` to continue a run)",
-            out.display()
-        )));
-    }
-    std::fs::create_dir_all(out).map_err(|e| LabError::io(out, e))?;
-    let manifest = Manifest {
+    seeds_csv
+}
+
+/// The manifest of a new run, before its inputs are read.
+fn new_manifest(presets: &[Preset], opts: &RunOptions) -> Manifest {
+    Manifest {
         format: RUN_FORMAT,
         brids_version: VERSION.into(),
         git_commit: GIT_COMMIT.into(),
@@ -294,38 +467,73 @@ pub fn run(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<RunOutpu
                 episodes: p.episodes(),
             })
             .collect(),
-        status: "running".into(),
-    };
-    let mut resolved = String::from(
-        "# Every preset of this run with every default written out and overrides applied.\n\
-         # Each top-level table is one experiment's preset (see docs/EXPERIMENTS.md).\n\n",
-    );
-    let mut table = toml::Table::new();
-    for (p, e) in presets.iter().zip(&manifest.experiments) {
-        // The seeds actually run, so that the file alone describes the run.
-        let mut file = p.file.clone();
-        file.experiment.seeds = e.seeds;
-        table.insert(
-            p.id().to_string(),
-            toml::Value::try_from(&file).expect("a preset always serializes"),
-        );
+        status: RunStatus::Running,
+        inputs: Vec::new(),
+        resolved_config_fnv1a64: String::new(),
+        accepted_changes: Vec::new(),
+        episodes_csv_fnv1a64: None,
+        checksum: String::new(),
     }
-    resolved.push_str(&toml::to_string(&table).expect("a table always serializes"));
-    write_atomic(&out.join("config.resolved.toml"), resolved.as_bytes())?;
-    let mut seeds_csv = String::from("experiment,replication,seed,beetle_seed\n");
-    for e in &manifest.experiments {
-        for r in 0..e.seeds as u32 {
-            seeds_csv.push_str(&format!(
-                "{},{r},{},{}\n",
-                e.id,
-                seeds::replication_seed(opts.run_seed, &e.id, r),
-                seeds::beetle_seed(opts.run_seed, r)
-            ));
+}
+
+/// Checks what `run` is asked before anything is read or made.
+fn check_run_request(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<(), LabError> {
+    let mut ids: Vec<&str> = presets.iter().map(Preset::id).collect();
+    ids.sort_unstable();
+    if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+        return Err(LabError::Usage(format!(
+            "experiment id `{}` appears twice in one run",
+            w[0]
+        )));
+    }
+    if let Some(n) = opts.seeds {
+        if n == 0 {
+            return Err(LabError::Usage("--seeds must be at least 1".into()));
         }
+        limits::check("--seeds", n as u64, MAX_SEEDS as u64).map_err(LabError::Usage)?;
     }
-    write_atomic(&out.join("seeds.csv"), seeds_csv.as_bytes())?;
-    write_json(&out.join("run.json"), &manifest)?;
-    execute(out, manifest, presets, opts)
+    check_threads(opts.threads)?;
+    let total: u64 = presets
+        .iter()
+        .map(|p| (opts.seeds.unwrap_or(p.file.experiment.seeds) as u64).saturating_mul(p.episodes() as u64))
+        .fold(0, u64::saturating_add);
+    limits::check("episodes of the run (seeds × episodes, summed over its experiments)", total, MAX_RUN_EPISODES)
+        .map_err(LabError::Usage)?;
+    // A friendly early refusal; `rundir::create` makes the real check, atomically.
+    if out.exists()
+        && std::fs::read_dir(out)
+            .map_err(|e| LabError::io(out, e))?
+            .next()
+            .is_some()
+    {
+        return Err(LabError::Usage(format!(
+            "run directory {} exists and is not empty (use `brids resume` to continue a run)",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Runs `presets` into a new run directory `out`. Everything is checked and loaded
+/// before the directory is made, and it is made whole in one step (see [`rundir`]).
+pub fn run(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<RunOutput, LabError> {
+    check_run_request(presets, out, opts)?;
+    let mut manifest = new_manifest(presets, opts);
+    manifest.inputs = inputs::collect(presets, true)?;
+    let contexts = presets
+        .iter()
+        .map(Experiment::new)
+        .collect::<Result<Vec<_>, _>>()?;
+    let resolved = resolved_config(presets, &manifest.experiments);
+    manifest.resolved_config_fnv1a64 = inputs::hex(fnv1a64(resolved.as_bytes()));
+    let lock = rundir::create(out, |tmp| {
+        write_atomic(&tmp.join("config.resolved.toml"), resolved.as_bytes())?;
+        write_atomic(&tmp.join("seeds.csv"), seeds_csv(&manifest).as_bytes())?;
+        write_atomic(&tmp.join(rundir::CHECKSUMS), rundir::checksums_header())?;
+        write_manifest(tmp, &mut manifest.clone())
+    })?;
+    manifest.seal();
+    execute(&lock, manifest, &contexts, BTreeMap::new(), opts)
 }
 
 /// Episodes still to run in a run directory (for a progress bar): those of unfinished
@@ -339,7 +547,7 @@ pub fn pending_episodes(dir: &Path) -> Result<usize, LabError> {
                 continue;
             }
             let cp = checkpoint_dir(dir, &e.id, r).join("episodes.csv");
-            let saved = if cp.is_file() {
+            let saved = if m.checkpoint == CheckpointMode::Episode && cp.is_file() {
                 record::read_episodes_csv(&cp)?.len()
             } else {
                 0
@@ -350,24 +558,230 @@ pub fn pending_episodes(dir: &Path) -> Result<usize, LabError> {
     Ok(n)
 }
 
-/// Continues an interrupted run in `dir`.
+/// A run directory opened for resuming: locked, every file checked, the finished
+/// replications read. [`PendingRun::run`] continues it.
+pub struct PendingRun {
+    lock: RunLock,
+    manifest: Manifest,
+    contexts: Vec<Experiment>,
+    done: BTreeMap<(usize, u32), Vec<EpisodeRecord>>,
+    opts: RunOptions,
+    pending: usize,
+}
+
+impl PendingRun {
+    /// Episodes still to run.
+    pub fn pending_episodes(&self) -> usize {
+        self.pending
+    }
+
+    /// Runs what is missing and writes the reports; `progress` counts finished episodes.
+    pub fn run(mut self, progress: Option<Arc<AtomicUsize>>) -> Result<RunOutput, LabError> {
+        self.opts.progress = progress;
+        execute(&self.lock, self.manifest, &self.contexts, self.done, &self.opts)
+    }
+}
+
+/// Continues an interrupted run in `dir` (see [`open_resume`]).
 pub fn resume(
     dir: &Path,
     threads: usize,
     progress: Option<Arc<AtomicUsize>>,
 ) -> Result<RunOutput, LabError> {
-    let m = read_manifest(dir)?;
+    let opts = ResumeOptions {
+        threads,
+        ..ResumeOptions::default()
+    };
+    open_resume(dir, &opts)?.run(progress)
+}
+
+/// Opens `dir` to continue it: takes its lock, removes what killed writers left, checks
+/// `run.json`, `config.resolved.toml`, the inputs and the build, and every replication
+/// and checkpoint file. Nothing is run or changed (but `run.json`, to record accepted
+/// changes) until [`PendingRun::run`].
+pub fn open_resume(dir: &Path, ro: &ResumeOptions) -> Result<PendingRun, LabError> {
+    check_threads(ro.threads)?;
+    if !dir.join("run.json").is_file() {
+        return Err(refuse(
+            dir.join("run.json"),
+            "cannot read run.json; is this a brids run directory?",
+        ));
+    }
+    let lock = RunLock::acquire(dir)?;
+    rundir::sweep_temporary_files(dir)?;
+    let mut m = read_manifest(dir)?;
     let presets = read_presets(dir, &m)?;
+    let current = inputs::collect(&presets, false)?;
+    verify_inputs(dir, &mut m, &current, ro)?;
+    let contexts = presets
+        .iter()
+        .map(Experiment::new)
+        .collect::<Result<Vec<_>, _>>()?;
+    let done = read_finished(dir, &m, &presets)?;
+    let saved = check_checkpoints(dir, &m, &presets, &done)?;
+    let pending = m
+        .experiments
+        .iter()
+        .enumerate()
+        .flat_map(|(i, e)| (0..e.seeds as u32).map(move |r| (i, r, e.episodes)))
+        .filter(|(i, r, _)| !done.contains_key(&(*i, *r)))
+        .map(|(i, r, n)| n - saved.get(&(i, r)).copied().unwrap_or(0))
+        .sum();
     let opts = RunOptions {
         seeds: None,
         run_seed: m.run_seed,
-        threads,
+        threads: ro.threads,
         checkpoint: m.checkpoint,
         stop_after_episodes: None,
         command: m.command.clone(),
-        progress,
+        progress: None,
+        stop: ro.stop.clone(),
     };
-    execute(dir, m, &presets, &opts)
+    Ok(PendingRun {
+        lock,
+        manifest: m,
+        contexts,
+        done,
+        opts,
+        pending,
+    })
+}
+
+/// Compares the inputs and the build with the run's record; refuses on a difference
+/// unless told to accept it, and then records it.
+fn verify_inputs(
+    dir: &Path,
+    m: &mut Manifest,
+    current: &[InputRecord],
+    ro: &ResumeOptions,
+) -> Result<(), LabError> {
+    let mut changes = inputs::changes(&m.inputs, current);
+    let (version, commit) = m.build();
+    if (version, commit) != (VERSION, GIT_COMMIT) {
+        changes.push(format!(
+            "the brids build: the run so far ran under {version} at commit {commit}, this is {VERSION} at commit {GIT_COMMIT}"
+        ));
+    }
+    if changes.is_empty() {
+        return Ok(());
+    }
+    if !ro.accept_changed_inputs {
+        return Err(LabError::InputsChanged {
+            dir: dir.to_path_buf(),
+            changes,
+        });
+    }
+    m.accepted_changes.push(AcceptedChange {
+        command: ro.command.clone(),
+        brids_version: VERSION.into(),
+        git_commit: GIT_COMMIT.into(),
+        changes,
+    });
+    // From now on the run expects the inputs as they are.
+    m.inputs.retain(|r| !r.read_on_resume);
+    m.inputs.extend(current.iter().cloned());
+    write_manifest(dir, m)
+}
+
+fn expected<'a>(m: &'a Manifest, presets: &'a [Preset], i: usize, r: u32) -> Expected<'a> {
+    let p = &presets[i];
+    Expected {
+        experiment: p.id(),
+        replication: r,
+        seed: seeds::replication_seed(m.run_seed, p.id(), r),
+        beetle_of_episode: &p.beetle_of_episode,
+        learner: p.file.experiment.actor == Actor::Learner,
+    }
+}
+
+/// Reads and checks every replication file present: its checksum in `checksums.csv`,
+/// then its rows.
+fn read_finished(
+    dir: &Path,
+    m: &Manifest,
+    presets: &[Preset],
+) -> Result<BTreeMap<(usize, u32), Vec<EpisodeRecord>>, LabError> {
+    let log = dir.join(rundir::CHECKSUMS);
+    let sums = if log.exists() {
+        rundir::read_checksums(dir)?
+    } else {
+        BTreeMap::new()
+    };
+    let mut done = BTreeMap::new();
+    for (i, e) in m.experiments.iter().enumerate() {
+        for r in 0..e.seeds as u32 {
+            let path = rep_file(dir, &e.id, r);
+            if !path.exists() {
+                continue;
+            }
+            let bytes = limits::read_regular(&path, MAX_FILE_BYTES)
+                .map_err(|err| refuse(path.clone(), format!("cannot read it ({err})")))?;
+            let again = "remove it to run that replication again";
+            match sums.get(&rep_rel(&e.id, r)) {
+                None => {
+                    return Err(refuse(
+                        path,
+                        format!("it has no checksum in {}: brids did not write it in this run; {again}", rundir::CHECKSUMS),
+                    ));
+                }
+                Some(c) if *c != Checksum::of(&bytes) => {
+                    return Err(refuse(
+                        path,
+                        format!("it does not match its checksum in {}: it was changed after brids wrote it; {again}", rundir::CHECKSUMS),
+                    ));
+                }
+                Some(_) => {}
+            }
+            let recs = record::parse_episodes_csv(&bytes, &path)?;
+            validate::check_records(&path, &recs, &expected(m, presets, i, r), true)?;
+            done.insert((i, r), recs);
+        }
+    }
+    Ok(done)
+}
+
+/// Checks the episode checkpoints of the unfinished replications (checkpoint mode
+/// `episode`): their rows, and the learner state against its replication and rows.
+/// Returns the episodes each holds.
+fn check_checkpoints(
+    dir: &Path,
+    m: &Manifest,
+    presets: &[Preset],
+    done: &BTreeMap<(usize, u32), Vec<EpisodeRecord>>,
+) -> Result<BTreeMap<(usize, u32), usize>, LabError> {
+    let mut saved = BTreeMap::new();
+    if m.checkpoint != CheckpointMode::Episode {
+        return Ok(saved);
+    }
+    for (i, e) in m.experiments.iter().enumerate() {
+        for r in (0..e.seeds as u32).filter(|r| !done.contains_key(&(i, *r))) {
+            let cp = checkpoint_dir(dir, &e.id, r);
+            let csv = cp.join("episodes.csv");
+            if !csv.exists() {
+                continue;
+            }
+            let recs = record::read_episodes_csv(&csv)?;
+            let exp = expected(m, presets, i, r);
+            validate::check_records(&csv, &recs, &exp, false)?;
+            if !exp.learner {
+                saved.insert((i, r), recs.len());
+                continue;
+            }
+            let state_path = cp.join("learner.json");
+            if !state_path.exists() {
+                continue; // the replication starts again, as glue.rs does
+            }
+            let text = limits::read_text(&state_path, limits::MAX_LARGE_FILE_BYTES)
+                .map_err(|err| refuse(state_path.clone(), format!("cannot read it ({err})")))?;
+            let p = &presets[i].learner;
+            let state = brids_learn::LearnerState::from_json(&text, p, &state_path)
+                .map_err(|err| refuse(state_path.clone(), err.to_string()))?;
+            let seed = seeds::learner_seed(exp.seed);
+            validate::check_learner_state(&state_path, &state, p, seed, recs.len())?;
+            saved.insert((i, r), state.episodes_completed() as usize);
+        }
+    }
+    Ok(saved)
 }
 
 fn pool(threads: usize) -> Result<rayon::ThreadPool, LabError> {
@@ -377,40 +791,36 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool, LabError> {
         .map_err(|e| LabError::Usage(format!("cannot start {threads} threads: {e}")))
 }
 
+/// Runs the replications not in `done` and, when none is left, writes the reports.
 fn execute(
-    dir: &Path,
+    lock: &RunLock,
     mut manifest: Manifest,
-    presets: &[Preset],
+    contexts: &[Experiment],
+    mut done: BTreeMap<(usize, u32), Vec<EpisodeRecord>>,
     opts: &RunOptions,
 ) -> Result<RunOutput, LabError> {
+    let dir = lock.dir();
     let started = Instant::now();
-    let contexts = presets
-        .iter()
-        .map(Experiment::new)
-        .collect::<Result<Vec<_>, _>>()?;
-    let budget = opts
-        .stop_after_episodes
-        .map(|n| AtomicIsize::new(n as isize));
+    let stop = opts.stop.clone().unwrap_or_default();
+    let budget = stop.arm(opts.stop_after_episodes);
+    let log = ChecksumLog::open(dir)?;
     let mut jobs = Vec::new();
     for (i, e) in manifest.experiments.iter().enumerate() {
-        for r in 0..e.seeds as u32 {
-            jobs.push((i, r));
-        }
+        jobs.extend((0..e.seeds as u32).map(|r| (i, r)).filter(|j| !done.contains_key(j)));
     }
     let run_job = |&(i, r): &(usize, u32)| -> Result<Vec<EpisodeRecord>, LabError> {
         let id = &manifest.experiments[i].id;
-        let done = rep_file(dir, id, r);
-        if done.is_file() {
-            return record::read_episodes_csv(&done);
-        }
         let hooks = Hooks {
             checkpoint_dir: (opts.checkpoint == CheckpointMode::Episode)
                 .then(|| checkpoint_dir(dir, id, r)),
             progress: opts.progress.as_deref(),
-            budget: budget.as_ref(),
+            budget: Some(budget),
         };
         let recs = contexts[i].run_replication(opts.run_seed, r, &hooks)?;
-        write_atomic(&done, &record::episodes_csv(&recs)?)?;
+        let bytes = record::episodes_csv(&recs)?;
+        // The checksum first: every replication file on disk has its line.
+        log.record(&rep_rel(id, r), &bytes)?;
+        write_atomic(&rep_file(dir, id, r), &bytes)?;
         if let Some(cp) = &hooks.checkpoint_dir {
             // The finished file supersedes the checkpoint; a leftover is harmless.
             let _ = std::fs::remove_dir_all(cp);
@@ -424,24 +834,32 @@ fn execute(
     };
     let results: Vec<Result<Vec<EpisodeRecord>, LabError>> =
         pool(threads)?.install(|| jobs.par_iter().map(run_job).collect());
-    let mut all = Vec::new();
-    let mut stopped = None;
-    for r in results {
+    let mut stopped = false;
+    for (job, r) in jobs.iter().zip(results) {
         match r {
-            Ok(v) => all.extend(v),
-            Err(LabError::Stopped { .. }) => stopped = Some(()),
+            Ok(v) => {
+                done.insert(*job, v);
+            }
+            Err(LabError::Stopped { .. }) => stopped = true,
             Err(e) => return Err(e),
         }
     }
-    if stopped.is_some() {
+    if stopped && stop.requested() {
+        return Err(LabError::Interrupted {
+            dir: dir.to_path_buf(),
+        });
+    }
+    if stopped {
         return Err(LabError::Stopped {
             episodes: opts.stop_after_episodes.unwrap_or(0),
         });
     }
     let _ = std::fs::remove_dir(dir.join("checkpoints"));
-    let out = finalize(dir, &manifest, &contexts, &all, started)?;
-    manifest.status = "complete".into();
-    write_json(&dir.join("run.json"), &manifest)?;
+    let all: Vec<EpisodeRecord> = done.into_values().flatten().collect();
+    let (out, episodes_hash) = finalize(dir, &manifest, contexts, &all, started)?;
+    manifest.status = RunStatus::Complete;
+    manifest.episodes_csv_fnv1a64 = Some(episodes_hash);
+    write_manifest(dir, &mut manifest)?;
     Ok(out)
 }
 
@@ -451,8 +869,10 @@ fn finalize(
     contexts: &[Experiment],
     all: &[EpisodeRecord],
     started: Instant,
-) -> Result<RunOutput, LabError> {
-    write_atomic(&dir.join("episodes.csv"), &record::episodes_csv(all)?)?;
+) -> Result<(RunOutput, String), LabError> {
+    let episodes = record::episodes_csv(all)?;
+    write_atomic(&dir.join("episodes.csv"), &episodes)?;
+    write_atomic(&dir.join("seeds.csv"), seeds_csv(manifest).as_bytes())?;
     let mut by_exp: BTreeMap<&str, Vec<&EpisodeRecord>> = BTreeMap::new();
     for r in all {
         by_exp.entry(r.experiment.as_str()).or_default().push(r);
@@ -520,12 +940,13 @@ fn finalize(
         &dir.join("report.md"),
         report::report_markdown(&header, &summaries, &comparisons, &figures).as_bytes(),
     )?;
-    Ok(RunOutput {
+    let out = RunOutput {
         dir: dir.to_path_buf(),
         summaries,
         comparisons,
         wall_s: started.elapsed().as_secs_f64(),
-    })
+    };
+    Ok((out, inputs::hex(fnv1a64(&episodes))))
 }
 
 /// Compares two finished runs (see `brids compare --help`).
@@ -537,14 +958,23 @@ pub fn compare_dirs(
 ) -> Result<Vec<ExperimentComparison>, LabError> {
     let load = |dir: &Path| -> Result<(u64, BTreeMap<String, Vec<EpisodeRecord>>), LabError> {
         let m = read_manifest(dir)?;
-        if m.status != "complete" {
+        if m.status != RunStatus::Complete {
             return Err(LabError::RunDir {
                 path: dir.to_path_buf(),
                 message: "the run is not finished; `brids resume` it first".into(),
             });
         }
+        let path = dir.join("episodes.csv");
+        let bytes = limits::read_regular(&path, limits::MAX_LARGE_FILE_BYTES)
+            .map_err(|e| refuse(path.clone(), format!("cannot read it ({e})")))?;
+        if m.episodes_csv_fnv1a64 != Some(inputs::hex(fnv1a64(&bytes))) {
+            return Err(refuse(
+                path,
+                "it does not match its hash in run.json: it was changed after the run ended                  (`brids resume` writes it again)",
+            ));
+        }
         let mut map: BTreeMap<String, Vec<EpisodeRecord>> = BTreeMap::new();
-        for r in record::read_episodes_csv(&dir.join("episodes.csv"))? {
+        for r in record::parse_episodes_csv(&bytes, &path)? {
             map.entry(r.experiment.clone()).or_default().push(r);
         }
         Ok((m.run_seed, map))

@@ -12,9 +12,22 @@ pub fn mix(mut z: u64) -> u64 {
 
 /// FNV-1a of a name: stable across platforms and Rust versions (unlike `std`'s hasher).
 pub fn name_hash(name: &str) -> u64 {
-    name.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    fnv1a64(name.as_bytes())
+}
+
+/// FNV-1a 64 (offset basis 0xcbf29ce484222325, prime 0x100000001b3) of `bytes`; also the
+/// content hash of a run's input and record files (docs/EXPERIMENTS.md).
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
     })
+}
+
+/// The seed of replication `replication_seed`'s learner RNG (the learner's stream is
+/// salted apart from the simulator's). Resume checks a saved learner state against it.
+pub fn learner_seed(replication_seed: u64) -> u64 {
+    // The same salt as `LEARNER_SALT` in glue.rs, which seeds the team.
+    replication_seed ^ 0x1ea7_4e75
 }
 
 /// Seed of replication `r` of experiment `id` in a run with seed `run_seed`: drives the

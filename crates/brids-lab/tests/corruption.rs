@@ -133,7 +133,7 @@ fn apply(c: &Corruption, bytes: &[u8]) -> Vec<u8> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
 
     #[test]
     fn resume_of_a_corrupted_run_reproduces_it_or_names_the_file(

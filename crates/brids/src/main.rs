@@ -5,13 +5,14 @@
 #![forbid(unsafe_code)]
 
 mod fis;
+mod interrupt;
 mod progress;
 
 use anyhow::Context as _;
 use brids_lab::LabError;
 use brids_lab::overrides::Override;
 use brids_lab::preset::{self, DEFAULT_RUN};
-use brids_lab::run::{self, CheckpointMode, RunOptions};
+use brids_lab::run::{self, CheckpointMode, ResumeOptions, RunOptions};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -141,6 +142,10 @@ enum Command {
         /// No progress bar on stderr.
         #[arg(long)]
         quiet: bool,
+        /// Resume although an input file (FIS, arena) or the brids build differs from
+        /// the run's record; the differences are recorded in run.json.
+        #[arg(long)]
+        accept_changed_inputs: bool,
     },
     /// Fuzzy inference systems: check, evaluate and plot FCL files.
     #[command(subcommand)]
@@ -204,6 +209,7 @@ fn run_presets(names: &[String], args: CommonRunArgs, default_run: bool) -> anyh
         stop_after_episodes: args.stop_after_episodes,
         command: command_line(),
         progress: bar.as_ref().map(|b| b.counter()),
+        stop: Some(interrupt::install()),
     };
     let result = run::run(&presets, &out, &opts);
     if let Some(b) = bar {
@@ -278,10 +284,19 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
             run_dir,
             threads,
             quiet,
+            accept_changed_inputs,
         }) => {
-            let pending = run::pending_episodes(&run_dir).map_err(lab)?;
-            let bar = (!quiet).then(|| progress::Bar::start(pending));
-            let result = run::resume(&run_dir, threads, bar.as_ref().map(|b| b.counter()));
+            let opts = ResumeOptions {
+                threads,
+                accept_changed_inputs,
+                command: command_line(),
+                stop: Some(interrupt::install()),
+            };
+            let pending = run::open_resume(&run_dir, &opts)
+                .map_err(lab)
+                .with_context(|| format!("resuming {}", run_dir.display()))?;
+            let bar = (!quiet).then(|| progress::Bar::start(pending.pending_episodes()));
+            let result = pending.run(bar.as_ref().map(|b| b.counter()));
             if let Some(b) = bar {
                 b.finish();
             }

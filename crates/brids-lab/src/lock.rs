@@ -1,0 +1,104 @@
+//! One writer per run directory: an advisory lock on `run.lock` (`flock` on Unix), held
+//! from the directory's creation (or the start of a resume) until the process ends. The
+//! kernel drops the lock when the process dies, however it dies, so a killed run never
+//! leaves a stale lock; the file itself stays and holds the last holder's pid, which the
+//! refusal message quotes.
+
+use crate::LabError;
+use std::fs::{File, OpenOptions, TryLockError};
+use std::io::{Read, Seek, Write};
+use std::path::{Path, PathBuf};
+
+/// The lock file's name inside a run directory.
+pub const LOCK_FILE: &str = "run.lock";
+
+/// A held lock on a run directory; dropping it releases the lock.
+#[derive(Debug)]
+pub struct RunLock {
+    file: File,
+    dir: PathBuf,
+}
+
+impl RunLock {
+    /// Takes the lock of `dir` (creating `run.lock` when missing) and writes this
+    /// process's pid into it, or fails with [`LabError::Locked`] naming the holder.
+    pub fn acquire(dir: &Path) -> Result<RunLock, LabError> {
+        let path = dir.join(LOCK_FILE);
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| LabError::io(&path, e))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(TryLockError::WouldBlock) => {
+                let mut text = String::new();
+                let _ = file.read_to_string(&mut text);
+                return Err(LabError::Locked {
+                    dir: dir.to_path_buf(),
+                    pid: text.trim().parse().ok(),
+                });
+            }
+            Err(TryLockError::Error(e)) => return Err(LabError::io(&path, e)),
+        }
+        let pid = format!("{}\n", std::process::id());
+        file.set_len(0)
+            .and_then(|()| file.rewind())
+            .and_then(|()| file.write_all(pid.as_bytes()))
+            .map_err(|e| LabError::io(&path, e))?;
+        Ok(RunLock {
+            file,
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    /// Whether some process holds the lock of `dir` (a directory without `run.lock` is
+    /// not locked). Used to tell an orphan from a directory being created.
+    pub fn is_held(dir: &Path) -> bool {
+        match File::open(dir.join(LOCK_FILE)) {
+            Ok(f) => matches!(f.try_lock(), Err(TryLockError::WouldBlock)),
+            Err(_) => false,
+        }
+    }
+
+    /// The directory it locks.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// After the locked directory was renamed to `dir` (the lock follows the file).
+    pub(crate) fn moved_to(&mut self, dir: &Path) {
+        self.dir = dir.to_path_buf();
+    }
+
+    /// The open lock file (kept open: closing it would release the lock).
+    pub fn file(&self) -> &File {
+        &self.file
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn second_holder_is_refused_with_the_first_ones_pid() {
+        let dir = tempfile::tempdir().unwrap();
+        let held = RunLock::acquire(dir.path()).unwrap();
+        assert!(RunLock::is_held(dir.path()));
+        // A second open file description conflicts even within one process.
+        let e = RunLock::acquire(dir.path()).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains(&format!("pid {}", std::process::id())),
+            "{msg}"
+        );
+        assert!(matches!(e, LabError::Locked { pid: Some(_), .. }));
+        drop(held);
+        assert!(!RunLock::is_held(dir.path()));
+        let again = RunLock::acquire(dir.path()).unwrap();
+        assert_eq!(again.dir(), dir.path());
+    }
+}
