@@ -112,7 +112,10 @@ pub fn changes(recorded: &[InputRecord], current: &[InputRecord]) -> Vec<String>
         }
     }
     for c in current {
-        if !recorded.iter().any(|r| r.path == c.path && r.read_on_resume) {
+        if !recorded
+            .iter()
+            .any(|r| r.path == c.path && r.read_on_resume)
+        {
             out.push(format!(
                 "{} ({}): not among the run's recorded inputs",
                 c.path,

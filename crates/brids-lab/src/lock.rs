@@ -5,7 +5,7 @@
 //! refusal message quotes.
 
 use crate::LabError;
-use std::fs::{File, OpenOptions, TryLockError};
+use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
@@ -31,9 +31,9 @@ impl RunLock {
             .truncate(false)
             .open(&path)
             .map_err(|e| LabError::io(&path, e))?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(TryLockError::WouldBlock) => {
+        match try_lock(&file) {
+            Ok(true) => {}
+            Ok(false) => {
                 let mut text = String::new();
                 let _ = file.read_to_string(&mut text);
                 return Err(LabError::Locked {
@@ -41,7 +41,7 @@ impl RunLock {
                     pid: text.trim().parse().ok(),
                 });
             }
-            Err(TryLockError::Error(e)) => return Err(LabError::io(&path, e)),
+            Err(e) => return Err(LabError::io(&path, e)),
         }
         let pid = format!("{}\n", std::process::id());
         file.set_len(0)
@@ -58,7 +58,7 @@ impl RunLock {
     /// not locked). Used to tell an orphan from a directory being created.
     pub fn is_held(dir: &Path) -> bool {
         match File::open(dir.join(LOCK_FILE)) {
-            Ok(f) => matches!(f.try_lock(), Err(TryLockError::WouldBlock)),
+            Ok(f) => matches!(try_lock(&f), Ok(false)),
             Err(_) => false,
         }
     }
@@ -77,6 +77,24 @@ impl RunLock {
     pub fn file(&self) -> &File {
         &self.file
     }
+}
+
+/// Takes an exclusive advisory lock on `file` without waiting: `Ok(false)` when another
+/// open file description holds it. Released when the file is closed.
+#[cfg(unix)]
+fn try_lock(file: &File) -> std::io::Result<bool> {
+    use rustix::fs::{FlockOperation, flock};
+    match flock(file, FlockOperation::NonBlockingLockExclusive) {
+        Ok(()) => Ok(true),
+        Err(e) if e == rustix::io::Errno::WOULDBLOCK => Ok(false),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Elsewhere there is no lock (brids is built and tested on Linux).
+#[cfg(not(unix))]
+fn try_lock(_file: &File) -> std::io::Result<bool> {
+    Ok(true)
 }
 
 #[cfg(test)]

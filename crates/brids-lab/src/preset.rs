@@ -257,7 +257,11 @@ pub fn load_str(
         ("experiment.episodes", e.episodes, MAX_EPISODES),
         ("experiment.beetles", e.beetles, MAX_BEETLES),
         ("experiment.seeds", e.seeds, MAX_SEEDS),
-        ("experiment.beetle_order (length)", e.beetle_order.len(), MAX_EPISODES),
+        (
+            "experiment.beetle_order (length)",
+            e.beetle_order.len(),
+            MAX_EPISODES,
+        ),
     ]
     .into_iter()
     .filter_map(|(what, v, max)| limits::check(what, v as u64, max as u64).err())

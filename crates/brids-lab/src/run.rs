@@ -4,9 +4,12 @@
 //! # The run directory
 //!
 //! ```text
-//! run.json                    manifest: version, commit, command, run seed, seeds, ids, status
+//! run.json                    manifest: version, commit, command, run seed, seeds, ids, status,
+//!                             input hashes, checksum
+//! run.lock                    the writer's advisory lock (crate::lock)
 //! config.resolved.toml        every preset of the run, all defaults written out, keyed by id
 //! seeds.csv                   experiment, replication, seed, beetle_seed
+//! checksums.csv               the checksum of every replication file (crate::rundir)
 //! replications/<id>/rNNNNN.csv  a finished replication's episodes (written when it ends)
 //! checkpoints/<id>/rNNNNN/    an unfinished replication (checkpoint = episode only):
 //!     episodes.csv, learner.json   its episodes so far and the learner state after them
@@ -330,7 +333,8 @@ fn read_manifest(dir: &Path) -> Result<Manifest, LabError> {
             format!("format {} is not the supported {RUN_FORMAT}", f.format),
         ));
     }
-    let m: Manifest = serde_json::from_str(&text).map_err(|e| refuse(path.clone(), e.to_string()))?;
+    let m: Manifest =
+        serde_json::from_str(&text).map_err(|e| refuse(path.clone(), e.to_string()))?;
     if m.checksum != m.computed_checksum() {
         return Err(refuse(
             path,
@@ -344,14 +348,25 @@ fn read_manifest(dir: &Path) -> Result<Manifest, LabError> {
         problems.push("experiments: empty, or an id appears twice".to_string());
     }
     for e in &m.experiments {
-        for (what, v, max) in [("seeds", e.seeds, MAX_SEEDS), ("episodes", e.episodes, MAX_EPISODES)] {
+        for (what, v, max) in [
+            ("seeds", e.seeds, MAX_SEEDS),
+            ("episodes", e.episodes, MAX_EPISODES),
+        ] {
             if v == 0 {
                 problems.push(format!("experiment {}: {what} is 0", e.id));
             }
-            problems.extend(limits::check(&format!("experiment {}: {what}", e.id), v as u64, max as u64).err());
+            problems.extend(
+                limits::check(
+                    &format!("experiment {}: {what}", e.id),
+                    v as u64,
+                    max as u64,
+                )
+                .err(),
+            );
         }
     }
-    problems.extend(limits::check("episodes of the run", m.total_episodes(), MAX_RUN_EPISODES).err());
+    problems
+        .extend(limits::check("episodes of the run", m.total_episodes(), MAX_RUN_EPISODES).err());
     match problems.is_empty() {
         true => Ok(m),
         false => Err(refuse(path, problems.join("; "))),
@@ -401,7 +416,10 @@ fn read_presets(dir: &Path, m: &Manifest) -> Result<Vec<Preset>, LabError> {
         })
         .collect::<Result<Vec<_>, LabError>>()?;
     if let Some(extra) = table.keys().next() {
-        return Err(refuse(path, format!("section `{extra}` is not an experiment of run.json")));
+        return Err(refuse(
+            path,
+            format!("section `{extra}` is not an experiment of run.json"),
+        ));
     }
     Ok(presets)
 }
@@ -495,10 +513,17 @@ fn check_run_request(presets: &[Preset], out: &Path, opts: &RunOptions) -> Resul
     check_threads(opts.threads)?;
     let total: u64 = presets
         .iter()
-        .map(|p| (opts.seeds.unwrap_or(p.file.experiment.seeds) as u64).saturating_mul(p.episodes() as u64))
+        .map(|p| {
+            (opts.seeds.unwrap_or(p.file.experiment.seeds) as u64)
+                .saturating_mul(p.episodes() as u64)
+        })
         .fold(0, u64::saturating_add);
-    limits::check("episodes of the run (seeds × episodes, summed over its experiments)", total, MAX_RUN_EPISODES)
-        .map_err(LabError::Usage)?;
+    limits::check(
+        "episodes of the run (seeds × episodes, summed over its experiments)",
+        total,
+        MAX_RUN_EPISODES,
+    )
+    .map_err(LabError::Usage)?;
     // A friendly early refusal; `rundir::create` makes the real check, atomically.
     if out.exists()
         && std::fs::read_dir(out)
@@ -578,7 +603,13 @@ impl PendingRun {
     /// Runs what is missing and writes the reports; `progress` counts finished episodes.
     pub fn run(mut self, progress: Option<Arc<AtomicUsize>>) -> Result<RunOutput, LabError> {
         self.opts.progress = progress;
-        execute(&self.lock, self.manifest, &self.contexts, self.done, &self.opts)
+        execute(
+            &self.lock,
+            self.manifest,
+            &self.contexts,
+            self.done,
+            &self.opts,
+        )
     }
 }
 
@@ -721,13 +752,19 @@ fn read_finished(
                 None => {
                     return Err(refuse(
                         path,
-                        format!("it has no checksum in {}: brids did not write it in this run; {again}", rundir::CHECKSUMS),
+                        format!(
+                            "it has no checksum in {}: brids did not write it in this run; {again}",
+                            rundir::CHECKSUMS
+                        ),
                     ));
                 }
                 Some(c) if *c != Checksum::of(&bytes) => {
                     return Err(refuse(
                         path,
-                        format!("it does not match its checksum in {}: it was changed after brids wrote it; {again}", rundir::CHECKSUMS),
+                        format!(
+                            "it does not match its checksum in {}: it was changed after brids wrote it; {again}",
+                            rundir::CHECKSUMS
+                        ),
                     ));
                 }
                 Some(_) => {}
@@ -806,7 +843,11 @@ fn execute(
     let log = ChecksumLog::open(dir)?;
     let mut jobs = Vec::new();
     for (i, e) in manifest.experiments.iter().enumerate() {
-        jobs.extend((0..e.seeds as u32).map(|r| (i, r)).filter(|j| !done.contains_key(j)));
+        jobs.extend(
+            (0..e.seeds as u32)
+                .map(|r| (i, r))
+                .filter(|j| !done.contains_key(j)),
+        );
     }
     let run_job = |&(i, r): &(usize, u32)| -> Result<Vec<EpisodeRecord>, LabError> {
         let id = &manifest.experiments[i].id;

@@ -43,7 +43,10 @@ pub fn is_temporary_name(name: &str) -> bool {
         return false;
     };
     let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
-    !stem.is_empty() && tail.split_once('-').is_some_and(|(p, n)| digits(p) && digits(n))
+    !stem.is_empty()
+        && tail
+            .split_once('-')
+            .is_some_and(|(p, n)| digits(p) && digits(n))
 }
 
 /// Creates the run directory `out` with the files `write` puts into it, in one step, and
@@ -250,11 +253,10 @@ impl ChecksumLog {
 /// an error naming the line.
 pub fn read_checksums(dir: &Path) -> Result<BTreeMap<String, Checksum>, LabError> {
     let path = dir.join(CHECKSUMS);
-    let text =
-        limits::read_text(&path, MAX_FILE_BYTES).map_err(|e| LabError::RunDir {
-            path: path.clone(),
-            message: format!("cannot read it ({e})"),
-        })?;
+    let text = limits::read_text(&path, MAX_FILE_BYTES).map_err(|e| LabError::RunDir {
+        path: path.clone(),
+        message: format!("cannot read it ({e})"),
+    })?;
     let bad = |line: usize, what: &str| LabError::RunDir {
         path: path.clone(),
         message: format!("line {line}: {what}"),
@@ -277,8 +279,7 @@ pub fn read_checksums(dir: &Path) -> Result<BTreeMap<String, Checksum>, LabError
                 .map(|(fnv1a64, bytes)| (file, Checksum { fnv1a64, bytes })),
             _ => None,
         };
-        let (file, c) =
-            parsed.ok_or_else(|| bad(i + 1, "expected `file,16 hex digits,length`"))?;
+        let (file, c) = parsed.ok_or_else(|| bad(i + 1, "expected `file,16 hex digits,length`"))?;
         map.insert(file.to_string(), c);
     }
     Ok(map)
@@ -312,7 +313,10 @@ mod tests {
         let e = create(&out, |_| Err(LabError::Usage("no".into()))).unwrap_err();
         assert_eq!(e.to_string(), "no");
         assert!(!out.exists());
-        assert_eq!(std::fs::read_dir(tmp.path().join("runs")).unwrap().count(), 0);
+        assert_eq!(
+            std::fs::read_dir(tmp.path().join("runs")).unwrap().count(),
+            0
+        );
         // Success: the files and the lock, held, under the final name.
         let lock = create(&out, |d| {
             std::fs::write(d.join("run.json"), "{}").map_err(|e| LabError::io(d, e))
@@ -323,7 +327,10 @@ mod tests {
         // A second creation of the same target is refused and leaves no trace.
         let e = create(&out, |_| Ok(())).unwrap_err();
         assert!(e.to_string().contains("exists and is not empty"), "{e}");
-        assert_eq!(std::fs::read_dir(tmp.path().join("runs")).unwrap().count(), 1);
+        assert_eq!(
+            std::fs::read_dir(tmp.path().join("runs")).unwrap().count(),
+            1
+        );
     }
 
     #[test]
@@ -374,7 +381,11 @@ mod tests {
     fn reopening_cuts_a_torn_append() {
         let tmp = tempfile::tempdir().unwrap();
         let path = tmp.path().join(CHECKSUMS);
-        std::fs::write(&path, format!("{CHECKSUMS_HEADER}a,0000000000000001,1\nb,00")).unwrap();
+        std::fs::write(
+            &path,
+            format!("{CHECKSUMS_HEADER}a,0000000000000001,1\nb,00"),
+        )
+        .unwrap();
         ChecksumLog::open(tmp.path())
             .unwrap()
             .record("c", b"x")

@@ -63,7 +63,11 @@ pub enum Press {
 impl Press {
     /// The action for the `n`-th press.
     pub fn nth(n: usize) -> Press {
-        if n <= 1 { Press::Graceful } else { Press::Abort }
+        if n <= 1 {
+            Press::Graceful
+        } else {
+            Press::Abort
+        }
     }
 }
 

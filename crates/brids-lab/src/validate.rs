@@ -269,13 +269,15 @@ mod tests {
         assert!(e.to_string().contains("has 2 rows"), "{e}");
         // `episodes_completed` raised (or lowered) by hand: α is still the start value
         // 0.85, while 3 episodes would have left 0.85 − 3 · 0.008 = 0.826.
-        let json = st.to_json().replace(
-            "\"episodes_completed\": 0,",
-            "\"episodes_completed\": 3,",
-        );
+        let json = st
+            .to_json()
+            .replace("\"episodes_completed\": 0,", "\"episodes_completed\": 3,");
         let edited = LearnerState::from_json(&json, &params, p).unwrap();
         assert_eq!(edited.episodes_completed(), 3);
         let e = check_learner_state(p, &edited, &params, 1234, 3).unwrap_err();
-        assert!(e.to_string().contains("alpha = 0.85 is not the schedule"), "{e}");
+        assert!(
+            e.to_string().contains("alpha = 0.85 is not the schedule"),
+            "{e}"
+        );
     }
 }

@@ -72,13 +72,23 @@ fn checkpoint_files_of_another_replication_or_edited_are_refused() {
     };
     // Rows labelled with another replication.
     let d = fresh("relabelled");
-    edit(&cp(&d, 0).join("episodes.csv"), |t| t.replace("\nB,0,", "\nB,1,"));
-    refused(&d, &["episodes.csv", "line 2: replication is 1, expected 0"]);
+    edit(&cp(&d, 0).join("episodes.csv"), |t| {
+        t.replace("\nB,0,", "\nB,1,")
+    });
+    refused(
+        &d,
+        &["episodes.csv", "line 2: replication is 1, expected 0"],
+    );
     // A duplicated row.
     let d = fresh("duplicated");
     edit(&cp(&d, 0).join("episodes.csv"), |t| {
         let lines: Vec<&str> = t.lines().collect();
-        format!("{}\n{}\n{}\n", lines[..3].join("\n"), lines[2], lines[3..].join("\n"))
+        format!(
+            "{}\n{}\n{}\n",
+            lines[..3].join("\n"),
+            lines[2],
+            lines[3..].join("\n")
+        )
     });
     refused(&d, &["episodes.csv", "line 4: episode is 2, expected 3"]);
     // A result word that is not `success` or `failure`.
@@ -91,7 +101,11 @@ fn checkpoint_files_of_another_replication_or_edited_are_refused() {
     // learner.json of replication 1 copied into replication 0's folder (same episode
     // count, so only its RNG seed tells).
     let d = fresh("copied");
-    std::fs::copy(cp(&other, 1).join("learner.json"), cp(&d, 0).join("learner.json")).unwrap();
+    std::fs::copy(
+        cp(&other, 1).join("learner.json"),
+        cp(&d, 0).join("learner.json"),
+    )
+    .unwrap();
     refused(&d, &["learner.json", "another replication"]);
     // `episodes_completed` lowered by hand.
     let d = fresh("lowered");
@@ -184,10 +198,18 @@ fn run_json_and_config_resolved_are_checked_against_each_other() {
     edit(&d.join("config.resolved.toml"), |t| {
         t.replacen("seeds = 3", "seeds = 4", 1)
     });
-    refused(&d, &["config.resolved.toml", "does not match its hash in run.json"]);
+    refused(
+        &d,
+        &[
+            "config.resolved.toml",
+            "does not match its hash in run.json",
+        ],
+    );
     let d = tmp.path().join("manifest");
     copy_dir(&base, &d);
-    edit(&d.join("run.json"), |t| t.replacen("\"seeds\": 3", "\"seeds\": 2", 1));
+    edit(&d.join("run.json"), |t| {
+        t.replacen("\"seeds\": 3", "\"seeds\": 2", 1)
+    });
     refused(&d, &["run.json", "checksum"]);
     // Both edited consistently, run.json resealed: the sections still disagree.
     let d = tmp.path().join("both");
@@ -226,7 +248,10 @@ fn changed_inputs_and_builds_are_refused_unless_accepted() {
     assert_eq!(rec["used_as"][0], "B learner.reward.fis");
     // Edit the FIS file between the stop and the resume.
     edit(&fis, |t| format!("{t}\n"));
-    refused(&dir, &[&fis_path, "content changed", "--accept-changed-inputs"]);
+    refused(
+        &dir,
+        &[&fis_path, "content changed", "--accept-changed-inputs"],
+    );
     // Another build ran the run so far.
     rewrite_manifest(&dir, |m| m.git_commit = "0123abc".into());
     refused(&dir, &["the brids build", "0123abc"]);
@@ -255,10 +280,18 @@ fn one_writer_at_a_time() {
     let held = RunLock::acquire(&dir).unwrap();
     let e = run::resume(&dir, 1, None).unwrap_err();
     assert!(matches!(e, LabError::Locked { .. }), "{e}");
-    assert!(e.to_string().contains(&format!("pid {}", std::process::id())), "{e}");
+    assert!(
+        e.to_string()
+            .contains(&format!("pid {}", std::process::id())),
+        "{e}"
+    );
     // And `run` into it is refused whoever holds it.
-    let e = run::run(&[load("random", &[])], &dir, &opts(CheckpointMode::Replication, None))
-        .unwrap_err();
+    let e = run::run(
+        &[load("random", &[])],
+        &dir,
+        &opts(CheckpointMode::Replication, None),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("exists and is not empty"), "{e}");
     drop(held);
     run::resume(&dir, 1, None).unwrap();
@@ -290,12 +323,22 @@ fn nothing_is_made_before_everything_is_checked() {
     for (set, needle) in [
         ("sim.arena=/nonexistent/arena.toml", "No such file"),
         ("sim.arena=/dev/zero", "not a regular file"),
-        ("learner.reward.fis=/nonexistent/r.fcl", "learner.reward.fis"),
+        (
+            "learner.reward.fis=/nonexistent/r.fcl",
+            "learner.reward.fis",
+        ),
     ] {
-        let e = run::run(&[load("B", &[set])], &out, &opts(CheckpointMode::Replication, None))
-            .unwrap_err();
+        let e = run::run(
+            &[load("B", &[set])],
+            &out,
+            &opts(CheckpointMode::Replication, None),
+        )
+        .unwrap_err();
         let msg = e.to_string();
-        assert!(e.is_usage() && msg.contains(needle) && msg.contains("preset B"), "{msg}");
+        assert!(
+            e.is_usage() && msg.contains(needle) && msg.contains("preset B"),
+            "{msg}"
+        );
         assert!(!out.exists(), "{set} left {}", out.display());
         assert_eq!(std::fs::read_dir(tmp.path()).unwrap().count(), 0, "{set}");
     }
@@ -314,13 +357,28 @@ fn limits_are_checked_at_load_naming_the_field_and_the_limit() {
     ] {
         let e = load_text(&format!("[experiment]\nid = \"X\"\n{line}\n")).unwrap_err();
         let msg = e.to_string();
-        assert!(e.is_usage() && msg.contains(field) && msg.contains("exceeds the limit"), "{msg}");
+        assert!(
+            e.is_usage() && msg.contains(field) && msg.contains("exceeds the limit"),
+            "{msg}"
+        );
     }
     let tmp = tempfile::tempdir().unwrap();
     let p = vec![load("random", &[])];
     for (o, needle) in [
-        (RunOptions { seeds: Some(1_000_000_000_000), ..opts(CheckpointMode::Replication, None) }, "--seeds"),
-        (RunOptions { threads: 5000, ..opts(CheckpointMode::Replication, None) }, "--threads"),
+        (
+            RunOptions {
+                seeds: Some(1_000_000_000_000),
+                ..opts(CheckpointMode::Replication, None)
+            },
+            "--seeds",
+        ),
+        (
+            RunOptions {
+                threads: 5000,
+                ..opts(CheckpointMode::Replication, None)
+            },
+            "--threads",
+        ),
     ] {
         let e = run::run(&p, &tmp.path().join("x"), &o).unwrap_err();
         assert!(e.is_usage() && e.to_string().contains(needle), "{e}");
@@ -329,8 +387,15 @@ fn limits_are_checked_at_load_naming_the_field_and_the_limit() {
     let many: Vec<Preset> = (0..7)
         .map(|i| load("random", &[&format!("experiment.id=r{i}")]))
         .collect();
-    let o = RunOptions { seeds: Some(100_000), ..opts(CheckpointMode::Replication, None) };
+    let o = RunOptions {
+        seeds: Some(100_000),
+        ..opts(CheckpointMode::Replication, None)
+    };
     let e = run::run(&many, &tmp.path().join("x"), &o).unwrap_err();
-    assert!(e.to_string().contains("21000000 exceeds the limit of 20000000"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("21000000 exceeds the limit of 20000000"),
+        "{e}"
+    );
     assert!(!tmp.path().join("x").exists());
 }

@@ -15,24 +15,25 @@ pub fn install() -> StopSignal {
     let signal = StopSignal::new();
     let raised = signal.clone();
     let presses = AtomicUsize::new(0);
-    let installed = ctrlc::set_handler(move || {
-        match Press::nth(presses.fetch_add(1, Ordering::SeqCst) + 1) {
-            Press::Graceful => {
-                raised.request();
-                eprintln!(
-                    "\ninterrupt: stopping at the next episode boundary \
+    let installed =
+        ctrlc::set_handler(
+            move || match Press::nth(presses.fetch_add(1, Ordering::SeqCst) + 1) {
+                Press::Graceful => {
+                    raised.request();
+                    eprintln!(
+                        "\ninterrupt: stopping at the next episode boundary \
                      (press Ctrl-C again to stop at once)"
-                );
-            }
-            Press::Abort => {
-                eprintln!(
-                    "\nsecond interrupt: stopping now; `brids resume` continues from the \
+                    );
+                }
+                Press::Abort => {
+                    eprintln!(
+                        "\nsecond interrupt: stopping now; `brids resume` continues from the \
                      last saved replication or episode"
-                );
-                std::process::exit(ABORT_EXIT);
-            }
-        }
-    });
+                    );
+                    std::process::exit(ABORT_EXIT);
+                }
+            },
+        );
     if let Err(e) = installed {
         eprintln!("warning: Ctrl-C will stop brids at once ({e})");
     }
