@@ -15,7 +15,8 @@ pub const LOCK_FILE: &str = "run.lock";
 /// A held lock on a run directory; dropping it releases the lock.
 #[derive(Debug)]
 pub struct RunLock {
-    file: File,
+    /// Kept open: closing it would release the lock.
+    _file: File,
     dir: PathBuf,
 }
 
@@ -49,7 +50,7 @@ impl RunLock {
             .and_then(|()| file.write_all(pid.as_bytes()))
             .map_err(|e| LabError::io(&path, e))?;
         Ok(RunLock {
-            file,
+            _file: file,
             dir: dir.to_path_buf(),
         })
     }
@@ -71,11 +72,6 @@ impl RunLock {
     /// After the locked directory was renamed to `dir` (the lock follows the file).
     pub(crate) fn moved_to(&mut self, dir: &Path) {
         self.dir = dir.to_path_buf();
-    }
-
-    /// The open lock file (kept open: closing it would release the lock).
-    pub fn file(&self) -> &File {
-        &self.file
     }
 }
 
