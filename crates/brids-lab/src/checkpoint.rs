@@ -5,6 +5,7 @@
 
 use crate::LabError;
 use crate::record::{self, EpisodeRecord, write_atomic};
+use crate::validate::{self, Expected};
 use brids_learn::{LearnerParams, LearnerState, Team};
 use std::path::Path;
 
@@ -37,37 +38,38 @@ pub fn save(dir: &Path, records: &[EpisodeRecord], learner: Option<&Team>) -> Re
     Ok(())
 }
 
-/// The records of a scripted replication's checkpoint (none without one).
-pub fn load_records(dir: &Path) -> Result<Vec<EpisodeRecord>, LabError> {
+/// The records of a replication's checkpoint (none without one), checked against what
+/// the replication's rows must say (ids, seed, episode numbers, beetles, enums).
+pub fn load_records(dir: &Path, exp: &Expected) -> Result<Vec<EpisodeRecord>, LabError> {
     let csv = dir.join("episodes.csv");
     if !csv.is_file() {
         return Ok(Vec::new());
     }
-    record::read_episodes_csv(&csv)
+    let records = record::read_episodes_csv(&csv)?;
+    validate::check_records(&csv, &records, exp, false)?;
+    Ok(records)
 }
 
 /// A learner's checkpoint: its state and the records of the episodes it has completed,
-/// or `None` when there is no complete checkpoint (start the replication afresh).
+/// or `None` when there is no complete checkpoint (start the replication afresh). The
+/// state must be this replication's (its generator seeded with `learner_seed`), with α
+/// and ε where the schedules put them, and as many episodes as the rows or one fewer.
 pub fn load_learner(
     dir: &Path,
     params: &LearnerParams,
+    exp: &Expected,
+    learner_seed: u64,
 ) -> Result<Option<(LearnerState, Vec<EpisodeRecord>)>, LabError> {
-    let mut records = load_records(dir)?;
+    let mut records = load_records(dir, exp)?;
     let state_path = dir.join("learner.json");
     if records.is_empty() || !state_path.is_file() {
         return Ok(None);
     }
-    let state = LearnerState::load(&state_path, params)?;
-    let done = state.episodes_completed() as usize;
-    if records.len() < done {
-        return Err(LabError::RunDir {
-            path: dir.to_path_buf(),
-            message: format!(
-                "learner state has {done} episodes but episodes.csv only {}",
-                records.len()
-            ),
-        });
-    }
-    records.truncate(done);
+    let state = LearnerState::load(&state_path, params).map_err(|e| LabError::RunDir {
+        path: state_path.clone(),
+        message: e.to_string(),
+    })?;
+    validate::check_learner_state(&state_path, &state, params, learner_seed, records.len())?;
+    records.truncate(state.episodes_completed() as usize);
     Ok(Some((state, records)))
 }

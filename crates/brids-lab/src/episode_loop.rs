@@ -55,13 +55,8 @@ impl ReplicationPlan<'_> {
             beetle: (self.beetle_of_episode[e] + 1) as u32,
             iterations: out.iterations,
             lap_time_s: out.lap_time_s,
-            result: if out.reason.is_success() {
-                "success"
-            } else {
-                "failure"
-            }
-            .into(),
-            reason: out.reason.name().into(),
+            result: crate::record::EpisodeResult::of(out.reason.is_success()),
+            reason: out.reason,
             alpha: out.alpha,
             epsilon: out.epsilon,
         }

@@ -10,6 +10,7 @@ use crate::preset::{Actor as ActorKind, Preset};
 use crate::record::{EpisodeRecord, write_atomic};
 use crate::seeds;
 use crate::summary::ExperimentMeta;
+use crate::validate::Expected;
 use brids_env::{Arena, Scripted};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::ActionSet;
@@ -49,9 +50,6 @@ impl<A: Checkpointed> Between<A> for &Hooks<'_> {
         Ok(())
     }
 }
-
-/// Salt separating the learner's RNG stream from the simulator's.
-const LEARNER_SALT: u64 = 0x1ea7_4e75;
 
 /// An experiment ready to run: everything its replications share, loaded once (the
 /// preset, the fuzzy systems, the simulated world). `Sync`, so one value serves every
@@ -167,7 +165,7 @@ impl Experiment {
         Ok(Team::new(
             self.preset.learner.clone(),
             &self.models,
-            rep_seed ^ LEARNER_SALT,
+            seeds::learner_seed(rep_seed),
         )?)
     }
 
@@ -216,9 +214,22 @@ impl Experiment {
         let mut env = self.env(run_seed, r)?;
         let plan = self.plan(rep_seed, r);
         let mut between = hooks;
-        if self.preset.file.experiment.actor == ActorKind::Learner {
+        let learner = self.preset.file.experiment.actor == ActorKind::Learner;
+        let expected = Expected {
+            experiment: plan.experiment,
+            replication: r,
+            seed: rep_seed,
+            beetle_of_episode: plan.beetle_of_episode,
+            learner,
+        };
+        if learner {
             let resumed = match &hooks.checkpoint_dir {
-                Some(dir) => checkpoint::load_learner(dir, &self.preset.learner)?,
+                Some(dir) => checkpoint::load_learner(
+                    dir,
+                    &self.preset.learner,
+                    &expected,
+                    seeds::learner_seed(rep_seed),
+                )?,
                 None => None,
             };
             let (mut team, done) = match resumed {
@@ -231,7 +242,7 @@ impl Experiment {
             run_episodes(&mut env, &mut team, &plan, done, &mut between)
         } else {
             let done = match &hooks.checkpoint_dir {
-                Some(dir) => checkpoint::load_records(dir)?,
+                Some(dir) => checkpoint::load_records(dir, &expected)?,
                 None => Vec::new(),
             };
             let mut actor = self.new_scripted();

@@ -1,8 +1,30 @@
 //! Episode records and the files of a run directory, written atomically.
 
 use crate::LabError;
+pub use brids_env::EndReason;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+/// Whether an episode succeeded: the `result` column (`success` or `failure`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeResult {
+    /// The beetle reached the goal.
+    Success,
+    /// It did not (the `reason` column says why).
+    Failure,
+}
+
+impl EpisodeResult {
+    /// `Success` when `success`, else `Failure`.
+    pub fn of(success: bool) -> Self {
+        if success {
+            EpisodeResult::Success
+        } else {
+            EpisodeResult::Failure
+        }
+    }
+}
 
 /// One finished episode: one row of `episodes.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -22,9 +44,9 @@ pub struct EpisodeRecord {
     /// Episode time, s (the paper's "lap time").
     pub lap_time_s: f64,
     /// `success` or `failure`.
-    pub result: String,
+    pub result: EpisodeResult,
     /// Why the episode ended: the simulator's end reason (`success`, `restricted_zone`, ...).
-    pub reason: String,
+    pub reason: EndReason,
     /// Learning rate α used during the episode (empty for scripted actors).
     pub alpha: Option<f64>,
     /// Exploration probability ε used during the episode (empty for scripted actors).
@@ -34,7 +56,7 @@ pub struct EpisodeRecord {
 impl EpisodeRecord {
     /// Whether the episode succeeded.
     pub fn success(&self) -> bool {
-        self.result == "success"
+        self.result == EpisodeResult::Success
     }
 }
 
@@ -71,21 +93,42 @@ pub fn episodes_csv(records: &[EpisodeRecord]) -> Result<Vec<u8>, LabError> {
     })
 }
 
-/// Reads an `episodes.csv`; errors name the file and line.
+/// Reads an `episodes.csv` (a regular file of at most
+/// [`MAX_FILE_BYTES`](crate::limits::MAX_FILE_BYTES)); errors name the file and line.
 pub fn read_episodes_csv(path: &Path) -> Result<Vec<EpisodeRecord>, LabError> {
-    let mut rd = csv::Reader::from_path(path).map_err(|e| LabError::Record {
+    read_episodes_csv_max(path, crate::limits::MAX_FILE_BYTES)
+}
+
+/// As [`read_episodes_csv`], with another size limit.
+pub fn read_episodes_csv_max(path: &Path, max_bytes: u64) -> Result<Vec<EpisodeRecord>, LabError> {
+    let bytes = crate::limits::read_regular(path, max_bytes).map_err(|e| LabError::Record {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
+    parse_episodes_csv(&bytes, path)
+}
+
+/// Parses the bytes of an `episodes.csv` read from `path` (named in errors, with the
+/// line). A file without the header, or with other columns, is an error; a malformed file
+/// is a bad run directory ([`LabError::RunDir`]).
+pub fn parse_episodes_csv(bytes: &[u8], path: &Path) -> Result<Vec<EpisodeRecord>, LabError> {
+    let err = |message: String| LabError::RunDir {
+        path: path.to_path_buf(),
+        message,
+    };
+    let mut rd = csv::Reader::from_reader(bytes);
+    let header = rd.headers().map_err(|e| err(e.to_string()))?;
+    if header.iter().ne(HEADER.split(',')) {
+        return Err(err(format!("line 1: expected the header `{HEADER}`")));
+    }
     rd.deserialize()
-        .map(|r| {
-            r.map_err(|e| LabError::Record {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })
-        })
+        .map(|r| r.map_err(|e| err(e.to_string())))
         .collect()
 }
+
+/// The header line of an `episodes.csv`.
+pub const HEADER: &str =
+    "experiment,replication,seed,episode,beetle,iterations,lap_time_s,result,reason,alpha,epsilon";
 
 #[cfg(test)]
 mod tests {
@@ -100,8 +143,12 @@ mod tests {
             beetle: 2,
             iterations: 17,
             lap_time_s: 171.25,
-            result: if ok { "success" } else { "failure" }.into(),
-            reason: if ok { "success" } else { "iteration_cap" }.into(),
+            result: EpisodeResult::of(ok),
+            reason: if ok {
+                EndReason::Success
+            } else {
+                EndReason::IterationCap
+            },
             alpha: Some(0.842),
             epsilon: None,
         }

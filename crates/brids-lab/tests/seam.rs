@@ -3,8 +3,8 @@
 //! loop needed anything simulator-specific, this file would not compile.
 
 use brids_env::{
-    Actor, BeetleObs, Environment, Observation, Scripted, Snapshot, Status, Step, Termination,
-    Truncation,
+    Actor, BeetleObs, EndReason, Environment, Observation, Scripted, Snapshot, Status, Step,
+    Termination, Truncation,
 };
 use brids_geom::{ActionSet, Pose, Vec2};
 use brids_lab::episode_loop::{Between, NothingBetween, ReplicationPlan, run_episodes};
@@ -141,9 +141,9 @@ fn a_world_written_here_drives_the_loop_with_the_real_learner() {
         assert_eq!(r.episode as usize, e + 1);
         assert_eq!(r.beetle as usize, BEETLES[e] + 1, "records are 1-based");
         // Success needs 10 steps behind (10 × 10 cm); anything else hits the cap of 12.
-        match r.reason.as_str() {
-            "success" => assert!((10..=12).contains(&r.iterations), "{r:?}"),
-            "iteration_cap" => assert_eq!(r.iterations, MAX_ITERATIONS),
+        match r.reason {
+            EndReason::Success => assert!((10..=12).contains(&r.iterations), "{r:?}"),
+            EndReason::IterationCap => assert_eq!(r.iterations, MAX_ITERATIONS),
             other => panic!("unexpected reason {other}"),
         }
         // Lap time is the last snapshot's time: 10 s per iteration here.
