@@ -97,6 +97,17 @@ pub enum LabError {
     /// An argument is out of range.
     #[error("{0}")]
     Usage(String),
+    /// An input file for the viewer (a trace or iterations CSV, a learner state) is
+    /// malformed; `line` is 1-based, 0 when the file as a whole is at fault.
+    #[error("{path}{}: {message}", if *.line > 0 { format!(":{}", .line) } else { String::new() })]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// The line at fault (1 = the header), or 0.
+        line: usize,
+        /// What is wrong (names the column where one is at fault).
+        message: String,
+    },
 }
 
 impl LabError {
@@ -110,6 +121,7 @@ impl LabError {
                 | LabError::Override { .. }
                 | LabError::RunDir { .. }
                 | LabError::Usage(_)
+                | LabError::Malformed { .. }
                 | LabError::Fis { .. }
                 | LabError::Learn(
                     brids_learn::LearnError::ConfigParse { .. }

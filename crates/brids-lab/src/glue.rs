@@ -6,6 +6,7 @@ use crate::preset::{Actor, Preset};
 use crate::record::{self, EpisodeRecord, write_atomic};
 use crate::seeds;
 use crate::summary::ExperimentMeta;
+use crate::viewer::{IterationRecord, LearnerView, RecordedEpisode};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::ActionSet;
 use brids_learn::{BeetleView, FisModels, LearnerState, Snapshot, StepReport, Team};
@@ -304,6 +305,14 @@ impl Experiment {
                 };
                 t.observe_into(&ts, &te, &s.actions, step.terminated, &mut s.report)?;
             }
+            // Viewer hook: what the pictures need of this iteration.
+            if let Some(log) = s.iterations.as_mut() {
+                let learner = match actor {
+                    ActorState::Team(t) => Some(LearnerView::new(&s.report, t.state())),
+                    _ => None,
+                };
+                log.push(IterationRecord::new(&start, &s.actions, &step, learner));
+            }
             if let Some(end) = step.end {
                 break end;
             }
@@ -329,35 +338,43 @@ impl Experiment {
         })
     }
 
-    /// Runs episodes 1..=`episode` of replication 0, recording the last, and writes its
-    /// trajectory.
-    pub(crate) fn trace_episode(
+    /// Runs episodes 1..=`episode` of replication `r`, recording the last: its
+    /// trajectory, its iterations and the learner state after it (viewer hook).
+    pub(crate) fn record_episode(
         &self,
         run_seed: u64,
+        r: u32,
         episode: usize,
-        trace: &Path,
-    ) -> Result<EpisodeRecord, LabError> {
+    ) -> Result<RecordedEpisode, LabError> {
         let id = self.preset.id().to_string();
-        let rep_seed = seeds::replication_seed(run_seed, &id, 0);
-        let beetles = self.beetles(run_seed, 0);
+        let rep_seed = seeds::replication_seed(run_seed, &id, r);
+        let beetles = self.beetles(run_seed, r);
         let mut env = self.new_env()?;
         let mut actor = self.new_actor(rep_seed)?;
         let mut scratch = Scratch::default();
         for e in 0..episode {
             let last = e + 1 == episode;
             env.set_recording(last);
+            scratch.iterations = last.then(Vec::new);
             let b = self.preset.beetle_of_episode[e];
             let ep_seed = seeds::episode_seed(rep_seed, e);
             let out = self.episode(&mut env, &mut actor, &beetles[b], ep_seed, &mut scratch)?;
             if last {
-                let traj = env.take_trajectory().ok_or_else(|| {
+                let trajectory = env.take_trajectory().ok_or_else(|| {
                     LabError::Usage("the simulator recorded no trajectory".into())
                 })?;
-                let mut buf = Vec::new();
-                traj.write_csv(&mut buf)
-                    .map_err(|e| LabError::io(trace, e))?;
-                write_atomic(trace, &buf)?;
-                return Ok(out.record(id, 0, rep_seed, episode as u32, (b + 1) as u32));
+                return Ok(RecordedEpisode {
+                    record: out.record(id, r, rep_seed, episode as u32, (b + 1) as u32),
+                    arena: self.arena.clone(),
+                    actions: self.actions.clone(),
+                    trajectory,
+                    iterations: scratch.iterations.take().unwrap_or_default(),
+                    learner: match &actor {
+                        ActorState::Team(t) => Some(t.state().clone()),
+                        _ => None,
+                    },
+                    encoding: self.preset.learner.state_encoding(),
+                });
             }
         }
         Err(LabError::Usage("--episode must be at least 1".into()))
@@ -386,6 +403,8 @@ fn learner_snapshot(obs: &Observation) -> Snapshot {
 struct Scratch {
     actions: Vec<usize>,
     report: StepReport,
+    /// Viewer hook: collects each iteration's record when `Some`.
+    iterations: Option<Vec<IterationRecord>>,
 }
 
 enum ActorState {

@@ -22,6 +22,7 @@ pub mod run;
 pub mod seeds;
 pub mod stats;
 pub mod summary;
+pub mod viewer;
 
 pub use error::LabError;
 pub use glue::Experiment;

@@ -442,6 +442,8 @@ fn execute(
     let out = finalize(dir, &manifest, &contexts, &all, started)?;
     manifest.status = "complete".into();
     write_json(&dir.join("run.json"), &manifest)?;
+    // The run's index.html and the replays it links to (docs/VIEWER.md).
+    crate::viewer::index_html::write_index(dir)?;
     Ok(out)
 }
 
@@ -603,11 +605,14 @@ pub fn episode_trace(
     episode: usize,
     trace: &Path,
 ) -> Result<EpisodeRecord, LabError> {
-    if episode == 0 || episode > preset.episodes() {
-        return Err(LabError::Usage(format!(
-            "--episode {episode} is not in 1..={} (the preset's episodes)",
-            preset.episodes()
-        )));
-    }
-    Experiment::new(preset)?.trace_episode(run_seed, episode, trace)
+    let rec = crate::viewer::record_episode(preset, run_seed, 0, episode)?;
+    crate::viewer::trace::write_trace_csv(trace, &rec.trajectory)?;
+    Ok(rec.record)
+}
+
+/// The manifest and presets of the run directory `dir` (as `resume` reads them).
+pub fn load_run(dir: &Path) -> Result<(Manifest, Vec<Preset>), LabError> {
+    let m = read_manifest(dir)?;
+    let presets = read_presets(dir, &m)?;
+    Ok((m, presets))
 }

@@ -6,6 +6,7 @@
 
 mod fis;
 mod progress;
+mod view;
 
 use anyhow::Context as _;
 use brids_lab::LabError;
@@ -110,27 +111,28 @@ enum Command {
         #[arg(long)]
         b: Option<String>,
     },
-    /// Run one episode with its full trajectory, for inspection.
+    /// Run one episode with everything recorded, for inspection.
     ///
-    /// Replays replication 0 of PRESET under run seed S through episodes 1..E−1 (so the
-    /// learner has learned what it would have by then) and records episode E's trajectory
-    /// (every control step: poses, beetle behaviour, pumps) to a CSV file.
-    Episode {
-        /// Preset name or file.
-        preset: String,
-        /// Run seed.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Episode number, 1-based.
-        #[arg(long, default_value_t = 1)]
-        episode: usize,
-        /// Trajectory CSV to write.
-        #[arg(long)]
-        trace: PathBuf,
-        /// Override any preset field (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-    },
+    /// Replays replication R (default 0) of PRESET under run seed S through episodes
+    /// 1..E−1 (so the learner has learned what it would have by then) and records episode
+    /// E: its trajectory (--trace, every control step), its iterations (--iterations), a
+    /// picture (--svg, with --frames N small frames as the paper's Figs. 13 and 14) and a
+    /// replay in the browser (--html). Give at least one output.
+    Episode(view::EpisodeArgs),
+    /// Play an episode in the browser: one self-contained HTML file.
+    ///
+    /// SOURCE is a trace CSV (`brids episode --trace`, optionally with its --iterations
+    /// CSV) or a run directory (with --experiment, --replication, --episode; the episode
+    /// is re-simulated from the run's configuration and seed).
+    Replay(view::ReplayArgs),
+    /// Draw what the robots learned: each state's best action point per robot and field.
+    ///
+    /// SOURCE is a run directory (replication R of a learner experiment, re-simulated to
+    /// its last episode or --episode) or a learner state file (learner.json).
+    Policy(view::PolicyArgs),
+    /// Print the path of a run directory's index.html (writing it if missing) and open it
+    /// in a browser when a desktop is present.
+    Open(view::OpenArgs),
     /// Continue an interrupted run to the result an uninterrupted run would have given.
     Resume {
         /// The run directory.
@@ -167,18 +169,26 @@ fn lab(e: LabError) -> anyhow::Error {
     }
 }
 
+/// A usage error (exit code 2) with `message`.
+fn usage(message: String) -> anyhow::Error {
+    anyhow::Error::new(UsageError(anyhow::anyhow!(message)))
+}
+
 fn command_line() -> String {
     std::env::args().collect::<Vec<_>>().join(" ")
 }
 
-fn run_presets(names: &[String], args: CommonRunArgs, default_run: bool) -> anyhow::Result<()> {
-    let root = preset::repo_root();
-    let overrides = args
-        .set
-        .iter()
+/// The `--set KEY=VALUE` arguments, parsed.
+fn parse_overrides(set: &[String]) -> anyhow::Result<Vec<Override>> {
+    set.iter()
         .map(|s| Override::parse(s))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(lab)?;
+        .map_err(lab)
+}
+
+fn run_presets(names: &[String], args: CommonRunArgs, default_run: bool) -> anyhow::Result<()> {
+    let root = preset::repo_root();
+    let overrides = parse_overrides(&args.set)?;
     let mut presets = Vec::new();
     for name in names {
         let path = preset::find_preset(name, &root).map_err(lab)?;
@@ -245,35 +255,10 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
             print!("{}", brids_lab::report::comparisons_markdown(&cmps));
             Ok(())
         }
-        Some(Command::Episode {
-            preset: name,
-            seed,
-            episode,
-            trace,
-            set,
-        }) => {
-            let root = preset::repo_root();
-            let overrides = set
-                .iter()
-                .map(|s| Override::parse(s))
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(lab)?;
-            let path = preset::find_preset(&name, &root).map_err(lab)?;
-            let p = preset::load(&path, &overrides, &root).map_err(lab)?;
-            let rec = run::episode_trace(&p, seed, episode, &trace).map_err(lab)?;
-            println!(
-                "episode {} of {} (seed {}): beetle {}, {} after {} iterations, {:.0} s; trajectory in {}",
-                rec.episode,
-                rec.experiment,
-                rec.seed,
-                rec.beetle,
-                rec.reason,
-                rec.iterations,
-                rec.lap_time_s,
-                trace.display()
-            );
-            Ok(())
-        }
+        Some(Command::Episode(args)) => view::episode(args),
+        Some(Command::Replay(args)) => view::replay(args),
+        Some(Command::Policy(args)) => view::policy(args),
+        Some(Command::Open(args)) => view::open(args),
         Some(Command::Resume {
             run_dir,
             threads,

@@ -1,0 +1,307 @@
+//! A run directory's `index.html`: one self-contained page with Table 2 and its
+//! intervals, Table 1, the comparisons, the learning curves, Figs. 11 and 12, links to
+//! replays of the best and worst episodes of replication 0 (written to `replays/`), and
+//! the policies the learners had learned at the end of replication 0.
+//!
+//! It is built from the run directory's own files (`run.json`, `summary.json`,
+//! `episodes.csv`, the figures, `config.resolved.toml`), so it can be written at the end
+//! of a run and again, for an older run, by `brids open`.
+
+use super::policy_svg::policy_svg;
+use super::{record_episode, replay_html};
+use crate::LabError;
+use crate::plot::escape;
+use crate::preset::{Actor, Preset};
+use crate::record::{self, EpisodeRecord, write_atomic};
+use crate::report;
+use crate::run::{self, Manifest};
+use crate::summary::{ExperimentComparison, ExperimentSummary};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// What `index.html` reads of `summary.json`.
+#[derive(Deserialize)]
+struct SummaryFile {
+    experiments: BTreeMap<String, ExperimentSummary>,
+    order: Vec<String>,
+    comparisons: Vec<ExperimentComparison>,
+}
+
+const STYLE: &str = "body{font:15px/1.45 sans-serif;margin:16px auto;max-width:1280px;padding:0 16px;color:#111}\
+h1{font-size:22px}h2{font-size:18px;margin-top:28px;border-bottom:1px solid #ddd}\
+table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ccc;padding:3px 8px;text-align:left}\
+th{background:#f3f3f3}svg{max-width:100%;height:auto}code{background:#f5f5f5;padding:0 3px}\
+details{margin:8px 0}summary{cursor:pointer;font-weight:600}.meta{color:#444}";
+
+/// A Markdown table (as `report` writes them) as an HTML table.
+pub fn markdown_table_html(md: &str) -> String {
+    let mut out = String::from("<table>\n");
+    for (i, line) in md.lines().filter(|l| l.starts_with('|')).enumerate() {
+        if i == 1 {
+            continue; // the |---| separator
+        }
+        let tag = if i == 0 { "th" } else { "td" };
+        out.push_str("<tr>");
+        let inner = line.trim().trim_start_matches('|').trim_end_matches('|');
+        for cell in inner.split('|') {
+            let _ = write!(out, "<{tag}>{}</{tag}>", escape(cell.trim()));
+        }
+        out.push_str("</tr>\n");
+    }
+    out.push_str("</table>\n");
+    out
+}
+
+/// The episodes worth watching in one replication: the best (the success with the
+/// shortest lap time) and the worst (the failure with the longest lap time; with no
+/// failure, the slowest success).
+pub fn best_and_worst(
+    episodes: &[&EpisodeRecord],
+) -> (Option<EpisodeRecord>, Option<EpisodeRecord>) {
+    let by_time = |a: &&&EpisodeRecord, b: &&&EpisodeRecord| a.lap_time_s.total_cmp(&b.lap_time_s);
+    let best = episodes.iter().filter(|r| r.success()).min_by(by_time);
+    let worst = episodes
+        .iter()
+        .filter(|r| !r.success())
+        .max_by(by_time)
+        .or_else(|| episodes.iter().filter(|r| r.success()).max_by(by_time));
+    (best.map(|r| (*r).clone()), worst.map(|r| (*r).clone()))
+}
+
+fn replay_file(id: &str, episode: u32) -> String {
+    format!("replays/{id}_r0_e{episode}.html")
+}
+
+fn describe(r: &EpisodeRecord) -> String {
+    format!(
+        "episode {}: {}, {} iterations, {:.0} s",
+        r.episode,
+        if r.success() {
+            "success".to_string()
+        } else {
+            r.reason.replace('_', " ")
+        },
+        r.iterations,
+        r.lap_time_s
+    )
+}
+
+/// Writes the replays of the best and worst episodes of replication 0 of `preset`;
+/// returns the table row linking them.
+fn replays_row(
+    dir: &Path,
+    preset: &Preset,
+    run_seed: u64,
+    rep0: &[&EpisodeRecord],
+) -> Result<String, LabError> {
+    let (best, worst) = best_and_worst(rep0);
+    let mut row = format!("<tr><td>{}</td>", escape(preset.id()));
+    for pick in [best, worst] {
+        match pick {
+            Some(r) => {
+                let rec = record_episode(preset, run_seed, 0, r.episode as usize)?;
+                let file = replay_file(preset.id(), r.episode);
+                write_atomic(
+                    &dir.join(&file),
+                    replay_html::replay_html(&rec.view()).as_bytes(),
+                )?;
+                let _ = write!(
+                    row,
+                    "<td><a href=\"{file}\">{}</a></td>",
+                    escape(&describe(&r))
+                );
+            }
+            None => row.push_str("<td>–</td>"),
+        }
+    }
+    row.push_str("</tr>\n");
+    Ok(row)
+}
+
+/// The policy of replication 0 of a learner experiment after its last episode.
+fn policy_section(preset: &Preset, run_seed: u64, open: bool) -> Result<String, LabError> {
+    let rec = record_episode(preset, run_seed, 0, preset.episodes())?;
+    let Some(policy) = rec.policy(format!("{}, replication 0", preset.id())) else {
+        return Ok(String::new());
+    };
+    Ok(format!(
+        "<details{}><summary>{}</summary>\n{}</details>\n",
+        if open { " open" } else { "" },
+        escape(&format!("Experiment {}", preset.id())),
+        policy_svg(&policy)
+    ))
+}
+
+fn read_text(path: &Path) -> Result<String, LabError> {
+    std::fs::read_to_string(path).map_err(|e| LabError::RunDir {
+        path: path.to_path_buf(),
+        message: format!("cannot read it ({e}); is the run finished? (`brids resume` it)"),
+    })
+}
+
+fn header_html(dir: &Path, m: &Manifest) -> String {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut out = format!("<h1>brids run {}</h1>\n<p class=meta>", escape(&name));
+    let _ = write!(
+        out,
+        "brids {} (commit <code>{}</code>), run seed {}, command <code>{}</code>{}, status {}.",
+        escape(&m.brids_version),
+        escape(&m.git_commit),
+        m.run_seed,
+        escape(&m.command),
+        if m.overrides.is_empty() {
+            String::new()
+        } else {
+            format!(
+                ", overrides <code>{}</code>",
+                escape(&m.overrides.join(" "))
+            )
+        },
+        escape(&m.status)
+    );
+    out.push_str(" Files: <a href=\"report.md\">report.md</a>, <a href=\"episodes.csv\">episodes.csv</a>, <a href=\"summary.json\">summary.json</a>, <a href=\"config.resolved.toml\">config.resolved.toml</a>.</p>\n");
+    out
+}
+
+/// Writes `index.html` (and the replays it links to) into the finished run in `dir`;
+/// returns its path.
+pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
+    let (manifest, presets) = run::load_run(dir)?;
+    let summary_path = dir.join("summary.json");
+    let summary: SummaryFile =
+        serde_json::from_str(&read_text(&summary_path)?).map_err(|e| LabError::RunDir {
+            path: summary_path.clone(),
+            message: e.to_string(),
+        })?;
+    let summaries: Vec<ExperimentSummary> = summary
+        .order
+        .iter()
+        .filter_map(|id| summary.experiments.get(id).cloned())
+        .collect();
+    let records = record::read_episodes_csv(&dir.join("episodes.csv"))?;
+    let mut html = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>brids run</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
+    );
+    html.push_str(&header_html(dir, &manifest));
+    html.push_str("<h2>Table 2: success rate per experiment</h2>\n<p>Our rate over all episodes of all seeds with its Wilson 95 % interval, beside the paper's single run on real beetles.</p>\n");
+    html.push_str(&markdown_table_html(&report::table2_markdown(&summaries)));
+    let figure = |file: &str| std::fs::read_to_string(dir.join(file)).ok();
+    if let Some(svg) = figure("table2.svg") {
+        html.push_str(&svg);
+    }
+    if summaries
+        .iter()
+        .any(|s| s.meta.id == "A" || s.meta.id == "B")
+    {
+        html.push_str("<h2>Table 1: Experiments A and B</h2>\n");
+        html.push_str(&markdown_table_html(&report::table1_markdown(&summaries)));
+    }
+    if !summary.comparisons.is_empty() {
+        html.push_str("<h2>Does it help? Comparisons</h2>\n<p>Difference of the mean per-seed success rates, percentile bootstrap interval and permutation p-value; paired by replication where both faced the same beetles.</p>\n");
+        html.push_str(&markdown_table_html(&report::comparisons_markdown(
+            &summary.comparisons,
+        )));
+    }
+    html.push_str("<h2>Learning curves</h2>\n");
+    html.push_str(&figure("learning_curves.svg").unwrap_or_default());
+    for (file, title) in [
+        ("fig11_A.svg", "Fig. 11 (Experiment A)"),
+        ("fig12_B.svg", "Fig. 12 (Experiment B)"),
+    ] {
+        if let Some(svg) = figure(file) {
+            let _ = write!(html, "<h2>{title}</h2>\n{svg}");
+        }
+    }
+    html.push_str("<h2>Episodes to watch (replication 0)</h2>\n<p>Replays in the browser, one self-contained file each: the best episode (the fastest success) and the worst (the slowest failure; without failures, the slowest success).</p>\n<table>\n<tr><th>experiment</th><th>best</th><th>worst</th></tr>\n");
+    for p in &presets {
+        let rep0: Vec<&EpisodeRecord> = records
+            .iter()
+            .filter(|r| r.experiment == p.id() && r.replication == 0)
+            .collect();
+        html.push_str(&replays_row(dir, p, manifest.run_seed, &rep0)?);
+    }
+    html.push_str(
+        "</table>\n<h2>What the robots learned (replication 0, after its last episode)</h2>\n",
+    );
+    let mut open = true;
+    for p in presets
+        .iter()
+        .filter(|p| p.file.experiment.actor == Actor::Learner)
+    {
+        html.push_str(&policy_section(p, manifest.run_seed, open)?);
+        open = false;
+    }
+    html.push_str("</body>\n</html>\n");
+    let path = dir.join("index.html");
+    write_atomic(&path, html.as_bytes())?;
+    Ok(path)
+}
+
+/// The path of `dir`'s `index.html`, written first when missing.
+pub fn ensure_index(dir: &Path) -> Result<PathBuf, LabError> {
+    let path = dir.join("index.html");
+    if path.is_file() {
+        Ok(path)
+    } else {
+        write_index(dir)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn markdown_tables_become_html() {
+        let md = "| a | b <c> |\n|---|---|\n| 1 | 2 & 3 |\n";
+        assert_eq!(
+            markdown_table_html(md),
+            "<table>\n<tr><th>a</th><th>b &lt;c&gt;</th></tr>\n<tr><td>1</td><td>2 &amp; 3</td></tr>\n</table>\n"
+        );
+    }
+
+    fn rec(episode: u32, result: &str, lap: f64) -> EpisodeRecord {
+        EpisodeRecord {
+            experiment: "B".into(),
+            replication: 0,
+            seed: 1,
+            episode,
+            beetle: 1,
+            iterations: 10,
+            lap_time_s: lap,
+            result: result.into(),
+            reason: if result == "success" {
+                "success"
+            } else {
+                "time_cap"
+            }
+            .into(),
+            alpha: None,
+            epsilon: None,
+        }
+    }
+
+    #[test]
+    fn best_is_the_fastest_success_worst_the_slowest_failure() {
+        let rs = [
+            rec(1, "failure", 300.0),
+            rec(2, "success", 200.0),
+            rec(3, "success", 150.0),
+            rec(4, "failure", 500.0),
+        ];
+        let refs: Vec<&EpisodeRecord> = rs.iter().collect();
+        let (b, w) = best_and_worst(&refs);
+        assert_eq!((b.unwrap().episode, w.unwrap().episode), (3, 4));
+        // No failure: the slowest success is the worst.
+        let (b, w) = best_and_worst(&refs[1..3]);
+        assert_eq!((b.unwrap().episode, w.unwrap().episode), (3, 2));
+        // No success: no best.
+        let (b, w) = best_and_worst(&[&rs[0]]);
+        assert!(b.is_none() && w.unwrap().episode == 1);
+    }
+}
