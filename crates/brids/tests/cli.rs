@@ -78,6 +78,9 @@ fn every_command_explains_itself() {
         vec!["compare", "--help"],
         vec!["episode", "--help"],
         vec!["resume", "--help"],
+        vec!["replay", "--help"],
+        vec!["policy", "--help"],
+        vec!["open", "--help"],
     ] {
         let out = brids(&cmd, tmp.path());
         assert_eq!(out.status.code(), Some(0), "{cmd:?}");

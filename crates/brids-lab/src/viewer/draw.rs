@@ -244,16 +244,23 @@ fn subgoals(svg: &mut Svg, map: &Map, arena: &Arena, labels: bool) {
             .attr("stroke", GOAL_COLOUR)
             .attr("stroke-width", 1.5)
             .end();
-        if labels {
-            let text = if arena.in_goal(*p) {
-                format!("#{} goal (r = {} cm)", i + 2, arena.goal_radius_cm())
-            } else {
-                format!("#{}", i + 2)
-            };
+        if labels && arena.in_goal(*p) {
+            // Below the goal disc, clear of paths that end inside it.
+            let below = y + arena.goal_radius_cm() * map.scale + 14.0;
+            label(svg, fixed(x, 1), fixed(below, 1))
+                .attr("fill", GOAL_COLOUR)
+                .attr("font-size", 11)
+                .attr("text-anchor", "middle")
+                .content(format_args!(
+                    "#{} goal (r = {} cm)",
+                    i + 2,
+                    arena.goal_radius_cm()
+                ));
+        } else if labels {
             label(svg, fixed(x + r + 2.0, 1), fixed(y - r, 1))
                 .attr("fill", GOAL_COLOUR)
                 .attr("font-size", 11)
-                .content(text);
+                .content(format_args!("#{}", i + 2));
         }
     }
 }

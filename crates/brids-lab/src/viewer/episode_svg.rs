@@ -178,6 +178,9 @@ fn beetle_path(
                 .map(|f| f.beetles[0].pose.pos)
                 .collect(),
         );
+        if pts.len() < 2 {
+            continue; // the beetle did not move in this iteration
+        }
         draw::polyline(svg, map, &pts)
             .attr("stroke", time_colour(frames[s].time_s / total))
             .attr("stroke-width", width)

@@ -274,7 +274,7 @@ pub fn replay_html(view: &EpisodeView) -> String {
 <body>
 <header><h1>{title}</h1><p id="outcome">{outcome}</p></header>
 <main>
-<div id="stage">{svg}<p class="legend">{legend}<span><i class="beetle"></i>beetle</span><span><i class="trail"></i>its path</span><span><i class="plume"></i>odor plume</span></p></div>
+<div id="stage">{svg}<p class="legend">{legend}<span><i class="beetle"></i>beetle</span><span><i class="trail"></i>its path</span><span><i class="plume"></i>odor plume</span><span><i class="point"></i>point chosen this iteration</span><span><i class="goal"></i>current sub-goal</span></p></div>
 <aside id="info" aria-live="polite"></aside>
 </main>
 <div id="controls">
@@ -287,7 +287,7 @@ pub fn replay_html(view: &EpisodeView) -> String {
 <input id="scrub" type="range" min="0" max="{last}" value="0" step="1" aria-label="time">
 <span id="clock"></span>
 </div>
-<p id="keys">Keys: space play/pause · ← → one step · [ ] or PageUp/PageDown one iteration · + − speed · Home End first/last step. A link ending in <code>#t=SECONDS</code> opens at that time.</p>
+<p id="keys">Keys: space play/pause · ← → one step · [ ] or PageUp/PageDown one iteration · + − speed · Home End first/last step. A link ending in <code>#t=SECONDS</code> opens at that time, <code>#play</code> plays at once.</p>
 <p id="errors" role="alert"></p>
 <output id="status" data-ready="0"></output>
 <script type="application/json" id="data">{data}</script>

@@ -230,11 +230,13 @@
     simT = T[idx];
     last = performance.now();
     playBtn.textContent = "❚❚ pause";
+    statusEl.setAttribute("data-playing", "1");
     requestAnimationFrame(tick);
   }
   function pause() {
     playing = false;
     playBtn.textContent = "▶ play";
+    statusEl.setAttribute("data-playing", "0");
   }
   function toggle() { if (playing) pause(); else play(); }
   function seek(i) { show(i); simT = T[idx]; }
@@ -283,6 +285,7 @@
     var f = /[#&]frame=([0-9]+)/.exec(location.hash);
     if (m) seek(frameAt(Number(m[1])));
     else if (f) seek(Number(f[1]));
+    if (/[#&]play\b/.test(location.hash) && !playing) play();
   }
   window.addEventListener("hashchange", fromHash);
   show(0);
