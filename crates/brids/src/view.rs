@@ -193,8 +193,20 @@ fn check_faithful(rec: &RecordedEpisode, saved: Option<&EpisodeRecord>, dir: &Pa
     }
 }
 
+/// A usage error (exit 2) when an input file named on the command line is missing.
+fn must_exist<'p>(paths: impl IntoIterator<Item = &'p PathBuf>) -> anyhow::Result<()> {
+    match paths.into_iter().find(|p| !p.exists()) {
+        Some(p) => Err(crate::usage(format!(
+            "{}: no such file or directory",
+            p.display()
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// `brids replay`.
 pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
+    must_exist([&a.source].into_iter().chain(&a.iterations).chain(&a.arena))?;
     let mut written = Vec::new();
     let (view, what) = if a.source.is_dir() {
         let episode = a.pick.episode.ok_or_else(|| {
@@ -235,6 +247,7 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
 
 /// `brids policy`.
 pub fn policy(a: PolicyArgs) -> anyhow::Result<()> {
+    must_exist([&a.source].into_iter().chain(&a.arena))?;
     let policy = if a.source.is_dir() {
         let p = &a.pick;
         viewer::run_dir_policy(&a.source, p.experiment.as_deref(), p.replication, p.episode)
