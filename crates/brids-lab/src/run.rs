@@ -11,6 +11,7 @@
 //! checkpoints/<id>/rNNNNN/    an unfinished replication (checkpoint = episode only):
 //!     episodes.csv, learner.json   its episodes so far and the learner state after them
 //! episodes.csv  summary.json  report.md  *.svg     written when every replication is done
+//! index.html  replays/    the run's page and its replays (viewer), after run.json says complete
 //! ```
 //!
 //! # Checkpoints

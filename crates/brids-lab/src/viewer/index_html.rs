@@ -16,6 +16,7 @@ use crate::record::{self, EpisodeRecord, write_atomic};
 use crate::report;
 use crate::run::{self, Manifest};
 use crate::summary::{ExperimentComparison, ExperimentSummary};
+use rayon::prelude::*;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -218,23 +219,35 @@ pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
         }
     }
     html.push_str("<h2>Episodes to watch (replication 0)</h2>\n<p>Replays in the browser, one self-contained file each: the best episode (the fastest success) and the worst (the slowest failure; without failures, the slowest success).</p>\n<table>\n<tr><th>experiment</th><th>best</th><th>worst</th></tr>\n");
-    for p in &presets {
-        let rep0: Vec<&EpisodeRecord> = records
-            .iter()
-            .filter(|r| r.experiment == p.id() && r.replication == 0)
-            .collect();
-        html.push_str(&replays_row(dir, p, manifest.run_seed, &rep0)?);
+    // Each experiment's replays and policy re-simulate its replication 0: in parallel.
+    let sections: Vec<(String, String)> = presets
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let rep0: Vec<&EpisodeRecord> = records
+                .iter()
+                .filter(|r| r.experiment == p.id() && r.replication == 0)
+                .collect();
+            let row = replays_row(dir, p, manifest.run_seed, &rep0)?;
+            let policy = if p.file.experiment.actor == Actor::Learner {
+                let first = presets[..i]
+                    .iter()
+                    .all(|q| q.file.experiment.actor != Actor::Learner);
+                policy_section(p, manifest.run_seed, first)?
+            } else {
+                String::new()
+            };
+            Ok((row, policy))
+        })
+        .collect::<Result<_, LabError>>()?;
+    for (row, _) in &sections {
+        html.push_str(row);
     }
     html.push_str(
         "</table>\n<h2>What the robots learned (replication 0, after its last episode)</h2>\n",
     );
-    let mut open = true;
-    for p in presets
-        .iter()
-        .filter(|p| p.file.experiment.actor == Actor::Learner)
-    {
-        html.push_str(&policy_section(p, manifest.run_seed, open)?);
-        open = false;
+    for (_, policy) in &sections {
+        html.push_str(policy);
     }
     html.push_str("</body>\n</html>\n");
     let path = dir.join("index.html");
