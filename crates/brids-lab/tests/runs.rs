@@ -48,6 +48,7 @@ fn every_preset_runs_end_to_end() {
         "fig12_B.svg",
         "learning_curves.svg",
         "table2.svg",
+        "index.html",
     ] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }

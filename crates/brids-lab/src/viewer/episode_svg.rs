@@ -93,7 +93,7 @@ pub fn episode_svg(view: &EpisodeView, frames: usize) -> String {
 }
 
 /// The robots' travel (thin) and the point each robot chose (a dot, hollow where the
-/// action was infeasible and replaced), joined to the beetle's start pose.
+/// action was infeasible and replaced).
 fn travel_and_points(svg: &mut Svg, map: &Map, view: &EpisodeView, spans: &[(usize, usize)]) {
     let frames = &view.trajectory.frames;
     svg.el("g").attr("class", "travel").open();
@@ -110,7 +110,7 @@ fn travel_and_points(svg: &mut Svg, map: &Map, view: &EpisodeView, spans: &[(usi
             if pts.len() > 1 {
                 draw::polyline(svg, map, &dedup(pts))
                     .attr("stroke", robot_colour(k))
-                    .attr("stroke-opacity", 0.45)
+                    .attr("stroke-opacity", 0.35)
                     .attr("stroke-width", 1.2)
                     .end();
             }
@@ -118,19 +118,6 @@ fn travel_and_points(svg: &mut Svg, map: &Map, view: &EpisodeView, spans: &[(usi
     }
     svg.close("g");
     svg.el("g").attr("class", "points").open();
-    for it in &view.iterations {
-        for (k, r) in it.robots.iter().enumerate() {
-            svg.line(
-                map.x(it.beetle.pos.x),
-                map.y(it.beetle.pos.y),
-                map.x(r.point.x),
-                map.y(r.point.y),
-            )
-            .attr("stroke", robot_colour(k))
-            .attr("stroke-opacity", 0.25)
-            .end();
-        }
-    }
     for it in &view.iterations {
         for (k, r) in it.robots.iter().enumerate() {
             let c = robot_colour(k);
