@@ -297,7 +297,12 @@ fn legend(svg: &mut Svg, view: &EpisodeView) {
         .end();
     svg.text(x + 32.0, fixed(y + 4.0, 1))
         .content("point replaced (infeasible)");
-    y += 26.0;
+    legend_arena(svg, view, x, y + 26.0);
+}
+
+/// The legend's arena part, from `y` down: zones, goal, walls, start; and a note when
+/// the iterations were estimated from a trace.
+fn legend_arena(svg: &mut Svg, view: &EpisodeView, x: f64, mut y: f64) {
     let swatch = |svg: &mut Svg, y: f64, fill: &str, text: &str| {
         svg.rect(x, fixed(y - 6.0, 1), 24, 12)
             .attr("fill", fill)
@@ -381,9 +386,33 @@ fn reward_chart(svg: &mut Svg, view: &EpisodeView, top: f64, left: f64, right: f
             .attr("text-anchor", "end")
             .content(decimal(t, 2));
     }
+    reward_bars(svg, view, (left, right), sy);
     let slot = (right - left) / its.len().max(1) as f64;
-    let robots = view.trajectory.n_robots.max(1);
-    let bw = slot * 0.8 / robots as f64;
+    let every = if its.len() <= 30 { 5 } else { 10 };
+    for i in (0..its.len()).filter(|i| (i + 1) % every == 0 || *i == 0) {
+        svg.text(
+            fixed(left + slot * (i as f64 + 0.5), 1),
+            fixed(top + h + 14.0, 1),
+        )
+        .attr("text-anchor", "middle")
+        .content(i + 1);
+    }
+    svg.text(fixed((left + right) / 2.0, 1), fixed(top + h + 28.0, 1))
+        .attr("text-anchor", "middle")
+        .attr("fill", "#555")
+        .content("iteration");
+}
+
+/// One bar per robot and iteration, from 0 to its reward; `sy` maps a reward to y.
+fn reward_bars(
+    svg: &mut Svg,
+    view: &EpisodeView,
+    (left, right): (f64, f64),
+    sy: impl Fn(f64) -> f64,
+) {
+    let its = &view.iterations;
+    let slot = (right - left) / its.len().max(1) as f64;
+    let bw = slot * 0.8 / view.trajectory.n_robots.max(1) as f64;
     svg.el("g").attr("class", "rewards").open();
     for (i, it) in its.iter().enumerate() {
         for (k, r) in it.robots.iter().enumerate() {
@@ -402,19 +431,6 @@ fn reward_chart(svg: &mut Svg, view: &EpisodeView, top: f64, left: f64, right: f
         }
     }
     svg.close("g");
-    let every = if its.len() <= 30 { 5 } else { 10 };
-    for i in (0..its.len()).filter(|i| (i + 1) % every == 0 || *i == 0) {
-        svg.text(
-            fixed(left + slot * (i as f64 + 0.5), 1),
-            fixed(top + h + 14.0, 1),
-        )
-        .attr("text-anchor", "middle")
-        .content(i + 1);
-    }
-    svg.text(fixed((left + right) / 2.0, 1), fixed(top + h + 28.0, 1))
-        .attr("text-anchor", "middle")
-        .attr("fill", "#555")
-        .content("iteration");
 }
 
 /// The frame of iteration `k` shown in the strip: its last spraying step, or its end.

@@ -169,6 +169,45 @@ fn header_html(dir: &Path, m: &Manifest) -> String {
     out
 }
 
+/// Table 2, Table 1, the comparisons and the run's figures, in HTML.
+fn tables_and_figures(
+    dir: &Path,
+    summaries: &[ExperimentSummary],
+    comparisons: &[ExperimentComparison],
+) -> String {
+    let mut html = String::new();
+    html.push_str("<h2>Table 2: success rate per experiment</h2>\n<p>Our rate over all episodes of all seeds with its Wilson 95 % interval, beside the paper's single run on real beetles.</p>\n");
+    html.push_str(&markdown_table_html(&report::table2_markdown(summaries)));
+    let figure = |file: &str| std::fs::read_to_string(dir.join(file)).ok();
+    if let Some(svg) = figure("table2.svg") {
+        html.push_str(&svg);
+    }
+    if summaries
+        .iter()
+        .any(|s| s.meta.id == "A" || s.meta.id == "B")
+    {
+        html.push_str("<h2>Table 1: Experiments A and B</h2>\n");
+        html.push_str(&markdown_table_html(&report::table1_markdown(summaries)));
+    }
+    if !comparisons.is_empty() {
+        html.push_str("<h2>Does it help? Comparisons</h2>\n<p>Difference of the mean per-seed success rates, percentile bootstrap interval and permutation p-value; paired by replication where both faced the same beetles.</p>\n");
+        html.push_str(&markdown_table_html(&report::comparisons_markdown(
+            comparisons,
+        )));
+    }
+    html.push_str("<h2>Learning curves</h2>\n");
+    html.push_str(&figure("learning_curves.svg").unwrap_or_default());
+    for (file, title) in [
+        ("fig11_A.svg", "Fig. 11 (Experiment A)"),
+        ("fig12_B.svg", "Fig. 12 (Experiment B)"),
+    ] {
+        if let Some(svg) = figure(file) {
+            let _ = write!(html, "<h2>{title}</h2>\n{svg}");
+        }
+    }
+    html
+}
+
 /// Writes `index.html` (and the replays it links to) into the finished run in `dir`;
 /// returns its path.
 pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
@@ -189,35 +228,7 @@ pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>brids run</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
     );
     html.push_str(&header_html(dir, &manifest));
-    html.push_str("<h2>Table 2: success rate per experiment</h2>\n<p>Our rate over all episodes of all seeds with its Wilson 95 % interval, beside the paper's single run on real beetles.</p>\n");
-    html.push_str(&markdown_table_html(&report::table2_markdown(&summaries)));
-    let figure = |file: &str| std::fs::read_to_string(dir.join(file)).ok();
-    if let Some(svg) = figure("table2.svg") {
-        html.push_str(&svg);
-    }
-    if summaries
-        .iter()
-        .any(|s| s.meta.id == "A" || s.meta.id == "B")
-    {
-        html.push_str("<h2>Table 1: Experiments A and B</h2>\n");
-        html.push_str(&markdown_table_html(&report::table1_markdown(&summaries)));
-    }
-    if !summary.comparisons.is_empty() {
-        html.push_str("<h2>Does it help? Comparisons</h2>\n<p>Difference of the mean per-seed success rates, percentile bootstrap interval and permutation p-value; paired by replication where both faced the same beetles.</p>\n");
-        html.push_str(&markdown_table_html(&report::comparisons_markdown(
-            &summary.comparisons,
-        )));
-    }
-    html.push_str("<h2>Learning curves</h2>\n");
-    html.push_str(&figure("learning_curves.svg").unwrap_or_default());
-    for (file, title) in [
-        ("fig11_A.svg", "Fig. 11 (Experiment A)"),
-        ("fig12_B.svg", "Fig. 12 (Experiment B)"),
-    ] {
-        if let Some(svg) = figure(file) {
-            let _ = write!(html, "<h2>{title}</h2>\n{svg}");
-        }
-    }
+    html.push_str(&tables_and_figures(dir, &summaries, &summary.comparisons));
     html.push_str("<h2>Episodes to watch (replication 0)</h2>\n<p>Replays in the browser, one self-contained file each: the best episode (the fastest success) and the worst (the slowest failure; without failures, the slowest success).</p>\n<table>\n<tr><th>experiment</th><th>best</th><th>worst</th></tr>\n");
     // Each experiment's replays and policy re-simulate its replication 0: in parallel.
     let sections: Vec<(String, String)> = presets
