@@ -163,6 +163,17 @@ pub enum LabError {
         /// The run directory.
         dir: PathBuf,
     },
+    /// An input file for the viewer (a trace or iterations CSV, a learner state) is
+    /// malformed; `line` is 1-based, 0 when the file as a whole is at fault.
+    #[error("{path}{}: {message}", if *.line > 0 { format!(":{}", .line) } else { String::new() })]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// The line at fault (1 = the header), or 0.
+        line: usize,
+        /// What is wrong (names the column where one is at fault).
+        message: String,
+    },
 }
 
 impl LabError {
@@ -176,6 +187,7 @@ impl LabError {
                 | LabError::Override { .. }
                 | LabError::RunDir { .. }
                 | LabError::Usage(_)
+                | LabError::Malformed { .. }
                 | LabError::Fis { .. }
                 | LabError::FieldCount { .. }
                 | LabError::Arena(

@@ -7,14 +7,15 @@ use crate::LabError;
 use crate::checkpoint::{self, Checkpointed};
 use crate::episode_loop::{Between, ReplicationPlan, run_episode, run_episodes};
 use crate::preset::{Actor as ActorKind, Preset};
-use crate::record::{EpisodeRecord, write_atomic};
+use crate::record::EpisodeRecord;
 use crate::seeds;
 use crate::summary::ExperimentMeta;
 use crate::validate::Expected;
+use crate::viewer::{IterationRecord, RecordedEpisode, Recorder};
 use brids_env::{Arena, Scripted};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::ActionSet;
-use brids_learn::{FisModels, Team};
+use brids_learn::{FisModels, LearnerState, Team};
 use brids_sim::{SimReplication, SimWorld};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicIsize, AtomicUsize, Ordering};
@@ -250,53 +251,71 @@ impl Experiment {
         }
     }
 
-    /// Runs episodes 1..=`episode` of replication 0, recording the last, and writes its
-    /// trajectory.
-    pub(crate) fn trace_episode(
+    /// Runs episodes 1..=`episode` of replication `r`, recording the last: its
+    /// trajectory, its iterations and the learner state after it (for the viewer).
+    pub(crate) fn record_episode(
         &self,
         run_seed: u64,
+        r: u32,
         episode: usize,
-        trace: &Path,
-    ) -> Result<EpisodeRecord, LabError> {
-        if episode == 0 {
-            return Err(LabError::Usage("--episode must be at least 1".into()));
+    ) -> Result<RecordedEpisode, LabError> {
+        if episode == 0 || episode > self.preset.episodes() {
+            return Err(LabError::Usage(format!(
+                "--episode {episode} is not in 1..={} (the preset's episodes)",
+                self.preset.episodes()
+            )));
         }
-        let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), 0);
-        let mut env = self.env(run_seed, 0)?;
-        let plan = self.plan(rep_seed, 0);
-        let record = if self.preset.file.experiment.actor == ActorKind::Learner {
-            let mut team = self.new_team(rep_seed)?;
-            trace_with(&mut env, &mut team, &plan, episode)?
-        } else {
-            trace_with(&mut env, &mut self.new_scripted(), &plan, episode)?
-        };
-        let traj = env
+        let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
+        let mut env = self.env(run_seed, r)?;
+        let plan = self.plan(rep_seed, r);
+        let (record, iterations, learner) =
+            if self.preset.file.experiment.actor == ActorKind::Learner {
+                let mut team = self.new_team(rep_seed)?;
+                record_with(&mut env, &mut team, &plan, episode)?
+            } else {
+                record_with(&mut env, &mut self.new_scripted(), &plan, episode)?
+            };
+        let trajectory = env
             .take_trajectory()
             .ok_or_else(|| LabError::Usage("the simulator recorded no trajectory".into()))?;
-        let mut buf = Vec::new();
-        traj.write_csv(&mut buf)
-            .map_err(|e| LabError::io(trace, e))?;
-        write_atomic(trace, &buf)?;
-        Ok(record)
+        Ok(RecordedEpisode {
+            record,
+            arena: self.world.arena().clone(),
+            actions: self.actions.clone(),
+            trajectory,
+            iterations,
+            learner,
+            encoding: self.preset.learner.state_encoding(),
+        })
     }
 }
 
-/// Runs episodes 1..=`episode` of `plan` with `actor`, recording the last one's
-/// trajectory in `env`; returns the last episode's record.
-fn trace_with<A: brids_env::Actor>(
+/// Runs episodes 1..=`episode` (≥ 1) of `plan` with `actor`, recording the last one's
+/// trajectory in `env` and its iterations through a [`Recorder`]; returns the last
+/// episode's record, its iterations and the learner state after it.
+fn record_with<A: brids_env::Actor + Checkpointed>(
     env: &mut SimReplication,
     actor: &mut A,
     plan: &ReplicationPlan,
     episode: usize,
-) -> Result<EpisodeRecord, LabError> {
+) -> Result<(EpisodeRecord, Vec<IterationRecord>, Option<LearnerState>), LabError> {
     let mut actions = Vec::new();
-    for e in 0..episode {
-        env.set_recording(e + 1 == episode);
+    for e in 0..episode - 1 {
+        env.set_recording(false);
         let seed = seeds::episode_seed(plan.seed, e);
-        let out = run_episode(env, actor, plan.beetle_of_episode[e], seed, &mut actions)?;
-        if e + 1 == episode {
-            return Ok(plan.record(e, &out));
-        }
+        run_episode(env, actor, plan.beetle_of_episode[e], seed, &mut actions)?;
     }
-    Err(LabError::Usage("--episode must be at least 1".into()))
+    let e = episode - 1;
+    env.set_recording(true);
+    let seed = seeds::episode_seed(plan.seed, e);
+    let mut recorder = Recorder::new(actor);
+    let out = run_episode(
+        env,
+        &mut recorder,
+        plan.beetle_of_episode[e],
+        seed,
+        &mut actions,
+    )?;
+    let learner = recorder.learner().map(|t| t.state().clone());
+    Ok((plan.record(e, &out), recorder.iterations, learner))
 }

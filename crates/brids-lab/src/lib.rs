@@ -30,6 +30,7 @@ pub mod stats;
 pub mod stop;
 pub mod summary;
 pub mod validate;
+pub mod viewer;
 
 pub use error::LabError;
 pub use experiment::Experiment;
