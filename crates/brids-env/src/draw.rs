@@ -101,8 +101,8 @@ pub fn standard_normal_pair<R: Rng + ?Sized>(rng: &mut R) -> (f64, f64) {
 const EXP_TABLE_SIZE: usize = 64;
 /// ln 2 / 64 split so that k · `LN2_64_HI` is exact for |k| < 2^17 (fdlibm's split of
 /// ln 2, divided by 64: a power of two, so exactly).
-const LN2_64_HI: f64 = 6.931_471_803_691_238_164_90e-1 / 64.0;
-const LN2_64_LO: f64 = 1.908_214_929_270_587_700_02e-10 / 64.0;
+const LN2_64_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000) / 64.0;
+const LN2_64_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76) / 64.0;
 
 fn exp_table() -> &'static [f64; EXP_TABLE_SIZE] {
     static TABLE: std::sync::OnceLock<[f64; EXP_TABLE_SIZE]> = std::sync::OnceLock::new();
@@ -263,6 +263,9 @@ mod tests {
             assert!(ulps(a, b) <= 1, "exp({x}) = {a}, libm {b}");
         }
         assert!(worst <= 1);
+        // The split of ln 2 is fdlibm's: hi has its low 21 bits clear, hi + lo = ln 2.
+        assert_eq!(LN2_64_HI.to_bits() & 0x1f_ffff, 0);
+        assert_eq!((LN2_64_HI + LN2_64_LO) * 64.0, std::f64::consts::LN_2);
         // Exact and special values.
         assert_eq!(exp(0.0), 1.0);
         assert_eq!(exp(-0.0), 1.0);
