@@ -8,6 +8,8 @@
 //!   the sharing of caches).
 //! - `reward_fis_sampled100`: for scale, the centroid sampled at 100 points as sampling
 //!   engines do.
+//! - `check_rules_100k`: parsing and validating an FCL file of 100 000 rules (what
+//!   `brids fis check` does), so that the checks stay linear in the rule count.
 
 use brids_fuzzy::{Evaluator, FuzzySystem};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
@@ -158,5 +160,46 @@ fn bench_sampled(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench, bench_sampled);
+/// An FCL text with `n` rules over two inputs of two terms each (every condition and
+/// conclusion repeats; the rule names are distinct).
+fn many_rules_fcl(n: usize) -> String {
+    let mut s = String::from(
+        "FUNCTION_BLOCK many
+VAR_INPUT x : REAL; y : REAL; END_VAR
+VAR_OUTPUT z : REAL; END_VAR
+FUZZIFY x RANGE := (0 .. 1); TERM lo := ramp 1 0; TERM hi := ramp 0 1; END_FUZZIFY
+FUZZIFY y RANGE := (0 .. 1); TERM lo := ramp 1 0; TERM hi := ramp 0 1; END_FUZZIFY
+DEFUZZIFY z RANGE := (0 .. 10); TERM a := trian 0 2 4; TERM b := trian 6 8 10; END_DEFUZZIFY
+RULEBLOCK r
+",
+    );
+    let terms = ["lo", "hi"];
+    let outs = ["a", "b"];
+    for k in 0..n {
+        s.push_str(&format!(
+            "RULE {} : IF x IS {} AND y IS {} THEN z IS {};\n",
+            k + 1,
+            terms[k % 2],
+            terms[(k / 2) % 2],
+            outs[(k / 4) % 2]
+        ));
+    }
+    s.push_str("END_RULEBLOCK\nEND_FUNCTION_BLOCK\n");
+    s
+}
+
+fn bench_check(c: &mut Criterion) {
+    let text = many_rules_fcl(100_000);
+    let mut group = c.benchmark_group("check");
+    group.sample_size(10);
+    group.bench_function("check_rules_100k", |b| {
+        b.iter(|| {
+            let s = FuzzySystem::from_fcl_str(black_box(&text)).expect("valid FCL");
+            black_box(s.rule_count())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_sampled, bench_check);
 criterion_main!(benches);

@@ -45,6 +45,7 @@
 mod error;
 mod eval;
 mod fcl;
+mod names;
 mod spec;
 mod system;
 mod term;

@@ -1,8 +1,10 @@
 //! Validation of a [`SystemSpec`] into a [`FuzzySystem`], and what is precomputed then.
 
 use crate::error::{FuzzyError, Location, Problem};
+use crate::names::NameIndex;
 use crate::spec::*;
 use crate::term::{Term, points_limit};
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 /// Words the FCL reader reserves; no variable or term may be called so.
@@ -176,6 +178,21 @@ impl FuzzySystem {
 
 // ---------------------------------------------------------------- validation
 
+/// The inputs' and outputs' names, for lookups per rule.
+struct Names<'a> {
+    inputs: NameIndex<'a>,
+    outputs: NameIndex<'a>,
+}
+
+impl<'a> Names<'a> {
+    fn new(spec: &'a SystemSpec) -> Self {
+        Names {
+            inputs: NameIndex::new(spec.inputs.iter().map(|v| (v.name.as_str(), &v.terms[..]))),
+            outputs: NameIndex::new(spec.outputs.iter().map(|v| (v.name.as_str(), &v.terms[..]))),
+        }
+    }
+}
+
 fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
     let mut push =
         |location: Option<Location>, message: String| out.push(Problem { location, message });
@@ -195,7 +212,9 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
         push(None, "the system has no output variable".into());
     }
     // names
-    let mut seen: Vec<&str> = Vec::new();
+    // sets, not vectors: a file may hold hundreds of thousands of names, and a scan per
+    // name would make the check quadratic (problems are still reported in source order)
+    let mut seen: HashSet<&str> = HashSet::new();
     let vars = spec
         .inputs
         .iter()
@@ -214,10 +233,9 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
                 format!("{kind} name `{name}` is not a valid identifier or is reserved"),
             );
         }
-        if seen.contains(&name.as_str()) {
+        if !seen.insert(name.as_str()) {
             push(loc, format!("variable `{name}` is declared more than once"));
         }
-        seen.push(name);
         if terms.is_empty() {
             push(loc, format!("{kind} `{name}` has no terms"));
         }
@@ -294,8 +312,9 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
         }
     }
     // rules
+    let names = Names::new(spec);
     let mut total_rules = 0;
-    let mut block_names: Vec<&str> = Vec::new();
+    let mut block_names: HashSet<&str> = HashSet::new();
     let mut aggregation: Vec<Option<(Aggregation, &str)>> = vec![None; spec.outputs.len()];
     let mut used = vec![false; spec.outputs.len()];
     for (bi, b) in spec.rule_blocks.iter().enumerate() {
@@ -309,14 +328,13 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
                 ),
             );
         }
-        if block_names.contains(&b.name.as_str()) {
+        if !block_names.insert(b.name.as_str()) {
             push(
                 bloc,
                 format!("rule block `{}` is declared more than once", b.name),
             );
         }
-        block_names.push(&b.name);
-        let mut rule_names: Vec<&str> = Vec::new();
+        let mut rule_names: HashSet<&str> = HashSet::with_capacity(b.rules.len());
         for (ri, r) in b.rules.iter().enumerate() {
             total_rules += 1;
             let loc = at2(&map.rules, bi, ri).or(bloc);
@@ -328,11 +346,10 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
                     format!("{who}: a rule name must be a number or an identifier"),
                 );
             }
-            if rule_names.contains(&r.name.as_str()) {
+            if !rule_names.insert(r.name.as_str()) {
                 push(loc, format!("{who} is declared more than once"));
             }
-            rule_names.push(&r.name);
-            check_expr(spec, &r.antecedent, &who, loc, &mut push);
+            check_expr(&names, &r.antecedent, &who, loc, &mut push);
             if r.consequents.is_empty() {
                 push(loc, format!("{who} has no consequent"));
             }
@@ -340,10 +357,10 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
                 if !(c.weight.is_finite() && (0.0..=1.0).contains(&c.weight)) {
                     push(loc, format!("{who}: weight {} is not in [0, 1]", c.weight));
                 }
-                match spec.outputs.iter().position(|o| o.name == c.variable) {
+                match names.outputs.var(&c.variable) {
                     Some(oi) => {
                         used[oi] = true;
-                        if !spec.outputs[oi].terms.iter().any(|t| t.name == c.term) {
+                        if names.outputs.term(oi, &c.term).is_none() {
                             push(
                                 loc,
                                 format!("{who}: output `{}` has no term `{}`", c.variable, c.term),
@@ -361,7 +378,7 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
                             _ => {}
                         }
                     }
-                    None if spec.inputs.iter().any(|v| v.name == c.variable) => push(
+                    None if names.inputs.var(&c.variable).is_some() => push(
                         loc,
                         format!("{who} concludes about `{}`, which is an input", c.variable),
                     ),
@@ -416,7 +433,7 @@ fn check_terms(
     locs: &[Vec<Option<Location>>],
     push: &mut impl FnMut(Option<Location>, String),
 ) {
-    let mut names: Vec<&str> = Vec::new();
+    let mut names: HashSet<&str> = HashSet::with_capacity(terms.len());
     for (j, t) in terms.iter().enumerate() {
         let loc = at2(locs, vi, j);
         if !is_identifier(&t.name) {
@@ -428,13 +445,12 @@ fn check_terms(
                 ),
             );
         }
-        if names.contains(&t.name.as_str()) {
+        if !names.insert(t.name.as_str()) {
             push(
                 loc,
                 format!("term `{}` of `{var}` is defined more than once", t.name),
             );
         }
-        names.push(&t.name);
         for m in t.term.check() {
             push(loc, format!("term `{}` of `{var}`: {m}", t.name));
         }
@@ -442,23 +458,23 @@ fn check_terms(
 }
 
 fn check_expr(
-    spec: &SystemSpec,
+    names: &Names,
     e: &Expr,
     who: &str,
     loc: Option<Location>,
     push: &mut impl FnMut(Option<Location>, String),
 ) {
     match e {
-        Expr::Is { variable, term, .. } => match spec.inputs.iter().find(|v| &v.name == variable) {
+        Expr::Is { variable, term, .. } => match names.inputs.var(variable) {
             Some(v) => {
-                if !v.terms.iter().any(|t| &t.name == term) {
+                if names.inputs.term(v, term).is_none() {
                     push(
                         loc,
                         format!("{who}: input `{variable}` has no term `{term}`"),
                     );
                 }
             }
-            None if spec.outputs.iter().any(|v| &v.name == variable) => push(
+            None if names.outputs.var(variable).is_some() => push(
                 loc,
                 format!(
                     "{who} uses output `{variable}` in its condition; only inputs may appear there"
@@ -466,13 +482,13 @@ fn check_expr(
             ),
             None => push(loc, format!("{who}: unknown input variable `{variable}`")),
         },
-        Expr::Not(inner) => check_expr(spec, inner, who, loc, push),
+        Expr::Not(inner) => check_expr(names, inner, who, loc, push),
         Expr::And(v) | Expr::Or(v) => {
             if v.len() < 2 {
                 push(loc, format!("{who}: AND/OR needs at least two operands"));
             }
             for x in v {
-                check_expr(spec, x, who, loc, push);
+                check_expr(names, x, who, loc, push);
             }
         }
     }
@@ -695,23 +711,22 @@ fn compile(spec: &SystemSpec) -> Compiled {
         term_starts.push(input_terms.len());
     }
     let n_terms = input_terms.len();
+    let names = Names::new(spec);
     let term_index = |var: &str, term: &str, negated: bool| -> u32 {
-        let vi = spec.inputs.iter().position(|v| v.name == var).unwrap_or(0);
-        let ti = spec.inputs[vi]
-            .terms
-            .iter()
-            .position(|t| t.name == term)
-            .unwrap_or(0);
+        let vi = names.inputs.var(var).unwrap_or(0);
+        let ti = names.inputs.term(vi, term).unwrap_or(0);
         (term_starts[vi] + ti + if negated { n_terms } else { 0 }) as u32
     };
 
     // slots per output
     let mut slots: Vec<Vec<Slot>> = vec![Vec::new(); spec.outputs.len()];
+    // the shared slot of each (term, product implication), per output
+    let mut shared: Vec<HashMap<(u32, bool), usize>> = vec![HashMap::new(); spec.outputs.len()];
     let mut aggregation = vec![Aggregation::Max; spec.outputs.len()];
     for b in &spec.rule_blocks {
         for r in &b.rules {
             for c in &r.consequents {
-                if let Some(oi) = spec.outputs.iter().position(|o| o.name == c.variable) {
+                if let Some(oi) = names.outputs.var(&c.variable) {
                     aggregation[oi] = b.aggregation;
                 }
             }
@@ -747,22 +762,13 @@ fn compile(spec: &SystemSpec) -> Compiled {
             };
             let cons_start = consequents_local.len() as u32;
             for c in &r.consequents {
-                let oi = spec
-                    .outputs
-                    .iter()
-                    .position(|o| o.name == c.variable)
-                    .unwrap_or(0);
-                let term = spec.outputs[oi]
-                    .terms
-                    .iter()
-                    .position(|t| t.name == c.term)
-                    .unwrap_or(0) as u32;
+                let oi = names.outputs.var(&c.variable).unwrap_or(0);
+                let term = names.outputs.term(oi, &c.term).unwrap_or(0) as u32;
                 let share =
                     aggregation[oi] == Aggregation::Max || b.implication == Implication::Product;
+                let key = (term, b.implication == Implication::Product);
                 let found = if share {
-                    slots[oi]
-                        .iter()
-                        .position(|s| s.term == term && s.implication == b.implication)
+                    shared[oi].get(&key).copied()
                 } else {
                     None
                 };
@@ -773,6 +779,9 @@ fn compile(spec: &SystemSpec) -> Compiled {
                             term,
                             implication: b.implication,
                         });
+                        if share {
+                            shared[oi].insert(key, slots[oi].len() - 1);
+                        }
                         slots[oi].len() - 1
                     }
                 };
@@ -992,29 +1001,36 @@ fn output_shape(o: &OutputVariable, slots: &[Slot]) -> (Shape, usize) {
     match lists {
         Some(lists) => {
             let xs = breakpoints(&lists, u);
-            let mut starts = vec![0u32];
-            let mut entries = Vec::new();
-            let mut max_active = 0;
+            let intervals = xs.len() - 1;
+            // each slot's non-zero pieces, slot by slot; visiting only the intervals its
+            // term can reach keeps this linear when an output has many narrow terms
+            let mut found: Vec<(u32, Entry)> = Vec::new();
             let mut spans = vec![(u32::MAX, 0u32); slots.len()];
-            for (wi, w) in xs.windows(2).enumerate() {
-                let before = entries.len();
-                for (si, s) in slots.iter().enumerate() {
-                    let p = &lists[s.term as usize];
-                    let left = points_limit(p, w[0], true);
-                    let right = points_limit(p, w[1], false);
+            for (si, s) in slots.iter().enumerate() {
+                let p = &lists[s.term as usize];
+                for wi in reach(p, &xs) {
+                    let left = points_limit(p, xs[wi], true);
+                    let right = points_limit(p, xs[wi + 1], false);
                     if left > 0.0 || right > 0.0 {
                         spans[si].0 = spans[si].0.min(wi as u32);
                         spans[si].1 = wi as u32 + 1;
-                        entries.push(Entry {
-                            slot: si as u32,
-                            left,
-                            right,
-                        });
+                        let slot = si as u32;
+                        found.push((wi as u32, Entry { slot, left, right }));
                     }
                 }
-                max_active = max_active.max(entries.len() - before);
-                starts.push(entries.len() as u32);
             }
+            // interval by interval, slots in order within each (the sort is stable)
+            found.sort_by_key(|e| e.0);
+            let mut starts = vec![0u32; intervals + 1];
+            for &(wi, _) in &found {
+                starts[wi as usize + 1] += 1;
+            }
+            let mut max_active = 0;
+            for i in 0..intervals {
+                max_active = max_active.max(starts[i + 1] as usize);
+                starts[i + 1] += starts[i];
+            }
+            let entries: Vec<Entry> = found.into_iter().map(|e| e.1).collect();
             (
                 Shape::Linear {
                     xs,
@@ -1056,6 +1072,25 @@ fn output_shape(o: &OutputVariable, slots: &[Slot]) -> (Shape, usize) {
             )
         }
     }
+}
+
+/// The elementary intervals `xs[i]..xs[i + 1]` on which a point list can be non-zero: all
+/// of them beyond an end whose membership is non-zero, else those between its first and
+/// last point (one more on each side, for safety: the caller tests each).
+fn reach(p: &[(f64, f64)], xs: &[f64]) -> std::ops::Range<usize> {
+    let intervals = xs.len() - 1;
+    let (first, last) = (p[0], p[p.len() - 1]);
+    let lo = if first.1 > 0.0 {
+        0
+    } else {
+        xs.partition_point(|&x| x < first.0).saturating_sub(1)
+    };
+    let hi = if last.1 > 0.0 {
+        intervals
+    } else {
+        xs.partition_point(|&x| x <= last.0).min(intervals)
+    };
+    lo..hi.max(lo)
 }
 
 /// Uniform panels the universe of a smooth output is cut into before adaptive refinement.

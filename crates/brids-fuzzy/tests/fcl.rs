@@ -327,3 +327,44 @@ proptest! {
         let _ = FuzzySystem::from_fcl_str(&text.join(" "));
     }
 }
+
+#[test]
+fn duplicates_among_many_rules_and_terms_are_all_reported_in_source_order() {
+    // 30 000 rules, three names reused (rule 7 again as the 20 000th line, rule 29 999
+    // again as the last), and a term defined twice; the problems come in line order.
+    // The checks look names up in sets, so a file this size is checked in milliseconds
+    // (the bench `check/check_rules_100k` measures it).
+    let n = 30_000;
+    let mut rules = String::from("RULEBLOCK r\n");
+    for k in 1..=n {
+        let name = match k {
+            20_000 => 7,
+            30_000 => 29_999,
+            _ => k,
+        };
+        rules.push_str(&format!(" RULE {name} : IF x IS a THEN y IS b;\n"));
+    }
+    rules.push_str("END_RULEBLOCK\n");
+    let fx = "FUZZIFY x\n RANGE := (0 .. 1);\n TERM a := trian 0 0.5 1;\n TERM a := trian 0 0.5 1;\nEND_FUZZIFY\n";
+    let text = file(fx, DEFUZZ_Y, &rules);
+    let Err(FuzzyError::Invalid { problems, .. }) = FuzzySystem::from_fcl_str(&text) else {
+        panic!("accepted duplicates");
+    };
+    let got: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
+    // HEAD is 3 lines and FUZZ_X's term lines are 6 and 7; DEFUZZ_Y takes 4 lines
+    // (9–12) and RULEBLOCK line 13, so rule k is on line 13 + k.
+    assert_eq!(
+        got,
+        [
+            "7:2: term `a` of `x` is defined more than once".to_string(),
+            format!(
+                "{}:2: rule `7` of block `r` is declared more than once",
+                13 + 20_000
+            ),
+            format!(
+                "{}:2: rule `29999` of block `r` is declared more than once",
+                13 + 30_000
+            ),
+        ]
+    );
+}
