@@ -379,7 +379,8 @@ fn defuzzify(
     points: &mut [f64],
     degrees: &mut [f64],
 ) -> Option<f64> {
-    let u = o.universe;
+    // positions are compiled times `o.scale` (1 for every ordinary universe)
+    let u = Universe::new(o.universe.min * o.scale, o.universe.max * o.scale);
     let v = match &o.shape {
         Shape::Linear {
             xs,
@@ -492,7 +493,8 @@ fn defuzzify(
             singleton_value(o.method, positions, d)?
         }
         Shape::Smooth { terms, knots } => {
-            let f = |x: f64| smooth_membership(terms, &o.slots, s, o.aggregation, x);
+            // the terms are in the declared unit
+            let f = |x: f64| smooth_membership(terms, &o.slots, s, o.aggregation, x * o.unscale);
             // a bound on the aggregate, so that the tolerance is relative to its height
             let height = match o.aggregation {
                 Aggregation::Max => s.iter().fold(0.0f64, |m, &w| fmax(m, w)),
@@ -502,8 +504,9 @@ fn defuzzify(
             smooth_value(o.method, u, height, knots, &f)?
         }
     };
+    let v = v * o.unscale;
     if v.is_finite() {
-        Some(v.clamp(u.min, u.max))
+        Some(v.clamp(o.universe.min, o.universe.max))
     } else {
         None
     }

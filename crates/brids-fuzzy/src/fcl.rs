@@ -241,6 +241,8 @@ struct RawVar {
     name: String,
     loc: Location,
     range: Option<Universe>,
+    /// Where the (first) RANGE is.
+    range_loc: Option<Location>,
     terms: Vec<(NamedTerm, Location)>,
     method: Option<Defuzzifier>,
     default: Option<Option<f64>>,
@@ -311,6 +313,7 @@ pub(crate) fn parse(text: &str) -> Result<(SystemSpec, SourceMap, Vec<Problem>),
                 name: n,
                 loc: l,
                 range: None,
+                range_loc: None,
                 terms: Vec::new(),
                 method: None,
                 default: None,
@@ -335,6 +338,8 @@ pub(crate) fn parse(text: &str) -> Result<(SystemSpec, SourceMap, Vec<Problem>),
                     p.expect(Tok::Semi)?;
                     if v.range.is_some() {
                         problem(iloc, format!("`{}` has more than one RANGE", v.name));
+                    } else {
+                        v.range_loc = Some(iloc);
                     }
                     v.range = Some(Universe::new(lo, hi));
                 } else if !input && p.is_kw("METHOD") {
@@ -574,6 +579,7 @@ pub(crate) fn parse(text: &str) -> Result<(SystemSpec, SourceMap, Vec<Problem>),
                 .unwrap_or_default(),
         });
         map.inputs.push(Some(*l));
+        map.input_ranges.push(v.and_then(|v| v.range_loc));
         map.input_terms.push(
             v.map(|v| v.terms.iter().map(|t| Some(t.1)).collect())
                 .unwrap_or_default(),
@@ -606,6 +612,7 @@ pub(crate) fn parse(text: &str) -> Result<(SystemSpec, SourceMap, Vec<Problem>),
             default: v.and_then(|v| v.default).flatten(),
         });
         map.outputs.push(Some(*l));
+        map.output_ranges.push(v.and_then(|v| v.range_loc));
         map.output_terms.push(
             v.map(|v| v.terms.iter().map(|t| Some(t.1)).collect())
                 .unwrap_or_default(),

@@ -46,12 +46,14 @@ mod error;
 mod eval;
 mod fcl;
 mod names;
+mod number;
 mod spec;
 mod system;
 mod term;
 
 pub use error::{EvalError, FuzzyError, Location, Problem};
 pub use eval::{Defuzzified, Evaluator, SMOOTH_MAX_GRID, SMOOTH_TOL};
+pub use number::Compact;
 pub use spec::{
     Aggregation, AndOp, Consequent, Defuzzifier, Expr, Implication, InputVariable, NamedTerm, OrOp,
     OutputVariable, Rule, RuleBlock, SystemSpec, Universe,

@@ -50,8 +50,8 @@ mod tests {
     #[test]
     fn the_first_declaration_wins() {
         let t = |n: &str| NamedTerm::new(n, Term::Singleton(0.0));
-        let a = vec![t("lo"), t("hi"), t("lo")];
-        let b = vec![t("mid")];
+        let a = [t("lo"), t("hi"), t("lo")];
+        let b = [t("mid")];
         let index = NameIndex::new([("x", &a[..]), ("y", &b[..]), ("x", &b[..])]);
         assert_eq!(index.var("x"), Some(0));
         assert_eq!(index.var("y"), Some(1));

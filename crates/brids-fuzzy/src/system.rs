@@ -2,6 +2,7 @@
 
 use crate::error::{FuzzyError, Location, Problem};
 use crate::names::NameIndex;
+use crate::number::Compact;
 use crate::spec::*;
 use crate::term::{Term, points_limit};
 use std::collections::{HashMap, HashSet};
@@ -52,8 +53,11 @@ pub(crate) fn is_identifier(s: &str) -> bool {
 #[derive(Debug, Default, Clone)]
 pub(crate) struct SourceMap {
     pub inputs: Vec<Option<Location>>,
+    /// Where each input's RANGE is.
+    pub input_ranges: Vec<Option<Location>>,
     pub input_terms: Vec<Vec<Option<Location>>>,
     pub outputs: Vec<Option<Location>>,
+    pub output_ranges: Vec<Option<Location>>,
     pub output_terms: Vec<Vec<Option<Location>>>,
     pub blocks: Vec<Option<Location>>,
     pub rules: Vec<Vec<Option<Location>>>,
@@ -242,16 +246,22 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
     }
     for (i, v) in spec.inputs.iter().enumerate() {
         let loc = at(&map.inputs, i).flatten();
-        check_universe(&v.name, v.universe, loc, &mut push);
+        let range_loc = at(&map.input_ranges, i).flatten().or(loc);
+        check_universe(&v.name, v.universe, range_loc, &mut push);
         check_terms(&v.name, &v.terms, i, &map.input_terms, &mut push);
-        if universe_ok(v.universe) {
+        if universe_ok(v.universe)
+            && check_extent(&v.name, v.universe, &v.terms, range_loc, &mut push)
+        {
             for (j, t) in v.terms.iter().enumerate() {
                 if t.term.check().is_empty() && !term_reaches(&t.term, v.universe) {
                     push(
                         at2(&map.input_terms, i, j),
                         format!(
                             "term `{}` of `{}` lies outside its universe [{}, {}]",
-                            t.name, v.name, v.universe.min, v.universe.max
+                            t.name,
+                            v.name,
+                            Compact(v.universe.min),
+                            Compact(v.universe.max)
                         ),
                     );
                 }
@@ -260,7 +270,8 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
     }
     for (i, v) in spec.outputs.iter().enumerate() {
         let loc = at(&map.outputs, i).flatten();
-        check_universe(&v.name, v.universe, loc, &mut push);
+        let range_loc = at(&map.output_ranges, i).flatten().or(loc);
+        check_universe(&v.name, v.universe, range_loc, &mut push);
         check_terms(&v.name, &v.terms, i, &map.output_terms, &mut push);
         let singles = v.terms.iter().filter(|t| t.term.is_singleton()).count();
         if singles > 0 && singles < v.terms.len() {
@@ -287,7 +298,9 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
         {
             push(loc, format!("output `{}` has a non-finite DEFAULT", v.name));
         }
-        if universe_ok(v.universe) {
+        if universe_ok(v.universe)
+            && check_extent(&v.name, v.universe, &v.terms, range_loc, &mut push)
+        {
             for (j, t) in v.terms.iter().enumerate() {
                 if !t.term.check().is_empty() {
                     continue;
@@ -304,7 +317,10 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
                         at2(&map.output_terms, i, j),
                         format!(
                             "term `{}` of output `{}` has no area inside its universe [{}, {}]",
-                            t.name, v.name, v.universe.min, v.universe.max
+                            t.name,
+                            v.name,
+                            Compact(v.universe.min),
+                            Compact(v.universe.max)
                         ),
                     );
                 }
@@ -420,10 +436,47 @@ fn check_universe(
             loc,
             format!(
                 "the RANGE of `{name}` is empty or inverted: ({} .. {})",
-                u.min, u.max
+                Compact(u.min),
+                Compact(u.max)
             ),
         );
     }
+}
+
+/// Whether the RANGE bounds of a variable and the points of its (valid) piecewise-linear
+/// terms lie within a finite distance of each other; if not, says so. Evaluation and the
+/// checks below subtract any two of them (a term's slope, an input's distance from a
+/// foot): beyond the largest finite number the difference is infinite and the
+/// memberships NaN or wrong.
+fn check_extent(
+    name: &str,
+    u: Universe,
+    terms: &[NamedTerm],
+    loc: Option<Location>,
+    push: &mut impl FnMut(Option<Location>, String),
+) -> bool {
+    let (mut lo, mut hi) = (u.min, u.max);
+    for t in terms {
+        if let (true, Some(p)) = (t.term.check().is_empty(), t.term.points()) {
+            for (x, _) in p {
+                lo = lo.min(x);
+                hi = hi.max(x);
+            }
+        }
+    }
+    let ok = (hi - lo).is_finite();
+    if !ok {
+        push(
+            loc,
+            format!(
+                "the RANGE and terms of `{name}` reach from {} to {}, farther apart than the \
+                 largest number (about 1.8e308): distances between its values cannot be computed",
+                Compact(lo),
+                Compact(hi)
+            ),
+        );
+    }
+    ok
 }
 
 fn check_terms(
@@ -665,7 +718,14 @@ pub(crate) enum Shape {
 
 #[derive(Debug, Clone)]
 pub(crate) struct COutput {
+    /// The universe as declared (results are clamped to it).
     pub universe: Universe,
+    /// Positions in the compiled form (the universe here, breakpoints, singleton
+    /// positions, knots) are the declared ones times this power of two; see
+    /// [`position_scale`].
+    pub scale: f64,
+    /// `1 / scale`, exactly: turns a result back into the declared unit.
+    pub unscale: f64,
     pub method: Defuzzifier,
     pub aggregation: Aggregation,
     pub default: Option<f64>,
@@ -801,13 +861,16 @@ fn compile(spec: &SystemSpec) -> Compiled {
     for (oi, o) in spec.outputs.iter().enumerate() {
         let s = std::mem::take(&mut slots[oi]);
         let (shape, max_active) = output_shape(o, &s);
+        let (scale, unscale) = position_scale(o.universe);
         outputs.push(COutput {
             universe: o.universe,
+            scale,
+            unscale,
+            shape: shape.scaled(scale),
             method: o.method,
             aggregation: aggregation[oi],
             default: o.default,
             slot_offset: offset,
-            shape,
             max_active,
             slots: s,
         });
@@ -1070,6 +1133,68 @@ fn output_shape(o: &OutputVariable, slots: &[Slot]) -> (Shape, usize) {
                 },
                 0,
             )
+        }
+    }
+}
+
+/// Magnitudes of an output's positions beyond which it is computed scaled. The centroid's
+/// `6·∫uμ` grows like the square of the positions: near 1.4e154 it overflows (the
+/// result then read as "no rule fired"), at 2^400 it is about 2^800, far from it; small
+/// universes underflow the same way.
+const UNSCALED_EXPONENT: i32 = 400;
+
+/// The power of two `scale` (and its exact inverse) by which an output's positions are
+/// multiplied in the compiled form: 1 when the largest magnitude of the universe's
+/// bounds is within `2^±400` (every ordinary system: its results are then exactly those
+/// of the unscaled arithmetic), else the power that brings that magnitude into
+/// `[1, 2)`. Multiplying by a power of two is exact, so a scaled evaluation rounds as
+/// an unscaled one would if the exponent range were wider.
+pub(crate) fn position_scale(u: Universe) -> (f64, f64) {
+    let m = u.min.abs().max(u.max.abs());
+    let e = if m > 0.0 && m.is_finite() {
+        m.log2().floor() as i32
+    } else {
+        0
+    };
+    if e.abs() < UNSCALED_EXPONENT {
+        return (1.0, 1.0);
+    }
+    // 2^-e and 2^e built from their exponent bits (both normal numbers)
+    let e = e.clamp(-1000, 1022);
+    let pow2 = |k: i32| f64::from_bits(((1023 + k) as u64) << 52);
+    (pow2(-e), pow2(e))
+}
+
+impl Shape {
+    /// The same shape with every position multiplied by `scale` (a power of two).
+    fn scaled(self, scale: f64) -> Self {
+        if scale == 1.0 {
+            return self;
+        }
+        let times = |v: Vec<f64>| v.into_iter().map(|x| x * scale).collect();
+        match self {
+            Shape::Linear {
+                xs,
+                starts,
+                entries,
+                spans,
+            } => Shape::Linear {
+                xs: times(xs),
+                starts,
+                entries,
+                spans,
+            },
+            Shape::Singletons {
+                positions,
+                slot_position,
+            } => Shape::Singletons {
+                positions: times(positions),
+                slot_position,
+            },
+            Shape::Smooth { terms, knots } => Shape::Smooth {
+                terms,
+                knots: times(knots),
+            },
         }
     }
 }

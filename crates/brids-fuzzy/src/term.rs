@@ -6,6 +6,8 @@
 //! membership *at* that `x` is the larger of the two: shoulders such as
 //! `trapezoid(-10, -10, -6, -3)` are 1 at −10, and a rectangle is 1 at both ends.
 
+use crate::number::Compact;
+
 /// One membership function. Parameters are in the unit of the variable's universe.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Term {
@@ -168,7 +170,10 @@ impl Term {
                     out.push("triangle parameters must be finite".into());
                 } else if !(a <= b && b <= c && a < c) {
                     out.push(format!(
-                        "triangle needs a <= b <= c and a < c, got {a} {b} {c}"
+                        "triangle needs a <= b <= c and a < c, got {} {} {}",
+                        Compact(a),
+                        Compact(b),
+                        Compact(c)
                     ));
                 }
             }
@@ -177,7 +182,11 @@ impl Term {
                     out.push("trapezoid parameters must be finite".into());
                 } else if !(a <= b && b <= c && c <= d && a < d) {
                     out.push(format!(
-                        "trapezoid needs a <= b <= c <= d and a < d, got {a} {b} {c} {d}"
+                        "trapezoid needs a <= b <= c <= d and a < d, got {} {} {} {}",
+                        Compact(a),
+                        Compact(b),
+                        Compact(c),
+                        Compact(d)
                     ));
                 }
             }
@@ -185,14 +194,22 @@ impl Term {
                 if !finite(&[start, end]) {
                     out.push("ramp parameters must be finite".into());
                 } else if start == end {
-                    out.push(format!("ramp needs start != end, got {start} {end}"));
+                    out.push(format!(
+                        "ramp needs start != end, got {} {}",
+                        Compact(start),
+                        Compact(end)
+                    ));
                 }
             }
             Term::Rectangle { start, end } => {
                 if !finite(&[start, end]) {
                     out.push("rectangle parameters must be finite".into());
                 } else if start >= end {
-                    out.push(format!("rectangle needs start < end, got {start} {end}"));
+                    out.push(format!(
+                        "rectangle needs start < end, got {} {}",
+                        Compact(start),
+                        Compact(end)
+                    ));
                 }
             }
             Term::Points(ref p) => {
@@ -206,7 +223,11 @@ impl Term {
                     if !x.is_finite() || !m.is_finite() {
                         out.push(format!("point {} is not finite", i + 1));
                     } else if !(0.0..=1.0).contains(&m) {
-                        out.push(format!("point {} has membership {m} outside [0, 1]", i + 1));
+                        out.push(format!(
+                            "point {} has membership {} outside [0, 1]",
+                            i + 1,
+                            Compact(m)
+                        ));
                     }
                 }
                 for i in 1..p.len() {
@@ -214,12 +235,12 @@ impl Term {
                         out.push(format!(
                             "point {} has x = {} below the previous point's {}",
                             i + 1,
-                            p[i].0,
-                            p[i - 1].0
+                            Compact(p[i].0),
+                            Compact(p[i - 1].0)
                         ));
                     }
                     if i >= 2 && p[i].0 == p[i - 1].0 && p[i].0 == p[i - 2].0 {
-                        out.push(format!("more than two points at x = {}", p[i].0));
+                        out.push(format!("more than two points at x = {}", Compact(p[i].0)));
                     }
                 }
             }
@@ -231,21 +252,28 @@ impl Term {
             Term::Gaussian { mean, sigma } => {
                 if !finite(&[mean, sigma]) || sigma <= 0.0 {
                     out.push(format!(
-                        "gaussian needs finite mean and sigma > 0, got {mean} {sigma}"
+                        "gaussian needs finite mean and sigma > 0, got {} {}",
+                        Compact(mean),
+                        Compact(sigma)
                     ));
                 }
             }
             Term::Bell { a, b, c } => {
                 if !finite(&[a, b, c]) || a <= 0.0 || b <= 0.0 {
                     out.push(format!(
-                        "bell needs a > 0, b > 0 and finite c, got {a} {b} {c}"
+                        "bell needs a > 0, b > 0 and finite c, got {} {} {}",
+                        Compact(a),
+                        Compact(b),
+                        Compact(c)
                     ));
                 }
             }
             Term::Sigmoid { slope, center } => {
                 if !finite(&[slope, center]) || slope == 0.0 {
                     out.push(format!(
-                        "sigmoid needs a finite slope != 0 and finite center, got {slope} {center}"
+                        "sigmoid needs a finite slope != 0 and finite center, got {} {}",
+                        Compact(slope),
+                        Compact(center)
                     ));
                 }
             }

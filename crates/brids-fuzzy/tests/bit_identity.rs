@@ -8,7 +8,7 @@
 
 mod common;
 
-use brids_fuzzy::{Defuzzified, Defuzzifier, Evaluator, FuzzySystem};
+use brids_fuzzy::{Defuzzified, Evaluator, FuzzySystem};
 use common::*;
 use std::path::Path;
 
@@ -81,22 +81,11 @@ fn shipped_systems_give_the_pinned_bits() {
 
 #[test]
 fn random_systems_give_the_pinned_bits() {
-    let methods = [
-        Defuzzifier::Centroid,
-        Defuzzifier::Bisector,
-        Defuzzifier::MeanOfMaximum,
-        Defuzzifier::SmallestOfMaximum,
-        Defuzzifier::LargestOfMaximum,
-    ];
-    let mut d = Digest::new();
-    for kind in [
-        OutputKind::PiecewiseLinear,
-        OutputKind::Smooth,
-        OutputKind::Singletons,
-    ] {
+    let digest = |kind: OutputKind| {
+        let mut d = Digest::new();
         for seed in 0..40 {
             let system = random_system(seed, kind);
-            for m in methods {
+            for m in DEFUZZIFIERS {
                 let mut eval = Evaluator::new(with_method(&system, m));
                 for input_seed in 0..8 {
                     let x = random_inputs(&system, 1000 * seed + input_seed);
@@ -106,7 +95,16 @@ fn random_systems_give_the_pinned_bits() {
                 }
             }
         }
-    }
-    println!("random {:#018x}", d.0);
-    assert_eq!(d.0, 0x7e36_b475_ad20_318d, "random systems' results moved");
+        d.0
+    };
+    let linear = digest(OutputKind::PiecewiseLinear);
+    let smooth = digest(OutputKind::Smooth);
+    let singletons = digest(OutputKind::Singletons);
+    println!("linear {linear:#018x}, smooth {smooth:#018x}, singletons {singletons:#018x}");
+    assert_eq!(
+        linear, 0x6b77_0a66_f73c_cb4c,
+        "piecewise-linear outputs moved"
+    );
+    assert_eq!(smooth, 0x7bd3_c4c1_8e63_16c5, "smooth outputs moved");
+    assert_eq!(singletons, 0xe6d2_d628_1648_9224, "singleton outputs moved");
 }

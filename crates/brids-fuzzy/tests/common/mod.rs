@@ -359,3 +359,12 @@ pub fn with_method(s: &FuzzySystem, method: Defuzzifier) -> FuzzySystem {
     spec.outputs[0].method = method;
     FuzzySystem::from_spec(spec).unwrap()
 }
+
+/// Every defuzzifier that applies to any output kind (COGS needs all singletons).
+pub const DEFUZZIFIERS: [Defuzzifier; 5] = [
+    Defuzzifier::Centroid,
+    Defuzzifier::Bisector,
+    Defuzzifier::MeanOfMaximum,
+    Defuzzifier::SmallestOfMaximum,
+    Defuzzifier::LargestOfMaximum,
+];
