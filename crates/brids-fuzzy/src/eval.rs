@@ -5,7 +5,7 @@ use crate::spec::{Aggregation, AndOp, Defuzzifier, Implication, OrOp, Universe};
 use crate::system::{
     Antecedent, CBlock, COutput, Compiled, Entry, FuzzySystem, Op, Shape, SimpleRule, Slot,
 };
-use crate::term::Term;
+use crate::term::{Term, points_limit};
 
 /// The crisp value of one output after an evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -492,9 +492,23 @@ fn defuzzify(
             }
             singleton_value(o.method, positions, d)?
         }
-        Shape::Smooth { terms, knots } => {
+        Shape::Smooth {
+            terms,
+            lists,
+            knots,
+        } => {
             // the terms are in the declared unit
-            let f = |x: f64| smooth_membership(terms, &o.slots, s, o.aggregation, x * o.unscale);
+            let f = |x: f64, side: Side| {
+                smooth_membership(
+                    terms,
+                    lists,
+                    &o.slots,
+                    s,
+                    o.aggregation,
+                    x * o.unscale,
+                    side,
+                )
+            };
             // a bound on the aggregate, so that the tolerance is relative to its height
             let height = match o.aggregation {
                 Aggregation::Max => s.iter().fold(0.0f64, |m, &w| fmax(m, w)),
@@ -765,11 +779,35 @@ fn singleton_value(method: Defuzzifier, x: &[f64], d: &[f64]) -> Option<f64> {
     })
 }
 
-fn smooth_membership(terms: &[Term], slots: &[Slot], s: &[f64], agg: Aggregation, x: f64) -> f64 {
+/// Where a smooth output's aggregate is read: at a point, or as its limit from one side.
+/// They differ at a step of a piecewise-linear term (a rectangle's edge), which is always
+/// a knot: a panel ending there must see the limit from its own side, or its samples may
+/// all agree by accident (a step up to the level of a plateau) and hide a dip between
+/// them from the error estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Side {
+    At,
+    FromLeft,
+    FromRight,
+}
+
+fn smooth_membership(
+    terms: &[Term],
+    lists: &[Option<Vec<(f64, f64)>>],
+    slots: &[Slot],
+    s: &[f64],
+    agg: Aggregation,
+    x: f64,
+    side: Side,
+) -> f64 {
     let mut acc = 0.0f64;
     for (slot, &w) in slots.iter().zip(s) {
         if w > 0.0 {
-            let m = terms[slot.term as usize].membership(x);
+            let k = slot.term as usize;
+            let m = match (side, &lists[k]) {
+                (Side::At, _) | (_, None) => terms[k].membership(x),
+                (side, Some(p)) => points_limit(p, x, side == Side::FromRight),
+            };
             let v = match slot.implication {
                 Implication::Min => m.min(w),
                 Implication::Product => m * w,
@@ -848,9 +886,10 @@ fn smooth_panels(
     u: Universe,
     height: f64,
     knots: &[f64],
-    f: &impl Fn(f64) -> f64,
+    g: &impl Fn(f64, Side) -> f64,
     visit: &mut impl FnMut(f64, f64, f64, f64) -> bool,
 ) {
+    let f = &|x: f64| g(x, Side::At);
     let scale = u.min.abs().max(u.max.abs()).max(u.width());
     for w in knots.windows(2) {
         let (a, b) = (w[0], w[1]);
@@ -859,7 +898,12 @@ fn smooth_panels(
             SMOOTH_TOL * height * u.width() * frac,
             SMOOTH_TOL * height * u.width() * scale * frac,
         );
-        let (fa, fm, fb) = (f(a), f(0.5 * (a + b)), f(b));
+        // the panel's own one-sided values at the knots
+        let (fa, fm, fb) = (
+            g(a, Side::FromRight),
+            f(0.5 * (a + b)),
+            g(b, Side::FromLeft),
+        );
         let whole = simpson_rule(a, b, fa, fm, fb);
         if !simpson(f, a, b, fa, fm, fb, whole, tol, MAX_DEPTH, visit) {
             return;
@@ -872,12 +916,13 @@ fn smooth_value(
     u: Universe,
     height: f64,
     knots: &[f64],
-    f: &impl Fn(f64) -> f64,
+    g: &impl Fn(f64, Side) -> f64,
 ) -> Option<f64> {
+    let f = |x: f64| g(x, Side::At);
     match method {
         Defuzzifier::Centroid | Defuzzifier::CentroidOfSingletons => {
             let (mut area, mut moment) = (0.0, 0.0);
-            smooth_panels(u, height, knots, f, &mut |_, _, a, m| {
+            smooth_panels(u, height, knots, g, &mut |_, _, a, m| {
                 area += a;
                 moment += m;
                 true
@@ -886,7 +931,7 @@ fn smooth_value(
         }
         Defuzzifier::Bisector => {
             let mut area = 0.0;
-            smooth_panels(u, height, knots, f, &mut |_, _, a, _| {
+            smooth_panels(u, height, knots, g, &mut |_, _, a, _| {
                 area += a;
                 true
             });
@@ -896,13 +941,14 @@ fn smooth_value(
             let half = 0.5 * area;
             let mut cum = 0.0;
             let mut z = u.max;
-            smooth_panels(u, height, knots, f, &mut |a, b, pa, _| {
+            smooth_panels(u, height, knots, g, &mut |a, b, pa, _| {
                 if cum + pa >= half && pa > 0.0 {
                     // the panel is small and resolved: bisect with Simpson on [a, z]
                     let (mut lo, mut hi) = (a, b);
                     for _ in 0..60 {
                         let mid = 0.5 * (lo + hi);
-                        let part = simpson_rule(a, mid, f(a), f(0.5 * (a + mid)), f(mid)).0;
+                        let fa = g(a, Side::FromRight);
+                        let part = simpson_rule(a, mid, fa, f(0.5 * (a + mid)), f(mid)).0;
                         if cum + part < half {
                             lo = mid;
                         } else {

@@ -712,8 +712,14 @@ pub(crate) enum Shape {
         positions: Vec<f64>,
         slot_position: Vec<u32>,
     },
-    /// Some term smooth: adaptive integration; `knots` split the universe first.
-    Smooth { terms: Vec<Term>, knots: Vec<f64> },
+    /// Some term smooth: adaptive integration; `knots` split the universe first (every
+    /// step of a piecewise-linear term is one). `lists` holds the piecewise-linear terms'
+    /// points, for their one-sided limits at the knots.
+    Smooth {
+        terms: Vec<Term>,
+        lists: Vec<Option<Vec<(f64, f64)>>>,
+        knots: Vec<f64>,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -1129,6 +1135,7 @@ fn output_shape(o: &OutputVariable, slots: &[Slot]) -> (Shape, usize) {
             (
                 Shape::Smooth {
                     terms: o.terms.iter().map(|t| t.term.clone()).collect(),
+                    lists: o.terms.iter().map(|t| t.term.points()).collect(),
                     knots,
                 },
                 0,
@@ -1191,8 +1198,13 @@ impl Shape {
                 positions: times(positions),
                 slot_position,
             },
-            Shape::Smooth { terms, knots } => Shape::Smooth {
+            Shape::Smooth {
                 terms,
+                lists,
+                knots,
+            } => Shape::Smooth {
+                terms,
+                lists,
                 knots: times(knots),
             },
         }

@@ -4,7 +4,9 @@
 //! exact) fails here. The constants were minted on the engine before the centroid was
 //! scaled for huge universes (commit 282fd51); if a change is meant to move results,
 //! re-mint them by running this test and copying the printed digest, and say why in
-//! the commit.
+//! the commit. History: the smooth digest was re-minted when panels began to read a
+//! knot as the limit from their own side (a step at a knot had hidden a dip from the
+//! error estimate; `exactness.rs`); the other three are unchanged since 282fd51.
 
 mod common;
 
@@ -105,6 +107,6 @@ fn random_systems_give_the_pinned_bits() {
         linear, 0x6b77_0a66_f73c_cb4c,
         "piecewise-linear outputs moved"
     );
-    assert_eq!(smooth, 0x7bd3_c4c1_8e63_16c5, "smooth outputs moved");
+    assert_eq!(smooth, 0xad68_5220_c24a_50f1, "smooth outputs moved");
     assert_eq!(singletons, 0xe6d2_d628_1648_9224, "singleton outputs moved");
 }

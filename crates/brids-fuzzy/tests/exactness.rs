@@ -144,3 +144,44 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_step_at_a_knot_does_not_hide_a_dip_from_the_smooth_integration() {
+    // Found by `smooth_centroid_meets_its_tolerance` (seed 12709561854760456749). The
+    // aggregate min(o2 + 0.537·o4 + rect, 1) is capped at 1 on [9.0, ~9.19], dips to
+    // 0.985 just before 9.22, and the rectangle lifts it back to 1 from 9.22: the panel
+    // [9.0, 9.22] read 1 at all five Simpson samples (its right end took the rectangle's
+    // value), estimated no error and gained 1.9e-4 of area: centroid 6.6482799. Panels
+    // now read a knot as the limit from their own side. (`o3` fires nowhere, but its
+    // edges are knots and place the panels as in the case found.)
+    let fcl = "FUNCTION_BLOCK dip
+VAR_INPUT on : REAL; END_VAR
+VAR_OUTPUT out : REAL; END_VAR
+FUZZIFY on RANGE := (0 .. 1); TERM yes := rect 0.5 1; END_FUZZIFY
+DEFUZZIFY out
+    RANGE := (-3.5 .. 16.5);
+    TERM o0 := rect 9.22 9.32;
+    TERM o1 := sigm 1.8374776660706025 9.287412372059833;
+    TERM o2 := trian -1.1600000000000001 8.6 10.44;
+    TERM o3 := rect 7.4 14.3;
+    TERM o4 := trian 2.0199999999999996 3.5999999999999996 17.62;
+END_DEFUZZIFY
+RULEBLOCK rules
+    ACT : PROD; ACCU : BSUM;
+    RULE 1 : IF on IS yes THEN out IS o2;
+    RULE 2 : IF on IS NOT yes THEN out IS o1;
+    RULE 3 : IF on IS yes THEN out IS o4 WITH 0.537396518814889;
+    RULE 4 : IF on IS yes THEN out IS o0;
+END_RULEBLOCK
+END_FUNCTION_BLOCK";
+    let system = brids_fuzzy::FuzzySystem::from_fcl_str(fcl).unwrap();
+    let (area, centroid, _) = midpoint_reference(&system, &[1.0], CELLS);
+    // the midpoint sums with 10^6 and 4·10^6 cells agree to 1e-13: 6.64822458463
+    assert!((centroid - 6.648_224_584_63).abs() < 1e-9, "{centroid}");
+    assert!((area - 8.941_506_085_67).abs() < 1e-9, "{area}");
+    let got = Evaluator::new(system).evaluate(&[1.0]).unwrap()[0];
+    let Defuzzified::Value(v) = got else {
+        panic!("{got:?}");
+    };
+    assert!((v - centroid).abs() < 1e-9, "{v} vs {centroid}");
+}
