@@ -97,6 +97,23 @@ pub enum LabError {
     /// An argument is out of range.
     #[error("{0}")]
     Usage(String),
+    /// The input of a fuzzy-system command is malformed: a `NAME=VALUE` argument, a CSV
+    /// table (header, field; with its line), a choice of axes.
+    #[error("{0}")]
+    FisInput(String),
+    /// Reading a command's input stream failed.
+    #[error("reading the input: {source}")]
+    ReadInput {
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Writing a command's output stream failed (a closed pipe: its kind is
+    /// `BrokenPipe`, which a command line ends on quietly).
+    #[error("writing the output: {source}")]
+    WriteOutput {
+        /// The I/O error.
+        source: std::io::Error,
+    },
 }
 
 impl LabError {
@@ -110,6 +127,7 @@ impl LabError {
                 | LabError::Override { .. }
                 | LabError::RunDir { .. }
                 | LabError::Usage(_)
+                | LabError::FisInput(_)
                 | LabError::Fis { .. }
                 | LabError::Learn(
                     brids_learn::LearnError::ConfigParse { .. }

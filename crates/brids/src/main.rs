@@ -1,10 +1,12 @@
 //! `brids`: the command line, thin over the libraries.
 //!
-//! Errors print their whole chain and exit non-zero: 1 for a runtime failure, 2 for bad
-//! usage or a bad configuration file.
+//! Errors print their whole chain, each cause once, and exit non-zero: 1 for a runtime
+//! failure, 2 for bad usage or a bad configuration file. Output goes through
+//! [`output`]: a closed pipe ends a command quietly (exit 0), a failed write is exit 1.
 #![forbid(unsafe_code)]
 
 mod fis;
+mod output;
 mod progress;
 
 use anyhow::Context as _;
@@ -13,6 +15,7 @@ use brids_lab::overrides::Override;
 use brids_lab::preset::{self, DEFAULT_RUN};
 use brids_lab::run::{self, CheckpointMode, RunOptions};
 use clap::{Parser, Subcommand};
+use output::{out, outln};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -147,16 +150,22 @@ enum Command {
     Fis(fis::FisCommand),
 }
 
-/// An error that knows which exit code it deserves.
+/// Marks an error as the user's (exit code 2). It is transparent: its message is the
+/// wrapped error's, and its source the wrapped error's source, so that the chain printed
+/// by `main` holds each cause once.
 #[derive(Debug)]
 pub struct UsageError(pub anyhow::Error);
 
 impl std::fmt::Display for UsageError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:#}", self.0)
+        write!(f, "{}", self.0)
     }
 }
-impl std::error::Error for UsageError {}
+impl std::error::Error for UsageError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.chain().nth(1)
+    }
+}
 
 /// Lifts a library error into anyhow, marking the user's mistakes for exit code 2.
 fn lab(e: LabError) -> anyhow::Error {
@@ -210,26 +219,35 @@ fn run_presets(names: &[String], args: CommonRunArgs, default_run: bool) -> anyh
         b.finish();
     }
     let output = result.map_err(lab)?;
-    print_result(&output, default_run);
-    Ok(())
+    print_result(&output, default_run)
 }
 
-fn print_result(output: &run::RunOutput, default_run: bool) {
-    if default_run {
-        println!(
-            "Table 2 reproduced on the simulator ({} s):\n",
-            output.wall_s_rounded()
-        );
-    }
-    print!("{}", brids_lab::report::table2_markdown(&output.summaries));
-    if !output.comparisons.is_empty() {
-        println!();
-        print!(
-            "{}",
-            brids_lab::report::comparisons_markdown(&output.comparisons)
-        );
-    }
-    println!("\nrun directory: {}", output.dir.display());
+fn print_result(output: &run::RunOutput, default_run: bool) -> anyhow::Result<()> {
+    let print = || -> anyhow::Result<()> {
+        if default_run {
+            outln!(
+                "Table 2 reproduced on the simulator ({} s):\n",
+                output.wall_s_rounded()
+            )?;
+        }
+        out!("{}", brids_lab::report::table2_markdown(&output.summaries))?;
+        if !output.comparisons.is_empty() {
+            outln!()?;
+            out!(
+                "{}",
+                brids_lab::report::comparisons_markdown(&output.comparisons)
+            )?;
+        }
+        outln!("\nrun directory: {}", output.dir.display())?;
+        Ok(output::flush()?)
+    };
+    // the records are saved by now: say so, as the table did not get through
+    print().with_context(|| {
+        format!(
+            "printing the results of the finished run (saved in {})",
+            output.dir.display()
+        )
+    })
 }
 
 fn dispatch(cli: Cli) -> anyhow::Result<()> {
@@ -242,7 +260,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Compare { run_a, run_b, a, b }) => {
             let cmps =
                 run::compare_dirs(&run_a, &run_b, a.as_deref(), b.as_deref()).map_err(lab)?;
-            print!("{}", brids_lab::report::comparisons_markdown(&cmps));
+            out!("{}", brids_lab::report::comparisons_markdown(&cmps))?;
             Ok(())
         }
         Some(Command::Episode {
@@ -261,7 +279,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
             let path = preset::find_preset(&name, &root).map_err(lab)?;
             let p = preset::load(&path, &overrides, &root).map_err(lab)?;
             let rec = run::episode_trace(&p, seed, episode, &trace).map_err(lab)?;
-            println!(
+            outln!(
                 "episode {} of {} (seed {}): beetle {}, {} after {} iterations, {:.0} s; trajectory in {}",
                 rec.episode,
                 rec.experiment,
@@ -271,7 +289,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
                 rec.iterations,
                 rec.lap_time_s,
                 trace.display()
-            );
+            )?;
             Ok(())
         }
         Some(Command::Resume {
@@ -288,27 +306,65 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
             let output = result
                 .map_err(lab)
                 .with_context(|| format!("resuming {}", run_dir.display()))?;
-            print_result(&output, false);
-            Ok(())
+            print_result(&output, false)
         }
         Some(Command::Fis(cmd)) => fis::run(cmd),
     }
 }
 
+/// The error and its causes, separated by `: `, each said once. Several error types
+/// write their source into their own message as well as returning it as the source (a
+/// file error that names the I/O error, a library's wrapper of another crate's error), so
+/// a cause whose text the message already holds is skipped: nothing is lost, as its text
+/// is there.
+fn error_text(err: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in err.chain() {
+        let part = cause.to_string();
+        if text.contains(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
+}
+
+fn exit_code(err: &anyhow::Error) -> ExitCode {
+    if err
+        .chain()
+        .any(|e| e.downcast_ref::<UsageError>().is_some())
+    {
+        ExitCode::from(2)
+    } else {
+        ExitCode::from(1)
+    }
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match dispatch(cli) {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // help and version go to stdout, mistakes to stderr; a closed pipe is fine
+            let code = u8::try_from(e.exit_code()).unwrap_or(2);
+            return match e.print() {
+                Err(io) if !e.use_stderr() && io.kind() != std::io::ErrorKind::BrokenPipe => {
+                    output::report_error(&format!("writing to standard output: {io}"));
+                    ExitCode::from(1)
+                }
+                _ => ExitCode::from(code),
+            };
+        }
+    };
+    let result = dispatch(cli).and_then(|()| Ok(output::flush()?));
+    match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(err) if output::is_closed_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
-            eprintln!("error: {err:#}");
-            if err
-                .chain()
-                .any(|e| e.downcast_ref::<UsageError>().is_some())
-            {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
+            output::report_error(&error_text(&err));
+            exit_code(&err)
         }
     }
 }

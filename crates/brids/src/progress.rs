@@ -59,7 +59,8 @@ impl Bar {
             }
             draw(d.load(Ordering::Relaxed), total, started, tty);
             if tty {
-                eprintln!();
+                // not eprintln!, which panics when stderr is gone
+                let _ = writeln!(std::io::stderr());
             }
         });
         Bar {

@@ -315,3 +315,187 @@ fn summary_prints_the_reward_grid() {
         "{row}"
     );
 }
+
+#[test]
+fn summary_is_deterministic_and_times_only_when_asked() {
+    // the summary once ended with "40401 evaluations on a 201x201 grid: N ns each", a
+    // different N every run; now that goes to stderr with --timing only
+    let out = brids(&["fis", "summary"], None);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fis_golden/reward_summary.txt");
+    if std::env::var_os("BRIDS_BLESS").is_some() {
+        std::fs::write(&golden, &out.stdout).unwrap();
+    }
+    let want =
+        std::fs::read_to_string(&golden).expect("golden file (regenerate with BRIDS_BLESS=1)");
+    assert_eq!(text(&out.stdout), want);
+    assert!(!want.contains(" ns "), "{want}");
+    assert_eq!(text(&out.stderr), "");
+    let timed = brids(&["fis", "summary", "--timing"], None);
+    assert_eq!(text(&timed.stdout), want);
+    let err = text(&timed.stderr);
+    assert!(
+        err.starts_with("40401 evaluations on a 201x201 grid: ") && err.contains(" ns each"),
+        "{err}"
+    );
+    // the CSV stream: the same rows with and without --timing, the timing on stderr
+    let plain = brids(
+        &["fis", "eval", reward().to_str().unwrap()],
+        Some(&grid_csv(false)),
+    );
+    let timed = brids(
+        &["fis", "eval", reward().to_str().unwrap(), "--timing"],
+        Some(&grid_csv(false)),
+    );
+    assert_eq!(plain.stdout, timed.stdout);
+    assert!(
+        text(&timed.stderr).starts_with("81 rows in "),
+        "{}",
+        text(&timed.stderr)
+    );
+}
+
+#[test]
+fn summary_finds_the_shipped_reward_system_from_any_directory() {
+    // no include_str! of a file outside the crate: the binary reads
+    // configs/fis/reward.fcl of the repository (BRIDS_ROOT, the working directory's
+    // ancestors, or the source tree it was built from)
+    let dir = tempfile::tempdir().unwrap();
+    let run = |envs: &[(&str, &std::ffi::OsStr)]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_brids"));
+        c.args(["fis", "summary"])
+            .current_dir(dir.path())
+            .env_remove("BRIDS_ROOT");
+        for (k, v) in envs {
+            c.env(k, v);
+        }
+        c.output().unwrap()
+    };
+    let out = run(&[]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).starts_with("Reward FIS of SPEC §6 (configs/fis/reward.fcl)"));
+    // a root without it: exit 2, naming the file and what to do
+    let out = run(&[("BRIDS_ROOT", dir.path().as_os_str())]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("the shipped reward system (give an FCL file, or set BRIDS_ROOT")
+            && err.contains("configs/fis/reward.fcl: No such file"),
+        "{err}"
+    );
+}
+
+/// `one.fcl`-like system: input x on `x_range` with a ramp over it, output y with
+/// `y_body`, one rule.
+fn write_system(dir: &Path, x_range: &str, ramp: &str, y_body: &str) -> PathBuf {
+    let f = dir.join("wide.fcl");
+    std::fs::write(
+        &f,
+        format!(
+            "FUNCTION_BLOCK wide
+VAR_INPUT x : REAL; z : REAL; END_VAR
+VAR_OUTPUT y : REAL; END_VAR
+FUZZIFY x
+    RANGE := ({x_range});
+    TERM hi := ramp {ramp};
+END_FUZZIFY
+FUZZIFY z
+    RANGE := (0 .. 1);
+    TERM any := trape 0 0 1 1;
+END_FUZZIFY
+DEFUZZIFY y
+{y_body}
+END_DEFUZZIFY
+RULEBLOCK r
+    RULE 1 : IF x IS hi AND z IS any THEN y IS a;
+END_RULEBLOCK
+END_FUNCTION_BLOCK"
+        ),
+    )
+    .unwrap();
+    f
+}
+
+#[test]
+fn huge_universes_are_evaluated_checked_and_printed_short() {
+    let dir = tempfile::tempdir().unwrap();
+    // output near 1.4e154: "no rule fired" before, although the rule fires fully; the
+    // triangle's centroid (0 + 7e153 + 1.4e154) / 3 = 7e153
+    let f = write_system(
+        dir.path(),
+        "0 .. 1",
+        "0 1",
+        "    RANGE := (0 .. 1.4e154);\n    TERM a := trian 0 7e153 1.4e154;",
+    );
+    let f = f.to_str().unwrap();
+    let out = brids(
+        &["fis", "eval", f, "--input", "x=1", "--input", "z=0.5"],
+        None,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(s.contains("y = 7e153\n"), "{s}");
+    // check lists the universe in short form, not 155 digits
+    let s = text(&brids(&["fis", "check", f], None).stdout);
+    assert!(
+        s.contains("output y in [0, 1.4e154]: centroid (COG)"),
+        "{s}"
+    );
+    assert!(s.contains("a        triangle(0, 7e153, 1.4e154)"), "{s}");
+    // an input over ±1e308 is rejected at its RANGE line (NaN in the surface before)
+    let f = write_system(
+        dir.path(),
+        "-1e308 .. 1e308",
+        "-1e308 1e308",
+        "    RANGE := (0 .. 10);\n    TERM a := trian 0 5 10;",
+    );
+    let svg = dir.path().join("w.svg");
+    let out = brids(
+        &[
+            "fis",
+            "surface",
+            f.to_str().unwrap(),
+            "--out",
+            svg.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("wide.fcl: 1 problem(s)")
+            && err.contains("5:5: the RANGE and terms of `x` reach from -1e308 to 1e308"),
+        "{err}"
+    );
+    assert!(!svg.exists());
+    // ±8e307 is within reach: the surface has no NaN and short tick labels, the summary
+    // short numbers (309-digit grid labels before)
+    let f = write_system(
+        dir.path(),
+        "-8e307 .. 8e307",
+        "-8e307 8e307",
+        "    RANGE := (-1e300 .. 1e300);\n    TERM a := trian -1e300 5e299 1e300;",
+    );
+    let f = f.to_str().unwrap();
+    let out = brids(
+        &[
+            "fis",
+            "surface",
+            f,
+            "--out",
+            svg.to_str().unwrap(),
+            "--cells",
+            "8",
+        ],
+        None,
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = std::fs::read_to_string(&svg).unwrap();
+    assert!(!s.contains("NaN") && !s.contains("inf"), "{s}");
+    assert!(s.contains(">-5e307<") && s.contains(">5e307<"), "{s}");
+    let out = brids(&["fis", "summary", f], None);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(s.lines().all(|l| l.len() < 120), "{s}");
+    assert!(s.contains("-8.0e307") && s.contains("8.0e307"), "{s}");
+}
