@@ -286,3 +286,79 @@ pub fn time_grid(system: &FuzzySystem, points: usize) -> Result<GridTiming, LabE
         mean_output: acc / evaluations as f64,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reward() -> FuzzySystem {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../..")
+            .join(crate::fis_report::SHIPPED_REWARD_FCL);
+        FuzzySystem::from_fcl_file(&path).unwrap()
+    }
+
+    /// A stream that refuses every write with `kind`.
+    struct Refusing(std::io::ErrorKind);
+
+    impl Write for Refusing {
+        fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+            Err(self.0.into())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Err(self.0.into())
+        }
+    }
+
+    #[test]
+    fn a_failed_output_keeps_its_io_kind() {
+        // the command line tells a closed pipe (quiet) from a full disk (exit 1) by it
+        for kind in [
+            std::io::ErrorKind::BrokenPipe,
+            std::io::ErrorKind::StorageFull,
+        ] {
+            match eval_csv(&reward(), &b"d,e\n1,2\n"[..], Refusing(kind)) {
+                Err(LabError::WriteOutput { source }) => assert_eq!(source.kind(), kind),
+                other => panic!("{other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn csv_rows_come_back_with_exact_outputs() {
+        // d = 4, e = -2: -7/22 (brids-fuzzy's hand-computed case, to rounding), written
+        // as the shortest text that reads back as the engine's value
+        let mut out = Vec::new();
+        let rows = eval_csv(&reward(), &b"e,d\n-2,4\n"[..], &mut out).unwrap();
+        assert_eq!(rows, 1);
+        let text = String::from_utf8(out).unwrap();
+        let value: f64 = text
+            .strip_prefix("e,d,reward\n-2,4,")
+            .unwrap()
+            .trim_end()
+            .parse()
+            .unwrap();
+        assert!((value + 7.0 / 22.0).abs() < 1e-15, "{text}");
+        let engine = Evaluator::new(reward()).evaluate(&[4.0, -2.0]).unwrap()[0];
+        assert_eq!(engine.value().unwrap().to_bits(), value.to_bits());
+    }
+
+    #[test]
+    fn assignments_are_parsed_or_refused_by_name() {
+        assert_eq!(parse_assignment(" d = 4.5").unwrap(), ("d", 4.5));
+        for (bad, why) in [
+            ("d", "not NAME=VALUE"),
+            ("d=x", "not a number"),
+            ("d=NaN", "NaN"),
+        ] {
+            let e = parse_assignment(bad).unwrap_err().to_string();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        let values = assign_inputs(&reward(), &["e=1".into()]).unwrap();
+        assert_eq!(values, [None, Some(1.0)]);
+        let e = assign_inputs(&reward(), &["q=1".into()])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "`q` is not an input (inputs: d, e)");
+    }
+}
