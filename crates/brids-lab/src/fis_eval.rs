@@ -6,6 +6,7 @@
 //! ([`brids_fuzzy::Compact`]), so the CSV output is deterministic and lossless.
 
 use crate::LabError;
+use crate::fis_report::{grid_point, middle};
 use brids_fuzzy::{Compact, Defuzzified, Evaluator, FuzzySystem};
 use std::fmt::Write as _;
 use std::io::{BufRead, Write};
@@ -264,26 +265,25 @@ pub fn time_grid(system: &FuzzySystem, points: usize) -> Result<GridTiming, LabE
         return Err(bad("timing needs two inputs and two points per axis".into()));
     }
     let (xu, yu) = (ins[0].universe, ins[1].universe);
-    let mut point: Vec<f64> = ins
-        .iter()
-        .map(|v| crate::fis_report::middle(v.universe))
-        .collect();
+    let mut point: Vec<f64> = ins.iter().map(|v| middle(v.universe)).collect();
     let mut eval = Evaluator::new(system.clone());
+    let evaluations = points * points;
+    // the sum times a power of two at most 1/evaluations: exact, and never infinite
+    let scale = 1.0 / evaluations.next_power_of_two() as f64;
     let start = Instant::now();
     let mut acc = 0.0;
     for j in 0..points {
         for i in 0..points {
-            point[0] = xu.min + xu.width() * i as f64 / (points - 1) as f64;
-            point[1] = yu.min + yu.width() * j as f64 / (points - 1) as f64;
+            point[0] = grid_point(xu, i as f64, (points - 1) as f64);
+            point[1] = grid_point(yu, j as f64, (points - 1) as f64);
             let r = eval.evaluate(&point).map_err(|e| bad(e.to_string()))?;
-            acc += r[0].value().unwrap_or(0.0);
+            acc += r[0].value().unwrap_or(0.0) * scale;
         }
     }
-    let evaluations = points * points;
     Ok(GridTiming {
         evaluations,
         ns_per_evaluation: start.elapsed().as_secs_f64() * 1e9 / evaluations as f64,
-        mean_output: acc / evaluations as f64,
+        mean_output: acc / evaluations as f64 / scale,
     })
 }
 

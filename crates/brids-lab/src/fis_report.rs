@@ -14,6 +14,19 @@ use std::path::Path;
 /// ([`crate::preset::repo_root`]); `brids fis summary` reads it when given no file.
 pub const SHIPPED_REWARD_FCL: &str = "configs/fis/reward.fcl";
 
+/// `min + width · num / den` of a universe, for grid points: as written where `width ·
+/// num` is finite (so ordinary grids keep their bits), with the fraction taken first
+/// where it is not (a universe near the ends of the `f64` range).
+pub fn grid_point(u: Universe, num: f64, den: f64) -> f64 {
+    let w = u.width();
+    let p = w * num;
+    if p.is_finite() {
+        u.min + p / den
+    } else {
+        u.min + w * (num / den)
+    }
+}
+
 /// The middle of a universe, without overflow at the ends of the `f64` range (`0.5·min
 /// + 0.5·max` equals `0.5·(min + max)` wherever the latter is finite).
 pub fn middle(u: Universe) -> f64 {
@@ -137,9 +150,54 @@ const SUMMARY_POINTS: usize = 9;
 /// 2^-7: 81 values up to `f64::MAX` times this sum to a finite number.
 const SUM_SCALE: f64 = 1.0 / 128.0;
 
+/// The values of the summary grid, row `j` (from the bottom) then column `i`, with
+/// their range and mean.
+struct SummaryGrid {
+    values: Vec<Option<f64>>,
+    lo: f64,
+    hi: f64,
+    mean: f64,
+    fired: usize,
+}
+
+fn summary_grid(system: &FuzzySystem) -> Result<SummaryGrid, LabError> {
+    let ins = system.inputs();
+    let n = SUMMARY_POINTS;
+    let mut eval = Evaluator::new(system.clone());
+    let mut point: Vec<f64> = ins.iter().map(|v| middle(v.universe)).collect();
+    let mut values = Vec::with_capacity(n * n);
+    // the sum of the values times 2^-7 (exact, and 81 values of any size cannot overflow)
+    let (mut lo, mut hi, mut sum, mut fired) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0);
+    for j in 0..n {
+        for i in 0..n {
+            point[0] = grid_point(ins[0].universe, i as f64, (n - 1) as f64);
+            point[1] = grid_point(ins[1].universe, j as f64, (n - 1) as f64);
+            let r = eval
+                .evaluate(&point)
+                .map_err(|e| LabError::FisInput(e.to_string()))?[0];
+            values.push(match r {
+                Defuzzified::Value(v) => {
+                    (lo, hi, sum, fired) = (lo.min(v), hi.max(v), sum + v * SUM_SCALE, fired + 1);
+                    Some(v)
+                }
+                _ => None,
+            });
+        }
+    }
+    let mean = sum / fired.max(1) as f64 / SUM_SCALE;
+    Ok(SummaryGrid {
+        values,
+        lo,
+        hi,
+        mean,
+        fired,
+    })
+}
+
 /// The table `brids fis summary` prints: the first output over a 9 × 9 grid of the first
 /// two inputs (the others at the middle of their universes), rows from the largest
-/// value of the second input down, with the range and mean of the values.
+/// value of the second input down, with the range and mean of the values. Columns are 7
+/// characters wide, wider when a value needs exponent form.
 pub fn summary_text(system: &FuzzySystem) -> Result<String, LabError> {
     let ins = system.inputs();
     if ins.len() < 2 {
@@ -149,9 +207,21 @@ pub fn summary_text(system: &FuzzySystem) -> Result<String, LabError> {
     }
     let (xv, yv, out) = (&ins[0], &ins[1], &system.outputs()[0]);
     let n = SUMMARY_POINTS;
-    let mut eval = Evaluator::new(system.clone());
-    let mut point: Vec<f64> = ins.iter().map(|v| middle(v.universe)).collect();
-    let grid = |u: Universe, k: usize| u.min + u.width() * k as f64 / (n - 1) as f64;
+    let g = summary_grid(system)?;
+    let label = |u: Universe, k: usize| grid_label(grid_point(u, k as f64, (n - 1) as f64));
+    let cells: Vec<String> = g
+        .values
+        .iter()
+        .map(|v| v.map_or_else(|| "-".to_string(), |v| table_number(v, 3)))
+        .collect();
+    let x_labels: Vec<String> = (0..n).map(|i| label(xv.universe, i)).collect();
+    let widest = cells
+        .iter()
+        .chain(&x_labels)
+        .map(String::len)
+        .max()
+        .unwrap_or(0);
+    let w = (widest + 1).max(7);
     let mut s = String::new();
     let others = if ins.len() > 2 {
         " with the other inputs at the middle of their universes"
@@ -164,40 +234,28 @@ pub fn summary_text(system: &FuzzySystem) -> Result<String, LabError> {
         out.name, yv.name, xv.name
     );
     let mut header = format!("{:>8} |", format!("{}\\{}", yv.name, xv.name));
-    for i in 0..n {
-        let _ = write!(header, "{:>7}", grid_label(grid(xv.universe, i)));
+    for l in &x_labels {
+        let _ = write!(header, "{l:>w$}");
     }
     let _ = writeln!(s, "{header}\n{}", "-".repeat(header.len()));
-    // the sum of the values times 2^-7 (exact, and 81 values of any size cannot overflow)
-    let (mut lo, mut hi, mut sum, mut count) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0);
     for j in (0..n).rev() {
-        let mut line = format!("{:>8} |", grid_label(grid(yv.universe, j)));
-        for i in 0..n {
-            point[0] = grid(xv.universe, i);
-            point[1] = grid(yv.universe, j);
-            let r = eval
-                .evaluate(&point)
-                .map_err(|e| LabError::FisInput(e.to_string()))?[0];
-            if let Defuzzified::Value(v) = r {
-                (lo, hi, sum, count) = (lo.min(v), hi.max(v), sum + v * SUM_SCALE, count + 1);
-                let _ = write!(line, "{:>7}", table_number(v, 3));
-            } else {
-                let _ = write!(line, "{:>7}", "-");
-            }
+        let mut line = format!("{:>8} |", label(yv.universe, j));
+        for c in &cells[j * n..(j + 1) * n] {
+            let _ = write!(line, "{c:>w$}");
         }
         let _ = writeln!(s, "{line}");
     }
     let _ = writeln!(s);
-    if count > 0 {
+    if g.fired > 0 {
         let _ = writeln!(
             s,
             "{} grid points: {} min {}, max {}, mean {}; no rule fired at {}",
             n * n,
             out.name,
-            table_number(lo, 4),
-            table_number(hi, 4),
-            table_number(sum / count as f64 / SUM_SCALE, 4),
-            n * n - count
+            table_number(g.lo, 4),
+            table_number(g.hi, 4),
+            table_number(g.mean, 4),
+            n * n - g.fired
         );
     }
     let _ = writeln!(
@@ -222,5 +280,11 @@ mod tests {
         assert_eq!(grid_label(2.5), "2.5");
         assert_eq!(middle(Universe::new(1e308, 1.7e308)), 1.35e308);
         assert_eq!(middle(Universe::new(-10.0, 10.0)), 0.0);
+        // 0 + 1e308 · 7 / 8 overflowed in the product; the fraction first: 8.75e307
+        assert_eq!(
+            grid_point(Universe::new(0.0, 1e308), 7.0, 8.0),
+            1e308 * (7.0 / 8.0)
+        );
+        assert_eq!(grid_point(Universe::new(-10.0, 10.0), 3.0, 8.0), -2.5);
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::LabError;
 use crate::fis_eval::assign_inputs;
-use crate::fis_report::middle;
+use crate::fis_report::{grid_point, middle};
 use crate::plot::{Element, Svg, decimal, fixed};
 use brids_fuzzy::{
     Compact, Defuzzified, Evaluator, FuzzySystem, InputVariable, OutputVariable, Term,
@@ -90,8 +90,8 @@ fn evaluate_surface<'a>(
     for j in 0..cells {
         for i in 0..cells {
             // cell centres
-            point[xi] = xv.universe.min + xv.universe.width() * (i as f64 + 0.5) / cells as f64;
-            point[yi] = yv.universe.min + yv.universe.width() * (j as f64 + 0.5) / cells as f64;
+            point[xi] = grid_point(xv.universe, i as f64 + 0.5, cells as f64);
+            point[yi] = grid_point(yv.universe, j as f64 + 0.5, cells as f64);
             let r = eval.evaluate(&point).map_err(|e| bad(e.to_string()))?;
             grid[j * cells + i] = match r[oi] {
                 Defuzzified::Value(v) => Some(v),

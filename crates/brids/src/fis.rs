@@ -148,8 +148,10 @@ fn summary(file: Option<&Path>, timing: bool) -> anyhow::Result<()> {
     if timing {
         let t = fis_eval::time_grid(&system, 201).map_err(lab)?;
         note(format_args!(
-            "{} evaluations on a 201x201 grid: {:.0} ns each (mean output {:.4})",
-            t.evaluations, t.ns_per_evaluation, t.mean_output
+            "{} evaluations on a 201x201 grid: {:.0} ns each (mean output {})",
+            t.evaluations,
+            t.ns_per_evaluation,
+            fis_report::table_number(t.mean_output, 4)
         ));
     }
     Ok(())

@@ -498,4 +498,43 @@ fn huge_universes_are_evaluated_checked_and_printed_short() {
     let s = text(&out.stdout);
     assert!(s.lines().all(|l| l.len() < 120), "{s}");
     assert!(s.contains("-8.0e307") && s.contains("8.0e307"), "{s}");
+    // input and output up to 1e308: the grid points (width · k overflowed to inf), the
+    // table (columns widen for exponent form), the timing line (a 309-digit mean)
+    let f = write_system(
+        dir.path(),
+        "0 .. 1e308",
+        "0 1e308",
+        "    RANGE := (0 .. 1e308);\n    TERM a := trian 0 1e308 1e308;",
+    );
+    let f = f.to_str().unwrap();
+    // x = 1e308 fires `a` fully: its centroid (0 + 1e308 + 1e308) / 3
+    let out = brids(
+        &["fis", "eval", f, "--input", "x=1e308", "--input", "z=1"],
+        None,
+    );
+    assert!(
+        text(&out.stdout).contains("y = 6.666666666666667e307\n"),
+        "{}",
+        text(&out.stdout)
+    );
+    let out = brids(&["fis", "summary", f, "--timing"], None);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let s = text(&out.stdout);
+    assert!(
+        !s.contains("inf") && s.lines().all(|l| l.len() < 120),
+        "{s}"
+    );
+    // the top row: no rule fires at x = 0, then values up to the full triangle's centroid
+    let top = s
+        .lines()
+        .find(|l| l.trim_start().starts_with("1 |"))
+        .unwrap();
+    let fields: Vec<&str> = top.split('|').nth(1).unwrap().split_whitespace().collect();
+    assert_eq!(fields.len(), 9, "{top}");
+    assert_eq!((fields[0], fields[8]), ("-", "6.67e307"), "{top}");
+    let err = text(&out.stderr);
+    assert!(
+        err.len() < 100 && err.contains("mean output ") && !err.contains("inf"),
+        "{err}"
+    );
 }
