@@ -20,22 +20,22 @@ pub fn install() -> StopSignal {
             move || match Press::nth(presses.fetch_add(1, Ordering::SeqCst) + 1) {
                 Press::Graceful => {
                     raised.request();
-                    eprintln!(
+                    crate::output::to_stderr(
                         "\ninterrupt: stopping at the next episode boundary \
-                     (press Ctrl-C again to stop at once)"
+                         (press Ctrl-C again to stop at once)",
                     );
                 }
                 Press::Abort => {
-                    eprintln!(
+                    crate::output::to_stderr(
                         "\nsecond interrupt: stopping now; `brids resume` continues from the \
-                     last saved replication or episode"
+                         last saved replication or episode",
                     );
                     std::process::exit(ABORT_EXIT);
                 }
             },
         );
     if let Err(e) = installed {
-        eprintln!("warning: Ctrl-C will stop brids at once ({e})");
+        crate::output::to_stderr(&format!("warning: Ctrl-C will stop brids at once ({e})"));
     }
     signal
 }

@@ -2,6 +2,7 @@
 //! (docs/VIEWER.md). Parsing and printing only; the work is in `brids_lab::viewer`.
 
 use crate::lab;
+use crate::output::{outln, to_stderr};
 use brids_env::Arena;
 use brids_lab::preset;
 use brids_lab::record::{EpisodeRecord, write_atomic};
@@ -170,7 +171,7 @@ pub fn episode(a: EpisodeArgs) -> anyhow::Result<()> {
         a.html.as_deref(),
         &mut written,
     )?;
-    println!("{}; wrote {}", describe(&rec.record), written.join(", "));
+    outln!("{}; wrote {}", describe(&rec.record), written.join(", "))?;
     Ok(())
 }
 
@@ -179,7 +180,7 @@ fn check_faithful(rec: &RecordedEpisode, saved: Option<&EpisodeRecord>, dir: &Pa
     if let Some(s) = saved {
         let r = &rec.record;
         if (s.iterations, &s.reason, s.lap_time_s) != (r.iterations, &r.reason, r.lap_time_s) {
-            eprintln!(
+            to_stderr(&format!(
                 "warning: the run in {} recorded this episode as {} after {} iterations, {:.0} s, but this build replays it as {} after {} iterations, {:.0} s (another brids version or model; see run.json)",
                 dir.display(),
                 s.reason,
@@ -188,7 +189,7 @@ fn check_faithful(rec: &RecordedEpisode, saved: Option<&EpisodeRecord>, dir: &Pa
                 r.reason,
                 r.iterations,
                 r.lap_time_s
-            );
+            ));
         }
     }
 }
@@ -241,7 +242,7 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
         a.html.as_deref(),
         &mut written,
     )?;
-    println!("{what}; wrote {}", written.join(", "));
+    outln!("{what}; wrote {}", written.join(", "))?;
     Ok(())
 }
 
@@ -264,7 +265,7 @@ pub fn policy(a: PolicyArgs) -> anyhow::Result<()> {
     };
     let mut written = Vec::new();
     write(&a.svg, &policy_svg::policy_svg(&policy), &mut written)?;
-    println!("policy of {}; wrote {}", policy.title, written.join(", "));
+    outln!("policy of {}; wrote {}", policy.title, written.join(", "))?;
     Ok(())
 }
 
@@ -272,7 +273,7 @@ pub fn policy(a: PolicyArgs) -> anyhow::Result<()> {
 /// and opens it in a browser where a desktop is present.
 pub fn open(a: OpenArgs) -> anyhow::Result<()> {
     let path = viewer::index_html::ensure_index(&a.run_dir).map_err(lab)?;
-    println!("{}", path.display());
+    outln!("{}", path.display())?;
     let desktop = std::env::var_os("DISPLAY").is_some()
         || std::env::var_os("WAYLAND_DISPLAY").is_some()
         || cfg!(target_os = "macos");
@@ -289,7 +290,9 @@ pub fn open(a: OpenArgs) -> anyhow::Result<()> {
             .stderr(std::process::Stdio::null())
             .spawn()
         {
-            eprintln!("note: could not start {opener} ({e}); open the file above yourself");
+            to_stderr(&format!(
+                "note: could not start {opener} ({e}); open the file above yourself"
+            ));
         }
     }
     Ok(())
