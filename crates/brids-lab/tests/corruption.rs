@@ -3,22 +3,13 @@
 //! uninterrupted result byte for byte or refuses with an error naming the file. It never
 //! succeeds with different numbers.
 
-use brids_lab::overrides::Override;
-use brids_lab::preset::{self, Preset};
 use brids_lab::run::{self, RunOptions};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-fn load(name: &str, overrides: &[&str]) -> Preset {
-    let root = preset::repo_root();
-    let path = preset::find_preset(name, &root).unwrap();
-    let ov: Vec<Override> = overrides
-        .iter()
-        .map(|s| Override::parse(s).unwrap())
-        .collect();
-    preset::load(&path, &ov, &root).unwrap()
-}
+mod common;
+use common::load;
 
 /// Files a resume writes from the records: they must come out as in the uninterrupted run.
 const DERIVED: [&str; 6] = [

@@ -4,20 +4,12 @@
 
 use brids_lab::LabError;
 use brids_lab::lock::RunLock;
-use brids_lab::overrides::Override;
 use brids_lab::preset::{self, Preset};
 use brids_lab::run::{self, CheckpointMode, Manifest, ResumeOptions, RunOptions};
 use std::path::{Path, PathBuf};
 
-fn load(name: &str, overrides: &[&str]) -> Preset {
-    let root = preset::repo_root();
-    let path = preset::find_preset(name, &root).unwrap();
-    let ov: Vec<Override> = overrides
-        .iter()
-        .map(|s| Override::parse(s).unwrap())
-        .collect();
-    preset::load(&path, &ov, &root).unwrap()
-}
+mod common;
+use common::load;
 
 fn opts(mode: CheckpointMode, stop_after: Option<usize>) -> RunOptions {
     RunOptions {

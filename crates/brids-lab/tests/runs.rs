@@ -7,15 +7,8 @@ use brids_lab::preset::{self, DEFAULT_RUN, Preset};
 use brids_lab::run::{self, CheckpointMode, RunOptions};
 use std::path::Path;
 
-fn load(name: &str, overrides: &[&str]) -> Preset {
-    let root = preset::repo_root();
-    let path = preset::find_preset(name, &root).unwrap();
-    let ov: Vec<Override> = overrides
-        .iter()
-        .map(|s| Override::parse(s).unwrap())
-        .collect();
-    preset::load(&path, &ov, &root).unwrap()
-}
+mod common;
+use common::load;
 
 fn opts(seeds: usize, threads: usize) -> RunOptions {
     RunOptions {

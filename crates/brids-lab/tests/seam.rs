@@ -170,29 +170,20 @@ fn a_world_written_here_drives_the_loop_with_the_real_learner() {
 
 #[test]
 fn the_loop_is_deterministic_and_resumes_to_the_same_records() {
-    let whole = {
+    let uninterrupted = || {
         let mut t = team(9);
+        let p = plan(&BEETLES);
         run_episodes(
             &mut Corridor::new(),
             &mut t,
-            &plan(&BEETLES),
+            &p,
             Vec::new(),
             &mut NothingBetween,
         )
         .unwrap()
     };
-    let again = {
-        let mut t = team(9);
-        run_episodes(
-            &mut Corridor::new(),
-            &mut t,
-            &plan(&BEETLES),
-            Vec::new(),
-            &mut NothingBetween,
-        )
-        .unwrap()
-    };
-    assert_eq!(whole, again);
+    let whole = uninterrupted();
+    assert_eq!(whole, uninterrupted());
     // Stop after 3 episodes (as a kill would), save the learner, continue from there.
     struct StopAfter(usize);
     impl<A> Between<A> for StopAfter {

@@ -188,3 +188,154 @@ fn run_compare_episode_resume() {
     let read = |d: &Path| std::fs::read_to_string(d.join("episodes.csv")).unwrap();
     assert_eq!(read(&a), read(&c));
 }
+
+// `brids run` as a sweep will use it: configured comparisons, per-experiment overrides,
+// and load-time errors that name every file and field at fault.
+
+#[test]
+fn comparisons_are_configured_and_recorded() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("run");
+    let out = brids(
+        &[
+            "run",
+            "A",
+            "B",
+            "--seeds",
+            "2",
+            "--quiet",
+            "--set",
+            "experiment.episodes=3",
+            "--compare",
+            "B:A:unpaired",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("run.json")).unwrap()).unwrap();
+    // Only the comparison asked for, not the paper's default B vs A.
+    assert_eq!(
+        run["comparisons"],
+        serde_json::json!([{"a": "B", "b": "A", "paired": false}])
+    );
+    for e in run["experiments"].as_array().unwrap() {
+        assert_eq!(e["overrides"], serde_json::json!(["experiment.episodes=3"]));
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    let cmp = summary["comparisons"].as_array().unwrap();
+    assert_eq!(cmp.len(), 1);
+    assert_eq!(
+        (cmp[0]["a"].as_str(), cmp[0]["b"].as_str()),
+        (Some("B"), Some("A"))
+    );
+    assert!(cmp[0]["paired"].is_null(), "unpaired asked for: {}", cmp[0]);
+    let report = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    assert!(report.contains("## Overrides per experiment"), "{report}");
+    assert!(
+        report.contains("| A | `experiment.episodes=3` |"),
+        "{report}"
+    );
+}
+
+#[test]
+fn a_comparison_of_an_experiment_not_in_the_run_is_refused_before_anything_is_made() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("run");
+    let out = brids(
+        &[
+            "run",
+            "A",
+            "--seeds",
+            "1",
+            "--compare",
+            "A:Z",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("`Z`"), "{}", text(&out.stderr));
+    assert!(!out_dir.exists());
+    let out = brids(&["run", "A", "--compare", "A"], tmp.path());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("BASELINE:OTHER"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn learner_fields_must_match_the_arena_areas() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = brids(
+        &[
+            "run",
+            "B",
+            "--seeds",
+            "1",
+            "--quiet",
+            "--set",
+            "learner.fields=3",
+            "--out",
+            "r",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    // Both files are named, and both numbers.
+    assert!(
+        err.contains("B.toml") && err.contains("arena_v1.toml"),
+        "{err}"
+    );
+    assert!(
+        err.contains("learner.fields = 3") && err.contains("4 areas"),
+        "{err}"
+    );
+}
+
+#[test]
+fn every_learner_problem_is_listed_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bad = tmp.path().join("bad.toml");
+    // Two mistyped fields and one unknown one in [learner], written in the file.
+    std::fs::write(
+        &bad,
+        "[experiment]\nid = \"X\"\nepisodes = 3\n[learner]\ngamma = \"high\"\nrobots = \"two\"\ncolour = 1\n",
+    )
+    .unwrap();
+    let out = brids(&["run", bad.to_str().unwrap(), "--seeds", "1"], tmp.path());
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    for field in ["learner.gamma", "learner.robots", "learner.colour"] {
+        assert!(err.contains(field), "{field} missing from:\n{err}");
+    }
+    // The same through --set, with an invalid value beside the mistyped ones.
+    let out = brids(
+        &[
+            "run",
+            "B",
+            "--seeds",
+            "1",
+            "--set",
+            "learner.gamma=\"x\"",
+            "--set",
+            "learner.robots=\"y\"",
+            "--set",
+            "learner.epsilon.start=3",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    for field in ["learner.gamma", "learner.robots", "learner.epsilon.start"] {
+        assert!(err.contains(field), "{field} missing from:\n{err}");
+    }
+}
