@@ -2,7 +2,8 @@
 
 use std::path::PathBuf;
 
-/// Everything that can go wrong building an arena or checking a call against it.
+/// Everything that can go wrong reading a world's configuration: the arena here, the
+/// simulator's parameters in brids-sim (which wraps this type), a rig file later.
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
     /// A file could not be read.
@@ -27,7 +28,7 @@ pub enum EnvError {
     Invalid {
         /// The file name, or "<string>".
         origin: String,
-        /// Which kind of config ("arena").
+        /// Which kind of config ("arena", "simulator", "beetle").
         what: &'static str,
         /// One line per problem, each naming the field.
         problems: Vec<String>,

@@ -217,9 +217,9 @@ impl LabError {
                     brids_learn::LearnError::ConfigParse { .. }
                         | brids_learn::LearnError::ConfigInvalid { .. }
                 )
-                | LabError::Sim(
-                    brids_sim::SimError::Parse { .. } | brids_sim::SimError::Invalid { .. }
-                )
+                | LabError::Sim(brids_sim::SimError::Env(
+                    brids_env::EnvError::Parse { .. } | brids_env::EnvError::Invalid { .. }
+                ))
         )
     }
 

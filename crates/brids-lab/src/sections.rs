@@ -84,7 +84,7 @@ impl SimSection {
         let mut problems = Vec::new();
         if let Err(e) = cfg.clone().validate("[sim]") {
             match e {
-                brids_sim::SimError::Invalid { problems: p, .. } => {
+                brids_sim::SimError::Env(brids_env::EnvError::Invalid { problems: p, .. }) => {
                     problems.extend(p.into_iter().map(|x| format!("sim.{x}")))
                 }
                 other => problems.push(format!("sim: {other}")),

@@ -3,6 +3,7 @@
 
 use crate::SimError;
 use crate::beetle::{BeetleConfig, BeetleParams};
+use brids_env::EnvError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -207,9 +208,11 @@ impl SimParams {
 
     /// Parses and validates simulator TOML text; `origin` names it in messages.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<SimParams, SimError> {
-        let cfg: SimConfig = toml::from_str(text).map_err(|e| SimError::Parse {
-            origin: origin.to_string(),
-            message: e.to_string(),
+        let cfg: SimConfig = toml::from_str(text).map_err(|e| {
+            SimError::Env(EnvError::Parse {
+                origin: origin.to_string(),
+                message: e.to_string(),
+            })
         })?;
         cfg.validate(origin)
     }
@@ -221,22 +224,28 @@ impl SimParams {
         beetle: impl AsRef<Path>,
     ) -> Result<SimParams, SimError> {
         let (sim, beetle) = (sim.as_ref(), beetle.as_ref());
-        let mut cfg: SimConfig = toml::from_str(&read(sim)?).map_err(|e| SimError::Parse {
-            origin: sim.display().to_string(),
-            message: e.to_string(),
+        let mut cfg: SimConfig = toml::from_str(&read(sim)?).map_err(|e| {
+            SimError::Env(EnvError::Parse {
+                origin: sim.display().to_string(),
+                message: e.to_string(),
+            })
         })?;
-        cfg.beetle = toml::from_str(&read(beetle)?).map_err(|e| SimError::Parse {
-            origin: beetle.display().to_string(),
-            message: e.to_string(),
+        cfg.beetle = toml::from_str(&read(beetle)?).map_err(|e| {
+            SimError::Env(EnvError::Parse {
+                origin: beetle.display().to_string(),
+                message: e.to_string(),
+            })
         })?;
         cfg.validate(&format!("{} + {}", sim.display(), beetle.display()))
     }
 }
 
 fn read(path: &Path) -> Result<String, SimError> {
-    std::fs::read_to_string(path).map_err(|source| SimError::Io {
-        path: path.to_path_buf(),
-        source,
+    std::fs::read_to_string(path).map_err(|source| {
+        SimError::Env(EnvError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
     })
 }
 
@@ -330,18 +339,19 @@ impl SimConfig {
         }
         problems.extend(self.beetle.problems("beetle."));
         if !problems.is_empty() {
-            return Err(SimError::Invalid {
+            return Err(SimError::Env(EnvError::Invalid {
                 origin: origin.to_string(),
                 what: "simulator config",
                 problems,
-            });
+            }));
         }
-        let beetle =
-            BeetleParams::new(self.beetle.clone()).map_err(|problems| SimError::Invalid {
+        let beetle = BeetleParams::new(self.beetle.clone()).map_err(|problems| {
+            SimError::Env(EnvError::Invalid {
                 origin: origin.to_string(),
                 what: "simulator config",
                 problems,
-            })?;
+            })
+        })?;
         Ok(SimParams {
             config: self.clone(),
             beetle,

@@ -1,38 +1,11 @@
 //! The one error type of brids-sim.
 
-use std::path::PathBuf;
-
 /// Everything that can go wrong in building or driving the simulator.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    /// A config file could not be read.
-    #[error("cannot read {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        #[source]
-        source: std::io::Error,
-    },
-    /// A config file is not valid TOML for its schema (the message names line and column).
-    #[error("{origin}: {message}")]
-    Parse {
-        /// The file name, or "<string>".
-        origin: String,
-        /// The TOML parser's message, with line and column.
-        message: String,
-    },
-    /// A config parsed but failed validation; every problem found is listed.
-    #[error("{origin}: invalid {what}:\n  - {}", problems.join("\n  - "))]
-    Invalid {
-        /// The file name, or "<string>".
-        origin: String,
-        /// Which kind of config ("arena", "simulator", "beetle").
-        what: &'static str,
-        /// One line per problem, each naming the field.
-        problems: Vec<String>,
-    },
-    /// The arena (brids-env) rejected its file.
+    /// A config file (the arena, the simulator's or the beetle's parameters) could not be
+    /// read, parsed or validated: brids-env's config error, which names the file, the line
+    /// and every field at fault.
     #[error(transparent)]
     Env(#[from] brids_env::EnvError),
     /// `step` or `reset` was called with arguments that do not fit this environment.
