@@ -1,0 +1,93 @@
+//! The one error type of brids-live.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong talking to robots and trackers or reading a rig file.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    /// Bytes from a robot or tracker do not follow the protocol; `what` names the
+    /// protocol and the message says where the input went wrong.
+    #[error("{what}: {message}")]
+    Malformed {
+        /// The protocol ("sercom reply", "e-puck2 sensor packet", "TUIO", "pose JSON").
+        what: &'static str,
+        /// What was wrong, with the offending bytes or field.
+        message: String,
+    },
+    /// A reply did not arrive before its deadline.
+    #[error("{what}: no reply within {timeout_ms} ms")]
+    Timeout {
+        /// What was awaited.
+        what: String,
+        /// The deadline in milliseconds.
+        timeout_ms: u64,
+    },
+    /// A robot refused or did not understand a command.
+    #[error("robot rejected {command:?}: replied {reply:?}")]
+    Rejected {
+        /// The command line sent.
+        command: String,
+        /// The reply received.
+        reply: String,
+    },
+    /// A serial port, socket or file failed.
+    #[error("{what}: {source}")]
+    Io {
+        /// Which port, address or file.
+        what: String,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A serial port could not be opened or configured.
+    #[error("serial port {port}: {message}")]
+    Serial {
+        /// The port path.
+        port: String,
+        /// The serialport crate's message.
+        message: String,
+    },
+    /// A rig file could not be read.
+    #[error("cannot read {path}: {source}")]
+    ReadRig {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A rig file is not valid TOML for its schema (the message names line and field).
+    #[error("{origin}: {message}")]
+    ParseRig {
+        /// The file name.
+        origin: String,
+        /// The TOML parser's message.
+        message: String,
+    },
+    /// A rig file parsed but failed validation; every problem is listed, each naming its field.
+    #[error("{origin}: invalid rig:\n  - {}", problems.join("\n  - "))]
+    InvalidRig {
+        /// The file name.
+        origin: String,
+        /// One line per problem.
+        problems: Vec<String>,
+    },
+}
+
+impl LiveError {
+    /// A protocol error.
+    pub(crate) fn malformed(what: &'static str, message: impl Into<String>) -> Self {
+        LiveError::Malformed {
+            what,
+            message: message.into(),
+        }
+    }
+
+    /// An I/O error on a named port, socket or file.
+    pub(crate) fn io(what: impl Into<String>, source: std::io::Error) -> Self {
+        LiveError::Io {
+            what: what.into(),
+            source,
+        }
+    }
+}

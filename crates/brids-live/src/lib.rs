@@ -1,0 +1,18 @@
+//! The live platform: what lets a brids experiment run on real e-puck robots watched
+//! by an overhead tracker (docs/LIVE.md).
+//!
+//! - protocol codecs, pure functions: [`sercom`] (e-puck advanced sercom ASCII),
+//!   [`epuck2_wifi`] (e-puck2 TCP packets), [`tuio`] (TUIO 1.1 objects),
+//!   [`pose_json`] (JSON-lines poses);
+//! - [`Pose`] and the tracker [`Calibration`].
+#![forbid(unsafe_code)]
+
+pub mod epuck2_wifi;
+mod error;
+mod pose;
+pub mod pose_json;
+pub mod sercom;
+pub mod tuio;
+
+pub use error::LiveError;
+pub use pose::{Calibration, Pose, Quality};
