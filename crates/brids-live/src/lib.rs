@@ -4,14 +4,19 @@
 //! - protocol codecs, pure functions: [`sercom`] (e-puck advanced sercom ASCII),
 //!   [`epuck2_wifi`] (e-puck2 TCP packets), [`tuio`] (TUIO 1.1 objects),
 //!   [`pose_json`] (JSON-lines poses);
-//! - [`Pose`] and the tracker [`Calibration`].
+//! - [`Pose`] and the tracker [`Calibration`];
+//! - robots: the [`driver::RobotDriver`] trait, the [`sercom_driver`] over a serial
+//!   port, the [`pump`] command template.
 #![forbid(unsafe_code)]
 
+pub mod driver;
 pub mod epuck2_wifi;
 mod error;
 mod pose;
 pub mod pose_json;
+pub mod pump;
 pub mod sercom;
+pub mod sercom_driver;
 pub mod tuio;
 
 pub use error::LiveError;

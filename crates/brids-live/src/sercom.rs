@@ -50,9 +50,40 @@ pub enum Command {
         /// The byte written.
         value: u8,
     },
+    /// Any other line (a pump template's `line` form), already checked by
+    /// [`Command::raw`], and the letter its reply starts with.
+    Raw {
+        /// The line, without terminator.
+        line: String,
+        /// The reply's first letter.
+        reply: char,
+    },
 }
 
 impl Command {
+    /// A raw line: printable ASCII, starting with a letter, at most [`MAX_LINE_BYTES`]
+    /// long, with no line ending of its own; `reply` is a lower-case ASCII letter.
+    pub fn raw(line: &str, reply: char) -> Result<Command, String> {
+        if line.is_empty() || line.len() > MAX_LINE_BYTES {
+            return Err(format!(
+                "{line:?}: must be 1 to {MAX_LINE_BYTES} characters"
+            ));
+        }
+        if !line.starts_with(|c: char| c.is_ascii_alphabetic()) {
+            return Err(format!("{line:?}: must start with a command letter"));
+        }
+        if !line.bytes().all(|b| b.is_ascii_graphic() || b == b' ') {
+            return Err(format!("{line:?}: only printable ASCII, no line endings"));
+        }
+        if !reply.is_ascii_lowercase() {
+            return Err(format!("reply {reply:?}: must be a lower-case letter"));
+        }
+        Ok(Command::Raw {
+            line: line.to_string(),
+            reply,
+        })
+    }
+
     /// The line sent, with its `\r` terminator.
     pub fn encode(&self) -> Vec<u8> {
         let body = match self {
@@ -66,6 +97,7 @@ impl Command {
                 register,
                 value,
             } => format!("W,{address},{register},{value}"),
+            Command::Raw { line, .. } => line.clone(),
         };
         let mut bytes = body.into_bytes();
         bytes.push(b'\r');
@@ -81,6 +113,7 @@ impl Command {
             Command::Battery => 'b',
             Command::Led { .. } => 'l',
             Command::I2cWrite { .. } => 'w',
+            Command::Raw { reply, .. } => *reply,
         }
     }
 }
@@ -98,12 +131,14 @@ pub struct Battery {
 /// A reply line, understood.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Reply {
-    /// A bare acknowledgement (`d`, `s`, `l`, `w`): the letter.
+    /// A bare acknowledgement (`d`, `s`, `l`, `w`, or any lower-case letter): the letter.
     Ack(char),
     /// `v,TEXT`.
     Version(String),
     /// `b,...`.
     Battery(Battery),
+    /// Another lower-case letter with a payload (`a,1,2,3`, `c,7`): kept whole.
+    Other(String),
     /// `z,...`: the robot did not know the command.
     Unknown(String),
 }
@@ -126,10 +161,15 @@ pub fn parse_reply(line: &str) -> Result<Reply, LiveError> {
         }
     };
     match (letter, payload) {
-        ('d' | 's' | 'l' | 'w', None) => Ok(Reply::Ack(letter)),
+        ('z', text) => Ok(Reply::Unknown(text.unwrap_or("").to_string())),
+        ('v' | 'b', None) => Err(LiveError::malformed(
+            WHAT,
+            format!("{line:?}: '{letter}' needs a value after a comma"),
+        )),
+        (c, None) if c.is_ascii_lowercase() => Ok(Reply::Ack(letter)),
         ('v', Some(text)) => Ok(Reply::Version(text.trim().to_string())),
         ('b', Some(text)) => parse_battery(text).map(Reply::Battery),
-        ('z', text) => Ok(Reply::Unknown(text.unwrap_or("").to_string())),
+        (c, Some(_)) if c.is_ascii_lowercase() => Ok(Reply::Other(line.to_string())),
         _ => Err(LiveError::malformed(
             WHAT,
             format!("unexpected reply {line:?}"),
@@ -256,7 +296,24 @@ mod tests {
     }
 
     #[test]
+    fn raw_lines_are_checked() {
+        let c = Command::raw("W,160,3,1", 'w').unwrap();
+        assert_eq!(c.encode(), b"W,160,3,1\r");
+        assert_eq!(c.reply_letter(), 'w');
+        for (line, reply) in [
+            ("", 'w'),
+            ("1,2", 'w'),
+            ("W,1\r", 'w'),
+            ("W,1", 'W'),
+            ("Wé", 'w'),
+        ] {
+            assert!(Command::raw(line, reply).is_err(), "{line:?} {reply:?}");
+        }
+    }
+
+    #[test]
     fn replies_parse_to_values() {
+        assert_eq!(parse_reply("c,7").unwrap(), Reply::Other("c,7".into()));
         assert_eq!(parse_reply("d").unwrap(), Reply::Ack('d'));
         assert_eq!(parse_reply("s").unwrap(), Reply::Ack('s'));
         assert_eq!(
@@ -285,7 +342,18 @@ mod tests {
 
     #[test]
     fn malformed_replies_are_errors_naming_the_line() {
-        for bad in ["", "dx", "b,", "b,abc", "b,12 (101%)", "b,12 (5", "q", "v"] {
+        for bad in [
+            "",
+            "dx",
+            "b,",
+            "b,abc",
+            "b,12 (101%)",
+            "b,12 (5",
+            "Q",
+            "v",
+            "HW version: 3",
+            "1,2",
+        ] {
             let err = parse_reply(bad).unwrap_err().to_string();
             assert!(err.starts_with("sercom reply:"), "{bad:?}: {err}");
         }

@@ -1,0 +1,225 @@
+//! The sercom driver against a fake e-puck on the other end of a pseudo-terminal pair.
+
+use brids_live::LiveError;
+use brids_live::driver::{RobotDriver, WheelCalibration};
+use brids_live::pump::PumpCommand;
+use brids_live::sercom::{Battery, LineSplitter};
+use brids_live::sercom_driver::{SercomDriver, SercomSettings};
+use serialport::{SerialPort, TTYPort};
+use std::io::{Read, Write};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, channel};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// How the fake robot behaves.
+#[derive(Clone, Copy)]
+enum Firmware {
+    /// Answers like the e-puck1 firmware.
+    Normal,
+    /// Reads but never answers (a robot out of range).
+    Silent,
+    /// Answers every command with `z,Command not found`.
+    Confused,
+}
+
+struct FakeRobot {
+    received: Receiver<String>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Drop for FakeRobot {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            t.join().unwrap();
+        }
+    }
+}
+
+fn answer(line: &str) -> String {
+    match line.chars().next() {
+        Some('D') => "d\r\n".into(),
+        Some('S') => "s\r\n".into(),
+        // Two lines, as the firmware sends them.
+        Some('V') => "v,Version 1.2.2 August 2008 GCtronic\r\nHW version: 3\r\n".into(),
+        Some('b') => "b,3802 (87%)\r\n".into(),
+        Some('W') => "w\r\n".into(),
+        Some('L') => "l\r\n".into(),
+        Some('T') => "t\r\n".into(),
+        _ => "z,Command not found\r\n".into(),
+    }
+}
+
+fn spawn_robot(mut port: TTYPort, firmware: Firmware) -> FakeRobot {
+    let (tx, rx) = channel();
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    port.set_timeout(Duration::from_millis(10)).unwrap();
+    let thread = std::thread::spawn(move || {
+        let mut splitter = LineSplitter::new();
+        let mut buf = [0u8; 64];
+        while !flag.load(Ordering::SeqCst) {
+            let n = match port.read(&mut buf) {
+                Ok(n) => n,
+                Err(_) => continue,
+            };
+            for line in splitter.push(&buf[..n]).unwrap() {
+                let reply = match firmware {
+                    Firmware::Normal => answer(&line),
+                    Firmware::Silent => String::new(),
+                    Firmware::Confused => "z,Command not found\r\n".into(),
+                };
+                tx.send(line).unwrap();
+                port.write_all(reply.as_bytes()).unwrap();
+            }
+        }
+    });
+    FakeRobot {
+        received: rx,
+        stop,
+        thread: Some(thread),
+    }
+}
+
+fn settings(pump: PumpCommand) -> SercomSettings {
+    SercomSettings {
+        name: "robot 1".into(),
+        reply_timeout: Duration::from_millis(500),
+        calibration: WheelCalibration {
+            left_gain: 1.0,
+            right_gain: 0.5,
+        },
+        max_speed_steps_s: 1000,
+        pump,
+    }
+}
+
+fn rig(firmware: Firmware, pump: PumpCommand) -> (SercomDriver<TTYPort>, FakeRobot) {
+    let (host, robot) = TTYPort::pair().expect("a pseudo-terminal pair");
+    let mut host = host;
+    host.set_timeout(Duration::from_millis(10)).unwrap();
+    (
+        SercomDriver::new(host, settings(pump)),
+        spawn_robot(robot, firmware),
+    )
+}
+
+fn next(robot: &FakeRobot) -> String {
+    robot.received.recv_timeout(Duration::from_secs(5)).unwrap()
+}
+
+#[test]
+fn speeds_are_calibrated_clamped_and_acknowledged() {
+    let (mut driver, robot) = rig(Firmware::Normal, PumpCommand::default());
+    // left 2000 → clamped to 1000; right -300 * 0.5 = -150.
+    driver.set_speeds(2000.0, -300.0).unwrap();
+    assert_eq!(next(&robot), "D,1000,-150");
+    driver.stop().unwrap();
+    assert_eq!(next(&robot), "S");
+    let h = driver.health();
+    assert_eq!((h.commands, h.acknowledged, h.failures_in_a_row), (2, 2, 0));
+    assert!(h.last_reply.is_some());
+}
+
+#[test]
+fn version_and_battery_replies_are_read_and_the_second_version_line_skipped() {
+    let (mut driver, robot) = rig(Firmware::Normal, PumpCommand::default());
+    assert_eq!(
+        driver.version().unwrap(),
+        "Version 1.2.2 August 2008 GCtronic"
+    );
+    assert_eq!(
+        driver.battery().unwrap(),
+        Battery {
+            raw: 3802,
+            percent: Some(87)
+        }
+    );
+    assert_eq!(
+        (next(&robot), next(&robot)),
+        ("V".to_string(), "b".to_string())
+    );
+    // The "HW version: 3" line arrived before the battery reply and was skipped.
+    assert_eq!(driver.stray_lines, 1);
+    assert_eq!(
+        driver.resync().unwrap(),
+        "Version 1.2.2 August 2008 GCtronic"
+    );
+}
+
+#[test]
+fn pump_default_form_writes_the_i2c_register() {
+    let (mut driver, robot) = rig(Firmware::Normal, PumpCommand::default());
+    driver.pump(true).unwrap();
+    driver.pump(false).unwrap();
+    assert_eq!(
+        (next(&robot), next(&robot)),
+        ("W,160,0,1".into(), "W,160,0,0".into())
+    );
+}
+
+#[test]
+fn pump_led_form_switches_the_led() {
+    let (mut driver, robot) = rig(Firmware::Normal, PumpCommand::Led { led: 8 });
+    driver.pump(true).unwrap();
+    assert_eq!(next(&robot), "L,8,1");
+}
+
+#[test]
+fn pump_line_form_sends_the_configured_line() {
+    let pump = PumpCommand::Line {
+        on: "T,1".into(),
+        off: "T,0".into(),
+        reply: 't',
+    };
+    let (mut driver, robot) = rig(Firmware::Normal, pump);
+    driver.pump(false).unwrap();
+    assert_eq!(next(&robot), "T,0");
+}
+
+#[test]
+fn a_silent_robot_times_out_and_counts_as_failing() {
+    let (mut driver, robot) = rig(Firmware::Silent, PumpCommand::default());
+    let err = driver.stop().unwrap_err();
+    assert!(
+        matches!(
+            err,
+            LiveError::Timeout {
+                timeout_ms: 500,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("robot 1: reply to \"S\""), "{err}");
+    assert_eq!(next(&robot), "S");
+    assert_eq!(driver.health().failures_in_a_row, 1);
+    assert_eq!(driver.health().acknowledged, 0);
+}
+
+#[test]
+fn an_unknown_command_reply_is_a_rejection() {
+    let (mut driver, _robot) = rig(Firmware::Confused, PumpCommand::default());
+    let err = driver.set_speeds(1.0, 1.0).unwrap_err();
+    assert!(matches!(err, LiveError::Rejected { .. }), "{err}");
+    assert!(err.to_string().contains("z,Command not found"), "{err}");
+}
+
+#[test]
+fn opening_a_missing_port_names_it() {
+    let err = SercomDriver::open(
+        "/dev/brids-no-such-port",
+        115_200,
+        settings(PumpCommand::default()),
+    )
+    .err()
+    .expect("no such port");
+    assert!(
+        err.to_string()
+            .starts_with("serial port /dev/brids-no-such-port:"),
+        "{err}"
+    );
+}
