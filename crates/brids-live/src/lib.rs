@@ -6,7 +6,8 @@
 //!   [`pose_json`] (JSON-lines poses);
 //! - [`Pose`] and the tracker [`Calibration`];
 //! - robots: the [`driver::RobotDriver`] trait, the [`sercom_driver`] over a serial
-//!   port, the [`pump`] command template.
+//!   port, the [`pump`] command template;
+//! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP.
 #![forbid(unsafe_code)]
 
 pub mod driver;
@@ -14,6 +15,7 @@ pub mod epuck2_wifi;
 mod error;
 mod pose;
 pub mod pose_json;
+pub mod pose_source;
 pub mod pump;
 pub mod sercom;
 pub mod sercom_driver;
