@@ -7,7 +7,8 @@
 //! - [`Pose`] and the tracker [`Calibration`];
 //! - robots: the [`driver::RobotDriver`] trait, the [`sercom_driver`] over a serial
 //!   port, the [`pump`] command template;
-//! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP.
+//! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP;
+//! - the [`rig`] file.
 #![forbid(unsafe_code)]
 
 pub mod driver;
@@ -17,6 +18,7 @@ mod pose;
 pub mod pose_json;
 pub mod pose_source;
 pub mod pump;
+pub mod rig;
 pub mod sercom;
 pub mod sercom_driver;
 pub mod tuio;

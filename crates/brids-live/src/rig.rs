@@ -1,0 +1,330 @@
+//! The rig file: everything about one lab's table that an experiment preset does not
+//! say. TOML, unknown fields refused, and every problem found is listed at once, each
+//! naming its field (docs/LIVE.md, "The rig file").
+
+use crate::driver::WheelCalibration;
+use crate::pump::PumpCommand;
+use crate::{Calibration, LiveError};
+use brids_env::Arena;
+use serde::{Deserialize, Serialize};
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+
+/// The e-puck firmware's own speed limit (e-puck2; e-puck1 stops at 1000).
+pub const FIRMWARE_MAX_STEPS_S: u16 = 1200;
+
+/// How the host talks to one robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DriverKind {
+    /// Advanced sercom ASCII over a serial port (e-puck1 or e-puck2, Bluetooth or USB).
+    Sercom,
+    /// The e-puck2's TCP packets over Wi-Fi.
+    Epuck2Wifi,
+}
+
+/// One `[[robot]]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// The robot's index in the experiment (1, 2, ...).
+    pub id: u32,
+    /// How it is driven.
+    pub driver: DriverKind,
+    /// The serial port (sercom only), e.g. `/dev/rfcomm0`.
+    #[serde(default)]
+    pub port: Option<String>,
+    /// The serial speed (sercom only); Bluetooth RFCOMM ignores it.
+    #[serde(default = "default_baud")]
+    pub baud: u32,
+    /// `host:port` of the robot's TCP server (e-puck2 Wi-Fi only; port 1000).
+    #[serde(default)]
+    pub address: Option<String>,
+    /// The tracker's marker id on this robot.
+    pub marker_id: u32,
+    /// Wheel gains measured on the table.
+    #[serde(default)]
+    pub wheels: WheelCalibration,
+}
+
+fn default_baud() -> u32 {
+    115_200
+}
+
+/// Which tracker protocol.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackerKind {
+    /// TUIO 1.1 `/tuio/2Dobj` over UDP.
+    TuioUdp,
+    /// JSON-lines poses over UDP.
+    JsonUdp,
+}
+
+/// The `[tracker]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackerConfig {
+    /// The protocol.
+    pub source: TrackerKind,
+    /// `ip:port` to listen on.
+    pub listen: String,
+    /// Allow a non-loopback `listen` address.
+    #[serde(default)]
+    pub allow_remote: bool,
+    /// Tracker coordinates to arena centimetres.
+    pub calibration: Calibration,
+}
+
+/// The `[beetle]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeetleConfig {
+    /// The marker glued on the beetle's back.
+    pub marker_id: u32,
+}
+
+/// The `[timeouts]` table, milliseconds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeoutConfig {
+    /// How long to wait for a robot's reply to one command.
+    pub reply_ms: u64,
+    /// A robot that has not answered for this long is a lost link: stop everything.
+    pub link_silent_ms: u64,
+    /// No good pose of a robot or the beetle for this long: stop everything.
+    pub tracking_stale_ms: u64,
+}
+
+/// The `[safety]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafetyConfig {
+    /// Wheel speeds are clamped to ±this, steps/s (at most 1200).
+    pub max_speed_steps_s: u16,
+    /// A robot's centre closer than this to the beetle's stops everything, cm.
+    pub min_beetle_distance_cm: f64,
+    /// A robot this far outside the platform's edge stops everything, cm (0: any part
+    /// of the centre outside).
+    #[serde(default)]
+    pub platform_margin_cm: f64,
+    /// At most this many commands per second to one robot.
+    pub max_commands_per_s: f64,
+}
+
+/// A rig file as written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigFile {
+    /// The arena file, relative to the rig file's folder.
+    pub arena: PathBuf,
+    /// Host control loop rate, Hz.
+    pub control_rate_hz: f64,
+    /// The robots.
+    pub robot: Vec<RobotConfig>,
+    /// The beetle's marker.
+    pub beetle: BeetleConfig,
+    /// The tracker.
+    pub tracker: TrackerConfig,
+    /// How the pump is switched (default: I²C write, see [`PumpCommand`]).
+    #[serde(default)]
+    pub pump: PumpCommand,
+    /// Timeouts.
+    pub timeouts: TimeoutConfig,
+    /// Safety limits.
+    pub safety: SafetyConfig,
+}
+
+/// A validated rig: the file, its arena loaded, and the parsed tracker address.
+#[derive(Debug, Clone)]
+pub struct Rig {
+    /// The file as written.
+    pub file: RigFile,
+    /// The arena, loaded and validated.
+    pub arena: Arena,
+    /// Where the tracker listens.
+    pub tracker_listen: SocketAddr,
+}
+
+impl Rig {
+    /// Reads and validates a rig file; the arena path is relative to its folder.
+    pub fn from_file(path: &Path) -> Result<Rig, LiveError> {
+        let text = std::fs::read_to_string(path).map_err(|source| LiveError::ReadRig {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        Rig::from_str(&text, &path.display().to_string(), base)
+    }
+
+    /// Parses and validates rig text; `origin` names it in errors.
+    pub fn from_str(text: &str, origin: &str, base: &Path) -> Result<Rig, LiveError> {
+        let file: RigFile = toml::from_str(text).map_err(|e| LiveError::ParseRig {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        let mut problems = file.problems();
+        let arena = match Arena::from_toml_file(base.join(&file.arena)) {
+            Ok(a) => Some(a),
+            Err(e) => {
+                problems.push(format!("arena = {:?}: {e}", file.arena));
+                None
+            }
+        };
+        let listen = file.tracker.listen.parse::<SocketAddr>();
+        match (problems.is_empty(), arena, listen) {
+            (true, Some(arena), Ok(tracker_listen)) => Ok(Rig {
+                file,
+                arena,
+                tracker_listen,
+            }),
+            _ => Err(LiveError::InvalidRig {
+                origin: origin.to_string(),
+                problems,
+            }),
+        }
+    }
+}
+
+impl RigFile {
+    /// Every problem, each naming its field.
+    pub fn problems(&self) -> Vec<String> {
+        let mut p = Vec::new();
+        if !(self.control_rate_hz.is_finite()
+            && self.control_rate_hz > 0.0
+            && self.control_rate_hz <= 50.0)
+        {
+            p.push(format!(
+                "control_rate_hz = {}: must be above 0 and at most 50",
+                self.control_rate_hz
+            ));
+        }
+        self.robot_problems(&mut p);
+        self.tracker_problems(&mut p);
+        p.extend(self.pump.problems("pump"));
+        self.limit_problems(&mut p);
+        p
+    }
+
+    fn robot_problems(&self, p: &mut Vec<String>) {
+        if self.robot.is_empty() {
+            p.push("robot: at least one [[robot]] is needed".into());
+        }
+        for (k, r) in self.robot.iter().enumerate() {
+            let f = format!("robot[{k}]");
+            if self.robot[..k].iter().any(|o| o.id == r.id) {
+                p.push(format!("{f}.id = {}: used by an earlier robot", r.id));
+            }
+            if self.robot[..k].iter().any(|o| o.marker_id == r.marker_id) {
+                p.push(format!(
+                    "{f}.marker_id = {}: used by an earlier robot",
+                    r.marker_id
+                ));
+            }
+            if r.marker_id == self.beetle.marker_id {
+                p.push(format!(
+                    "{f}.marker_id = {}: is the beetle's marker",
+                    r.marker_id
+                ));
+            }
+            match (r.driver, &r.port, &r.address) {
+                (DriverKind::Sercom, Some(port), None) if !port.is_empty() => {}
+                (DriverKind::Sercom, _, _) => {
+                    p.push(format!(
+                        "{f}: driver \"sercom\" needs a port (e.g. \"/dev/rfcomm0\") and no address"
+                    ));
+                }
+                (DriverKind::Epuck2Wifi, None, Some(a)) => {
+                    if a.parse::<SocketAddr>().is_err() {
+                        p.push(format!(
+                            "{f}.address = {a:?}: not ip:port (the e-puck2 listens on port 1000)"
+                        ));
+                    }
+                }
+                (DriverKind::Epuck2Wifi, _, _) => {
+                    p.push(format!(
+                        "{f}: driver \"epuck2_wifi\" needs an address (\"ip:1000\") and no port"
+                    ));
+                }
+            }
+            for (name, g) in [
+                ("left_gain", r.wheels.left_gain),
+                ("right_gain", r.wheels.right_gain),
+            ] {
+                if !(g.is_finite() && (0.5..=2.0).contains(&g)) {
+                    p.push(format!(
+                        "{f}.wheels.{name} = {g}: must be between 0.5 and 2"
+                    ));
+                }
+            }
+        }
+    }
+
+    fn tracker_problems(&self, p: &mut Vec<String>) {
+        let t = &self.tracker;
+        match t.listen.parse::<SocketAddr>() {
+            Err(_) => p.push(format!("tracker.listen = {:?}: not ip:port", t.listen)),
+            Ok(a) if !a.ip().is_loopback() && !t.allow_remote => p.push(format!(
+                "tracker.listen = {:?}: not a loopback address; set tracker.allow_remote = true to listen on it",
+                t.listen
+            )),
+            Ok(_) => {}
+        }
+        let c = &t.calibration;
+        for (name, v) in [("scale_x", c.scale_x), ("scale_y", c.scale_y)] {
+            if !(v.is_finite() && v != 0.0) {
+                p.push(format!(
+                    "tracker.calibration.{name} = {v}: must be finite and not 0"
+                ));
+            }
+        }
+        for (name, v) in [
+            ("offset_x_cm", c.offset_x_cm),
+            ("offset_y_cm", c.offset_y_cm),
+        ] {
+            if !v.is_finite() {
+                p.push(format!("tracker.calibration.{name} = {v}: must be finite"));
+            }
+        }
+    }
+
+    fn limit_problems(&self, p: &mut Vec<String>) {
+        let t = &self.timeouts;
+        for (name, v) in [
+            ("reply_ms", t.reply_ms),
+            ("link_silent_ms", t.link_silent_ms),
+            ("tracking_stale_ms", t.tracking_stale_ms),
+        ] {
+            if v == 0 || v > 10_000 {
+                p.push(format!("timeouts.{name} = {v}: must be 1 to 10000"));
+            }
+        }
+        if t.link_silent_ms < t.reply_ms {
+            p.push(format!(
+                "timeouts.link_silent_ms = {}: must be at least timeouts.reply_ms ({})",
+                t.link_silent_ms, t.reply_ms
+            ));
+        }
+        let s = &self.safety;
+        if s.max_speed_steps_s == 0 || s.max_speed_steps_s > FIRMWARE_MAX_STEPS_S {
+            p.push(format!(
+                "safety.max_speed_steps_s = {}: must be 1 to {FIRMWARE_MAX_STEPS_S}",
+                s.max_speed_steps_s
+            ));
+        }
+        for (name, v) in [
+            ("min_beetle_distance_cm", s.min_beetle_distance_cm),
+            ("platform_margin_cm", s.platform_margin_cm),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                p.push(format!("safety.{name} = {v}: must be 0 or more"));
+            }
+        }
+        if !(s.max_commands_per_s.is_finite() && s.max_commands_per_s >= self.control_rate_hz) {
+            p.push(format!(
+                "safety.max_commands_per_s = {}: must be at least control_rate_hz ({}), one command per robot per period",
+                s.max_commands_per_s, self.control_rate_hz
+            ));
+        }
+    }
+}

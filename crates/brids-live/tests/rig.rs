@@ -1,0 +1,126 @@
+//! The rig file: the shipped examples load, and bad files list every problem.
+
+use brids_live::LiveError;
+use brids_live::pump::PumpCommand;
+use brids_live::rig::{DriverKind, Rig, TrackerKind};
+use std::path::{Path, PathBuf};
+
+fn rig_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/rig")
+}
+
+#[test]
+fn the_bluetooth_example_loads() {
+    let rig = Rig::from_file(&rig_dir().join("epuck1-bluetooth.toml")).unwrap();
+    assert_eq!(rig.file.robot.len(), 2);
+    assert_eq!(rig.file.robot[1].port.as_deref(), Some("/dev/rfcomm1"));
+    assert_eq!(rig.file.robot[1].baud, 115_200);
+    assert_eq!(rig.file.tracker.source, TrackerKind::TuioUdp);
+    assert_eq!(rig.file.pump, PumpCommand::default());
+    assert_eq!(rig.tracker_listen.port(), 3333);
+    assert_eq!(rig.arena.width_cm(), 120.0);
+}
+
+#[test]
+fn the_wifi_example_loads() {
+    let rig = Rig::from_file(&rig_dir().join("epuck2-wifi.toml")).unwrap();
+    assert_eq!(rig.file.robot[0].driver, DriverKind::Epuck2Wifi);
+    assert_eq!(rig.file.pump, PumpCommand::Led { led: 8 });
+    assert!(!rig.file.tracker.calibration.flip_y);
+}
+
+fn problems(text: &str) -> Vec<String> {
+    match Rig::from_str(text, "bad.toml", &rig_dir()) {
+        Err(LiveError::InvalidRig { origin, problems }) => {
+            assert_eq!(origin, "bad.toml");
+            problems
+        }
+        other => panic!("expected an invalid rig, got {other:?}"),
+    }
+}
+
+const BAD: &str = r#"
+arena = "../no-such-arena.toml"
+control_rate_hz = 0.0
+[[robot]]
+id = 1
+driver = "sercom"
+marker_id = 0
+wheels = { left_gain = 3.0, right_gain = 1.0 }
+[[robot]]
+id = 1
+driver = "epuck2_wifi"
+address = "robot.local"
+marker_id = 5
+[beetle]
+marker_id = 0
+[tracker]
+source = "json_udp"
+listen = "0.0.0.0:5005"
+calibration = { scale_x = 0.0, scale_y = 1.0 }
+[pump]
+form = "led"
+led = 12
+[timeouts]
+reply_ms = 500
+link_silent_ms = 100
+tracking_stale_ms = 0
+[safety]
+max_speed_steps_s = 5000
+min_beetle_distance_cm = -1.0
+max_commands_per_s = 5.0
+"#;
+
+#[test]
+fn every_problem_is_listed_naming_its_field() {
+    let p = problems(BAD);
+    let expected = [
+        "control_rate_hz = 0",
+        "robot[0]: driver \"sercom\" needs a port",
+        "robot[0].marker_id = 0: is the beetle's marker",
+        "robot[0].wheels.left_gain = 3",
+        "robot[1].id = 1: used by an earlier robot",
+        "robot[1].address = \"robot.local\"",
+        "tracker.listen = \"0.0.0.0:5005\": not a loopback address",
+        "tracker.calibration.scale_x = 0",
+        "pump.led = 12",
+        "timeouts.tracking_stale_ms = 0",
+        "timeouts.link_silent_ms = 100: must be at least timeouts.reply_ms (500)",
+        "safety.max_speed_steps_s = 5000",
+        "safety.min_beetle_distance_cm = -1",
+        "arena = \"../no-such-arena.toml\"",
+    ];
+    for needle in expected {
+        assert!(
+            p.iter().any(|l| l.starts_with(needle)),
+            "missing {needle:?} in {p:#?}"
+        );
+    }
+    // max_commands_per_s = 5 against control_rate_hz = 0 is fine; nothing else is reported.
+    assert_eq!(p.len(), expected.len(), "{p:#?}");
+}
+
+#[test]
+fn unknown_fields_and_missing_tables_are_parse_errors_naming_them() {
+    let good = std::fs::read_to_string(rig_dir().join("epuck2-wifi.toml")).unwrap();
+    let typo = good.replace("control_rate_hz", "control_rate");
+    let err = Rig::from_str(&typo, "typo.toml", &rig_dir())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.starts_with("typo.toml:") && err.contains("control_rate"),
+        "{err}"
+    );
+    let no_safety = good.split("[safety]").next().unwrap();
+    let err = Rig::from_str(no_safety, "short.toml", &rig_dir())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("missing field `safety`"), "{err}");
+    let missing = Rig::from_file(Path::new("/no/such/rig.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        missing.starts_with("cannot read /no/such/rig.toml"),
+        "{missing}"
+    );
+}
