@@ -8,7 +8,8 @@
 //! - robots: the [`driver::RobotDriver`] trait, the [`sercom_driver`] over a serial
 //!   port, the [`pump`] command template;
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP;
-//! - the [`rig`] file.
+//! - the [`rig`] file;
+//! - the [`safety`] rules, a pure state machine, and the command rate limiter.
 #![forbid(unsafe_code)]
 
 pub mod driver;
@@ -19,6 +20,7 @@ pub mod pose_json;
 pub mod pose_source;
 pub mod pump;
 pub mod rig;
+pub mod safety;
 pub mod sercom;
 pub mod sercom_driver;
 pub mod tuio;

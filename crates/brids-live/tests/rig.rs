@@ -124,3 +124,13 @@ fn unknown_fields_and_missing_tables_are_parse_errors_naming_them() {
         "{missing}"
     );
 }
+
+#[test]
+fn safety_limits_come_from_the_rig_in_seconds() {
+    let rig = Rig::from_file(&rig_dir().join("epuck1-bluetooth.toml")).unwrap();
+    let l = brids_live::safety::Limits::from_rig(&rig);
+    // tracking_stale_ms = 300, link_silent_ms = 400; platform 120 x 90 cm.
+    assert_eq!((l.tracking_stale_s, l.link_silent_s), (0.3, 0.4));
+    assert_eq!((l.platform_width_cm, l.platform_height_cm), (120.0, 90.0));
+    assert_eq!((l.min_beetle_distance_cm, l.platform_margin_cm), (8.0, 2.0));
+}
