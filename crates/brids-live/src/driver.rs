@@ -2,9 +2,10 @@
 //! wheel calibration every driver applies, and the link's health.
 
 use crate::LiveError;
+use crate::pump::PumpCommand;
 use crate::sercom::Battery;
 use serde::{Deserialize, Serialize};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// One robot as the host loop drives it. Every command either succeeds with the
 /// robot's acknowledgement or fails with a [`LiveError`]; a failed command counts
@@ -23,6 +24,21 @@ pub trait RobotDriver {
     fn battery(&mut self) -> Result<Battery, LiveError>;
     /// How the link is doing.
     fn health(&self) -> Health;
+}
+
+/// The settings every driver takes from the rig.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DriverSettings {
+    /// A name for messages: the port path or the robot id.
+    pub name: String,
+    /// How long to wait for each reply.
+    pub reply_timeout: Duration,
+    /// The wheel gains.
+    pub calibration: WheelCalibration,
+    /// Speed limit, steps/s.
+    pub max_speed_steps_s: u16,
+    /// How the pump is switched.
+    pub pump: PumpCommand,
 }
 
 /// Per-wheel gains measured on the table (a robot that veers left gets

@@ -6,7 +6,8 @@
 //!   [`pose_json`] (JSON-lines poses);
 //! - [`Pose`] and the tracker [`Calibration`];
 //! - robots: the [`driver::RobotDriver`] trait, the [`sercom_driver`] over a serial
-//!   port, the [`pump`] command template;
+//!   port, the [`wifi_driver`] for the e-puck2's TCP server, the [`pump`] command
+//!   template;
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP;
 //! - the [`rig`] file;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter.
@@ -24,6 +25,7 @@ pub mod safety;
 pub mod sercom;
 pub mod sercom_driver;
 pub mod tuio;
+pub mod wifi_driver;
 
 pub use error::LiveError;
 pub use pose::{Calibration, Pose, Quality};

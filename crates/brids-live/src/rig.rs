@@ -240,6 +240,9 @@ impl RigFile {
                             "{f}.address = {a:?}: not ip:port (the e-puck2 listens on port 1000)"
                         ));
                     }
+                    if let Some(why) = crate::wifi_driver::pump_problem(&self.pump) {
+                        p.push(format!("pump: robot[{k}] uses Wi-Fi, and {why}"));
+                    }
                 }
                 (DriverKind::Epuck2Wifi, _, _) => {
                     p.push(format!(

@@ -3,8 +3,7 @@
 //! reply that starts with the command's letter or the deadline.
 
 use crate::LiveError;
-use crate::driver::{Health, RobotDriver, WheelCalibration};
-use crate::pump::PumpCommand;
+use crate::driver::{DriverSettings, Health, RobotDriver};
 use crate::sercom::{Battery, Command, LineSplitter, Reply, parse_reply};
 use std::collections::VecDeque;
 use std::io::{ErrorKind, Read, Write};
@@ -13,25 +12,10 @@ use std::time::{Duration, Instant};
 /// How long one `read` may block before the deadline is checked again.
 const POLL: Duration = Duration::from_millis(10);
 
-/// The settings a sercom driver needs from the rig.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SercomSettings {
-    /// A name for messages: the port path or the robot id.
-    pub name: String,
-    /// How long to wait for each reply.
-    pub reply_timeout: Duration,
-    /// The wheel gains.
-    pub calibration: WheelCalibration,
-    /// Speed limit, steps/s.
-    pub max_speed_steps_s: u16,
-    /// How the pump is switched.
-    pub pump: PumpCommand,
-}
-
 /// The driver, over any byte link whose reads time out (a serial port, a pty).
 pub struct SercomDriver<L> {
     link: L,
-    settings: SercomSettings,
+    settings: DriverSettings,
     splitter: LineSplitter,
     /// Complete lines read but not yet looked at (a read can bring several).
     queue: VecDeque<String>,
@@ -42,7 +26,7 @@ pub struct SercomDriver<L> {
 
 impl SercomDriver<Box<dyn serialport::SerialPort>> {
     /// Opens a serial port (8N1, no flow control) at `baud`.
-    pub fn open(port: &str, baud: u32, settings: SercomSettings) -> Result<Self, LiveError> {
+    pub fn open(port: &str, baud: u32, settings: DriverSettings) -> Result<Self, LiveError> {
         let link = serialport::new(port, baud)
             .timeout(POLL)
             .open()
@@ -56,7 +40,7 @@ impl SercomDriver<Box<dyn serialport::SerialPort>> {
 
 impl<L: Read + Write> SercomDriver<L> {
     /// A driver over an open link; its reads should time out within a few ms.
-    pub fn new(link: L, settings: SercomSettings) -> Self {
+    pub fn new(link: L, settings: DriverSettings) -> Self {
         Self {
             link,
             settings,

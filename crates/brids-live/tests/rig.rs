@@ -84,6 +84,7 @@ fn every_problem_is_listed_naming_its_field() {
         "tracker.listen = \"0.0.0.0:5005\": not a loopback address",
         "tracker.calibration.scale_x = 0",
         "pump.led = 12",
+        "pump: robot[1] uses Wi-Fi, and LED 12 cannot be switched",
         "timeouts.tracking_stale_ms = 0",
         "timeouts.link_silent_ms = 100: must be at least timeouts.reply_ms (500)",
         "safety.max_speed_steps_s = 5000",
@@ -133,4 +134,17 @@ fn safety_limits_come_from_the_rig_in_seconds() {
     assert_eq!((l.tracking_stale_s, l.link_silent_s), (0.3, 0.4));
     assert_eq!((l.platform_width_cm, l.platform_height_cm), (120.0, 90.0));
     assert_eq!((l.min_beetle_distance_cm, l.platform_margin_cm), (8.0, 2.0));
+}
+
+#[test]
+fn a_wifi_robot_needs_an_led_pump() {
+    let good = std::fs::read_to_string(rig_dir().join("epuck2-wifi.toml")).unwrap();
+    let i2c = good.replace(
+        "form = \"led\"\nled = 8",
+        "form = \"i2c_write\"\naddress = 160\nregister = 0\non_value = 1\noff_value = 0",
+    );
+    assert_ne!(i2c, good);
+    let p = problems(&i2c);
+    assert_eq!(p.len(), 1, "{p:?}");
+    assert!(p[0].starts_with("pump: robot[0] uses Wi-Fi"), "{p:?}");
 }

@@ -1,10 +1,10 @@
 //! The sercom driver against a fake e-puck on the other end of a pseudo-terminal pair.
 
 use brids_live::LiveError;
-use brids_live::driver::{RobotDriver, WheelCalibration};
+use brids_live::driver::{DriverSettings, RobotDriver, WheelCalibration};
 use brids_live::pump::PumpCommand;
 use brids_live::sercom::{Battery, LineSplitter};
-use brids_live::sercom_driver::{SercomDriver, SercomSettings};
+use brids_live::sercom_driver::SercomDriver;
 use serialport::{SerialPort, TTYPort};
 use std::io::{Read, Write};
 use std::sync::Arc;
@@ -84,8 +84,8 @@ fn spawn_robot(mut port: TTYPort, firmware: Firmware) -> FakeRobot {
     }
 }
 
-fn settings(pump: PumpCommand) -> SercomSettings {
-    SercomSettings {
+fn settings(pump: PumpCommand) -> DriverSettings {
+    DriverSettings {
         name: "robot 1".into(),
         reply_timeout: Duration::from_millis(500),
         calibration: WheelCalibration {
