@@ -10,13 +10,16 @@
 //!   template;
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP;
 //! - the [`rig`] file;
-//! - the [`safety`] rules, a pure state machine, and the command rate limiter.
+//! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
+//!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger.
 #![forbid(unsafe_code)]
 
 pub mod driver;
+pub mod emergency_stop;
 pub mod epuck2_wifi;
 mod error;
 mod pose;
+pub mod pose_board;
 pub mod pose_json;
 pub mod pose_source;
 pub mod pump;

@@ -1,0 +1,158 @@
+//! The latest good pose of each robot and of the beetle, keyed by the rig's marker
+//! ids: what the safety rules and the host loop read each control period.
+//! Poor and lost poses are counted but never replace a good one (a robot must not
+//! be steered, or judged safe, on a guess).
+
+use crate::pose_source::Received;
+use crate::safety::{BeetleView, RobotView};
+use crate::{Pose, Quality};
+use brids_geom::Vec2;
+use std::time::Instant;
+
+/// One tracked body's latest good pose and when it arrived.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Slot {
+    pose: Option<Pose>,
+    arrived: Option<Instant>,
+}
+
+/// The board for one rig: robots in rig order, then the beetle.
+#[derive(Debug, Clone)]
+pub struct PoseBoard {
+    robot_markers: Vec<(u32, u32)>,
+    beetle_marker: u32,
+    robots: Vec<Slot>,
+    beetle: Slot,
+    /// Poses of markers the rig does not know (another fiducial on the table).
+    pub unknown_markers: u64,
+    /// Poses not good enough to use.
+    pub untrusted: u64,
+}
+
+impl PoseBoard {
+    /// A board for robots `(robot id, marker id)` in rig order and the beetle's marker.
+    pub fn new(robot_markers: Vec<(u32, u32)>, beetle_marker: u32) -> Self {
+        let robots = vec![Slot::default(); robot_markers.len()];
+        Self {
+            robot_markers,
+            beetle_marker,
+            robots,
+            beetle: Slot::default(),
+            unknown_markers: 0,
+            untrusted: 0,
+        }
+    }
+
+    /// Takes in poses, in arrival order.
+    pub fn update(&mut self, received: &[Received]) {
+        for r in received {
+            let slot = if r.pose.marker_id == self.beetle_marker {
+                Some(&mut self.beetle)
+            } else {
+                self.robot_markers
+                    .iter()
+                    .position(|&(_, m)| m == r.pose.marker_id)
+                    .map(|k| &mut self.robots[k])
+            };
+            match (slot, r.pose.quality) {
+                (None, _) => self.unknown_markers += 1,
+                (Some(_), Quality::Poor | Quality::Lost) => self.untrusted += 1,
+                (Some(slot), Quality::Good) => {
+                    *slot = Slot {
+                        pose: Some(r.pose),
+                        arrived: Some(r.arrived),
+                    };
+                }
+            }
+        }
+    }
+
+    /// The latest good pose of robot `index` (rig order).
+    pub fn robot(&self, index: usize) -> Option<Pose> {
+        self.robots.get(index).and_then(|s| s.pose)
+    }
+
+    /// The latest good pose of the beetle.
+    pub fn beetle(&self) -> Option<Pose> {
+        self.beetle.pose
+    }
+
+    /// What the safety rules see, times in seconds since `epoch`; `last_reply` gives
+    /// each robot's last answer (from its driver's health).
+    pub fn views(
+        &self,
+        epoch: Instant,
+        last_reply: &[Option<Instant>],
+    ) -> (Vec<RobotView>, BeetleView) {
+        let secs = |t: Option<Instant>| t.map(|t| t.saturating_duration_since(epoch).as_secs_f64());
+        let at = |p: Option<Pose>| p.map(|p| Vec2::new(p.x_cm, p.y_cm));
+        let robots = self
+            .robots
+            .iter()
+            .zip(&self.robot_markers)
+            .enumerate()
+            .map(|(k, (slot, &(id, _)))| RobotView {
+                id,
+                last_pose_s: secs(slot.arrived),
+                position: at(slot.pose),
+                last_reply_s: secs(last_reply.get(k).copied().flatten()),
+            })
+            .collect();
+        let beetle = BeetleView {
+            last_pose_s: secs(self.beetle.arrived),
+            position: at(self.beetle.pose),
+        };
+        (robots, beetle)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    fn received(marker_id: u32, x_cm: f64, quality: Quality, arrived: Instant) -> Received {
+        let pose = Pose {
+            t_s: 0.0,
+            marker_id,
+            x_cm,
+            y_cm: 5.0,
+            heading_rad: 0.0,
+            quality,
+        };
+        Received { pose, arrived }
+    }
+
+    #[test]
+    fn good_poses_land_in_their_slots_and_others_are_counted() {
+        let epoch = Instant::now();
+        let t1 = epoch + Duration::from_millis(100);
+        let t2 = epoch + Duration::from_millis(250);
+        let mut b = PoseBoard::new(vec![(1, 11), (2, 12)], 0);
+        b.update(&[
+            received(11, 10.0, Quality::Good, t1),
+            received(0, 50.0, Quality::Good, t1),
+            received(11, 99.0, Quality::Poor, t2),
+            received(7, 1.0, Quality::Good, t2),
+            received(12, 30.0, Quality::Lost, t2),
+        ]);
+        assert_eq!(
+            b.robot(0).unwrap().x_cm,
+            10.0,
+            "the poor pose did not replace the good one"
+        );
+        assert_eq!(b.robot(1), None);
+        assert_eq!(b.beetle().unwrap().x_cm, 50.0);
+        assert_eq!((b.unknown_markers, b.untrusted), (1, 2));
+        let (robots, beetle) = b.views(epoch, &[Some(t2), None]);
+        assert_eq!(robots[0].id, 1);
+        assert!((robots[0].last_pose_s.unwrap() - 0.1).abs() < 1e-9);
+        assert!((robots[0].last_reply_s.unwrap() - 0.25).abs() < 1e-9);
+        assert_eq!(robots[0].position, Some(Vec2::new(10.0, 5.0)));
+        assert_eq!(
+            (robots[1].id, robots[1].last_pose_s, robots[1].last_reply_s),
+            (2, None, None)
+        );
+        assert_eq!(beetle.position, Some(Vec2::new(50.0, 5.0)));
+    }
+}
