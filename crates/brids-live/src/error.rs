@@ -30,6 +30,22 @@ pub enum LiveError {
         /// The reply received.
         reply: String,
     },
+    /// The world needs a pose it does not have (at a snapshot).
+    #[error("{what} has no good pose")]
+    NotTracked {
+        /// "the beetle", "robot 1".
+        what: String,
+    },
+    /// An actor chose an action outside the action set.
+    #[error("robot {robot} chose action {action} of {actions}")]
+    BadAction {
+        /// The robot's index.
+        robot: usize,
+        /// The action.
+        action: usize,
+        /// How many there are.
+        actions: usize,
+    },
     /// A serial port, socket or file failed.
     #[error("{what}: {source}")]
     Io {

@@ -11,13 +11,16 @@
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP;
 //! - the [`rig`] file;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
-//!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger.
+//!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger;
+//! - the first part of the live world: [`observe`], observations from tracked poses
+//!   by brids-env's rules.
 #![forbid(unsafe_code)]
 
 pub mod driver;
 pub mod emergency_stop;
 pub mod epuck2_wifi;
 mod error;
+pub mod observe;
 mod pose;
 pub mod pose_board;
 pub mod pose_json;
