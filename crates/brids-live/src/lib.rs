@@ -13,13 +13,14 @@
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
 //!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger;
 //! - the first part of the live world: [`observe`], observations from tracked poses
-//!   by brids-env's rules.
+//!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller.
 #![forbid(unsafe_code)]
 
 pub mod driver;
 pub mod emergency_stop;
 pub mod epuck2_wifi;
 mod error;
+pub mod motion;
 pub mod observe;
 mod pose;
 pub mod pose_board;

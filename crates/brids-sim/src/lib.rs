@@ -38,6 +38,13 @@ mod robot;
 pub mod trajectory;
 mod world;
 
+/// The wheel controller the simulator drives its robots with, public so that the live
+/// platform (brids-live) drives real e-pucks with the same code rather than a copy.
+/// Wheel speeds are in cm/s, left then right.
+pub mod controller {
+    pub use crate::robot::{drive_toward, turn_toward};
+}
+
 pub use beetle::{BeetleConfig, BeetleParams, BeetleTraits, Behaviour};
 pub use config::{EpisodeConfig, RobotConfig, SimConfig, SimParams, TimingConfig};
 pub use env::Env;

@@ -690,7 +690,7 @@ const LEAD_STEER: (f64, f64) = (0.9393727128473789, 0.34289780745545134);
 
 /// Wheel speeds (left, right), cm/s, that drive toward `aim`. `final_goal`: slow down.
 /// `fwd` is the unit vector of `pose.heading_rad` (computed once per control step).
-pub(crate) fn drive_toward(
+pub fn drive_toward(
     pose: &Pose,
     fwd: Vec2,
     aim: Vec2,
@@ -732,7 +732,7 @@ pub(crate) fn drive_toward(
 }
 
 /// Wheel speeds that turn on the spot toward bearing error `err`.
-pub(crate) fn turn_toward(err: f64, cfg: &RobotConfig) -> (f64, f64) {
+pub fn turn_toward(err: f64, cfg: &RobotConfig) -> (f64, f64) {
     let half_base = cfg.wheel_base_cm / 2.0;
     let omega_max = cfg.cruise_speed_cm_s / half_base;
     wheels(
