@@ -11,7 +11,8 @@
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP;
 //! - the [`rig`] file;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
-//!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger;
+//!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger; the
+//!   [`guard`] that ties tracker, board, rules and stop together each period;
 //! - the first part of the live world: [`observe`], observations from tracked poses
 //!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller.
 #![forbid(unsafe_code)]
@@ -20,6 +21,7 @@ pub mod driver;
 pub mod emergency_stop;
 pub mod epuck2_wifi;
 mod error;
+pub mod guard;
 pub mod motion;
 pub mod observe;
 mod pose;

@@ -146,6 +146,16 @@ pub enum State {
     },
 }
 
+impl State {
+    /// Why everything stopped, or `None` while idle or running.
+    pub fn stop_reason(self) -> Option<StopReason> {
+        match self {
+            State::Stopped { reason, .. } => Some(reason),
+            _ => None,
+        }
+    }
+}
+
 /// The safety state machine.
 #[derive(Debug, Clone)]
 pub struct Safety {
@@ -365,10 +375,7 @@ mod tests {
     }
 
     fn reason(state: State) -> StopReason {
-        match state {
-            State::Stopped { reason, .. } => reason,
-            other => panic!("not stopped: {other:?}"),
-        }
+        state.stop_reason().expect("stopped")
     }
 
     #[test]

@@ -3,86 +3,13 @@
 use brids_live::LiveError;
 use brids_live::driver::{DriverSettings, RobotDriver, WheelCalibration};
 use brids_live::pump::PumpCommand;
-use brids_live::sercom::{Battery, LineSplitter};
+use brids_live::sercom::Battery;
 use brids_live::sercom_driver::SercomDriver;
-use serialport::{SerialPort, TTYPort};
-use std::io::{Read, Write};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, channel};
-use std::thread::JoinHandle;
+use serialport::TTYPort;
 use std::time::Duration;
 
-/// How the fake robot behaves.
-#[derive(Clone, Copy)]
-enum Firmware {
-    /// Answers like the e-puck1 firmware.
-    Normal,
-    /// Reads but never answers (a robot out of range).
-    Silent,
-    /// Answers every command with `z,Command not found`.
-    Confused,
-}
-
-struct FakeRobot {
-    received: Receiver<String>,
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
-}
-
-impl Drop for FakeRobot {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        if let Some(t) = self.thread.take() {
-            t.join().unwrap();
-        }
-    }
-}
-
-fn answer(line: &str) -> String {
-    match line.chars().next() {
-        Some('D') => "d\r\n".into(),
-        Some('S') => "s\r\n".into(),
-        // Two lines, as the firmware sends them.
-        Some('V') => "v,Version 1.2.2 August 2008 GCtronic\r\nHW version: 3\r\n".into(),
-        Some('b') => "b,3802 (87%)\r\n".into(),
-        Some('W') => "w\r\n".into(),
-        Some('L') => "l\r\n".into(),
-        Some('T') => "t\r\n".into(),
-        _ => "z,Command not found\r\n".into(),
-    }
-}
-
-fn spawn_robot(mut port: TTYPort, firmware: Firmware) -> FakeRobot {
-    let (tx, rx) = channel();
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    port.set_timeout(Duration::from_millis(10)).unwrap();
-    let thread = std::thread::spawn(move || {
-        let mut splitter = LineSplitter::new();
-        let mut buf = [0u8; 64];
-        while !flag.load(Ordering::SeqCst) {
-            let n = match port.read(&mut buf) {
-                Ok(n) => n,
-                Err(_) => continue,
-            };
-            for line in splitter.push(&buf[..n]).unwrap() {
-                let reply = match firmware {
-                    Firmware::Normal => answer(&line),
-                    Firmware::Silent => String::new(),
-                    Firmware::Confused => "z,Command not found\r\n".into(),
-                };
-                tx.send(line).unwrap();
-                port.write_all(reply.as_bytes()).unwrap();
-            }
-        }
-    });
-    FakeRobot {
-        received: rx,
-        stop,
-        thread: Some(thread),
-    }
-}
+mod support;
+use support::{FakeRobot, Firmware, next, pty_robot};
 
 fn settings(pump: PumpCommand) -> DriverSettings {
     DriverSettings {
@@ -98,17 +25,8 @@ fn settings(pump: PumpCommand) -> DriverSettings {
 }
 
 fn rig(firmware: Firmware, pump: PumpCommand) -> (SercomDriver<TTYPort>, FakeRobot) {
-    let (host, robot) = TTYPort::pair().expect("a pseudo-terminal pair");
-    let mut host = host;
-    host.set_timeout(Duration::from_millis(10)).unwrap();
-    (
-        SercomDriver::new(host, settings(pump)),
-        spawn_robot(robot, firmware),
-    )
-}
-
-fn next(robot: &FakeRobot) -> String {
-    robot.received.recv_timeout(Duration::from_secs(5)).unwrap()
+    let (host, robot) = pty_robot(firmware);
+    (SercomDriver::new(host, settings(pump)), robot)
 }
 
 #[test]
