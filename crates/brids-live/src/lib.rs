@@ -8,8 +8,8 @@
 //! - robots: the [`driver::RobotDriver`] trait, the [`sercom_driver`] over a serial
 //!   port, the [`wifi_driver`] for the e-puck2's TCP server, the [`pump`] command
 //!   template;
-//! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP, a
-//!   recorded [`pose_trace`] replayed;
+//! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP,
+//!   JSON lines over TCP ([`pose_tcp`]), a recorded [`pose_trace`] replayed;
 //! - the [`rig`] file;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
 //!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger; the
@@ -29,6 +29,7 @@ mod pose;
 pub mod pose_board;
 pub mod pose_json;
 pub mod pose_source;
+pub mod pose_tcp;
 pub mod pose_trace;
 pub mod pump;
 pub mod rig;

@@ -77,6 +77,19 @@ impl Calibration {
     }
 }
 
+impl Calibration {
+    /// A pose with its position and heading mapped.
+    pub fn apply_to(&self, pose: Pose) -> Pose {
+        let (x_cm, y_cm, heading_rad) = self.apply(pose.x_cm, pose.y_cm, pose.heading_rad);
+        Pose {
+            x_cm,
+            y_cm,
+            heading_rad,
+            ..pose
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

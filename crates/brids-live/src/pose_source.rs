@@ -39,6 +39,24 @@ pub trait PoseSource {
     fn stats(&self) -> &SourceStats;
 }
 
+/// Refuses a non-loopback listening address unless the rig allows it.
+pub(crate) fn check_loopback(
+    addr: SocketAddr,
+    allow_remote: bool,
+    name: &str,
+) -> Result<(), LiveError> {
+    if addr.ip().is_loopback() || allow_remote {
+        return Ok(());
+    }
+    Err(LiveError::io(
+        name,
+        std::io::Error::new(
+            ErrorKind::PermissionDenied,
+            "not a loopback address; set tracker.allow_remote = true in the rig to listen on it",
+        ),
+    ))
+}
+
 /// A UDP socket that only listens on loopback unless told otherwise.
 struct Listener {
     socket: UdpSocket,
@@ -48,15 +66,7 @@ struct Listener {
 impl Listener {
     fn bind(addr: SocketAddr, allow_remote: bool) -> Result<Self, LiveError> {
         let name = format!("UDP {addr}");
-        if !addr.ip().is_loopback() && !allow_remote {
-            return Err(LiveError::io(
-                name,
-                std::io::Error::new(
-                    ErrorKind::PermissionDenied,
-                    "not a loopback address; set tracker.allow_remote = true in the rig to listen on it",
-                ),
-            ));
-        }
+        check_loopback(addr, allow_remote, &name)?;
         let socket = UdpSocket::bind(addr).map_err(|e| LiveError::io(name.clone(), e))?;
         Ok(Self { socket, name })
     }
@@ -223,12 +233,9 @@ impl PoseSource for JsonUdpSource {
             match decoded {
                 Ok(poses) => {
                     self.stats.datagrams += 1;
-                    out.extend(poses.into_iter().map(|mut pose| {
-                        let (x, y, h) =
-                            self.calibration
-                                .apply(pose.x_cm, pose.y_cm, pose.heading_rad);
-                        (pose.x_cm, pose.y_cm, pose.heading_rad) = (x, y, h);
-                        Received { pose, arrived }
+                    out.extend(poses.into_iter().map(|pose| Received {
+                        pose: self.calibration.apply_to(pose),
+                        arrived,
                     }));
                 }
                 Err(e) => {

@@ -59,6 +59,8 @@ pub enum TrackerKind {
     TuioUdp,
     /// JSON-lines poses over UDP.
     JsonUdp,
+    /// JSON-lines poses over TCP (the tracker connects to `listen`).
+    JsonTcp,
 }
 
 /// The `[tracker]` table.
