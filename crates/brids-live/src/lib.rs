@@ -10,7 +10,7 @@
 //!   template;
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP,
 //!   JSON lines over TCP ([`pose_tcp`]), a recorded [`pose_trace`] replayed;
-//! - the [`rig`] file;
+//! - the [`rig`] file, and [`rig_open`]: its tracker source and drivers, opened;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
 //!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger; the
 //!   [`guard`] that ties tracker, board, rules and stop together each period;
@@ -33,6 +33,7 @@ pub mod pose_tcp;
 pub mod pose_trace;
 pub mod pump;
 pub mod rig;
+pub mod rig_open;
 pub mod safety;
 pub mod sercom;
 pub mod sercom_driver;

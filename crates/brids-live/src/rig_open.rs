@@ -1,0 +1,117 @@
+//! Opening what a rig file names: its tracker source and one driver per robot, in rig
+//! order. Errors name the robot or the tracker, so an operator knows which cable or
+//! address to check.
+
+use crate::LiveError;
+use crate::driver::{DriverSettings, RobotDriver};
+use crate::pose_source::{JsonUdpSource, PoseSource, TuioUdpSource};
+use crate::pose_tcp::JsonTcpSource;
+use crate::rig::{DriverKind, Rig, RobotConfig, TrackerKind};
+use crate::sercom_driver::SercomDriver;
+use crate::wifi_driver::WifiDriver;
+use std::net::SocketAddr;
+use std::time::Duration;
+
+/// The rig's tracker source, listening.
+pub fn open_pose_source(rig: &Rig) -> Result<Box<dyn PoseSource>, LiveError> {
+    let t = &rig.file.tracker;
+    let (addr, cal, remote) = (rig.tracker_listen, t.calibration, t.allow_remote);
+    Ok(match t.source {
+        TrackerKind::TuioUdp => Box::new(TuioUdpSource::bind(addr, cal, remote)?),
+        TrackerKind::JsonUdp => Box::new(JsonUdpSource::bind(addr, cal, remote)?),
+        TrackerKind::JsonTcp => Box::new(JsonTcpSource::bind(addr, cal, remote)?),
+    })
+}
+
+/// The settings the rig gives robot `r`'s driver.
+pub fn driver_settings(rig: &Rig, r: &RobotConfig) -> DriverSettings {
+    DriverSettings {
+        name: format!("robot {}", r.id),
+        reply_timeout: Duration::from_millis(rig.file.timeouts.reply_ms),
+        calibration: r.wheels,
+        max_speed_steps_s: rig.file.safety.max_speed_steps_s,
+        pump: rig.file.pump.clone(),
+    }
+}
+
+/// One connected driver per robot, in rig order; the first failure is the error.
+pub fn open_drivers(rig: &Rig) -> Result<Vec<Box<dyn RobotDriver>>, LiveError> {
+    rig.file.robot.iter().map(|r| open_driver(rig, r)).collect()
+}
+
+fn open_driver(rig: &Rig, r: &RobotConfig) -> Result<Box<dyn RobotDriver>, LiveError> {
+    let settings = driver_settings(rig, r);
+    // A validated rig has a port for sercom and a parsable address for Wi-Fi.
+    let missing = |what: &str| LiveError::InvalidRig {
+        origin: format!("robot {}", r.id),
+        problems: vec![format!("no {what}")],
+    };
+    Ok(match r.driver {
+        DriverKind::Sercom => {
+            let port = r.port.as_deref().ok_or_else(|| missing("port"))?;
+            Box::new(SercomDriver::open(port, r.baud, settings)?)
+        }
+        DriverKind::Epuck2Wifi => {
+            let addr: SocketAddr = r
+                .address
+                .as_deref()
+                .and_then(|a| a.parse().ok())
+                .ok_or_else(|| missing("address"))?;
+            Box::new(WifiDriver::connect(addr, settings)?)
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn rig(name: &str, edit: impl Fn(String) -> String) -> Rig {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/rig");
+        let text = edit(std::fs::read_to_string(dir.join(name)).unwrap());
+        Rig::from_str(&text, name, &dir).unwrap()
+    }
+
+    #[test]
+    fn each_tracker_kind_opens_on_a_free_loopback_port() {
+        for (file, from, source) in [
+            ("epuck1-bluetooth.toml", "127.0.0.1:3333", "tuio_udp"),
+            ("epuck2-wifi.toml", "127.0.0.1:5005", "json_udp"),
+            ("epuck2-wifi.toml", "127.0.0.1:5005", "json_tcp"),
+        ] {
+            let r = rig(file, |t| {
+                t.replace(from, "127.0.0.1:0")
+                    .replace("source = \"json_udp\"", &format!("source = \"{source}\""))
+            });
+            let mut s = open_pose_source(&r).unwrap();
+            assert!(s.poll(Duration::ZERO).unwrap().is_empty(), "{source}");
+        }
+    }
+
+    #[test]
+    fn driver_errors_name_the_robot_port_or_address() {
+        let r = rig("epuck1-bluetooth.toml", |t| {
+            t.replace("/dev/rfcomm0", "/dev/brids-missing-0")
+        });
+        let err = open_drivers(&r).err().unwrap().to_string();
+        assert!(
+            err.starts_with("serial port /dev/brids-missing-0:"),
+            "{err}"
+        );
+        let free = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = free.local_addr().unwrap().to_string();
+        drop(free);
+        let r = rig("epuck2-wifi.toml", |t| {
+            t.replace("192.168.1.21:1000", &addr)
+        });
+        let err = open_drivers(&r).err().unwrap().to_string();
+        assert!(err.starts_with(&format!("robot 1 ({addr}):")), "{err}");
+        let s = driver_settings(&r, &r.file.robot[0]);
+        // reply_ms = 100; max_speed_steps_s = 800.
+        assert_eq!(
+            (s.reply_timeout, s.max_speed_steps_s),
+            (Duration::from_millis(100), 800)
+        );
+    }
+}
