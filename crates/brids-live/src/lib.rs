@@ -10,6 +10,7 @@
 //!   template;
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP,
 //!   JSON lines over TCP ([`pose_tcp`]), a recorded [`pose_trace`] replayed;
+//! - the [`live_log`] (JSON lines of commands, poses, decisions and stops);
 //! - the [`rig`] file, and [`rig_open`]: its tracker source and drivers, opened;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
 //!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger; the
@@ -23,6 +24,7 @@ pub mod emergency_stop;
 pub mod epuck2_wifi;
 mod error;
 pub mod guard;
+pub mod live_log;
 pub mod motion;
 pub mod observe;
 mod pose;

@@ -13,6 +13,7 @@
 //! is broken any more. Ages are measured from [`Safety::start`] for what was never seen.
 
 use brids_geom::Vec2;
+use serde::Serialize;
 
 /// The limits, from the rig's `[safety]` and `[timeouts]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,7 +70,8 @@ pub struct BeetleView {
 }
 
 /// Who a tracking rule is about.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Tracked {
     /// A robot, by id.
     Robot(u32),
@@ -78,7 +80,8 @@ pub enum Tracked {
 }
 
 /// Why everything stopped.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "rule", rename_all = "snake_case")]
 pub enum StopReason {
     /// No good pose for too long.
     StaleTracking {
