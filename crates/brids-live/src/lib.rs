@@ -1,0 +1,46 @@
+//! The live platform: what lets a brids experiment run on real e-puck robots watched
+//! by an overhead tracker (docs/LIVE.md).
+//!
+//! - protocol codecs, pure functions: [`sercom`] (e-puck advanced sercom ASCII),
+//!   [`epuck2_wifi`] (e-puck2 TCP packets), [`tuio`] (TUIO 1.1 objects),
+//!   [`pose_json`] (JSON-lines poses);
+//! - [`Pose`] and the tracker [`Calibration`];
+//! - robots: the [`driver::RobotDriver`] trait, the [`sercom_driver`] over a serial
+//!   port, the [`wifi_driver`] for the e-puck2's TCP server, the [`pump`] command
+//!   template;
+//! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP,
+//!   JSON lines over TCP ([`pose_tcp`]), a recorded [`pose_trace`] replayed;
+//! - the [`live_log`] (JSON lines of commands, poses, decisions and stops);
+//! - the [`rig`] file, and [`rig_open`]: its tracker source and drivers, opened;
+//! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
+//!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger; the
+//!   [`guard`] that ties tracker, board, rules and stop together each period;
+//! - the first part of the live world: [`observe`], observations from tracked poses
+//!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller.
+#![forbid(unsafe_code)]
+
+pub mod driver;
+pub mod emergency_stop;
+pub mod epuck2_wifi;
+mod error;
+pub mod guard;
+pub mod live_log;
+pub mod motion;
+pub mod observe;
+mod pose;
+pub mod pose_board;
+pub mod pose_json;
+pub mod pose_source;
+pub mod pose_tcp;
+pub mod pose_trace;
+pub mod pump;
+pub mod rig;
+pub mod rig_open;
+pub mod safety;
+pub mod sercom;
+pub mod sercom_driver;
+pub mod tuio;
+pub mod wifi_driver;
+
+pub use error::LiveError;
+pub use pose::{Calibration, Pose, Quality};
