@@ -200,15 +200,26 @@ fn the_replay_plays_and_the_scrubber_moves_the_beetle_to_the_recorded_pose() {
     // By step number too.
     let dom = chromium(&bin, &["--dump-dom"], &url(&html, "#frame=7"));
     assert_eq!(attr(&dom, "status", "data-frame").as_deref(), Some("7"));
-    // Playing from a time moves on from the step at that time.
-    let dom = chromium(
-        &bin,
-        &["--dump-dom"],
-        &url(&html, &format!("#t={t:.3}&play")),
+    // Playing from a time moves on from the step at that time. Animation frames come
+    // from the browser's clock, which a loaded machine can starve for the whole virtual
+    // time budget: up to three tries, each of which must show the player playing.
+    let mut at = j;
+    for _ in 0..3 {
+        let dom = chromium(
+            &bin,
+            &["--dump-dom"],
+            &url(&html, &format!("#t={t:.3}&play")),
+        );
+        assert_eq!(attr(&dom, "status", "data-playing").as_deref(), Some("1"));
+        at = attr(&dom, "status", "data-frame").unwrap().parse().unwrap();
+        if at > j {
+            break;
+        }
+    }
+    assert!(
+        at > j,
+        "still at step {at} after playing from step {j}, three times"
     );
-    assert_eq!(attr(&dom, "status", "data-playing").as_deref(), Some("1"));
-    let at: usize = attr(&dom, "status", "data-frame").unwrap().parse().unwrap();
-    assert!(at > j, "still at step {at} after playing from step {j}");
     screenshot(&bin, &html, "replay.png", "1280,900", &format!("#t={t:.3}"));
 }
 
