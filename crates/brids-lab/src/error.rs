@@ -174,6 +174,15 @@ pub enum LabError {
         /// What is wrong (names the column where one is at fault).
         message: String,
     },
+    /// A sweep file or sweep directory is invalid; every problem is listed, each naming
+    /// its field (or file).
+    #[error("sweep {path} is invalid:{}", .problems.iter().map(|p| format!("\n  - {p}")).collect::<String>())]
+    Sweep {
+        /// The sweep file or directory.
+        path: PathBuf,
+        /// `field: problem`, one per problem.
+        problems: Vec<String>,
+    },
 }
 
 impl LabError {
@@ -188,6 +197,7 @@ impl LabError {
                 | LabError::RunDir { .. }
                 | LabError::Usage(_)
                 | LabError::Malformed { .. }
+                | LabError::Sweep { .. }
                 | LabError::Fis { .. }
                 | LabError::FieldCount { .. }
                 | LabError::Arena(

@@ -29,6 +29,7 @@ pub mod seeds;
 pub mod stats;
 pub mod stop;
 pub mod summary;
+pub mod sweep;
 pub mod validate;
 pub mod viewer;
 

@@ -7,6 +7,7 @@
 mod fis;
 mod interrupt;
 mod progress;
+mod sweep;
 mod view;
 
 use anyhow::Context as _;
@@ -157,6 +158,10 @@ enum Command {
     /// Fuzzy inference systems: check, evaluate and plot FCL files.
     #[command(subcommand)]
     Fis(fis::FisCommand),
+    /// Sweeps: many configurations (any --set paths) × seeds, planned once, run in
+    /// shards here or as a Slurm job array, merged into one table (docs/SWEEPS.md).
+    #[command(subcommand)]
+    Sweep(sweep::SweepCommand),
 }
 
 /// An error that knows which exit code it deserves.
@@ -298,6 +303,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Some(Command::Fis(cmd)) => fis::run(cmd),
+        Some(Command::Sweep(cmd)) => sweep::run(cmd),
     }
 }
 

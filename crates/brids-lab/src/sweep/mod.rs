@@ -1,0 +1,62 @@
+//! Sweeps: one question asked of many configurations (any `--set` paths × seeds), planned
+//! once, run in shards (here, in parallel, or as a Slurm job array), merged into one
+//! table. docs/SWEEPS.md is the user's guide.
+//!
+//! ```text
+//! DIR/plan.json        the plan (plan::Plan): configurations, seeds, shards, hashes
+//! DIR/sweep.toml       the sweep file as planned
+//! DIR/shards/NNNNN.json    shard NNNNN's records, written once, atomically
+//! DIR/shards/NNNNN.failed  its error, when it failed
+//! DIR/sweep.csv  sweep.json  report.md   written by merge
+//! DIR/slurm/           sbatch scripts and job logs (submit)
+//! ```
+
+pub mod file;
+pub mod merge;
+pub mod plan;
+pub mod shard;
+pub mod slurm;
+
+use crate::LabError;
+use crate::record::write_atomic;
+use std::path::Path;
+
+/// Plans the sweep file `sweep_file` into `dir` with `shards` shards. `dir` must be new,
+/// empty, or hold the very same plan (planning twice is harmless; re-planning another
+/// sweep over finished shards is refused).
+pub fn plan_into(sweep_file: &Path, dir: &Path, shards: usize) -> Result<plan::Plan, LabError> {
+    let sweep = file::load(sweep_file)?;
+    let p = plan::plan(&sweep, sweep_file, shards)?;
+    if dir.join("plan.json").exists() {
+        let old = plan::read(dir)?;
+        if old.plan_hash != p.plan_hash {
+            return Err(LabError::Usage(format!(
+                "{} holds another plan ({}; this one is {}): choose a new --out",
+                dir.display(),
+                old.plan_hash,
+                p.plan_hash
+            )));
+        }
+        return Ok(p);
+    }
+    if std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_some()) {
+        return Err(LabError::Usage(format!(
+            "{} exists and is not empty: choose a new --out",
+            dir.display()
+        )));
+    }
+    let text = std::fs::read(sweep_file).map_err(|e| LabError::Io {
+        path: sweep_file.to_path_buf(),
+        source: e,
+    })?;
+    write_atomic(&dir.join("sweep.toml"), &text)?;
+    std::fs::create_dir_all(dir.join("shards")).map_err(|e| LabError::Io {
+        path: dir.join("shards"),
+        source: e,
+    })?;
+    let mut json = serde_json::to_string_pretty(&p).expect("a plan serializes");
+    json.push('\n');
+    // plan.json last: its presence means the directory is complete.
+    write_atomic(&dir.join("plan.json"), json.as_bytes())?;
+    Ok(p)
+}

@@ -1,0 +1,310 @@
+//! `brids sweep`: plan, run, status, missing, merge, submit (docs/SWEEPS.md).
+
+use crate::{lab, usage};
+use brids_lab::sweep::{self, shard, slurm};
+use clap::Subcommand;
+use std::path::{Path, PathBuf};
+
+/// The `brids sweep` commands.
+#[derive(Debug, Subcommand)]
+pub enum SweepCommand {
+    /// Plan a sweep: every configuration with its stable id and seeds, split into shards.
+    Plan {
+        /// The sweep file (TOML; docs/SWEEPS.md).
+        sweep_file: PathBuf,
+        /// The sweep directory to create.
+        #[arg(long)]
+        out: PathBuf,
+        /// Shards (units of scheduling; aim for shards of minutes).
+        #[arg(long, default_value_t = 1)]
+        shards: usize,
+    },
+    /// Run one shard (`--shard i/N`, or `--shard env` in a Slurm or Kubernetes array
+    /// task), or every shard still to run, in parallel here.
+    Run {
+        /// The sweep directory.
+        dir: PathBuf,
+        /// `i/N` (N must be the plan's shard count) or `env` (SLURM_ARRAY_TASK_ID, else
+        /// JOB_COMPLETION_INDEX).
+        #[arg(long)]
+        shard: Option<String>,
+        /// Added to the index `--shard env` reads (arrays split above MaxArraySize).
+        #[arg(long, default_value_t = 0)]
+        shard_offset: usize,
+        /// Worker threads; default SLURM_CPUS_PER_TASK, else one per core.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run shards that are already done again.
+        #[arg(long)]
+        force: bool,
+        /// Testing aid: abort (as if killed) after this many runs.
+        #[arg(long, hide = true)]
+        abort_after_runs: Option<usize>,
+    },
+    /// Done, failed and missing shards, as Slurm array lists (`3,11-14`).
+    Status {
+        /// The sweep directory.
+        dir: PathBuf,
+    },
+    /// The shards still to run (failed or missing), as a Slurm array list; exits 0.
+    Missing {
+        /// The sweep directory.
+        dir: PathBuf,
+    },
+    /// Merge every shard into sweep.csv, sweep.json and report.md.
+    Merge {
+        /// The sweep directory.
+        dir: PathBuf,
+    },
+    /// Write sbatch scripts (job arrays over the shards still to run) and submit them.
+    Submit {
+        /// The sweep directory (on a filesystem the compute nodes share).
+        dir: PathBuf,
+        /// Submit to Slurm (the only scheduler supported).
+        #[arg(long, required = true)]
+        slurm: bool,
+        /// Slurm partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit per shard (Slurm syntax, e.g. 1:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// CPUs per shard (its threads).
+        #[arg(long)]
+        cpus_per_task: Option<usize>,
+        /// At most this many shards at once.
+        #[arg(long)]
+        array_limit: Option<usize>,
+        /// The cluster's MaxArraySize; default: asked of `scontrol show config`, else 1001.
+        #[arg(long)]
+        max_array_size: Option<usize>,
+        /// A line to run before brids in each task (`module load ...`); repeatable.
+        #[arg(long = "setup", value_name = "LINE")]
+        setup: Vec<String>,
+        /// Print the scripts; submit nothing.
+        #[arg(long)]
+        dry_run: bool,
+    },
+}
+
+/// Runs a `brids sweep` command.
+pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
+    match cmd {
+        SweepCommand::Plan {
+            sweep_file,
+            out,
+            shards,
+        } => {
+            let p = sweep::plan_into(&sweep_file, &out, shards).map_err(lab)?;
+            println!(
+                "{} configurations × {} presets × {} seeds = {} runs in {} shards; plan {}",
+                p.configurations.len(),
+                p.presets.len(),
+                p.seeds,
+                p.runs().len(),
+                p.shards,
+                p.plan_hash
+            );
+            println!("sweep directory: {}", out.display());
+            Ok(())
+        }
+        SweepCommand::Run {
+            dir,
+            shard,
+            shard_offset,
+            threads,
+            force,
+            abort_after_runs,
+        } => {
+            let abort = shard::AbortAfter::new(abort_after_runs);
+            let shard = shard.as_deref();
+            run_shards(
+                &dir,
+                shard,
+                shard_offset,
+                threads_of(threads),
+                force,
+                &abort,
+            )
+        }
+        SweepCommand::Status { dir } => {
+            let plan = sweep::plan::read(&dir).map_err(lab)?;
+            for (k, v) in shard::states(&dir, &plan) {
+                println!("{k:8}{:6}  {}", v.len(), shard::array_list(&v));
+            }
+            Ok(())
+        }
+        SweepCommand::Missing { dir } => {
+            println!("{}", shard::array_list(&todo_shards(&dir)?));
+            Ok(())
+        }
+        SweepCommand::Merge { dir } => {
+            let res = sweep::merge::merge(&dir).map_err(lab)?;
+            print!("{}", sweep::merge::report(&res));
+            println!(
+                "\nwrote sweep.csv, sweep.json, report.md in {}",
+                dir.display()
+            );
+            Ok(())
+        }
+        SweepCommand::Submit {
+            dir,
+            slurm: _,
+            partition,
+            time,
+            cpus_per_task,
+            array_limit,
+            max_array_size,
+            setup,
+            dry_run,
+        } => {
+            let o = slurm::SlurmOptions {
+                partition,
+                time,
+                cpus_per_task,
+                array_limit,
+                max_array_size: max_array_size.unwrap_or_else(cluster_max_array_size),
+                setup,
+            };
+            submit(&dir, &o, dry_run)
+        }
+    }
+}
+
+/// Failed and missing shards, sorted.
+fn todo_shards(dir: &Path) -> anyhow::Result<Vec<usize>> {
+    let plan = sweep::plan::read(dir).map_err(lab)?;
+    let mut s = shard::states(dir, &plan);
+    let mut v = s.remove("failed").unwrap_or_default();
+    v.extend(s.remove("missing").unwrap_or_default());
+    v.sort_unstable();
+    Ok(v)
+}
+
+/// The shard `--shard` names: `i/N` or `env`.
+fn shard_index(spec: &str, offset: usize, shards: usize) -> anyhow::Result<usize> {
+    if spec == "env" {
+        let (var, value) = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"]
+            .iter()
+            .find_map(|v| std::env::var(v).ok().map(|x| (*v, x)))
+            .ok_or_else(|| {
+                usage(
+                    "--shard env: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set"
+                        .into(),
+                )
+            })?;
+        let i: usize = value
+            .trim()
+            .parse()
+            .map_err(|_| usage(format!("--shard env: {var}=`{value}` is not an index")))?;
+        return Ok(i + offset);
+    }
+    let (i, n) = spec
+        .split_once('/')
+        .and_then(|(i, n)| Some((i.parse::<usize>().ok()?, n.parse::<usize>().ok()?)))
+        .ok_or_else(|| usage(format!("--shard `{spec}`: write i/N (e.g. 3/8) or env")))?;
+    if n != shards {
+        return Err(usage(format!(
+            "--shard {spec}: the plan has {shards} shards, not {n}"
+        )));
+    }
+    Ok(i)
+}
+
+/// Threads: `--threads`, else SLURM_CPUS_PER_TASK, else 0 (one per core).
+fn threads_of(threads: Option<usize>) -> usize {
+    threads
+        .or_else(|| {
+            std::env::var("SLURM_CPUS_PER_TASK")
+                .ok()?
+                .trim()
+                .parse()
+                .ok()
+        })
+        .unwrap_or(0)
+}
+
+fn run_shards(
+    dir: &Path,
+    shard: Option<&str>,
+    offset: usize,
+    threads: usize,
+    force: bool,
+    abort: &shard::AbortAfter,
+) -> anyhow::Result<()> {
+    let plan = sweep::plan::read(dir).map_err(lab)?;
+    let one = match shard {
+        Some(s) => Some(vec![shard_index(s, offset, plan.shards)?]),
+        None => None,
+    };
+    let s = shard::run(dir, one.as_deref(), threads, force, abort).map_err(lab)?;
+    println!(
+        "ran {} shards ({}), skipped {} done ({})",
+        s.ran.len(),
+        shard::array_list(&s.ran),
+        s.skipped.len(),
+        shard::array_list(&s.skipped)
+    );
+    if s.failed.is_empty() {
+        return Ok(());
+    }
+    for (i, e) in &s.failed {
+        eprintln!("shard {i} failed: {e}");
+    }
+    let failed: Vec<usize> = s.failed.iter().map(|(i, _)| *i).collect();
+    anyhow::bail!("shards {} failed", shard::array_list(&failed))
+}
+
+/// `MaxArraySize` from `scontrol show config`, else Slurm's default 1001.
+fn cluster_max_array_size() -> usize {
+    std::process::Command::new("scontrol")
+        .args(["show", "config"])
+        .output()
+        .ok()
+        .and_then(|o| {
+            String::from_utf8_lossy(&o.stdout).lines().find_map(|l| {
+                let (k, v) = l.split_once('=')?;
+                (k.trim() == "MaxArraySize").then(|| v.trim().parse().ok())?
+            })
+        })
+        .unwrap_or(1001)
+}
+
+fn submit(dir: &Path, o: &slurm::SlurmOptions, dry_run: bool) -> anyhow::Result<()> {
+    let plan = sweep::plan::read(dir).map_err(lab)?;
+    let todo = todo_shards(dir)?;
+    if todo.is_empty() {
+        println!("every shard is done: nothing to submit");
+        return Ok(());
+    }
+    let dir = std::path::absolute(dir)?;
+    let exe = std::env::current_exe()?;
+    let scripts = slurm::scripts(&dir, &exe, &plan.plan_hash, &todo, o);
+    std::fs::create_dir_all(dir.join("slurm"))?;
+    for (k, s) in scripts.iter().enumerate() {
+        let path = dir.join("slurm").join(format!("submit-{k}.sbatch"));
+        brids_lab::record::write_atomic(&path, s.text.as_bytes()).map_err(lab)?;
+        if dry_run {
+            println!("# {}\n{}", path.display(), s.text);
+            continue;
+        }
+        let out = std::process::Command::new("sbatch")
+            .arg("--parsable")
+            .arg(&path)
+            .output()
+            .map_err(|e| anyhow::anyhow!("running sbatch: {e} (is Slurm installed here?)"))?;
+        if !out.status.success() {
+            anyhow::bail!(
+                "sbatch {} failed: {}",
+                path.display(),
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+        println!(
+            "submitted job {} (shards {})",
+            String::from_utf8_lossy(&out.stdout).trim(),
+            shard::array_list(&s.shards)
+        );
+    }
+    Ok(())
+}
