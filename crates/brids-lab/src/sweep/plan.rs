@@ -385,3 +385,61 @@ pub fn read(dir: &Path) -> Result<Plan, LabError> {
     }
     Ok(plan)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn sweep(grid: &str, samples: usize) -> Sweep {
+        let text = format!(
+            "[sweep]\npresets = [\"A\"]\nseeds = 2\nseed = 9\nset = [\"experiment.episodes=2\"]\n\
+             [grid]\n{grid}\n[random]\nsamples = {samples}\n\
+             [random.params]\n\"learner.gamma\" = {{ from = 0.8, to = 0.99 }}\n"
+        );
+        file::parse(&text, Path::new("s.toml")).unwrap()
+    }
+
+    #[test]
+    fn canonical_form_by_hand() {
+        let mut v = BTreeMap::new();
+        v.insert("b".to_string(), "\"x\"".to_string());
+        v.insert("a".to_string(), "1".to_string());
+        assert_eq!(
+            canonical_form(&v),
+            "brids-sweep-configuration/1\na=1\nb=\"x\"\n"
+        );
+        assert_eq!(
+            configuration_id(&v),
+            format!(
+                "{:016x}",
+                mix(fnv1a64(b"brids-sweep-configuration/1\na=1\nb=\"x\"\n"))
+            )
+        );
+    }
+
+    #[test]
+    fn adding_configurations_keeps_every_other_id_and_seed() {
+        let small = configurations(&sweep("\"learner.epsilon.start\" = [0.1, 0.3]", 2));
+        let big = configurations(&sweep(
+            "\"learner.epsilon.start\" = [0.1, 0.3, 0.5]\n\"learner.alpha.floor\" = [0.6]",
+            3,
+        ));
+        assert_eq!((small.len(), big.len()), (4, 9));
+        // The alpha floor 0.6 is a new path: the small sweep's configurations are not in
+        // the big one. Without it, every small configuration is in the big sweep whole.
+        let big = configurations(&sweep("\"learner.epsilon.start\" = [0.1, 0.5, 0.3]", 3));
+        for c in &small {
+            let same = big.iter().find(|b| b.id == c.id).expect("kept");
+            assert_eq!(same, c);
+            assert_eq!(c.run_seed, configuration_seed(9, &c.id));
+        }
+        // Ids are distinct, and a configuration's id names its values.
+        let mut ids: Vec<&str> = big.iter().map(|c| c.id.as_str()).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        assert_eq!(ids.len(), 9);
+        assert!(big.iter().all(|c| c.id == configuration_id(&c.values)));
+        assert!(big.iter().all(|c| c.values["experiment.episodes"] == "2"));
+    }
+}
