@@ -60,13 +60,11 @@ fn collect(dir: &Path, plan: &Plan) -> Result<RunMap, LabError> {
                 } in f.runs
                 {
                     let key = (config, experiment, replication);
-                    if runs.contains_key(&key) {
-                        problems.push(format!(
-                            "shard {i}: run {}/{}/r{} appears twice",
-                            key.0, key.1, key.2
-                        ));
+                    let name = format!("{}/{}/r{}", key.0, key.1, key.2);
+                    if let std::collections::btree_map::Entry::Vacant(v) = runs.entry(key) {
+                        v.insert(records);
                     } else {
-                        runs.insert(key, records);
+                        problems.push(format!("shard {i}: run {name} appears twice"));
                     }
                 }
             }
