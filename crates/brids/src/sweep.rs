@@ -51,7 +51,7 @@ pub enum SweepCommand {
         /// The sweep directory.
         dir: PathBuf,
     },
-    /// Merge every shard into sweep.csv, sweep.json and report.md.
+    /// Merge every shard into sweep.csv, sweep.json, report.md and sweep.svg.
     Merge {
         /// The sweep directory.
         dir: PathBuf,
@@ -142,7 +142,7 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
             let res = sweep::merge::merge(&dir).map_err(lab)?;
             print!("{}", sweep::merge::report(&res));
             println!(
-                "\nwrote sweep.csv, sweep.json, report.md in {}",
+                "\nwrote sweep.csv, sweep.json, report.md (and sweep.svg) in {}",
                 dir.display()
             );
             Ok(())

@@ -1,4 +1,4 @@
-//! Merging a sweep's shards into `sweep.csv`, `sweep.json` and `report.md`.
+//! Merging a sweep's shards into `sweep.csv`, `sweep.json`, `report.md` and `sweep.svg`.
 //!
 //! The outputs depend on the plan's content hash and the records only, never on the shard
 //! count, so a sweep run in 1 shard or 100, here or on a cluster, merges to the same bytes.
@@ -234,7 +234,7 @@ pub fn report(res: &SweepResult) -> String {
 }
 
 /// Merges the shards of the sweep in `dir`: writes `sweep.csv`, `sweep.json` and
-/// `report.md` there (atomically, each).
+/// `report.md` there, and `sweep.svg` when a swept path is numeric (atomically, each).
 pub fn merge(dir: &Path) -> Result<SweepResult, LabError> {
     let plan = super::plan::read(dir)?;
     let res = results(dir, &plan)?;
@@ -242,6 +242,11 @@ pub fn merge(dir: &Path) -> Result<SweepResult, LabError> {
     let mut json = serde_json::to_string_pretty(&res).expect("results serialize");
     json.push('\n');
     write_atomic(&dir.join("sweep.json"), json.as_bytes())?;
-    write_atomic(&dir.join("report.md"), report(&res).as_bytes())?;
+    let mut md = report(&res);
+    if let Some(svg) = super::figures::svg(&res) {
+        write_atomic(&dir.join("sweep.svg"), svg.as_bytes())?;
+        md.push_str("\n![each comparison against each swept parameter](sweep.svg)\n");
+    }
+    write_atomic(&dir.join("report.md"), md.as_bytes())?;
     Ok(res)
 }
