@@ -94,20 +94,7 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
             sweep_file,
             out,
             shards,
-        } => {
-            let p = sweep::plan_into(&sweep_file, &out, shards).map_err(lab)?;
-            println!(
-                "{} configurations × {} presets × {} seeds = {} runs in {} shards; plan {}",
-                p.configurations.len(),
-                p.presets.len(),
-                p.seeds,
-                p.runs().len(),
-                p.shards,
-                p.plan_hash
-            );
-            println!("sweep directory: {}", out.display());
-            Ok(())
-        }
+        } => plan(&sweep_file, &out, shards),
         SweepCommand::Run {
             dir,
             shard,
@@ -169,6 +156,21 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
             submit(&dir, &o, dry_run)
         }
     }
+}
+
+fn plan(sweep_file: &Path, out: &Path, shards: usize) -> anyhow::Result<()> {
+    let p = sweep::plan_into(sweep_file, out, shards).map_err(lab)?;
+    println!(
+        "{} configurations × {} presets × {} seeds = {} runs in {} shards; plan {}",
+        p.configurations.len(),
+        p.presets.len(),
+        p.seeds,
+        p.runs().len(),
+        p.shards,
+        p.plan_hash
+    );
+    println!("sweep directory: {}", out.display());
+    Ok(())
 }
 
 /// Failed and missing shards, sorted.

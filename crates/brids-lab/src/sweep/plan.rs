@@ -230,7 +230,7 @@ impl Plan {
             .presets
             .iter()
             .filter_map(|p| {
-                let now = std::fs::read(&p.path)
+                let now = crate::limits::read_regular(&p.path, crate::limits::MAX_FILE_BYTES)
                     .map(|b| format!("{:016x}", fnv1a64(&b)))
                     .unwrap_or_else(|e| e.to_string());
                 (now != p.fnv1a64).then(|| {
@@ -257,7 +257,6 @@ impl Plan {
 /// configuration of every preset (so a bad `--set` path is found now, not on the
 /// cluster), checks the comparisons' ids.
 pub fn plan(sweep: &Sweep, path: &Path, shards: usize) -> Result<Plan, LabError> {
-    let root = preset::repo_root();
     let invalid = |problems: Vec<String>| LabError::Sweep {
         path: path.to_path_buf(),
         problems,
@@ -270,26 +269,7 @@ pub fn plan(sweep: &Sweep, path: &Path, shards: usize) -> Result<Plan, LabError>
             runs.max(1)
         )));
     }
-    let mut presets = Vec::new();
-    let mut problems = Vec::new();
-    for (i, name) in sweep.file.sweep.presets.iter().enumerate() {
-        match preset::find_preset(name, &root).and_then(|p| {
-            let bytes = std::fs::read(&p).map_err(|e| LabError::Io {
-                path: p.clone(),
-                source: e,
-            })?;
-            let loaded = preset::load(&p, &sweep.set, &root)?;
-            Ok(PlannedPreset {
-                name: name.clone(),
-                path: std::path::absolute(&p).unwrap_or(p),
-                id: loaded.id().to_string(),
-                fnv1a64: format!("{:016x}", fnv1a64(&bytes)),
-            })
-        }) {
-            Ok(p) => presets.push(p),
-            Err(e) => problems.push(format!("sweep.presets[{i}]: {e}")),
-        }
-    }
+    let (presets, mut problems) = planned_presets(sweep);
     if !problems.is_empty() {
         return Err(invalid(problems));
     }
@@ -334,6 +314,36 @@ pub fn plan(sweep: &Sweep, path: &Path, shards: usize) -> Result<Plan, LabError>
     }
     plan.seal();
     Ok(plan)
+}
+
+/// The sweep's presets, found, loaded with the fixed overrides and hashed; the problems of
+/// those that fail, named by their place in `sweep.presets`.
+fn planned_presets(sweep: &Sweep) -> (Vec<PlannedPreset>, Vec<String>) {
+    let root = preset::repo_root();
+    let mut presets = Vec::new();
+    let mut problems = Vec::new();
+    for (i, name) in sweep.file.sweep.presets.iter().enumerate() {
+        match preset::find_preset(name, &root).and_then(|p| {
+            let bytes =
+                crate::limits::read_regular(&p, crate::limits::MAX_FILE_BYTES).map_err(|e| {
+                    LabError::Io {
+                        path: p.clone(),
+                        source: e,
+                    }
+                })?;
+            let loaded = preset::load(&p, &sweep.set, &root)?;
+            Ok(PlannedPreset {
+                name: name.clone(),
+                path: std::path::absolute(&p).unwrap_or(p),
+                id: loaded.id().to_string(),
+                fnv1a64: format!("{:016x}", fnv1a64(&bytes)),
+            })
+        }) {
+            Ok(p) => presets.push(p),
+            Err(e) => problems.push(format!("sweep.presets[{i}]: {e}")),
+        }
+    }
+    (presets, problems)
 }
 
 /// Every configuration loads with every preset, and no two are the same.
