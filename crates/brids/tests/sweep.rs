@@ -275,3 +275,76 @@ fn malformed_sweep_files_exit_2_naming_the_field() {
         "{err}"
     );
 }
+
+#[test]
+fn bad_shard_arguments_exit_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = plan(tmp.path(), "s", 2);
+    for (args, needle) in [
+        (vec!["--shard", "env"], "SLURM_ARRAY_TASK_ID"),
+        (vec!["--shard", "1/3"], "the plan has 2 shards, not 3"),
+        (vec!["--shard", "2/2"], "shard 2 is not in 0..2"),
+        (vec!["--shard", "one"], "write i/N"),
+    ] {
+        let mut a = vec!["sweep", "run", dir.as_str()];
+        a.extend(args);
+        let out = brids(&a, tmp.path());
+        assert_eq!(out.status.code(), Some(2), "{a:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains(needle), "{a:?}: {}", stderr(&out));
+    }
+    // Nothing ran, nothing was written.
+    assert_eq!(
+        std::fs::read_dir(Path::new(&dir).join("shards"))
+            .unwrap()
+            .count(),
+        0
+    );
+    // The environment's index beyond the plan is refused too (offset included).
+    let out = brids_env(
+        &[
+            "sweep",
+            "run",
+            &dir,
+            "--shard",
+            "env",
+            "--shard-offset",
+            "1",
+        ],
+        tmp.path(),
+        &[("JOB_COMPLETION_INDEX", "1")],
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    // Planning another sweep over this directory is refused; the same plan is harmless.
+    let file = tmp.path().join("sweep.toml");
+    let again = brids(
+        &[
+            "sweep",
+            "plan",
+            file.to_str().unwrap(),
+            "--out",
+            &dir,
+            "--shards",
+            "2",
+        ],
+        tmp.path(),
+    );
+    assert!(again.status.success(), "{}", stderr(&again));
+    let other = brids(
+        &[
+            "sweep",
+            "plan",
+            file.to_str().unwrap(),
+            "--out",
+            &dir,
+            "--shards",
+            "3",
+        ],
+        tmp.path(),
+    );
+    assert_eq!(other.status.code(), Some(2));
+    assert!(
+        stderr(&other).contains("holds another plan"),
+        "{}",
+        stderr(&other)
+    );
+}
