@@ -173,7 +173,7 @@ L=$D/local
 "$BRIDS" sweep plan "$D/sweep.toml" --out "$L" --shards 1
 "$BRIDS" sweep run "$L"
 "$BRIDS" sweep merge "$L" > /dev/null
-for f in sweep.csv sweep.json report.md; do
+for f in sweep.csv sweep.json report.md sweep.svg sweep-heatmap.svg; do
   cmp "$S/$f" "$L/$f" || { echo "FAIL: $f differs between Slurm and local"; exit 1; }
 done
 echo "PASS: Slurm job array (shard 2 failed, resubmitted alone) merges byte-identical to a local run"

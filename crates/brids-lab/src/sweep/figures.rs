@@ -91,3 +91,68 @@ pub fn svg(res: &SweepResult) -> Option<String> {
     let p = panels(res);
     (!p.is_empty()).then(|| render_panels(&p))
 }
+
+/// `sweep-heatmap.svg` for a sweep over exactly two paths: the shown value (as in
+/// [`panels`]) of each cell, blue above zero and orange below, stronger further from it.
+pub fn heatmap(res: &SweepResult) -> Option<String> {
+    use crate::plot::{Svg, fixed};
+    let [px, py] = &res.parameters[..] else {
+        return None;
+    };
+    let axis_values = |p: &str| {
+        let mut v: Vec<String> = Vec::new();
+        for c in &res.configurations {
+            let x = c.values.get(p)?;
+            if !v.contains(x) {
+                v.push(x.clone());
+            }
+        }
+        Some(v)
+    };
+    let (xs, ys) = (axis_values(px)?, axis_values(py)?);
+    let cells: Vec<(usize, usize, f64)> = res
+        .configurations
+        .iter()
+        .filter_map(|c| {
+            let i = xs.iter().position(|x| *x == c.values[px])?;
+            let j = ys.iter().position(|y| *y == c.values[py])?;
+            Some((i, j, shown(c)?.0))
+        })
+        .collect();
+    let label = res.configurations.first().and_then(shown)?.3;
+    let scale = cells.iter().map(|c| c.2.abs()).fold(1e-9, f64::max);
+    let (cw, ch, left, top) = (90.0, 40.0, 120.0, 50.0);
+    let title = format!("{label}: {px} across, {py} down");
+    // About 7 px per character of 12 px text.
+    let w = (left + cw * xs.len() as f64 + 20.0).max(20.0 + 7.0 * title.chars().count() as f64);
+    let h = top + ch * ys.len() as f64 + 40.0;
+    let mut svg = Svg::new(w, h, 12);
+    svg.rect(0, 0, w, h).attr("fill", "white").end();
+    svg.text(10, 25).attr("font-weight", "bold").content(title);
+    for &(i, j, v) in &cells {
+        let (x, y) = (left + cw * i as f64, top + ch * j as f64);
+        let colour = if v >= 0.0 { "#0072B2" } else { "#D55E00" };
+        svg.rect(fixed(x, 1), fixed(y, 1), cw, ch)
+            .attr("fill", colour)
+            .attr("fill-opacity", fixed(0.1 + 0.8 * v.abs() / scale, 3))
+            .attr("stroke", "white")
+            .end();
+        svg.text(fixed(x + cw / 2.0, 1), fixed(y + ch / 2.0 + 4.0, 1))
+            .attr("text-anchor", "middle")
+            .content(format!("{v:+.3}"));
+    }
+    for (i, x) in xs.iter().enumerate() {
+        let cx = left + cw * (i as f64 + 0.5);
+        let ty = top + ch * ys.len() as f64 + 18.0;
+        svg.text(fixed(cx, 1), fixed(ty, 1))
+            .attr("text-anchor", "middle")
+            .content(x);
+    }
+    for (j, y) in ys.iter().enumerate() {
+        let cy = top + ch * (j as f64 + 0.5) + 4.0;
+        svg.text(left - 8.0, fixed(cy, 1))
+            .attr("text-anchor", "end")
+            .content(y);
+    }
+    Some(svg.finish())
+}

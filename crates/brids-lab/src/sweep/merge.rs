@@ -234,7 +234,8 @@ pub fn report(res: &SweepResult) -> String {
 }
 
 /// Merges the shards of the sweep in `dir`: writes `sweep.csv`, `sweep.json` and
-/// `report.md` there, and `sweep.svg` when a swept path is numeric (atomically, each).
+/// `report.md` there, `sweep.svg` when a swept path is numeric and `sweep-heatmap.svg`
+/// for two swept paths (atomically, each).
 pub fn merge(dir: &Path) -> Result<SweepResult, LabError> {
     let plan = super::plan::read(dir)?;
     let res = results(dir, &plan)?;
@@ -246,6 +247,10 @@ pub fn merge(dir: &Path) -> Result<SweepResult, LabError> {
     if let Some(svg) = super::figures::svg(&res) {
         write_atomic(&dir.join("sweep.svg"), svg.as_bytes())?;
         md.push_str("\n![each comparison against each swept parameter](sweep.svg)\n");
+    }
+    if let Some(svg) = super::figures::heatmap(&res) {
+        write_atomic(&dir.join("sweep-heatmap.svg"), svg.as_bytes())?;
+        md.push_str("\n![the two-parameter grid as a heat map](sweep-heatmap.svg)\n");
     }
     write_atomic(&dir.join("report.md"), md.as_bytes())?;
     Ok(res)

@@ -7,7 +7,7 @@
 //! DIR/sweep.toml       the sweep file as planned
 //! DIR/shards/NNNNN.json    shard NNNNN's records, written once, atomically
 //! DIR/shards/NNNNN.failed  its error, when it failed
-//! DIR/sweep.csv  sweep.json  report.md  sweep.svg   written by merge
+//! DIR/sweep.csv  sweep.json  report.md  sweep.svg  sweep-heatmap.svg   written by merge
 //! DIR/slurm/           sbatch scripts and job logs (submit)
 //! ```
 
