@@ -165,7 +165,7 @@ fn plan(sweep_file: &Path, out: &Path, shards: usize) -> anyhow::Result<()> {
         p.configurations.len(),
         p.presets.len(),
         p.seeds,
-        p.runs().len(),
+        p.run_count(),
         p.shards,
         p.plan_hash
     );

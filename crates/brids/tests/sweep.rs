@@ -81,10 +81,16 @@ fn plan(tmp: &Path, name: &str, shards: usize) -> String {
 }
 
 fn merged(dir: &str) -> Vec<Vec<u8>> {
-    ["sweep.csv", "sweep.json", "report.md", "sweep.svg", "sweep-heatmap.svg"]
-        .iter()
-        .map(|f| std::fs::read(Path::new(dir).join(f)).unwrap())
-        .collect()
+    [
+        "sweep.csv",
+        "sweep.json",
+        "report.md",
+        "sweep.svg",
+        "sweep-heatmap.svg",
+    ]
+    .iter()
+    .map(|f| std::fs::read(Path::new(dir).join(f)).unwrap())
+    .collect()
 }
 
 #[test]

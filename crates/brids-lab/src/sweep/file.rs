@@ -113,6 +113,11 @@ pub fn parse(text: &str, path: &Path) -> Result<Sweep, LabError> {
         path: path.to_path_buf(),
         problems,
     };
+    let tree: toml::Table = text.parse().map_err(|e| invalid(vec![format!("{e}")]))?;
+    let unknown = unknown_keys(&tree);
+    if !unknown.is_empty() {
+        return Err(invalid(unknown));
+    }
     let file: SweepFile = toml::from_str(text).map_err(|e| invalid(vec![e.to_string()]))?;
     let mut problems = Vec::new();
     let s = &file.sweep;
@@ -169,6 +174,34 @@ pub fn parse(text: &str, path: &Path) -> Result<Sweep, LabError> {
         random,
         samples,
     })
+}
+
+/// Every unknown key of the file's tables at once (serde stops at the first).
+fn unknown_keys(tree: &toml::Table) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut check = |where_: &str, t: &toml::Table, known: &[&str]| {
+        for k in t.keys().filter(|k| !known.contains(&k.as_str())) {
+            out.push(format!(
+                "{where_}{k}: unknown field `{k}`, expected one of {}",
+                known.join(", ")
+            ));
+        }
+    };
+    check("", tree, &["sweep", "grid", "random", "compare"]);
+    if let Some(t) = tree.get("sweep").and_then(|v| v.as_table()) {
+        check("sweep.", t, &["presets", "seeds", "seed", "set"]);
+    }
+    if let Some(t) = tree.get("random").and_then(|v| v.as_table()) {
+        check("random.", t, &["samples", "params"]);
+    }
+    if let Some(list) = tree.get("compare").and_then(|v| v.as_array()) {
+        for (i, c) in list.iter().enumerate() {
+            if let Some(t) = c.as_table() {
+                check(&format!("compare[{i}]."), t, &["a", "b", "paired"]);
+            }
+        }
+    }
+    out
 }
 
 fn axis_len(a: &Axis) -> usize {
@@ -428,8 +461,13 @@ mod tests {
         ] {
             assert!(all.contains(needle), "{needle} not in\n{all}");
         }
-        // Unknown keys are refused by name.
-        let p = problems("[sweep]\npresets = [\"A\"]\nseeds = 1\nsed = 3\n");
-        assert!(p[0].contains("unknown field `sed`"), "{p:?}");
+        // Unknown keys are refused by name, all at once.
+        let p = problems(
+            "[sweep]\npresets = [\"A\"]\nseeds = 1\nsed = 3\n[[compare]]\na = \"A\"\nb = \"B\"\npaird = true\n[grids]\n",
+        );
+        assert_eq!(p.len(), 3, "{p:?}");
+        assert!(p[0].starts_with("grids: unknown field `grids`"), "{p:?}");
+        assert!(p[1].starts_with("sweep.sed: unknown field `sed`"), "{p:?}");
+        assert!(p[2].starts_with("compare[0].paird: unknown field"), "{p:?}");
     }
 }

@@ -74,7 +74,7 @@ fn collect(dir: &Path, plan: &Plan) -> Result<RunMap, LabError> {
             Err(e) => return Err(e),
         }
     }
-    let expected = plan.runs().len();
+    let expected = plan.run_count();
     if problems.is_empty() && runs.len() != expected {
         problems.push(format!(
             "the shards hold {} runs, the plan has {expected}",

@@ -20,6 +20,9 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// Runs (configuration × preset × replication) a sweep may hold.
+pub const MAX_RUNS: usize = 10_000_000;
+
 /// Format version of `plan.json`.
 pub const PLAN_FORMAT: u32 = 1;
 
@@ -186,31 +189,27 @@ impl Plan {
         self.plan_hash = self.hash_with(|_| {});
     }
 
-    /// Every run, in plan order: configuration, then preset, then replication.
-    pub fn runs(&self) -> Vec<RunKey> {
-        let mut out = Vec::new();
-        for config in 0..self.configurations.len() {
-            for preset in 0..self.presets.len() {
-                for r in 0..self.seeds as u32 {
-                    out.push(RunKey {
-                        config,
-                        preset,
-                        replication: r,
-                    });
-                }
-            }
+    /// How many runs the plan has.
+    pub fn run_count(&self) -> usize {
+        self.configurations.len() * self.presets.len() * self.seeds
+    }
+
+    /// Run k in plan order: configuration, then preset, then replication.
+    pub fn run_key(&self, k: usize) -> RunKey {
+        let per_config = self.presets.len() * self.seeds;
+        RunKey {
+            config: k / per_config,
+            preset: (k % per_config) / self.seeds,
+            replication: (k % self.seeds) as u32,
         }
-        out
     }
 
     /// The runs of shard `shard`: run k belongs to shard k mod shards (round robin, so
     /// shards get similar work).
     pub fn shard_runs(&self, shard: usize) -> Vec<RunKey> {
-        self.runs()
-            .into_iter()
-            .enumerate()
-            .filter(|(k, _)| k % self.shards == shard)
-            .map(|(_, r)| r)
+        (shard..self.run_count())
+            .step_by(self.shards)
+            .map(|k| self.run_key(k))
             .collect()
     }
 
@@ -263,6 +262,11 @@ pub fn plan(sweep: &Sweep, path: &Path, shards: usize) -> Result<Plan, LabError>
     };
     let configurations = configurations(sweep);
     let runs = configurations.len() * sweep.file.sweep.presets.len() * sweep.file.sweep.seeds;
+    if runs > MAX_RUNS {
+        return Err(invalid(vec![format!(
+            "configurations × presets × seeds = {runs} runs exceeds the limit of {MAX_RUNS}"
+        )]));
+    }
     if shards == 0 || shards > runs.max(1) {
         return Err(LabError::Usage(format!(
             "--shards {shards}: must be in 1..={} (the sweep's runs)",
@@ -451,5 +455,48 @@ mod tests {
         assert_eq!(ids.len(), 9);
         assert!(big.iter().all(|c| c.id == configuration_id(&c.values)));
         assert!(big.iter().all(|c| c.values["experiment.episodes"] == "2"));
+    }
+
+    #[test]
+    fn runs_are_dealt_round_robin() {
+        let preset = |id: &str| PlannedPreset {
+            name: id.into(),
+            path: PathBuf::from(id),
+            id: id.into(),
+            fnv1a64: String::new(),
+        };
+        let conf = |id: &str| Configuration {
+            id: id.into(),
+            run_seed: 0,
+            values: BTreeMap::new(),
+        };
+        let plan = Plan {
+            format: PLAN_FORMAT,
+            sweep_seed: 1,
+            seeds: 3,
+            shards: 4,
+            presets: vec![preset("A"), preset("B")],
+            set: vec![],
+            parameters: vec![],
+            comparisons: vec![],
+            configurations: vec![conf("c0"), conf("c1")],
+            content_hash: String::new(),
+            plan_hash: String::new(),
+        };
+        // 2 configurations × 2 presets × 3 seeds = 12 runs; run k = (k / 6, k % 6 / 3, k % 3).
+        assert_eq!(plan.run_count(), 12);
+        let key = |config, preset, replication| RunKey {
+            config,
+            preset,
+            replication,
+        };
+        assert_eq!(plan.run_key(7), key(1, 0, 1));
+        // Shard 1 of 4 holds runs 1, 5, 9.
+        assert_eq!(
+            plan.shard_runs(1),
+            [key(0, 0, 1), key(0, 1, 2), key(1, 1, 0)]
+        );
+        let all: usize = (0..4).map(|s| plan.shard_runs(s).len()).sum();
+        assert_eq!(all, 12);
     }
 }
