@@ -191,6 +191,15 @@ pub enum LabError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// A sweep file or sweep directory is invalid; every problem is listed, each naming
+    /// its field (or file).
+    #[error("sweep {path} is invalid:{}", .problems.iter().map(|p| format!("\n  - {p}")).collect::<String>())]
+    Sweep {
+        /// The sweep file or directory.
+        path: PathBuf,
+        /// `field: problem`, one per problem.
+        problems: Vec<String>,
+    },
 }
 
 impl LabError {
@@ -206,6 +215,7 @@ impl LabError {
                 | LabError::Usage(_)
                 | LabError::Malformed { .. }
                 | LabError::FisInput(_)
+                | LabError::Sweep { .. }
                 | LabError::Fis { .. }
                 | LabError::FieldCount { .. }
                 | LabError::Arena(

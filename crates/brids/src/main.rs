@@ -9,6 +9,7 @@ mod fis;
 mod interrupt;
 mod output;
 mod progress;
+mod sweep;
 mod view;
 
 use anyhow::Context as _;
@@ -160,6 +161,10 @@ enum Command {
     /// Fuzzy inference systems: check, evaluate and plot FCL files.
     #[command(subcommand)]
     Fis(fis::FisCommand),
+    /// Sweeps: many configurations (any --set paths) × seeds, planned once, run in
+    /// shards here or as a Slurm job array, merged into one table (docs/SWEEPS.md).
+    #[command(subcommand)]
+    Sweep(sweep::SweepCommand),
 }
 
 /// Marks an error as the user's (exit code 2). It is transparent: its message is the
@@ -315,6 +320,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
             print_result(&output, false)
         }
         Some(Command::Fis(cmd)) => fis::run(cmd),
+        Some(Command::Sweep(cmd)) => sweep::run(cmd),
     }
 }
 
