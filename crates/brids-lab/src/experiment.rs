@@ -216,13 +216,7 @@ impl Experiment {
         let plan = self.plan(rep_seed, r);
         let mut between = hooks;
         let learner = self.preset.file.experiment.actor == ActorKind::Learner;
-        let expected = Expected {
-            experiment: plan.experiment,
-            replication: r,
-            seed: rep_seed,
-            beetle_of_episode: plan.beetle_of_episode,
-            learner,
-        };
+        let expected = Expected { plan, learner };
         if learner {
             let resumed = match &hooks.checkpoint_dir {
                 Some(dir) => checkpoint::load_learner(

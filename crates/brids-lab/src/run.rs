@@ -28,6 +28,7 @@
 //! continues from the last saved episode. Both give the result of an uninterrupted run.
 
 use crate::LabError;
+use crate::episode_loop::ReplicationPlan;
 use crate::experiment::{Experiment, Hooks};
 use crate::inputs::{self, InputRecord};
 use crate::limits::{self, MAX_EPISODES, MAX_FILE_BYTES, MAX_RUN_EPISODES, MAX_SEEDS};
@@ -762,10 +763,12 @@ fn verify_inputs(
 fn expected<'a>(m: &'a Manifest, presets: &'a [Preset], i: usize, r: u32) -> Expected<'a> {
     let p = &presets[i];
     Expected {
-        experiment: p.id(),
-        replication: r,
-        seed: seeds::replication_seed(m.run_seed, p.id(), r),
-        beetle_of_episode: &p.beetle_of_episode,
+        plan: ReplicationPlan {
+            experiment: p.id(),
+            replication: r,
+            seed: seeds::replication_seed(m.run_seed, p.id(), r),
+            beetle_of_episode: &p.beetle_of_episode,
+        },
         learner: p.file.experiment.actor == Actor::Learner,
     }
 }
@@ -858,7 +861,7 @@ fn check_checkpoints(
             let p = &presets[i].learner;
             let state = brids_learn::LearnerState::from_json(&text, p, &state_path)
                 .map_err(|err| refuse(state_path.clone(), err.to_string()))?;
-            let seed = seeds::learner_seed(exp.seed);
+            let seed = seeds::learner_seed(exp.plan.seed);
             validate::check_learner_state(&state_path, &state, p, seed, recs.len())?;
             saved.insert((i, r), state.episodes_completed() as usize);
         }

@@ -9,6 +9,7 @@
 //! beside it.
 
 use crate::LabError;
+use crate::episode_loop::ReplicationPlan;
 use crate::record::{EpisodeRecord, EpisodeResult};
 use brids_env::EndReason;
 use brids_learn::{LearnerParams, LearnerState};
@@ -16,18 +17,13 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 
-/// What the rows of one replication must say.
+/// What the rows of one replication must say: the replication the episode loop ran
+/// (its id, index, seed and beetles) and whether a learner acted.
 #[derive(Debug, Clone, Copy)]
 pub struct Expected<'a> {
-    /// Experiment id.
-    pub experiment: &'a str,
-    /// Replication index.
-    pub replication: u32,
-    /// The replication seed.
-    pub seed: u64,
-    /// The beetle of each episode, 0-based (the preset's `beetle_of_episode`); its length
-    /// is the replication's episode count.
-    pub beetle_of_episode: &'a [usize],
+    /// The replication (experiment id, index, seed, beetle of each episode; the length
+    /// of `beetle_of_episode` is its episode count).
+    pub plan: ReplicationPlan<'a>,
     /// Whether a learner acted (rows then carry α and ε; scripted actors' rows do not).
     pub learner: bool,
 }
@@ -47,7 +43,7 @@ pub fn check_records(
     exp: &Expected,
     complete: bool,
 ) -> Result<(), LabError> {
-    let n = exp.beetle_of_episode.len();
+    let n = exp.plan.beetle_of_episode.len();
     if records.len() > n || (complete && records.len() != n) {
         return Err(refuse(
             path,
@@ -72,19 +68,19 @@ fn check_row(r: &EpisodeRecord, i: usize, exp: &Expected) -> Result<(), String> 
     let want = |col: &str, got: &dyn std::fmt::Display, want: &dyn std::fmt::Display| {
         format!("{col} is {got}, expected {want}")
     };
-    if r.experiment != exp.experiment {
-        return Err(want("experiment", &r.experiment, &exp.experiment));
+    if r.experiment != exp.plan.experiment {
+        return Err(want("experiment", &r.experiment, &exp.plan.experiment));
     }
-    if r.replication != exp.replication {
-        return Err(want("replication", &r.replication, &exp.replication));
+    if r.replication != exp.plan.replication {
+        return Err(want("replication", &r.replication, &exp.plan.replication));
     }
-    if r.seed != exp.seed {
-        return Err(want("seed", &r.seed, &exp.seed));
+    if r.seed != exp.plan.seed {
+        return Err(want("seed", &r.seed, &exp.plan.seed));
     }
     if r.episode as usize != i + 1 {
         return Err(want("episode", &r.episode, &(i + 1)));
     }
-    let beetle = exp.beetle_of_episode[i] + 1;
+    let beetle = exp.plan.beetle_of_episode[i] + 1;
     if r.beetle as usize != beetle {
         return Err(want("beetle", &r.beetle, &beetle));
     }
@@ -185,10 +181,12 @@ mod tests {
 
     fn exp() -> Expected<'static> {
         Expected {
-            experiment: "B",
-            replication: 2,
-            seed: 77,
-            beetle_of_episode: &ORDER,
+            plan: ReplicationPlan {
+                experiment: "B",
+                replication: 2,
+                seed: 77,
+                beetle_of_episode: &ORDER,
+            },
             learner: true,
         }
     }
