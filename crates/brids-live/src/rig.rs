@@ -51,6 +51,13 @@ fn default_baud() -> u32 {
     115_200
 }
 
+fn default_time_scale() -> f64 {
+    1.0
+}
+
+/// The fastest a fake lab may be driven: experiment seconds per wall second.
+pub const MAX_TIME_SCALE: f64 = 50.0;
+
 /// Which tracker protocol.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -114,6 +121,21 @@ pub struct SafetyConfig {
     pub max_commands_per_s: f64,
 }
 
+/// Who puts the next beetle on the table between episodes.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case", tag = "hand", deny_unknown_fields)]
+pub enum TableHand {
+    /// A person: the host prints "place beetle N, press Enter" and waits.
+    #[default]
+    Person,
+    /// The fake lab (`brids fake-lab`): the host sends it a placement request on its
+    /// loopback control socket `control` (`ip:port`) and waits for the answer.
+    FakeLab {
+        /// The fake lab's control address, `ip:port`.
+        control: String,
+    },
+}
+
 /// A rig file as written.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -122,6 +144,13 @@ pub struct RigFile {
     pub arena: PathBuf,
     /// Host control loop rate, Hz.
     pub control_rate_hz: f64,
+    /// Experiment seconds per wall-clock second (default 1: a real table). Only the fake
+    /// lab can run faster than real time; it and the host loop both honour this value.
+    #[serde(default = "default_time_scale")]
+    pub time_scale: f64,
+    /// Who places the beetle between episodes (default: a person at the terminal).
+    #[serde(default)]
+    pub table: TableHand,
     /// The robots.
     pub robot: Vec<RobotConfig>,
     /// The beetle's marker.
@@ -200,6 +229,24 @@ impl RigFile {
                 "control_rate_hz = {}: must be above 0 and at most 50",
                 self.control_rate_hz
             ));
+        }
+        if !(self.time_scale.is_finite()
+            && self.time_scale > 0.0
+            && self.time_scale <= MAX_TIME_SCALE)
+        {
+            p.push(format!(
+                "time_scale = {}: must be above 0 and at most {MAX_TIME_SCALE}",
+                self.time_scale
+            ));
+        }
+        if let TableHand::FakeLab { control } = &self.table {
+            match control.parse::<SocketAddr>() {
+                Ok(a) if a.ip().is_loopback() => {}
+                Ok(_) => p.push(format!(
+                    "table.control = {control:?}: the fake lab's control socket must be on loopback"
+                )),
+                Err(_) => p.push(format!("table.control = {control:?}: not ip:port")),
+            }
         }
         self.robot_problems(&mut p);
         self.tracker_problems(&mut p);

@@ -148,3 +148,39 @@ fn a_wifi_robot_needs_an_led_pump() {
     assert_eq!(p.len(), 1, "{p:?}");
     assert!(p[0].starts_with("pump: robot[0] uses Wi-Fi"), "{p:?}");
 }
+
+#[test]
+fn time_scale_and_the_table_hand_default_to_a_real_table_and_are_checked() {
+    use brids_live::rig::TableHand;
+    let text = std::fs::read_to_string(rig_dir().join("epuck1-bluetooth.toml")).unwrap();
+    let rig = Rig::from_str(&text, "ok.toml", &rig_dir()).unwrap();
+    assert_eq!(rig.file.time_scale, 1.0);
+    assert_eq!(rig.file.table, TableHand::Person);
+    // Prepending keeps both keys at the top level, before the first table.
+    let fake = format!(
+        "time_scale = 8.0\ntable = {{ hand = \"fake_lab\", control = \"127.0.0.1:7001\" }}\n{text}"
+    );
+    let rig = Rig::from_str(&fake, "fake.toml", &rig_dir()).unwrap();
+    assert_eq!(rig.file.time_scale, 8.0);
+    assert_eq!(
+        rig.file.table,
+        TableHand::FakeLab {
+            control: "127.0.0.1:7001".into()
+        }
+    );
+    let bad = format!(
+        "time_scale = 0.0\ntable = {{ hand = \"fake_lab\", control = \"10.0.0.2:7001\" }}\n{text}"
+    );
+    let p = problems(&bad);
+    assert!(
+        p.iter()
+            .any(|m| m.starts_with("time_scale = 0: must be above 0")),
+        "{p:?}"
+    );
+    assert!(
+        p.iter().any(|m| m.starts_with(
+            "table.control = \"10.0.0.2:7001\": the fake lab's control socket must be on loopback"
+        )),
+        "{p:?}"
+    );
+}
