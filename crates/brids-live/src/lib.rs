@@ -16,7 +16,8 @@
 //!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger; the
 //!   [`guard`] that ties tracker, board, rules and stop together each period;
 //! - the first part of the live world: [`observe`], observations from tracked poses
-//!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller.
+//!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller;
+//! - the [`operator`] console: what the operator sees and the commands they give.
 #![forbid(unsafe_code)]
 
 pub mod driver;
@@ -27,6 +28,7 @@ pub mod guard;
 pub mod live_log;
 pub mod motion;
 pub mod observe;
+pub mod operator;
 mod pose;
 pub mod pose_board;
 pub mod pose_json;

@@ -1,0 +1,45 @@
+//! The operator console: what the person running a live experiment sees each control
+//! period and the keys they press (docs/LIVE.md, "Operator console").
+//!
+//! The host loop owns the console through the [`Console`] trait, once per control
+//! period: it builds a [`ConsoleView`] from what it already holds and calls
+//! [`Console::show`], tells [`Console::event`] what happened once (an episode
+//! started, a stop, a command accepted), and asks [`Console::poll`] for the
+//! operator's [`OperatorCommand`] with a timeout no longer than what is left of the
+//! period. The console decides nothing: the host loop acts on each command and
+//! answers with an event ([`ConsoleEvent::Accepted`] or [`ConsoleEvent::Refused`]).
+//!
+//! Two consoles: `PlainConsole` (`--plain`: one `key=value` line per event or
+//! change, commands as lines from any reader) and `TuiConsole` (ratatui: a map of
+//! the arena, status panes, a key legend).
+//!
+//! The module knows nothing of the lab: views carry ids, indices and numbers.
+
+mod command;
+mod event;
+mod view;
+
+pub use command::{AbortReason, OperatorCommand};
+pub use event::{ConsoleEvent, EpisodeOutcome, Level};
+pub use view::{
+    ConsoleView, EpisodeProgress, LearnerStatus, LinkStatus, Phase, RobotStatus, Seen, Subgoal,
+    TrackerStatus,
+};
+
+use crate::LiveError;
+use std::time::Duration;
+
+/// An operator console, driven by the host loop.
+pub trait Console {
+    /// Shows the state at this control period. Consoles redraw or print only what
+    /// changed; calling it every period is expected.
+    fn show(&mut self, view: &ConsoleView) -> Result<(), LiveError>;
+
+    /// Tells the operator what happened at `t_s` (seconds since the host loop started).
+    fn event(&mut self, t_s: f64, event: &ConsoleEvent) -> Result<(), LiveError>;
+
+    /// The operator's next command, waiting up to `timeout` for one (zero: don't
+    /// wait). `Ok(None)` when none came; once the input has ended (end of file, a
+    /// closed terminal) always `Ok(None)`.
+    fn poll(&mut self, timeout: Duration) -> Result<Option<OperatorCommand>, LiveError>;
+}
