@@ -9,7 +9,7 @@
 //! period. The console decides nothing: the host loop acts on each command and
 //! answers with an event ([`ConsoleEvent::Accepted`] or [`ConsoleEvent::Refused`]).
 //!
-//! Two consoles: `PlainConsole` (`--plain`: one `key=value` line per event or
+//! Two consoles: [`PlainConsole`] (`--plain`: one `key=value` line per event or
 //! change, commands as lines from any reader) and `TuiConsole` (ratatui: a map of
 //! the arena, status panes, a key legend).
 //!
@@ -17,10 +17,15 @@
 
 mod command;
 mod event;
+#[cfg(test)]
+mod fixture;
+mod plain;
+mod text;
 mod view;
 
-pub use command::{AbortReason, OperatorCommand};
+pub use command::{AbortReason, HELP, Input, OperatorCommand, parse_line};
 pub use event::{ConsoleEvent, EpisodeOutcome, Level};
+pub use plain::PlainConsole;
 pub use view::{
     ConsoleView, EpisodeProgress, LearnerStatus, LinkStatus, Phase, RobotStatus, Seen, Subgoal,
     TrackerStatus,
