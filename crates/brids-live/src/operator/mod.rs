@@ -10,7 +10,7 @@
 //! answers with an event ([`ConsoleEvent::Accepted`] or [`ConsoleEvent::Refused`]).
 //!
 //! Two consoles: [`PlainConsole`] (`--plain`: one `key=value` line per event or
-//! change, commands as lines from any reader) and `TuiConsole` (ratatui: a map of
+//! change, commands as lines from any reader) and [`TuiConsole`] (ratatui: a map of
 //! the arena, status panes, a key legend).
 //!
 //! The module knows nothing of the lab: views carry ids, indices and numbers.
@@ -21,11 +21,17 @@ mod event;
 mod fixture;
 mod plain;
 mod text;
+mod tui;
+mod tui_draw;
+mod tui_keys;
+mod tui_map;
 mod view;
 
 pub use command::{AbortReason, HELP, Input, OperatorCommand, parse_line};
 pub use event::{ConsoleEvent, EpisodeOutcome, Level};
 pub use plain::PlainConsole;
+pub use tui::{CrosstermKeys, KeySource, TuiConsole};
+pub use tui_keys::{KeyMode, LEGEND, on_key, prompt};
 pub use view::{
     ConsoleView, EpisodeProgress, LearnerStatus, LinkStatus, Phase, RobotStatus, Seen, Subgoal,
     TrackerStatus,

@@ -1,7 +1,7 @@
 //! Words and numbers as both consoles print them: `key=value` fields for the plain
 //! console, short phrases for the terminal's panes.
 
-use super::event::EpisodeOutcome;
+use super::event::{ConsoleEvent, EpisodeOutcome, Level};
 use crate::safety::{State, StopReason, Tracked};
 
 /// A value as a `key=value` line holds it: bare when it is one plain token, otherwise
@@ -82,7 +82,6 @@ pub(crate) fn stop_fields(reason: &StopReason) -> Vec<(&'static str, String)> {
 }
 
 /// A stop reason in words, for the safety pane.
-#[allow(dead_code)] // the terminal console uses it (next commit)
 pub(crate) fn stop_text(reason: &StopReason) -> String {
     match *reason {
         StopReason::StaleTracking { who: w, age_s } => {
@@ -125,6 +124,45 @@ pub(crate) fn outcome_fields(outcome: &EpisodeOutcome) -> Vec<(&'static str, Str
             f.extend(stop_fields(r));
             f
         }
+    }
+}
+
+/// An event in words for the terminal's event pane, and how loud it is.
+pub(crate) fn event_text(event: &ConsoleEvent) -> (Level, String) {
+    use ConsoleEvent as E;
+    match event {
+        E::EpisodeStarted {
+            episode,
+            of,
+            beetle,
+        } => (
+            Level::Info,
+            format!("episode {episode}/{of} started with beetle {beetle}"),
+        ),
+        E::EpisodeEnded {
+            episode,
+            outcome,
+            iterations,
+        } => {
+            let how = match outcome {
+                EpisodeOutcome::Ended(r) => r.name().to_string(),
+                EpisodeOutcome::Aborted(r) => format!("aborted ({r})"),
+                EpisodeOutcome::Stopped(r) => format!("stopped: {}", stop_text(r)),
+            };
+            (
+                Level::Info,
+                format!("episode {episode} ended after {iterations} iterations: {how}"),
+            )
+        }
+        E::PlaceBeetle { beetle } => (
+            Level::Alarm,
+            format!("place beetle {beetle} on the table, then press n"),
+        ),
+        E::Stopped(r) => (Level::Alarm, format!("STOP: {}", stop_text(r))),
+        E::Rearmed => (Level::Info, "safety re-armed".to_string()),
+        E::Accepted(c) => (Level::Info, format!("{c}: done")),
+        E::Refused { command, why } => (Level::Warning, format!("{command} refused: {why}")),
+        E::Note { level, text } => (*level, text.clone()),
     }
 }
 
