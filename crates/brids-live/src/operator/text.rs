@@ -151,7 +151,10 @@ pub(crate) fn event_text(event: &ConsoleEvent) -> (Level, String) {
             };
             (
                 Level::Info,
-                format!("episode {episode} ended after {iterations} iterations: {how}"),
+                format!(
+                    "episode {episode} ended after {iterations} iteration{}: {how}",
+                    if *iterations == 1 { "" } else { "s" }
+                ),
             )
         }
         E::PlaceBeetle { beetle } => (

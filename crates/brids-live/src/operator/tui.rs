@@ -216,7 +216,7 @@ mod tests {
     }
 
     fn console(script: Script) -> TuiConsole<TestBackend, Script> {
-        TuiConsole::with_backend(TestBackend::new(100, 31), script, Some(Arena::v1())).unwrap()
+        TuiConsole::with_backend(TestBackend::new(100, 33), script, Some(Arena::v1())).unwrap()
     }
 
     /// The screen as text, one line per row, trailing blanks cut.
@@ -264,7 +264,7 @@ mod tests {
     fn robots_beetle_and_targets_sit_where_the_arithmetic_puts_them() {
         let mut c = console(Script::default());
         c.show(&view()).unwrap();
-        // 100 × 31: the map's grid is 48 × 18 cells of 2.5 × 5 cm, inside a border
+        // 100 × 33: the map's grid is 48 × 18 cells of 2.5 × 5 cm, inside a border
         // at row 1 (under the title): cell (col, row from the bottom) is screen
         // (1 + col, 2 + 17 - row).
         // Robot 1 at (40, 20): col 16, row 4 → (17, 15).
@@ -322,7 +322,7 @@ mod tests {
         c.show(&view()).unwrap();
         assert_eq!(c.poll(Duration::ZERO).unwrap(), None);
         assert_eq!(c.mode(), &KeyMode::PickReason);
-        let last = screen(&c).lines().nth(30).unwrap().to_string();
+        let last = screen(&c).lines().nth(32).unwrap().to_string();
         assert!(
             last.starts_with("abort because: e beetle exhausted"),
             "{last}"

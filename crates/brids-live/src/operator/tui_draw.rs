@@ -32,6 +32,9 @@ pub(crate) struct Screen<'a> {
 /// Lines of the status pane, borders included.
 const STATUS_ROWS: u16 = 11;
 
+/// Lines the events pane keeps at least, borders included.
+const LOG_ROWS: u16 = 6;
+
 /// Draws one frame.
 pub(crate) fn draw(frame: &mut Frame, s: &Screen) {
     let area = frame.area();
@@ -40,7 +43,7 @@ pub(crate) fn draw(frame: &mut Frame, s: &Screen) {
         Constraint::Length(1),
         Constraint::Length(middle_rows(s.view, area)),
         Constraint::Length(robots + 3),
-        Constraint::Min(3),
+        Constraint::Min(LOG_ROWS),
         Constraint::Length(1),
     ])
     .areas(area);
@@ -84,7 +87,7 @@ fn middle_rows(view: Option<&ConsoleView>, area: Rect) -> u16 {
     let Some(v) = view else {
         return STATUS_ROWS;
     };
-    let others = 1 + (v.robots.len() as u16 + 3) + 4 + 1;
+    let others = 1 + (v.robots.len() as u16 + 3) + LOG_ROWS + 1;
     let most = area.height.saturating_sub(others).max(STATUS_ROWS);
     let (_, rows) = map_cells(v, area, most);
     (rows + 2).max(STATUS_ROWS)
@@ -207,7 +210,7 @@ fn robot_line(r: &RobotStatus) -> Line<'static> {
         None => format!("raw {}", b.raw),
     });
     let text = format!(
-        "{:<3}{:<20}{:<11}{:<19}{:<22}{:<5}{:<14}{}",
+        "{:<3}{:<19}{:<11}{:<18}{:<24}{:<5}{:<14}{}",
         r.id,
         seen_text(r.pose.as_ref()),
         age_text(r.pose.as_ref()),
@@ -228,7 +231,7 @@ fn robot_line(r: &RobotStatus) -> Line<'static> {
 
 fn robots_pane(robots: &[RobotStatus]) -> Paragraph<'static> {
     let header = format!(
-        "{:<3}{:<20}{:<11}{:<19}{:<22}{:<5}{:<14}{}",
+        "{:<3}{:<19}{:<11}{:<18}{:<24}{:<5}{:<14}{}",
         "id", "pose (cm, °)", "age", "target (cm)", "learner", "pump", "link", "batt"
     );
     let mut lines = vec![Line::from(header).style(Style::default().add_modifier(Modifier::BOLD))];
