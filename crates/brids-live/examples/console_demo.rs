@@ -3,7 +3,8 @@
 //! - `cargo run -p brids-live --example console_demo`: the terminal console for about
 //!   ten seconds (three iterations of travel, aim, spray and observe, a stale-tracking
 //!   stop, then "place beetle 1"); the keys work (p, r, s, a, n, q).
-//! - `-- --plain`: the same as `key=value` lines on stdout, commands read from stdin.
+//! - `-- --plain`: the same as `key=value` lines on stdout, commands read from stdin
+//!   (also what runs when stdin or stdout is not a terminal).
 //! - `-- --snapshot`: one frame (iteration 2, spraying) as text on a 100 × 33 screen,
 //!   the frame docs/LIVE.md shows.
 
@@ -12,7 +13,7 @@ use brids_geom::Vec2;
 use brids_live::observe::Target;
 use brids_live::operator::{
     Console, ConsoleEvent, ConsoleView, EpisodeOutcome, EpisodeProgress, LearnerStatus, LinkStatus,
-    OperatorCommand, Phase, PlainConsole, RobotStatus, Seen, Subgoal, TrackerStatus, TuiConsole,
+    OperatorCommand, Phase, RobotStatus, Seen, Subgoal, TrackerStatus, TuiConsole, open_console,
 };
 use brids_live::safety::{State, StopReason, Tracked};
 use brids_live::sercom::Battery;
@@ -35,14 +36,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     let arg = std::env::args().nth(1).unwrap_or_default();
     match arg.as_str() {
         "--snapshot" => snapshot(),
-        "--plain" => {
-            let input = std::io::BufReader::new(std::io::stdin());
-            let mut console = PlainConsole::new(input, std::io::stdout())?;
-            run(&mut console)
-        }
-        "" => {
-            let mut console = TuiConsole::open(Some(Arena::v1()))?;
-            run(&mut console)
+        "" | "--plain" => {
+            let mut console = open_console(arg == "--plain", Some(Arena::v1()))?;
+            run(console.as_mut())
         }
         other => Err(format!("unknown argument {other:?}: use --plain or --snapshot").into()),
     }

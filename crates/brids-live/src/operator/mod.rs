@@ -54,3 +54,21 @@ pub trait Console {
     /// closed terminal) always `Ok(None)`.
     fn poll(&mut self, timeout: Duration) -> Result<Option<OperatorCommand>, LiveError>;
 }
+
+/// The console a command line asks for: the plain one when `plain` is set or when
+/// standard input or output is not a terminal (a pipe, a log file, CI), the terminal
+/// one otherwise. The plain console reads standard input and writes standard output;
+/// the terminal console draws `arena` (walls, restricted zones, goal) on its map.
+pub fn open_console(
+    plain: bool,
+    arena: Option<brids_env::Arena>,
+) -> Result<Box<dyn Console>, LiveError> {
+    use std::io::IsTerminal;
+    let terminal = std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
+    if plain || !terminal {
+        let input = std::io::BufReader::new(std::io::stdin());
+        Ok(Box::new(PlainConsole::new(input, std::io::stdout())?))
+    } else {
+        Ok(Box::new(TuiConsole::open(arena)?))
+    }
+}
