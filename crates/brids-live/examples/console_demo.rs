@@ -13,7 +13,8 @@ use brids_geom::Vec2;
 use brids_live::observe::Target;
 use brids_live::operator::{
     Console, ConsoleEvent, ConsoleView, EpisodeOutcome, EpisodeProgress, LearnerStatus, LinkStatus,
-    OperatorCommand, Phase, RobotStatus, Seen, Subgoal, TrackerStatus, TuiConsole, open_console,
+    OperatorCommand, Phase, RobotStatus, Seen, Subgoal, TrackerStatus, TuiConsole, buffer_text,
+    open_console,
 };
 use brids_live::safety::{State, StopReason, Tracked};
 use brids_live::sercom::Battery;
@@ -326,11 +327,7 @@ fn snapshot() -> Result<(), Box<dyn Error>> {
     if let Some(v) = last {
         console.show(&v)?;
     }
-    let buf = console.backend().buffer();
-    for y in 0..buf.area.height {
-        let row: String = (0..buf.area.width).map(|x| buf[(x, y)].symbol()).collect();
-        println!("{}", row.trim_end());
-    }
+    print!("{}", buffer_text(console.backend().buffer()));
     Ok(())
 }
 

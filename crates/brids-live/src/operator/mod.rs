@@ -17,9 +17,8 @@
 
 mod command;
 mod event;
-#[cfg(test)]
-mod fixture;
 mod plain;
+pub mod sample;
 mod text;
 mod tui;
 mod tui_draw;
@@ -30,7 +29,7 @@ mod view;
 pub use command::{AbortReason, HELP, Input, OperatorCommand, parse_line};
 pub use event::{ConsoleEvent, EpisodeOutcome, Level};
 pub use plain::PlainConsole;
-pub use tui::{CrosstermKeys, KeySource, TuiConsole};
+pub use tui::{CrosstermKeys, KeySource, TuiConsole, buffer_text};
 pub use tui_keys::{KeyMode, LEGEND, on_key, prompt};
 pub use view::{
     ConsoleView, EpisodeProgress, LearnerStatus, LinkStatus, Phase, RobotStatus, Seen, Subgoal,

@@ -348,7 +348,7 @@ fn command_fields(c: &OperatorCommand) -> Vec<(&'static str, String)> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::fixture::{golden, view};
+    use super::super::sample::{golden, started, view};
     use super::super::{AbortReason, EpisodeOutcome, Level, Phase};
     use super::*;
     use crate::safety::{State, StopReason, Tracked};
@@ -366,15 +366,7 @@ mod tests {
     fn one_line_per_event_and_per_change_matches_the_golden_file() {
         let mut c = console("");
         let mut v = view();
-        c.event(
-            10.0,
-            &ConsoleEvent::EpisodeStarted {
-                episode: 3,
-                of: 30,
-                beetle: 1,
-            },
-        )
-        .unwrap();
+        c.event(10.0, &started()).unwrap();
         c.show(&v).unwrap();
         // Only ages and positions change: no line.
         v.t_s += 0.1;

@@ -12,6 +12,7 @@ use crate::LiveError;
 use brids_env::Arena;
 use ratatui::Terminal;
 use ratatui::backend::{Backend, CrosstermBackend};
+use ratatui::buffer::Buffer;
 use ratatui::crossterm::event::{self, Event};
 use std::collections::VecDeque;
 use std::io;
@@ -56,6 +57,18 @@ pub struct TuiConsole<B: Backend, K: KeySource> {
 
 fn terminal_error(e: impl std::fmt::Display) -> LiveError {
     LiveError::io("terminal", io::Error::other(e.to_string()))
+}
+
+/// A drawn buffer as text, one line per row with trailing blanks cut (what a test or
+/// the docs show of a `TestBackend` frame).
+pub fn buffer_text(buf: &Buffer) -> String {
+    let mut out = String::new();
+    for y in 0..buf.area.height {
+        let row: String = (0..buf.area.width).map(|x| buf[(x, y)].symbol()).collect();
+        out.push_str(row.trim_end());
+        out.push('\n');
+    }
+    out
 }
 
 impl TuiConsole<CrosstermBackend<io::Stdout>, CrosstermKeys> {
@@ -186,7 +199,7 @@ impl<B: Backend, K: KeySource> Console for TuiConsole<B, K> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::fixture::{golden, view};
+    use super::super::sample::{golden, started, view};
     use super::super::{AbortReason, EpisodeOutcome, Phase};
     use super::*;
     use crate::safety::{State, StopReason};
@@ -219,16 +232,8 @@ mod tests {
         TuiConsole::with_backend(TestBackend::new(100, 33), script, Some(Arena::v1())).unwrap()
     }
 
-    /// The screen as text, one line per row, trailing blanks cut.
     fn screen(c: &TuiConsole<TestBackend, Script>) -> String {
-        let buf = c.backend().buffer();
-        let mut out = String::new();
-        for y in 0..buf.area.height {
-            let row: String = (0..buf.area.width).map(|x| buf[(x, y)].symbol()).collect();
-            out.push_str(row.trim_end());
-            out.push('\n');
-        }
-        out
+        buffer_text(c.backend().buffer())
     }
 
     fn at(c: &TuiConsole<TestBackend, Script>, x: u16, y: u16) -> String {
@@ -238,15 +243,7 @@ mod tests {
     #[test]
     fn a_fixed_view_renders_as_the_golden_frame() {
         let mut c = console(Script::default());
-        c.event(
-            10.0,
-            &ConsoleEvent::EpisodeStarted {
-                episode: 3,
-                of: 30,
-                beetle: 1,
-            },
-        )
-        .unwrap();
+        c.event(10.0, &started()).unwrap();
         c.event(
             11.0,
             &ConsoleEvent::EpisodeEnded {
@@ -308,6 +305,29 @@ mod tests {
             "{text}"
         );
         assert_eq!(at(&c, 10, 15), "←");
+    }
+
+    #[test]
+    fn any_screen_size_and_odd_values_render_without_panic() {
+        let mut v = view();
+        // Off the platform, not a number, and no beetle at all.
+        v.robots[0].pose.as_mut().unwrap().pose.x_cm = -40.0;
+        v.robots[1].pose.as_mut().unwrap().pose.y_cm = f64::NAN;
+        v.beetle_pose = None;
+        for (w, h) in [(1, 1), (5, 3), (20, 8), (40, 12), (80, 24), (200, 60)] {
+            let mut c = TuiConsole::with_backend(
+                TestBackend::new(w, h),
+                Script::default(),
+                Some(Arena::v1()),
+            )
+            .unwrap();
+            c.show(&v).unwrap();
+            c.event(1.0, &started()).unwrap();
+        }
+        // The robot off the platform's left edge is drawn on the edge (screen x 1).
+        let mut c = console(Script::default());
+        c.show(&v).unwrap();
+        assert_eq!(at(&c, 1, 15), "1");
     }
 
     #[test]

@@ -1,4 +1,5 @@
-//! A fixed view for the consoles' tests (hand-placed robots on arena_v1's 120 × 90 cm).
+//! A fixed view with hand-placed robots on arena_v1's 120 × 90 cm, for the consoles'
+//! tests (their golden files), the benchmark and anyone trying a console.
 
 use super::view::*;
 use crate::observe::Target;
@@ -24,7 +25,7 @@ fn seen(marker_id: u32, x_cm: f64, y_cm: f64, heading_deg: f64, age_s: f64) -> S
 
 /// Episode 3 of 30, iteration 7, spraying; robot 1 at (40, 20), robot 2 at (20, 40),
 /// the beetle at (24, 20) heading 45°.
-pub(crate) fn view() -> ConsoleView {
+pub fn view() -> ConsoleView {
     ConsoleView {
         t_s: 12.5,
         experiment: "paper-b".into(),
@@ -105,6 +106,16 @@ pub(crate) fn view() -> ConsoleView {
     }
 }
 
+/// The fixture's episode start: episode 3 of 30 with beetle 1.
+pub fn started() -> super::ConsoleEvent {
+    super::ConsoleEvent::EpisodeStarted {
+        episode: 3,
+        of: 30,
+        beetle: 1,
+    }
+}
+
+#[cfg(test)]
 /// Compares `text` with the golden file `src/operator/golden/NAME`;
 /// `BRIDS_BLESS=1` rewrites it (after you have looked).
 pub(crate) fn golden(name: &str, text: &str) {
