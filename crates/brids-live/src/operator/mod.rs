@@ -49,9 +49,24 @@ pub trait Console {
     fn event(&mut self, t_s: f64, event: &ConsoleEvent) -> Result<(), LiveError>;
 
     /// The operator's next command, waiting up to `timeout` for one (zero: don't
-    /// wait). `Ok(None)` when none came; once the input has ended (end of file, a
-    /// closed terminal) always `Ok(None)`.
+    /// wait). `Ok(None)` when none came by then; once the input has ended (end of
+    /// file) always `Ok(None)`, still after waiting out the timeout, so a loop paced by
+    /// `poll` keeps its pace.
     fn poll(&mut self, timeout: Duration) -> Result<Option<OperatorCommand>, LiveError>;
+}
+
+impl<C: Console + ?Sized> Console for Box<C> {
+    fn show(&mut self, view: &ConsoleView) -> Result<(), LiveError> {
+        (**self).show(view)
+    }
+
+    fn event(&mut self, t_s: f64, event: &ConsoleEvent) -> Result<(), LiveError> {
+        (**self).event(t_s, event)
+    }
+
+    fn poll(&mut self, timeout: Duration) -> Result<Option<OperatorCommand>, LiveError> {
+        (**self).poll(timeout)
+    }
 }
 
 /// The console a command line asks for: the plain one when `plain` is set or when
