@@ -9,9 +9,10 @@
 //! period. The console decides nothing: the host loop acts on each command and
 //! answers with an event ([`ConsoleEvent::Accepted`] or [`ConsoleEvent::Refused`]).
 //!
-//! Two consoles: [`PlainConsole`] (`--plain`: one `key=value` line per event or
-//! change, commands as lines from any reader) and [`TuiConsole`] (ratatui: a map of
-//! the arena, status panes, a key legend).
+//! Two consoles for people: [`PlainConsole`] (`--plain`: one `key=value` line per
+//! event or change, commands as lines from any reader) and [`TuiConsole`] (ratatui: a
+//! map of the arena, status panes, a key legend); and [`ScriptedConsole`] for tests and
+//! unattended runs (commands given when the views meet their conditions).
 //!
 //! The module knows nothing of the lab: views carry ids, indices and numbers.
 
@@ -19,6 +20,7 @@ mod command;
 mod event;
 mod plain;
 pub mod sample;
+mod scripted;
 mod text;
 mod tui;
 mod tui_draw;
@@ -29,6 +31,7 @@ mod view;
 pub use command::{AbortReason, HELP, Input, OperatorCommand, parse_line};
 pub use event::{ConsoleEvent, EpisodeOutcome, Level};
 pub use plain::PlainConsole;
+pub use scripted::{ScriptedConsole, When};
 pub use tui::{CrosstermKeys, KeySource, TuiConsole, buffer_text};
 pub use tui_keys::{KeyMode, LEGEND, on_key, prompt};
 pub use view::{
