@@ -42,8 +42,9 @@ pub use view::{
 use crate::LiveError;
 use std::time::Duration;
 
-/// An operator console, driven by the host loop.
-pub trait Console {
+/// An operator console, driven by the host loop (which may run on its own thread,
+/// hence `Send`).
+pub trait Console: Send {
     /// Shows the state at this control period. Consoles redraw or print only what
     /// changed; calling it every period is expected.
     fn show(&mut self, view: &ConsoleView) -> Result<(), LiveError>;

@@ -159,7 +159,7 @@ fn read_lines<R: BufRead>(mut input: R, tx: Sender<Read>) {
     }
 }
 
-impl<W: Write> Console for PlainConsole<W> {
+impl<W: Write + Send> Console for PlainConsole<W> {
     fn show(&mut self, view: &ConsoleView) -> Result<(), LiveError> {
         self.last_t_s = view.t_s;
         let key = Key::of(view);

@@ -25,7 +25,7 @@ const LOG_LINES: usize = 200;
 const MAX_EVENTS_PER_POLL: usize = 1000;
 
 /// Where terminal events come from: crossterm's input, or a script in tests.
-pub trait KeySource {
+pub trait KeySource: Send {
     /// The next event, waiting up to `timeout`.
     fn next(&mut self, timeout: Duration) -> io::Result<Option<Event>>;
 }
@@ -150,7 +150,7 @@ impl<B: Backend, K: KeySource> Drop for TuiConsole<B, K> {
     }
 }
 
-impl<B: Backend, K: KeySource> Console for TuiConsole<B, K> {
+impl<B: Backend + Send, K: KeySource> Console for TuiConsole<B, K> {
     fn show(&mut self, view: &ConsoleView) -> Result<(), LiveError> {
         self.view = Some(view.clone());
         self.redraw()
