@@ -450,7 +450,7 @@ mod tests {
             ]
         );
         // After the end of input, polls return nothing (at their timeout).
-        assert_eq!(c.poll(Duration::from_millis(1)).unwrap(), None);
+        wait_closed(&mut c);
         assert_eq!(c.poll(Duration::ZERO).unwrap(), None);
         let out = text(c);
         let lines: Vec<&str> = out.lines().collect();
@@ -464,6 +464,17 @@ mod tests {
         );
         assert_eq!(lines.len(), 1 + HELP.len() + 1);
         assert_eq!(lines[lines.len() - 1], "t_s=0.000 kind=input_closed");
+    }
+
+    /// Polls until the reader thread's end of input has arrived (bounded: 10 s).
+    fn wait_closed<W: Write + Send>(c: &mut PlainConsole<W>) {
+        for _ in 0..1000 {
+            assert_eq!(c.poll(Duration::from_millis(10)).unwrap(), None);
+            if c.closed {
+                return;
+            }
+        }
+        panic!("the input never closed");
     }
 
     /// A reader that fails after its first line.
@@ -491,7 +502,7 @@ mod tests {
         let mut c = PlainConsole::new(Broken(false), Vec::new()).unwrap();
         let wait = Duration::from_secs(10);
         assert_eq!(c.poll(wait).unwrap(), Some(OperatorCommand::Stop));
-        assert_eq!(c.poll(wait.min(Duration::from_millis(1))).unwrap(), None);
+        wait_closed(&mut c);
         assert_eq!(
             text(c).trim_end(),
             r#"t_s=0.000 kind=input_closed error="terminal gone""#
