@@ -9,19 +9,9 @@
 //! - `plain_show_unchanged`: the usual case, nothing worth a line changed.
 
 use brids_env::Arena;
-use brids_live::operator::{Console, KeySource, PlainConsole, TuiConsole, sample};
+use brids_live::operator::{Console, NoKeys, PlainConsole, TuiConsole, sample};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use ratatui::backend::TestBackend;
-use ratatui::crossterm::event::Event;
-use std::time::Duration;
-
-struct NoKeys;
-
-impl KeySource for NoKeys {
-    fn next(&mut self, _: Duration) -> std::io::Result<Option<Event>> {
-        Ok(None)
-    }
-}
 
 fn benches(c: &mut Criterion) {
     let mut view = sample::view();

@@ -315,7 +315,7 @@ impl Script {
 
 /// One frame, iteration 2 while spraying, on a 100 × 33 test screen, printed as text.
 fn snapshot() -> Result<(), Box<dyn Error>> {
-    let keys = NoKeys;
+    let keys = brids_live::operator::NoKeys;
     let mut console = TuiConsole::with_backend(TestBackend::new(100, 33), keys, Some(Arena::v1()))?;
     let mut script = Script::default();
     console.event(0.0, &script.started())?;
@@ -329,13 +329,4 @@ fn snapshot() -> Result<(), Box<dyn Error>> {
     }
     print!("{}", buffer_text(console.backend().buffer()));
     Ok(())
-}
-
-/// No keyboard: the snapshot reads none.
-struct NoKeys;
-
-impl brids_live::operator::KeySource for NoKeys {
-    fn next(&mut self, _: Duration) -> std::io::Result<Option<ratatui::crossterm::event::Event>> {
-        Ok(None)
-    }
 }

@@ -44,6 +44,17 @@ impl KeySource for CrosstermKeys {
     }
 }
 
+/// No keyboard at all (a frame drawn for docs or a benchmark): every poll times out
+/// at once.
+#[derive(Debug, Default)]
+pub struct NoKeys;
+
+impl KeySource for NoKeys {
+    fn next(&mut self, _timeout: Duration) -> io::Result<Option<Event>> {
+        Ok(None)
+    }
+}
+
 /// The terminal console over any ratatui backend `B`, reading events from `K`.
 pub struct TuiConsole<B: Backend, K: KeySource> {
     terminal: Terminal<B>,
