@@ -1,0 +1,18 @@
+//! brids-vision: poses from an overhead camera (docs/VISION.md).
+#![deny(unsafe_code)]
+
+mod error;
+pub mod family;
+
+pub use error::VisionError;
+pub use family::TagFamily;
+pub mod homography;
+pub use homography::Homography;
+pub mod camera;
+pub mod scene;
+pub mod synth;
+pub use camera::Camera;
+pub use scene::{Bodies, Scene, SceneBeetle, SceneRobot};
+pub use synth::{Conditions, SynthCamera};
+pub mod tags;
+pub use tags::{TagDetection, TagDetector, TagSettings};

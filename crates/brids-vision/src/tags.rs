@@ -1,0 +1,150 @@
+//! AprilTag detection through the real library (libapriltag via the `apriltag` crate):
+//! a grayscale frame in, tag ids with their centre, corners and decision margin out,
+//! in pixels.
+
+use crate::VisionError;
+use image::GrayImage;
+
+/// Detector settings (the library's own knobs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TagSettings {
+    /// Quad detection on an image shrunk by this factor (default 2.0: 4× faster; 1.0
+    /// for tags under about 4 px per cell). The decoding still uses full resolution.
+    pub decimate: f32,
+    /// Gaussian blur before quad detection, pixels (default 0).
+    pub sigma: f32,
+    /// Snap quad edges to strong gradients (default true; improves corners).
+    pub refine_edges: bool,
+    /// Bit errors the decoder may correct (default 1; tag36h11 allows up to 3, but
+    /// each more raises the false-positive rate).
+    pub bits_corrected: usize,
+}
+
+impl Default for TagSettings {
+    fn default() -> Self {
+        TagSettings {
+            decimate: 2.0,
+            sigma: 0.0,
+            refine_edges: true,
+            bits_corrected: 1,
+        }
+    }
+}
+
+/// One detected tag, in pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TagDetection {
+    /// The tag's id in tag36h11.
+    pub id: u32,
+    /// Bits the decoder corrected.
+    pub hamming: u32,
+    /// The decoder's decision margin (mean distance of the data bits from the
+    /// black/white threshold, grey levels); higher is surer.
+    pub decision_margin: f32,
+    /// The centre, pixels.
+    pub center_px: (f64, f64),
+    /// The black border's corners, pixels, in the library's order: for a tag seen
+    /// upright, bottom-left, bottom-right, top-right, top-left.
+    pub corners_px: [(f64, f64); 4],
+}
+
+/// The library's detector with a reusable image buffer.
+pub struct TagDetector {
+    detector: apriltag::Detector,
+    buffer: Option<apriltag::Image>,
+    settings: TagSettings,
+}
+
+impl std::fmt::Debug for TagDetector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TagDetector")
+            .field("settings", &self.settings)
+            .finish()
+    }
+}
+
+impl TagDetector {
+    /// A tag36h11 detector, single-threaded.
+    pub fn new(settings: TagSettings) -> Result<TagDetector, VisionError> {
+        if !(settings.decimate >= 1.0 && settings.decimate <= 8.0) {
+            return Err(VisionError::Setting {
+                field: "decimate",
+                value: settings.decimate.to_string(),
+                message: "must be between 1 and 8",
+            });
+        }
+        if settings.bits_corrected > 3 {
+            return Err(VisionError::Setting {
+                field: "bits_corrected",
+                value: settings.bits_corrected.to_string(),
+                message: "tag36h11 corrects at most 3 bits",
+            });
+        }
+        let family = apriltag::Family::tag_36h11();
+        let mut detector = apriltag::Detector::builder()
+            .add_family_bits(family, settings.bits_corrected)
+            .build()
+            .map_err(|e| VisionError::Detector(e.to_string()))?;
+        detector.set_thread_number(1);
+        detector.set_decimation(settings.decimate);
+        detector.set_sigma(settings.sigma);
+        detector.set_refine_edges(settings.refine_edges);
+        Ok(TagDetector {
+            detector,
+            buffer: None,
+            settings,
+        })
+    }
+
+    /// The settings in force.
+    pub fn settings(&self) -> TagSettings {
+        self.settings
+    }
+
+    /// Every tag in `frame`, sorted by id then margin (best first).
+    pub fn detect(&mut self, frame: &GrayImage) -> Result<Vec<TagDetection>, VisionError> {
+        let (w, h) = (frame.width() as usize, frame.height() as usize);
+        let fits = self
+            .buffer
+            .as_ref()
+            .is_some_and(|b| b.width() == w && b.height() == h);
+        if !fits {
+            let img = apriltag::Image::zeros_with_alignment(
+                w,
+                h,
+                apriltag::image_buf::DEFAULT_ALIGNMENT_U8,
+            )
+            .map_err(|e| VisionError::Detector(e.to_string()))?;
+            self.buffer = Some(img);
+        }
+        let Some(buf) = self.buffer.as_mut() else {
+            return Err(VisionError::Detector("no image buffer".into()));
+        };
+        let stride = buf.stride();
+        let dst = buf.as_slice_mut();
+        for (row, src) in frame.as_raw().chunks_exact(w).enumerate() {
+            dst[row * stride..row * stride + w].copy_from_slice(src);
+        }
+        let mut out: Vec<TagDetection> = self
+            .detector
+            .detect(buf)
+            .iter()
+            .map(|d| {
+                let c = d.center();
+                let p = d.corners();
+                TagDetection {
+                    id: d.id() as u32,
+                    hamming: d.hamming() as u32,
+                    decision_margin: d.decision_margin(),
+                    center_px: (c[0], c[1]),
+                    corners_px: p.map(|q| (q[0], q[1])),
+                }
+            })
+            .collect();
+        out.sort_by(|a, b| {
+            a.id.cmp(&b.id)
+                .then(b.decision_margin.total_cmp(&a.decision_margin))
+        });
+        Ok(out)
+    }
+}
