@@ -145,11 +145,40 @@ impl TagArt {
     }
 }
 
-/// A point in a body's frame: `(forward, left)`, cm.
-fn body_frame(pose: &Pose, x: f64, y: f64) -> (f64, f64) {
-    let (dx, dy) = (x - pose.pos.x, y - pose.pos.y);
-    let (s, c) = pose.heading_rad.sin_cos();
-    (c * dx + s * dy, -s * dx + c * dy)
+/// A body placed in the arena: its centre, heading's cosine and sine, and how far
+/// from the centre anything of it reaches (for a quick rejection), cm.
+#[derive(Debug, Clone, Copy)]
+struct Placed {
+    x: f64,
+    y: f64,
+    cos: f64,
+    sin: f64,
+    reach2_cm2: f64,
+}
+
+impl Placed {
+    fn new(pose: &Pose, reach_cm: f64) -> Placed {
+        let (sin, cos) = pose.heading_rad.sin_cos();
+        Placed {
+            x: pose.pos.x,
+            y: pose.pos.y,
+            cos,
+            sin,
+            reach2_cm2: reach_cm * reach_cm,
+        }
+    }
+
+    /// A point in the body's frame, `(forward, left)` cm, or `None` if out of reach.
+    fn local(&self, x: f64, y: f64) -> Option<(f64, f64)> {
+        let (dx, dy) = (x - self.x, y - self.y);
+        if dx * dx + dy * dy > self.reach2_cm2 {
+            return None;
+        }
+        Some((
+            self.cos * dx + self.sin * dy,
+            -self.sin * dx + self.cos * dy,
+        ))
+    }
 }
 
 /// Inside the ellipse centred at `(cx, 0)` with semi-axes `(a, b)`.
@@ -195,14 +224,41 @@ pub(crate) fn beetle_centroid_shift(len: f64, wid: f64) -> f64 {
 
 /// Evaluates reflectance at arena points.
 pub(crate) struct Shader<'a> {
-    pub scene: &'a Scene,
-    pub art: &'a TagArt,
+    scene: &'a Scene,
+    art: &'a TagArt,
     /// Offset of shadows, cm (light from the opposite side).
-    pub shadow_offset_cm: Option<(f64, f64)>,
-    pub beetle_shift_cm: f64,
+    shadow_offset_cm: Option<(f64, f64)>,
+    beetle_shift_cm: f64,
+    robots: Vec<(u32, Placed)>,
+    beetle: Option<(Option<u32>, Placed)>,
 }
 
-impl Shader<'_> {
+impl<'a> Shader<'a> {
+    pub(crate) fn new(
+        scene: &'a Scene,
+        art: &'a TagArt,
+        shadow_offset_cm: Option<(f64, f64)>,
+    ) -> Self {
+        let b = &scene.bodies;
+        let tag_reach = b.tag_side_cm * 10.0 / 8.0 * std::f64::consts::FRAC_1_SQRT_2;
+        let robot_reach = b.robot_radius_cm.max(tag_reach);
+        Shader {
+            scene,
+            art,
+            shadow_offset_cm,
+            beetle_shift_cm: beetle_centroid_shift(b.beetle_length_cm, b.beetle_width_cm),
+            robots: scene
+                .robots
+                .iter()
+                .map(|r| (r.marker_id, Placed::new(&r.pose, robot_reach)))
+                .collect(),
+            beetle: scene
+                .beetle
+                .filter(|bt| !bt.hidden)
+                .map(|bt| (bt.tag, Placed::new(&bt.pose, 0.75 * b.beetle_length_cm))),
+        }
+    }
+
     /// Reflectance at `(x, y)` cm.
     pub(crate) fn at(&self, x: f64, y: f64) -> f32 {
         let s = self.scene;
@@ -236,21 +292,22 @@ impl Shader<'_> {
 
     fn robot_index_at(&self, x: f64, y: f64) -> Option<usize> {
         let r = self.scene.bodies.robot_radius_cm;
-        self.scene
-            .robots
+        self.robots
             .iter()
-            .position(|rb| (x - rb.pose.pos.x).hypot(y - rb.pose.pos.y) <= r)
+            .position(|(_, p)| p.local(x, y).is_some_and(|(f, l)| f * f + l * l <= r * r))
     }
 
     fn robots_at(&self, x: f64, y: f64) -> Option<f32> {
         let r = self.scene.bodies.robot_radius_cm;
         let side = self.scene.bodies.tag_side_cm;
-        for rb in &self.scene.robots {
-            let (f, l) = body_frame(&rb.pose, x, y);
-            if let Some(v) = self.tag_at(rb.marker_id, f, l, side) {
+        for (id, placed) in &self.robots {
+            let Some((f, l)) = placed.local(x, y) else {
+                continue;
+            };
+            if let Some(v) = self.tag_at(*id, f, l, side) {
                 return Some(v);
             }
-            if f.hypot(l) <= r {
+            if f * f + l * l <= r * r {
                 return Some(shade::ROBOT);
             }
         }
@@ -278,12 +335,10 @@ impl Shader<'_> {
     }
 
     fn beetle_at(&self, x: f64, y: f64) -> Option<f32> {
-        let beetle = self.scene.beetle.as_ref().filter(|b| !b.hidden)?;
+        let (tag, placed) = self.beetle.as_ref()?;
+        let (f, l) = placed.local(x, y)?;
         let b = &self.scene.bodies;
-        let (f, l) = body_frame(&beetle.pose, x, y);
-        let tag = beetle
-            .tag
-            .and_then(|id| self.tag_at(id, f + 0.15 * b.beetle_length_cm, l, 1.6));
+        let tag = tag.and_then(|id| self.tag_at(id, f + 0.15 * b.beetle_length_cm, l, 1.6));
         if tag.is_some() {
             return tag;
         }

@@ -2,7 +2,7 @@
 //! see it (supersampled, uneven light, shadows, blur, sensor noise), from a seeded
 //! generator, with the scene itself as exact ground truth.
 
-use crate::scene::{Shader, TagArt, beetle_centroid_shift};
+use crate::scene::{Shader, TagArt};
 use crate::{Camera, Scene, TagFamily, VisionError};
 use image::GrayImage;
 use rand::SeedableRng;
@@ -89,15 +89,7 @@ impl SynthCamera {
         let ids = scene.robots.iter().map(|r| r.marker_id);
         let beetle_tag = scene.beetle.and_then(|b| b.tag);
         self.art.prepare(ids.chain(beetle_tag))?;
-        let shader = Shader {
-            scene,
-            art: &self.art,
-            shadow_offset_cm: self.conditions.shadow_offset_cm,
-            beetle_shift_cm: beetle_centroid_shift(
-                scene.bodies.beetle_length_cm,
-                scene.bodies.beetle_width_cm,
-            ),
-        };
+        let shader = Shader::new(scene, &self.art, self.conditions.shadow_offset_cm);
         let (w, h) = (
             self.camera.width_px as usize,
             self.camera.height_px as usize,

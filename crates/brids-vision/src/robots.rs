@@ -1,0 +1,102 @@
+//! Robots from their tags: position from the tag's centre, heading from its corners,
+//! quality from the decoder's decision margin, all mapped to arena centimetres.
+
+use crate::{Homography, TagDetection};
+use brids_live::Quality;
+
+/// A tag's pose in the arena.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TagPose {
+    /// The tag id.
+    pub id: u32,
+    /// Centre, cm.
+    pub x_cm: f64,
+    /// Centre, cm.
+    pub y_cm: f64,
+    /// The direction of the tag's +x (columns of its own image), radians
+    /// counter-clockwise from the arena's +x.
+    pub heading_rad: f64,
+    /// `Good` when the margin reaches the threshold with no corrected bit.
+    pub quality: Quality,
+    /// The decoder's decision margin.
+    pub decision_margin: f32,
+}
+
+/// Maps one detection; `None` if a corner maps to infinity.
+///
+/// The library gives corners bottom-left, bottom-right, top-right, top-left of the tag
+/// as drawn (its corner 0 → 1 runs along the tag's +x), so the heading is the direction
+/// from the midpoint of corners 0 and 3 to that of corners 1 and 2, measured after the
+/// homography (perspective-correct), averaged with the 3 → 0 direction turned by +90°.
+pub fn tag_pose(d: &TagDetection, px_to_cm: &Homography, good_margin: f32) -> Option<TagPose> {
+    let (x_cm, y_cm) = px_to_cm.apply(d.center_px.0, d.center_px.1)?;
+    let mut c = [(0.0, 0.0); 4];
+    for (out, p) in c.iter_mut().zip(d.corners_px) {
+        *out = px_to_cm.apply(p.0, p.1)?;
+    }
+    // Along +x: (c1 + c2) - (c0 + c3). Along +y: (c3 + c2) - (c0 + c1); +x is +y turned
+    // by -90°: (y_y, -y_x).
+    let ax = (
+        c[1].0 + c[2].0 - c[0].0 - c[3].0,
+        c[1].1 + c[2].1 - c[0].1 - c[3].1,
+    );
+    let ay = (
+        c[3].0 + c[2].0 - c[0].0 - c[1].0,
+        c[3].1 + c[2].1 - c[0].1 - c[1].1,
+    );
+    let (hx, hy) = (ax.0 + ay.1, ax.1 - ay.0);
+    let quality = if d.hamming == 0 && d.decision_margin >= good_margin {
+        Quality::Good
+    } else {
+        Quality::Poor
+    };
+    Some(TagPose {
+        id: d.id,
+        x_cm,
+        y_cm,
+        heading_rad: hy.atan2(hx),
+        quality,
+        decision_margin: d.decision_margin,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn centre_and_heading_of_a_hand_placed_tag() {
+        // Pixels → cm: x = u / 10, y = 90 - v / 10 (rows grow downwards).
+        let h = Homography::affine_scale(0.1, -0.1, 0.0, 90.0);
+        // A tag turned by +90° in the arena: its +x points up (arena +y), which is up
+        // in the image (−v). Corners 0..3 in cm: (32,28), (32,32), (28,32), (28,28);
+        // in pixels v = (90 - y) * 10.
+        let d = TagDetection {
+            id: 4,
+            hamming: 0,
+            decision_margin: 80.0,
+            center_px: (300.0, 600.0),
+            corners_px: [
+                (320.0, 620.0),
+                (320.0, 580.0),
+                (280.0, 580.0),
+                (280.0, 620.0),
+            ],
+        };
+        let p = tag_pose(&d, &h, 50.0).unwrap();
+        // Centre (300, 600) px → (30, 90 - 60) = (30, 30) cm.
+        assert!((p.x_cm - 30.0).abs() < 1e-12 && (p.y_cm - 30.0).abs() < 1e-12);
+        assert!((p.heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(p.quality, Quality::Good);
+        let weak = TagDetection {
+            decision_margin: 20.0,
+            ..d
+        };
+        assert_eq!(tag_pose(&weak, &h, 50.0).unwrap().quality, Quality::Poor);
+        let corrected = TagDetection { hamming: 1, ..d };
+        assert_eq!(
+            tag_pose(&corrected, &h, 50.0).unwrap().quality,
+            Quality::Poor
+        );
+    }
+}
