@@ -78,16 +78,7 @@ pub struct BeetleState {
     last: Option<BeetleEstimate>,
 }
 
-/// Wraps into (−π, π].
-fn wrap(a: f64) -> f64 {
-    let mut a = a % (2.0 * PI);
-    if a > PI {
-        a -= 2.0 * PI;
-    } else if a <= -PI {
-        a += 2.0 * PI;
-    }
-    a
-}
+use crate::sequence::wrap;
 
 impl BeetleState {
     /// Forgets everything (a new beetle on the table).

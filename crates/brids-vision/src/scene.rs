@@ -259,6 +259,34 @@ impl<'a> Shader<'a> {
         }
     }
 
+    /// Whether anything but flat floor, wall or table lies within `pad_cm` of
+    /// `(x, y)`: an object (or its shadow) or an edge between floor, wall and table.
+    pub(crate) fn busy(&self, x: f64, y: f64, pad_cm: f64) -> bool {
+        let near = |p: &Placed, sx: f64, sy: f64| {
+            let (dx, dy) = (x - sx - p.x, y - sy - p.y);
+            let r = p.reach2_cm2.sqrt() + pad_cm;
+            dx * dx + dy * dy <= r * r
+        };
+        let shadows = [(0.0, 0.0), self.shadow_offset_cm.unwrap_or((0.0, 0.0))];
+        let objects = self
+            .robots
+            .iter()
+            .map(|(_, p)| p)
+            .chain(self.beetle.iter().map(|(_, p)| p));
+        for p in objects {
+            if shadows.iter().any(|&(sx, sy)| near(p, sx, sy)) {
+                return true;
+            }
+        }
+        let (w, h, wall) = (
+            self.scene.arena_width_cm,
+            self.scene.arena_height_cm,
+            self.scene.bodies.wall_cm,
+        );
+        let edge = |v: f64, lines: [f64; 4]| lines.iter().any(|l| (v - l).abs() <= pad_cm);
+        edge(x, [0.0, w, -wall, w + wall]) || edge(y, [0.0, h, -wall, h + wall])
+    }
+
     /// Reflectance at `(x, y)` cm.
     pub(crate) fn at(&self, x: f64, y: f64) -> f32 {
         let s = self.scene;

@@ -94,10 +94,18 @@ impl SynthCamera {
             self.camera.width_px as usize,
             self.camera.height_px as usize,
         );
+        // Two pixels' width in cm at the image centre, for the flat-floor shortcut.
+        let pad_cm = 2.0
+            * crate::blob::pixel_area_cm2(
+                &self.px_to_cm,
+                0.5 * scene.arena_width_cm,
+                0.5 * scene.arena_height_cm,
+            )
+            .sqrt();
         let mut lum = vec![0f32; w * h];
         for (row, line) in lum.chunks_mut(w).enumerate() {
             for (col, v) in line.iter_mut().enumerate() {
-                *v = self.pixel(&shader, col, row);
+                *v = self.pixel(&shader, col, row, pad_cm);
             }
         }
         if self.conditions.blur_px > 0.0 {
@@ -106,8 +114,17 @@ impl SynthCamera {
         Ok(self.expose(&lum, w, h))
     }
 
-    /// Mean reflectance × light over a 2 × 2 grid inside pixel `(col, row)`.
-    fn pixel(&self, shader: &Shader<'_>, col: usize, row: usize) -> f32 {
+    /// Mean reflectance × light over a 2 × 2 grid inside pixel `(col, row)`, or
+    /// the centre's alone where nothing but flat floor is within a pixel or two.
+    fn pixel(&self, shader: &Shader<'_>, col: usize, row: usize, pad_cm: f64) -> f32 {
+        let (uc, vc) = (col as f64 + 0.5, row as f64 + 0.5);
+        let light = self.light(uc, vc) as f32;
+        let Some((x, y)) = self.px_to_cm.apply(uc, vc) else {
+            return 0.0;
+        };
+        if !shader.busy(x, y, pad_cm) {
+            return shader.at(x, y) * light;
+        }
         let mut sum = 0.0;
         for (dx, dy) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
             let (u, v) = (col as f64 + dx, row as f64 + dy);
@@ -115,8 +132,7 @@ impl SynthCamera {
                 sum += shader.at(x, y);
             }
         }
-        let light = self.light(col as f64 + 0.5, row as f64 + 0.5);
-        0.25 * sum * light as f32
+        0.25 * sum * light
     }
 
     fn light(&self, u: f64, v: f64) -> f64 {

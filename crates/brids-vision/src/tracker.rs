@@ -1,0 +1,389 @@
+//! `track_frame`: one grayscale frame in, every robot's and the beetle's pose out, in
+//! arena centimetres, each with a quality.
+
+use crate::blob::pixel_area_cm2;
+use crate::{
+    Background, BeetleSettings, BeetleState, Blob, BlobFinder, ForegroundRule, Homography,
+    TagDetector, TagPose, TagSettings, VisionError, tag_pose,
+};
+use brids_live::{Pose, Quality};
+use image::GrayImage;
+
+/// Everything the tracker needs to know about the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerConfig {
+    /// Pixel → arena cm (from `brids camera calibrate`).
+    pub px_to_cm: Homography,
+    /// Platform width, cm: the beetle is only looked for on the platform.
+    pub arena_width_cm: f64,
+    /// Platform height, cm.
+    pub arena_height_cm: f64,
+    /// The robots' tag ids (the rig's `robot.marker_id`s).
+    pub robot_markers: Vec<u32>,
+    /// The id the beetle's pose is reported under (the rig's `beetle.marker_id`).
+    pub beetle_marker: u32,
+    /// Look for a tag with this id on the beetle; when seen it overrides the blob.
+    pub beetle_tag: Option<u32>,
+    /// The AprilTag detector's settings.
+    pub tags: TagSettings,
+    /// Decision margin at or above which a tag pose is `Good` (default 30).
+    pub good_margin: f32,
+    /// Around each robot's tag centre this far is robot, not beetle, cm (default 4.5).
+    pub robot_mask_cm: f64,
+    /// Foreground rule.
+    pub foreground: ForegroundRule,
+    /// The beetle detector.
+    pub beetle: BeetleSettings,
+    /// Background learning rate per frame where nothing covers it (default 0.01).
+    pub background_rate: f32,
+    /// Frames whose median becomes the background when none is given (default 10;
+    /// the beetle is `Lost` until then).
+    pub learn_frames: usize,
+}
+
+impl TrackerConfig {
+    /// Defaults for a platform of `w × h` cm seen through `px_to_cm`.
+    pub fn new(
+        px_to_cm: Homography,
+        w: f64,
+        h: f64,
+        robot_markers: Vec<u32>,
+        beetle_marker: u32,
+    ) -> Self {
+        TrackerConfig {
+            px_to_cm,
+            arena_width_cm: w,
+            arena_height_cm: h,
+            robot_markers,
+            beetle_marker,
+            beetle_tag: None,
+            tags: TagSettings::default(),
+            good_margin: 30.0,
+            robot_mask_cm: 4.5,
+            foreground: ForegroundRule::default(),
+            beetle: BeetleSettings::default(),
+            background_rate: 0.01,
+            learn_frames: 10,
+        }
+    }
+}
+
+/// Which object a tracked pose belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Object {
+    /// A robot, by tag id.
+    Robot(u32),
+    /// The beetle.
+    Beetle,
+}
+
+/// How a pose was measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Measured {
+    /// From a tag, with its decision margin.
+    Tag {
+        /// The decoder's decision margin.
+        margin: f32,
+    },
+    /// From the foreground blob, with its area.
+    Blob {
+        /// Blob area, cm².
+        area_cm2: f64,
+    },
+    /// Not seen in this frame: the last pose, held.
+    Held,
+}
+
+/// One object in one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tracked {
+    /// Which object.
+    pub object: Object,
+    /// The pose (`marker_id` is the robot's tag or the rig's beetle marker).
+    pub pose: Pose,
+    /// How it was measured.
+    pub measured: Measured,
+}
+
+/// Everything found in one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameTrack {
+    /// The frame's time, s.
+    pub t_s: f64,
+    /// Robots in `robot_markers` order (missing ones never seen so far are left out),
+    /// then the beetle (left out until first seen).
+    pub objects: Vec<Tracked>,
+    /// Tags seen that are neither a robot's nor the beetle's (reference tags).
+    pub other_tags: Vec<TagPose>,
+    /// The beetle's blob in this frame, if any (for drawing).
+    pub beetle_blob: Option<Blob>,
+}
+
+impl FrameTrack {
+    /// The poses, for the live platform.
+    pub fn poses(&self) -> Vec<Pose> {
+        self.objects.iter().map(|o| o.pose).collect()
+    }
+}
+
+/// The tracker: a detector, a background, the beetle's state and the last poses.
+#[derive(Debug)]
+pub struct Tracker {
+    config: TrackerConfig,
+    detector: TagDetector,
+    finder: BlobFinder,
+    background: Option<Background>,
+    learning: Vec<GrayImage>,
+    beetle: BeetleState,
+    last_robots: Vec<Option<Pose>>,
+}
+
+impl Tracker {
+    /// A tracker; the background is learned from the first frames unless
+    /// [`Tracker::set_background`] gives one.
+    pub fn new(config: TrackerConfig) -> Result<Tracker, VisionError> {
+        config.px_to_cm.inverse()?;
+        Ok(Tracker {
+            detector: TagDetector::new(config.tags)?,
+            finder: BlobFinder::default(),
+            background: None,
+            learning: Vec::new(),
+            beetle: BeetleState::default(),
+            last_robots: vec![None; config.robot_markers.len()],
+            config,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TrackerConfig {
+        &self.config
+    }
+
+    /// Uses `bg` as the empty platform from now on.
+    pub fn set_background(&mut self, bg: Background) {
+        self.background = Some(bg);
+        self.learning.clear();
+    }
+
+    /// The background in use, if learned.
+    pub fn background(&self) -> Option<&Background> {
+        self.background.as_ref()
+    }
+
+    /// Forgets the beetle (a new one is placed).
+    pub fn reset_beetle(&mut self) {
+        self.beetle.reset();
+    }
+
+    /// Tracks one frame taken at `t_s`.
+    pub fn track_frame(&mut self, frame: &GrayImage, t_s: f64) -> Result<FrameTrack, VisionError> {
+        let wrong_size = self
+            .background
+            .as_ref()
+            .is_some_and(|bg| bg.dimensions() != frame.dimensions());
+        if wrong_size {
+            return Err(VisionError::Setting {
+                field: "frame size",
+                value: format!("{}×{}", frame.width(), frame.height()),
+                message: "differs from the background's",
+            });
+        }
+        let tags: Vec<TagPose> = self
+            .detector
+            .detect(frame)?
+            .iter()
+            .filter_map(|d| tag_pose(d, &self.config.px_to_cm, self.config.good_margin))
+            .collect();
+        let mut objects = self.robots(&tags, t_s);
+        let beetle_tag = self.config.beetle_tag.and_then(|id| {
+            tags.iter()
+                .find(|t| t.id == id && t.quality == Quality::Good)
+        });
+        let blob = self.beetle_blob(frame, &tags);
+        let beetle = match beetle_tag {
+            Some(t) => Some(Tracked {
+                object: Object::Beetle,
+                pose: self.pose(
+                    self.config.beetle_marker,
+                    t_s,
+                    t.x_cm,
+                    t.y_cm,
+                    t.heading_rad,
+                    t.quality,
+                ),
+                measured: Measured::Tag {
+                    margin: t.decision_margin,
+                },
+            }),
+            None => self.beetle_pose(blob.as_ref(), t_s),
+        };
+        objects.extend(beetle);
+        let known =
+            |id: u32| self.config.robot_markers.contains(&id) || self.config.beetle_tag == Some(id);
+        Ok(FrameTrack {
+            t_s,
+            objects,
+            other_tags: tags.into_iter().filter(|t| !known(t.id)).collect(),
+            beetle_blob: blob,
+        })
+    }
+
+    fn pose(
+        &self,
+        marker_id: u32,
+        t_s: f64,
+        x_cm: f64,
+        y_cm: f64,
+        heading_rad: f64,
+        quality: Quality,
+    ) -> Pose {
+        Pose {
+            t_s,
+            marker_id,
+            x_cm,
+            y_cm,
+            heading_rad,
+            quality,
+        }
+    }
+
+    /// Each robot's best tag this frame, or its last pose held as `Lost`.
+    fn robots(&mut self, tags: &[TagPose], t_s: f64) -> Vec<Tracked> {
+        let mut out = Vec::new();
+        for (k, &id) in self.config.robot_markers.iter().enumerate() {
+            // Tags are sorted by id then margin: the first match is the best.
+            match tags.iter().find(|t| t.id == id) {
+                Some(t) => {
+                    let pose = self.pose(id, t_s, t.x_cm, t.y_cm, t.heading_rad, t.quality);
+                    self.last_robots[k] = Some(pose);
+                    out.push(Tracked {
+                        object: Object::Robot(id),
+                        pose,
+                        measured: Measured::Tag {
+                            margin: t.decision_margin,
+                        },
+                    });
+                }
+                None => {
+                    if let Some(last) = self.last_robots[k] {
+                        let pose = Pose {
+                            t_s,
+                            quality: Quality::Lost,
+                            ..last
+                        };
+                        out.push(Tracked {
+                            object: Object::Robot(id),
+                            pose,
+                            measured: Measured::Held,
+                        });
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The largest plausible blob on the platform, robots masked out; updates the
+    /// background where nothing is in front of it.
+    fn beetle_blob(&mut self, frame: &GrayImage, tags: &[TagPose]) -> Option<Blob> {
+        let Some(bg) = self.background.as_mut() else {
+            self.learning.push(frame.clone());
+            if self.learning.len() >= self.config.learn_frames.max(1) {
+                self.background = Background::median_of(&self.learning).ok();
+                self.learning.clear();
+            }
+            return None;
+        };
+        let c = &self.config;
+        let to_px = c.px_to_cm.inverse().ok()?;
+        let (w, h) = frame.dimensions();
+        // Robot discs in pixels: every tag but the beetle's, and robots held as lost.
+        let mut discs: Vec<(f64, f64, f64)> = Vec::new();
+        let held = self.last_robots.iter().flatten().map(|p| (p.x_cm, p.y_cm));
+        let seen = tags
+            .iter()
+            .filter(|t| Some(t.id) != c.beetle_tag)
+            .map(|t| (t.x_cm, t.y_cm));
+        for (x, y) in seen.chain(held) {
+            let area = pixel_area_cm2(&c.px_to_cm, x, y);
+            if let (Some((u, v)), true) = (to_px.apply(x, y), area > 0.0) {
+                discs.push((u, v, c.robot_mask_cm / area.sqrt()));
+            }
+        }
+        let masked = |col: u32, row: u32| {
+            let (u, v) = (f64::from(col) + 0.5, f64::from(row) + 0.5);
+            discs
+                .iter()
+                .any(|&(du, dv, r)| (u - du).powi(2) + (v - dv).powi(2) <= r * r)
+        };
+        let roi = arena_roi(&to_px, c.arena_width_cm, c.arena_height_cm, w, h);
+        let px_area = pixel_area_cm2(&c.px_to_cm, 0.5 * c.arena_width_cm, 0.5 * c.arena_height_cm);
+        let min_px = if px_area > 0.0 {
+            (c.beetle.min_area_cm2 / px_area) as usize
+        } else {
+            1
+        };
+        let blobs = self.finder.find(
+            frame,
+            bg,
+            c.foreground,
+            roi,
+            &masked,
+            &c.px_to_cm,
+            min_px.max(1),
+        );
+        for &(u, v, r) in &discs {
+            self.finder.freeze_disc(w, h, (u, v), r);
+        }
+        bg.update(frame, self.finder.frozen(), c.background_rate);
+        let max = c.beetle.max_area_cm2;
+        blobs
+            .into_iter()
+            .filter(|b| b.area_cm2 <= max)
+            .max_by(|a, b| a.area_px.cmp(&b.area_px))
+    }
+
+    fn beetle_pose(&mut self, blob: Option<&Blob>, t_s: f64) -> Option<Tracked> {
+        let e = self.beetle.update(blob, t_s, &self.config.beetle)?;
+        let measured = match (blob, e.quality) {
+            (Some(b), q) if q != Quality::Lost => Measured::Blob {
+                area_cm2: b.area_cm2,
+            },
+            _ => Measured::Held,
+        };
+        Some(Tracked {
+            object: Object::Beetle,
+            pose: self.pose(
+                self.config.beetle_marker,
+                t_s,
+                e.x_cm,
+                e.y_cm,
+                e.heading_rad,
+                e.quality,
+            ),
+            measured,
+        })
+    }
+}
+
+/// The platform's bounding box in pixels, clamped to the image: (min col, min row,
+/// max col exclusive, max row exclusive).
+fn arena_roi(cm_to_px: &Homography, w_cm: f64, h_cm: f64, w: u32, h: u32) -> (u32, u32, u32, u32) {
+    let corners = [(0.0, 0.0), (w_cm, 0.0), (w_cm, h_cm), (0.0, h_cm)];
+    let pts: Vec<(f64, f64)> = corners
+        .iter()
+        .filter_map(|&(x, y)| cm_to_px.apply(x, y))
+        .collect();
+    if pts.len() < 4 {
+        return (0, 0, w, h);
+    }
+    let lo = |f: fn(&(f64, f64)) -> f64| pts.iter().map(f).fold(f64::INFINITY, f64::min);
+    let hi = |f: fn(&(f64, f64)) -> f64| pts.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
+    let c = |v: f64, m: u32| v.clamp(0.0, f64::from(m)) as u32;
+    (
+        c(lo(|p| p.0).floor(), w),
+        c(lo(|p| p.1).floor(), h),
+        c(hi(|p| p.0).ceil(), w),
+        c(hi(|p| p.1).ceil(), h),
+    )
+}
