@@ -50,6 +50,11 @@ pub struct Calibration {
     /// negate the heading.
     #[serde(default)]
     pub flip_y: bool,
+    /// Camera pixel → arena cm, a row-major 3 × 3 homography, written by
+    /// `brids camera calibrate` for the in-process camera tracker (brids-vision,
+    /// docs/VISION.md). Absent by default; the network sources ignore it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub homography: Option<[[f64; 3]; 3]>,
 }
 
 impl Calibration {
@@ -60,6 +65,7 @@ impl Calibration {
         offset_x_cm: 0.0,
         offset_y_cm: 0.0,
         flip_y: false,
+        homography: None,
     };
 
     /// Arena position and heading of a tracker position and angle.
@@ -102,6 +108,7 @@ mod tests {
             offset_x_cm: 5.0,
             offset_y_cm: 0.0,
             flip_y: true,
+            homography: None,
         };
         // x: 0.25 * 200 + 5 = 55; y: (1 - 0.2) * 100 = 80; heading negated.
         let (x, y, h) = c.apply(0.25, 0.2, 0.5);

@@ -287,6 +287,7 @@ mod tests {
             offset_x_cm: 0.0,
             offset_y_cm: 0.0,
             flip_y: true,
+            homography: None,
         };
         let mut source = TuioUdpSource::bind(loopback(), calibration, false).unwrap();
         let to = source.local_addr().unwrap();

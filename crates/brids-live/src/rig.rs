@@ -338,6 +338,12 @@ impl RigFile {
                 p.push(format!("tracker.calibration.{name} = {v}: must be finite"));
             }
         }
+        let bad_homography = c
+            .homography
+            .is_some_and(|h| !h.iter().flatten().all(|v| v.is_finite()));
+        if bad_homography {
+            p.push("tracker.calibration.homography: every entry must be finite".to_string());
+        }
     }
 
     fn limit_problems(&self, p: &mut Vec<String>) {

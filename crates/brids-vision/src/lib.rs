@@ -30,3 +30,7 @@ pub mod sequence;
 pub use sequence::{Sequence, SequenceSpec, Truth};
 pub mod eval;
 pub use eval::Accuracy;
+pub mod live_source;
+pub mod source;
+pub use live_source::CameraPoseSource;
+pub use source::{Frame, FrameSource, ImageSequence, read_frame};
