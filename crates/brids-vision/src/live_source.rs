@@ -20,7 +20,13 @@ pub struct CameraPoseSource<S: FrameSource> {
 impl<S: FrameSource> CameraPoseSource<S> {
     /// Tracks `source`'s frames with `tracker`.
     pub fn new(source: S, tracker: Tracker) -> Self {
-        CameraPoseSource { source, tracker, stats: SourceStats::default(), ended: false, last: None }
+        CameraPoseSource {
+            source,
+            tracker,
+            stats: SourceStats::default(),
+            ended: false,
+            last: None,
+        }
     }
 
     /// The last frame's full result (for a console or `--show`).
@@ -63,7 +69,11 @@ impl<S: FrameSource> PoseSource for CameraPoseSource<S> {
         };
         self.stats.datagrams += 1;
         let arrived = Instant::now();
-        let out = track.poses().into_iter().map(|pose| Received { pose, arrived }).collect();
+        let out = track
+            .poses()
+            .into_iter()
+            .map(|pose| Received { pose, arrived })
+            .collect();
         self.last = Some(track);
         Ok(out)
     }

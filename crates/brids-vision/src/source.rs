@@ -28,7 +28,10 @@ pub trait FrameSource {
 
 /// Reads a PNG or JPEG file as grayscale.
 pub fn read_frame(path: &Path) -> Result<GrayImage, VisionError> {
-    let err = |message: String| VisionError::Frame { path: path.to_path_buf(), message };
+    let err = |message: String| VisionError::Frame {
+        path: path.to_path_buf(),
+        message,
+    };
     let reader = image::ImageReader::open(path)
         .map_err(|e| err(e.to_string()))?
         .with_guessed_format()
@@ -57,7 +60,10 @@ impl ImageSequence {
     /// A folder (every `.png`, `.jpg`, `.jpeg` in it) or a glob pattern, at `fps`
     /// frames per second for the time stamps.
     pub fn open(source: &str, fps: f64) -> Result<ImageSequence, VisionError> {
-        let fail = |message: String| VisionError::Source { source_name: source.to_string(), message };
+        let fail = |message: String| VisionError::Source {
+            source_name: source.to_string(),
+            message,
+        };
         if !(fps.is_finite() && fps > 0.0) {
             return Err(fail(format!("frame rate {fps} must be positive")));
         }
@@ -71,14 +77,25 @@ impl ImageSequence {
         } else if path.is_file() {
             vec![path.to_path_buf()]
         } else {
-            let pattern = glob::glob(source).map_err(|e| fail(format!("not a folder, file or glob: {e}")))?;
-            pattern.filter_map(Result::ok).filter(|p| p.is_file()).collect()
+            let pattern =
+                glob::glob(source).map_err(|e| fail(format!("not a folder, file or glob: {e}")))?;
+            pattern
+                .filter_map(Result::ok)
+                .filter(|p| p.is_file())
+                .collect()
         };
         paths.sort();
         if paths.is_empty() {
-            return Err(fail("no PNG or JPEG frames found (no such folder or file, or nothing matches)".into()));
+            return Err(fail(
+                "no PNG or JPEG frames found (no such folder or file, or nothing matches)".into(),
+            ));
         }
-        Ok(ImageSequence { name: source.to_string(), paths, next: 0, fps })
+        Ok(ImageSequence {
+            name: source.to_string(),
+            paths,
+            next: 0,
+            fps,
+        })
     }
 
     /// How many frames.
@@ -110,7 +127,12 @@ impl FrameSource for ImageSequence {
         let image = read_frame(path)?;
         let index = self.next as u64;
         self.next += 1;
-        Ok(Some(Frame { index, t_s: index as f64 / self.fps, image, origin: path.display().to_string() }))
+        Ok(Some(Frame {
+            index,
+            t_s: index as f64 / self.fps,
+            image,
+            origin: path.display().to_string(),
+        }))
     }
 
     fn name(&self) -> &str {

@@ -1,0 +1,179 @@
+//! Calibration: the pixel → arena cm homography from reference tags at known
+//! positions or from the platform's four corners, and writing it into a rig file's
+//! `[tracker] calibration` (comments and layout kept).
+
+use crate::{Homography, TagDetector, TagSettings, VisionError};
+use image::GrayImage;
+use std::path::Path;
+
+/// A fitted homography and how well it fits its points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibrated {
+    /// Pixel → cm.
+    pub px_to_cm: Homography,
+    /// Root-mean-square residual at the reference points, cm.
+    pub rms_cm: f64,
+    /// Reference tags used (ids), or empty for corners.
+    pub used: Vec<u32>,
+}
+
+/// A reference tag: its id and where its centre lies on the platform, cm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reference {
+    /// Tag id (tag36h11).
+    pub id: u32,
+    /// Centre, cm.
+    pub x_cm: f64,
+    /// Centre, cm.
+    pub y_cm: f64,
+}
+
+/// Reads `id,x_cm,y_cm` lines (a header line and `#` comments allowed).
+pub fn read_references(path: &Path) -> Result<Vec<Reference>, VisionError> {
+    let text = std::fs::read_to_string(path).map_err(|e| VisionError::Frame {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') || line.starts_with("id") {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let bad = || VisionError::Frame {
+            path: path.to_path_buf(),
+            message: format!("line {}: {line:?}: expected id,x_cm,y_cm", n + 1),
+        };
+        if f.len() != 3 {
+            return Err(bad());
+        }
+        let id = f[0].parse().map_err(|_| bad())?;
+        let (x_cm, y_cm) = (
+            f[1].parse().map_err(|_| bad())?,
+            f[2].parse().map_err(|_| bad())?,
+        );
+        out.push(Reference { id, x_cm, y_cm });
+    }
+    Ok(out)
+}
+
+/// Detects the reference tags in `frame` and fits the homography from their centres
+/// (at least four must be seen).
+pub fn from_tags(
+    frame: &GrayImage,
+    refs: &[Reference],
+    settings: TagSettings,
+) -> Result<Calibrated, VisionError> {
+    let mut detector = TagDetector::new(settings)?;
+    let found = detector.detect(frame)?;
+    let (mut px, mut cm, mut used) = (Vec::new(), Vec::new(), Vec::new());
+    for r in refs {
+        if let Some(d) = found.iter().find(|d| d.id == r.id) {
+            px.push(d.center_px);
+            cm.push((r.x_cm, r.y_cm));
+            used.push(r.id);
+        }
+    }
+    if px.len() < 4 {
+        let seen: Vec<u32> = found.iter().map(|d| d.id).collect();
+        return Err(VisionError::Homography(format!(
+            "only {} of the {} reference tags were found (tags seen: {seen:?}); at least 4 are needed",
+            px.len(),
+            refs.len()
+        )));
+    }
+    let h = Homography::fit(&px, &cm)?;
+    Ok(Calibrated {
+        rms_cm: h.rms_error(&px, &cm),
+        px_to_cm: h,
+        used,
+    })
+}
+
+/// The homography taking the platform's corners as seen in pixels — bottom-left,
+/// bottom-right, top-right, top-left, i.e. arena (0, 0), (w, 0), (w, h), (0, h) — to cm.
+pub fn from_corners(px: [(f64, f64); 4], w_cm: f64, h_cm: f64) -> Result<Calibrated, VisionError> {
+    let cm = [(0.0, 0.0), (w_cm, 0.0), (w_cm, h_cm), (0.0, h_cm)];
+    let h = Homography::fit(&px, &cm)?;
+    Ok(Calibrated {
+        rms_cm: h.rms_error(&px, &cm),
+        px_to_cm: h,
+        used: Vec::new(),
+    })
+}
+
+/// Parses four corners `u,v;u,v;u,v;u,v` (pixels).
+pub fn parse_corners(text: &str) -> Result<[(f64, f64); 4], VisionError> {
+    let bad = |m: &str| VisionError::Homography(format!("corners {text:?}: {m}"));
+    let pts: Vec<(f64, f64)> = text
+        .split(';')
+        .map(|p| {
+            let (u, v) = p.split_once(',').ok_or_else(|| bad("each corner is u,v"))?;
+            let u = u.trim().parse::<f64>().map_err(|_| bad("not a number"))?;
+            let v = v.trim().parse::<f64>().map_err(|_| bad("not a number"))?;
+            Ok((u, v))
+        })
+        .collect::<Result<_, VisionError>>()?;
+    pts.try_into()
+        .map_err(|_| bad("expected exactly four corners separated by ';'"))
+}
+
+/// Writes `h` as `tracker.calibration.homography` into the rig file at `path`,
+/// keeping everything else as written; atomically (old or new file, never torn).
+pub fn write_into_rig(path: &Path, h: &Homography) -> Result<(), VisionError> {
+    let fail = |message: String| VisionError::Frame {
+        path: path.to_path_buf(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
+    let mut doc: toml_edit::DocumentMut = text
+        .parse()
+        .map_err(|e: toml_edit::TomlError| fail(e.to_string()))?;
+    let mut rows = toml_edit::Array::new();
+    for row in h.0 {
+        rows.push(row.iter().copied().collect::<toml_edit::Array>());
+    }
+    let cal = doc
+        .get_mut("tracker")
+        .and_then(|t| t.get_mut("calibration"))
+        .ok_or_else(|| fail("no [tracker] calibration to write the homography into".into()))?;
+    match cal {
+        toml_edit::Item::Table(t) => {
+            t.insert("homography", toml_edit::value(rows));
+        }
+        toml_edit::Item::Value(toml_edit::Value::InlineTable(t)) => {
+            t.insert("homography", toml_edit::Value::Array(rows));
+        }
+        _ => return Err(fail("tracker.calibration is not a table".into())),
+    }
+    brids_learn::atomic::write_atomic(path, doc.to_string().as_bytes(), |p, what, source| {
+        VisionError::Write {
+            path: p,
+            source: std::io::Error::new(source.kind(), format!("{what}: {source}")),
+        }
+    })
+}
+
+/// The homography in a rig's calibration, if any.
+pub fn rig_homography(cal: &brids_live::Calibration) -> Option<Homography> {
+    cal.homography.map(Homography)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn four_corners_give_the_platform_scale() {
+        // The 120 × 90 cm platform seen from (100, 900) bottom-left to (1300, 0)
+        // top-right: 10 px per cm, rows down. Pixel (700, 450) → (60, 45) cm.
+        let c = parse_corners("100,900; 1300,900; 1300,0; 100,0").unwrap();
+        let cal = from_corners(c, 120.0, 90.0).unwrap();
+        let (x, y) = cal.px_to_cm.apply(700.0, 450.0).unwrap();
+        assert!((x - 60.0).abs() < 1e-9 && (y - 45.0).abs() < 1e-9);
+        assert!(cal.rms_cm < 1e-9);
+        assert!(parse_corners("1,2;3,4;5,6").is_err());
+        assert!(parse_corners("1,2;3,4;5,6;a,8").is_err());
+    }
+}

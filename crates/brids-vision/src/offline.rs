@@ -1,0 +1,153 @@
+//! The offline jobs behind `brids track` and `brids camera synth`.
+
+use crate::{
+    Accuracy, CameraFile, CsvOut, FrameSource, Sequence, SequenceSpec, Tracker, VisionError,
+    annotate,
+};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+/// What a tracking run did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrackSummary {
+    /// Frames tracked.
+    pub frames: u64,
+    /// Rows written.
+    pub rows: u64,
+    /// Frames with the beetle `Good`.
+    pub beetle_good: u64,
+    /// Robot-frames measured from a tag.
+    pub robot_tags: u64,
+}
+
+fn create(path: &Path) -> Result<BufWriter<File>, VisionError> {
+    File::create(path)
+        .map(BufWriter::new)
+        .map_err(|source| VisionError::Write {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+fn mkdir(dir: &Path) -> Result<(), VisionError> {
+    std::fs::create_dir_all(dir).map_err(|source| VisionError::Write {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+/// Tracks every frame of `source` into `out` (CSV); with `show`, writes each frame
+/// annotated as `show/NAME.png`.
+pub fn track_to_csv(
+    source: &mut dyn FrameSource,
+    tracker: &mut Tracker,
+    out: &Path,
+    show: Option<&Path>,
+) -> Result<TrackSummary, VisionError> {
+    let mut csv = CsvOut::new(create(out)?, out, &crate::output::POSES_HEADER)?;
+    if let Some(dir) = show {
+        mkdir(dir)?;
+    }
+    let mut sum = TrackSummary::default();
+    while let Some(frame) = source.next_frame()? {
+        let track =
+            tracker
+                .track_frame(&frame.image, frame.t_s)
+                .map_err(|e| VisionError::Frame {
+                    path: frame.origin.clone().into(),
+                    message: e.to_string(),
+                })?;
+        csv.track(frame.index, &track)?;
+        sum.frames += 1;
+        sum.rows += track.objects.len() as u64;
+        for o in &track.objects {
+            match (o.object, o.measured, o.pose.quality) {
+                (crate::Object::Beetle, _, brids_live::Quality::Good) => sum.beetle_good += 1,
+                (crate::Object::Robot(_), crate::Measured::Tag { .. }, _) => sum.robot_tags += 1,
+                _ => {}
+            }
+        }
+        if let Some(dir) = show {
+            let stem = Path::new(&frame.origin).file_stem().map_or_else(
+                || format!("frame_{:05}", frame.index),
+                |s| s.to_string_lossy().into_owned(),
+            );
+            let path = dir.join(format!("{stem}.png"));
+            annotate(&frame.image, &track, &tracker.config().px_to_cm)
+                .save(&path)
+                .map_err(|e| VisionError::Write {
+                    path: path.clone(),
+                    source: std::io::Error::other(e.to_string()),
+                })?;
+        }
+    }
+    csv.finish()?;
+    Ok(sum)
+}
+
+/// Writes a synthetic sequence into `dir`: `frame_00000.png`…, `background.png` (the
+/// empty platform), `truth.csv` (exact poses) and `camera.toml` (the homography).
+pub fn synth_to_dir(
+    dir: &Path,
+    spec: SequenceSpec,
+    frames: usize,
+    seed: u64,
+    beetle_marker: u32,
+) -> Result<(), VisionError> {
+    mkdir(dir)?;
+    let camera = CameraFile {
+        arena_width_cm: spec.arena_width_cm,
+        arena_height_cm: spec.arena_height_cm,
+        robot_markers: spec.robot_markers.clone(),
+        beetle_marker,
+        homography: spec.camera.px_to_cm()?.0,
+    };
+    let write_text = |name: &str, text: String| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).map_err(|source| VisionError::Write { path, source })
+    };
+    write_text("camera.toml", camera.to_toml()?)?;
+    let mut seq = Sequence::new(spec, seed)?;
+    let save = |img: &image::GrayImage, name: &str| {
+        let path = dir.join(name);
+        img.save(&path).map_err(|e| VisionError::Write {
+            path,
+            source: std::io::Error::other(e.to_string()),
+        })
+    };
+    save(&seq.background()?, "background.png")?;
+    let truth_path = dir.join("truth.csv");
+    let mut truth = CsvOut::new(
+        create(&truth_path)?,
+        &truth_path,
+        &crate::output::TRUTH_HEADER,
+    )?;
+    for k in 0..frames {
+        let (img, t) = seq.next_frame()?;
+        save(&img, &format!("frame_{k:05}.png"))?;
+        truth.truth(&t, beetle_marker)?;
+    }
+    truth.finish()
+}
+
+/// Runs a tracker over a fresh synthetic sequence and scores it against the truth.
+pub fn score(
+    spec: SequenceSpec,
+    seed: u64,
+    frames: usize,
+    tracker: &mut Tracker,
+    saved_background: bool,
+) -> Result<Accuracy, VisionError> {
+    let mut seq = Sequence::new(spec, seed)?;
+    if saved_background {
+        tracker.set_background(crate::Background::from_image(&seq.background()?));
+    }
+    let mut acc = Accuracy::default();
+    for _ in 0..frames {
+        let (img, truth) = seq.next_frame()?;
+        let track = tracker.track_frame(&img, truth.t_s)?;
+        acc.add(&truth, &track);
+    }
+    Ok(acc)
+}
