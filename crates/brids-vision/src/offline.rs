@@ -86,7 +86,7 @@ pub fn track_to_csv(
     Ok(sum)
 }
 
-/// Writes a synthetic sequence into `dir`: `frame_00000.png`…, `background.png` (the
+/// Writes a synthetic sequence into `dir`: `frames/frame_00000.png`…, `background.png` (the
 /// empty platform), `truth.csv` (exact poses) and `camera.toml` (the homography).
 pub fn synth_to_dir(
     dir: &Path,
@@ -117,6 +117,7 @@ pub fn synth_to_dir(
         })
     };
     save(&seq.background()?, "background.png")?;
+    mkdir(&dir.join("frames"))?;
     let truth_path = dir.join("truth.csv");
     let mut truth = CsvOut::new(
         create(&truth_path)?,
@@ -125,7 +126,7 @@ pub fn synth_to_dir(
     )?;
     for k in 0..frames {
         let (img, t) = seq.next_frame()?;
-        save(&img, &format!("frame_{k:05}.png"))?;
+        save(&img, &format!("frames/frame_{k:05}.png"))?;
         truth.truth(&t, beetle_marker)?;
     }
     truth.finish()

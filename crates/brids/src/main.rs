@@ -10,6 +10,7 @@ mod interrupt;
 mod output;
 mod progress;
 mod sweep;
+mod track;
 mod view;
 
 use anyhow::Context as _;
@@ -165,6 +166,13 @@ enum Command {
     /// shards here or as a Slurm job array, merged into one table (docs/SWEEPS.md).
     #[command(subcommand)]
     Sweep(sweep::SweepCommand),
+    /// Track robots (AprilTags) and the beetle (no marker) in recorded frames; one CSV
+    /// row per frame and object, optionally annotated frames (docs/VISION.md).
+    Track(track::TrackArgs),
+    /// The overhead camera: calibrate it into a rig file, or write synthetic frames
+    /// with exact ground truth (docs/VISION.md).
+    #[command(subcommand)]
+    Camera(track::CameraCommand),
 }
 
 /// Marks an error as the user's (exit code 2). It is transparent: its message is the
@@ -321,6 +329,8 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         }
         Some(Command::Fis(cmd)) => fis::run(cmd),
         Some(Command::Sweep(cmd)) => sweep::run(cmd),
+        Some(Command::Track(args)) => track::track(args),
+        Some(Command::Camera(cmd)) => track::camera(cmd),
     }
 }
 

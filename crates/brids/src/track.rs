@@ -1,0 +1,240 @@
+//! `brids track` and `brids camera calibrate|synth` (docs/VISION.md): thin over
+//! brids-vision.
+
+use crate::output::outln;
+use anyhow::Context as _;
+use brids_vision::calibrate::{self, Calibrated};
+use brids_vision::{
+    Background, CameraFile, Conditions, Homography, ImageSequence, SequenceSpec, Tracker,
+    TrackerConfig, read_frame,
+};
+use clap::{Args, Subcommand, ValueEnum};
+use std::path::{Path, PathBuf};
+
+/// `brids track`.
+#[derive(Debug, Args)]
+pub struct TrackArgs {
+    /// Frames: a folder of PNG/JPEG files, one file, or a glob ("rec/*.png").
+    source: String,
+    /// The poses, one CSV row per frame and object.
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write every frame annotated (detections drawn) into this folder.
+    #[arg(long)]
+    show: Option<PathBuf>,
+    /// The camera file (camera.toml, as `brids camera synth` writes it).
+    #[arg(long, conflicts_with = "rig")]
+    camera: Option<PathBuf>,
+    /// A rig file whose tracker.calibration has a homography (`brids camera calibrate`).
+    #[arg(long)]
+    rig: Option<PathBuf>,
+    /// The empty platform, saved; default: the median of frames spread over SOURCE.
+    #[arg(long)]
+    background: Option<PathBuf>,
+    /// Frames per second, for the time stamps.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// Quad detection on the image shrunk by this factor (1 for small tags).
+    #[arg(long, default_value_t = 2.0)]
+    decimate: f32,
+    /// A tag on the beetle (tag36h11 id): when seen it overrides the blob.
+    #[arg(long)]
+    beetle_tag: Option<u32>,
+}
+
+/// `brids camera ...`.
+#[derive(Debug, Subcommand)]
+pub enum CameraCommand {
+    /// Fit the pixel → cm homography and write it into a rig file's
+    /// tracker.calibration (everything else in the file is kept as written).
+    Calibrate {
+        /// The rig file to update (its arena gives the platform's size).
+        #[arg(long)]
+        rig: PathBuf,
+        /// A frame of the platform (PNG/JPEG).
+        #[arg(long)]
+        frame: Option<PathBuf>,
+        /// Reference tags: a CSV of `id,x_cm,y_cm` (tag centres on the platform).
+        #[arg(long, requires = "frame", conflicts_with = "corners")]
+        tags: Option<PathBuf>,
+        /// The platform's corners in pixels, `u,v;u,v;u,v;u,v`: bottom-left,
+        /// bottom-right, top-right, top-left (arena (0,0), (w,0), (w,h), (0,h)).
+        #[arg(long)]
+        corners: Option<String>,
+        /// Print the homography but do not write the rig file.
+        #[arg(long)]
+        dry_run: bool,
+    },
+    /// Write a synthetic sequence (frames/, background.png, truth.csv, camera.toml).
+    Synth {
+        /// The folder to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Frames.
+        #[arg(long, default_value_t = 60)]
+        frames: usize,
+        /// Seed of motion and noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Image width, pixels (height is 3/4 of it).
+        #[arg(long, default_value_t = 1280)]
+        width: u32,
+        /// Picture quality.
+        #[arg(long, value_enum, default_value_t = Quality::Mild)]
+        conditions: Quality,
+        /// Keystone tilt (0 = straight overhead; 0.05 = the top edge 5 % narrower).
+        #[arg(long, default_value_t = 0.0)]
+        tilt: f64,
+    },
+}
+
+/// Named picture conditions.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Quality {
+    /// No noise, blur or uneven light.
+    Clean,
+    /// Some noise, blur, vignetting and shadows.
+    Mild,
+    /// More of each.
+    Noisy,
+}
+
+/// Runs `brids track`.
+pub fn track(a: TrackArgs) -> anyhow::Result<()> {
+    let mut source = ImageSequence::open(&a.source, a.fps)?;
+    let mut config = match (&a.camera, &a.rig) {
+        (Some(c), _) => config_from_camera(c)?,
+        (None, Some(r)) => config_from_rig(r)?,
+        (None, None) => {
+            return Err(crate::usage(
+                "give --camera FILE or --rig FILE (for the homography)".into(),
+            ));
+        }
+    };
+    config.tags.decimate = a.decimate;
+    config.beetle_tag = a.beetle_tag;
+    let mut tracker = Tracker::new(config)?;
+    let bg = match &a.background {
+        Some(p) => Background::from_image(&read_frame(p)?),
+        None => source.median_background(15)?,
+    };
+    tracker.set_background(bg);
+    let sum = brids_vision::track_to_csv(&mut source, &mut tracker, &a.out, a.show.as_deref())
+        .with_context(|| format!("tracking {}", a.source))?;
+    outln!(
+        "{} frames, {} rows → {}; robots seen by tag {} times, beetle good in {} frames",
+        sum.frames,
+        sum.rows,
+        a.out.display(),
+        sum.robot_tags,
+        sum.beetle_good
+    )?;
+    Ok(())
+}
+
+fn config_from_camera(path: &Path) -> anyhow::Result<TrackerConfig> {
+    let c = CameraFile::read(path)?;
+    Ok(TrackerConfig::new(
+        c.px_to_cm(),
+        c.arena_width_cm,
+        c.arena_height_cm,
+        c.robot_markers.clone(),
+        c.beetle_marker,
+    ))
+}
+
+fn config_from_rig(path: &Path) -> anyhow::Result<TrackerConfig> {
+    let rig = brids_live::rig::Rig::from_file(path)?;
+    let h = calibrate::rig_homography(&rig.file.tracker.calibration).ok_or_else(|| {
+        crate::usage(format!(
+            "{}: tracker.calibration has no homography; run `brids camera calibrate --rig {}` first",
+            path.display(),
+            path.display()
+        ))
+    })?;
+    let markers = rig.file.robot.iter().map(|r| r.marker_id).collect();
+    Ok(TrackerConfig::new(
+        h,
+        rig.arena.width_cm(),
+        rig.arena.height_cm(),
+        markers,
+        rig.file.beetle.marker_id,
+    ))
+}
+
+/// Runs `brids camera ...`.
+pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
+    match cmd {
+        CameraCommand::Calibrate {
+            rig,
+            frame,
+            tags,
+            corners,
+            dry_run,
+        } => {
+            let r = brids_live::rig::Rig::from_file(&rig)?;
+            let cal = match (tags, corners, frame) {
+                (Some(t), _, Some(f)) => {
+                    let refs = calibrate::read_references(&t)?;
+                    calibrate::from_tags(&read_frame(&f)?, &refs, Default::default())
+                        .with_context(|| format!("calibrating from {}", f.display()))?
+                }
+                (None, Some(c), _) => calibrate::from_corners(
+                    calibrate::parse_corners(&c)?,
+                    r.arena.width_cm(),
+                    r.arena.height_cm(),
+                )?,
+                _ => {
+                    return Err(crate::usage(
+                        "give --frame F --tags T, or --corners \"u,v;u,v;u,v;u,v\"".into(),
+                    ));
+                }
+            };
+            print_calibration(&cal)?;
+            if !dry_run {
+                calibrate::write_into_rig(&rig, &cal.px_to_cm)?;
+                brids_live::rig::Rig::from_file(&rig)
+                    .context("the updated rig file no longer loads")?;
+                outln!(
+                    "written into {} (tracker.calibration.homography)",
+                    rig.display()
+                )?;
+            }
+            Ok(())
+        }
+        CameraCommand::Synth {
+            out,
+            frames,
+            seed,
+            width,
+            conditions,
+            tilt,
+        } => {
+            let c = match conditions {
+                Quality::Clean => Conditions::CLEAN,
+                Quality::Mild => Conditions::MILD,
+                Quality::Noisy => Conditions::NOISY,
+            };
+            let mut spec = SequenceSpec::new(width, width * 3 / 4, c)?;
+            spec.camera = spec.camera.with_keystone(tilt)?;
+            brids_vision::synth_to_dir(&out, spec, frames, seed, 0)?;
+            outln!(
+                "{frames} frames in frames/, background.png, truth.csv, camera.toml → {}",
+                out.display()
+            )?;
+            Ok(())
+        }
+    }
+}
+
+fn print_calibration(cal: &Calibrated) -> anyhow::Result<()> {
+    let Homography(h) = cal.px_to_cm;
+    outln!("pixel → cm homography (rms residual {:.3} cm):", cal.rms_cm)?;
+    for row in h {
+        outln!("  [{:.9e}, {:.9e}, {:.9e}]", row[0], row[1], row[2])?;
+    }
+    if !cal.used.is_empty() {
+        outln!("reference tags used: {:?}", cal.used)?;
+    }
+    Ok(())
+}
