@@ -124,9 +124,10 @@ impl FrameSource for ImageSequence {
         let Some(path) = self.paths.get(self.next) else {
             return Ok(None);
         };
-        let image = read_frame(path)?;
+        // Past this file even if it fails to read: a bad frame is skipped, not retried.
         let index = self.next as u64;
         self.next += 1;
+        let image = read_frame(path)?;
         Ok(Some(Frame {
             index,
             t_s: index as f64 / self.fps,

@@ -1,49 +1,133 @@
-//! The tracker against the synthetic camera's exact truth.
+//! The tracker against the synthetic camera's exact truth, from clean to noisy
+//! pictures, several seeds each. Bounds are the issue's targets (robots ≤ 0.5 cm and
+//! ≤ 3°, beetle ≤ 1 cm and ≤ 15° in ≥ 95 % of the frames where it is visible).
 
+use brids_live::Quality;
 use brids_vision::{
-    Accuracy, Background, Conditions, Sequence, SequenceSpec, Tracker, TrackerConfig,
+    Accuracy, Conditions, Object, Sequence, SequenceSpec, Tracker, TrackerConfig, score,
 };
 
-fn run(conditions: Conditions, seed: u64, frames: usize, w: u32, h: u32) -> Accuracy {
-    let spec = SequenceSpec::new(w, h, conditions).unwrap();
-    let px_to_cm = spec.camera.px_to_cm().unwrap();
-    let markers = spec.robot_markers.clone();
-    let mut seq = Sequence::new(spec, seed).unwrap();
-    let mut tracker = Tracker::new(TrackerConfig::new(px_to_cm, 120.0, 90.0, markers, 0)).unwrap();
-    tracker.set_background(Background::from_image(&seq.background().unwrap()));
-    let mut acc = Accuracy::default();
-    for _ in 0..frames {
-        let (img, truth) = seq.next_frame().unwrap();
-        let track = tracker.track_frame(&img, truth.t_s).unwrap();
-        acc.add(&truth, &track);
-    }
-    acc
+/// 960 × 720 keeps the tests quick; tags are still 3.7 px per cell.
+fn spec(conditions: Conditions, tilt: f64) -> SequenceSpec {
+    let mut s = SequenceSpec::new(960, 720, conditions).unwrap();
+    s.camera = s.camera.with_keystone(tilt).unwrap();
+    s
 }
 
-fn summary(a: &Accuracy) -> String {
-    format!(
-        "robot det {:.3} p95 pos {:.3} cm head {:.2}°; beetle det {:.3} p95 pos {:.3} cm head {:.1}° flips {:.3} swaps {}",
+fn tracker_for(s: &SequenceSpec) -> Tracker {
+    let cfg = TrackerConfig::new(
+        s.camera.px_to_cm().unwrap(),
+        s.arena_width_cm,
+        s.arena_height_cm,
+        s.robot_markers.clone(),
+        0,
+    );
+    Tracker::new(cfg).unwrap()
+}
+
+fn check(name: &str, conditions: Conditions, tilt: f64, seed: u64) {
+    let s = spec(conditions, tilt);
+    let mut tracker = tracker_for(&s);
+    let a = score(s, seed, 45, &mut tracker, true).unwrap();
+    let msg = format!(
+        "{name} seed {seed}: robots det {:.3}, max pos {:.3} cm, max head {:.2}°; beetle det {:.3}, \
+         within 1 cm {:.3}, within 15° {:.3}, flips {:.3}; swaps {}",
         a.robot_detection_rate(),
-        Accuracy::quantile(&a.robot_pos_cm, 0.95),
-        Accuracy::quantile(&a.robot_heading_deg, 0.95),
+        Accuracy::quantile(&a.robot_pos_cm, 1.0),
+        Accuracy::quantile(&a.robot_heading_deg, 1.0),
         a.beetle_detection_rate(),
-        Accuracy::quantile(&a.beetle_pos_cm, 0.95),
-        Accuracy::quantile(&a.beetle_heading_deg, 0.95),
+        Accuracy::share_within(&a.beetle_pos_cm, 1.0),
+        Accuracy::share_within(&a.beetle_heading_deg, 15.0),
         a.beetle_flip_share(),
-        a.identity_swaps
-    )
+        a.identity_swaps,
+    );
+    eprintln!("{msg}");
+    assert_eq!(a.robot_frames, 90, "{msg}");
+    assert!(a.robot_detection_rate() >= 0.99, "{msg}");
+    assert!(Accuracy::quantile(&a.robot_pos_cm, 1.0) <= 0.5, "{msg}");
+    assert!(
+        Accuracy::quantile(&a.robot_heading_deg, 1.0) <= 3.0,
+        "{msg}"
+    );
+    assert_eq!(a.identity_swaps, 0, "{msg}");
+    assert!(a.beetle_detection_rate() >= 0.95, "{msg}");
+    assert!(
+        Accuracy::share_within(&a.beetle_pos_cm, 1.0) >= 0.95,
+        "{msg}"
+    );
+    assert!(
+        Accuracy::share_within(&a.beetle_heading_deg, 15.0) >= 0.95,
+        "{msg}"
+    );
+    assert!(a.beetle_flip_share() <= 0.05, "{msg}");
 }
 
 #[test]
-fn probe_accuracy() {
-    for (name, c) in [
-        ("clean", Conditions::CLEAN),
-        ("mild", Conditions::MILD),
-        ("noisy", Conditions::NOISY),
-    ] {
-        for seed in [1, 2] {
-            let a = run(c, seed, 60, 1280, 960);
-            eprintln!("{name} seed {seed}: {}", summary(&a));
-        }
+fn clean_frames_meet_the_targets() {
+    check("clean", Conditions::CLEAN, 0.0, 1);
+    check("clean", Conditions::CLEAN, 0.0, 2);
+}
+
+#[test]
+fn mild_frames_with_perspective_meet_the_targets() {
+    check("mild", Conditions::MILD, 0.05, 3);
+}
+
+#[test]
+fn noisy_frames_meet_the_targets() {
+    check("noisy", Conditions::NOISY, 0.0, 4);
+    check("noisy", Conditions::NOISY, 0.04, 5);
+}
+
+#[test]
+fn a_hidden_beetle_is_lost_not_good_and_is_found_again() {
+    let mut s = spec(Conditions::MILD, 0.0);
+    s.hidden_frames = Some((10, 20));
+    let mut tracker = tracker_for(&s);
+    let mut seq = Sequence::new(s, 7).unwrap();
+    tracker.set_background(brids_vision::Background::from_image(
+        &seq.background().unwrap(),
+    ));
+    let mut qualities = Vec::new();
+    for _ in 0..30 {
+        let (img, truth) = seq.next_frame().unwrap();
+        let track = tracker.track_frame(&img, truth.t_s).unwrap();
+        let b = track
+            .objects
+            .iter()
+            .find(|o| o.object == Object::Beetle)
+            .unwrap();
+        qualities.push(b.pose.quality);
     }
+    assert!(
+        qualities[..10].iter().all(|&q| q == Quality::Good),
+        "{qualities:?}"
+    );
+    assert!(
+        qualities[10..20].iter().all(|&q| q == Quality::Lost),
+        "{qualities:?}"
+    );
+    assert!(
+        qualities[20..].iter().all(|&q| q == Quality::Good),
+        "{qualities:?}"
+    );
+}
+
+#[test]
+fn without_a_saved_background_the_beetle_is_lost_while_learning() {
+    // The first `learn_frames` frames build the background; the beetle is not looked
+    // for until then.
+    let s = spec(Conditions::CLEAN, 0.0);
+    let mut tracker = tracker_for(&s);
+    let mut seq = Sequence::new(s, 8).unwrap();
+    for k in 0..10 {
+        let (img, truth) = seq.next_frame().unwrap();
+        let track = tracker.track_frame(&img, truth.t_s).unwrap();
+        assert!(
+            track.objects.iter().all(|o| o.object != Object::Beetle),
+            "frame {k}"
+        );
+        assert_eq!(track.objects.len(), 2);
+    }
+    assert!(tracker.background().is_some());
 }

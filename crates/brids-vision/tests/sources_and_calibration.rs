@@ -1,0 +1,200 @@
+//! Frame files, the tracker as a PoseSource, calibration into a rig file, tag art,
+//! and the errors a person sees for bad input.
+
+use brids_geom::Pose;
+use brids_live::pose_source::PoseSource;
+use brids_live::rig::Rig;
+use brids_vision::calibrate::{self, Reference};
+use brids_vision::{
+    Background, Camera, CameraPoseSource, Conditions, ImageSequence, Scene, SceneRobot,
+    SequenceSpec, SynthCamera, TagDetector, TagFamily, TagSettings, Tracker, TrackerConfig,
+    read_frame, synth_to_dir,
+};
+use std::path::Path;
+use std::time::Duration;
+
+fn small_sequence(dir: &Path, frames: usize) -> brids_vision::CameraFile {
+    let spec = SequenceSpec::new(960, 720, Conditions::MILD).unwrap();
+    synth_to_dir(dir, spec, frames, 11, 0).unwrap();
+    brids_vision::CameraFile::read(&dir.join("camera.toml")).unwrap()
+}
+
+#[test]
+fn every_tag_drawn_from_the_library_bits_decodes_to_its_own_id() {
+    let family = TagFamily::tag36h11().unwrap();
+    assert_eq!(family.name, "tag36h11");
+    assert_eq!((family.codes.len(), family.bit_x.len()), (587, 36));
+    assert_eq!((family.total_width, family.width_at_border), (10, 8));
+    let camera = Camera::overhead(40.0, 30.0, 0.0, 640, 480).unwrap();
+    let mut synth = SynthCamera::new(camera, Conditions::CLEAN, 1).unwrap();
+    let mut detector = TagDetector::new(TagSettings::default()).unwrap();
+    // Twelve tags at a time on a 40 × 30 cm board, ids 0..36 and the last one.
+    let ids: Vec<u32> = (0..36).chain([586]).collect();
+    for chunk in ids.chunks(12) {
+        let robots = chunk
+            .iter()
+            .enumerate()
+            .map(|(k, &id)| SceneRobot {
+                marker_id: id,
+                pose: Pose::new(
+                    5.0 + 10.0 * (k % 4) as f64,
+                    5.0 + 10.0 * (k / 4) as f64,
+                    0.3 * k as f64,
+                ),
+            })
+            .collect();
+        let scene = Scene {
+            arena_width_cm: 40.0,
+            arena_height_cm: 30.0,
+            robots,
+            beetle: None,
+            bodies: Default::default(),
+        };
+        let found = detector.detect(&synth.render(&scene).unwrap()).unwrap();
+        let got: Vec<(u32, u32)> = found.iter().map(|d| (d.id, d.hamming)).collect();
+        let mut want: Vec<(u32, u32)> = chunk.iter().map(|&id| (id, 0)).collect();
+        want.sort();
+        assert_eq!(got, want);
+    }
+    assert!(family.cells(587).is_err());
+}
+
+#[test]
+fn a_synthetic_folder_is_tracked_through_the_pose_source_and_bad_frames_are_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let cam = small_sequence(dir.path(), 4);
+    let frames = dir.path().join("frames");
+    // A truncated PNG among the frames: counted, skipped, named.
+    let good = std::fs::read(frames.join("frame_00001.png")).unwrap();
+    std::fs::write(frames.join("frame_00002.png"), &good[..good.len() / 3]).unwrap();
+    let seq = ImageSequence::open(frames.to_str().unwrap(), 30.0).unwrap();
+    assert_eq!(seq.len(), 4);
+    let cfg = TrackerConfig::new(cam.px_to_cm(), 120.0, 90.0, cam.robot_markers.clone(), 0);
+    let mut tracker = Tracker::new(cfg).unwrap();
+    tracker.set_background(Background::from_image(
+        &read_frame(&dir.path().join("background.png")).unwrap(),
+    ));
+    let mut source = CameraPoseSource::new(seq, tracker);
+    let mut per_poll = Vec::new();
+    for _ in 0..6 {
+        per_poll.push(
+            source
+                .poll(Duration::ZERO)
+                .unwrap()
+                .iter()
+                .map(|r| r.pose.marker_id)
+                .collect::<Vec<_>>(),
+        );
+    }
+    assert_eq!(per_poll[0], [1, 2, 0]);
+    assert_eq!(per_poll[1], [1, 2, 0]);
+    assert!(per_poll[2].is_empty());
+    assert_eq!(per_poll[3], [1, 2, 0]);
+    assert!(per_poll[4].is_empty() && per_poll[5].is_empty());
+    assert!(source.ended());
+    assert_eq!((source.stats().datagrams, source.stats().malformed), (3, 1));
+    let err = source.stats().last_error.clone().unwrap();
+    assert!(err.contains("frame_00002.png"), "{err}");
+}
+
+#[test]
+fn missing_truncated_and_foreign_files_give_errors_that_name_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nope.png");
+    let e = read_frame(&missing).unwrap_err().to_string();
+    assert!(e.contains("nope.png"), "{e}");
+    let text = dir.path().join("notes.png");
+    std::fs::write(&text, "not an image").unwrap();
+    let e = read_frame(&text).unwrap_err().to_string();
+    assert!(e.contains("notes.png"), "{e}");
+    let e = ImageSequence::open(dir.path().join("empty*.png").to_str().unwrap(), 30.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no PNG or JPEG frames"), "{e}");
+    let e = ImageSequence::open("/dev/video99", 30.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("/dev/video99"), "{e}");
+    // A frame of another size than the background.
+    let cfg = TrackerConfig::new(brids_vision::Homography::IDENTITY, 10.0, 10.0, vec![1], 0);
+    let mut tracker = Tracker::new(cfg).unwrap();
+    tracker.set_background(Background::from_image(&image::GrayImage::new(20, 20)));
+    let e = tracker
+        .track_frame(&image::GrayImage::new(30, 20), 0.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("30×20"), "{e}");
+}
+
+#[test]
+fn reference_tags_calibrate_the_camera_and_the_rig_keeps_its_comments() {
+    // Four reference tags near the platform's corners, seen through a tilted camera.
+    let camera = Camera::overhead(120.0, 90.0, 5.0, 960, 720)
+        .unwrap()
+        .with_keystone(0.06)
+        .unwrap();
+    let refs = [
+        (20, 6.0, 6.0),
+        (21, 114.0, 6.0),
+        (22, 114.0, 84.0),
+        (23, 6.0, 84.0),
+        (24, 60.0, 45.0),
+    ];
+    let robots = refs
+        .iter()
+        .map(|&(id, x, y)| SceneRobot {
+            marker_id: id,
+            pose: Pose::new(x, y, 0.0),
+        })
+        .collect();
+    let scene = Scene {
+        arena_width_cm: 120.0,
+        arena_height_cm: 90.0,
+        robots,
+        beetle: None,
+        bodies: Default::default(),
+    };
+    let frame = SynthCamera::new(camera, Conditions::MILD, 3)
+        .unwrap()
+        .render(&scene)
+        .unwrap();
+    let references: Vec<Reference> = refs
+        .iter()
+        .map(|&(id, x_cm, y_cm)| Reference { id, x_cm, y_cm })
+        .collect();
+    let cal = calibrate::from_tags(&frame, &references, TagSettings::default()).unwrap();
+    assert_eq!(cal.used, [20, 21, 22, 23, 24]);
+    assert!(cal.rms_cm < 0.05, "{}", cal.rms_cm);
+    // Against the true camera at a point no tag marks: (100, 20) cm.
+    let (u, v) = camera.cm_to_px.apply(100.0, 20.0).unwrap();
+    let (x, y) = cal.px_to_cm.apply(u, v).unwrap();
+    assert!(
+        (x - 100.0).abs() < 0.1 && (y - 20.0).abs() < 0.1,
+        "({x}, {y})"
+    );
+    // Too few references: a clear error listing what was seen.
+    let e = calibrate::from_tags(&frame, &references[..3], TagSettings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("only 3 of the 3"), "{e}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    std::fs::copy(
+        configs.join("arena_v1.toml"),
+        dir.path().join("arena_v1.toml"),
+    )
+    .unwrap();
+    std::fs::create_dir(dir.path().join("rig")).unwrap();
+    let rig_path = dir.path().join("rig/epuck2-wifi.toml");
+    std::fs::copy(configs.join("rig/epuck2-wifi.toml"), &rig_path).unwrap();
+    calibrate::write_into_rig(&rig_path, &cal.px_to_cm).unwrap();
+    let text = std::fs::read_to_string(&rig_path).unwrap();
+    assert!(text.contains("# The tracker already speaks arena centimetres."));
+    let rig = Rig::from_file(&rig_path).unwrap();
+    assert_eq!(
+        calibrate::rig_homography(&rig.file.tracker.calibration),
+        Some(cal.px_to_cm)
+    );
+    assert_eq!(rig.file.tracker.calibration.scale_x, 1.0);
+}
