@@ -11,7 +11,9 @@ pub struct TagSettings {
     /// Quad detection on an image shrunk by this factor (default 2.0: 4× faster; 1.0
     /// for tags under about 4 px per cell). The decoding still uses full resolution.
     pub decimate: f32,
-    /// Gaussian blur before quad detection, pixels (default 0).
+    /// Gaussian blur before quad detection, pixels (default 0.8: sensor noise makes
+    /// many small segments, and the library then spends 2× longer finding quads;
+    /// decoding still samples the sharp image).
     pub sigma: f32,
     /// Snap quad edges to strong gradients (default true; improves corners).
     pub refine_edges: bool,
@@ -24,7 +26,7 @@ impl Default for TagSettings {
     fn default() -> Self {
         TagSettings {
             decimate: 2.0,
-            sigma: 0.0,
+            sigma: 0.8,
             refine_edges: true,
             bits_corrected: 1,
         }
