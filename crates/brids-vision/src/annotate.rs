@@ -133,3 +133,24 @@ pub fn annotate(frame: &GrayImage, track: &FrameTrack, px_to_cm: &Homography) ->
     }
     img
 }
+
+/// The frame in colour with raw detections outlined in pixels: the quad in green, its
+/// corner 0 → 1 edge (the tag's +x) in red, a cross at the centre.
+pub fn annotate_tags(frame: &GrayImage, tags: &[crate::TagDetection]) -> RgbImage {
+    let mut img = image::DynamicImage::ImageLuma8(frame.clone()).to_rgb8();
+    for d in tags {
+        let c = d.corners_px;
+        for k in 0..4 {
+            let colour = if k == 0 {
+                Rgb([230, 30, 30])
+            } else {
+                Rgb([40, 200, 40])
+            };
+            line(&mut img, c[k], c[(k + 1) % 4], colour, 3);
+        }
+        let (u, v) = d.center_px;
+        line(&mut img, (u - 5.0, v), (u + 5.0, v), Rgb([40, 120, 255]), 3);
+        line(&mut img, (u, v - 5.0), (u, v + 5.0), Rgb([40, 120, 255]), 3);
+    }
+    img
+}

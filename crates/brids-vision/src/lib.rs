@@ -38,7 +38,7 @@ pub mod calibrate;
 pub use calibrate::{Calibrated, Reference};
 pub mod annotate;
 pub mod output;
-pub use annotate::annotate;
+pub use annotate::{annotate, annotate_tags};
 pub use output::{CameraFile, CsvOut};
 pub mod offline;
 pub use offline::{TrackSummary, score, synth_to_dir, track_to_csv};
