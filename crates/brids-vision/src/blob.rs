@@ -48,6 +48,20 @@ pub struct Blob {
     pub bbox_px: (u32, u32, u32, u32),
 }
 
+/// Where and how to look for blobs in one frame.
+pub struct Search<'a> {
+    /// The foreground rule.
+    pub rule: ForegroundRule,
+    /// Min col, min row, max col exclusive, max row exclusive.
+    pub roi: (u32, u32, u32, u32),
+    /// Whether pixel `(col, row)` is under a robot.
+    pub masked: &'a dyn Fn(u32, u32) -> bool,
+    /// Pixel → cm.
+    pub px_to_cm: &'a Homography,
+    /// Blobs smaller than this are dropped, pixels.
+    pub min_area_px: usize,
+}
+
 /// Reusable buffers for blob search.
 #[derive(Debug, Default)]
 pub struct BlobFinder {
@@ -63,19 +77,16 @@ const MASKED: u8 = 2;
 const SEEN: u8 = 3;
 
 impl BlobFinder {
-    /// Marks foreground inside `roi` (min col, min row, max col exclusive, max row
-    /// exclusive); `masked(col, row)` says a pixel is under a robot. Returns the
-    /// foreground mask (true = in front of the background) for the background update.
-    pub fn find(
-        &mut self,
-        frame: &GrayImage,
-        bg: &Background,
-        rule: ForegroundRule,
-        roi: (u32, u32, u32, u32),
-        masked: &dyn Fn(u32, u32) -> bool,
-        px_to_cm: &Homography,
-        min_area_px: usize,
-    ) -> Vec<Blob> {
+    /// Every blob of foreground (darker than the background by the rule, not under
+    /// a robot) inside the search's region, in scan order.
+    pub fn find(&mut self, frame: &GrayImage, bg: &Background, search: &Search<'_>) -> Vec<Blob> {
+        let Search {
+            rule,
+            roi,
+            masked,
+            px_to_cm,
+            min_area_px,
+        } = *search;
         let w = frame.width() as usize;
         self.fg.clear();
         self.fg.resize(frame.as_raw().len(), BACK);
@@ -262,15 +273,14 @@ mod tests {
         let bg = Background::from_image(&GrayImage::from_pixel(20, 6, image::Luma([200])));
         let mut finder = BlobFinder::default();
         let h = Homography::IDENTITY;
-        let blobs = finder.find(
-            &frame,
-            &bg,
-            ForegroundRule::default(),
-            (0, 0, 20, 6),
-            &|_, _| false,
-            &h,
-            5,
-        );
+        let search = Search {
+            rule: ForegroundRule::default(),
+            roi: (0, 0, 20, 6),
+            masked: &|_, _| false,
+            px_to_cm: &h,
+            min_area_px: 5,
+        };
+        let blobs = finder.find(&frame, &bg, &search);
         assert_eq!(blobs.len(), 1);
         let b = &blobs[0];
         assert_eq!(b.area_px, 28);
@@ -292,15 +302,14 @@ mod tests {
         }
         let bg = Background::from_image(&GrayImage::from_pixel(10, 3, image::Luma([200])));
         let mut finder = BlobFinder::default();
-        let blobs = finder.find(
-            &frame,
-            &bg,
-            ForegroundRule::default(),
-            (0, 0, 10, 3),
-            &|c, _| c >= 6,
-            &Homography::IDENTITY,
-            1,
-        );
+        let search = Search {
+            rule: ForegroundRule::default(),
+            roi: (0, 0, 10, 3),
+            masked: &|c, _| c >= 6,
+            px_to_cm: &Homography::IDENTITY,
+            min_area_px: 1,
+        };
+        let blobs = finder.find(&frame, &bg, &search);
         // Cols 1..6 remain (5 px), bordering the masked col 6.
         assert_eq!(blobs.len(), 1);
         assert_eq!(blobs[0].area_px, 5);

@@ -21,7 +21,7 @@ pub use robots::{TagPose, tag_pose};
 pub mod background;
 pub mod blob;
 pub use background::Background;
-pub use blob::{Blob, BlobFinder, ForegroundRule};
+pub use blob::{Blob, BlobFinder, ForegroundRule, Search};
 pub mod beetle;
 pub use beetle::{BeetleEstimate, BeetleSettings, BeetleState};
 pub mod tracker;

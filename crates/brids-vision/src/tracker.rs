@@ -1,7 +1,7 @@
 //! `track_frame`: one grayscale frame in, every robot's and the beetle's pose out, in
 //! arena centimetres, each with a quality.
 
-use crate::blob::pixel_area_cm2;
+use crate::blob::{Search, pixel_area_cm2};
 use crate::{
     Background, BeetleSettings, BeetleState, Blob, BlobFinder, ForegroundRule, Homography,
     TagDetector, TagPose, TagSettings, VisionError, tag_pose,
@@ -323,15 +323,14 @@ impl Tracker {
         } else {
             1
         };
-        let blobs = self.finder.find(
-            frame,
-            bg,
-            c.foreground,
+        let search = Search {
+            rule: c.foreground,
             roi,
-            &masked,
-            &c.px_to_cm,
-            min_px.max(1),
-        );
+            masked: &masked,
+            px_to_cm: &c.px_to_cm,
+            min_area_px: min_px.max(1),
+        };
+        let blobs = self.finder.find(frame, bg, &search);
         for &(u, v, r) in &discs {
             self.finder.freeze_disc(w, h, (u, v), r);
         }
