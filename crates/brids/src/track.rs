@@ -101,7 +101,6 @@ pub enum Quality {
 
 /// Runs `brids track`.
 pub fn track(a: TrackArgs) -> anyhow::Result<()> {
-    let mut source = ImageSequence::open(&a.source, a.fps)?;
     let mut config = match (&a.camera, &a.rig) {
         (Some(c), _) => config_from_camera(c)?,
         (None, Some(r)) => config_from_rig(r)?,
@@ -111,6 +110,7 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
             ));
         }
     };
+    let mut source = ImageSequence::open(&a.source, a.fps)?;
     config.tags.decimate = a.decimate;
     config.beetle_tag = a.beetle_tag;
     let mut tracker = Tracker::new(config)?;
