@@ -4,27 +4,56 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn brids(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_brids")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_brids"))
+        .args(args)
+        .output()
+        .unwrap()
 }
 
 fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 #[test]
 fn synth_then_track_writes_one_row_per_frame_and_object_and_annotated_frames() {
     let dir = tempfile::tempdir().unwrap();
     let d = |p: &str| dir.path().join(p).display().to_string();
-    let o = brids(&["camera", "synth", "--out", &d("syn"), "--frames", "6", "--seed", "3", "--width", "960"]);
+    let o = brids(&[
+        "camera",
+        "synth",
+        "--out",
+        &d("syn"),
+        "--frames",
+        "6",
+        "--seed",
+        "3",
+        "--width",
+        "960",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     let o = brids(&[
-        "track", &d("syn/frames"), "--camera", &d("syn/camera.toml"), "--background",
-        &d("syn/background.png"), "--out", &d("poses.csv"), "--show", &d("show"),
+        "track",
+        &d("syn/frames"),
+        "--camera",
+        &d("syn/camera.toml"),
+        "--background",
+        &d("syn/background.png"),
+        "--out",
+        &d("poses.csv"),
+        "--show",
+        &d("show"),
     ]);
     assert!(o.status.success(), "{}", text(&o));
     let poses = std::fs::read_to_string(dir.path().join("poses.csv")).unwrap();
     let lines: Vec<&str> = poses.lines().collect();
-    assert_eq!(lines[0], "frame,t_s,object,marker_id,x_cm,y_cm,heading_rad,quality,measured,detail");
+    assert_eq!(
+        lines[0],
+        "frame,t_s,object,marker_id,x_cm,y_cm,heading_rad,quality,measured,detail"
+    );
     // Six frames × (two robots + the beetle).
     assert_eq!(lines.len(), 1 + 18);
     assert!(lines[1..].iter().all(|l| l.contains(",good,")), "{poses}");
@@ -33,10 +62,18 @@ fn synth_then_track_writes_one_row_per_frame_and_object_and_annotated_frames() {
     let truth = std::fs::read_to_string(dir.path().join("syn/truth.csv")).unwrap();
     let pick = |csv: &str, prefix: &str| -> (f64, f64) {
         let l = csv.lines().find(|l| l.starts_with(prefix)).unwrap();
-        let f: Vec<f64> = l.split(',').skip(4).take(2).map(|v| v.parse().unwrap()).collect();
+        let f: Vec<f64> = l
+            .split(',')
+            .skip(4)
+            .take(2)
+            .map(|v| v.parse().unwrap())
+            .collect();
         (f[0], f[1])
     };
-    let (a, b) = (pick(&poses, "5,0.1667,robot,1,"), pick(&truth, "5,0.1667,robot,1,"));
+    let (a, b) = (
+        pick(&poses, "5,0.1667,robot,1,"),
+        pick(&truth, "5,0.1667,robot,1,"),
+    );
     assert!((a.0 - b.0).hypot(a.1 - b.1) < 0.5, "{a:?} {b:?}");
 }
 
@@ -44,18 +81,36 @@ fn synth_then_track_writes_one_row_per_frame_and_object_and_annotated_frames() {
 fn calibrate_writes_the_corner_homography_into_a_rig_and_track_errors_are_clear() {
     let dir = tempfile::tempdir().unwrap();
     let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-    std::fs::copy(configs.join("arena_v1.toml"), dir.path().join("arena_v1.toml")).unwrap();
+    std::fs::copy(
+        configs.join("arena_v1.toml"),
+        dir.path().join("arena_v1.toml"),
+    )
+    .unwrap();
     std::fs::create_dir(dir.path().join("rig")).unwrap();
     let rig = dir.path().join("rig/r.toml");
     std::fs::copy(configs.join("rig/epuck2-wifi.toml"), &rig).unwrap();
     let rig_s = rig.display().to_string();
-    let o = brids(&["camera", "calibrate", "--rig", &rig_s, "--corners", "100,900;1300,900;1300,0;100,0"]);
+    let o = brids(&[
+        "camera",
+        "calibrate",
+        "--rig",
+        &rig_s,
+        "--corners",
+        "100,900;1300,900;1300,0;100,0",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("rms residual 0.000 cm"), "{}", text(&o));
     let written = std::fs::read_to_string(&rig).unwrap();
     assert!(written.contains("homography = [[0.1"), "{written}");
     // Tracking a folder that does not exist: a usage-free runtime error naming it.
-    let o = brids(&["track", "/nonexistent/frames", "--rig", &rig_s, "--out", "/tmp/never.csv"]);
+    let o = brids(&[
+        "track",
+        "/nonexistent/frames",
+        "--rig",
+        &rig_s,
+        "--out",
+        "/tmp/never.csv",
+    ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("/nonexistent/frames"), "{}", text(&o));
     // Neither --camera nor --rig: a usage error.
