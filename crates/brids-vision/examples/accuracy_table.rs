@@ -37,7 +37,7 @@ fn main() {
             );
             let mut tracker = Tracker::new(cfg).unwrap();
             let a = score(spec, seed, 100, &mut tracker, true).unwrap();
-            merge(&mut total, a);
+            total.merge(a);
         }
         let q = Accuracy::quantile;
         println!(
@@ -57,19 +57,4 @@ fn main() {
             total.beetle_flip_share(),
         );
     }
-}
-
-fn merge(t: &mut Accuracy, a: Accuracy) {
-    t.robot_pos_cm.extend(a.robot_pos_cm);
-    t.robot_heading_deg.extend(a.robot_heading_deg);
-    t.robot_frames += a.robot_frames;
-    t.robot_detected += a.robot_detected;
-    t.identity_swaps += a.identity_swaps;
-    t.beetle_pos_cm.extend(a.beetle_pos_cm);
-    t.beetle_heading_deg.extend(a.beetle_heading_deg);
-    t.beetle_visible += a.beetle_visible;
-    t.beetle_good += a.beetle_good;
-    t.beetle_flipped += a.beetle_flipped;
-    t.beetle_false_good += a.beetle_false_good;
-    t.beetle_hidden += a.beetle_hidden;
 }

@@ -78,7 +78,7 @@ pub struct BeetleState {
     last: Option<BeetleEstimate>,
 }
 
-use crate::sequence::wrap;
+use brids_geom::wrap_angle as wrap;
 
 impl BeetleState {
     /// Forgets everything (a new beetle on the table).

@@ -1,8 +1,8 @@
 //! Tracker accuracy against ground truth: position and heading errors, detection
 //! rates, heading flips and identity swaps, accumulated over a sequence.
 
-use crate::sequence::wrap;
 use crate::{FrameTrack, Measured, Object, Truth};
+use brids_geom::wrap_angle as wrap;
 use brids_live::Quality;
 
 /// Errors gathered over frames.
@@ -85,6 +85,22 @@ impl Accuracy {
                 }
             }
         }
+    }
+
+    /// Adds another run's errors and counts to this one.
+    pub fn merge(&mut self, other: Accuracy) {
+        self.robot_pos_cm.extend(other.robot_pos_cm);
+        self.robot_heading_deg.extend(other.robot_heading_deg);
+        self.robot_frames += other.robot_frames;
+        self.robot_detected += other.robot_detected;
+        self.identity_swaps += other.identity_swaps;
+        self.beetle_pos_cm.extend(other.beetle_pos_cm);
+        self.beetle_heading_deg.extend(other.beetle_heading_deg);
+        self.beetle_visible += other.beetle_visible;
+        self.beetle_good += other.beetle_good;
+        self.beetle_flipped += other.beetle_flipped;
+        self.beetle_false_good += other.beetle_false_good;
+        self.beetle_hidden += other.beetle_hidden;
     }
 
     /// Robot-frames detected / robot-frames.

@@ -3,7 +3,7 @@
 //! drives everything; the same seed gives the same frames and truth.
 
 use crate::{Camera, Conditions, Scene, SceneBeetle, SceneRobot, SynthCamera, VisionError};
-use brids_geom::Pose;
+use brids_geom::{Pose, wrap_angle as wrap};
 use image::GrayImage;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -207,15 +207,4 @@ impl Sequence {
             }
         }
     }
-}
-
-/// Wraps into (−π, π].
-pub(crate) fn wrap(a: f64) -> f64 {
-    let mut a = a % (2.0 * PI);
-    if a > PI {
-        a -= 2.0 * PI;
-    } else if a <= -PI {
-        a += 2.0 * PI;
-    }
-    a
 }
