@@ -33,6 +33,8 @@ pub struct Bodies {
     pub beetle_width_cm: f64,
     /// Wall thickness around the platform, cm (default 2.0).
     pub wall_cm: f64,
+    /// Black-border side of a tag on the beetle's elytra, cm (default 1.6).
+    pub beetle_tag_cm: f64,
 }
 
 impl Default for Bodies {
@@ -43,6 +45,7 @@ impl Default for Bodies {
             beetle_length_cm: 6.0,
             beetle_width_cm: 2.4,
             wall_cm: 2.0,
+            beetle_tag_cm: 1.6,
         }
     }
 }
@@ -63,7 +66,8 @@ pub struct SceneBeetle {
     pub pose: Pose,
     /// Hidden (e.g. under a cover): not drawn; ground truth says not visible.
     pub hidden: bool,
-    /// An optional tag on its elytra (tag36h11 id), drawn 2.0 cm wide.
+    /// An optional tag on its elytra (tag36h11 id), drawn `Bodies::beetle_tag_cm` wide,
+    /// centred 0.15 × length behind the centroid.
     pub tag: Option<u32>,
 }
 
@@ -366,7 +370,8 @@ impl<'a> Shader<'a> {
         let (tag, placed) = self.beetle.as_ref()?;
         let (f, l) = placed.local(x, y)?;
         let b = &self.scene.bodies;
-        let tag = tag.and_then(|id| self.tag_at(id, f + 0.15 * b.beetle_length_cm, l, 1.6));
+        let tag =
+            tag.and_then(|id| self.tag_at(id, f + 0.15 * b.beetle_length_cm, l, b.beetle_tag_cm));
         if tag.is_some() {
             return tag;
         }

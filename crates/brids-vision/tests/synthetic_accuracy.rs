@@ -134,3 +134,71 @@ fn without_a_saved_background_the_beetle_is_lost_while_learning() {
     }
     assert!(tracker.background().is_some());
 }
+
+/// One 1280 × 960 frame of `scene` tracked with a saved background.
+fn track_one(scene: &brids_vision::Scene, beetle_tag: Option<u32>) -> brids_vision::FrameTrack {
+    let camera = brids_vision::Camera::overhead(120.0, 90.0, 5.0, 1280, 960).unwrap();
+    let mut synth = brids_vision::SynthCamera::new(camera, Conditions::MILD, 9).unwrap();
+    let empty = brids_vision::Scene {
+        robots: Vec::new(),
+        beetle: None,
+        ..scene.clone()
+    };
+    let mut cfg = TrackerConfig::new(camera.px_to_cm().unwrap(), 120.0, 90.0, vec![1], 0);
+    cfg.beetle_tag = beetle_tag;
+    let mut tracker = Tracker::new(cfg).unwrap();
+    tracker.set_background(brids_vision::Background::from_image(
+        &synth.render(&empty).unwrap(),
+    ));
+    tracker
+        .track_frame(&synth.render(scene).unwrap(), 0.0)
+        .unwrap()
+}
+
+fn beetle_of(track: &brids_vision::FrameTrack) -> brids_vision::Tracked {
+    *track
+        .objects
+        .iter()
+        .find(|o| o.object == Object::Beetle)
+        .unwrap()
+}
+
+#[test]
+fn a_beetle_touching_a_robot_is_poor_and_a_beetle_tag_overrides_the_blob() {
+    use brids_geom::Pose;
+    // Beetle centroid 6.5 cm from the robot's centre, heading away from it: its tail
+    // end (about 2.8 cm behind the centroid) reaches into the 4.5 cm robot mask.
+    let mut scene = brids_vision::Scene::from_poses(
+        120.0,
+        90.0,
+        &[Pose::new(50.0, 45.0, 0.0)],
+        &[1],
+        Some(Pose::new(56.5, 45.0, 0.0)),
+    );
+    let b = beetle_of(&track_one(&scene, None));
+    assert_eq!(b.pose.quality, Quality::Poor);
+    assert!(matches!(b.measured, brids_vision::Measured::Blob { .. }));
+    // Far from the robot it is Good, by its blob.
+    scene.beetle.as_mut().unwrap().pose = Pose::new(80.0, 60.0, 2.0);
+    let b = beetle_of(&track_one(&scene, None));
+    assert_eq!(b.pose.quality, Quality::Good);
+    assert!(
+        (b.pose.x_cm - 80.0).abs() < 0.2 && (b.pose.y_cm - 60.0).abs() < 0.2,
+        "{b:?}"
+    );
+    // A 3 cm tag (id 30) on its elytra: the tag's pose is reported instead, centred
+    // 0.15 × 6 = 0.9 cm behind the centroid along the heading 2.0 rad.
+    scene.bodies.beetle_tag_cm = 3.0;
+    scene.beetle.as_mut().unwrap().tag = Some(30);
+    let b = beetle_of(&track_one(&scene, Some(30)));
+    assert!(
+        matches!(b.measured, brids_vision::Measured::Tag { .. }),
+        "{b:?}"
+    );
+    let (tx, ty) = (80.0 - 0.9 * 2.0f64.cos(), 60.0 - 0.9 * 2.0f64.sin());
+    assert!(
+        (b.pose.x_cm - tx).abs() < 0.1 && (b.pose.y_cm - ty).abs() < 0.1,
+        "{b:?}"
+    );
+    assert!((b.pose.heading_rad - 2.0).abs() < 0.05, "{b:?}");
+}
