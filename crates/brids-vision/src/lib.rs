@@ -32,7 +32,7 @@ pub mod eval;
 pub use eval::Accuracy;
 pub mod live_source;
 pub mod source;
-pub use live_source::CameraPoseSource;
+pub use live_source::{CameraPoseSource, ThreadedCameraSource};
 pub use source::{Frame, FrameSource, ImageSequence, read_frame};
 pub mod calibrate;
 pub use calibrate::{Calibrated, Reference};

@@ -82,3 +82,155 @@ impl<S: FrameSource> PoseSource for CameraPoseSource<S> {
         &self.stats
     }
 }
+
+/// What the tracking thread sends.
+enum Message {
+    /// One frame's poses, or why the frame was skipped.
+    Frame(Result<Vec<brids_live::Pose>, String>),
+    /// The source has no more frames.
+    Ended,
+}
+
+/// The tracker on a thread of its own, behind a `Send` [`PoseSource`] (the live world
+/// holds a `Box<dyn PoseSource + Send>`; libapriltag's detector is not `Send`, so it
+/// is built and used on that thread only). The thread reads and tracks frames as fast
+/// as the source gives them, at most `QUEUE` frames ahead of the polls; it ends with the
+/// source, or when this handle is dropped.
+pub struct ThreadedCameraSource {
+    rx: std::sync::mpsc::Receiver<Message>,
+    stats: SourceStats,
+    ended: bool,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+/// Frames the tracking thread may run ahead of the polls.
+const QUEUE: usize = 2;
+
+impl ThreadedCameraSource {
+    /// Starts the thread: it builds a [`Tracker`] from `config` (with `background`, if
+    /// given) and tracks `source`. A tracker that cannot be built is an error here.
+    pub fn spawn<S: FrameSource + Send + 'static>(
+        source: S,
+        config: crate::TrackerConfig,
+        background: Option<crate::Background>,
+    ) -> Result<Self, crate::VisionError> {
+        let (tx, rx) = std::sync::mpsc::sync_channel(QUEUE);
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("brids-camera".into())
+            .spawn(move || {
+                let mut tracker = match Tracker::new(config) {
+                    Ok(t) => t,
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                if let Some(bg) = background {
+                    tracker.set_background(bg);
+                }
+                let _ = ready_tx.send(Ok(()));
+                track_loop(source, tracker, &tx);
+            })
+            .map_err(|e| {
+                crate::VisionError::Detector(format!("cannot start the camera thread: {e}"))
+            })?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => Ok(ThreadedCameraSource {
+                rx,
+                stats: SourceStats::default(),
+                ended: false,
+                thread: Some(thread),
+            }),
+            Ok(Err(e)) => Err(e),
+            Err(_) => Err(crate::VisionError::Detector(
+                "the camera thread stopped while starting".into(),
+            )),
+        }
+    }
+
+    /// Whether the source has no more frames (all delivered).
+    pub fn ended(&self) -> bool {
+        self.ended
+    }
+
+    fn take(&mut self, m: Message, arrived: Instant, out: &mut Vec<Received>) {
+        match m {
+            Message::Frame(Ok(poses)) => {
+                self.stats.datagrams += 1;
+                out.extend(poses.into_iter().map(|pose| Received { pose, arrived }));
+            }
+            Message::Frame(Err(e)) => {
+                self.stats.malformed += 1;
+                self.stats.last_error = Some(e);
+            }
+            Message::Ended => self.ended = true,
+        }
+    }
+}
+
+/// Reads, tracks and sends until the source ends or nobody listens.
+fn track_loop<S: FrameSource>(
+    mut source: S,
+    mut tracker: Tracker,
+    tx: &std::sync::mpsc::SyncSender<Message>,
+) {
+    loop {
+        let msg = match source.next_frame() {
+            Ok(Some(f)) => Message::Frame(
+                tracker
+                    .track_frame(&f.image, f.t_s)
+                    .map(|t| t.poses())
+                    .map_err(|e| format!("{}: {e}", f.origin)),
+            ),
+            Ok(None) => {
+                let _ = tx.send(Message::Ended);
+                return;
+            }
+            Err(e) => Message::Frame(Err(e.to_string())),
+        };
+        if tx.send(msg).is_err() {
+            return;
+        }
+    }
+}
+
+impl PoseSource for ThreadedCameraSource {
+    /// Poses of every frame tracked since the last call, waiting up to `wait` for
+    /// the first.
+    fn poll(&mut self, wait: Duration) -> Result<Vec<Received>, LiveError> {
+        let mut out = Vec::new();
+        if self.ended {
+            return Ok(out);
+        }
+        let first = if wait.is_zero() {
+            self.rx.try_recv().ok()
+        } else {
+            self.rx.recv_timeout(wait).ok()
+        };
+        if let Some(m) = first {
+            self.take(m, Instant::now(), &mut out);
+            while let Ok(m) = self.rx.try_recv() {
+                self.take(m, Instant::now(), &mut out);
+            }
+        }
+        Ok(out)
+    }
+
+    fn stats(&self) -> &SourceStats {
+        &self.stats
+    }
+}
+
+impl Drop for ThreadedCameraSource {
+    /// Stops the thread: drains the queue so a blocked send returns, then joins.
+    fn drop(&mut self) {
+        let Some(thread) = self.thread.take() else {
+            return;
+        };
+        let (_dummy_tx, dummy_rx) = std::sync::mpsc::sync_channel(0);
+        let rx = std::mem::replace(&mut self.rx, dummy_rx);
+        drop(rx);
+        let _ = thread.join();
+    }
+}

@@ -198,3 +198,41 @@ fn reference_tags_calibrate_the_camera_and_the_rig_keeps_its_comments() {
     );
     assert_eq!(rig.file.tracker.calibration.scale_x, 1.0);
 }
+
+#[test]
+fn the_threaded_source_is_send_delivers_every_frame_and_stops_when_dropped() {
+    fn boxed_send(s: brids_vision::ThreadedCameraSource) -> Box<dyn PoseSource + Send> {
+        Box::new(s)
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cam = small_sequence(dir.path(), 5);
+    let frames = dir.path().join("frames");
+    let bg = Background::from_image(&read_frame(&dir.path().join("background.png")).unwrap());
+    let cfg = TrackerConfig::new(cam.px_to_cm(), 120.0, 90.0, cam.robot_markers.clone(), 0);
+    let open = || ImageSequence::open(frames.to_str().unwrap(), 30.0).unwrap();
+    let threaded =
+        brids_vision::ThreadedCameraSource::spawn(open(), cfg.clone(), Some(bg.clone())).unwrap();
+    let mut source = boxed_send(threaded);
+    let mut poses = Vec::new();
+    for _ in 0..50 {
+        poses.extend(source.poll(Duration::from_secs(5)).unwrap());
+        if source.stats().datagrams == 5 {
+            break;
+        }
+    }
+    // Five frames × three objects, in frame order.
+    assert_eq!(poses.len(), 15);
+    assert!(poses.windows(2).all(|w| w[0].pose.t_s <= w[1].pose.t_s));
+    assert_eq!(source.stats().malformed, 0);
+    // Dropped with frames still queued: the thread stops and is joined.
+    let early = brids_vision::ThreadedCameraSource::spawn(open(), cfg.clone(), Some(bg)).unwrap();
+    drop(early);
+    // A tracker that cannot be built is an error at once.
+    let mut bad = cfg;
+    bad.tags.decimate = 0.5;
+    let e = brids_vision::ThreadedCameraSource::spawn(open(), bad, None)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("decimate"), "{e}");
+}
