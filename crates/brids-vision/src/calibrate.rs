@@ -30,7 +30,7 @@ pub struct Reference {
 
 /// Reads `id,x_cm,y_cm` lines (a header line and `#` comments allowed).
 pub fn read_references(path: &Path) -> Result<Vec<Reference>, VisionError> {
-    let text = std::fs::read_to_string(path).map_err(|e| VisionError::Frame {
+    let text = std::fs::read_to_string(path).map_err(|e| VisionError::Input {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
@@ -41,7 +41,7 @@ pub fn read_references(path: &Path) -> Result<Vec<Reference>, VisionError> {
             continue;
         }
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        let bad = || VisionError::Frame {
+        let bad = || VisionError::Input {
             path: path.to_path_buf(),
             message: format!("line {}: {line:?}: expected id,x_cm,y_cm", n + 1),
         };
@@ -122,7 +122,7 @@ pub fn parse_corners(text: &str) -> Result<[(f64, f64); 4], VisionError> {
 /// Writes `h` as `tracker.calibration.homography` into the rig file at `path`,
 /// keeping everything else as written; atomically (old or new file, never torn).
 pub fn write_into_rig(path: &Path, h: &Homography) -> Result<(), VisionError> {
-    let fail = |message: String| VisionError::Frame {
+    let fail = |message: String| VisionError::Input {
         path: path.to_path_buf(),
         message,
     };
@@ -163,6 +163,32 @@ pub fn rig_homography(cal: &brids_live::Calibration) -> Option<Homography> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reference_files_are_read_and_bad_lines_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("refs.csv");
+        std::fs::write(&p, "id,x_cm,y_cm\n# corners\n20, 6, 6\n21,114,6.5\n").unwrap();
+        let r = read_references(&p).unwrap();
+        assert_eq!(
+            r,
+            [
+                Reference {
+                    id: 20,
+                    x_cm: 6.0,
+                    y_cm: 6.0
+                },
+                Reference {
+                    id: 21,
+                    x_cm: 114.0,
+                    y_cm: 6.5
+                }
+            ]
+        );
+        std::fs::write(&p, "20,6,6\n21,114\n").unwrap();
+        let e = read_references(&p).unwrap_err().to_string();
+        assert!(e.contains("refs.csv") && e.contains("line 2"), "{e}");
+    }
 
     #[test]
     fn four_corners_give_the_platform_scale() {

@@ -26,6 +26,15 @@ pub enum VisionError {
         /// What went wrong.
         message: String,
     },
+    /// A text input (reference tags, camera file, rig file) that cannot be read or
+    /// parsed.
+    #[error("{path}: {message}")]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong, with the line where known.
+        message: String,
+    },
     /// An image source that names nothing usable.
     #[error("frame source {source_name}: {message}")]
     Source {

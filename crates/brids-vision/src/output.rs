@@ -155,7 +155,7 @@ pub struct CameraFile {
 impl CameraFile {
     /// Reads and checks a camera file.
     pub fn read(path: &Path) -> Result<CameraFile, VisionError> {
-        let fail = |message: String| VisionError::Frame {
+        let fail = |message: String| VisionError::Input {
             path: path.to_path_buf(),
             message,
         };
