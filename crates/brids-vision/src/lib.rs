@@ -1,0 +1,44 @@
+//! brids-vision: poses from an overhead camera (docs/VISION.md).
+#![deny(unsafe_code)]
+
+mod error;
+pub mod family;
+
+pub use error::VisionError;
+pub use family::TagFamily;
+pub mod homography;
+pub use homography::Homography;
+pub mod camera;
+pub mod scene;
+pub mod synth;
+pub use camera::Camera;
+pub use scene::{Bodies, Scene, SceneBeetle, SceneRobot};
+pub use synth::{Conditions, SynthCamera};
+pub mod tags;
+pub use tags::{TagDetection, TagDetector, TagSettings};
+pub mod robots;
+pub use robots::{TagPose, tag_pose};
+pub mod background;
+pub mod blob;
+pub use background::Background;
+pub use blob::{Blob, BlobFinder, ForegroundRule, Search};
+pub mod beetle;
+pub use beetle::{BeetleEstimate, BeetleSettings, BeetleState};
+pub mod tracker;
+pub use tracker::{FrameTrack, Measured, Object, Tracked, Tracker, TrackerConfig};
+pub mod sequence;
+pub use sequence::{Sequence, SequenceSpec, Truth};
+pub mod eval;
+pub use eval::Accuracy;
+pub mod live_source;
+pub mod source;
+pub use live_source::{CameraPoseSource, ThreadedCameraSource};
+pub use source::{Frame, FrameSource, ImageSequence, read_frame};
+pub mod calibrate;
+pub use calibrate::{Calibrated, Reference};
+pub mod annotate;
+pub mod output;
+pub use annotate::{annotate, annotate_tags};
+pub use output::{CameraFile, CsvOut};
+pub mod offline;
+pub use offline::{TrackSummary, score, synth_to_dir, track_to_csv};
