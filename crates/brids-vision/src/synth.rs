@@ -7,7 +7,6 @@ use crate::{Camera, Scene, TagFamily, VisionError};
 use image::GrayImage;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
 
 /// How bad the picture is.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -147,12 +146,14 @@ impl SynthCamera {
 
     fn expose(&mut self, lum: &[f32], w: usize, h: usize) -> GrayImage {
         let white = self.conditions.white_level;
-        let noise = Normal::new(0.0, self.conditions.noise_sigma.max(0.0)).ok();
+        let sigma = self.conditions.noise_sigma;
         let mut img = GrayImage::new(w as u32, h as u32);
         for (p, &l) in img.as_mut().iter_mut().zip(lum) {
-            let n = match noise {
-                Some(d) if self.conditions.noise_sigma > 0.0 => d.sample(&mut self.rng),
-                _ => 0.0,
+            // The project's one normal sampler (brids_env::draw), as the simulator's.
+            let n = if sigma > 0.0 {
+                sigma * brids_env::draw::standard_normal(&mut self.rng)
+            } else {
+                0.0
             };
             *p = (f64::from(l) * white / 0.95 + n).round().clamp(0.0, 255.0) as u8;
         }
