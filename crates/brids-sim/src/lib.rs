@@ -45,6 +45,16 @@ pub mod controller {
     pub use crate::robot::{drive_toward, turn_toward};
 }
 
+/// The simulator's travel planner, public so that the live platform (brids-live) steers
+/// real e-pucks round walls, restricted zones, the beetle and each other with the same
+/// code: [`Nav`](planner::Nav) (free-space tests and a visibility graph round inner
+/// walls and restricted zones), [`Disc`](planner::Disc) (a keep-out disc: a beetle's
+/// clearance or another robot's body) and [`Route`](planner::Route) (a route being
+/// followed, steered each control step exactly as a simulated robot is).
+pub mod planner {
+    pub use crate::robot::{Disc, Nav, Route};
+}
+
 pub use beetle::{BeetleConfig, BeetleParams, BeetleTraits, Behaviour};
 pub use config::{EpisodeConfig, RobotConfig, SimConfig, SimParams, TimingConfig};
 pub use env::Env;

@@ -81,7 +81,7 @@ const BOX_SLACK_CM: f64 = 1e-6;
 /// The static part of the planner: free-space tests and a visibility graph over the
 /// corners of inflated inner walls and restricted zones.
 #[derive(Debug, Clone)]
-pub(crate) struct Nav {
+pub struct Nav {
     /// Robot centre clearance from walls, cm.
     wall_clear: f64,
     zone_margin: f64,
@@ -134,6 +134,7 @@ fn rim_tables() -> &'static RimTables {
 }
 
 impl Nav {
+    /// The planner for `arena` and robots of `robot`'s size and margins.
     pub fn new(arena: &Arena, robot: &RobotConfig) -> Self {
         let wall_clear = robot.body_radius_cm + robot.wall_margin_cm;
         let zone_margin = robot.wall_margin_cm;
@@ -521,9 +522,13 @@ impl Nav {
 
 /// A disc a travelling robot keeps out of.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Disc {
+pub struct Disc {
+    /// Centre, cm.
     pub center: Vec2,
+    /// Radius, cm (a beetle's `beetle_clearance_cm`; for a robot two body radii and
+    /// `robot_gap_cm`).
     pub radius: f64,
+    /// A distinct id per disc (beetles first, then robots), so a detour keeps its side.
     pub id: usize,
     /// The disc is another robot's.
     pub robot: bool,
@@ -535,11 +540,81 @@ pub(crate) struct Disc {
 /// discs of beetles and other robots (not robot `k` itself).
 pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[Disc]) -> Vec2 {
     let p = robot.pose.pos;
-    // Advance along the route (within 2 cm of a waypoint: the next one).
-    while robot.route_idx + 1 < robot.route.len() && p.dist_sq(robot.route[robot.route_idx]) < 4.0 {
-        robot.route_idx += 1;
+    steer(
+        p,
+        &robot.route,
+        &mut robot.route_idx,
+        &mut robot.detour,
+        nav,
+        arena,
+        discs,
+    )
+}
+
+/// A route being followed: the planner's waypoints, the next one, and the side of the
+/// obstacle currently being gone round. The live platform follows routes with it
+/// through the very code the simulator's robots use ([`steer_point`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Route {
+    /// Waypoints, cm, the destination last (empty: no route yet).
+    pub waypoints: Vec<Vec2>,
+    /// Index of the waypoint headed for.
+    pub next: usize,
+    /// Side (+1 counter-clockwise, −1 clockwise) and disc id of the current detour.
+    pub detour: Option<(i8, usize)>,
+}
+
+impl Route {
+    /// Plans a new route from `start` to `goal` (around the static obstacles and, when
+    /// `discs` is not empty, the keep-out discs as they are now) and starts following it.
+    pub fn plan(&mut self, nav: &mut Nav, arena: &Arena, start: Vec2, goal: Vec2, discs: &[Disc]) {
+        self.next = 0;
+        self.detour = None;
+        if discs.is_empty() {
+            nav.plan(arena, start, goal, &mut self.waypoints);
+        } else {
+            nav.plan_with_discs(arena, start, goal, discs, &mut self.waypoints);
+        }
     }
-    let w = robot.route[robot.route_idx.min(robot.route.len() - 1)];
+
+    /// The destination (the last waypoint), or `at` without a route.
+    pub fn goal(&self, at: Vec2) -> Vec2 {
+        self.waypoints.last().copied().unwrap_or(at)
+    }
+
+    /// Where a robot at `p` should head this control step, going round `discs` (the
+    /// keep-out discs of beetles and other robots); `p` itself without a route.
+    pub fn steer(&mut self, p: Vec2, nav: &Nav, arena: &Arena, discs: &[Disc]) -> Vec2 {
+        if self.waypoints.is_empty() {
+            return p;
+        }
+        steer(
+            p,
+            &self.waypoints,
+            &mut self.next,
+            &mut self.detour,
+            nav,
+            arena,
+            discs,
+        )
+    }
+}
+
+/// The one route-following rule behind [`steer_point`] and [`Route::steer`].
+fn steer(
+    p: Vec2,
+    route: &[Vec2],
+    route_idx: &mut usize,
+    detour: &mut Option<(i8, usize)>,
+    nav: &Nav,
+    arena: &Arena,
+    discs: &[Disc],
+) -> Vec2 {
+    // Advance along the route (within 2 cm of a waypoint: the next one).
+    while *route_idx + 1 < route.len() && p.dist_sq(route[*route_idx]) < 4.0 {
+        *route_idx += 1;
+    }
+    let w = route[(*route_idx).min(route.len() - 1)];
     // Distances are compared squared (no square roots): r² for "within r", and
     // `inner(d)²` for "more than 0.5 cm inside the rim".
     let inner = |d: &Disc| {
@@ -592,10 +667,10 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
         }
     }
     let Some((_, d)) = block else {
-        robot.detour = None;
+        *detour = None;
         return w;
     };
-    let side = match robot.detour {
+    let side = match *detour {
         Some((s, id)) if id == d.id => s,
         _ => {
             let s0: i8 = if (w - p).cross(d.center - p) >= 0.0 {
@@ -609,7 +684,7 @@ pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[
             } else {
                 -s0
             };
-            robot.detour = Some((s, d.id));
+            *detour = Some((s, d.id));
             s
         }
     };
@@ -853,6 +928,39 @@ mod tests {
                 "{l} {r}"
             );
         }
+    }
+
+    #[test]
+    fn a_public_route_steers_exactly_as_a_simulated_robot() {
+        // The live platform's `Route` and the simulator's `steer_point` are one rule:
+        // walking a robot along its steer points, both give the same points and detours.
+        let arena = Arena::v1();
+        let mut nav = Nav::new(&arena, &quiet());
+        let (start, goal) = (Vec2::new(40.0, 30.0), Vec2::new(80.0, 30.0));
+        let beetle = Disc {
+            center: Vec2::new(50.0, 55.0),
+            radius: 20.0,
+            id: 0,
+            robot: false,
+            priority: false,
+        };
+        let mut robot = Robot::new(Pose::new(start.x, start.y, 0.0));
+        nav.plan(&arena, start, goal, &mut robot.route);
+        let mut route = Route::default();
+        route.plan(&mut nav, &arena, start, goal, &[]);
+        assert_eq!(route.waypoints, robot.route);
+        assert_eq!(route.goal(start), goal);
+        let mut p = start;
+        for _ in 0..200 {
+            robot.pose.pos = p;
+            let a = steer_point(&mut robot, &nav, &arena, &[beetle]);
+            let b = route.steer(p, &nav, &arena, &[beetle]);
+            assert_eq!(a, b);
+            assert_eq!((route.next, route.detour), (robot.route_idx, robot.detour));
+            p = p + (a - p) * (1.0f64).min(1.0 / (a - p).norm_plain().max(1e-9));
+        }
+        // Without a route a robot stays where it is.
+        assert_eq!(Route::default().steer(p, &nav, &arena, &[]), p);
     }
 
     #[test]
