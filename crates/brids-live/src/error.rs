@@ -46,6 +46,13 @@ pub enum LiveError {
         /// How many there are.
         actions: usize,
     },
+    /// The episode was aborted (a safety stop or the operator); the lab records it
+    /// apart and the learner keeps its last saved state.
+    #[error("episode aborted after {} iterations ({:?}): {}", .0.iteration, .0.kind, .0.detail)]
+    Aborted(Box<crate::abort::Aborted>),
+    /// The live world was used out of order (a step before a reset, say).
+    #[error("live world: {0}")]
+    BadCall(String),
     /// A serial port, socket or file failed.
     #[error("{what}: {source}")]
     Io {

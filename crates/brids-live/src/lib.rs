@@ -17,8 +17,14 @@
 //!   [`guard`] that ties tracker, board, rules and stop together each period;
 //! - the first part of the live world: [`observe`], observations from tracked poses
 //!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller.
+//! - the live world: [`world::LiveWorld`] (an `Environment`), one control period's
+//!   motion in [`travel`] (the simulator's planner and controller), the scaled
+//!   [`clock`], [`placement`] of the beetle between episodes, who [`watch`]es the
+//!   loop, and why an episode was [`abort`]ed.
 #![forbid(unsafe_code)]
 
+pub mod abort;
+pub mod clock;
 pub mod driver;
 pub mod emergency_stop;
 pub mod epuck2_wifi;
@@ -27,6 +33,7 @@ pub mod guard;
 pub mod live_log;
 pub mod motion;
 pub mod observe;
+pub mod placement;
 mod pose;
 pub mod pose_board;
 pub mod pose_json;
@@ -39,8 +46,11 @@ pub mod rig_open;
 pub mod safety;
 pub mod sercom;
 pub mod sercom_driver;
+pub mod travel;
 pub mod tuio;
+pub mod watch;
 pub mod wifi_driver;
+pub mod world;
 
 pub use error::LiveError;
 pub use pose::{Calibration, Pose, Quality};

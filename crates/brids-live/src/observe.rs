@@ -9,6 +9,29 @@ use crate::pose_board::PoseBoard;
 use brids_env::{ActionRules, Arena, BeetleObs, Observation, Snapshot, Status};
 use brids_geom::{ActionSet, Pose, Vec2};
 
+/// The latest good poses of the first `robots` robots (rig order) and of the beetle,
+/// in arena terms; a robot or beetle without one is an error naming it.
+pub fn tracked_poses(board: &PoseBoard, robots: usize) -> Result<(Vec<Pose>, Pose), LiveError> {
+    let pose = |p: crate::Pose| Pose {
+        pos: Vec2::new(p.x_cm, p.y_cm),
+        heading_rad: p.heading_rad,
+    };
+    let not_seen = |what: String| LiveError::NotTracked { what };
+    let beetle = board
+        .beetle()
+        .map(pose)
+        .ok_or_else(|| not_seen("the beetle".into()))?;
+    let robots = (0..robots)
+        .map(|k| {
+            board
+                .robot(k)
+                .map(pose)
+                .ok_or_else(|| not_seen(format!("robot {k}")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((robots, beetle))
+}
+
 /// The rules a live world observes by.
 #[derive(Debug, Clone)]
 pub struct Observer {
@@ -41,6 +64,11 @@ impl Observer {
         &self.actions
     }
 
+    /// The arena.
+    pub fn arena(&self) -> &Arena {
+        &self.arena
+    }
+
     /// Everything's pose from the board's latest good poses; `previous_field` is the
     /// beetle's field at the last iteration boundary (None at an episode's start).
     /// A robot or beetle without a good pose is an error naming it.
@@ -51,27 +79,11 @@ impl Observer {
         time_s: f64,
         previous_field: Option<usize>,
     ) -> Result<Snapshot, LiveError> {
-        let pose = |p: crate::Pose| Pose {
-            pos: Vec2::new(p.x_cm, p.y_cm),
-            heading_rad: p.heading_rad,
-        };
-        let not_seen = |what: String| LiveError::NotTracked { what };
-        let beetle = board
-            .beetle()
-            .map(pose)
-            .ok_or_else(|| not_seen("the beetle".into()))?;
+        let (robots, beetle) = tracked_poses(board, robots)?;
         let field = match previous_field {
             Some(previous) => self.arena.field_after(beetle.pos, previous),
             None => self.arena.start_field(beetle.pos),
         };
-        let robots = (0..robots)
-            .map(|k| {
-                board
-                    .robot(k)
-                    .map(pose)
-                    .ok_or_else(|| not_seen(format!("robot {k}")))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
         Ok(Snapshot {
             time_s,
             beetles: vec![BeetleObs {

@@ -13,7 +13,7 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 /// The rig's tracker source, listening.
-pub fn open_pose_source(rig: &Rig) -> Result<Box<dyn PoseSource>, LiveError> {
+pub fn open_pose_source(rig: &Rig) -> Result<Box<dyn PoseSource + Send>, LiveError> {
     let t = &rig.file.tracker;
     let (addr, cal, remote) = (rig.tracker_listen, t.calibration, t.allow_remote);
     Ok(match t.source {
@@ -35,11 +35,11 @@ pub fn driver_settings(rig: &Rig, r: &RobotConfig) -> DriverSettings {
 }
 
 /// One connected driver per robot, in rig order; the first failure is the error.
-pub fn open_drivers(rig: &Rig) -> Result<Vec<Box<dyn RobotDriver>>, LiveError> {
+pub fn open_drivers(rig: &Rig) -> Result<Vec<Box<dyn RobotDriver + Send>>, LiveError> {
     rig.file.robot.iter().map(|r| open_driver(rig, r)).collect()
 }
 
-fn open_driver(rig: &Rig, r: &RobotConfig) -> Result<Box<dyn RobotDriver>, LiveError> {
+fn open_driver(rig: &Rig, r: &RobotConfig) -> Result<Box<dyn RobotDriver + Send>, LiveError> {
     let settings = driver_settings(rig, r);
     // A validated rig has a port for sercom and a parsable address for Wi-Fi.
     let missing = |what: &str| LiveError::InvalidRig {

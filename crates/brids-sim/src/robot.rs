@@ -566,14 +566,23 @@ pub struct Route {
 
 impl Route {
     /// Plans a new route from `start` to `goal` (around the static obstacles and, when
-    /// `discs` is not empty, the keep-out discs as they are now) and starts following it.
-    pub fn plan(&mut self, nav: &mut Nav, arena: &Arena, start: Vec2, goal: Vec2, discs: &[Disc]) {
+    /// `discs` is not empty, the keep-out discs as they are now) and starts following it
+    /// (the detour side is kept: a replanning robot flips it first, as the simulator's
+    /// do). Returns false when no route clears the discs (a static route is planned).
+    pub fn plan(
+        &mut self,
+        nav: &mut Nav,
+        arena: &Arena,
+        start: Vec2,
+        goal: Vec2,
+        discs: &[Disc],
+    ) -> bool {
         self.next = 0;
-        self.detour = None;
         if discs.is_empty() {
             nav.plan(arena, start, goal, &mut self.waypoints);
+            true
         } else {
-            nav.plan_with_discs(arena, start, goal, discs, &mut self.waypoints);
+            nav.plan_with_discs(arena, start, goal, discs, &mut self.waypoints)
         }
     }
 

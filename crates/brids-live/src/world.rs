@@ -1,0 +1,537 @@
+//! [`LiveWorld`]: real robots, a tracker and a live beetle behind
+//! [`brids_env::Environment`], so the lab's episode loop runs on a table exactly as in
+//! the simulator.
+//!
+//! `reset(seed, beetle)` waits for the beetle to be placed ([`Placement`]), waits for a
+//! good pose of every robot and the beetle, and builds the first observation by
+//! brids-env's rules ([`Observer`]). `step(actions)` runs one iteration as the simulator
+//! does (`crates/brids-sim/src/env.rs`) with the simulator's own timing values
+//! (`SimParams`: `timing.spray_s`, `robot.max_travel_s`, `episode.max_time_s`,
+//! `max_iterations`, the exhaustion rule): action points → targets, closed-loop travel
+//! at the rig's `control_rate_hz` from tracked poses through the shared planner and
+//! controller ([`Travel`]), aim, pumps on for `spray_s`, then the step with its status.
+//! Every control period goes through the [`Guard`]; a safety stop, the operator or a
+//! signal stops every robot and pump and ends the episode with
+//! [`LiveError::Aborted`]. Time is one [`Clock`] scaled by the rig's `time_scale`.
+
+use crate::LiveError;
+use crate::abort::{AbortKind, Aborted, describe};
+use crate::clock::Clock;
+use crate::driver::RobotDriver;
+use crate::emergency_stop::stop_all;
+use crate::guard::Guard;
+use crate::live_log::{LiveLog, Record};
+use crate::observe::{Observer, tracked_poses};
+use crate::placement::Placement;
+use crate::pose_board::PoseBoard;
+use crate::pose_source::PoseSource;
+use crate::rig::Rig;
+use crate::safety::{Event, Limits, RateLimiter, Urgency};
+use crate::travel::{Phase, RobotTravel, Travel};
+use crate::watch::{OperatorRequest, PeriodView, Stage, Watcher};
+use brids_env::{
+    ActionRules, BeetleObs, Environment, Observation, Snapshot, Status, Step, Truncation,
+};
+use brids_geom::{ActionSet, Pose, Vec2};
+use brids_sim::SimParams;
+use std::io::Write;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// How long a reset waits for a good pose of every robot and the beetle, wall s.
+pub const FIRST_POSES_WAIT_S: f64 = 5.0;
+
+/// What a live world is built from, besides the rig and the experiment.
+pub struct LiveParts {
+    /// One driver per robot, in rig order.
+    pub drivers: Vec<Box<dyn RobotDriver + Send>>,
+    /// The tracker.
+    pub source: Box<dyn PoseSource + Send>,
+    /// Who places the beetle.
+    pub placement: Box<dyn Placement>,
+    /// Who watches (the operator console).
+    pub watcher: Box<dyn Watcher>,
+    /// The live log, if any.
+    pub log: Option<LiveLog<Box<dyn Write + Send>>>,
+    /// Raised by a Ctrl-C or SIGTERM handler: stop everything now.
+    pub interrupt: Arc<AtomicBool>,
+}
+
+/// The episode under way.
+struct Episode {
+    guard: Guard,
+    clock: Clock,
+    next_tick: Instant,
+    iteration: u32,
+    field: usize,
+    still_iterations: u32,
+    status: Status,
+    moving: Vec<bool>,
+    targets: Vec<Vec2>,
+    stage: Stage,
+}
+
+/// Robots, tracker and beetle as an [`Environment`].
+pub struct LiveWorld {
+    params: SimParams,
+    observer: Observer,
+    travel: Travel,
+    parts: LiveParts,
+    limits: Limits,
+    markers: Vec<(u32, u32)>,
+    beetle_marker: u32,
+    period_s: f64,
+    time_scale: f64,
+    max_commands_per_s: f64,
+    limiter: RateLimiter,
+    beetles: usize,
+    started: Instant,
+    ep: Option<Episode>,
+}
+
+impl LiveWorld {
+    /// A live world on `rig` for an experiment with simulator parameters `params` (the
+    /// timing and travel rules), action set `actions` and `beetles` beetles.
+    pub fn new(
+        rig: &Rig,
+        params: SimParams,
+        actions: ActionSet,
+        beetles: usize,
+        parts: LiveParts,
+    ) -> Result<Self, LiveError> {
+        let n = rig.file.robot.len();
+        if parts.drivers.len() != n {
+            return Err(LiveError::BadCall(format!(
+                "{} drivers for the rig's {n} robots",
+                parts.drivers.len()
+            )));
+        }
+        let e = &params.episode;
+        let rules = ActionRules {
+            wall_clearance_cm: e.action_wall_clearance_cm,
+            line_of_sight: e.action_line_of_sight,
+        };
+        let f = &rig.file;
+        Ok(Self {
+            observer: Observer::new(rig.arena.clone(), rules, actions),
+            travel: Travel::new(rig.arena.clone(), params.robot.clone()),
+            params,
+            parts,
+            limits: Limits::from_rig(rig),
+            markers: f.robot.iter().map(|r| (r.id, r.marker_id)).collect(),
+            beetle_marker: f.beetle.marker_id,
+            period_s: 1.0 / f.control_rate_hz,
+            time_scale: f.time_scale,
+            max_commands_per_s: f.safety.max_commands_per_s,
+            limiter: RateLimiter::new(n, f.safety.max_commands_per_s),
+            beetles,
+            started: Instant::now(),
+            ep: None,
+        })
+    }
+
+    /// The simulator parameters the world times its iterations by.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    fn log(&mut self, record: Record) -> Result<(), LiveError> {
+        match &mut self.parts.log {
+            Some(log) => log.record(&record),
+            None => Ok(()),
+        }
+    }
+
+    fn host_s(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+
+    /// Waits (at most [`FIRST_POSES_WAIT_S`]) for a good pose of every robot and the
+    /// beetle on a fresh board.
+    fn first_poses(&mut self) -> Result<PoseBoard, LiveError> {
+        let mut board = PoseBoard::new(self.markers.clone(), self.beetle_marker);
+        let deadline = Instant::now() + Duration::from_secs_f64(FIRST_POSES_WAIT_S);
+        loop {
+            let received = self.parts.source.poll(Duration::from_millis(20))?;
+            board.update(&received);
+            match tracked_poses(&board, self.markers.len()) {
+                Ok(_) => return Ok(board),
+                Err(e) if Instant::now() >= deadline => return Err(e),
+                Err(_) => {}
+            }
+        }
+    }
+
+    fn snapshot(
+        &self,
+        board: &PoseBoard,
+        time_s: f64,
+        field: usize,
+    ) -> Result<Snapshot, LiveError> {
+        let (robots, beetle) = tracked_poses(board, self.markers.len())?;
+        Ok(Snapshot {
+            time_s,
+            beetles: vec![BeetleObs {
+                pose: beetle,
+                field,
+                subgoal: self.observer.arena().subgoal(field),
+            }],
+            robots,
+        })
+    }
+
+    fn board(&self) -> Result<&PoseBoard, LiveError> {
+        self.ep
+            .as_ref()
+            .map(|e| e.guard.board())
+            .ok_or_else(|| LiveError::BadCall("call reset before step".into()))
+    }
+
+    fn episode(&mut self) -> Result<&mut Episode, LiveError> {
+        self.ep
+            .as_mut()
+            .ok_or_else(|| LiveError::BadCall("call reset before step".into()))
+    }
+
+    /// An abort: everything stopped (once more, in case the guard did not), the stop
+    /// logged, the episode over.
+    fn abort(&mut self, kind: AbortKind, detail: String) -> LiveError {
+        let mut refs: Vec<&mut dyn RobotDriver> = self
+            .parts
+            .drivers
+            .iter_mut()
+            .map(|d| d.as_mut() as &mut dyn RobotDriver)
+            .collect();
+        let _ = stop_all(&mut refs);
+        let (iteration, time_s) = self
+            .ep
+            .take()
+            .map_or((0, 0.0), |e| (e.iteration, e.clock.now_s()));
+        LiveError::Aborted(Box::new(Aborted {
+            kind,
+            detail,
+            iteration,
+            time_s,
+        }))
+    }
+
+    /// One control period: waits for its tick, reads the tracker, checks the safety
+    /// rules, the signal and the operator. Returns every robot's pose and the beetle's.
+    fn period(&mut self) -> Result<(Vec<Pose>, Pose), LiveError> {
+        let wall_period = Duration::from_secs_f64(self.period_s / self.time_scale);
+        let ep = self.episode()?;
+        let now = Instant::now();
+        if ep.next_tick > now {
+            std::thread::sleep(ep.next_tick - now);
+        }
+        ep.next_tick = (ep.next_tick + wall_period).max(Instant::now());
+        let state = {
+            let ep = self.ep.as_mut().expect("checked above");
+            let mut refs: Vec<&mut dyn RobotDriver> = self
+                .parts
+                .drivers
+                .iter_mut()
+                .map(|d| d.as_mut() as &mut dyn RobotDriver)
+                .collect();
+            let mut tick = ep
+                .guard
+                .tick(self.parts.source.as_mut(), &mut refs, Duration::ZERO)?;
+            if self.parts.interrupt.load(Ordering::SeqCst) {
+                tick = ep.guard.event(Event::Signal, &mut refs);
+            }
+            tick.state
+        };
+        if let Some(reason) = state.stop_reason() {
+            let t_s = self.host_s();
+            self.log(Record::Stop { t_s, reason })?;
+            return Err(self.abort(AbortKind::of_stop(&reason), describe(&reason)));
+        }
+        let (robots, beetle) = tracked_poses(self.board()?, self.markers.len())?;
+        self.log_poses()?;
+        let ep = self.ep.as_ref().expect("running");
+        let view = PeriodView {
+            t_s: ep.clock.now_s(),
+            iteration: ep.iteration,
+            stage: ep.stage,
+            robots: &robots,
+            beetle,
+            targets: &ep.targets,
+        };
+        match self.parts.watcher.period(&view) {
+            None => Ok((robots, beetle)),
+            Some(OperatorRequest::Stop) => {
+                let t_s = self.host_s();
+                let reason = crate::safety::StopReason::Operator;
+                self.log(Record::Stop { t_s, reason })?;
+                Err(self.abort(AbortKind::OperatorStop, describe(&reason)))
+            }
+            Some(OperatorRequest::Abort { kind, detail }) => Err(self.abort(kind, detail)),
+        }
+    }
+
+    fn log_poses(&mut self) -> Result<(), LiveError> {
+        if self.parts.log.is_none() {
+            return Ok(());
+        }
+        let Some(ep) = &self.ep else { return Ok(()) };
+        let board = ep.guard.board();
+        let poses: Vec<crate::Pose> = (0..self.markers.len())
+            .filter_map(|k| board.robot(k))
+            .chain(board.beetle())
+            .collect();
+        let t_s = self.host_s();
+        for p in &poses {
+            self.log(Record::pose(t_s, p))?;
+        }
+        Ok(())
+    }
+
+    /// Sends robot `k` wheel speeds (steps/s), or a stop when `None` and it is moving.
+    /// A failed command stops everything and aborts the episode.
+    fn drive(&mut self, k: usize, speeds: Option<(f64, f64)>) -> Result<(), LiveError> {
+        let ep = self.episode()?;
+        let now = ep.clock.now_s();
+        let moving = ep.moving[k];
+        let (result, command) = match speeds {
+            Some((l, r)) => {
+                if !self.limiter.allow(k, now, Urgency::Normal) {
+                    return Ok(());
+                }
+                let result = self.parts.drivers[k].set_speeds(l, r);
+                (result, format!("speeds {l:.0} {r:.0}"))
+            }
+            None if moving => {
+                self.limiter.allow(k, now, Urgency::Stop);
+                (self.parts.drivers[k].stop(), "stop".to_string())
+            }
+            None => return Ok(()),
+        };
+        self.episode()?.moving[k] = speeds.is_some();
+        self.command_done(k, command, result)
+    }
+
+    /// Turns robot `k`'s pump on or off.
+    fn pump(&mut self, k: usize, on: bool) -> Result<(), LiveError> {
+        let result = self.parts.drivers[k].pump(on);
+        let command = format!("pump {}", if on { "on" } else { "off" });
+        self.command_done(k, command, result)
+    }
+
+    fn command_done(
+        &mut self,
+        k: usize,
+        command: String,
+        result: Result<(), LiveError>,
+    ) -> Result<(), LiveError> {
+        let t_s = self.host_s();
+        let error = result.as_ref().err().map(|e| e.to_string());
+        self.log(Record::Command {
+            t_s,
+            robot: k,
+            command,
+            ok: error.is_none(),
+            error: error.clone(),
+        })?;
+        let Some(error) = error else { return Ok(()) };
+        let id = self.markers[k].0;
+        let reason = crate::safety::StopReason::LinkFailed { robot: id };
+        self.log(Record::Stop { t_s, reason })?;
+        Err(self.abort(AbortKind::LinkFailed, format!("robot {id}: {error}")))
+    }
+
+    /// The episode-end rules that look at one instant: the beetle's position (success,
+    /// restricted zone, off the platform) and the time cap.
+    fn check_end(&mut self, beetle: Vec2) -> Result<bool, LiveError> {
+        let max_time_s = self.params.episode.max_time_s;
+        let status = self.observer.status(beetle);
+        let ep = self.episode()?;
+        if ep.status.is_running() {
+            if !status.is_running() {
+                ep.status = status;
+            } else if ep.clock.now_s() >= max_time_s - 1e-9 {
+                ep.status = Status::Truncated(Truncation::TimeCap);
+            }
+        }
+        Ok(ep.status.is_running())
+    }
+
+    /// Travel: every robot to its point, until all are aimed, the travel time limit, or
+    /// the episode's end.
+    fn travel_stage(&mut self, travel: &mut [RobotTravel], start_s: f64) -> Result<(), LiveError> {
+        let max_travel_s = self.params.robot.max_travel_s;
+        loop {
+            let (robots, beetle) = self.period()?;
+            let now = self.episode()?.clock.now_s();
+            if !self.check_end(beetle.pos)?
+                || travel.iter().all(|t| t.phase == Phase::Ready)
+                || now - start_s >= max_travel_s
+            {
+                break;
+            }
+            for k in 0..robots.len() {
+                let speeds = self
+                    .travel
+                    .travel_period(k, travel, &robots, beetle.pos, now);
+                self.drive(k, speeds)?;
+            }
+        }
+        (0..self.markers.len()).try_for_each(|k| self.drive(k, None))
+    }
+
+    /// Spray: pumps on for `timing.spray_s`, robots kept aimed, then pumps off.
+    fn spray_stage(&mut self) -> Result<(), LiveError> {
+        let n = self.markers.len();
+        (0..n).try_for_each(|k| self.pump(k, true))?;
+        let ep = self.episode()?;
+        ep.stage = Stage::Spray;
+        let end_s = ep.clock.now_s() + self.params.timing.spray_s;
+        loop {
+            let (robots, beetle) = self.period()?;
+            if !self.check_end(beetle.pos)? || self.episode()?.clock.now_s() >= end_s - 1e-9 {
+                break;
+            }
+            for (k, r) in robots.iter().enumerate() {
+                let speeds = self.travel.spray_period(r, beetle.pos);
+                self.drive(k, speeds)?;
+            }
+        }
+        (0..n).try_for_each(|k| self.drive(k, None))?;
+        (0..n).try_for_each(|k| self.pump(k, false))
+    }
+
+    /// One iteration (see the module docs).
+    fn iterate(&mut self, actions: &[usize]) -> Result<Step, LiveError> {
+        let n = self.markers.len();
+        if actions.len() != n {
+            return Err(LiveError::BadCall(format!(
+                "step got {} actions for {n} robots",
+                actions.len()
+            )));
+        }
+        let ep = self.episode()?;
+        let (start_s, field) = (ep.clock.now_s(), ep.field);
+        let (robots, beetle) = tracked_poses(self.board()?, n)?;
+        let targets = self.observer.targets(&beetle, actions)?;
+        let points: Vec<Vec2> = targets.iter().map(|t| t.point).collect();
+        let clamped: Vec<bool> = targets.iter().map(|t| t.clamped).collect();
+        let ep = self.episode()?;
+        ep.targets.clone_from(&points);
+        ep.stage = Stage::Travel;
+        let iteration = ep.iteration;
+        let t_s = self.host_s();
+        self.log(Record::Decision {
+            t_s,
+            iteration,
+            actions: actions.to_vec(),
+            targets_cm: points.iter().map(|p| [p.x, p.y]).collect(),
+            clamped: clamped.clone(),
+        })?;
+        let mut travel = self.travel.start(&robots, &points, start_s);
+        self.travel_stage(&mut travel, start_s)?;
+        let ep = self.episode()?;
+        let (at_t_s, running) = (ep.clock.now_s(), ep.status.is_running());
+        let t_s = self.snapshot(self.board()?, at_t_s, field)?;
+        if running {
+            self.spray_stage()?;
+        }
+        let observation = self.end_iteration(beetle.pos)?;
+        let ep = self.episode()?;
+        Ok(Step {
+            travel_s: at_t_s - start_s,
+            spray_s: observation.now.time_s - at_t_s,
+            t_s,
+            observation,
+            status: ep.status,
+            targets: points,
+            clamped,
+            arrived: travel.iter().map(|t| t.arrived).collect(),
+            // Contacts are not observed on a real table (docs/LIVE.md).
+            shocks: 0,
+        })
+    }
+
+    /// The rules that look at whole iterations (exhaustion, the iteration cap) and the
+    /// fields for the next one; the observation at t_e.
+    fn end_iteration(&mut self, beetle_start: Vec2) -> Result<Observation, LiveError> {
+        let e = self.params.episode.clone();
+        let n = self.markers.len();
+        let arena = self.observer.arena().clone();
+        let (_, beetle) = tracked_poses(self.board()?, n)?;
+        let ep = self.episode()?;
+        let time_s = ep.clock.now_s();
+        ep.iteration += 1;
+        if ep.status.is_running() {
+            if beetle.pos.dist_plain(beetle_start) <= e.exhausted_displacement_cm {
+                ep.still_iterations += 1;
+            } else {
+                ep.still_iterations = 0;
+            }
+            if ep.still_iterations >= e.exhausted_iterations {
+                ep.status = Status::Truncated(Truncation::Exhausted);
+            } else if ep.iteration >= e.max_iterations {
+                ep.status = Status::Truncated(Truncation::IterationCap);
+            }
+        }
+        ep.field = arena.field_after(beetle.pos, ep.field);
+        let (field, iteration) = (ep.field, ep.iteration);
+        let now = self.snapshot(self.board()?, time_s, field)?;
+        Ok(self.observer.observation(now, iteration))
+    }
+}
+
+impl Environment for LiveWorld {
+    type Error = LiveError;
+
+    fn robots(&self) -> usize {
+        self.markers.len()
+    }
+
+    fn action_set(&self) -> &ActionSet {
+        self.observer.actions()
+    }
+
+    fn beetles(&self) -> usize {
+        self.beetles
+    }
+
+    fn reset(&mut self, seed: u64, beetle: usize) -> Result<Observation, LiveError> {
+        if beetle >= self.beetles {
+            return Err(LiveError::BadCall(format!(
+                "beetle {beetle} of {}",
+                self.beetles
+            )));
+        }
+        self.ep = None;
+        self.parts.placement.place(beetle, seed)?;
+        let board = self.first_poses()?;
+        let n = self.markers.len();
+        let (_, b) = tracked_poses(&board, n)?;
+        let field = self.observer.arena().start_field(b.pos);
+        let now = self.snapshot(&board, 0.0, field)?;
+        self.limiter = RateLimiter::new(n, self.max_commands_per_s);
+        let clock = Clock::start(self.time_scale);
+        self.ep = Some(Episode {
+            guard: Guard::start(self.limits, board),
+            next_tick: Instant::now(),
+            clock,
+            iteration: 0,
+            field,
+            still_iterations: 0,
+            status: Status::Running,
+            moving: vec![true; n],
+            targets: Vec::new(),
+            stage: Stage::Travel,
+        });
+        Ok(self.observer.observation(now, 0))
+    }
+
+    fn step(&mut self, actions: &[usize]) -> Result<Step, LiveError> {
+        if !self.episode()?.status.is_running() {
+            return Err(LiveError::BadCall(
+                "the episode is over: reset first".into(),
+            ));
+        }
+        self.iterate(actions)
+    }
+}
