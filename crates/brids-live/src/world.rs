@@ -287,7 +287,8 @@ impl LiveWorld {
         Ok(())
     }
 
-    /// Sends robot `k` wheel speeds (steps/s), or a stop when `None` and it is moving.
+    /// Sends robot `k` wheel speeds (steps/s), or with `None` a stop when it is moving
+    /// (or has not answered for a third of `link_silent_ms`: a heartbeat).
     /// A failed command stops everything and aborts the episode.
     fn drive(&mut self, k: usize, speeds: Option<(f64, f64)>) -> Result<(), LiveError> {
         let ep = self.episode()?;
@@ -301,11 +302,20 @@ impl LiveWorld {
                 let result = self.parts.drivers[k].set_speeds(l, r);
                 (result, format!("speeds {l:.0} {r:.0}"))
             }
-            None if moving => {
+            None => {
+                // A robot standing still is sent a stop again now and then, so that its
+                // link never looks silent to the guard.
+                let heartbeat = Duration::from_secs_f64(self.limits.link_silent_s / 3.0);
+                let quiet = self.parts.drivers[k]
+                    .health()
+                    .last_reply
+                    .is_none_or(|t| t.elapsed() >= heartbeat);
+                if !moving && !quiet {
+                    return Ok(());
+                }
                 self.limiter.allow(k, now, Urgency::Stop);
                 (self.parts.drivers[k].stop(), "stop".to_string())
             }
-            None => return Ok(()),
         };
         self.episode()?.moving[k] = speeds.is_some();
         self.command_done(k, command, result)

@@ -1,4 +1,5 @@
 //! A fake e-puck speaking advanced sercom on the far end of a pseudo-terminal pair.
+#![allow(dead_code)] // each test file uses part of the support
 
 use brids_live::sercom::LineSplitter;
 use serialport::{SerialPort, TTYPort};
@@ -94,3 +95,7 @@ pub fn pty_robot(firmware: Firmware) -> (TTYPort, FakeRobot) {
 pub fn next(robot: &FakeRobot) -> String {
     robot.received.recv_timeout(Duration::from_secs(5)).unwrap()
 }
+
+/// A fake table (robots on ptys, a UDP tracker, a placement) for live-world tests.
+#[allow(dead_code)]
+pub mod table;

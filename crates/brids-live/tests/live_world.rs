@@ -1,0 +1,223 @@
+//! The live world end to end through the real protocols: advanced sercom on
+//! pseudo-terminals, JSON-lines poses on loopback UDP, a fake table moving the robots
+//! by the wheel speeds they receive, at 20 × real time. Each test drives the
+//! `Environment` exactly as the lab's episode loop does.
+
+use brids_env::{Environment, Status, Truncation};
+use brids_geom::ActionSet;
+use brids_live::abort::AbortKind;
+use brids_live::live_log::LiveLog;
+use brids_live::pose_source::JsonUdpSource;
+use brids_live::rig::Rig;
+use brids_live::watch::Unwatched;
+use brids_live::world::{LiveParts, LiveWorld};
+use brids_live::{Calibration, LiveError, rig_open};
+use brids_sim::{SimConfig, SimParams};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+mod support;
+use support::table::FakeTable;
+
+const SCALE: f64 = 20.0;
+
+fn rig(ports: &[String]) -> Rig {
+    let arena = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/arena_v1.toml");
+    let mut text = format!(
+        "arena = {:?}\ncontrol_rate_hz = 10.0\ntime_scale = {SCALE}\n",
+        arena.display().to_string()
+    );
+    for (k, p) in ports.iter().enumerate() {
+        text += &format!(
+            "[[robot]]\nid = {}\ndriver = \"sercom\"\nport = {p:?}\nmarker_id = {}\n",
+            k + 1,
+            k + 1
+        );
+    }
+    text += r#"
+[beetle]
+marker_id = 0
+[tracker]
+source = "json_udp"
+listen = "127.0.0.1:0"
+calibration = { scale_x = 1.0, scale_y = 1.0, offset_x_cm = 0.0, offset_y_cm = 0.0, flip_y = false }
+[timeouts]
+reply_ms = 200
+link_silent_ms = 1000
+tracking_stale_ms = 300
+[safety]
+max_speed_steps_s = 1000
+min_beetle_distance_cm = 5.0
+platform_margin_cm = 5.0
+max_commands_per_s = 20.0
+"#;
+    Rig::from_str(&text, "test rig", Path::new(".")).unwrap()
+}
+
+/// A shared in-memory live log.
+#[derive(Clone, Default)]
+struct Shared(Arc<Mutex<Vec<u8>>>);
+
+impl std::io::Write for Shared {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+struct Lab {
+    table: FakeTable,
+    world: LiveWorld,
+    log: Shared,
+    interrupt: Arc<AtomicBool>,
+}
+
+fn lab(robots: usize, max_iterations: u32) -> Lab {
+    let source =
+        JsonUdpSource::bind("127.0.0.1:0".parse().unwrap(), Calibration::IDENTITY, false).unwrap();
+    let table = FakeTable::start(robots, source.local_addr().unwrap(), SCALE);
+    let rig = rig(&table.ports);
+    let log = Shared::default();
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let parts = LiveParts {
+        drivers: rig_open::open_drivers(&rig).unwrap(),
+        source: Box::new(source),
+        placement: table.placement(),
+        watcher: Box::new(Unwatched),
+        log: Some(LiveLog::new(Box::new(log.clone()), "live.jsonl")),
+        interrupt: interrupt.clone(),
+    };
+    let mut config = SimConfig::default();
+    config.episode.max_iterations = max_iterations;
+    let params: SimParams = config.validate("test").unwrap();
+    let world = LiveWorld::new(&rig, params, ActionSet::paper24(), 2, parts).unwrap();
+    Lab {
+        table,
+        world,
+        log,
+        interrupt,
+    }
+}
+
+#[test]
+fn iterations_travel_spray_and_end_by_the_simulators_rules() {
+    let mut lab = lab(2, 2);
+    let obs = lab.world.reset(7, 1).unwrap();
+    assert_eq!(lab.table.state.lock().unwrap().placed, [1]);
+    assert_eq!((obs.iteration, obs.now.robots.len()), (0, 2));
+    assert_eq!(obs.feasible.len(), 2);
+    // Two points on opposite sides of the beetle (actions 0 and 12 of paper24).
+    let actions = [0, 12];
+    let mut steps = Vec::new();
+    loop {
+        let step = lab.world.step(&actions).unwrap();
+        let done = !step.status.is_running();
+        steps.push(step);
+        if done {
+            break;
+        }
+    }
+    // Two iterations, then the iteration cap (the beetle moves while pumps blow, so
+    // it is not exhausted).
+    assert_eq!(steps.len(), 2);
+    assert_eq!(steps[1].status, Status::Truncated(Truncation::IterationCap));
+    for s in &steps {
+        // The simulator's spray time, 8 s, to within a control period (0.1 s) and
+        // the scheduling of a loaded machine.
+        assert!((s.spray_s - 8.0).abs() < 0.5, "spray {}", s.spray_s);
+        assert!(
+            s.travel_s > 0.0 && s.travel_s <= 20.5,
+            "travel {}",
+            s.travel_s
+        );
+        assert!(s.t_s.time_s < s.observation.now.time_s);
+        for (k, (&t, &arrived)) in s.targets.iter().zip(&s.arrived).enumerate() {
+            if arrived {
+                // Arrived within the 1.5 cm tolerance (plus what it rolled since).
+                let at = s.t_s.robots[k].pos;
+                assert!(at.dist_plain(t) < 3.0, "robot {k} at {at:?}, target {t:?}");
+            }
+        }
+    }
+    assert_eq!(steps[1].observation.iteration, 2);
+    // Over sercom: wheel speeds, the pump on and off (the default I²C form), stops.
+    let state = lab.table.state.lock().unwrap();
+    for lines in &state.lines {
+        assert!(lines.iter().any(|l| l.starts_with("D,")));
+        let on = lines.iter().position(|l| l == "W,160,0,1").unwrap();
+        let off = lines.iter().rposition(|l| l == "W,160,0,0").unwrap();
+        assert!(on < off);
+        assert!(lines.iter().any(|l| l == "S"));
+    }
+    drop(state);
+    // The live log: one decision per iteration, commands and poses.
+    let log = String::from_utf8(lab.log.0.lock().unwrap().clone()).unwrap();
+    let kinds: Vec<String> = log
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["kind"].to_string())
+        .collect();
+    assert_eq!(kinds.iter().filter(|k| *k == "\"decision\"").count(), 2);
+    assert!(kinds.iter().any(|k| k == "\"command\""));
+    assert!(kinds.iter().any(|k| k == "\"pose\""));
+    // A finished episode refuses another step until a reset.
+    assert!(matches!(
+        lab.world.step(&actions),
+        Err(LiveError::BadCall(_))
+    ));
+}
+
+fn aborted(r: Result<brids_env::Step, LiveError>) -> brids_live::abort::Aborted {
+    match r {
+        Err(LiveError::Aborted(a)) => *a,
+        other => panic!("expected an abort, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_lost_beetle_or_a_signal_aborts_the_episode_with_everything_stopped() {
+    let mut lab = lab(1, 5);
+    lab.world.reset(1, 0).unwrap();
+    lab.table.state.lock().unwrap().hide_beetle = true;
+    let a = aborted(lab.world.step(&[0]));
+    assert_eq!(a.kind, AbortKind::StaleTracking);
+    assert!(a.detail.contains("Beetle"), "{}", a.detail);
+    {
+        let s = lab.table.state.lock().unwrap();
+        let tail: Vec<&str> = s.lines[0]
+            .iter()
+            .rev()
+            .take(4)
+            .map(|l| l.as_str())
+            .collect();
+        // Stop and pump off were the last things sent.
+        assert!(
+            tail.contains(&"S") && tail.contains(&"W,160,0,0"),
+            "{tail:?}"
+        );
+    }
+    assert!(matches!(lab.world.step(&[0]), Err(LiveError::BadCall(_))));
+    // Another episode; then Ctrl-C.
+    lab.table.state.lock().unwrap().hide_beetle = false;
+    lab.world.reset(2, 1).unwrap();
+    lab.interrupt.store(true, Ordering::SeqCst);
+    let a = aborted(lab.world.step(&[0]));
+    assert_eq!(a.kind, AbortKind::Signal);
+    assert!(a.kind.stops_the_run());
+    let log = String::from_utf8(lab.log.0.lock().unwrap().clone()).unwrap();
+    assert!(log.contains(r#""rule":"stale_tracking""#) && log.contains(r#""rule":"signal""#));
+}
+
+#[test]
+fn a_silent_robot_aborts_the_episode() {
+    let mut lab = lab(1, 5);
+    lab.world.reset(1, 0).unwrap();
+    lab.table.state.lock().unwrap().mute_robot0 = true;
+    let a = aborted(lab.world.step(&[0]));
+    // The first command unanswered within reply_ms fails: the link failed.
+    assert_eq!(a.kind, AbortKind::LinkFailed);
+    assert!(a.detail.starts_with("robot 1:"), "{}", a.detail);
+}
