@@ -154,6 +154,23 @@ pub enum LabError {
         /// One line per changed file or build property.
         changes: Vec<String>,
     },
+    /// The live platform failed: a rig file, a robot, the tracker, the table.
+    #[error(transparent)]
+    Live(#[from] brids_live::LiveError),
+    /// Live episodes were aborted too many times in a row: something on the table
+    /// needs a person (the reasons are in `aborted.csv`).
+    #[error(
+        "{aborts} live episodes aborted in a row (the last: {last}); fix the table, then continue with `brids live --resume {}`",
+        .dir.display()
+    )]
+    TooManyAborts {
+        /// The run directory.
+        dir: PathBuf,
+        /// Aborts in a row.
+        aborts: usize,
+        /// The last one's reason in words.
+        last: String,
+    },
     /// The run was interrupted (Ctrl-C) and stopped at an episode boundary.
     #[error(
         "interrupted: stopped at an episode boundary, every finished replication saved; continue with `brids resume {}`",

@@ -120,6 +120,21 @@ impl Experiment {
         })
     }
 
+    /// The action set the experiment's actor chooses from.
+    pub fn actions(&self) -> &ActionSet {
+        &self.actions
+    }
+
+    /// The number of robots.
+    pub fn robots(&self) -> usize {
+        self.robots
+    }
+
+    /// The validated simulator parameters (the iteration timeline a live world keeps).
+    pub fn sim_params(&self) -> &brids_sim::SimParams {
+        self.world.params()
+    }
+
     /// The experiment's description for summaries.
     pub fn meta(&self) -> ExperimentMeta {
         let e = &self.preset.file.experiment;
@@ -211,8 +226,20 @@ impl Experiment {
         r: u32,
         hooks: &Hooks,
     ) -> Result<Vec<EpisodeRecord>, LabError> {
-        let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
         let mut env = self.env(run_seed, r)?;
+        self.run_replication_in(&mut env, run_seed, r, hooks)
+    }
+
+    /// Runs replication `r` (or its remainder, from an episode checkpoint) in any world
+    /// (the live platform's); the world must have this experiment's robots and actions.
+    pub(crate) fn run_replication_in<E: brids_env::Environment>(
+        &self,
+        env: &mut E,
+        run_seed: u64,
+        r: u32,
+        hooks: &Hooks,
+    ) -> Result<Vec<EpisodeRecord>, LabError> {
+        let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
         let plan = self.plan(rep_seed, r);
         let mut between = hooks;
         let learner = self.preset.file.experiment.actor == ActorKind::Learner;
@@ -234,14 +261,14 @@ impl Experiment {
                 ),
                 None => (self.new_team(rep_seed)?, Vec::new()),
             };
-            run_episodes(&mut env, &mut team, &plan, done, &mut between)
+            run_episodes(env, &mut team, &plan, done, &mut between)
         } else {
             let done = match &hooks.checkpoint_dir {
                 Some(dir) => checkpoint::load_records(dir, &expected)?,
                 None => Vec::new(),
             };
             let mut actor = self.new_scripted();
-            run_episodes(&mut env, &mut actor, &plan, done, &mut between)
+            run_episodes(env, &mut actor, &plan, done, &mut between)
         }
     }
 

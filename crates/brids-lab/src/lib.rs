@@ -10,6 +10,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod aborted;
 pub mod checkpoint;
 pub mod episode_loop;
 mod error;
@@ -19,6 +20,7 @@ pub mod fis_report;
 pub mod fis_surface;
 pub mod inputs;
 pub mod limits;
+pub mod live_run;
 pub mod lock;
 pub mod overrides;
 pub mod paper;

@@ -586,6 +586,34 @@ fn check_run_request(presets: &[Preset], out: &Path, opts: &RunOptions) -> Resul
 /// Runs `presets` into a new run directory `out`. Everything is checked and loaded
 /// before the directory is made, and it is made whole in one step (see [`rundir`]).
 pub fn run(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<RunOutput, LabError> {
+    run_with(presets, out, opts, &simulate, &[])
+}
+
+/// Runs one replication (or its remainder, from an episode checkpoint) of an
+/// experiment, with a run seed, a replication index and the runner's hooks: the
+/// simulator's ([`simulate`]) or a live world's (`crate::live_run`).
+pub(crate) type Replicate<'a> =
+    dyn Fn(&Experiment, u64, u32, &Hooks) -> Result<Vec<EpisodeRecord>, LabError> + Sync + 'a;
+
+/// A replication in the simulator.
+fn simulate(
+    exp: &Experiment,
+    run_seed: u64,
+    r: u32,
+    hooks: &Hooks,
+) -> Result<Vec<EpisodeRecord>, LabError> {
+    exp.run_replication(run_seed, r, hooks)
+}
+
+/// [`run`] with another world's replications, and `extra` files (name, bytes) written
+/// into the new run directory with the others.
+pub(crate) fn run_with(
+    presets: &[Preset],
+    out: &Path,
+    opts: &RunOptions,
+    replicate: &Replicate,
+    extra: &[(&str, &[u8])],
+) -> Result<RunOutput, LabError> {
     check_run_request(presets, out, opts)?;
     let mut manifest = new_manifest(presets, opts);
     manifest.comparisons = resolve_comparisons(opts.comparisons.as_deref(), presets)?;
@@ -600,10 +628,13 @@ pub fn run(presets: &[Preset], out: &Path, opts: &RunOptions) -> Result<RunOutpu
         write_atomic(&tmp.join("config.resolved.toml"), resolved.as_bytes())?;
         write_atomic(&tmp.join("seeds.csv"), seeds_csv(&manifest).as_bytes())?;
         write_atomic(&tmp.join(rundir::CHECKSUMS), rundir::checksums_header())?;
+        for (name, bytes) in extra {
+            write_atomic(&tmp.join(name), bytes)?;
+        }
         write_manifest(tmp, &mut manifest.clone())
     })?;
     manifest.seal();
-    execute(&lock, manifest, &contexts, BTreeMap::new(), opts)
+    execute(&lock, manifest, &contexts, BTreeMap::new(), opts, replicate)
 }
 
 /// Episodes still to run in a run directory (for a progress bar): those of unfinished
@@ -646,7 +677,31 @@ impl PendingRun {
     }
 
     /// Runs what is missing and writes the reports; `progress` counts finished episodes.
-    pub fn run(mut self, progress: Option<Arc<AtomicUsize>>) -> Result<RunOutput, LabError> {
+    pub fn run(self, progress: Option<Arc<AtomicUsize>>) -> Result<RunOutput, LabError> {
+        self.run_with(progress, &simulate)
+    }
+
+    /// The run directory.
+    pub fn dir(&self) -> &Path {
+        self.lock.dir()
+    }
+
+    /// Stop on purpose after `episodes` more episodes (`None`: run to the end).
+    pub fn stop_after(&mut self, episodes: Option<usize>) {
+        self.opts.stop_after_episodes = episodes;
+    }
+
+    /// The experiments' presets, as the run recorded them.
+    pub fn presets(&self) -> Vec<&Preset> {
+        self.contexts.iter().map(|c| &c.preset).collect()
+    }
+
+    /// [`PendingRun::run`] with another world's replications.
+    pub(crate) fn run_with(
+        mut self,
+        progress: Option<Arc<AtomicUsize>>,
+        replicate: &Replicate,
+    ) -> Result<RunOutput, LabError> {
         self.opts.progress = progress;
         execute(
             &self.lock,
@@ -654,6 +709,7 @@ impl PendingRun {
             &self.contexts,
             self.done,
             &self.opts,
+            replicate,
         )
     }
 }
@@ -883,6 +939,7 @@ fn execute(
     contexts: &[Experiment],
     mut done: BTreeMap<(usize, u32), Vec<EpisodeRecord>>,
     opts: &RunOptions,
+    replicate: &Replicate,
 ) -> Result<RunOutput, LabError> {
     let dir = lock.dir();
     let started = Instant::now();
@@ -905,7 +962,7 @@ fn execute(
             progress: opts.progress.as_deref(),
             budget: Some(budget),
         };
-        let recs = contexts[i].run_replication(opts.run_seed, r, &hooks)?;
+        let recs = replicate(&contexts[i], opts.run_seed, r, &hooks)?;
         let bytes = record::episodes_csv(&recs)?;
         // The checksum first: every replication file on disk has its line.
         log.record(&rep_rel(id, r), &bytes)?;
@@ -998,7 +1055,11 @@ fn finalize(
         experiments: BTreeMap<&'a str, &'a ExperimentSummary>,
         order: Vec<&'a str>,
         comparisons: &'a [ExperimentComparison],
+        /// Aborted live episodes (`aborted.csv`), absent when there were none.
+        #[serde(skip_serializing_if = "<[_]>::is_empty")]
+        aborted: &'a [crate::aborted::AbortRecord],
     }
+    let aborted = crate::aborted::read(dir)?;
     write_json(
         &dir.join("summary.json"),
         &SummaryFile {
@@ -1008,6 +1069,7 @@ fn finalize(
             experiments: summaries.iter().map(|s| (s.meta.id.as_str(), s)).collect(),
             order: summaries.iter().map(|s| s.meta.id.as_str()).collect(),
             comparisons: &comparisons,
+            aborted: &aborted,
         },
     )?;
     let mut figures: Vec<Figure> = Vec::new();
@@ -1035,10 +1097,10 @@ fn finalize(
         run_seed: manifest.run_seed,
         overrides: manifest.overrides.clone(),
     };
-    write_atomic(
-        &dir.join("report.md"),
-        report::report_markdown(&header, &summaries, &comparisons, &figures).as_bytes(),
-    )?;
+    let mut report = report::report_markdown(&header, &summaries, &comparisons, &figures);
+    // Aborted live episodes (none in a simulated run): listed, never counted above.
+    report += &crate::aborted::markdown(&aborted);
+    write_atomic(&dir.join("report.md"), report.as_bytes())?;
     let out = RunOutput {
         dir: dir.to_path_buf(),
         summaries,

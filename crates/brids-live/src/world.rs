@@ -131,6 +131,11 @@ impl LiveWorld {
         })
     }
 
+    /// Writes the live log to `log` from now on.
+    pub fn set_log(&mut self, log: LiveLog<Box<dyn Write + Send>>) {
+        self.parts.log = Some(log);
+    }
+
     /// The simulator parameters the world times its iterations by.
     pub fn params(&self) -> &SimParams {
         &self.params

@@ -1,0 +1,329 @@
+//! `brids live`: one experiment preset on the live platform (robots, a tracker, a live
+//! beetle; brids-live's [`LiveWorld`]) through the very runner a simulated run uses:
+//! the same run directory, lock, `episodes.csv`, learner checkpoint after every episode
+//! (checkpoint mode `episode`), `summary.json` and `report.md` (crate::run). One
+//! replication (seed index 0); `--episodes N` stops after N episodes and `--resume`
+//! continues from the last completed one.
+//!
+//! Beside the usual files the run directory holds `live.json` (the rig file the run
+//! uses), `live.jsonl` (the live log: every command, pose and decision, appended across
+//! invocations) and, when any episode was aborted, `aborted.csv` ([`crate::aborted`]).
+//! An aborted episode (a safety stop, the operator) is recorded there with its reason
+//! and run again from the learner state saved after the last completed episode; a
+//! signal (Ctrl-C, SIGTERM) or the operator's stop key ends the invocation after
+//! recording it.
+
+use crate::LabError;
+use crate::aborted::{self, AbortRecord};
+use crate::experiment::{Experiment, Hooks};
+use crate::preset::Preset;
+use crate::record::{self, EpisodeRecord};
+use crate::run::{self, CheckpointMode, ResumeOptions, RunOptions, RunOutput};
+use crate::seeds;
+use crate::stop::StopSignal;
+use brids_live::LiveError;
+use brids_live::abort::Aborted;
+use brids_live::live_log::LiveLog;
+use brids_live::placement::{Person, Placement};
+use brids_live::rig::{Rig, TableHand};
+use brids_live::watch::Watcher;
+use brids_live::world::{LiveParts, LiveWorld};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
+
+/// Aborted episodes in a row after which the invocation stops for a person to look.
+pub const MAX_ABORTS_IN_A_ROW: usize = 3;
+
+/// The file naming the rig a live run uses, in its run directory.
+pub const LIVE_JSON: &str = "live.json";
+/// The live log, in the run directory.
+pub const LIVE_LOG: &str = "live.jsonl";
+
+/// What `live.json` says.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiveRecord {
+    /// The rig file, absolute.
+    pub rig: PathBuf,
+}
+
+/// How a live run goes, beyond the preset.
+pub struct LiveOptions {
+    /// The rig file (`None` on resume: the one `live.json` names).
+    pub rig: Option<PathBuf>,
+    /// The run seed (new runs; a resume keeps its run's).
+    pub run_seed: u64,
+    /// Stop after this many completed episodes in this invocation (`None`: all).
+    pub episodes: Option<usize>,
+    /// The command line, for `run.json` and `report.md`.
+    pub command: String,
+    /// Who watches the loop (the operator console, plain lines).
+    pub watcher: Box<dyn Watcher>,
+    /// Who places the beetle; `None`: the rig's `table` (a person at the terminal, or
+    /// the fake lab's control socket).
+    pub placement: Option<Box<dyn Placement>>,
+    /// Raised by a Ctrl-C or SIGTERM handler: stop every robot now.
+    pub interrupt: Arc<AtomicBool>,
+    /// Raised with it: start no further episode.
+    pub stop: StopSignal,
+    /// Resume although inputs or the build changed.
+    pub accept_changed_inputs: bool,
+}
+
+/// How an invocation ended.
+#[derive(Debug)]
+pub enum LiveOutcome {
+    /// Every episode is done and the reports are written.
+    Complete(RunOutput),
+    /// Stopped on purpose after `--episodes N`; `brids live --resume DIR` goes on.
+    Paused {
+        /// The run directory.
+        dir: PathBuf,
+    },
+}
+
+/// Starts a live run of `preset` in a new run directory `out`.
+pub fn start(preset: &Preset, out: &Path, opts: LiveOptions) -> Result<LiveOutcome, LabError> {
+    let rig_path = opts
+        .rig
+        .clone()
+        .ok_or_else(|| LabError::Usage("brids live needs --rig RIG.toml".into()))?;
+    let rig_path = std::fs::canonicalize(&rig_path).map_err(|source| LabError::Io {
+        path: rig_path.clone(),
+        source,
+    })?;
+    let rig = Rig::from_file(&rig_path)?;
+    let exp = Experiment::new(preset)?;
+    let world = open_world(&rig, &exp, opts.watcher, opts.placement, opts.interrupt)?;
+    let run_opts = RunOptions {
+        seeds: Some(1),
+        run_seed: opts.run_seed,
+        threads: 1,
+        checkpoint: CheckpointMode::Episode,
+        stop_after_episodes: opts.episodes,
+        command: opts.command,
+        progress: None,
+        comparisons: Some(Vec::new()),
+        stop: Some(opts.stop),
+    };
+    let live =
+        serde_json::to_vec_pretty(&LiveRecord { rig: rig_path }).map_err(|e| LabError::Record {
+            path: LIVE_JSON.into(),
+            message: e.to_string(),
+        })?;
+    let replicate = LiveReplicate::new(out, world);
+    let result = run::run_with(
+        std::slice::from_ref(preset),
+        out,
+        &run_opts,
+        &|e: &Experiment, s: u64, r: u32, h: &Hooks| replicate.run(e, s, r, h),
+        &[(LIVE_JSON, &live)],
+    );
+    outcome(result, out)
+}
+
+/// Continues the live run in `dir` from its last completed episode.
+pub fn resume(dir: &Path, opts: LiveOptions) -> Result<LiveOutcome, LabError> {
+    let ro = ResumeOptions {
+        threads: 1,
+        accept_changed_inputs: opts.accept_changed_inputs,
+        command: opts.command.clone(),
+        stop: Some(opts.stop.clone()),
+    };
+    let rig_path = match &opts.rig {
+        Some(p) => p.clone(),
+        None => read_live_json(dir)?.rig,
+    };
+    let mut pending = run::open_resume(dir, &ro)?;
+    let presets = pending.presets();
+    let [preset] = presets.as_slice() else {
+        return Err(LabError::Usage(format!(
+            "{} holds {} experiments; a live run holds one",
+            dir.display(),
+            presets.len()
+        )));
+    };
+    let exp = Experiment::new(preset)?;
+    let rig = Rig::from_file(&rig_path)?;
+    let world = open_world(&rig, &exp, opts.watcher, opts.placement, opts.interrupt)?;
+    pending.stop_after(opts.episodes);
+    let replicate = LiveReplicate::new(dir, world);
+    let result = pending.run_with(None, &|e: &Experiment, s: u64, r: u32, h: &Hooks| {
+        replicate.run(e, s, r, h)
+    });
+    outcome(result, dir)
+}
+
+fn read_live_json(dir: &Path) -> Result<LiveRecord, LabError> {
+    let path = dir.join(LIVE_JSON);
+    let text = crate::limits::read_text(&path, crate::limits::MAX_FILE_BYTES).map_err(|e| {
+        LabError::RunDir {
+            path: path.clone(),
+            message: format!("cannot read it ({e}); is this a live run? (--rig names the rig)"),
+        }
+    })?;
+    serde_json::from_str(&text).map_err(|e| LabError::RunDir {
+        path,
+        message: e.to_string(),
+    })
+}
+
+fn outcome(result: Result<RunOutput, LabError>, dir: &Path) -> Result<LiveOutcome, LabError> {
+    match result {
+        Ok(out) => Ok(LiveOutcome::Complete(out)),
+        Err(LabError::Stopped { .. }) => Ok(LiveOutcome::Paused {
+            dir: dir.to_path_buf(),
+        }),
+        Err(e) => Err(e),
+    }
+}
+
+/// The rig's drivers and tracker opened, and the live world on them.
+fn open_world(
+    rig: &Rig,
+    exp: &Experiment,
+    watcher: Box<dyn Watcher>,
+    placement: Option<Box<dyn Placement>>,
+    interrupt: Arc<AtomicBool>,
+) -> Result<LiveWorld, LabError> {
+    if rig.file.robot.len() != exp.robots() {
+        return Err(LabError::Usage(format!(
+            "the rig has {} robots, experiment {} needs {}",
+            rig.file.robot.len(),
+            exp.preset.id(),
+            exp.robots()
+        )));
+    }
+    let placement = match placement {
+        Some(p) => p,
+        None => table_placement(&rig.file.table)?,
+    };
+    let parts = LiveParts {
+        drivers: brids_live::rig_open::open_drivers(rig)?,
+        source: brids_live::rig_open::open_pose_source(rig)?,
+        placement,
+        watcher,
+        log: None,
+        interrupt,
+    };
+    let beetles = exp.preset.file.experiment.beetles;
+    Ok(LiveWorld::new(
+        rig,
+        exp.sim_params().clone(),
+        exp.actions().clone(),
+        beetles,
+        parts,
+    )?)
+}
+
+/// The placement a rig's `table` names.
+fn table_placement(table: &TableHand) -> Result<Box<dyn Placement>, LabError> {
+    match table {
+        TableHand::Person => Ok(Box::new(Person::new(
+            std::io::BufReader::new(std::io::stdin()),
+            std::io::stderr(),
+        ))),
+        TableHand::FakeLab { control } => Err(LabError::Live(LiveError::BadCall(format!(
+            "the rig's table is the fake lab at {control}, and this build has no fake-lab client"
+        )))),
+    }
+}
+
+/// The live world's replications: run, and on an abort recorded and run again.
+struct LiveReplicate {
+    dir: PathBuf,
+    world: Mutex<LiveWorld>,
+}
+
+impl LiveReplicate {
+    fn new(dir: &Path, world: LiveWorld) -> Self {
+        Self {
+            dir: dir.to_path_buf(),
+            world: Mutex::new(world),
+        }
+    }
+
+    fn run(
+        &self,
+        exp: &Experiment,
+        run_seed: u64,
+        r: u32,
+        hooks: &Hooks,
+    ) -> Result<Vec<EpisodeRecord>, LabError> {
+        let mut world = self
+            .world
+            .lock()
+            .map_err(|_| LabError::Usage("the live world failed in another thread".into()))?;
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.dir.join(LIVE_LOG))
+            .map_err(|source| LabError::Io {
+                path: self.dir.join(LIVE_LOG),
+                source,
+            })?;
+        world.set_log(LiveLog::new(Box::new(log), LIVE_LOG));
+        let mut in_a_row = 0;
+        loop {
+            let err = match exp.run_replication_in(&mut *world, run_seed, r, hooks) {
+                Ok(records) => return Ok(records),
+                Err(LabError::World(e)) => e,
+                Err(e) => return Err(e),
+            };
+            let Some(LiveError::Aborted(a)) = err.downcast_ref::<LiveError>() else {
+                return Err(LabError::World(err));
+            };
+            self.record(exp, run_seed, r, hooks, a)?;
+            if a.kind.stops_the_run() {
+                return Err(LabError::Interrupted {
+                    dir: self.dir.clone(),
+                });
+            }
+            in_a_row += 1;
+            if in_a_row >= MAX_ABORTS_IN_A_ROW {
+                return Err(LabError::TooManyAborts {
+                    dir: self.dir.clone(),
+                    aborts: in_a_row,
+                    last: a.detail.clone(),
+                });
+            }
+        }
+    }
+
+    /// Writes the abort of the episode after the checkpoint's last one.
+    fn record(
+        &self,
+        exp: &Experiment,
+        run_seed: u64,
+        r: u32,
+        hooks: &Hooks,
+        a: &Aborted,
+    ) -> Result<(), LabError> {
+        let csv = hooks
+            .checkpoint_dir
+            .as_ref()
+            .map(|d| d.join("episodes.csv"))
+            .filter(|p| p.is_file());
+        let done = match csv {
+            Some(p) => record::read_episodes_csv(&p)?.len(),
+            None => 0,
+        };
+        let beetle = exp.preset.beetle_of_episode.get(done).copied().unwrap_or(0);
+        aborted::append(
+            &self.dir,
+            AbortRecord {
+                experiment: exp.preset.id().to_string(),
+                replication: r,
+                seed: seeds::replication_seed(run_seed, exp.preset.id(), r),
+                episode: done as u32 + 1,
+                beetle: beetle as u32 + 1,
+                iterations: a.iteration,
+                time_s: (a.time_s * 1e3).round() / 1e3,
+                reason: a.kind,
+                detail: a.detail.clone(),
+            },
+        )
+    }
+}
