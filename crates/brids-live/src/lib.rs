@@ -10,6 +10,7 @@
 //!   template;
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP,
 //!   JSON lines over TCP ([`pose_tcp`]), a recorded [`pose_trace`] replayed;
+//! - the [`table`] placement protocol (the host asks the fake lab to place a beetle);
 //! - the [`live_log`] (JSON lines of commands, poses, decisions and stops);
 //! - the [`rig`] file, and [`rig_open`]: its tracker source and drivers, opened;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
@@ -39,6 +40,7 @@ pub mod rig_open;
 pub mod safety;
 pub mod sercom;
 pub mod sercom_driver;
+pub mod table;
 pub mod tuio;
 pub mod wifi_driver;
 
