@@ -2,7 +2,7 @@
 
 use crate::SimError;
 use crate::beetle::{Beetle, BeetleTraits, Behaviour, Source};
-use crate::config::SimParams;
+use crate::config::{RobotConfig, SimParams};
 use crate::robot::{self, Disc, Nav, Phase, Robot};
 use crate::trajectory::{BeetleFrame, Frame, RobotFrame, TrajPhase, Trajectory};
 use brids_env::{ActionRules, Arena, BeetleObs, Observation, Snapshot, Status, Step, Truncation};
@@ -188,23 +188,13 @@ impl Env {
             return Err(SimError::BadCall("reset needs at least one beetle".into()));
         }
         self.rng = ChaCha8Rng::seed_from_u64(seed);
-        let start = &self.arena.config().start.beetle;
-        let center = Vec2::new(start.center_cm[0], start.center_cm[1]);
-        let j = start.jitter_cm;
-        let fixed_heading = start.heading_deg.map(deg);
-        self.beetles.clear();
-        for traits in beetles {
-            let dx = (self.rng.random::<f64>() * 2.0 - 1.0) * j;
-            let dy = (self.rng.random::<f64>() * 2.0 - 1.0) * j;
-            let h =
-                fixed_heading.unwrap_or_else(|| self.rng.random::<f64>() * std::f64::consts::TAU);
-            let pose = Pose {
-                pos: center + Vec2::new(dx, dy),
-                heading_rad: wrap_angle(h),
-            };
-            let b = Beetle::new(pose, *traits, self.params.beetle(), &mut self.rng);
-            self.beetles.push(b);
-        }
+        start_beetles(
+            &self.arena,
+            &self.params,
+            beetles,
+            &mut self.rng,
+            &mut self.beetles,
+        );
         self.fields.clear();
         for b in &self.beetles {
             self.fields.push(self.arena.start_field(b.pose.pos));
@@ -228,46 +218,13 @@ impl Env {
     }
 
     fn place_robots(&mut self) {
-        let rs = &self.arena.config().start.robots;
-        let area = &self.arena.areas()[self.arena.robot_start_area()].shape;
-        let (lo, hi) = bbox(area.vertices());
-        self.robots.clear();
-        for _ in 0..self.n_robots {
-            let mut best: Option<(f64, Vec2)> = None;
-            for _try in 0..10_000 {
-                let p = Vec2::new(
-                    lo.x + self.rng.random::<f64>() * (hi.x - lo.x),
-                    lo.y + self.rng.random::<f64>() * (hi.y - lo.y),
-                );
-                if !area.contains(p) || !self.arena.point_feasible(p, rs.wall_clearance_cm) {
-                    continue;
-                }
-                // Slack: how far the tightest distance rule is satisfied.
-                let mut slack = self
-                    .beetles
-                    .iter()
-                    .map(|b| b.pose.pos.dist_plain(p) - rs.min_beetle_distance_cm)
-                    .fold(f64::INFINITY, f64::min);
-                for r in &self.robots {
-                    slack = slack.min(r.pose.pos.dist_plain(p) - rs.min_robot_distance_cm);
-                }
-                if slack >= 0.0 {
-                    best = Some((slack, p));
-                    break;
-                }
-                if best.is_none_or(|(s, _)| slack > s) {
-                    best = Some((slack, p));
-                }
-            }
-            // The start area is validated to exist; with no free point at all (a tiny
-            // user area), fall back to the area's first vertex moved toward its centre.
-            let p = best.map(|(_, p)| p).unwrap_or((lo + hi) * 0.5);
-            let h = self.rng.random::<f64>() * std::f64::consts::TAU;
-            self.robots.push(Robot::new(Pose {
-                pos: p,
-                heading_rad: wrap_angle(h),
-            }));
-        }
+        start_robots(
+            &self.arena,
+            &self.beetles,
+            self.n_robots,
+            &mut self.rng,
+            &mut self.robots,
+        );
     }
 
     /// The current observation.
@@ -570,25 +527,18 @@ impl Env {
                     }
                 }
             };
-            let (next, next_fwd) = robot::integrate(&pose, fwd, wheels, dt, cfg, &mut self.rng);
-            let body = 2.0 * cfg.body_radius_cm;
-            // A move is refused when it would bring the body into a wall or a
-            // restricted zone, or closer to another robot's body than touching.
-            let blocked = (!self.nav.free(&self.arena, next.pos)
-                && self.nav.free(&self.arena, pose.pos))
-                || self.robots.iter().enumerate().any(|(j, o)| {
-                    let d_next = o.pose.pos.dist_sq(next.pos);
-                    j != k && d_next < body * body && d_next < o.pose.pos.dist_sq(pose.pos)
-                });
+            move_robot(
+                &self.arena,
+                &self.nav,
+                &mut self.robots,
+                k,
+                (pose, fwd),
+                wheels,
+                dt,
+                cfg,
+                &mut self.rng,
+            );
             let r = &mut self.robots[k];
-            r.fwd = next_fwd;
-            if blocked {
-                r.pose.heading_rad = next.heading_rad;
-                r.blocked_ticks += 1;
-            } else {
-                r.pose = next;
-                r.blocked_ticks = 0;
-            }
             if !spraying && r.phase == Phase::Moving {
                 // Unsticking: a robot whose moves keep being refused, or that has not
                 // come 1 cm closer to its point for 2 s, replans from where it is and
@@ -631,27 +581,14 @@ impl Env {
         self.tick += 1;
         self.time_s = self.tick as f64 * dt;
         if self.tick % self.params.ticks_per_beetle_step() as u64 == 0 {
-            self.sources.clear();
-            for r in &self.robots {
-                self.sources.push(Source {
-                    pos: r.pose.pos,
-                    jet_dir: r.fwd,
-                    pump_on: r.pump_on,
-                });
-            }
-            let bdt = self.params.timing.beetle_dt_s;
-            for r in &mut self.robots {
-                r.settled = false;
-            }
-            for b in &mut self.beetles {
-                b.step(
-                    self.params.beetle(),
-                    &self.arena,
-                    &self.sources,
-                    bdt,
-                    &mut self.rng,
-                );
-            }
+            beetles_live(
+                &self.params,
+                &self.arena,
+                &mut self.robots,
+                &mut self.beetles,
+                &mut self.sources,
+                &mut self.rng,
+            );
             if let Some(t) = self.arena.termination(self.beetles[0].pose.pos) {
                 self.status = Status::Terminated(t);
             }
@@ -659,20 +596,14 @@ impl Env {
         // Contacts shock the beetle on their first control step. A robot touches when its
         // path over the step (start to end) comes within the contact distance, so that
         // a contact does not depend on where the control steps happen to sample it.
-        let contact_d = self.params.robot.contact_distance_cm;
-        for (bi, b) in self.beetles.iter_mut().enumerate() {
-            for (k, r) in self.robots.iter().enumerate() {
-                let from = self.tick_start[k];
-                let touching =
-                    point_segment_distance_sq(b.pose.pos, from, r.pose.pos) < contact_d * contact_d;
-                let idx = bi * self.n_robots + k;
-                if touching && !self.contact[idx] {
-                    b.shock(r.pose.pos, self.params.beetle(), &mut self.rng);
-                    self.shocks_total += 1;
-                }
-                self.contact[idx] = touching;
-            }
-        }
+        self.shocks_total += shock_contacts(
+            &self.params,
+            &mut self.beetles,
+            &self.robots,
+            &self.tick_start,
+            &mut self.contact,
+            &mut self.rng,
+        );
         if self.status.is_running() && self.time_s >= self.params.episode.max_time_s - 1e-9 {
             self.status = Status::Truncated(Truncation::TimeCap);
         }
@@ -719,6 +650,185 @@ impl Env {
                 .collect(),
         });
     }
+}
+
+/// Places `n_robots` robots in the arena's robot start area by the start rules (SPEC
+/// §5): random feasible points, each at least the start distances from the beetles and
+/// the robots placed before it (the best point of 10 000 tries when none is), with
+/// random headings; `robots` is cleared first. Shared by [`Env::reset`] and
+/// [`crate::physical::PhysicalWorld::place`].
+pub(crate) fn start_robots(
+    arena: &Arena,
+    beetles: &[Beetle],
+    n_robots: usize,
+    rng: &mut ChaCha8Rng,
+    robots: &mut Vec<Robot>,
+) {
+    let rs = &arena.config().start.robots;
+    let area = &arena.areas()[arena.robot_start_area()].shape;
+    let (lo, hi) = bbox(area.vertices());
+    robots.clear();
+    for _ in 0..n_robots {
+        let mut best: Option<(f64, Vec2)> = None;
+        for _try in 0..10_000 {
+            let p = Vec2::new(
+                lo.x + rng.random::<f64>() * (hi.x - lo.x),
+                lo.y + rng.random::<f64>() * (hi.y - lo.y),
+            );
+            if !area.contains(p) || !arena.point_feasible(p, rs.wall_clearance_cm) {
+                continue;
+            }
+            // Slack: how far the tightest distance rule is satisfied.
+            let mut slack = beetles
+                .iter()
+                .map(|b| b.pose.pos.dist_plain(p) - rs.min_beetle_distance_cm)
+                .fold(f64::INFINITY, f64::min);
+            for r in robots.iter() {
+                slack = slack.min(r.pose.pos.dist_plain(p) - rs.min_robot_distance_cm);
+            }
+            if slack >= 0.0 {
+                best = Some((slack, p));
+                break;
+            }
+            if best.is_none_or(|(s, _)| slack > s) {
+                best = Some((slack, p));
+            }
+        }
+        // The start area is validated to exist; with no free point at all (a tiny
+        // user area), fall back to the area's first vertex moved toward its centre.
+        let p = best.map(|(_, p)| p).unwrap_or((lo + hi) * 0.5);
+        let h = rng.random::<f64>() * std::f64::consts::TAU;
+        robots.push(Robot::new(Pose {
+            pos: p,
+            heading_rad: wrap_angle(h),
+        }));
+    }
+}
+
+/// Places one beetle per entry of `beetles` (with those traits) round the arena's beetle
+/// start by the start rules (uniform jitter, the start heading or a random one), drawing
+/// from `rng`; `out` is cleared first. Shared by [`Env::reset`] and
+/// [`crate::physical::PhysicalWorld::place`].
+pub(crate) fn start_beetles(
+    arena: &Arena,
+    params: &SimParams,
+    beetles: &[BeetleTraits],
+    rng: &mut ChaCha8Rng,
+    out: &mut Vec<Beetle>,
+) {
+    let start = &arena.config().start.beetle;
+    let center = Vec2::new(start.center_cm[0], start.center_cm[1]);
+    let j = start.jitter_cm;
+    let fixed_heading = start.heading_deg.map(deg);
+    out.clear();
+    for traits in beetles {
+        let dx = (rng.random::<f64>() * 2.0 - 1.0) * j;
+        let dy = (rng.random::<f64>() * 2.0 - 1.0) * j;
+        let h = fixed_heading.unwrap_or_else(|| rng.random::<f64>() * std::f64::consts::TAU);
+        let pose = Pose {
+            pos: center + Vec2::new(dx, dy),
+            heading_rad: wrap_angle(h),
+        };
+        let b = Beetle::new(pose, *traits, params.beetle(), rng);
+        out.push(b);
+    }
+}
+
+/// One control step of robot `k`'s motion from `(pose, fwd)` (its pose and heading unit
+/// vector at the step's start) under `wheels` (left, right, cm/s): integrated with the
+/// wheel noise drawn from `rng`. The move is refused when it would bring the body into a
+/// wall or a restricted zone, or closer to another robot's body than touching; a refused
+/// move still turns. Counts refused moves in `blocked_ticks`. Shared by the simulated
+/// iteration and [`crate::physical::PhysicalWorld`].
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn move_robot(
+    arena: &Arena,
+    nav: &Nav,
+    robots: &mut [Robot],
+    k: usize,
+    (pose, fwd): (Pose, Vec2),
+    wheels: (f64, f64),
+    dt: f64,
+    cfg: &RobotConfig,
+    rng: &mut ChaCha8Rng,
+) {
+    let (next, next_fwd) = robot::integrate(&pose, fwd, wheels, dt, cfg, rng);
+    let body = 2.0 * cfg.body_radius_cm;
+    let blocked = (!nav.free(arena, next.pos) && nav.free(arena, pose.pos))
+        || robots.iter().enumerate().any(|(j, o)| {
+            let d_next = o.pose.pos.dist_sq(next.pos);
+            j != k && d_next < body * body && d_next < o.pose.pos.dist_sq(pose.pos)
+        });
+    let r = &mut robots[k];
+    r.fwd = next_fwd;
+    if blocked {
+        r.pose.heading_rad = next.heading_rad;
+        r.blocked_ticks += 1;
+    } else {
+        r.pose = next;
+        r.blocked_ticks = 0;
+    }
+}
+
+/// One beetle step (`timing.beetle_dt_s`): every beetle lives under the odor of the
+/// robots whose pumps are on (their positions and jet directions now, gathered into
+/// `sources`), and no robot is settled any more. Shared by the simulated iteration and
+/// [`crate::physical::PhysicalWorld`].
+pub(crate) fn beetles_live(
+    params: &SimParams,
+    arena: &Arena,
+    robots: &mut [Robot],
+    beetles: &mut [Beetle],
+    sources: &mut Vec<Source>,
+    rng: &mut ChaCha8Rng,
+) {
+    sources.clear();
+    for r in robots.iter() {
+        sources.push(Source {
+            pos: r.pose.pos,
+            jet_dir: r.fwd,
+            pump_on: r.pump_on,
+        });
+    }
+    let bdt = params.timing.beetle_dt_s;
+    for r in robots.iter_mut() {
+        r.settled = false;
+    }
+    for b in beetles.iter_mut() {
+        b.step(params.beetle(), arena, sources, bdt, rng);
+    }
+}
+
+/// Contacts shock a beetle on their first control step. A robot touches when its path
+/// over the step (from `tick_start[k]` to where it is now) comes within the contact
+/// distance, so that a contact does not depend on where the control steps sample it.
+/// `contact[b * robots + k]` remembers who touched at the last step. Returns the
+/// shocks given. Shared by the simulated iteration and [`crate::physical::PhysicalWorld`].
+pub(crate) fn shock_contacts(
+    params: &SimParams,
+    beetles: &mut [Beetle],
+    robots: &[Robot],
+    tick_start: &[Vec2],
+    contact: &mut [bool],
+    rng: &mut ChaCha8Rng,
+) -> u32 {
+    let contact_d = params.robot.contact_distance_cm;
+    let mut shocks = 0;
+    for (bi, b) in beetles.iter_mut().enumerate() {
+        for (k, r) in robots.iter().enumerate() {
+            let from = tick_start[k];
+            let touching =
+                point_segment_distance_sq(b.pose.pos, from, r.pose.pos) < contact_d * contact_d;
+            let idx = bi * robots.len() + k;
+            if touching && !contact[idx] {
+                b.shock(r.pose.pos, params.beetle(), rng);
+                shocks += 1;
+            }
+            contact[idx] = touching;
+        }
+    }
+    shocks
 }
 
 fn bbox(v: &[Vec2]) -> (Vec2, Vec2) {
