@@ -1,6 +1,7 @@
 //! The brids arena simulator: arena (TOML), beetle model v1, e-puck robots with a travel
 //! planner, the environment (`reset(seed)`, `step(actions)`), scripted policies and
-//! trajectories. The model card is `docs/MODEL.md`; [`MODEL_VERSION`] bumps whenever
+//! trajectories, and the [`physical`] world alone (wheel speeds and pumps in, poses out)
+//! that the fake lab runs behind the real protocols. The model card is `docs/MODEL.md`; [`MODEL_VERSION`] bumps whenever
 //! results could change.
 //!
 //! ```
@@ -34,6 +35,7 @@ pub mod calibration;
 pub mod config;
 pub mod env;
 mod error;
+pub mod physical;
 mod robot;
 pub mod trajectory;
 mod world;
