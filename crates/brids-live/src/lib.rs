@@ -10,6 +10,7 @@
 //!   template;
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP,
 //!   JSON lines over TCP ([`pose_tcp`]), a recorded [`pose_trace`] replayed;
+//! - the [`fake_lab`]: the simulator behind the real protocols, for dry runs and CI;
 //! - the [`table`] placement protocol (the host asks the fake lab to place a beetle);
 //! - the [`live_log`] (JSON lines of commands, poses, decisions and stops);
 //! - the [`rig`] file, and [`rig_open`]: its tracker source and drivers, opened;
@@ -24,6 +25,7 @@ pub mod driver;
 pub mod emergency_stop;
 pub mod epuck2_wifi;
 mod error;
+pub mod fake_lab;
 pub mod guard;
 pub mod live_log;
 pub mod motion;

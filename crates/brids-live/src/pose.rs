@@ -78,6 +78,19 @@ impl Calibration {
 }
 
 impl Calibration {
+    /// The tracker position and angle that [`Calibration::apply`] maps to arena
+    /// position (`x_cm`, `y_cm`) and heading: what a fake tracker must send. Scales are
+    /// non-zero in a validated rig.
+    pub fn invert(&self, x_cm: f64, y_cm: f64, heading_rad: f64) -> (f64, f64, f64) {
+        let x = (x_cm - self.offset_x_cm) / self.scale_x;
+        let y = (y_cm - self.offset_y_cm) / self.scale_y;
+        if self.flip_y {
+            (x, 1.0 - y, -heading_rad)
+        } else {
+            (x, y, heading_rad)
+        }
+    }
+
     /// A pose with its position and heading mapped.
     pub fn apply_to(&self, pose: Pose) -> Pose {
         let (x_cm, y_cm, heading_rad) = self.apply(pose.x_cm, pose.y_cm, pose.heading_rad);
@@ -109,5 +122,8 @@ mod tests {
         assert!((y - 80.0).abs() < 1e-12);
         assert!((h + 0.5).abs() < 1e-12);
         assert_eq!(Calibration::IDENTITY.apply(3.0, 4.0, 1.0), (3.0, 4.0, 1.0));
+        // And back: (55 − 5) / 200 = 0.25; 1 − 80 / 100 = 0.2; the angle negated again.
+        let (x, y, h) = c.invert(55.0, 80.0, -0.5);
+        assert!((x - 0.25).abs() < 1e-12 && (y - 0.2).abs() < 1e-12 && (h - 0.5).abs() < 1e-12);
     }
 }

@@ -51,6 +51,47 @@ pub fn decode_datagram(bytes: &[u8]) -> Result<TuioFrame, LiveError> {
     Ok(frame)
 }
 
+/// Encodes a frame as a tracker sends it: one OSC bundle (time tag "immediately")
+/// holding `source NAME`, `alive` (the frame's `alive`, or else its objects' session
+/// ids), one `set` per object (velocities and accelerations 0) and `fseq` (when
+/// given). What the fake lab's tracker sends.
+pub fn encode_frame(frame: &TuioFrame, source: &str) -> Vec<u8> {
+    let msg = |args: Vec<OscType>| {
+        OscPacket::Message(OscMessage {
+            addr: ADDRESS.into(),
+            args,
+        })
+    };
+    let alive = frame
+        .alive
+        .clone()
+        .unwrap_or_else(|| frame.objects.iter().map(|o| o.session_id).collect());
+    let mut content = vec![
+        msg(vec!["source".to_string().into(), source.to_string().into()]),
+        msg(std::iter::once(OscType::from("alive".to_string()))
+            .chain(alive.into_iter().map(OscType::Int))
+            .collect()),
+    ];
+    for o in &frame.objects {
+        let mut args = vec![
+            "set".to_string().into(),
+            OscType::Int(o.session_id),
+            OscType::Int(o.class_id),
+        ];
+        args.extend([o.x, o.y, o.angle_rad, 0.0, 0.0, 0.0, 0.0, 0.0].map(OscType::Float));
+        content.push(msg(args));
+    }
+    if let Some(f) = frame.fseq {
+        content.push(msg(vec!["fseq".to_string().into(), OscType::Int(f)]));
+    }
+    let bundle = OscPacket::Bundle(rosc::OscBundle {
+        timetag: rosc::OscTime::from((0, 1)),
+        content,
+    });
+    // Strings, ints and floats always encode.
+    rosc::encoder::encode(&bundle).unwrap_or_default()
+}
+
 fn collect(packet: &OscPacket, depth: usize, frame: &mut TuioFrame) -> Result<(), LiveError> {
     match packet {
         OscPacket::Message(m) => message(m, frame),
@@ -131,7 +172,6 @@ fn float(a: &OscType, name: &str) -> Result<f32, String> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use rosc::{OscBundle, OscTime};
 
     /// `/tuio/2Dobj set 5 3 0.5 0.25 1.0 0 0 0 0 0`, written out byte by byte.
     pub(crate) const SET_MESSAGE: &[u8] = b"/tuio/2Dobj\0\
@@ -144,34 +184,23 @@ pub(crate) mod tests {
         \x3f\x80\x00\x00\
         \0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0\0";
 
-    /// A whole frame as a tracker sends it, through rosc's encoder.
+    /// A whole frame as a tracker sends it, through [`encode_frame`].
     pub(crate) fn frame_bytes(objects: &[(i32, i32, f32, f32, f32)], fseq: i32) -> Vec<u8> {
-        let msg = |args: Vec<OscType>| {
-            OscPacket::Message(OscMessage {
-                addr: ADDRESS.into(),
-                args,
-            })
+        let frame = TuioFrame {
+            fseq: Some(fseq),
+            alive: None,
+            objects: objects
+                .iter()
+                .map(|&(session_id, class_id, x, y, angle_rad)| TuioObject {
+                    session_id,
+                    class_id,
+                    x,
+                    y,
+                    angle_rad,
+                })
+                .collect(),
         };
-        let mut content = vec![
-            msg(vec![
-                "source".to_string().into(),
-                "fake@127.0.0.1".to_string().into(),
-            ]),
-            msg(std::iter::once(OscType::from("alive".to_string()))
-                .chain(objects.iter().map(|o| OscType::Int(o.0)))
-                .collect()),
-        ];
-        for &(s, i, x, y, a) in objects {
-            let mut args = vec!["set".to_string().into(), OscType::Int(s), OscType::Int(i)];
-            args.extend([x, y, a, 0.0, 0.0, 0.0, 0.0, 0.0].map(OscType::Float));
-            content.push(msg(args));
-        }
-        content.push(msg(vec!["fseq".to_string().into(), OscType::Int(fseq)]));
-        let bundle = OscPacket::Bundle(OscBundle {
-            timetag: OscTime::from((0, 1)),
-            content,
-        });
-        rosc::encoder::encode(&bundle).unwrap()
+        encode_frame(&frame, "fake@127.0.0.1")
     }
 
     #[test]
