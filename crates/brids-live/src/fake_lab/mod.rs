@@ -185,7 +185,7 @@ impl FakeLab {
                 options.tracker.clone(),
                 markers,
                 rig.file.beetle.marker_id,
-                options.seed ^ 0x7472_6163_6b65_72,
+                options.seed ^ 0x0074_7261_636b_6572,
             ),
             lab,
             kind,
