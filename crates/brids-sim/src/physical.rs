@@ -271,6 +271,13 @@ impl PhysicalWorld {
         self.tick as f64 * self.params.timing.control_period_s
     }
 
+    /// The time asked for so far by [`PhysicalWorld::advance`], s: the world's clock
+    /// between control steps (poses change only at [`PhysicalWorld::time_s`], the last
+    /// whole step, at most one control period behind).
+    pub fn clock_s(&self) -> f64 {
+        self.asked_s
+    }
+
     /// Number of robots.
     pub fn n_robots(&self) -> usize {
         self.robots.len()
@@ -388,7 +395,9 @@ mod tests {
         assert_eq!(w.wheels_cm_s(0), Some((12.8, 0.0)));
         // Partial steps wait: 0.1 s is less than one 0.125 s step.
         w.set_wheels(0, 0.0, 0.0).unwrap();
+        let t = w.time_s();
         assert_eq!(w.advance(0.1), 0);
+        assert!((w.clock_s() - (t + 0.1)).abs() < 1e-12 && w.time_s() == t);
         assert_eq!(w.advance(0.03), 1);
     }
 

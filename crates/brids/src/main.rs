@@ -5,6 +5,7 @@
 //! [`output`]: a closed pipe ends a command quietly (exit 0), a failed write is exit 1.
 #![forbid(unsafe_code)]
 
+mod fake_lab;
 mod fis;
 mod interrupt;
 mod output;
@@ -165,6 +166,9 @@ enum Command {
     /// shards here or as a Slurm job array, merged into one table (docs/SWEEPS.md).
     #[command(subcommand)]
     Sweep(sweep::SweepCommand),
+    /// The simulator behind the real robot and tracker protocols (pseudo-terminals,
+    /// loopback sockets), so that `brids live` runs with no hardware (docs/LIVE.md).
+    FakeLab(fake_lab::FakeLabArgs),
 }
 
 /// Marks an error as the user's (exit code 2). It is transparent: its message is the
@@ -321,6 +325,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         }
         Some(Command::Fis(cmd)) => fis::run(cmd),
         Some(Command::Sweep(cmd)) => sweep::run(cmd),
+        Some(Command::FakeLab(args)) => fake_lab::run(args),
     }
 }
 

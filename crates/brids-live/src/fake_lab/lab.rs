@@ -28,6 +28,21 @@ pub struct Event {
     pub pose: Pose,
 }
 
+/// One beetle placed, as it was put down.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Placement {
+    /// The lab's clock, experiment s.
+    pub t_s: f64,
+    /// The beetle's id.
+    pub beetle: u32,
+    /// The episode's seed.
+    pub seed: u64,
+    /// The beetle's pose.
+    pub beetle_pose: Pose,
+    /// Every robot's pose.
+    pub robots: Vec<Pose>,
+}
+
 /// The lab.
 #[derive(Debug, Clone)]
 pub struct Lab {
@@ -38,7 +53,7 @@ pub struct Lab {
     /// Motor step counters per robot (the e-puck2 reports them), steps.
     steps: Vec<[f64; 2]>,
     events: VecDeque<Event>,
-    placements: u32,
+    placements: Vec<Placement>,
 }
 
 impl Lab {
@@ -56,7 +71,7 @@ impl Lab {
             placement,
             world,
             events: VecDeque::new(),
-            placements: 0,
+            placements: Vec::new(),
         })
     }
 
@@ -70,9 +85,9 @@ impl Lab {
         &self.events
     }
 
-    /// Beetles placed so far.
-    pub fn placements(&self) -> u32 {
-        self.placements
+    /// Every beetle placed so far, in order.
+    pub fn placements(&self) -> &[Placement] {
+        &self.placements
     }
 
     /// Lets `dt_s` experiment seconds pass.
@@ -163,7 +178,14 @@ impl Lab {
             TableRequest::Place { beetle, seed } => {
                 match self.world.place(beetle as usize, seed, self.placement) {
                     Ok(()) => {
-                        self.placements += 1;
+                        let w = &self.world;
+                        self.placements.push(Placement {
+                            t_s: w.time_s(),
+                            beetle,
+                            seed,
+                            beetle_pose: w.beetle().map(|b| b.pose).unwrap_or_default(),
+                            robots: (0..w.n_robots()).filter_map(|k| w.robot_pose(k)).collect(),
+                        });
                         TableReply::Placed { beetle }
                     }
                     Err(e) => TableReply::Error(e.to_string()),
@@ -258,7 +280,7 @@ mod tests {
             lab.table(&TableRequest::Place { beetle: 5, seed: 4 }),
             TableReply::Error(m) if m.contains("beetle 5")
         ));
-        assert_eq!(lab.placements(), 1);
+        assert_eq!(lab.placements().len(), 1);
     }
 
     #[test]

@@ -260,7 +260,7 @@ impl FakeLab {
             wall_s: start.elapsed().as_secs_f64(),
             experiment_s: self.lab.world().time_s() - t0,
             commands: self.commands,
-            placements: self.lab.placements(),
+            placements: self.lab.placements().len() as u32,
             tracker: self.tracker.stats(),
             unsent_frames: self.unsent,
         })

@@ -164,11 +164,11 @@ impl TrackerSim {
         self.stats
     }
 
-    /// Captures a frame if one is due at the world's time (at most one per call: a
+    /// Captures a frame if one is due at the world's clock (at most one per call: a
     /// host loop slower than the frame rate gets fewer frames), and returns the frames
     /// whose latency has passed, oldest first.
     pub fn poll(&mut self, world: &PhysicalWorld) -> Vec<Frame> {
-        let now = world.time_s();
+        let now = world.clock_s();
         if now + 1e-9 >= self.next_s {
             let period = 1.0 / self.settings.rate_hz;
             while self.next_s <= now + 1e-9 {

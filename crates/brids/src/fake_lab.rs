@@ -1,0 +1,182 @@
+//! `brids fake-lab`: the simulator behind the real protocols, for dry runs of `brids
+//! live` without hardware (docs/LIVE.md, "Fake lab").
+
+use crate::output::outln;
+use crate::usage;
+use anyhow::Context as _;
+use brids_live::LiveError;
+use brids_live::fake_lab::tracker::{Missing, TrackerSettings};
+use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
+use brids_sim::SimParams;
+use brids_sim::physical::RobotsAtPlacement;
+use std::io::Read as _;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// `brids fake-lab` arguments.
+#[derive(Debug, clap::Args)]
+pub struct FakeLabArgs {
+    /// The rig file to fake (its arena, robots, tracker protocol and calibration, pump
+    /// form; ports and addresses are replaced by the fake lab's own).
+    #[arg(long)]
+    rig: PathBuf,
+    /// Write the rig `brids live` should use (this lab's ptys, ports and table) here.
+    #[arg(long)]
+    write_rig: Option<PathBuf>,
+    /// Experiment seconds per wall second (default: the rig's time_scale; at most 50).
+    #[arg(long)]
+    time_scale: Option<f64>,
+    /// Seeds the beetles' traits (as a replication's beetle seed), the robots' first
+    /// places and the tracker's noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Beetles that can be placed (ids 0 to N-1).
+    #[arg(long, default_value_t = 4)]
+    beetles: usize,
+    /// The simulator's parameters (TOML: [robot], [timing], [beetle]; default the
+    /// simulator's own).
+    #[arg(long)]
+    sim: Option<PathBuf>,
+    /// Leave the robots where they are when a beetle is placed (default: back to the
+    /// start area, as the simulator does each episode).
+    #[arg(long)]
+    keep_robots: bool,
+    /// Tracker frames per experiment second.
+    #[arg(long, default_value_t = 30.0)]
+    tracker_hz: f64,
+    /// Tracker position noise, standard deviation per axis, cm.
+    #[arg(long, default_value_t = 0.0)]
+    position_noise_cm: f64,
+    /// Tracker heading noise, standard deviation, rad.
+    #[arg(long, default_value_t = 0.0)]
+    heading_noise_rad: f64,
+    /// Tracker latency, experiment ms.
+    #[arg(long, default_value_t = 0.0)]
+    latency_ms: f64,
+    /// Probability that a tracker frame is dropped, 0 to 1.
+    #[arg(long, default_value_t = 0.0)]
+    drop_prob: f64,
+    /// A robot the tracker loses: `INDEX,FROM_S,FOR_S` (rig order from 0, experiment
+    /// seconds), e.g. `1,30,2`.
+    #[arg(long)]
+    missing: Option<String>,
+    /// Stop after this many wall seconds (default one hour).
+    #[arg(long, default_value_t = 3600.0)]
+    duration_s: f64,
+    /// Stop when standard input closes (for a parent process that holds a pipe to it).
+    #[arg(long)]
+    until_stdin_closes: bool,
+}
+
+fn parse_missing(text: &str) -> anyhow::Result<Missing> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let bad = || usage(format!("--missing {text:?}: expected INDEX,FROM_S,FOR_S"));
+    let [k, from, len] = parts.as_slice() else {
+        return Err(bad());
+    };
+    Ok(Missing {
+        robot: k.parse().map_err(|_| bad())?,
+        from_s: from.parse().map_err(|_| bad())?,
+        for_s: len.parse().map_err(|_| bad())?,
+    })
+}
+
+fn options(a: &FakeLabArgs) -> anyhow::Result<FakeLabOptions> {
+    let sim = match &a.sim {
+        Some(p) => SimParams::from_toml_file(p).map_err(|e| usage(e.to_string()))?,
+        None => SimParams::default(),
+    };
+    Ok(FakeLabOptions {
+        time_scale: a.time_scale,
+        seed: a.seed,
+        beetles: a.beetles,
+        sim,
+        tracker: TrackerSettings {
+            rate_hz: a.tracker_hz,
+            position_noise_cm: a.position_noise_cm,
+            heading_noise_rad: a.heading_noise_rad,
+            latency_s: a.latency_ms / 1000.0,
+            drop_prob: a.drop_prob,
+            missing: a.missing.as_deref().map(parse_missing).transpose()?,
+        },
+        robots_at_placement: if a.keep_robots {
+            RobotsAtPlacement::Stay
+        } else {
+            RobotsAtPlacement::ToStart
+        },
+    })
+}
+
+/// Runs the fake lab until its duration, a signal, stdin closing or a shutdown request.
+pub fn run(a: FakeLabArgs) -> anyhow::Result<()> {
+    if !(a.duration_s.is_finite() && a.duration_s > 0.0) {
+        return Err(usage(format!(
+            "--duration-s {}: must be above 0",
+            a.duration_s
+        )));
+    }
+    let opts = options(&a)?;
+    let mut lab = FakeLab::open(&a.rig, opts)
+        .map_err(|e| match e {
+            LiveError::ReadRig { .. }
+            | LiveError::ParseRig { .. }
+            | LiveError::InvalidRig { .. } => usage(e.to_string()),
+            other => anyhow::Error::new(other),
+        })
+        .with_context(|| format!("faking {}", a.rig.display()))?;
+    if let Some(out) = &a.write_rig {
+        lab.write_rig(out)?;
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register(sig, stop.clone()).context("installing signal handlers")?;
+    }
+    if a.until_stdin_closes {
+        let flag = stop.clone();
+        std::thread::spawn(move || {
+            let mut sink = [0u8; 256];
+            let mut stdin = std::io::stdin();
+            while matches!(stdin.read(&mut sink), Ok(n) if n > 0) {}
+            flag.store(true, Ordering::SeqCst);
+        });
+    }
+    let rig = lab.rig_file();
+    outln!(
+        "fake lab ready: time scale {}, tracker {:?} to {}, table {}",
+        rig.time_scale,
+        rig.tracker.source,
+        rig.tracker.listen,
+        match &rig.table {
+            brids_live::rig::TableHand::FakeLab { control } => control.as_str(),
+            brids_live::rig::TableHand::Person => "a person",
+        }
+    )?;
+    for r in &rig.robot {
+        let at = r.port.as_deref().or(r.address.as_deref()).unwrap_or("?");
+        outln!("  robot {} (marker {}): {at}", r.id, r.marker_id)?;
+    }
+    if let Some(out) = &a.write_rig {
+        outln!("rig written to {}", out.display())?;
+    }
+    crate::output::flush()?;
+    let s = lab.run(&stop, Some(Duration::from_secs_f64(a.duration_s)))?;
+    let why = match s.ended {
+        Ended::Duration => "duration reached",
+        Ended::Stopped => "stopped",
+        Ended::Shutdown => "shutdown requested",
+    };
+    outln!(
+        "fake lab ended ({why}): {:.1} s wall, {:.1} s experiment, {} commands, {} beetles placed, \
+         {} frames captured ({} dropped, {} unsent)",
+        s.wall_s,
+        s.experiment_s,
+        s.commands,
+        s.placements,
+        s.tracker.captured,
+        s.tracker.dropped,
+        s.unsent_frames
+    )?;
+    Ok(())
+}
