@@ -24,9 +24,9 @@ use crate::stop::StopSignal;
 use brids_live::LiveError;
 use brids_live::abort::Aborted;
 use brids_live::live_log::LiveLog;
-use brids_live::placement::{Person, Placement};
-use brids_live::rig::{Rig, TableHand};
-use brids_live::watch::Watcher;
+use brids_live::operator::Console;
+use brids_live::placement::{self, Person, Placement};
+use brids_live::rig::Rig;
 use brids_live::world::{LiveParts, LiveWorld};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -59,10 +59,10 @@ pub struct LiveOptions {
     pub episodes: Option<usize>,
     /// The command line, for `run.json` and `report.md`.
     pub command: String,
-    /// Who watches the loop (the operator console, plain lines).
-    pub watcher: Box<dyn Watcher>,
-    /// Who places the beetle; `None`: the rig's `table` (a person at the terminal, or
-    /// the fake lab's control socket).
+    /// The operator console (the terminal UI or `--plain` lines), if any.
+    pub console: Option<Box<dyn Console + Send>>,
+    /// Who places the beetle; `None`: the rig's `table` (a person, who confirms on the
+    /// console or, without one, presses Enter; or the fake lab's control socket).
     pub placement: Option<Box<dyn Placement>>,
     /// Raised by a Ctrl-C or SIGTERM handler: stop every robot now.
     pub interrupt: Arc<AtomicBool>,
@@ -96,7 +96,7 @@ pub fn start(preset: &Preset, out: &Path, opts: LiveOptions) -> Result<LiveOutco
     })?;
     let rig = Rig::from_file(&rig_path)?;
     let exp = Experiment::new(preset)?;
-    let world = open_world(&rig, &exp, opts.watcher, opts.placement, opts.interrupt)?;
+    let world = open_world(&rig, &exp, opts.console, opts.placement, opts.interrupt)?;
     let run_opts = RunOptions {
         seeds: Some(1),
         run_seed: opts.run_seed,
@@ -147,7 +147,7 @@ pub fn resume(dir: &Path, opts: LiveOptions) -> Result<LiveOutcome, LabError> {
     };
     let exp = Experiment::new(preset)?;
     let rig = Rig::from_file(&rig_path)?;
-    let world = open_world(&rig, &exp, opts.watcher, opts.placement, opts.interrupt)?;
+    let world = open_world(&rig, &exp, opts.console, opts.placement, opts.interrupt)?;
     pending.stop_after(opts.episodes);
     let replicate = LiveReplicate::new(dir, world);
     let result = pending.run_with(None, &|e: &Experiment, s: u64, r: u32, h: &Hooks| {
@@ -184,7 +184,7 @@ fn outcome(result: Result<RunOutput, LabError>, dir: &Path) -> Result<LiveOutcom
 fn open_world(
     rig: &Rig,
     exp: &Experiment,
-    watcher: Box<dyn Watcher>,
+    console: Option<Box<dyn Console + Send>>,
     placement: Option<Box<dyn Placement>>,
     interrupt: Arc<AtomicBool>,
 ) -> Result<LiveWorld, LabError> {
@@ -197,14 +197,22 @@ fn open_world(
         )));
     }
     let placement = match placement {
-        Some(p) => p,
-        None => table_placement(&rig.file.table)?,
+        Some(p) => Some(p),
+        None => placement::from_rig(&rig.file.table)?,
+    };
+    // A person without a console presses Enter at a prompt.
+    let placement = match (placement, &console) {
+        (None, None) => Some(Box::new(Person::new(
+            std::io::BufReader::new(std::io::stdin()),
+            std::io::stderr(),
+        )) as Box<dyn Placement>),
+        (p, _) => p,
     };
     let parts = LiveParts {
         drivers: brids_live::rig_open::open_drivers(rig)?,
         source: brids_live::rig_open::open_pose_source(rig)?,
         placement,
-        watcher,
+        console,
         log: None,
         interrupt,
     };
@@ -216,19 +224,6 @@ fn open_world(
         beetles,
         parts,
     )?)
-}
-
-/// The placement a rig's `table` names.
-fn table_placement(table: &TableHand) -> Result<Box<dyn Placement>, LabError> {
-    match table {
-        TableHand::Person => Ok(Box::new(Person::new(
-            std::io::BufReader::new(std::io::stdin()),
-            std::io::stderr(),
-        ))),
-        TableHand::FakeLab { control } => Err(LabError::Live(LiveError::BadCall(format!(
-            "the rig's table is the fake lab at {control}, and this build has no fake-lab client"
-        )))),
-    }
 }
 
 /// The live world's replications: run, and on an abort recorded and run again.
@@ -267,6 +262,12 @@ impl LiveReplicate {
         world.set_log(LiveLog::new(Box::new(log), LIVE_LOG));
         let mut in_a_row = 0;
         loop {
+            let done = completed(hooks)?;
+            world.set_progress(
+                exp.preset.id(),
+                done as u32 + 1,
+                exp.preset.episodes() as u32,
+            );
             let err = match exp.run_replication_in(&mut *world, run_seed, r, hooks) {
                 Ok(records) => return Ok(records),
                 Err(LabError::World(e)) => e,
@@ -301,15 +302,7 @@ impl LiveReplicate {
         hooks: &Hooks,
         a: &Aborted,
     ) -> Result<(), LabError> {
-        let csv = hooks
-            .checkpoint_dir
-            .as_ref()
-            .map(|d| d.join("episodes.csv"))
-            .filter(|p| p.is_file());
-        let done = match csv {
-            Some(p) => record::read_episodes_csv(&p)?.len(),
-            None => 0,
-        };
+        let done = completed(hooks)?;
         let beetle = exp.preset.beetle_of_episode.get(done).copied().unwrap_or(0);
         aborted::append(
             &self.dir,
@@ -326,4 +319,17 @@ impl LiveReplicate {
             },
         )
     }
+}
+
+/// Episodes the replication's checkpoint holds.
+fn completed(hooks: &Hooks) -> Result<usize, LabError> {
+    let csv = hooks
+        .checkpoint_dir
+        .as_ref()
+        .map(|d| d.join("episodes.csv"))
+        .filter(|p| p.is_file());
+    Ok(match csv {
+        Some(p) => record::read_episodes_csv(&p)?.len(),
+        None => 0,
+    })
 }

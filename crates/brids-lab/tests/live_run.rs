@@ -11,7 +11,6 @@ use brids_lab::record::{self, EpisodeResult};
 use brids_lab::stop::StopSignal;
 use brids_live::LiveError;
 use brids_live::placement::Placement;
-use brids_live::watch::Unwatched;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -118,7 +117,7 @@ fn options(
         run_seed: 5,
         episodes,
         command: "brids live B (test)".into(),
-        watcher: Box::new(Unwatched),
+        console: None,
         placement: Some(Box::new(Hand {
             inner: table.placement(),
             state: table.state.clone(),

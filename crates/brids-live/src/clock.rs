@@ -35,6 +35,12 @@ impl Clock {
         self.start + self.wall(experiment_s)
     }
 
+    /// Stops the clock for `wall` (a pause that has just lasted that long): the
+    /// clock reads what it read when the pause began.
+    pub fn pause(&mut self, wall: Duration) {
+        self.start += wall;
+    }
+
     /// Experiment seconds per wall second.
     pub fn scale(&self) -> f64 {
         self.scale

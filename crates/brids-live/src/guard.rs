@@ -46,6 +46,11 @@ impl Guard {
         &self.board
     }
 
+    /// The safety state.
+    pub fn state(&self) -> State {
+        self.safety.state()
+    }
+
     /// Whether robots may move.
     pub fn may_move(&self) -> bool {
         self.safety.may_move()

@@ -22,8 +22,8 @@
 //! - the [`operator`] console: what the operator sees and the commands they give;
 //! - the live world: [`world::LiveWorld`] (an `Environment`), one control period's
 //!   motion in [`travel`] (the simulator's planner and controller), the scaled
-//!   [`clock`], [`placement`] of the beetle between episodes, who [`watch`]es the
-//!   loop, and why an episode was [`abort`]ed.
+//!   [`clock`], [`placement`] of the beetle between episodes, the console's view
+//!   ([`host_view`]), and why an episode was [`abort`]ed.
 #![forbid(unsafe_code)]
 
 pub mod abort;
@@ -34,6 +34,7 @@ pub mod epuck2_wifi;
 mod error;
 pub mod fake_lab;
 pub mod guard;
+pub mod host_view;
 pub mod live_log;
 pub mod motion;
 pub mod observe;
@@ -54,7 +55,6 @@ pub mod sercom_driver;
 pub mod table;
 pub mod travel;
 pub mod tuio;
-pub mod watch;
 pub mod wifi_driver;
 pub mod world;
 

@@ -3,7 +3,13 @@
 //! socket. The live world waits on [`Placement::place`] at every reset.
 
 use crate::LiveError;
+use crate::rig::TableHand;
 use std::io::{BufRead, Write};
+use std::net::SocketAddr;
+use std::time::Duration;
+
+/// How long the fake lab may take to place a beetle, wall.
+pub const FAKE_LAB_PLACE_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Whoever places the beetle.
 pub trait Placement: Send {
@@ -43,6 +49,35 @@ impl<R: BufRead + Send, W: Write + Send> Placement for Person<R, W> {
             )));
         }
         Ok(())
+    }
+}
+
+/// The fake lab's table (`brids fake-lab`): a placement request on its loopback
+/// control socket, through [`crate::table::place`].
+pub struct FakeLabTable {
+    control: SocketAddr,
+}
+
+impl Placement for FakeLabTable {
+    fn place(&mut self, beetle: usize, seed: u64) -> Result<(), LiveError> {
+        let beetle = u32::try_from(beetle)
+            .map_err(|_| LiveError::BadCall(format!("beetle {beetle} is out of range")))?;
+        crate::table::place(self.control, beetle, seed, FAKE_LAB_PLACE_TIMEOUT)
+    }
+}
+
+/// The placement a rig's `table` names: `None` for a person (who confirms on the
+/// operator console), the fake lab's control socket otherwise.
+pub fn from_rig(table: &TableHand) -> Result<Option<Box<dyn Placement>>, LiveError> {
+    match table {
+        TableHand::Person => Ok(None),
+        TableHand::FakeLab { control } => {
+            let control = control.parse().map_err(|e| LiveError::InvalidRig {
+                origin: "the rig".into(),
+                problems: vec![format!("table.control = {control:?}: {e}")],
+            })?;
+            Ok(Some(Box::new(FakeLabTable { control })))
+        }
     }
 }
 

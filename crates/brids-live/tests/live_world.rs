@@ -9,7 +9,6 @@ use brids_live::abort::AbortKind;
 use brids_live::live_log::LiveLog;
 use brids_live::pose_source::JsonUdpSource;
 use brids_live::rig::Rig;
-use brids_live::watch::Unwatched;
 use brids_live::world::{LiveParts, LiveWorld};
 use brids_live::{Calibration, LiveError, rig_open};
 use brids_sim::{SimConfig, SimParams};
@@ -86,8 +85,8 @@ fn lab(robots: usize, max_iterations: u32) -> Lab {
     let parts = LiveParts {
         drivers: rig_open::open_drivers(&rig).unwrap(),
         source: Box::new(source),
-        placement: table.placement(),
-        watcher: Box::new(Unwatched),
+        placement: Some(table.placement()),
+        console: None,
         log: Some(LiveLog::new(Box::new(log.clone()), "live.jsonl")),
         interrupt: interrupt.clone(),
     };

@@ -20,15 +20,17 @@ use crate::clock::Clock;
 use crate::driver::RobotDriver;
 use crate::emergency_stop::stop_all;
 use crate::guard::Guard;
+use crate::host_view::Rate;
 use crate::live_log::{LiveLog, Record};
+use crate::observe::Target;
 use crate::observe::{Observer, tracked_poses};
+use crate::operator::{Console, ConsoleEvent, EpisodeOutcome, EpisodeProgress, Phase as Shown};
 use crate::placement::Placement;
 use crate::pose_board::PoseBoard;
 use crate::pose_source::PoseSource;
 use crate::rig::Rig;
 use crate::safety::{Event, Limits, RateLimiter, Urgency};
 use crate::travel::{Phase, RobotTravel, Travel};
-use crate::watch::{OperatorRequest, PeriodView, Stage, Watcher};
 use brids_env::{
     ActionRules, BeetleObs, Environment, Observation, Snapshot, Status, Step, Truncation,
 };
@@ -48,10 +50,11 @@ pub struct LiveParts {
     pub drivers: Vec<Box<dyn RobotDriver + Send>>,
     /// The tracker.
     pub source: Box<dyn PoseSource + Send>,
-    /// Who places the beetle.
-    pub placement: Box<dyn Placement>,
-    /// Who watches (the operator console).
-    pub watcher: Box<dyn Watcher>,
+    /// Who places the beetle; `None`: the person at the table, who confirms on the
+    /// console (its next-beetle command).
+    pub placement: Option<Box<dyn Placement>>,
+    /// The operator console, if any.
+    pub console: Option<Box<dyn Console + Send>>,
     /// The live log, if any.
     pub log: Option<LiveLog<Box<dyn Write + Send>>>,
     /// Raised by a Ctrl-C or SIGTERM handler: stop everything now.
@@ -68,8 +71,10 @@ struct Episode {
     still_iterations: u32,
     status: Status,
     moving: Vec<bool>,
-    targets: Vec<Vec2>,
-    stage: Stage,
+    targets: Vec<Target>,
+    stage: Shown,
+    pumping: bool,
+    beetle: usize,
 }
 
 /// Robots, tracker and beetle as an [`Environment`].
@@ -88,6 +93,11 @@ pub struct LiveWorld {
     beetles: usize,
     started: Instant,
     ep: Option<Episode>,
+    experiment: String,
+    progress: EpisodeProgress,
+    /// The last episode was aborted: the next reset runs it again.
+    retry: bool,
+    fps: Rate,
 }
 
 impl LiveWorld {
@@ -128,7 +138,22 @@ impl LiveWorld {
             beetles,
             started: Instant::now(),
             ep: None,
+            experiment: String::new(),
+            progress: EpisodeProgress::default(),
+            retry: false,
+            fps: Rate::default(),
         })
+    }
+
+    /// Names the experiment and where it stands for the console: `next_episode`
+    /// (1-based) is the episode the next reset starts, of `of`.
+    pub fn set_progress(&mut self, experiment: &str, next_episode: u32, of: u32) {
+        self.experiment = experiment.to_string();
+        self.progress = EpisodeProgress {
+            index: next_episode.saturating_sub(1),
+            of,
+        };
+        self.retry = false;
     }
 
     /// Writes the live log to `log` from now on.
@@ -213,6 +238,11 @@ impl LiveWorld {
             .ep
             .take()
             .map_or((0, 0.0), |e| (e.iteration, e.clock.now_s()));
+        self.retry = true;
+        let _ = self.tell(ConsoleEvent::Note {
+            level: crate::operator::Level::Alarm,
+            text: format!("episode aborted ({kind:?}): {detail}; it will be run again"),
+        });
         LiveError::Aborted(Box::new(Aborted {
             kind,
             detail,
@@ -221,9 +251,8 @@ impl LiveWorld {
         }))
     }
 
-    /// One control period: waits for its tick, reads the tracker, checks the safety
-    /// rules, the signal and the operator. Returns every robot's pose and the beetle's.
-    fn period(&mut self) -> Result<(Vec<Pose>, Pose), LiveError> {
+    /// Sleeps until the next control period's tick.
+    fn wait_tick(&mut self) -> Result<(), LiveError> {
         let wall_period = Duration::from_secs_f64(self.period_s / self.time_scale);
         let ep = self.episode()?;
         let now = Instant::now();
@@ -231,48 +260,47 @@ impl LiveWorld {
             std::thread::sleep(ep.next_tick - now);
         }
         ep.next_tick = (ep.next_tick + wall_period).max(Instant::now());
-        let state = {
-            let ep = self.ep.as_mut().expect("checked above");
-            let mut refs: Vec<&mut dyn RobotDriver> = self
-                .parts
-                .drivers
-                .iter_mut()
-                .map(|d| d.as_mut() as &mut dyn RobotDriver)
-                .collect();
-            let mut tick = ep
-                .guard
-                .tick(self.parts.source.as_mut(), &mut refs, Duration::ZERO)?;
-            if self.parts.interrupt.load(Ordering::SeqCst) {
-                tick = ep.guard.event(Event::Signal, &mut refs);
-            }
-            tick.state
-        };
-        if let Some(reason) = state.stop_reason() {
-            let t_s = self.host_s();
-            self.log(Record::Stop { t_s, reason })?;
-            return Err(self.abort(AbortKind::of_stop(&reason), describe(&reason)));
+        Ok(())
+    }
+
+    /// Reads the tracker and checks the safety rules and the signal; a stop stops
+    /// everything and aborts the episode.
+    fn guard_tick(&mut self) -> Result<(), LiveError> {
+        self.episode()?;
+        let ep = self.ep.as_mut().expect("checked above");
+        let mut refs: Vec<&mut dyn RobotDriver> = self
+            .parts
+            .drivers
+            .iter_mut()
+            .map(|d| d.as_mut() as &mut dyn RobotDriver)
+            .collect();
+        let mut tick = ep
+            .guard
+            .tick(self.parts.source.as_mut(), &mut refs, Duration::ZERO)?;
+        if self.parts.interrupt.load(Ordering::SeqCst) {
+            tick = ep.guard.event(Event::Signal, &mut refs);
         }
+        drop(refs);
+        let Some(reason) = tick.state.stop_reason() else {
+            return Ok(());
+        };
+        let t_s = self.host_s();
+        self.log(Record::Stop { t_s, reason })?;
+        let _ = self.tell(ConsoleEvent::Stopped(reason));
+        Err(self.abort(AbortKind::of_stop(&reason), describe(&reason)))
+    }
+
+    /// One control period: waits for its tick, reads the tracker, checks the safety
+    /// rules, the signal and the operator. Returns every robot's pose and the beetle's.
+    fn period(&mut self) -> Result<(Vec<Pose>, Pose), LiveError> {
+        self.wait_tick()?;
+        self.guard_tick()?;
         let (robots, beetle) = tracked_poses(self.board()?, self.markers.len())?;
         self.log_poses()?;
-        let ep = self.ep.as_ref().expect("running");
-        let view = PeriodView {
-            t_s: ep.clock.now_s(),
-            iteration: ep.iteration,
-            stage: ep.stage,
-            robots: &robots,
-            beetle,
-            targets: &ep.targets,
-        };
-        match self.parts.watcher.period(&view) {
-            None => Ok((robots, beetle)),
-            Some(OperatorRequest::Stop) => {
-                let t_s = self.host_s();
-                let reason = crate::safety::StopReason::Operator;
-                self.log(Record::Stop { t_s, reason })?;
-                Err(self.abort(AbortKind::OperatorStop, describe(&reason)))
-            }
-            Some(OperatorRequest::Abort { kind, detail }) => Err(self.abort(kind, detail)),
-        }
+        let stage = self.episode()?.stage;
+        self.show(stage)?;
+        self.operator()?;
+        Ok((robots, beetle))
     }
 
     fn log_poses(&mut self) -> Result<(), LiveError> {
@@ -399,7 +427,8 @@ impl LiveWorld {
         let n = self.markers.len();
         (0..n).try_for_each(|k| self.pump(k, true))?;
         let ep = self.episode()?;
-        ep.stage = Stage::Spray;
+        ep.stage = Shown::Spray;
+        ep.pumping = true;
         let end_s = ep.clock.now_s() + self.params.timing.spray_s;
         loop {
             let (robots, beetle) = self.period()?;
@@ -412,6 +441,7 @@ impl LiveWorld {
             }
         }
         (0..n).try_for_each(|k| self.drive(k, None))?;
+        self.episode()?.pumping = false;
         (0..n).try_for_each(|k| self.pump(k, false))
     }
 
@@ -431,8 +461,8 @@ impl LiveWorld {
         let points: Vec<Vec2> = targets.iter().map(|t| t.point).collect();
         let clamped: Vec<bool> = targets.iter().map(|t| t.clamped).collect();
         let ep = self.episode()?;
-        ep.targets.clone_from(&points);
-        ep.stage = Stage::Travel;
+        ep.targets.clone_from(&targets);
+        ep.stage = Shown::Travel;
         let iteration = ep.iteration;
         let t_s = self.host_s();
         self.log(Record::Decision {
@@ -451,6 +481,15 @@ impl LiveWorld {
             self.spray_stage()?;
         }
         let observation = self.end_iteration(beetle.pos)?;
+        let ep = self.episode()?;
+        if let Some(end) = ep.status.end_reason() {
+            let iterations = ep.iteration;
+            self.tell(ConsoleEvent::EpisodeEnded {
+                episode: self.progress.index,
+                outcome: EpisodeOutcome::Ended(end),
+                iterations,
+            })?;
+        }
         let ep = self.episode()?;
         Ok(Step {
             travel_s: at_t_s - start_s,
@@ -518,7 +557,10 @@ impl Environment for LiveWorld {
             )));
         }
         self.ep = None;
-        self.parts.placement.place(beetle, seed)?;
+        if !std::mem::take(&mut self.retry) {
+            self.progress.index += 1;
+        }
+        self.place(beetle, seed)?;
         let board = self.first_poses()?;
         let n = self.markers.len();
         let (_, b) = tracked_poses(&board, n)?;
@@ -536,8 +578,15 @@ impl Environment for LiveWorld {
             status: Status::Running,
             moving: vec![true; n],
             targets: Vec::new(),
-            stage: Stage::Travel,
+            stage: Shown::Travel,
+            pumping: false,
+            beetle,
         });
+        self.tell(ConsoleEvent::EpisodeStarted {
+            episode: self.progress.index,
+            of: self.progress.of,
+            beetle,
+        })?;
         Ok(self.observer.observation(now, 0))
     }
 
@@ -550,3 +599,5 @@ impl Environment for LiveWorld {
         self.iterate(actions)
     }
 }
+
+mod operator;
