@@ -57,7 +57,7 @@ struct Running {
     thread: Option<JoinHandle<(FakeLab, Ended)>>,
     rig: Rig,
     /// The host's tracker source, listening before the lab's first frame.
-    source: Option<Box<dyn PoseSource>>,
+    source: Option<Box<dyn PoseSource + Send>>,
     _dir: tempfile::TempDir,
 }
 
