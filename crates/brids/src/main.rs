@@ -8,6 +8,7 @@
 mod fake_lab;
 mod fis;
 mod interrupt;
+mod live;
 mod output;
 mod progress;
 mod sweep;
@@ -169,6 +170,10 @@ enum Command {
     /// The simulator behind the real robot and tracker protocols (pseudo-terminals,
     /// loopback sockets), so that `brids live` runs with no hardware (docs/LIVE.md).
     FakeLab(fake_lab::FakeLabArgs),
+    /// Run an experiment preset on the live platform (real e-pucks and a tracker, or
+    /// the fake lab), with the records, checkpoints and reports of a simulated run;
+    /// `--resume DIR` continues from the last completed episode (docs/LIVE.md).
+    Live(live::LiveArgs),
 }
 
 /// Marks an error as the user's (exit code 2). It is transparent: its message is the
@@ -326,6 +331,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Fis(cmd)) => fis::run(cmd),
         Some(Command::Sweep(cmd)) => sweep::run(cmd),
         Some(Command::FakeLab(args)) => fake_lab::run(args),
+        Some(Command::Live(args)) => live::run(args),
     }
 }
 

@@ -1,0 +1,136 @@
+//! `brids live`: an experiment preset on real robots (or the fake lab), through the
+//! lab's runner (docs/LIVE.md). Thin: arguments, the console, the signal handlers, the
+//! library's `live_run`, and what to print.
+
+use crate::output::outln;
+use crate::{command_line, lab, parse_overrides, print_result, usage};
+use anyhow::Context as _;
+use brids_lab::live_run::{self, LiveOptions, LiveOutcome};
+use brids_lab::preset;
+use brids_lab::run;
+use brids_lab::stop::StopSignal;
+use brids_live::operator::{Console, PlainConsole, TuiConsole};
+use std::io::IsTerminal as _;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// `brids live` arguments.
+#[derive(Debug, clap::Args)]
+pub struct LiveArgs {
+    /// The preset (a name from configs/experiments/ or a file); not with --resume.
+    #[arg(required_unless_present = "resume", conflicts_with = "resume")]
+    preset: Option<String>,
+    /// The rig file (configs/rig/*.toml, or the one `brids fake-lab --write-rig`
+    /// wrote). With --resume, replaces the one the run recorded.
+    #[arg(long)]
+    rig: Option<PathBuf>,
+    /// The run directory (default: a new one under runs/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the live run in this directory from its last completed episode.
+    #[arg(long, value_name = "DIR")]
+    resume: Option<PathBuf>,
+    /// Stop after this many completed episodes (continue with --resume); default all.
+    #[arg(long)]
+    episodes: Option<usize>,
+    /// Plain line-by-line console (for logs and ssh; also when not on a terminal).
+    #[arg(long)]
+    plain: bool,
+    /// Run seed (new runs).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Override a preset field, e.g. --set experiment.episodes=5 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Resume although an input file or the brids build changed.
+    #[arg(long)]
+    accept_changed_inputs: bool,
+}
+
+/// Ctrl-C and SIGTERM: the first stops every robot at once and ends the run after
+/// recording the episode as aborted; a second one ends the process (exit 130).
+fn install_signals() -> (Arc<AtomicBool>, StopSignal) {
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let stop = StopSignal::new();
+    let (flag, signal) = (interrupt.clone(), stop.clone());
+    let presses = AtomicUsize::new(0);
+    let installed = ctrlc::set_handler(move || {
+        if presses.fetch_add(1, Ordering::SeqCst) == 0 {
+            flag.store(true, Ordering::SeqCst);
+            signal.request();
+            crate::output::to_stderr(
+                "\ninterrupt: stopping every robot; the episode is recorded as aborted \
+                 (press Ctrl-C again to quit at once)",
+            );
+        } else {
+            std::process::exit(130);
+        }
+    });
+    if let Err(e) = installed {
+        crate::output::to_stderr(&format!("warning: Ctrl-C will stop brids at once ({e})"));
+    }
+    (interrupt, stop)
+}
+
+/// The plain console when asked or off a terminal, the terminal one otherwise.
+fn console(plain: bool, rig: Option<&PathBuf>) -> anyhow::Result<Box<dyn Console + Send>> {
+    let terminal = std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
+    if plain || !terminal {
+        let input = std::io::BufReader::new(std::io::stdin());
+        return Ok(Box::new(PlainConsole::new(input, std::io::stdout())?));
+    }
+    let arena = rig
+        .and_then(|r| brids_live::rig::Rig::from_file(r).ok())
+        .map(|r| r.arena);
+    Ok(Box::new(TuiConsole::open(arena)?))
+}
+
+/// `brids live`.
+pub fn run(args: LiveArgs) -> anyhow::Result<()> {
+    let (interrupt, stop) = install_signals();
+    let console = console(args.plain, args.rig.as_ref())?;
+    let opts = LiveOptions {
+        rig: args.rig.clone(),
+        run_seed: args.seed,
+        episodes: args.episodes,
+        command: command_line(),
+        console: Some(console),
+        placement: None,
+        interrupt,
+        stop,
+        accept_changed_inputs: args.accept_changed_inputs,
+    };
+    let (dir, result) = match (&args.resume, &args.preset) {
+        (Some(dir), _) => (dir.clone(), live_run::resume(dir, opts)),
+        (None, Some(name)) => {
+            if args.rig.is_none() {
+                return Err(usage("brids live PRESET needs --rig RIG.toml".into()));
+            }
+            let root = preset::repo_root();
+            let overrides = parse_overrides(&args.set)?;
+            let path = preset::find_preset(name, &root).map_err(lab)?;
+            let p = preset::load(&path, &overrides, &root).map_err(lab)?;
+            let out = match args.out {
+                Some(o) => o,
+                None => run::new_run_dir(&root.join("runs")).map_err(lab)?,
+            };
+            let r = live_run::start(&p, &out, opts);
+            (out, r)
+        }
+        (None, None) => return Err(usage("give a PRESET or --resume DIR".into())),
+    };
+    match result
+        .map_err(lab)
+        .with_context(|| format!("live run in {}", dir.display()))?
+    {
+        LiveOutcome::Complete(output) => print_result(&output, false),
+        LiveOutcome::Paused { dir } => {
+            outln!(
+                "stopped as asked; continue with: brids live --resume {}",
+                dir.display()
+            )?;
+            Ok(())
+        }
+    }
+}
