@@ -120,6 +120,14 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
         }
         (None, None) => return Err(usage("give a PRESET or --resume DIR".into())),
     };
+    if let Err(brids_lab::LabError::Interrupted { dir }) = &result {
+        // The runner's message names `brids resume`; a live run goes on with its own.
+        anyhow::bail!(
+            "interrupted: every robot stopped, the episode recorded as aborted, every \
+             completed episode saved; continue with `brids live --resume {}`",
+            dir.display()
+        );
+    }
     match result
         .map_err(lab)
         .with_context(|| format!("live run in {}", dir.display()))?
