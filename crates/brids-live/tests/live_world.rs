@@ -220,3 +220,41 @@ fn a_silent_robot_aborts_the_episode() {
     assert_eq!(a.kind, AbortKind::LinkFailed);
     assert!(a.detail.starts_with("robot 1:"), "{}", a.detail);
 }
+
+#[test]
+fn a_lost_beetle_stops_every_robot_and_pump_within_200_ms_of_the_tracking_limit() {
+    let mut lab = lab(2, 5);
+    lab.world.reset(3, 0).unwrap();
+    let state = lab.table.state.clone();
+    let hider = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        let mut s = state.lock().unwrap();
+        s.hide_beetle = true;
+        std::time::Instant::now()
+    });
+    let a = aborted(lab.world.step(&[0, 12]));
+    let hidden_at = hider.join().unwrap();
+    assert_eq!(a.kind, AbortKind::StaleTracking);
+    let s = lab.table.state.lock().unwrap();
+    for k in 0..2 {
+        // The guard's stop-all (stop, pump off), then the abort's again: the last four
+        // lines. The guard's stop is the one that counts.
+        let n = s.lines[k].len();
+        assert_eq!(
+            s.lines[k][n - 4..],
+            ["S", "W,160,0,0", "S", "W,160,0,0"],
+            "robot {k}"
+        );
+        let after = (s.stamps[k][n - 3] - hidden_at).as_secs_f64();
+        eprintln!(
+            "robot {k}: pump off {:.0} ms after the beetle's last frame",
+            after * 1e3
+        );
+        // tracking_stale_ms = 300: not before the limit (less the 2 ms between the
+        // fake table's frames), and within 200 ms after it.
+        assert!(
+            after > 0.3 - 0.01 && after < 0.3 + 0.2,
+            "robot {k}: pump off {after} s after"
+        );
+    }
+}

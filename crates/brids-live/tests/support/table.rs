@@ -41,6 +41,8 @@ pub struct State {
     pub beetle: (f64, f64),
     /// Every sercom line each robot received.
     pub lines: Vec<Vec<String>>,
+    /// When each of those lines arrived.
+    pub stamps: Vec<Vec<Instant>>,
     /// Beetles placed, in order.
     pub placed: Vec<usize>,
     /// When set, the tracker stops publishing the beetle (a tracking loss).
@@ -126,6 +128,7 @@ fn robot_thread(
                     let mut s = state.lock().unwrap();
                     obey(&line, &mut s.robots[k]);
                     s.lines[k].push(line.clone());
+                    s.stamps[k].push(Instant::now());
                     k == 0 && s.mute_robot0
                 };
                 if !mute {
@@ -214,6 +217,7 @@ impl FakeTable {
             robots: robot_starts(robots),
             beetle: START,
             lines: vec![Vec::new(); robots],
+            stamps: vec![Vec::new(); robots],
             ..State::default()
         }));
         let stop = Arc::new(AtomicBool::new(false));
