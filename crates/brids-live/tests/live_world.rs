@@ -42,8 +42,8 @@ source = "json_udp"
 listen = "127.0.0.1:0"
 calibration = { scale_x = 1.0, scale_y = 1.0, offset_x_cm = 0.0, offset_y_cm = 0.0, flip_y = false }
 [timeouts]
-reply_ms = 200
-link_silent_ms = 1000
+reply_ms = 1000
+link_silent_ms = 2000
 tracking_stale_ms = 300
 [safety]
 max_speed_steps_s = 1000

@@ -380,7 +380,8 @@ impl LiveWorld {
         let id = self.markers[k].0;
         let reason = crate::safety::StopReason::LinkFailed { robot: id };
         self.log(Record::Stop { t_s, reason })?;
-        Err(self.abort(AbortKind::LinkFailed, format!("robot {id}: {error}")))
+        // The driver's error names the robot already.
+        Err(self.abort(AbortKind::LinkFailed, error))
     }
 
     /// The episode-end rules that look at one instant: the beetle's position (success,
