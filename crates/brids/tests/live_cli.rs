@@ -1,7 +1,8 @@
 //! `brids live` as a process against `brids fake-lab` (all traffic on pseudo-terminals
 //! and 127.0.0.1): a few episodes of the scripted operator at 25 × real time, killed
-//! with SIGKILL in the middle of an episode, then `--resume` to the end: nothing that
-//! was saved is lost, and the run directory is a simulated run's.
+//! with SIGKILL in the middle of an episode, then `--resume` (on a new fake lab, named
+//! with `--rig`) to the end: nothing that was saved is lost, and the run directory is a
+//! simulated run's.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -95,7 +96,18 @@ fn a_live_run_killed_mid_episode_resumes_with_nothing_saved_lost() {
     first.wait().unwrap();
     let saved = rows(&cp);
     assert!(!saved.is_empty() && saved.len() < 3, "{saved:?}");
-    let resumed = live(&["--resume", &out_s]).output().unwrap();
+    // A new fake lab (the killed host left its pty marked exclusive, which only root
+    // could reopen), named on resume with --rig.
+    drop(lab.stdin.take());
+    wait_for(Duration::from_secs(10), || {
+        lab.try_wait().unwrap().is_some()
+    });
+    let rig2 = dir.path().join("rig2.toml");
+    let mut lab = fake_lab(&rig2);
+    let rig2_s = rig2.display().to_string();
+    let resumed = live(&["--resume", &out_s, "--rig", &rig2_s])
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&resumed.stderr);
     assert!(resumed.status.success(), "{stderr}");
     let all = rows(&out.join("episodes.csv"));
