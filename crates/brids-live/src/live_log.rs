@@ -4,8 +4,9 @@
 //!
 //! Every line has `t_s` (seconds since the host loop started) and `kind`:
 //!
-//! - `command`: `robot` (index), `command` (what was sent: a sercom line, or
-//!   `speeds L R` / `stop` / `pump on|off` for Wi-Fi), `ok`, and `error` when not ok;
+//! - `command`: `robot` (index), `command` (what was asked of the driver, for any
+//!   link: `speeds L R` in requested steps/s, `stop`, `pump on|off`), `ok`, and
+//!   `error` when not ok;
 //! - `pose`: `marker_id`, `x_cm`, `y_cm`, `heading_rad`, `quality`;
 //! - `decision`: `iteration`, `actions` (one per robot), `targets_cm` ([x, y] per robot),
 //!   `clamped` (per robot: the chosen point was infeasible and replaced);
