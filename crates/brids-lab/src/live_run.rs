@@ -217,13 +217,23 @@ fn open_world(
         interrupt,
     };
     let beetles = exp.preset.file.experiment.beetles;
-    Ok(LiveWorld::new(
+    let mut world = LiveWorld::new(
         rig,
         exp.sim_params().clone(),
         exp.actions().clone(),
         beetles,
         parts,
-    )?)
+    )?;
+    if exp.preset.file.experiment.actor == crate::preset::Actor::Learner {
+        // Episode e runs with the schedules' values after e episodes (as the learner
+        // state saved after them holds: validate::check_learner_state).
+        let (alpha, epsilon) = (exp.preset.learner.alpha(), exp.preset.learner.epsilon());
+        let rates = (0..exp.preset.episodes() as u64)
+            .map(|e| (alpha.after(e), epsilon.after(e)))
+            .collect();
+        world.set_rates(rates);
+    }
+    Ok(world)
 }
 
 /// The live world's replications: run, and on an abort recorded and run again.

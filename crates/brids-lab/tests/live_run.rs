@@ -10,6 +10,7 @@ use brids_lab::preset::{self, Preset};
 use brids_lab::record::{self, EpisodeResult};
 use brids_lab::stop::StopSignal;
 use brids_live::LiveError;
+use brids_live::operator::PlainConsole;
 use brids_live::placement::Placement;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -130,14 +131,47 @@ fn options(
     }
 }
 
+/// A shared in-memory writer (the plain console's output).
+#[derive(Clone, Default)]
+struct Shared(Arc<Mutex<Vec<u8>>>);
+
+impl std::io::Write for Shared {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
 #[test]
 fn a_live_run_pauses_after_n_episodes_and_resumes_to_the_records_of_a_simulated_run() {
     let tmp = tempfile::tempdir().unwrap();
     let (table, rig) = table_and_rig(tmp.path());
     let out = tmp.path().join("run");
     let p = preset_b();
-    let first = live_run::start(&p, &out, options(&table, Some(rig), Some(2), vec![])).unwrap();
+    let mut opts = options(&table, Some(rig), Some(2), vec![]);
+    // The plain console, reading no commands.
+    let shown = Shared::default();
+    let console = PlainConsole::new(std::io::BufReader::new(std::io::empty()), shown.clone());
+    opts.console = Some(Box::new(console.unwrap()));
+    let first = live_run::start(&p, &out, opts).unwrap();
     assert!(matches!(first, LiveOutcome::Paused { .. }), "{first:?}");
+    // The console showed each episode's rates, as the records have them: B's schedules
+    // give episode 1 ε = 0.3, α = 0.85 and episode 2 α = 0.85 − 0.008 = 0.842.
+    let text = String::from_utf8(shown.0.lock().unwrap().clone()).unwrap();
+    assert!(
+        text.contains("episode=1/3") && text.contains("episode=2/3"),
+        "{text}"
+    );
+    assert!(
+        text.contains("epsilon=0.300") && text.contains("alpha=0.850"),
+        "{text}"
+    );
+    assert!(text.contains("alpha=0.842"), "{text}");
+    let saved = record::read_episodes_csv(&out.join("checkpoints/B/r00000/episodes.csv")).unwrap();
+    assert_eq!(saved[1].alpha, Some(0.842));
     // Two episodes saved in the checkpoint, with the learner after them.
     let cp = out.join("checkpoints/B/r00000");
     assert_eq!(

@@ -84,6 +84,8 @@ pub struct ViewParts<'a> {
     pub safety: State,
     /// No good pose for longer than this is stale, s.
     pub stale_s: f64,
+    /// This episode's (α, ε), for learners.
+    pub rates: Option<(f64, f64)>,
 }
 
 /// The view.
@@ -145,8 +147,8 @@ pub fn console_view(p: &ViewParts) -> ConsoleView {
             at_cm: p.arena.subgoal(field),
         }),
         last_reward: None,
-        epsilon: None,
-        alpha: None,
+        epsilon: p.rates.map(|r| r.1),
+        alpha: p.rates.map(|r| r.0),
         tracker: TrackerStatus {
             fps: p.fps,
             malformed: p.stats.malformed,

@@ -98,6 +98,8 @@ pub struct LiveWorld {
     /// The last episode was aborted: the next reset runs it again.
     retry: bool,
     fps: Rate,
+    /// (α, ε) of each episode (0-based), for the console (learners only).
+    rates: Vec<(f64, f64)>,
 }
 
 impl LiveWorld {
@@ -142,6 +144,7 @@ impl LiveWorld {
             progress: EpisodeProgress::default(),
             retry: false,
             fps: Rate::default(),
+            rates: Vec::new(),
         })
     }
 
@@ -154,6 +157,12 @@ impl LiveWorld {
             of,
         };
         self.retry = false;
+    }
+
+    /// The learning rate α and exploration rate ε of each episode (0-based), shown on
+    /// the console (learners' schedules; empty for scripted actors).
+    pub fn set_rates(&mut self, rates: Vec<(f64, f64)>) {
+        self.rates = rates;
     }
 
     /// Writes the live log to `log` from now on.

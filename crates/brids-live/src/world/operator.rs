@@ -41,6 +41,9 @@ impl LiveWorld {
         let fps = self.fps.update(self.parts.source.stats().datagrams);
         let ep = self.ep.as_ref();
         let ids: Vec<u32> = self.markers.iter().map(|m| m.0).collect();
+        let rates = (self.progress.index as usize)
+            .checked_sub(1)
+            .and_then(|e| self.rates.get(e).copied());
         let parts = ViewParts {
             t_s: self.host_s(),
             epoch: self.started,
@@ -61,6 +64,7 @@ impl LiveWorld {
             fps,
             safety: ep.map_or(State::Idle, |e| e.guard.state()),
             stale_s: self.limits.tracking_stale_s,
+            rates,
         };
         let view = console_view(&parts);
         match &mut self.parts.console {
