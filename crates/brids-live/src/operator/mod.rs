@@ -9,9 +9,10 @@
 //! period. The console decides nothing: the host loop acts on each command and
 //! answers with an event ([`ConsoleEvent::Accepted`] or [`ConsoleEvent::Refused`]).
 //!
-//! Two consoles: [`PlainConsole`] (`--plain`: one `key=value` line per event or
-//! change, commands as lines from any reader) and [`TuiConsole`] (ratatui: a map of
-//! the arena, status panes, a key legend).
+//! Two consoles for people: [`PlainConsole`] (`--plain`: one `key=value` line per
+//! event or change, commands as lines from any reader) and [`TuiConsole`] (ratatui: a
+//! map of the arena, status panes, a key legend); and [`ScriptedConsole`] for tests and
+//! unattended runs (commands given when the views meet their conditions).
 //!
 //! The module knows nothing of the lab: views carry ids, indices and numbers.
 
@@ -19,6 +20,7 @@ mod command;
 mod event;
 mod plain;
 pub mod sample;
+mod scripted;
 mod text;
 mod tui;
 mod tui_draw;
@@ -29,7 +31,8 @@ mod view;
 pub use command::{AbortReason, HELP, Input, OperatorCommand, parse_line};
 pub use event::{ConsoleEvent, EpisodeOutcome, Level};
 pub use plain::PlainConsole;
-pub use tui::{CrosstermKeys, KeySource, TuiConsole, buffer_text};
+pub use scripted::{ScriptedConsole, When};
+pub use tui::{CrosstermKeys, KeySource, NoKeys, TuiConsole, buffer_text};
 pub use tui_keys::{KeyMode, LEGEND, on_key, prompt};
 pub use view::{
     ConsoleView, EpisodeProgress, LearnerStatus, LinkStatus, Phase, RobotStatus, Seen, Subgoal,
@@ -39,8 +42,9 @@ pub use view::{
 use crate::LiveError;
 use std::time::Duration;
 
-/// An operator console, driven by the host loop.
-pub trait Console {
+/// An operator console, driven by the host loop (which may run on its own thread,
+/// hence `Send`).
+pub trait Console: Send {
     /// Shows the state at this control period. Consoles redraw or print only what
     /// changed; calling it every period is expected.
     fn show(&mut self, view: &ConsoleView) -> Result<(), LiveError>;
@@ -49,9 +53,24 @@ pub trait Console {
     fn event(&mut self, t_s: f64, event: &ConsoleEvent) -> Result<(), LiveError>;
 
     /// The operator's next command, waiting up to `timeout` for one (zero: don't
-    /// wait). `Ok(None)` when none came; once the input has ended (end of file, a
-    /// closed terminal) always `Ok(None)`.
+    /// wait). `Ok(None)` when none came by then; once the input has ended (end of
+    /// file) always `Ok(None)`, still after waiting out the timeout, so a loop paced by
+    /// `poll` keeps its pace.
     fn poll(&mut self, timeout: Duration) -> Result<Option<OperatorCommand>, LiveError>;
+}
+
+impl<C: Console + ?Sized> Console for Box<C> {
+    fn show(&mut self, view: &ConsoleView) -> Result<(), LiveError> {
+        (**self).show(view)
+    }
+
+    fn event(&mut self, t_s: f64, event: &ConsoleEvent) -> Result<(), LiveError> {
+        (**self).event(t_s, event)
+    }
+
+    fn poll(&mut self, timeout: Duration) -> Result<Option<OperatorCommand>, LiveError> {
+        (**self).poll(timeout)
+    }
 }
 
 /// The console a command line asks for: the plain one when `plain` is set or when
