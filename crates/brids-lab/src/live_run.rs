@@ -36,6 +36,9 @@ use std::sync::{Arc, Mutex};
 /// Aborted episodes in a row after which the invocation stops for a person to look.
 pub const MAX_ABORTS_IN_A_ROW: usize = 3;
 
+/// How long the fake lab may take to place a beetle (it answers at once).
+const FAKE_LAB_PLACEMENT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// The file naming the rig a live run uses, in its run directory.
 pub const LIVE_JSON: &str = "live.json";
 /// The live log, in the run directory.
@@ -225,9 +228,10 @@ fn table_placement(table: &TableHand) -> Result<Box<dyn Placement>, LabError> {
             std::io::BufReader::new(std::io::stdin()),
             std::io::stderr(),
         ))),
-        TableHand::FakeLab { control } => Err(LabError::Live(LiveError::BadCall(format!(
-            "the rig's table is the fake lab at {control}, and this build has no fake-lab client"
-        )))),
+        TableHand::FakeLab { control } => Ok(Box::new(brids_live::table::TableClient::new(
+            control,
+            FAKE_LAB_PLACEMENT_TIMEOUT,
+        )?)),
     }
 }
 

@@ -160,6 +160,34 @@ pub fn place(addr: SocketAddr, beetle: u32, seed: u64, timeout: Duration) -> Res
     }
 }
 
+/// The fake lab's hand as the live world sees it: each placement is a `place` request
+/// to the table at `addr`, awaited for at most `timeout`.
+#[derive(Debug, Clone)]
+pub struct TableClient {
+    addr: SocketAddr,
+    timeout: Duration,
+}
+
+impl TableClient {
+    /// A client of the table at `control` (`ip:port`, loopback), waiting at most
+    /// `timeout` for each placement.
+    pub fn new(control: &str, timeout: Duration) -> Result<Self, LiveError> {
+        let addr: SocketAddr = control.parse().map_err(|e| {
+            LiveError::malformed(WHAT_REQUEST, format!("table.control = {control:?}: {e}"))
+        })?;
+        check_loopback(addr, false, &format!("table control {addr}"))?;
+        Ok(Self { addr, timeout })
+    }
+}
+
+impl crate::placement::Placement for TableClient {
+    fn place(&mut self, beetle: usize, seed: u64) -> Result<(), LiveError> {
+        let beetle = u32::try_from(beetle)
+            .map_err(|_| LiveError::malformed(WHAT_REQUEST, format!("beetle {beetle}")))?;
+        place(self.addr, beetle, seed, self.timeout)
+    }
+}
+
 fn remaining(deadline: Instant) -> Duration {
     deadline.saturating_duration_since(Instant::now())
 }
@@ -434,5 +462,32 @@ mod tests {
         let remote: SocketAddr = "10.0.0.1:9".parse().unwrap();
         assert!(place(remote, 0, 1, Duration::from_millis(100)).is_err());
         assert!(TableServer::bind("0.0.0.0:0".parse().unwrap()).is_err());
+        assert!(TableClient::new("10.0.0.1:9", Duration::from_secs(1)).is_err());
+        assert!(TableClient::new("nowhere", Duration::from_secs(1)).is_err());
+    }
+
+    #[test]
+    fn the_client_is_the_live_worlds_placement() {
+        use crate::placement::Placement;
+        let server = TableServer::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+        let addr = server.local_addr().unwrap();
+        let thread = serve(server);
+        let mut hand = TableClient::new(&addr.to_string(), Duration::from_secs(2)).unwrap();
+        hand.place(1, 77).unwrap();
+        assert!(hand.place(6, 77).is_err());
+        request(addr, &TableRequest::Shutdown {}, Duration::from_secs(2)).unwrap();
+        assert_eq!(
+            thread.join().unwrap()[..2],
+            [
+                TableRequest::Place {
+                    beetle: 1,
+                    seed: 77
+                },
+                TableRequest::Place {
+                    beetle: 6,
+                    seed: 77
+                }
+            ]
+        );
     }
 }
