@@ -6,10 +6,12 @@
 use brids_lab::live_run::{self, LiveOptions, LiveOutcome};
 use brids_lab::overrides::Override;
 use brids_lab::preset::{self, Preset};
-use brids_lab::record;
+use brids_lab::record::{self, EpisodeResult};
+use brids_lab::run::{self, CheckpointMode, RunOptions};
 use brids_lab::seeds;
+use brids_lab::stats::wilson;
 use brids_lab::stop::StopSignal;
-use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
+use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions, Summary};
 use brids_live::rig::TableHand;
 use brids_live::table::{self, TableRequest};
 use brids_live::watch::Unwatched;
@@ -20,16 +22,9 @@ use std::time::Duration;
 
 const RUN_SEED: u64 = 5;
 
-fn operator_preset() -> Preset {
+fn operator_preset(sets: &[&str]) -> Preset {
     let root = preset::repo_root();
-    let sets: Vec<Override> = [
-        "experiment.episodes=3",
-        "sim.episode.max_iterations=3",
-        "sim.timing.spray_s=2.0",
-    ]
-    .iter()
-    .map(|s| Override::parse(s).unwrap())
-    .collect();
+    let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
     preset::load(
         &preset::find_preset("operator", &root).unwrap(),
         &sets,
@@ -38,13 +33,13 @@ fn operator_preset() -> Preset {
     .unwrap()
 }
 
-/// A one-robot rig for the fake lab in `dir`.
-fn rig(dir: &Path) -> std::path::PathBuf {
+/// A one-robot rig for the fake lab in `dir`, at `scale` × real time.
+fn rig(dir: &Path, scale: f64) -> std::path::PathBuf {
     let arena = preset::repo_root().join("configs/arena_v1.toml");
     let text = format!(
         r#"arena = {arena:?}
 control_rate_hz = 10.0
-time_scale = 20.0
+time_scale = {scale:?}
 [[robot]]
 id = 1
 driver = "sercom"
@@ -72,19 +67,25 @@ max_commands_per_s = 20.0
     path
 }
 
-#[test]
-fn a_live_run_against_the_fake_lab_gives_the_records_of_a_simulated_run() {
-    let tmp = tempfile::tempdir().unwrap();
-    let p = operator_preset();
+/// What one live run against a fake lab left.
+struct LiveRun {
+    out: std::path::PathBuf,
+    lab: FakeLab,
+    summary: Summary,
+}
+
+/// `brids live` of `p` (run seed `run_seed`, one replication) in `tmp` against a fake
+/// lab at `scale` × real time holding that replication's beetles.
+fn live_against_fake_lab(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> LiveRun {
     let options = FakeLabOptions {
         // The beetles of the live run's replication, as the simulator would draw them.
-        seed: seeds::beetle_seed(RUN_SEED, 0),
+        seed: seeds::beetle_seed(run_seed, 0),
         beetles: p.file.experiment.beetles,
         sim: p.sim.validate("operator").unwrap(),
         ..FakeLabOptions::default()
     };
-    let mut lab = FakeLab::open(&rig(tmp.path()), options).unwrap();
-    let live_rig = tmp.path().join("live.toml");
+    let mut lab = FakeLab::open(&rig(tmp, scale), options).unwrap();
+    let live_rig = tmp.join("live.toml");
     lab.write_rig(&live_rig).unwrap();
     let TableHand::FakeLab { control } = lab.rig_file().table.clone() else {
         panic!("no fake lab table")
@@ -92,14 +93,13 @@ fn a_live_run_against_the_fake_lab_gives_the_records_of_a_simulated_run() {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     let thread = std::thread::spawn(move || {
-        let s = lab.run(&flag, Some(Duration::from_secs(120))).unwrap();
+        let s = lab.run(&flag, Some(Duration::from_secs(3600))).unwrap();
         (lab, s)
     });
-
-    let out = tmp.path().join("run");
+    let out = tmp.join("run");
     let opts = LiveOptions {
         rig: Some(live_rig),
-        run_seed: RUN_SEED,
+        run_seed,
         episodes: None,
         command: "brids live operator (test)".into(),
         watcher: Box::new(Unwatched),
@@ -108,7 +108,7 @@ fn a_live_run_against_the_fake_lab_gives_the_records_of_a_simulated_run() {
         stop: StopSignal::new(),
         accept_changed_inputs: false,
     };
-    let done = live_run::start(&p, &out, opts);
+    let done = live_run::start(p, &out, opts);
     table::request(
         control.parse().unwrap(),
         &TableRequest::Shutdown {},
@@ -119,7 +119,18 @@ fn a_live_run_against_the_fake_lab_gives_the_records_of_a_simulated_run() {
     let done = done.unwrap();
     assert!(matches!(done, LiveOutcome::Complete(_)), "{done:?}");
     assert_eq!(summary.ended, Ended::Shutdown);
+    LiveRun { out, lab, summary }
+}
 
+#[test]
+fn a_live_run_against_the_fake_lab_gives_the_records_of_a_simulated_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = operator_preset(&[
+        "experiment.episodes=3",
+        "sim.episode.max_iterations=3",
+        "sim.timing.spray_s=2.0",
+    ]);
+    let LiveRun { out, lab, summary } = live_against_fake_lab(tmp.path(), &p, RUN_SEED, 20.0);
     let rows = record::read_episodes_csv(&out.join("episodes.csv")).unwrap();
     assert_eq!(rows.len(), 3);
     for r in &rows {
@@ -147,5 +158,90 @@ fn a_live_run_against_the_fake_lab_gives_the_records_of_a_simulated_run() {
     assert!(
         summary.commands > 10 && summary.tracker.captured > 100,
         "{summary:?}"
+    );
+}
+
+/// Successes among the episodes in `dir`'s episodes.csv, and how many there are.
+fn successes(dir: &Path) -> (u64, u64) {
+    let rows = record::read_episodes_csv(&dir.join("episodes.csv")).unwrap();
+    let ok = rows
+        .iter()
+        .filter(|r| r.result == EpisodeResult::Success)
+        .count();
+    (ok as u64, rows.len() as u64)
+}
+
+fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// The measurement issue 11 asks for (minutes long, so run by hand; docs/LIVE.md has
+/// the figures): the scripted operator's success rate through the live loop against
+/// the fake lab, beside the simulator's on the very same episodes (run seeds, beetles,
+/// episode seeds), each with its 95 % Wilson interval. The two intervals must overlap.
+///
+/// `BRIDS_FAKE_LAB_RUNS` runs (run seeds 1..=R, default 4) × `BRIDS_FAKE_LAB_EPISODES`
+/// episodes (default 10) at `BRIDS_FAKE_LAB_SCALE` × real time (default 20):
+/// `cargo test --release -p brids-lab --test live_fake_lab -- --ignored --nocapture`
+#[test]
+#[ignore = "minutes long: a measurement, run by hand"]
+fn the_operators_success_rate_through_the_live_loop_matches_the_simulators() {
+    let runs: u64 = env_or("BRIDS_FAKE_LAB_RUNS", 4);
+    let episodes: usize = env_or("BRIDS_FAKE_LAB_EPISODES", 10);
+    let scale: f64 = env_or("BRIDS_FAKE_LAB_SCALE", 20.0);
+    let p = operator_preset(&[&format!("experiment.episodes={episodes}")]);
+    let (mut live, mut sim) = ((0, 0), (0, 0));
+    let started = std::time::Instant::now();
+    for run_seed in 1..=runs {
+        let tmp = tempfile::tempdir().unwrap();
+        let run = live_against_fake_lab(tmp.path(), &p, run_seed, scale);
+        let (ok, n) = successes(&run.out);
+        let sim_out = tmp.path().join("sim");
+        let opts = RunOptions {
+            seeds: Some(1),
+            run_seed,
+            threads: 1,
+            checkpoint: CheckpointMode::Replication,
+            stop_after_episodes: None,
+            command: "brids run operator (test)".into(),
+            progress: None,
+            comparisons: Some(Vec::new()),
+            stop: None,
+        };
+        run::run(std::slice::from_ref(&p), &sim_out, &opts).unwrap();
+        let (sok, sn) = successes(&sim_out);
+        println!(
+            "run seed {run_seed}: live {ok}/{n}, simulator {sok}/{sn}, {} commands, {} frames",
+            run.summary.commands, run.summary.tracker.captured
+        );
+        live = (live.0 + ok, live.1 + n);
+        sim = (sim.0 + sok, sim.1 + sn);
+    }
+    let (li, si) = (
+        wilson(live.0, live.1).unwrap(),
+        wilson(sim.0, sim.1).unwrap(),
+    );
+    println!(
+        "live {}/{} = {:.1} % [{:.1}, {:.1}]; simulator {}/{} = {:.1} % [{:.1}, {:.1}]; \
+         {} episodes each at {scale} x real time, {:.0} s wall",
+        live.0,
+        live.1,
+        100.0 * live.0 as f64 / live.1 as f64,
+        100.0 * li.low,
+        100.0 * li.high,
+        sim.0,
+        sim.1,
+        100.0 * sim.0 as f64 / sim.1 as f64,
+        100.0 * si.low,
+        100.0 * si.high,
+        live.1,
+        started.elapsed().as_secs_f64()
+    );
+    assert!(
+        li.low <= si.high && si.low <= li.high,
+        "the intervals do not overlap"
     );
 }
