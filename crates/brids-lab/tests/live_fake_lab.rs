@@ -193,12 +193,14 @@ fn the_operators_success_rate_through_the_live_loop_matches_the_simulators() {
     let episodes: usize = env_or("BRIDS_FAKE_LAB_EPISODES", 10);
     let scale: f64 = env_or("BRIDS_FAKE_LAB_SCALE", 20.0);
     let p = operator_preset(&[&format!("experiment.episodes={episodes}")]);
-    let (mut live, mut sim) = ((0, 0), (0, 0));
+    let (mut live, mut sim, mut aborts) = ((0, 0), (0, 0), 0);
     let started = std::time::Instant::now();
     for run_seed in 1..=runs {
         let tmp = tempfile::tempdir().unwrap();
         let run = live_against_fake_lab(tmp.path(), &p, run_seed, scale);
         let (ok, n) = successes(&run.out);
+        let aborted = brids_lab::aborted::read(&run.out).map_or(0, |a| a.len());
+        aborts += aborted;
         let sim_out = tmp.path().join("sim");
         let opts = RunOptions {
             seeds: Some(1),
@@ -214,7 +216,8 @@ fn the_operators_success_rate_through_the_live_loop_matches_the_simulators() {
         run::run(std::slice::from_ref(&p), &sim_out, &opts).unwrap();
         let (sok, sn) = successes(&sim_out);
         println!(
-            "run seed {run_seed}: live {ok}/{n}, simulator {sok}/{sn}, {} commands, {} frames",
+            "run seed {run_seed}: live {ok}/{n} ({aborted} aborted and run again), \
+             simulator {sok}/{sn}, {} commands, {} frames",
             run.summary.commands, run.summary.tracker.captured
         );
         live = (live.0 + ok, live.1 + n);
@@ -226,7 +229,8 @@ fn the_operators_success_rate_through_the_live_loop_matches_the_simulators() {
     );
     println!(
         "live {}/{} = {:.1} % [{:.1}, {:.1}]; simulator {}/{} = {:.1} % [{:.1}, {:.1}]; \
-         {} episodes each at {scale} x real time, {:.0} s wall",
+         {} episodes each at {scale} x real time ({aborts} live episodes aborted and run \
+         again), {:.0} s wall",
         live.0,
         live.1,
         100.0 * live.0 as f64 / live.1 as f64,
