@@ -102,8 +102,9 @@ fn closing_stdin_or_sigterm_stops_the_lab() {
     assert!(wait(&mut child).success());
 
     let (mut child, _) = start(&dir.path().join("b.toml"), &[]);
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+    // The shell's own kill: no procps needed.
+    let killed = Command::new("sh")
+        .args(["-c", &format!("kill -TERM {}", child.id())])
         .status()
         .unwrap();
     assert!(killed.success());
