@@ -57,7 +57,7 @@ struct Running {
     thread: Option<JoinHandle<(FakeLab, Ended)>>,
     rig: Rig,
     /// The host's tracker source, listening before the lab's first frame.
-    source: Option<Box<dyn PoseSource>>,
+    source: Option<Box<dyn PoseSource + Send>>,
     _dir: tempfile::TempDir,
 }
 
@@ -326,4 +326,21 @@ fn dropped_frames_and_a_missing_robot_are_seen_as_such() {
     assert!(stats.dropped > 0);
     // The beetle, placed, is tracked too.
     assert!(poses.iter().any(|p| p.marker_id == 0));
+}
+
+#[test]
+fn json_lines_over_tcp_reach_a_host_that_listens() {
+    let mut lab = Running::start("json_tcp", CM_CAL, FakeLabOptions::default());
+    let mut source = lab.source.take().unwrap();
+    let poses = collect(source.as_mut(), Duration::from_millis(800));
+    let lab = lab.finish();
+    let truth = lab.world().robot_pose(0).unwrap();
+    let seen: Vec<_> = poses.iter().filter(|p| p.marker_id == 1).collect();
+    assert!(seen.len() > 5, "{} poses", seen.len());
+    // No noise asked: the simulated pose, in arena cm (to serde_json's parsing, which
+    // may differ from the printed shortest form in the last bit).
+    assert!(
+        seen.iter()
+            .all(|p| (p.x_cm - truth.pos.x).abs() < 1e-9 && (p.y_cm - truth.pos.y).abs() < 1e-9)
+    );
 }
