@@ -4,7 +4,7 @@
 use brids_env::Arena;
 use brids_geom::ActionSet;
 use brids_live::fake_lab::firmware::Action;
-use brids_live::fake_lab::lab::Lab;
+use brids_live::fake_lab::lab::{Event, Lab};
 use brids_live::fake_lab::tracker::{Missing, TrackerSettings, TrackerStats};
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
 use brids_live::motion::EPUCK_STEPS_PER_CM;
@@ -117,12 +117,16 @@ impl Drop for Running {
     }
 }
 
-fn event(lab: &Lab, robot: usize, action: Action) -> brids_live::fake_lab::lab::Event {
+/// The first `action` robot `robot` received after the first `skip` events, and its
+/// position among the events.
+fn event(lab: &Lab, robot: usize, action: Action, skip: usize) -> (usize, Event) {
     lab.events()
         .iter()
-        .find(|e| e.robot == robot && e.action == action)
+        .enumerate()
+        .skip(skip)
+        .find(|(_, e)| e.robot == robot && e.action == action)
+        .map(|(i, e)| (i, e.clone()))
         .unwrap_or_else(|| panic!("no {action:?} for robot {robot}: {:?}", lab.events()))
-        .clone()
 }
 
 #[test]
@@ -153,8 +157,10 @@ fn the_drivers_move_the_simulated_robots_by_the_kinematics() {
             left: 500,
             right: 500,
         },
+        0,
     );
-    let halt = event(&lab, 0, Action::Stop);
+    let (_, halt) = event(&lab, 0, Action::Stop, go.0);
+    let go = go.1;
     let dt = halt.t_s - go.t_s;
     assert!(dt > 0.2, "{dt}");
     let d = halt.pose.pos.dist_plain(go.pose.pos);
@@ -173,8 +179,10 @@ fn the_drivers_move_the_simulated_robots_by_the_kinematics() {
             left: -300,
             right: 300,
         },
+        0,
     );
-    let halt = event(&lab, 1, Action::Speeds { left: 0, right: 0 });
+    let (_, halt) = event(&lab, 1, Action::Speeds { left: 0, right: 0 }, go.0);
+    let go = go.1;
     let dt = halt.t_s - go.t_s;
     let omega = 2.0 * 300.0 / EPUCK_STEPS_PER_CM / 5.3;
     let turned = brids_geom::wrap_angle_near(halt.pose.heading_rad - go.pose.heading_rad);

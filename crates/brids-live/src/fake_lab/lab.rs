@@ -80,7 +80,8 @@ impl Lab {
         &self.world
     }
 
-    /// The last [`EVENTS_KEPT`] commands that did something, oldest first.
+    /// The last [`EVENTS_KEPT`] commands that move the world (wheels, stops, pumps;
+    /// every e-puck2 packet sets both), oldest first.
     pub fn events(&self) -> &VecDeque<Event> {
         &self.events
     }
@@ -139,26 +140,19 @@ impl Lab {
             return;
         };
         let w = &mut self.world;
-        let changed = match action {
-            Action::Speeds { left, right } => {
-                let (l, r) = (
+        let applied = match action {
+            Action::Speeds { left, right } => w
+                .set_wheels(
+                    k,
                     f64::from(left) / EPUCK_STEPS_PER_CM,
                     f64::from(right) / EPUCK_STEPS_PER_CM,
-                );
-                let same = w.wheels_cm_s(k) == Some((l, r));
-                w.set_wheels(k, l, r).is_ok() && !same
-            }
-            Action::Stop => {
-                let moving = w.wheels_cm_s(k) != Some((0.0, 0.0));
-                w.set_wheels(k, 0.0, 0.0).is_ok() && moving
-            }
-            Action::Pump(on) => {
-                let was = w.pump_on(k);
-                w.set_pump(k, on).is_ok() && was != on
-            }
+                )
+                .is_ok(),
+            Action::Stop => w.set_wheels(k, 0.0, 0.0).is_ok(),
+            Action::Pump(on) => w.set_pump(k, on).is_ok(),
             Action::Nothing => false,
         };
-        if changed {
+        if applied {
             if self.events.len() == EVENTS_KEPT {
                 self.events.pop_front();
             }
