@@ -352,3 +352,77 @@ fn json_lines_over_tcp_reach_a_host_that_listens() {
             .all(|p| (p.x_cm - truth.pos.x).abs() < 1e-9 && (p.y_cm - truth.pos.y).abs() < 1e-9)
     );
 }
+
+/// Robot 1 vanishes from the tracker 5 experiment s after the lab starts (2.5 s wall
+/// at 2 × real time), in the first iteration of an episode of the live world. The
+/// rig's stale limit is 500 ms wall; the stop must reach the robot within 200 ms of
+/// it, measured on the fake lab's clock (the robot's last `S`, after which nothing
+/// more is sent).
+#[test]
+fn a_robot_lost_by_the_tracker_is_stopped_within_200_ms_of_the_stale_limit() {
+    use brids_env::Environment;
+    use brids_live::abort::AbortKind;
+    use brids_live::table::TableClient;
+    use brids_live::watch::Unwatched;
+    use brids_live::world::{LiveParts, LiveWorld};
+    const SCALE: f64 = 2.0;
+    const FROM_S: f64 = 5.0;
+    let options = FakeLabOptions {
+        time_scale: Some(SCALE),
+        tracker: TrackerSettings {
+            missing: Some(Missing {
+                robot: 0,
+                from_s: FROM_S,
+                for_s: 100.0,
+            }),
+            ..TrackerSettings::default()
+        },
+        ..FakeLabOptions::default()
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let rig = lab.rig.clone();
+    let stale_s = rig.file.timeouts.tracking_stale_ms as f64 / 1000.0;
+    let parts = LiveParts {
+        drivers: rig_open::open_drivers(&rig).unwrap(),
+        source: lab.source.take().unwrap(),
+        placement: Box::new(
+            TableClient::new(&lab.control().to_string(), Duration::from_secs(5)).unwrap(),
+        ),
+        watcher: Box::new(Unwatched),
+        log: None,
+        interrupt: Arc::new(AtomicBool::new(false)),
+    };
+    let mut world =
+        LiveWorld::new(&rig, SimParams::default(), ActionSet::paper24(), 4, parts).unwrap();
+    world.reset(3, 0).unwrap();
+    let err = world.step(&[0, 12]).unwrap_err();
+    let lab = lab.finish();
+    let brids_live::LiveError::Aborted(a) = err else {
+        panic!("expected an abort, got {err}")
+    };
+    assert_eq!(a.kind, AbortKind::StaleTracking, "{}", a.detail);
+    let stops: Vec<_> = lab
+        .events()
+        .iter()
+        .filter(|e| e.robot == 0 && e.action == Action::Stop)
+        .collect();
+    let last = stops.last().unwrap();
+    // Experiment time to wall time, less the limit: the stop's delay past the limit.
+    let late_s = (last.clock_s - FROM_S) / SCALE - stale_s;
+    assert!(
+        last.clock_s > FROM_S,
+        "stopped at {} s, before the robot vanished",
+        last.clock_s
+    );
+    println!(
+        "stopped {:.0} ms (wall) after the stale limit",
+        late_s * 1e3
+    );
+    assert!(late_s <= 0.2, "the stop came {late_s:.3} s after the limit");
+    // Robot 2 (Wi-Fi: a stop is a packet of zero speeds) was stopped too, and neither
+    // pump is on.
+    assert!(lab.events().iter().any(|e| e.robot == 1
+        && e.action == Action::Speeds { left: 0, right: 0 }
+        && e.clock_s >= last.clock_s - 0.2));
+    assert!(!lab.world().pump_on(0) && !lab.world().pump_on(1));
+}

@@ -18,8 +18,11 @@ pub const EVENTS_KEPT: usize = 10_000;
 /// One command a robot received, as the lab applied it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Event {
-    /// The lab's clock when it was applied, experiment s.
+    /// The world's time when it was applied: the last whole control step, experiment
+    /// s (motion runs in whole steps, so poses change at these times).
     pub t_s: f64,
+    /// The lab's clock when it arrived, experiment s (between steps).
+    pub clock_s: f64,
     /// The robot (index in the rig).
     pub robot: usize,
     /// What it asked.
@@ -158,6 +161,7 @@ impl Lab {
             }
             self.events.push_back(Event {
                 t_s: self.world.time_s(),
+                clock_s: self.world.clock_s(),
                 robot: k,
                 action,
                 pose,
