@@ -14,7 +14,6 @@ use brids_lab::stop::StopSignal;
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions, Summary};
 use brids_live::rig::TableHand;
 use brids_live::table::{self, TableRequest};
-use brids_live::watch::Unwatched;
 use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -102,7 +101,7 @@ fn live_against_fake_lab(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> L
         run_seed,
         episodes: None,
         command: "brids live operator (test)".into(),
-        watcher: Box::new(Unwatched),
+        console: None,
         placement: None,
         interrupt: Arc::new(AtomicBool::new(false)),
         stop: StopSignal::new(),

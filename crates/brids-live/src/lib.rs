@@ -18,11 +18,12 @@
 //!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger; the
 //!   [`guard`] that ties tracker, board, rules and stop together each period;
 //! - the first part of the live world: [`observe`], observations from tracked poses
-//!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller.
+//!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller;
+//! - the [`operator`] console: what the operator sees and the commands they give;
 //! - the live world: [`world::LiveWorld`] (an `Environment`), one control period's
 //!   motion in [`travel`] (the simulator's planner and controller), the scaled
-//!   [`clock`], [`placement`] of the beetle between episodes, who [`watch`]es the
-//!   loop, and why an episode was [`abort`]ed.
+//!   [`clock`], [`placement`] of the beetle between episodes, the console's view
+//!   ([`host_view`]), and why an episode was [`abort`]ed.
 #![forbid(unsafe_code)]
 
 pub mod abort;
@@ -33,9 +34,11 @@ pub mod epuck2_wifi;
 mod error;
 pub mod fake_lab;
 pub mod guard;
+pub mod host_view;
 pub mod live_log;
 pub mod motion;
 pub mod observe;
+pub mod operator;
 pub mod placement;
 mod pose;
 pub mod pose_board;
@@ -52,7 +55,6 @@ pub mod sercom_driver;
 pub mod table;
 pub mod travel;
 pub mod tuio;
-pub mod watch;
 pub mod wifi_driver;
 pub mod world;
 

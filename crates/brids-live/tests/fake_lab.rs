@@ -362,8 +362,6 @@ fn json_lines_over_tcp_reach_a_host_that_listens() {
 fn a_robot_lost_by_the_tracker_is_stopped_within_200_ms_of_the_stale_limit() {
     use brids_env::Environment;
     use brids_live::abort::AbortKind;
-    use brids_live::table::TableClient;
-    use brids_live::watch::Unwatched;
     use brids_live::world::{LiveParts, LiveWorld};
     const SCALE: f64 = 2.0;
     const FROM_S: f64 = 5.0;
@@ -385,10 +383,8 @@ fn a_robot_lost_by_the_tracker_is_stopped_within_200_ms_of_the_stale_limit() {
     let parts = LiveParts {
         drivers: rig_open::open_drivers(&rig).unwrap(),
         source: lab.source.take().unwrap(),
-        placement: Box::new(
-            TableClient::new(&lab.control().to_string(), Duration::from_secs(5)).unwrap(),
-        ),
-        watcher: Box::new(Unwatched),
+        placement: brids_live::placement::from_rig(&rig.file.table).unwrap(),
+        console: None,
         log: None,
         interrupt: Arc::new(AtomicBool::new(false)),
     };
