@@ -4,7 +4,7 @@
 use brids_env::Arena;
 use brids_geom::ActionSet;
 use brids_live::fake_lab::firmware::Action;
-use brids_live::fake_lab::lab::Lab;
+use brids_live::fake_lab::lab::{Event, Lab};
 use brids_live::fake_lab::tracker::{Missing, TrackerSettings, TrackerStats};
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
 use brids_live::motion::EPUCK_STEPS_PER_CM;
@@ -117,12 +117,16 @@ impl Drop for Running {
     }
 }
 
-fn event(lab: &Lab, robot: usize, action: Action) -> brids_live::fake_lab::lab::Event {
+/// The first `action` robot `robot` received after the first `skip` events, and its
+/// position among the events.
+fn event(lab: &Lab, robot: usize, action: Action, skip: usize) -> (usize, Event) {
     lab.events()
         .iter()
-        .find(|e| e.robot == robot && e.action == action)
+        .enumerate()
+        .skip(skip)
+        .find(|(_, e)| e.robot == robot && e.action == action)
+        .map(|(i, e)| (i, e.clone()))
         .unwrap_or_else(|| panic!("no {action:?} for robot {robot}: {:?}", lab.events()))
-        .clone()
 }
 
 #[test]
@@ -153,8 +157,10 @@ fn the_drivers_move_the_simulated_robots_by_the_kinematics() {
             left: 500,
             right: 500,
         },
+        0,
     );
-    let halt = event(&lab, 0, Action::Stop);
+    let (_, halt) = event(&lab, 0, Action::Stop, go.0);
+    let go = go.1;
     let dt = halt.t_s - go.t_s;
     assert!(dt > 0.2, "{dt}");
     let d = halt.pose.pos.dist_plain(go.pose.pos);
@@ -173,8 +179,10 @@ fn the_drivers_move_the_simulated_robots_by_the_kinematics() {
             left: -300,
             right: 300,
         },
+        0,
     );
-    let halt = event(&lab, 1, Action::Speeds { left: 0, right: 0 });
+    let (_, halt) = event(&lab, 1, Action::Speeds { left: 0, right: 0 }, go.0);
+    let go = go.1;
     let dt = halt.t_s - go.t_s;
     let omega = 2.0 * 300.0 / EPUCK_STEPS_PER_CM / 5.3;
     let turned = brids_geom::wrap_angle_near(halt.pose.heading_rad - go.pose.heading_rad);
@@ -326,4 +334,91 @@ fn dropped_frames_and_a_missing_robot_are_seen_as_such() {
     assert!(stats.dropped > 0);
     // The beetle, placed, is tracked too.
     assert!(poses.iter().any(|p| p.marker_id == 0));
+}
+
+#[test]
+fn json_lines_over_tcp_reach_a_host_that_listens() {
+    let mut lab = Running::start("json_tcp", CM_CAL, FakeLabOptions::default());
+    let mut source = lab.source.take().unwrap();
+    let poses = collect(source.as_mut(), Duration::from_millis(800));
+    let lab = lab.finish();
+    let truth = lab.world().robot_pose(0).unwrap();
+    let seen: Vec<_> = poses.iter().filter(|p| p.marker_id == 1).collect();
+    assert!(seen.len() > 5, "{} poses", seen.len());
+    // No noise asked: the simulated pose, in arena cm (to serde_json's parsing, which
+    // may differ from the printed shortest form in the last bit).
+    assert!(
+        seen.iter()
+            .all(|p| (p.x_cm - truth.pos.x).abs() < 1e-9 && (p.y_cm - truth.pos.y).abs() < 1e-9)
+    );
+}
+
+/// Robot 1 vanishes from the tracker 5 experiment s after the lab starts (2.5 s wall
+/// at 2 × real time), in the first iteration of an episode of the live world. The
+/// rig's stale limit is 500 ms wall; the stop must reach the robot within 200 ms of
+/// it, measured on the fake lab's clock (the robot's last `S`, after which nothing
+/// more is sent).
+#[test]
+fn a_robot_lost_by_the_tracker_is_stopped_within_200_ms_of_the_stale_limit() {
+    use brids_env::Environment;
+    use brids_live::abort::AbortKind;
+    use brids_live::world::{LiveParts, LiveWorld};
+    const SCALE: f64 = 2.0;
+    const FROM_S: f64 = 5.0;
+    let options = FakeLabOptions {
+        time_scale: Some(SCALE),
+        tracker: TrackerSettings {
+            missing: Some(Missing {
+                robot: 0,
+                from_s: FROM_S,
+                for_s: 100.0,
+            }),
+            ..TrackerSettings::default()
+        },
+        ..FakeLabOptions::default()
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let rig = lab.rig.clone();
+    let stale_s = rig.file.timeouts.tracking_stale_ms as f64 / 1000.0;
+    let parts = LiveParts {
+        drivers: rig_open::open_drivers(&rig).unwrap(),
+        source: lab.source.take().unwrap(),
+        placement: brids_live::placement::from_rig(&rig.file.table).unwrap(),
+        console: None,
+        log: None,
+        interrupt: Arc::new(AtomicBool::new(false)),
+    };
+    let mut world =
+        LiveWorld::new(&rig, SimParams::default(), ActionSet::paper24(), 4, parts).unwrap();
+    world.reset(3, 0).unwrap();
+    let err = world.step(&[0, 12]).unwrap_err();
+    let lab = lab.finish();
+    let brids_live::LiveError::Aborted(a) = err else {
+        panic!("expected an abort, got {err}")
+    };
+    assert_eq!(a.kind, AbortKind::StaleTracking, "{}", a.detail);
+    let stops: Vec<_> = lab
+        .events()
+        .iter()
+        .filter(|e| e.robot == 0 && e.action == Action::Stop)
+        .collect();
+    let last = stops.last().unwrap();
+    // Experiment time to wall time, less the limit: the stop's delay past the limit.
+    let late_s = (last.clock_s - FROM_S) / SCALE - stale_s;
+    assert!(
+        last.clock_s > FROM_S,
+        "stopped at {} s, before the robot vanished",
+        last.clock_s
+    );
+    println!(
+        "stopped {:.0} ms (wall) after the stale limit",
+        late_s * 1e3
+    );
+    assert!(late_s <= 0.2, "the stop came {late_s:.3} s after the limit");
+    // Robot 2 (Wi-Fi: a stop is a packet of zero speeds) was stopped too, and neither
+    // pump is on.
+    assert!(lab.events().iter().any(|e| e.robot == 1
+        && e.action == Action::Speeds { left: 0, right: 0 }
+        && e.clock_s >= last.clock_s - 0.2));
+    assert!(!lab.world().pump_on(0) && !lab.world().pump_on(1));
 }
