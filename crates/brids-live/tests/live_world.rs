@@ -76,6 +76,15 @@ struct Lab {
 }
 
 fn lab(robots: usize, max_iterations: u32) -> Lab {
+    lab_with(robots, max_iterations, None)
+}
+
+/// With a console: the person at the table confirms each placement on it.
+fn lab_with(
+    robots: usize,
+    max_iterations: u32,
+    console: Option<Box<dyn brids_live::operator::Console + Send>>,
+) -> Lab {
     let source =
         JsonUdpSource::bind("127.0.0.1:0".parse().unwrap(), Calibration::IDENTITY, false).unwrap();
     let table = FakeTable::start(robots, source.local_addr().unwrap(), SCALE);
@@ -85,8 +94,8 @@ fn lab(robots: usize, max_iterations: u32) -> Lab {
     let parts = LiveParts {
         drivers: rig_open::open_drivers(&rig).unwrap(),
         source: Box::new(source),
-        placement: Some(table.placement()),
-        console: None,
+        placement: console.is_none().then(|| table.placement()),
+        console,
         log: Some(LiveLog::new(Box::new(log.clone()), "live.jsonl")),
         interrupt: interrupt.clone(),
     };
@@ -257,4 +266,38 @@ fn a_lost_beetle_stops_every_robot_and_pump_within_200_ms_of_the_tracking_limit(
             "robot {k}: pump off {after} s after"
         );
     }
+}
+
+#[test]
+fn the_operator_confirms_the_beetle_pauses_resumes_and_aborts_from_the_console() {
+    use brids_live::operator::{AbortReason, OperatorCommand, Phase, ScriptedConsole, When};
+    let script = [
+        (When::InPhase(Phase::Spray), OperatorCommand::Pause),
+        (When::InPhase(Phase::Paused), OperatorCommand::Resume),
+        (
+            When::AtIteration {
+                episode: 1,
+                iteration: 1,
+            },
+            OperatorCommand::AbortEpisode(AbortReason::BeetleHid),
+        ),
+    ];
+    let console = ScriptedConsole::new(script).confirming_placement();
+    let mut lab = lab_with(1, 5, Some(Box::new(console)));
+    // No placement: the console's "next beetle" confirms it.
+    lab.world.reset(4, 0).unwrap();
+    let step = lab.world.step(&[0]).unwrap();
+    // Paused and resumed during the spray: the pause does not count, the spray is
+    // still the simulator's 8 s (to within a period and a loaded machine).
+    assert!((step.spray_s - 8.0).abs() < 0.5, "spray {}", step.spray_s);
+    let a = aborted(lab.world.step(&[0]));
+    assert_eq!(
+        (a.kind, a.detail.as_str()),
+        (AbortKind::BeetleHid, "beetle_hid")
+    );
+    assert_eq!(a.iteration, 1);
+    // Everything was stopped: the last lines the robot got are stop and pump off.
+    let s = lab.table.state.lock().unwrap();
+    let n = s.lines[0].len();
+    assert_eq!(s.lines[0][n - 2..], ["S", "W,160,0,0"]);
 }
