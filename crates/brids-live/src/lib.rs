@@ -10,6 +10,8 @@
 //!   template;
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP,
 //!   JSON lines over TCP ([`pose_tcp`]), a recorded [`pose_trace`] replayed;
+//! - the [`fake_lab`]: the simulator behind the real protocols, for dry runs and CI;
+//! - the [`table`] placement protocol (the host asks the fake lab to place a beetle);
 //! - the [`live_log`] (JSON lines of commands, poses, decisions and stops);
 //! - the [`rig`] file, and [`rig_open`]: its tracker source and drivers, opened;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
@@ -17,18 +19,27 @@
 //!   [`guard`] that ties tracker, board, rules and stop together each period;
 //! - the first part of the live world: [`observe`], observations from tracked poses
 //!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller;
-//! - the [`operator`] console: what the operator sees and the commands they give.
+//! - the [`operator`] console: what the operator sees and the commands they give;
+//! - the live world: [`world::LiveWorld`] (an `Environment`), one control period's
+//!   motion in [`travel`] (the simulator's planner and controller), the scaled
+//!   [`clock`], [`placement`] of the beetle between episodes, the console's view
+//!   ([`host_view`]), and why an episode was [`abort`]ed.
 #![forbid(unsafe_code)]
 
+pub mod abort;
+pub mod clock;
 pub mod driver;
 pub mod emergency_stop;
 pub mod epuck2_wifi;
 mod error;
+pub mod fake_lab;
 pub mod guard;
+pub mod host_view;
 pub mod live_log;
 pub mod motion;
 pub mod observe;
 pub mod operator;
+pub mod placement;
 mod pose;
 pub mod pose_board;
 pub mod pose_json;
@@ -41,8 +52,11 @@ pub mod rig_open;
 pub mod safety;
 pub mod sercom;
 pub mod sercom_driver;
+pub mod table;
+pub mod travel;
 pub mod tuio;
 pub mod wifi_driver;
+pub mod world;
 
 pub use error::LiveError;
 pub use pose::{Calibration, Pose, Quality};

@@ -5,8 +5,10 @@
 //! [`output`]: a closed pipe ends a command quietly (exit 0), a failed write is exit 1.
 #![forbid(unsafe_code)]
 
+mod fake_lab;
 mod fis;
 mod interrupt;
+mod live;
 mod output;
 mod progress;
 mod sweep;
@@ -173,6 +175,13 @@ enum Command {
     /// with exact ground truth (docs/VISION.md).
     #[command(subcommand)]
     Camera(track::CameraCommand),
+    /// The simulator behind the real robot and tracker protocols (pseudo-terminals,
+    /// loopback sockets), so that `brids live` runs with no hardware (docs/LIVE.md).
+    FakeLab(fake_lab::FakeLabArgs),
+    /// Run an experiment preset on the live platform (real e-pucks and a tracker, or
+    /// the fake lab), with the records, checkpoints and reports of a simulated run;
+    /// `--resume DIR` continues from the last completed episode (docs/LIVE.md).
+    Live(live::LiveArgs),
 }
 
 /// Marks an error as the user's (exit code 2). It is transparent: its message is the
@@ -331,6 +340,8 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Sweep(cmd)) => sweep::run(cmd),
         Some(Command::Track(args)) => track::track(args),
         Some(Command::Camera(cmd)) => track::camera(cmd),
+        Some(Command::FakeLab(args)) => fake_lab::run(args),
+        Some(Command::Live(args)) => live::run(args),
     }
 }
 
