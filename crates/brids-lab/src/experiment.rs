@@ -15,7 +15,7 @@ use crate::viewer::{IterationRecord, RecordedEpisode, Recorder};
 use brids_env::{Arena, Scripted};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::ActionSet;
-use brids_learn::{FisModels, LearnerState, Team};
+use brids_learn::{BanditParams, BanditTeam, FisModels, LearnerState, Team};
 use brids_sim::{SimReplication, SimWorld};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicIsize, AtomicUsize, Ordering};
@@ -40,7 +40,7 @@ impl<A: Checkpointed> Between<A> for &Hooks<'_> {
 
     fn after_episode(&mut self, actor: &A, records: &[EpisodeRecord]) -> Result<(), LabError> {
         if let Some(dir) = &self.checkpoint_dir {
-            checkpoint::save(dir, records, actor.learner())?;
+            checkpoint::save(dir, records, actor)?;
         }
         if let Some(p) = self.progress {
             p.fetch_add(1, Ordering::Relaxed);
@@ -90,7 +90,8 @@ impl Experiment {
         }
         let arena_path = &preset.file.sim.arena;
         let arena = Arena::from_toml_file(arena_path)?;
-        if learner && lp.fields() != arena.areas().len() {
+        let learns = learner || preset.file.experiment.actor == ActorKind::Bandit;
+        if learns && lp.fields() != arena.areas().len() {
             return Err(LabError::FieldCount {
                 preset: preset.path.clone(),
                 arena: arena_path.clone(),
@@ -140,6 +141,8 @@ impl Experiment {
                     brids_learn::RewardKind::Fuzzy => "fuzzy".into(),
                     brids_learn::RewardKind::Simple => "simple".into(),
                 }
+            } else if e.actor == ActorKind::Bandit {
+                "progress".into()
             } else {
                 "none".into()
             },
@@ -160,6 +163,21 @@ impl Experiment {
         Ok(self
             .world
             .replication(seeds::beetle_seed(run_seed, r), beetles)?)
+    }
+
+    fn new_bandit(&self, rep_seed: u64) -> Result<BanditTeam, LabError> {
+        Ok(BanditTeam::new(
+            &self.preset.learner,
+            self.bandit_params()?.clone(),
+            seeds::learner_seed(rep_seed),
+        ))
+    }
+
+    fn bandit_params(&self) -> Result<&BanditParams, LabError> {
+        self.preset
+            .bandit
+            .as_ref()
+            .ok_or_else(|| LabError::Usage("the preset's actor is not the bandit".into()))
     }
 
     fn new_team(&self, rep_seed: u64) -> Result<Team, LabError> {
@@ -235,6 +253,28 @@ impl Experiment {
                 None => (self.new_team(rep_seed)?, Vec::new()),
             };
             run_episodes(&mut env, &mut team, &plan, done, &mut between)
+        } else if self.preset.file.experiment.actor == ActorKind::Bandit {
+            let resumed = match &hooks.checkpoint_dir {
+                Some(dir) => checkpoint::load_bandit(
+                    dir,
+                    &self.preset.learner,
+                    self.bandit_params()?,
+                    &expected,
+                )?,
+                None => None,
+            };
+            let (mut team, done) = match resumed {
+                Some((state, done)) => (
+                    BanditTeam::resume(
+                        &self.preset.learner,
+                        self.bandit_params()?.clone(),
+                        state,
+                    ),
+                    done,
+                ),
+                None => (self.new_bandit(rep_seed)?, Vec::new()),
+            };
+            run_episodes(&mut env, &mut team, &plan, done, &mut between)
         } else {
             let done = match &hooks.checkpoint_dir {
                 Some(dir) => checkpoint::load_records(dir, &expected)?,
@@ -265,6 +305,9 @@ impl Experiment {
         let (record, iterations, learner) =
             if self.preset.file.experiment.actor == ActorKind::Learner {
                 let mut team = self.new_team(rep_seed)?;
+                record_with(&mut env, &mut team, &plan, episode)?
+            } else if self.preset.file.experiment.actor == ActorKind::Bandit {
+                let mut team = self.new_bandit(rep_seed)?;
                 record_with(&mut env, &mut team, &plan, episode)?
             } else {
                 record_with(&mut env, &mut self.new_scripted(), &plan, episode)?

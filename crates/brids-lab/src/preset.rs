@@ -9,7 +9,7 @@
 use crate::LabError;
 use crate::limits::{self, MAX_BEETLES, MAX_EPISODES, MAX_FILE_BYTES, MAX_SEEDS};
 use crate::overrides::Override;
-use brids_learn::{LearnerConfig, LearnerParams};
+use brids_learn::{BanditConfig, BanditParams, LearnerConfig, LearnerParams};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -26,6 +26,9 @@ pub enum Actor {
     Operator,
     /// Uniformly random feasible action points.
     Random,
+    /// Beyond the paper: brids-learn's contextual bandit (`[bandit]`; presets `B+`,
+    /// `II+`; docs/LEARNER.md "A learner beyond the paper").
+    Bandit,
 }
 
 impl Actor {
@@ -35,6 +38,7 @@ impl Actor {
             Actor::Learner => "learner",
             Actor::Operator => "operator",
             Actor::Random => "random",
+            Actor::Bandit => "bandit",
         }
     }
 }
@@ -43,7 +47,8 @@ impl Actor {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentSection {
-    /// Short id used in records and reports (`B`). Required.
+    /// Short id used in records and reports (`B`, `B+`): letters, digits, `_`, `-`, `+`.
+    /// Required.
     pub id: String,
     /// Human-readable name. Default: the id.
     #[serde(default)]
@@ -95,6 +100,12 @@ pub struct PresetFile {
     /// Scripted operator parameters (used when `actor = "operator"`).
     #[serde(default)]
     pub operator: crate::sections::OperatorSection,
+    /// The bandit learner's parameters (used when `actor = "bandit"`; its robots,
+    /// fields, actions and separation come from `[learner]`). Absent in the paper's
+    /// presets, and then not written to resolved configs. Default: brids-learn's
+    /// `BanditConfig::default()`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bandit: Option<BanditConfig>,
 }
 
 /// A loaded, validated preset.
@@ -108,6 +119,8 @@ pub struct Preset {
     pub overrides: Vec<Override>,
     /// The learner's validated parameters.
     pub learner: LearnerParams,
+    /// The bandit's validated parameters (`actor = "bandit"` only).
+    pub bandit: Option<BanditParams>,
     /// The simulator's parameters (defaults, `params` file and inline tables merged).
     pub sim: brids_sim::SimConfig,
     /// The beetle of each episode, 0-based, `episodes` long.
@@ -321,10 +334,10 @@ pub fn load_str(
         || !e
             .id
             .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == '+')
     {
         problems.push(format!(
-            "experiment.id: `{}` must be non-empty letters, digits, `_` or `-`",
+            "experiment.id: `{}` must be non-empty letters, digits, `_`, `-` or `+`",
             e.id
         ));
     }
@@ -369,6 +382,7 @@ pub fn load_str(
         }
         Err(other) => return Err(other.into()),
     };
+    let bandit = bandit_params(&mut file, &mut problems);
     if !problems.is_empty() {
         return Err(LabError::PresetInvalid {
             path: path.to_path_buf(),
@@ -382,10 +396,28 @@ pub fn load_str(
     Ok(Preset {
         path: path.to_path_buf(),
         learner: learner.expect("no problems means validated"),
+        bandit,
         sim: sim.expect("no problems means resolved"),
         overrides: overrides.to_vec(),
         beetle_of_episode,
         params_file,
         file,
     })
+}
+
+/// The bandit's parameters of a preset whose actor is the bandit (its `[bandit]` table,
+/// written out with every default), or `None` for other actors; problems are pushed,
+/// each named `bandit.FIELD`.
+fn bandit_params(file: &mut PresetFile, problems: &mut Vec<String>) -> Option<BanditParams> {
+    if file.experiment.actor != Actor::Bandit {
+        return None;
+    }
+    let config = file.bandit.get_or_insert_with(BanditConfig::default).clone();
+    let found = config.problems();
+    if found.is_empty() {
+        config.validate("[bandit]").ok()
+    } else {
+        problems.extend(found.iter().map(|p| format!("bandit.{p}")));
+        None
+    }
 }

@@ -22,6 +22,7 @@
 #![forbid(unsafe_code)]
 
 pub mod atomic;
+pub mod bandit;
 mod config;
 mod encoding;
 mod error;
@@ -35,6 +36,7 @@ mod sharing;
 mod state;
 mod team;
 
+pub use bandit::{BanditConfig, BanditParams, BanditState, BanditTeam};
 pub use config::{
     ActionsConfig, AlphaConfig, EpsilonConfig, ExpertiseConfig, LearnerConfig, LearnerParams,
     MAX_Q_ENTRIES, RewardConfig, RewardKind, SharingConfig, SharingKind,

@@ -150,12 +150,7 @@ impl LearnerState {
             episodes_completed: self.episodes_completed,
             alpha: self.alpha,
             epsilon: self.epsilon,
-            rng: RngFile {
-                algorithm: "ChaCha8".to_string(),
-                seed: hex(&self.rng.get_seed()),
-                stream: self.rng.get_stream(),
-                word_pos: self.rng.get_word_pos().to_string(),
-            },
+            rng: RngFile::of(&self.rng),
             expertise,
             q,
         };
@@ -500,13 +495,30 @@ struct StateFile {
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RngFile {
+pub(crate) struct RngFile {
     algorithm: String,
     /// 32 bytes as 64 hex digits.
     seed: String,
     stream: u64,
     /// A u128 as a decimal string (JSON numbers lose precision beyond 2^53 in most readers).
     word_pos: String,
+}
+
+impl RngFile {
+    /// The on-disk form of `rng` (also used by the bandit's state file).
+    pub(crate) fn of(rng: &ChaCha8Rng) -> Self {
+        RngFile {
+            algorithm: "ChaCha8".to_string(),
+            seed: hex(&rng.get_seed()),
+            stream: rng.get_stream(),
+            word_pos: rng.get_word_pos().to_string(),
+        }
+    }
+
+    /// The generator it describes, or what is wrong with it.
+    pub(crate) fn rng(&self) -> Result<ChaCha8Rng, String> {
+        parse_rng(self)
+    }
 }
 
 #[cfg(test)]

@@ -59,4 +59,7 @@ impl<A: Checkpointed> Checkpointed for Recorder<'_, A> {
     fn learner(&self) -> Option<&brids_learn::Team> {
         self.inner.learner()
     }
+    fn bandit(&self) -> Option<&brids_learn::BanditTeam> {
+        self.inner.bandit()
+    }
 }

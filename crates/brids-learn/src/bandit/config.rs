@@ -1,0 +1,195 @@
+//! The bandit learner's configuration (`[bandit]` of a preset): [`BanditConfig`] as
+//! written in TOML, validated into [`BanditParams`], which cannot hold an invalid value.
+//! Every default is the `B+` preset's value; docs/LEARNER.md ("A learner beyond the
+//! paper") explains each ingredient and its ablation.
+
+use crate::error::{ConfigProblem, LearnError};
+use serde::{Deserialize, Serialize};
+
+/// How an iteration's progress is credited to the robots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Credit {
+    /// The robot the beetle approached most (largest e of eq. 3, if > 0) gets d; the
+    /// others get 0. With no robot approached, every robot gets d.
+    Followed,
+    /// Every robot gets d (the team's progress).
+    Team,
+}
+
+/// How the learner explores.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Exploration {
+    /// Thompson sampling from each action's Gaussian posterior of the mean reward.
+    Thompson,
+    /// The posterior mean, with a uniformly random allowed action with probability
+    /// `epsilon`.
+    Greedy,
+}
+
+/// `[bandit]`: every field optional; unknown fields are rejected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BanditConfig {
+    /// Body-frame states: sectors of the sub-goal's bearing relative to the beetle's
+    /// heading, sector 0 centred straight ahead. Even, 2..=64. Default 8.
+    pub bearing_sectors: usize,
+    /// One table for every field (true) or one per field (false). Default true.
+    pub share_fields: bool,
+    /// One table pooled over all robots (true) or one per robot (false). Default true.
+    pub pool_robots: bool,
+    /// Two roles: robot 0 leads (its table, `credit`), the other robots help (one table
+    /// pooled over them, credited with the team's progress d). Overrides `pool_robots`
+    /// for robots ≥ 1. Default false.
+    pub helper_role: bool,
+    /// Left–right mirror symmetry: every sample also updates the mirrored state and
+    /// action. Default true.
+    pub mirror: bool,
+    /// Weight of a neighbouring action's samples (adjacent direction at the same
+    /// distance, adjacent distance in the same direction) in an action's estimate, in
+    /// [0, 1]. 0 = no generalisation. Default 0.3.
+    pub neighbour_weight: f64,
+    /// How the learner explores. Default `thompson`.
+    pub exploration: Exploration,
+    /// Exploration probability with `exploration = "greedy"`, in [0, 1]. Default 0.1.
+    pub epsilon: f64,
+    /// How progress is credited. Default `followed`.
+    pub credit: Credit,
+    /// Prior mean of an action's reward, cm per iteration (optimism > 0). Default 2.
+    pub prior_mean_cm: f64,
+    /// Weight of the prior, in samples, > 0. Default 1.
+    pub prior_count: f64,
+    /// Standard deviation of one reward sample, cm, > 0 (the posterior's width is
+    /// noise / √(count + prior_count)). Default 1.
+    pub noise_cm: f64,
+    /// Subtracted from the credited reward when the beetle entered a restricted zone or
+    /// left the platform in the iteration, cm, ≥ 0. Default 20.
+    pub end_penalty_cm: f64,
+}
+
+impl Default for BanditConfig {
+    fn default() -> Self {
+        Self {
+            bearing_sectors: 8,
+            share_fields: true,
+            pool_robots: true,
+            helper_role: false,
+            mirror: true,
+            neighbour_weight: 0.3,
+            exploration: Exploration::Thompson,
+            epsilon: 0.1,
+            credit: Credit::Followed,
+            prior_mean_cm: 2.0,
+            prior_count: 1.0,
+            noise_cm: 1.0,
+            end_penalty_cm: 20.0,
+        }
+    }
+}
+
+/// Validated [`BanditConfig`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct BanditParams(BanditConfig);
+
+impl std::ops::Deref for BanditParams {
+    type Target = BanditConfig;
+    fn deref(&self) -> &BanditConfig {
+        &self.0
+    }
+}
+
+impl BanditConfig {
+    /// Every problem of the values, each naming its field.
+    pub fn problems(&self) -> Vec<ConfigProblem> {
+        let mut p = Vec::new();
+        let mut bad = |field: &str, message: String| {
+            p.push(ConfigProblem {
+                field: field.to_string(),
+                message,
+            })
+        };
+        let s = self.bearing_sectors;
+        if !(2..=64).contains(&s) || s % 2 != 0 {
+            bad(
+                "bearing_sectors",
+                format!("{s} must be even and in 2..=64"),
+            );
+        }
+        for (field, v) in [
+            ("neighbour_weight", self.neighbour_weight),
+            ("epsilon", self.epsilon),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                bad(field, format!("{v} must lie in [0, 1]"));
+            }
+        }
+        for (field, v) in [("prior_count", self.prior_count), ("noise_cm", self.noise_cm)] {
+            if !(v.is_finite() && v > 0.0) {
+                bad(field, format!("{v} must be finite and > 0"));
+            }
+        }
+        if !(self.end_penalty_cm.is_finite() && self.end_penalty_cm >= 0.0) {
+            bad(
+                "end_penalty_cm",
+                format!("{} must be finite and ≥ 0", self.end_penalty_cm),
+            );
+        }
+        if !self.prior_mean_cm.is_finite() {
+            bad("prior_mean_cm", "must be finite".to_string());
+        }
+        p
+    }
+
+    /// Validates; `origin` names the file in the error, which lists every problem.
+    pub fn validate(self, origin: &str) -> Result<BanditParams, LearnError> {
+        let problems = self.problems();
+        if problems.is_empty() {
+            Ok(BanditParams(self))
+        } else {
+            Err(LearnError::ConfigInvalid {
+                origin: origin.to_string(),
+                problems,
+            })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_every_bad_field_is_named() {
+        assert!(BanditConfig::default().validate("x").is_ok());
+        let bad = BanditConfig {
+            bearing_sectors: 7,
+            neighbour_weight: 1.5,
+            noise_cm: 0.0,
+            end_penalty_cm: -1.0,
+            prior_mean_cm: f64::NAN,
+            ..BanditConfig::default()
+        };
+        let fields: Vec<String> = bad.problems().into_iter().map(|p| p.field).collect();
+        assert_eq!(
+            fields,
+            [
+                "bearing_sectors",
+                "neighbour_weight",
+                "noise_cm",
+                "end_penalty_cm",
+                "prior_mean_cm"
+            ]
+        );
+    }
+
+    #[test]
+    fn toml_names_and_unknown_fields() {
+        let c: BanditConfig =
+            toml::from_str("credit = \"team\"\nexploration = \"greedy\"\nmirror = false").unwrap();
+        assert_eq!(c.credit, Credit::Team);
+        assert_eq!(c.exploration, Exploration::Greedy);
+        assert!(!c.mirror && c.pool_robots);
+        assert!(toml::from_str::<BanditConfig>("mirrors = true").is_err());
+    }
+}

@@ -1,0 +1,290 @@
+//! A learner beyond the paper (issue 14): a contextual bandit over action points.
+//!
+//! Each iteration is one decision whose payoff is seen at once: d, how far the beetle
+//! walked toward its sub-goal (eq. 2), credited to the robot it followed (eq. 3's e).
+//! The context is body-frame: the sector of the sub-goal's bearing relative to the
+//! beetle's heading, the same in every field, so one table serves all fields and both
+//! robots; every sample also teaches its left–right mirror image, and an action's
+//! estimate borrows from its neighbouring points. Robots choose in index order by
+//! Thompson sampling from each feasible action's Gaussian posterior, keeping
+//! `brids_env::Separation`'s distance from earlier robots' points.
+//!
+//! It reads only what a live rig gives (poses, fields, sub-goals, static masks) and
+//! implements [`brids_env::Actor`]. docs/LEARNER.md ("A learner beyond the paper") is
+//! the guide, with the analysis behind each ingredient and its ablation.
+
+mod config;
+mod state;
+mod table;
+
+pub use config::{BanditConfig, BanditParams, Credit, Exploration};
+pub use state::{BANDIT_FORMAT, BANDIT_VERSION, BanditState};
+pub use table::{Table, bearing_state, posterior};
+
+use crate::config::LearnerParams;
+use crate::error::LearnError;
+use crate::reward::{goal_progress_cm, robot_approach_cm};
+use brids_env::{Actor, ActorEpisode, Observation, Separation, Status, Step, Termination};
+use brids_geom::{ActionSet, Vec2};
+use rand::Rng;
+use std::path::Path;
+
+/// What `act` remembers for `observe`.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    field: usize,
+    state: usize,
+    subgoal: Vec2,
+}
+
+/// The bandit team: its state (tables, generator, episode count) and what it derives
+/// from its configuration.
+#[derive(Debug, Clone)]
+pub struct BanditTeam {
+    params: BanditParams,
+    robots: usize,
+    fields: usize,
+    actions: ActionSet,
+    separation: Separation,
+    state: BanditState,
+    pending: Option<Pending>,
+    mask: Vec<bool>,
+    rewards: Vec<f64>,
+}
+
+fn input(call: &'static str, message: String) -> LearnError {
+    LearnError::Input { call, message }
+}
+
+impl BanditTeam {
+    /// A fresh team: `learner` gives the robots, fields, action set and separation (the
+    /// preset's `[learner]`), `params` the bandit's settings; `seed` seeds its generator.
+    pub fn new(learner: &LearnerParams, params: BanditParams, seed: u64) -> Self {
+        let state = BanditState::new(learner, &params, seed);
+        Self::resume(learner, params, state)
+    }
+
+    /// A team continuing from a saved state (checked against the configuration by
+    /// [`BanditState::load`]).
+    pub fn resume(learner: &LearnerParams, params: BanditParams, state: BanditState) -> Self {
+        let actions = learner.action_set().clone();
+        BanditTeam {
+            separation: Separation::new(&actions, learner.min_separation_cm()),
+            mask: vec![false; actions.len()],
+            rewards: vec![0.0; learner.robots()],
+            robots: learner.robots(),
+            fields: learner.fields(),
+            actions,
+            params,
+            state,
+            pending: None,
+        }
+    }
+
+    /// The state that persists between episodes.
+    pub fn state(&self) -> &BanditState {
+        &self.state
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &BanditParams {
+        &self.params
+    }
+
+    /// Saves the state atomically (see [`BanditState::save`]).
+    pub fn save(&self, path: &Path) -> Result<(), LearnError> {
+        self.state.save(path)
+    }
+
+    /// The table group of robot k in field l.
+    fn group(&self, k: usize, l: usize) -> usize {
+        let p = &self.params;
+        let r = match (p.helper_role, p.pool_robots) {
+            (true, true) => k.min(1),
+            (_, false) => k,
+            (false, true) => 0,
+        };
+        let f = if self.params.share_fields { 0 } else { l };
+        r * if self.params.share_fields { 1 } else { self.fields } + f
+    }
+
+    /// The value an action is ranked by: a posterior draw (Thompson) or the posterior
+    /// mean (greedy).
+    fn score(&mut self, g: usize, s: usize, a: usize) -> f64 {
+        let p = &self.params;
+        let t = &self.state.table;
+        let nb = if p.neighbour_weight > 0.0 {
+            t.neighbours(g, s, a)
+        } else {
+            (0.0, 0.0)
+        };
+        let (mean, sd) = posterior(
+            t.own(g, s, a),
+            nb,
+            p.neighbour_weight,
+            p.prior_mean_cm,
+            p.prior_count,
+            p.noise_cm,
+        );
+        match p.exploration {
+            Exploration::Thompson => {
+                mean + sd * brids_env::draw::standard_normal(&mut self.state.rng)
+            }
+            Exploration::Greedy => mean,
+        }
+    }
+
+    /// Robot k's action among `self.mask`'s allowed ones (at least one is: the
+    /// separation rule falls back to every action).
+    fn choose(&mut self, g: usize, s: usize) -> usize {
+        if self.params.exploration == Exploration::Greedy
+            && self.state.rng.random::<f64>() < self.params.epsilon
+        {
+            let count = self.mask.iter().filter(|&&m| m).count();
+            let i = self.state.rng.random_range(0..count);
+            return (0..self.mask.len())
+                .filter(|&a| self.mask[a])
+                .nth(i)
+                .expect("i < count");
+        }
+        let mut best = (0, f64::NEG_INFINITY);
+        for a in 0..self.mask.len() {
+            if self.mask[a] {
+                let v = self.score(g, s, a);
+                if v > best.1 {
+                    best = (a, v);
+                }
+            }
+        }
+        best.0
+    }
+
+    fn check_observation(&self, obs: &Observation, out: &[usize]) -> Result<(), LearnError> {
+        let call = "BanditTeam::act";
+        if out.len() != self.robots || obs.feasible.len() != self.robots {
+            return Err(input(
+                call,
+                format!(
+                    "{} actions and {} masks for {} robots",
+                    out.len(),
+                    obs.feasible.len(),
+                    self.robots
+                ),
+            ));
+        }
+        if let Some(m) = obs.feasible.iter().find(|m| m.len() != self.actions.len()) {
+            return Err(input(
+                call,
+                format!("a mask has {} entries, expected {}", m.len(), self.actions.len()),
+            ));
+        }
+        let b = obs
+            .now
+            .target()
+            .ok_or_else(|| input(call, "the observation has no beetle".into()))?;
+        if b.field >= self.fields {
+            return Err(input(
+                call,
+                format!("field {} ≥ fields {}", b.field, self.fields),
+            ));
+        }
+        if !b.pose.is_finite() || !b.subgoal.is_finite() {
+            return Err(input(call, "the beetle's pose or sub-goal is not finite".into()));
+        }
+        Ok(())
+    }
+
+    /// The reward each robot is credited with for an iteration (into `self.rewards`).
+    fn credit(&mut self, step: &Step, p: &Pending) -> Result<(), LearnError> {
+        let call = "BanditTeam::observe";
+        let (ts, te) = (&step.t_s, step.t_e());
+        if ts.robots.len() != self.robots || te.robots.len() != self.robots {
+            return Err(input(call, format!("the step has not {} robots", self.robots)));
+        }
+        let (bs, be) = match (ts.target(), te.target()) {
+            (Some(a), Some(b)) => (a.pose.pos, b.pose.pos),
+            _ => return Err(input(call, "the step has no beetle".into())),
+        };
+        let d = goal_progress_cm(bs, be, p.subgoal);
+        let penalty = match step.status {
+            Status::Terminated(Termination::RestrictedZone | Termination::LeftPlatform) => {
+                self.params.end_penalty_cm
+            }
+            _ => 0.0,
+        };
+        let reward = d - penalty;
+        if !reward.is_finite() {
+            return Err(input(call, "the step's poses are not finite".into()));
+        }
+        let followed = match self.params.credit {
+            Credit::Team => None,
+            Credit::Followed => (0..self.robots)
+                .map(|k| (k, robot_approach_cm(bs, ts.robots[k].pos, be, te.robots[k].pos)))
+                .filter(|&(_, e)| e > 0.0)
+                .max_by(|x, y| x.1.total_cmp(&y.1))
+                .map(|(k, _)| k),
+        };
+        let helpers = self.params.helper_role;
+        for (k, r) in self.rewards.iter_mut().enumerate() {
+            *r = match followed {
+                _ if helpers && k > 0 => reward,
+                Some(f) if f != k => 0.0,
+                _ => reward,
+            };
+        }
+        Ok(())
+    }
+}
+
+impl Actor for BanditTeam {
+    type Error = LearnError;
+
+    fn start_episode(&mut self, _seed: u64) -> Result<(), LearnError> {
+        self.pending = None;
+        Ok(())
+    }
+
+    fn act(&mut self, obs: &Observation, out: &mut [usize]) -> Result<(), LearnError> {
+        self.check_observation(obs, out)?;
+        let b = obs.now.beetles[0];
+        let state = bearing_state(&b.pose, b.subgoal, self.params.bearing_sectors);
+        for k in 0..self.robots {
+            let mut mask = std::mem::take(&mut self.mask);
+            self.separation
+                .allowed_into(&obs.feasible[k], &out[..k], &mut mask);
+            self.mask = mask;
+            out[k] = self.choose(self.group(k, b.field), state);
+        }
+        self.pending = Some(Pending {
+            field: b.field,
+            state,
+            subgoal: b.subgoal,
+        });
+        Ok(())
+    }
+
+    fn observe(&mut self, step: &Step, actions: &[usize]) -> Result<(), LearnError> {
+        let p = self.pending.take().ok_or(LearnError::NoPendingSelection)?;
+        if actions.len() != self.robots || actions.iter().any(|&a| a >= self.actions.len()) {
+            return Err(input(
+                "BanditTeam::observe",
+                format!("actions {actions:?} do not fit {} robots", self.robots),
+            ));
+        }
+        self.credit(step, &p)?;
+        for (k, &a) in actions.iter().enumerate() {
+            let g = self.group(k, p.field);
+            let r = self.rewards[k];
+            self.state.table.add(g, p.state, a, r, self.params.mirror);
+        }
+        Ok(())
+    }
+
+    fn end_episode(&mut self) -> Result<ActorEpisode, LearnError> {
+        self.state.episodes_completed += 1;
+        Ok(ActorEpisode::default())
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,275 @@
+//! What the bandit keeps between episodes, and its file (`bandit.json`): written
+//! atomically, every f64 in its shortest round-trip form, checked against the
+//! configuration on load (every mismatch listed).
+
+use super::config::{BanditConfig, BanditParams};
+use super::table::Table;
+use crate::atomic::write_atomic;
+use crate::config::LearnerParams;
+use crate::error::LearnError;
+use crate::state::RngFile;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The state file's format name.
+pub const BANDIT_FORMAT: &str = "brids-bandit-state";
+/// The state file's version.
+pub const BANDIT_VERSION: u32 = 1;
+
+/// The bandit's persistent state: its statistics, generator and episode count.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BanditState {
+    /// The settings it was built with (checked on load).
+    pub(crate) config: BanditConfig,
+    /// Action set: directions and distances, cm.
+    pub(crate) directions: usize,
+    pub(crate) distances_cm: Vec<f64>,
+    /// Robots and fields of the team.
+    pub(crate) robots: usize,
+    pub(crate) fields: usize,
+    /// The statistics.
+    pub(crate) table: Table,
+    /// The generator (Thompson draws, ε choices).
+    pub(crate) rng: ChaCha8Rng,
+    /// Episodes ended.
+    pub(crate) episodes_completed: u64,
+}
+
+/// `[group][state][action]`.
+type Cube = Vec<Vec<Vec<f64>>>;
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BanditFile {
+    format: String,
+    version: u32,
+    config: BanditConfig,
+    action_directions: usize,
+    action_distances_cm: Vec<f64>,
+    robots: usize,
+    fields: usize,
+    groups: usize,
+    states: usize,
+    actions: usize,
+    episodes_completed: u64,
+    rng: RngFile,
+    /// Samples per cell.
+    n: Cube,
+    /// Sum of rewards per cell, cm.
+    sum: Cube,
+}
+
+#[derive(Deserialize)]
+struct Header {
+    format: String,
+    version: u32,
+}
+
+/// Table groups: robot groups × field groups (see `BanditTeam::group`).
+pub(crate) fn robot_groups(robots: usize, c: &BanditConfig) -> usize {
+    match (c.helper_role, c.pool_robots) {
+        (true, true) => robots.min(2),
+        (true, false) | (false, false) => robots,
+        (false, true) => 1,
+    }
+}
+
+fn groups_of(learner: &LearnerParams, c: &BanditConfig) -> usize {
+    let r = robot_groups(learner.robots(), c);
+    let f = if c.share_fields { 1 } else { learner.fields() };
+    r * f
+}
+
+fn cube(v: &[f64], t: &Table) -> Cube {
+    v.chunks_exact(t.states * t.actions())
+        .map(|g| g.chunks_exact(t.actions()).map(<[f64]>::to_vec).collect())
+        .collect()
+}
+
+/// Flattens a cube checked to be `groups × states × actions` of finite values ≥ 0 (`n`)
+/// or finite values (`sum`); a problem is pushed instead.
+fn flatten(name: &str, c: &Cube, t: &Table, counts: bool, problems: &mut Vec<String>) -> Vec<f64> {
+    let mut out = Vec::with_capacity(t.n.len());
+    if c.len() != t.groups {
+        problems.push(format!("{name} has {} groups, expected {}", c.len(), t.groups));
+        return out;
+    }
+    for (g, rows) in c.iter().enumerate() {
+        if rows.len() != t.states {
+            problems.push(format!("{name}[{g}] has {} states, expected {}", rows.len(), t.states));
+            return out;
+        }
+        for (s, row) in rows.iter().enumerate() {
+            if row.len() != t.actions() {
+                problems.push(format!(
+                    "{name}[{g}][{s}] has {} actions, expected {}",
+                    row.len(),
+                    t.actions()
+                ));
+                return out;
+            }
+            if let Some(a) = row.iter().position(|v| !v.is_finite() || (counts && *v < 0.0)) {
+                problems.push(format!("{name}[{g}][{s}][{a}] is not a valid value"));
+                return out;
+            }
+            out.extend_from_slice(row);
+        }
+    }
+    out
+}
+
+impl BanditState {
+    /// A fresh state: empty statistics, the generator seeded with `seed`.
+    pub fn new(learner: &LearnerParams, params: &BanditParams, seed: u64) -> Self {
+        let a = learner.action_set();
+        BanditState {
+            config: (**params).clone(),
+            directions: a.directions(),
+            distances_cm: a.distances_cm().to_vec(),
+            robots: learner.robots(),
+            fields: learner.fields(),
+            table: Table::new(
+                groups_of(learner, params),
+                params.bearing_sectors,
+                a.directions(),
+                a.distances_cm().len(),
+            ),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            episodes_completed: 0,
+        }
+    }
+
+    /// Episodes ended so far.
+    pub fn episodes_completed(&self) -> u64 {
+        self.episodes_completed
+    }
+
+    /// The statistics.
+    pub fn table(&self) -> &Table {
+        &self.table
+    }
+
+    /// The generator.
+    pub fn rng(&self) -> &ChaCha8Rng {
+        &self.rng
+    }
+
+    /// The state as JSON text (pretty-printed).
+    pub fn to_json(&self) -> String {
+        let t = &self.table;
+        let file = BanditFile {
+            format: BANDIT_FORMAT.to_string(),
+            version: BANDIT_VERSION,
+            config: self.config.clone(),
+            action_directions: self.directions,
+            action_distances_cm: self.distances_cm.clone(),
+            robots: self.robots,
+            fields: self.fields,
+            groups: t.groups,
+            states: t.states,
+            actions: t.actions(),
+            episodes_completed: self.episodes_completed,
+            rng: RngFile::of(&self.rng),
+            n: cube(&t.n, t),
+            sum: cube(&t.sum, t),
+        };
+        let mut s = serde_json::to_string_pretty(&file).expect("state always serializes");
+        s.push('\n');
+        s
+    }
+
+    /// Parses a state file's text and checks it against the configuration; `origin`
+    /// names it in errors. Every mismatch is reported at once.
+    pub fn from_json(
+        text: &str,
+        learner: &LearnerParams,
+        params: &BanditParams,
+        origin: &Path,
+    ) -> Result<Self, LearnError> {
+        let format_err = |e: serde_json::Error| LearnError::StateFormat {
+            path: origin.to_path_buf(),
+            message: e.to_string(),
+        };
+        let mismatch = |problems| LearnError::StateMismatch {
+            path: origin.to_path_buf(),
+            problems,
+        };
+        let header: Header = serde_json::from_str(text).map_err(format_err)?;
+        if header.format != BANDIT_FORMAT || header.version != BANDIT_VERSION {
+            return Err(mismatch(vec![format!(
+                "format `{}` version {} (this build reads `{BANDIT_FORMAT}` version {BANDIT_VERSION})",
+                header.format, header.version
+            )]));
+        }
+        let f: BanditFile = serde_json::from_str(text).map_err(format_err)?;
+        let want = BanditState::new(learner, params, 0);
+        let mut problems = Vec::new();
+        if f.config != want.config {
+            problems.push("config differs from the preset's [bandit]".to_string());
+        }
+        let a = learner.action_set();
+        if f.action_directions != a.directions() || f.action_distances_cm != a.distances_cm() {
+            problems.push(format!(
+                "action set is {} directions × {:?} cm, the configuration has {} × {:?} cm",
+                f.action_directions,
+                f.action_distances_cm,
+                a.directions(),
+                a.distances_cm()
+            ));
+        }
+        let t = &want.table;
+        for (name, got, expect) in [
+            ("robots", f.robots, want.robots),
+            ("fields", f.fields, want.fields),
+            ("groups", f.groups, t.groups),
+            ("states", f.states, t.states),
+            ("actions", f.actions, t.actions()),
+        ] {
+            if got != expect {
+                problems.push(format!("{name} is {got}, the configuration has {expect}"));
+            }
+        }
+        let n = flatten("n", &f.n, t, true, &mut problems);
+        let sum = flatten("sum", &f.sum, t, false, &mut problems);
+        let rng = f.rng.rng().map_err(|m| problems.push(m)).ok();
+        if !problems.is_empty() {
+            return Err(mismatch(problems));
+        }
+        let mut table = want.table.clone();
+        table.n = n;
+        table.sum = sum;
+        Ok(BanditState {
+            table,
+            rng: rng.expect("no problems"),
+            episodes_completed: f.episodes_completed,
+            ..want
+        })
+    }
+
+    /// Writes the state to `path` atomically; on error the previous file is untouched.
+    pub fn save(&self, path: &Path) -> Result<(), LearnError> {
+        write_atomic(path, self.to_json().as_bytes(), |path, action, source| {
+            LearnError::StateIo {
+                path,
+                action,
+                source,
+            }
+        })
+    }
+
+    /// Reads and checks a state file (see [`BanditState::from_json`]).
+    pub fn load(
+        path: &Path,
+        learner: &LearnerParams,
+        params: &BanditParams,
+    ) -> Result<Self, LearnError> {
+        let text = std::fs::read_to_string(path).map_err(|source| LearnError::StateIo {
+            path: path.to_path_buf(),
+            action: "reading",
+            source,
+        })?;
+        Self::from_json(&text, learner, params, path)
+    }
+}

@@ -1,0 +1,187 @@
+//! The bandit's statistics: per (group, state, action) the number of reward samples and
+//! their sum, with the two generalisations of the learner (mirror symmetry on update,
+//! neighbouring actions on read) and the Gaussian posterior an action is chosen by.
+
+use brids_geom::{Pose, Vec2, wrap_angle};
+use std::f64::consts::TAU;
+
+/// The body-frame state: the sector of the sub-goal's bearing relative to the beetle's
+/// heading, `sectors` equal sectors counter-clockwise, sector 0 centred straight ahead
+/// (covering [−180°/sectors, 180°/sectors)). A sub-goal at the beetle's position is
+/// straight ahead.
+pub fn bearing_state(beetle: &Pose, subgoal: Vec2, sectors: usize) -> usize {
+    let to = subgoal - beetle.pos;
+    let bearing = if to.norm_sq() == 0.0 {
+        0.0
+    } else {
+        wrap_angle(to.angle() - beetle.heading_rad)
+    };
+    let width = TAU / sectors as f64;
+    let i = ((bearing + width / 2.0) / width).floor() as i64;
+    i.rem_euclid(sectors as i64) as usize
+}
+
+/// Sample counts and sums, `[group][state][action]` flattened.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    /// Groups (robots × fields that keep separate statistics).
+    pub groups: usize,
+    /// States (bearing sectors).
+    pub states: usize,
+    /// Action directions.
+    pub directions: usize,
+    /// Action distances.
+    pub distances: usize,
+    /// Samples per cell.
+    pub n: Vec<f64>,
+    /// Sum of rewards per cell, cm.
+    pub sum: Vec<f64>,
+}
+
+impl Table {
+    /// An empty table.
+    pub fn new(groups: usize, states: usize, directions: usize, distances: usize) -> Self {
+        let len = groups * states * directions * distances;
+        Table {
+            groups,
+            states,
+            directions,
+            distances,
+            n: vec![0.0; len],
+            sum: vec![0.0; len],
+        }
+    }
+
+    /// Actions per state.
+    pub fn actions(&self) -> usize {
+        self.directions * self.distances
+    }
+
+    fn index(&self, g: usize, s: usize, a: usize) -> usize {
+        (g * self.states + s) * self.actions() + a
+    }
+
+    /// The mirror image of (state, action): bearing and direction negated, distance kept.
+    pub fn mirrored(&self, s: usize, a: usize) -> (usize, usize) {
+        let (dir, dist) = (a / self.distances, a % self.distances);
+        let ms = (self.states - s) % self.states;
+        let md = (self.directions - dir) % self.directions;
+        (ms, md * self.distances + dist)
+    }
+
+    /// Adds one sample `reward_cm` to (g, s, a) and, with `mirror`, to its mirror image
+    /// when that is another cell.
+    pub fn add(&mut self, g: usize, s: usize, a: usize, reward_cm: f64, mirror: bool) {
+        let i = self.index(g, s, a);
+        self.n[i] += 1.0;
+        self.sum[i] += reward_cm;
+        if mirror {
+            let (ms, ma) = self.mirrored(s, a);
+            if (ms, ma) != (s, a) {
+                let j = self.index(g, ms, ma);
+                self.n[j] += 1.0;
+                self.sum[j] += reward_cm;
+            }
+        }
+    }
+
+    /// Own (count, sum) of (g, s, a).
+    pub fn own(&self, g: usize, s: usize, a: usize) -> (f64, f64) {
+        let i = self.index(g, s, a);
+        (self.n[i], self.sum[i])
+    }
+
+    /// The summed (count, sum) of the neighbours of (g, s, a): directions dir ± 1 at the
+    /// same distance, distances dist ± 1 in the same direction.
+    pub fn neighbours(&self, g: usize, s: usize, a: usize) -> (f64, f64) {
+        let base = self.index(g, s, 0);
+        let (dir, dist) = (a / self.distances, a % self.distances);
+        let d = self.directions;
+        let (mut n, mut sum) = (0.0, 0.0);
+        let mut add = |j: usize| {
+            n += self.n[base + j];
+            sum += self.sum[base + j];
+        };
+        if d > 1 {
+            add(((dir + 1) % d) * self.distances + dist);
+            if d > 2 {
+                add(((dir + d - 1) % d) * self.distances + dist);
+            }
+        }
+        if dist + 1 < self.distances {
+            add(a + 1);
+        }
+        if dist > 0 {
+            add(a - 1);
+        }
+        (n, sum)
+    }
+}
+
+/// The Gaussian posterior (mean, sd) of an action's mean reward, cm. Its prior mean is
+/// the global prior `prior_mean` (worth `prior_count` samples) updated by the
+/// neighbours' samples at weight `w` (the generalisation between neighbouring points);
+/// that prior, worth `prior_count` samples, is then updated by the action's own samples;
+/// the width is `noise / √(own count + prior_count)`.
+#[allow(clippy::too_many_arguments)]
+pub fn posterior(
+    own: (f64, f64),
+    neighbours: (f64, f64),
+    w: f64,
+    prior_mean: f64,
+    prior_count: f64,
+    noise: f64,
+) -> (f64, f64) {
+    let mu0 = (w * neighbours.1 + prior_count * prior_mean) / (w * neighbours.0 + prior_count);
+    let m = own.0 + prior_count;
+    ((own.1 + prior_count * mu0) / m, noise / m.sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use brids_geom::deg;
+
+    #[test]
+    fn bearing_states_by_hand() {
+        let b = Pose::new(0.0, 0.0, deg(90.0));
+        // Sub-goal straight ahead (+y): bearing 0 → sector 0.
+        assert_eq!(bearing_state(&b, Vec2::new(0.0, 10.0), 8), 0);
+        // To the right (+x): bearing −90° → sector −2 mod 8 = 6.
+        assert_eq!(bearing_state(&b, Vec2::new(10.0, 0.0), 8), 6);
+        // Behind-left (−x, −y): angle −135°, bearing −225° = +135° → 3; with 16
+        // sectors of 22.5°, 135 / 22.5 = 6.
+        assert_eq!(bearing_state(&b, Vec2::new(-10.0, -10.0), 8), 3);
+        assert_eq!(bearing_state(&b, Vec2::new(-10.0, -10.0), 16), 6);
+        // At the beetle: sector 0.
+        assert_eq!(bearing_state(&b, Vec2::new(0.0, 0.0), 8), 0);
+    }
+
+    #[test]
+    fn mirror_and_neighbours_by_hand() {
+        // 8 states, 8 directions × 3 distances.
+        let mut t = Table::new(1, 8, 8, 3);
+        // State 1 (goal 45° left), action 4 = direction 1 at the middle distance; its
+        // mirror is state 7, direction 7 → action 22.
+        assert_eq!(t.mirrored(1, 4), (7, 22));
+        assert_eq!(t.mirrored(0, 1), (0, 1)); // straight ahead is its own mirror
+        t.add(0, 1, 4, 6.0, true);
+        t.add(0, 0, 1, 3.0, true);
+        assert_eq!((t.n[22 + 7 * 24], t.sum[22 + 7 * 24]), (1.0, 6.0));
+        assert_eq!(t.n[1], 1.0); // self-mirror counted once
+        // Neighbours of (state 1, action 1 = dir 0, 26 cm): dir 1 same distance is
+        // action 4 (one sample of 6); dir 7 is action 22 (none); distances 23 and 29 cm
+        // are actions 0 and 2 (none).
+        assert_eq!(t.neighbours(0, 1, 1), (1.0, 6.0));
+        assert_eq!(t.own(0, 1, 1), (0.0, 0.0));
+        // Posterior with w = 0.5, prior mean 2 worth 1 sample, noise 4: prior mean
+        // μ0 = (0.5 · 6 + 1 · 2) / (0.5 · 1 + 1) = 5 / 1.5; no own samples, so the mean
+        // is μ0 and the sd 4 / √1.
+        let (m, sd) = posterior((0.0, 0.0), (1.0, 6.0), 0.5, 2.0, 1.0, 4.0);
+        assert!((m - 5.0 / 1.5).abs() < 1e-12 && sd == 4.0);
+        // With two own samples summing to 2: (2 + 1 · 5/1.5) / 3, sd 4 / √3.
+        let (m, sd) = posterior((2.0, 2.0), (1.0, 6.0), 0.5, 2.0, 1.0, 4.0);
+        assert!((m - (2.0 + 5.0 / 1.5) / 3.0).abs() < 1e-12);
+        assert!((sd - 4.0 / 3f64.sqrt()).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,217 @@
+use super::*;
+use brids_env::{BeetleObs, Snapshot};
+use brids_geom::Pose;
+
+fn learner() -> LearnerParams {
+    LearnerParams::paper() // 2 robots, 4 fields, 24 actions, 15 cm
+}
+
+fn params(c: BanditConfig) -> BanditParams {
+    c.validate("test").unwrap()
+}
+
+fn snap(beetle: Pose, robots: [Vec2; 2], field: usize) -> Snapshot {
+    Snapshot {
+        time_s: 0.0,
+        beetles: vec![BeetleObs {
+            pose: beetle,
+            field,
+            subgoal: Vec2::new(100.0, 50.0),
+        }],
+        robots: robots.iter().map(|p| Pose::new(p.x, p.y, 0.0)).collect(),
+    }
+}
+
+fn obs(beetle: Pose, field: usize) -> Observation {
+    Observation {
+        now: snap(beetle, [Vec2::new(0.0, 0.0), Vec2::new(0.0, 90.0)], field),
+        feasible: vec![vec![true; 24]; 2],
+        iteration: 0,
+    }
+}
+
+/// The beetle at (50, 50) facing +x walks `dx` cm along x; robot 0 stands 26 cm ahead,
+/// robot 1 26 cm behind.
+fn step(dx: f64, status: Status) -> Step {
+    let robots = [Vec2::new(76.0, 50.0), Vec2::new(24.0, 50.0)];
+    let b = Pose::new(50.0, 50.0, 0.0);
+    let moved = Pose::new(50.0 + dx, 50.0, 0.0);
+    Step {
+        t_s: snap(b, robots, 0),
+        observation: Observation {
+            now: snap(moved, robots, 0),
+            feasible: vec![vec![true; 24]; 2],
+            iteration: 1,
+        },
+        status,
+        travel_s: 1.0,
+        spray_s: 8.0,
+        targets: robots.to_vec(),
+        clamped: vec![false; 2],
+        arrived: vec![true; 2],
+        shocks: 0,
+    }
+}
+
+/// One iteration with the actions forced to `acts` (after a real `act`).
+fn iterate(team: &mut BanditTeam, acts: [usize; 2], dx: f64, status: Status) {
+    let mut out = [0; 2];
+    team.act(&obs(Pose::new(50.0, 50.0, 0.0), 0), &mut out).unwrap();
+    team.observe(&step(dx, status), &acts).unwrap();
+}
+
+#[test]
+fn followed_credit_by_hand() {
+    let mut team = BanditTeam::new(&learner(), params(BanditConfig::default()), 7);
+    // Sub-goal (100, 50) straight ahead of a beetle facing +x: state 0. The beetle walks
+    // 3 cm toward it: d = 50 − 47 = 3. e₀ = 26 − 23 = 3 > 0 (toward robot 0), e₁ = 26 −
+    // 29 = −3: robot 0 (action 1, straight ahead at 26 cm) is credited 3, robot 1
+    // (action 13, behind at 26 cm) 0.
+    iterate(&mut team, [1, 13], 3.0, Status::Running);
+    let t = team.state().table();
+    assert_eq!((t.n[1], t.sum[1]), (1.0, 3.0));
+    assert_eq!((t.n[13], t.sum[13]), (1.0, 0.0));
+    // Both actions are their own mirror images in state 0 (directions 0 and 4): once each.
+    assert_eq!(t.n.iter().sum::<f64>(), 2.0);
+    // Into a restricted zone while walking 2 cm toward robot 0: 2 − 20 = −18.
+    let rz = Status::Terminated(Termination::RestrictedZone);
+    iterate(&mut team, [1, 13], 2.0, rz);
+    let t = team.state().table();
+    assert_eq!((t.n[1], t.sum[1]), (2.0, 3.0 - 18.0));
+}
+
+#[test]
+fn team_credit_and_mirror_by_hand() {
+    let c = BanditConfig {
+        credit: Credit::Team,
+        ..BanditConfig::default()
+    };
+    let mut team = BanditTeam::new(&learner(), params(c), 7);
+    // Action 4 (45° left, 26 cm) and 22 (45° right): mirror images of each other in
+    // state 0. Team credit: both robots get d = 3, and each sample also lands on the
+    // other's cell: n = 2, sum = 6 on both.
+    iterate(&mut team, [4, 22], 3.0, Status::Running);
+    let t = team.state().table();
+    assert_eq!((t.n[4], t.sum[4]), (2.0, 6.0));
+    assert_eq!((t.n[22], t.sum[22]), (2.0, 6.0));
+    // Without pooling, robot 1's samples go to its own group (offset 8 · 24 = 192).
+    let c = BanditConfig {
+        pool_robots: false,
+        mirror: false,
+        ..BanditConfig::default()
+    };
+    let mut team = BanditTeam::new(&learner(), params(c), 7);
+    iterate(&mut team, [4, 22], 3.0, Status::Running);
+    let t = team.state().table();
+    assert_eq!(t.groups, 2);
+    assert_eq!((t.n[4], t.n[22], t.n[192 + 22], t.n[192 + 4]), (1.0, 0.0, 1.0, 0.0));
+}
+
+#[test]
+fn learns_the_paying_action_and_keeps_separation() {
+    // Greedy without exploration: the posterior mean decides. (Thompson would still try
+    // the untried actions, whose prior N(2, 4²) draws often exceed 6.)
+    let c = BanditConfig {
+        exploration: Exploration::Greedy,
+        epsilon: 0.0,
+        ..BanditConfig::default()
+    };
+    let mut team = BanditTeam::new(&learner(), params(c), 3);
+    for i in 0..40 {
+        iterate(&mut team, [1, 2 * (i % 2)], 6.0, Status::Running);
+    }
+    // Action 1 pays 6 cm forty times, its neighbours 0 and 2 (23 and 29 cm straight
+    // ahead) nothing twenty times each. Posterior means (w = 0.3, prior 2 worth 1):
+    // action 1's prior μ0 = (0 + 2) / (0.3 · 40 + 1) = 0.15, mean (240 + 0.15) / 41 =
+    // 5.86; untried action 4 next to it: μ0 = (0.3 · 240 + 2) / (0.3 · 40 + 1) = 5.69;
+    // action 0: μ0 = (0.3 · 240 + 2) / 13 = 5.69, mean (0 + 5.69) / 21 = 0.27. Robot 0 must choose 1, and robot 1 keep 15 cm from it
+    // (actions 0 and 2 are 3 cm away).
+    let mut out = [0; 2];
+    team.act(&obs(Pose::new(50.0, 50.0, 0.0), 2), &mut out).unwrap();
+    assert_eq!(out[0], 1);
+    assert!(![0, 1, 2].contains(&out[1]));
+}
+
+fn run(team: &mut BanditTeam, iterations: usize) -> Vec<[usize; 2]> {
+    let mut chosen = Vec::new();
+    for i in 0..iterations {
+        let mut out = [0; 2];
+        let h = i as f64 * 0.9;
+        team.act(&obs(Pose::new(50.0, 50.0, h), i % 4), &mut out).unwrap();
+        let dx = (out[0] % 5) as f64 - 2.0;
+        team.observe(&step(dx, Status::Running), &out).unwrap();
+        chosen.push(out);
+        if i % 7 == 6 {
+            team.end_episode().unwrap();
+        }
+    }
+    chosen
+}
+
+#[test]
+fn deterministic_for_a_seed() {
+    let make = |seed| BanditTeam::new(&learner(), params(BanditConfig::default()), seed);
+    let (mut a, mut b, mut c) = (make(11), make(11), make(12));
+    let (ra, rb, rc) = (run(&mut a, 60), run(&mut b, 60), run(&mut c, 60));
+    assert_eq!(ra, rb);
+    assert_eq!(a.state(), b.state());
+    assert_ne!(ra, rc);
+}
+
+#[test]
+fn save_and_resume_continue_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bandit.json");
+    let p = params(BanditConfig::default());
+    let mut whole = BanditTeam::new(&learner(), p.clone(), 5);
+    let mut first = whole.clone();
+    run(&mut first, 30);
+    first.save(&path).unwrap();
+    let state = BanditState::load(&path, &learner(), &p).unwrap();
+    assert_eq!(&state, first.state());
+    // Save → load → save gives the same bytes.
+    assert_eq!(state.to_json(), std::fs::read_to_string(&path).unwrap());
+    let mut resumed = BanditTeam::resume(&learner(), p, state);
+    run(&mut whole, 30);
+    assert_eq!(whole.state(), resumed.state());
+    assert_eq!(run(&mut whole, 30), run(&mut resumed, 30));
+    assert_eq!(whole.state(), resumed.state());
+}
+
+#[test]
+fn a_state_of_another_configuration_is_refused_with_every_mismatch() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bandit.json");
+    let team = BanditTeam::new(&learner(), params(BanditConfig::default()), 5);
+    team.save(&path).unwrap();
+    let other = params(BanditConfig {
+        pool_robots: false,
+        bearing_sectors: 16,
+        ..BanditConfig::default()
+    });
+    let e = BanditState::load(&path, &learner(), &other).unwrap_err();
+    let msg = e.to_string();
+    for want in ["config differs", "groups is 1", "states is 8"] {
+        assert!(msg.contains(want), "{msg}");
+    }
+    std::fs::write(&path, "{\"format\": \"brids-bandit-state\"").unwrap();
+    let e = BanditState::load(&path, &learner(), &params(BanditConfig::default())).unwrap_err();
+    assert!(matches!(e, LearnError::StateFormat { .. }), "{e}");
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let mut team = BanditTeam::new(&learner(), params(BanditConfig::default()), 5);
+    let mut out = [0; 1];
+    let e = team
+        .act(&obs(Pose::new(50.0, 50.0, 0.0), 0), &mut out)
+        .unwrap_err();
+    assert!(e.to_string().contains("1 actions and 2 masks for 2 robots"), "{e}");
+    let mut out = [0; 2];
+    let e = team
+        .act(&obs(Pose::new(50.0, 50.0, 0.0), 4), &mut out)
+        .unwrap_err();
+    assert!(e.to_string().contains("field 4"), "{e}");
+    let e = team.observe(&step(1.0, Status::Running), &[0, 1]).unwrap_err();
+    assert!(matches!(e, LearnError::NoPendingSelection));
+}
