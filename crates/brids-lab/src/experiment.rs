@@ -133,6 +133,11 @@ impl Experiment {
             actions: self.actions.len(),
             sharing: if learner {
                 self.preset.learner.sharing().name().into()
+            } else if e.actor == ActorKind::Bandit {
+                match self.preset.bandit.as_ref() {
+                    Some(b) if b.pool_robots && self.robots > 1 => "pooled".into(),
+                    _ => "none".into(),
+                }
             } else {
                 "none".into()
             },
