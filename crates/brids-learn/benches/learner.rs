@@ -7,14 +7,19 @@
 //!   × 24 actions, eight expertise-FIS evaluations) plus the α/ε decay of the episode end.
 //!   Target ≤ 20 µs.
 //! - `select_only`, `observe_only`, `simple_step`: the parts, for attribution.
+//! - `bandit_learner_step` (and `_cpu`): the same iteration for the bandit of presets
+//!   `B+` / `II+` (issue 14) through its `brids_env::Actor` interface: `act` (Thompson
+//!   draws over the feasible actions of both robots with the 15 cm rule) and `observe`
+//!   (progress, credit, mirrored update). Target: well under the simulator's iteration
+//!   (about 187 000 instructions, docs/BENCHMARKS.md).
 //! - `learner_step_cpu`, `sharing_round_cpu`: the same two, timed with this thread's CPU
 //!   clock instead of the wall clock. The sandbox has 2 cores shared by several builds, so
 //!   wall-clock figures include time the thread spent waiting for a core; CPU time does not.
 
-use brids_env::{BeetleObs, Snapshot};
+use brids_env::{Actor, BeetleObs, Observation, Snapshot, Status, Step};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::{Pose, Vec2};
-use brids_learn::{FisModels, LearnerParams, RewardKind, StepReport, Team};
+use brids_learn::{BanditConfig, BanditTeam, FisModels, LearnerParams, RewardKind, StepReport, Team};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -190,5 +195,58 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// The situations as the bandit sees them: an observation at the start, a step after.
+fn bandit_situations() -> Vec<(Observation, Step)> {
+    situations()
+        .into_iter()
+        .map(|(start, ts, te)| {
+            let feasible = vec![vec![true; 24]; 2];
+            let obs = Observation {
+                now: start,
+                feasible: feasible.clone(),
+                iteration: 0,
+            };
+            let targets = ts.robots.iter().map(|p| p.pos).collect();
+            let step = Step {
+                t_s: ts,
+                observation: Observation {
+                    now: te,
+                    feasible,
+                    iteration: 1,
+                },
+                status: Status::Running,
+                travel_s: 3.0,
+                spray_s: 8.0,
+                targets,
+                clamped: vec![false; 2],
+                arrived: vec![true; 2],
+                shocks: 0,
+            };
+            (obs, step)
+        })
+        .collect()
+}
+
+fn bench_bandit(c: &mut Criterion) {
+    let sits = bandit_situations();
+    let params = BanditConfig::default().validate("<bench>").unwrap();
+    let mut team = BanditTeam::new(&LearnerParams::paper(), params, 1);
+    let mut actions = vec![0usize; 2];
+    let mut i = 0usize;
+    let mut step = |team: &mut BanditTeam, actions: &mut Vec<usize>| {
+        let (obs, step) = &sits[i % sits.len()];
+        i += 1;
+        team.act(black_box(obs), actions).unwrap();
+        team.observe(step, actions).unwrap();
+        black_box(actions[1]);
+    };
+    c.bench_function("bandit_learner_step", |b| {
+        b.iter(|| step(&mut team, &mut actions))
+    });
+    c.bench_function("bandit_learner_step_cpu", |b| {
+        b.iter_custom(|iters| cpu_timed(iters, || step(&mut team, &mut actions)))
+    });
+}
+
+criterion_group!(benches, bench, bench_bandit);
 criterion_main!(benches);

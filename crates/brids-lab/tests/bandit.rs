@@ -1,0 +1,104 @@
+//! The bandit learner of presets `B+` and `II+` in the lab (issue 14): the presets load
+//! with every bandit default written out, runs are deterministic, an interrupted run
+//! with episode checkpoints (`bandit.json` after every episode) resumes to the records of
+//! an uninterrupted one, and a corrupted bandit state is refused by name.
+
+use brids_lab::Experiment;
+use brids_lab::LabError;
+use brids_lab::preset::Actor;
+use brids_lab::run::{self, CheckpointMode, RunOptions};
+use std::path::Path;
+
+mod common;
+use common::load;
+
+fn opts(seeds: usize, threads: usize) -> RunOptions {
+    RunOptions {
+        seeds: Some(seeds),
+        run_seed: 7,
+        threads,
+        command: "test".into(),
+        ..RunOptions::default()
+    }
+}
+
+fn read(dir: &Path, file: &str) -> String {
+    std::fs::read_to_string(dir.join(file)).unwrap()
+}
+
+#[test]
+fn presets_load_and_the_paper_presets_have_no_bandit_section() {
+    let b = load("B+", &[]);
+    assert_eq!(b.file.experiment.actor, Actor::Bandit);
+    assert!(b.bandit.as_ref().is_some_and(|p| p.pool_robots && p.share_fields));
+    assert!(b.to_toml().contains("[bandit]"));
+    let ii = load("II+", &["bandit.mirror=false"]);
+    assert!(ii.bandit.as_ref().is_some_and(|p| !p.mirror));
+    assert_eq!(ii.learner.robots(), 1);
+    let paper = load("B", &[]);
+    assert!(paper.bandit.is_none() && !paper.to_toml().contains("[bandit]"));
+}
+
+#[test]
+fn a_bad_bandit_value_is_named() {
+    let root = brids_lab::preset::repo_root();
+    let path = brids_lab::preset::find_preset("B+", &root).unwrap();
+    let ov = [brids_lab::overrides::Override::parse("bandit.noise_cm=-1").unwrap()];
+    let e = brids_lab::preset::load(&path, &ov, &root).unwrap_err();
+    assert!(e.to_string().contains("bandit.noise_cm"), "{e}");
+}
+
+#[test]
+fn replications_are_deterministic_and_learn_something() {
+    let p = load("B+", &["experiment.episodes=8"]);
+    let e = Experiment::new(&p).unwrap();
+    let a = e.replicate(3, 0).unwrap();
+    assert_eq!(a, e.replicate(3, 0).unwrap());
+    assert_ne!(a, e.replicate(3, 1).unwrap());
+    // A bandit reports no α or ε.
+    assert!(a.iter().all(|r| r.alpha.is_none() && r.epsilon.is_none()));
+}
+
+#[test]
+fn resume_with_episode_checkpoints_equals_uninterrupted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let presets = vec![load("B+", &["experiment.episodes=6"])];
+    let full = run::run(&presets, &tmp.path().join("full"), &opts(3, 2)).unwrap();
+    let part = tmp.path().join("part");
+    let o = RunOptions {
+        checkpoint: CheckpointMode::Episode,
+        stop_after_episodes: Some(4),
+        ..opts(3, 1)
+    };
+    let err = run::run(&presets, &part, &o).unwrap_err();
+    assert!(matches!(err, LabError::Stopped { .. }), "{err}");
+    let cp = run::checkpoint_dir(&part, "B+", 0);
+    let state = read(&cp, "bandit.json");
+    assert!(state.contains("\"episodes_completed\": 4"), "{state}");
+    // B+ r0 stopped after 4 of its 6 episodes, saved: 3 · 6 − 4 = 14 to go.
+    assert_eq!(run::pending_episodes(&part).unwrap(), 14);
+    let resumed = run::resume(&part, 2, None).unwrap();
+    assert_eq!(
+        read(&full.dir, "episodes.csv"),
+        read(&resumed.dir, "episodes.csv")
+    );
+}
+
+#[test]
+fn a_corrupted_bandit_state_is_refused_on_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let presets = vec![load("B+", &["experiment.episodes=6"])];
+    let part = tmp.path().join("part");
+    let o = RunOptions {
+        checkpoint: CheckpointMode::Episode,
+        stop_after_episodes: Some(4),
+        ..opts(3, 1)
+    };
+    run::run(&presets, &part, &o).unwrap_err();
+    let cp = run::checkpoint_dir(&part, "B+", 0);
+    let text = read(&cp, "bandit.json").replace("\"states\": 8", "\"states\": 9");
+    std::fs::write(cp.join("bandit.json"), text).unwrap();
+    let e = run::resume(&part, 1, None).unwrap_err();
+    let msg = format!("{e}");
+    assert!(msg.contains("bandit.json") && msg.contains("states is 9"), "{msg}");
+}
