@@ -34,6 +34,10 @@ struct Row {
     success: bool,
 }
 
+fn arena_v1(root: &std::path::Path) -> brids_env::Arena {
+    brids_env::Arena::from_toml_file(root.join("configs/arena_v1.toml")).expect("arena loads")
+}
+
 fn pearson(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len() as f64;
     let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
@@ -70,11 +74,10 @@ fn operator_action(s: usize) -> usize {
 
 fn run(episodes: u64, robots: usize) -> Vec<Row> {
     let root = brids_lab::preset::repo_root();
-    let arena = brids_env::Arena::from_toml_file(&root.join("configs/arena_v1.toml"))
-        .expect("arena loads");
+    let arena = arena_v1(&root);
     let actions = ActionSet::paper24();
-    let world = SimWorld::new(arena, SimParams::default(), robots, actions.clone())
-        .expect("world builds");
+    let world =
+        SimWorld::new(arena, SimParams::default(), robots, actions.clone()).expect("world builds");
     let mut fis =
         FuzzyReward::from_file(&root.join("configs/fis/reward.fcl")).expect("reward FIS loads");
     let mut actor = Scripted::random(actions, 15.0);
@@ -191,21 +194,34 @@ impl Actor for OperatorPlus {
 
 fn interference(episodes: u64, table: bool) {
     let root = brids_lab::preset::repo_root();
-    let arena = brids_env::Arena::from_toml_file(&root.join("configs/arena_v1.toml"))
-        .expect("arena loads");
+    let arena = arena_v1(&root);
     let actions = ActionSet::paper24();
-    println!("| team ({episodes} episodes, same beetles) | success | restricted zone | shocks / episode |");
+    println!(
+        "| team ({episodes} episodes, same beetles) | success | restricted zone | shocks / episode |"
+    );
     println!("|---|---|---|---|");
     let mut teams = vec![
         ("operator alone".to_string(), 1, Helper::Random),
         ("operator + random robot".to_string(), 2, Helper::Random),
-        ("operator + robot behind at 29 cm".to_string(), 2, Helper::Behind),
-        ("operator + robot at the allowed point nearest to it".to_string(), 2, Helper::Nearest),
+        (
+            "operator + robot behind at 29 cm".to_string(),
+            2,
+            Helper::Behind,
+        ),
+        (
+            "operator + robot at the allowed point nearest to it".to_string(),
+            2,
+            Helper::Nearest,
+        ),
     ];
     if table {
         teams = (0..24)
             .map(|a| {
-                let label = format!("operator + robot at {}°/{} cm", 45 * (a / 3), [23, 26, 29][a % 3]);
+                let label = format!(
+                    "operator + robot at {}°/{} cm",
+                    45 * (a / 3),
+                    [23, 26, 29][a % 3]
+                );
                 (label, 2, Helper::Fixed(a))
             })
             .collect();
@@ -222,8 +238,9 @@ fn interference(episodes: u64, table: bool) {
         let mut acts = vec![0; robots];
         for seed in 0..episodes {
             let mut env = world.replication(seed ^ 0xbee7, 1).expect("replication");
-            let out = brids_lab::episode_loop::run_episode(&mut env, &mut actor, 0, seed, &mut acts)
-                .expect("episode");
+            let out =
+                brids_lab::episode_loop::run_episode(&mut env, &mut actor, 0, seed, &mut acts)
+                    .expect("episode");
             ok += u32::from(out.reason.is_success());
             rz += u32::from(out.reason == brids_env::EndReason::RestrictedZone);
         }
@@ -250,7 +267,10 @@ fn main() {
     let rows = run(episodes, robots);
     let rho: Vec<f64> = rows.iter().map(|r| r.rho).collect();
     let d: Vec<f64> = rows.iter().map(|r| r.d_cm).collect();
-    let succ: Vec<f64> = rows.iter().map(|r| f64::from(u8::from(r.success))).collect();
+    let succ: Vec<f64> = rows
+        .iter()
+        .map(|r| f64::from(u8::from(r.success)))
+        .collect();
     println!(
         "{episodes} random episodes, {robots} robot(s), {} iterations",
         rows.len()
@@ -259,7 +279,9 @@ fn main() {
     println!("corr(rho0, success) = {:+.3}", pearson(&rho, &succ));
     println!("corr(d, success)    = {:+.3}", pearson(&d, &succ));
     println!();
-    println!("| state (goal bearing) | n | best by mean rho | best by mean d | best by success | Spearman(rho, d) | Spearman(rho, success) | operator's rank by rho / d / success (of 24) |");
+    println!(
+        "| state (goal bearing) | n | best by mean rho | best by mean d | best by success | Spearman(rho, d) | Spearman(rho, success) | operator's rank by rho / d / success (of 24) |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     let (mut sum_rd, mut sum_rs) = (0.0, 0.0);
     for s in 0..8 {
@@ -274,7 +296,13 @@ fn main() {
         let mean = |j: usize| -> Vec<f64> {
             stats
                 .iter()
-                .map(|c| if c[0] > 0.0 { c[j] / c[0] } else { f64::NEG_INFINITY })
+                .map(|c| {
+                    if c[0] > 0.0 {
+                        c[j] / c[0]
+                    } else {
+                        f64::NEG_INFINITY
+                    }
+                })
                 .collect()
         };
         let (mr, md, ms) = (mean(1), mean(2), mean(3));

@@ -270,11 +270,7 @@ impl Experiment {
             };
             let (mut team, done) = match resumed {
                 Some((state, done)) => (
-                    BanditTeam::resume(
-                        &self.preset.learner,
-                        self.bandit_params()?.clone(),
-                        state,
-                    ),
+                    BanditTeam::resume(&self.preset.learner, self.bandit_params()?.clone(), state),
                     done,
                 ),
                 None => (self.new_bandit(rep_seed)?, Vec::new()),

@@ -412,7 +412,10 @@ fn bandit_params(file: &mut PresetFile, problems: &mut Vec<String>) -> Option<Ba
     if file.experiment.actor != Actor::Bandit {
         return None;
     }
-    let config = file.bandit.get_or_insert_with(BanditConfig::default).clone();
+    let config = file
+        .bandit
+        .get_or_insert_with(BanditConfig::default)
+        .clone();
     let found = config.problems();
     if found.is_empty() {
         config.validate("[bandit]").ok()

@@ -30,7 +30,11 @@ fn read(dir: &Path, file: &str) -> String {
 fn presets_load_and_the_paper_presets_have_no_bandit_section() {
     let b = load("B+", &[]);
     assert_eq!(b.file.experiment.actor, Actor::Bandit);
-    assert!(b.bandit.as_ref().is_some_and(|p| p.pool_robots && p.share_fields));
+    assert!(
+        b.bandit
+            .as_ref()
+            .is_some_and(|p| p.pool_robots && p.share_fields)
+    );
     assert!(b.to_toml().contains("[bandit]"));
     let ii = load("II+", &["bandit.mirror=false"]);
     assert!(ii.bandit.as_ref().is_some_and(|p| !p.mirror));
@@ -100,5 +104,8 @@ fn a_corrupted_bandit_state_is_refused_on_resume() {
     std::fs::write(cp.join("bandit.json"), text).unwrap();
     let e = run::resume(&part, 1, None).unwrap_err();
     let msg = format!("{e}");
-    assert!(msg.contains("bandit.json") && msg.contains("states is 9"), "{msg}");
+    assert!(
+        msg.contains("bandit.json") && msg.contains("states is 9"),
+        "{msg}"
+    );
 }

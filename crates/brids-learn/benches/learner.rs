@@ -19,7 +19,9 @@
 use brids_env::{Actor, BeetleObs, Observation, Snapshot, Status, Step};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::{Pose, Vec2};
-use brids_learn::{BanditConfig, BanditTeam, FisModels, LearnerParams, RewardKind, StepReport, Team};
+use brids_learn::{
+    BanditConfig, BanditTeam, FisModels, LearnerParams, RewardKind, StepReport, Team,
+};
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use std::path::PathBuf;
 use std::time::Duration;

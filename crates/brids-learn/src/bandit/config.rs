@@ -111,10 +111,7 @@ impl BanditConfig {
         };
         let s = self.bearing_sectors;
         if !(2..=64).contains(&s) || s % 2 != 0 {
-            bad(
-                "bearing_sectors",
-                format!("{s} must be even and in 2..=64"),
-            );
+            bad("bearing_sectors", format!("{s} must be even and in 2..=64"));
         }
         for (field, v) in [
             ("neighbour_weight", self.neighbour_weight),
@@ -124,7 +121,10 @@ impl BanditConfig {
                 bad(field, format!("{v} must lie in [0, 1]"));
             }
         }
-        for (field, v) in [("prior_count", self.prior_count), ("noise_cm", self.noise_cm)] {
+        for (field, v) in [
+            ("prior_count", self.prior_count),
+            ("noise_cm", self.noise_cm),
+        ] {
             if !(v.is_finite() && v > 0.0) {
                 bad(field, format!("{v} must be finite and > 0"));
             }

@@ -105,7 +105,11 @@ impl BanditTeam {
             (false, true) => 0,
         };
         let f = if self.params.share_fields { 0 } else { l };
-        r * if self.params.share_fields { 1 } else { self.fields } + f
+        r * if self.params.share_fields {
+            1
+        } else {
+            self.fields
+        } + f
     }
 
     /// The value an action is ranked by: a posterior draw (Thompson) or the posterior
@@ -175,7 +179,11 @@ impl BanditTeam {
         if let Some(m) = obs.feasible.iter().find(|m| m.len() != self.actions.len()) {
             return Err(input(
                 call,
-                format!("a mask has {} entries, expected {}", m.len(), self.actions.len()),
+                format!(
+                    "a mask has {} entries, expected {}",
+                    m.len(),
+                    self.actions.len()
+                ),
             ));
         }
         let b = obs
@@ -189,7 +197,10 @@ impl BanditTeam {
             ));
         }
         if !b.pose.is_finite() || !b.subgoal.is_finite() {
-            return Err(input(call, "the beetle's pose or sub-goal is not finite".into()));
+            return Err(input(
+                call,
+                "the beetle's pose or sub-goal is not finite".into(),
+            ));
         }
         Ok(())
     }
@@ -199,7 +210,10 @@ impl BanditTeam {
         let call = "BanditTeam::observe";
         let (ts, te) = (&step.t_s, step.t_e());
         if ts.robots.len() != self.robots || te.robots.len() != self.robots {
-            return Err(input(call, format!("the step has not {} robots", self.robots)));
+            return Err(input(
+                call,
+                format!("the step has not {} robots", self.robots),
+            ));
         }
         let (bs, be) = match (ts.target(), te.target()) {
             (Some(a), Some(b)) => (a.pose.pos, b.pose.pos),
@@ -219,7 +233,12 @@ impl BanditTeam {
         let followed = match self.params.credit {
             Credit::Team => None,
             Credit::Followed => (0..self.robots)
-                .map(|k| (k, robot_approach_cm(bs, ts.robots[k].pos, be, te.robots[k].pos)))
+                .map(|k| {
+                    (
+                        k,
+                        robot_approach_cm(bs, ts.robots[k].pos, be, te.robots[k].pos),
+                    )
+                })
                 .filter(|&(_, e)| e > 0.0)
                 .max_by(|x, y| x.1.total_cmp(&y.1))
                 .map(|(k, _)| k),

@@ -93,12 +93,20 @@ fn cube(v: &[f64], t: &Table) -> Cube {
 fn flatten(name: &str, c: &Cube, t: &Table, counts: bool, problems: &mut Vec<String>) -> Vec<f64> {
     let mut out = Vec::with_capacity(t.n.len());
     if c.len() != t.groups {
-        problems.push(format!("{name} has {} groups, expected {}", c.len(), t.groups));
+        problems.push(format!(
+            "{name} has {} groups, expected {}",
+            c.len(),
+            t.groups
+        ));
         return out;
     }
     for (g, rows) in c.iter().enumerate() {
         if rows.len() != t.states {
-            problems.push(format!("{name}[{g}] has {} states, expected {}", rows.len(), t.states));
+            problems.push(format!(
+                "{name}[{g}] has {} states, expected {}",
+                rows.len(),
+                t.states
+            ));
             return out;
         }
         for (s, row) in rows.iter().enumerate() {
@@ -110,7 +118,10 @@ fn flatten(name: &str, c: &Cube, t: &Table, counts: bool, problems: &mut Vec<Str
                 ));
                 return out;
             }
-            if let Some(a) = row.iter().position(|v| !v.is_finite() || (counts && *v < 0.0)) {
+            if let Some(a) = row
+                .iter()
+                .position(|v| !v.is_finite() || (counts && *v < 0.0))
+            {
                 problems.push(format!("{name}[{g}][{s}][{a}] is not a valid value"));
                 return out;
             }

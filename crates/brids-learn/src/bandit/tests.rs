@@ -56,7 +56,8 @@ fn step(dx: f64, status: Status) -> Step {
 /// One iteration with the actions forced to `acts` (after a real `act`).
 fn iterate(team: &mut BanditTeam, acts: [usize; 2], dx: f64, status: Status) {
     let mut out = [0; 2];
-    team.act(&obs(Pose::new(50.0, 50.0, 0.0), 0), &mut out).unwrap();
+    team.act(&obs(Pose::new(50.0, 50.0, 0.0), 0), &mut out)
+        .unwrap();
     team.observe(&step(dx, status), &acts).unwrap();
 }
 
@@ -104,7 +105,10 @@ fn team_credit_and_mirror_by_hand() {
     iterate(&mut team, [4, 22], 3.0, Status::Running);
     let t = team.state().table();
     assert_eq!(t.groups, 2);
-    assert_eq!((t.n[4], t.n[22], t.n[192 + 22], t.n[192 + 4]), (1.0, 0.0, 1.0, 0.0));
+    assert_eq!(
+        (t.n[4], t.n[22], t.n[192 + 22], t.n[192 + 4]),
+        (1.0, 0.0, 1.0, 0.0)
+    );
 }
 
 #[test]
@@ -127,7 +131,8 @@ fn learns_the_paying_action_and_keeps_separation() {
     // action 0: μ0 = (0.3 · 240 + 2) / 13 = 5.69, mean (0 + 5.69) / 21 = 0.27. Robot 0 must choose 1, and robot 1 keep 15 cm from it
     // (actions 0 and 2 are 3 cm away).
     let mut out = [0; 2];
-    team.act(&obs(Pose::new(50.0, 50.0, 0.0), 2), &mut out).unwrap();
+    team.act(&obs(Pose::new(50.0, 50.0, 0.0), 2), &mut out)
+        .unwrap();
     assert_eq!(out[0], 1);
     assert!(![0, 1, 2].contains(&out[1]));
 }
@@ -137,7 +142,8 @@ fn run(team: &mut BanditTeam, iterations: usize) -> Vec<[usize; 2]> {
     for i in 0..iterations {
         let mut out = [0; 2];
         let h = i as f64 * 0.9;
-        team.act(&obs(Pose::new(50.0, 50.0, h), i % 4), &mut out).unwrap();
+        team.act(&obs(Pose::new(50.0, 50.0, h), i % 4), &mut out)
+            .unwrap();
         let dx = (out[0] % 5) as f64 - 2.0;
         team.observe(&step(dx, Status::Running), &out).unwrap();
         chosen.push(out);
@@ -206,12 +212,17 @@ fn bad_input_is_an_error_not_a_panic() {
     let e = team
         .act(&obs(Pose::new(50.0, 50.0, 0.0), 0), &mut out)
         .unwrap_err();
-    assert!(e.to_string().contains("1 actions and 2 masks for 2 robots"), "{e}");
+    assert!(
+        e.to_string().contains("1 actions and 2 masks for 2 robots"),
+        "{e}"
+    );
     let mut out = [0; 2];
     let e = team
         .act(&obs(Pose::new(50.0, 50.0, 0.0), 4), &mut out)
         .unwrap_err();
     assert!(e.to_string().contains("field 4"), "{e}");
-    let e = team.observe(&step(1.0, Status::Running), &[0, 1]).unwrap_err();
+    let e = team
+        .observe(&step(1.0, Status::Running), &[0, 1])
+        .unwrap_err();
     assert!(matches!(e, LearnError::NoPendingSelection));
 }
