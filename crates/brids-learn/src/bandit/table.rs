@@ -185,3 +185,32 @@ mod tests {
         assert!((sd - 4.0 / 3f64.sqrt()).abs() < 1e-12);
     }
 }
+
+#[cfg(test)]
+mod mirror_property {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Reflecting the world across the x axis (y → −y, heading → −heading) maps a
+        /// state to its mirror image: the encoding is as symmetric as the mirror update
+        /// assumes (away from sector boundaries, which have measure zero).
+        #[test]
+        fn reflected_world_gives_the_mirrored_state(
+            h in -3.1f64..3.1, gx in -50.0f64..50.0, gy in -50.0f64..50.0, half in 1usize..8
+        ) {
+            let sectors = 2 * half;
+            let b = Pose::new(1.0, 2.0, h);
+            let g = Vec2::new(gx, gy);
+            let width = TAU / sectors as f64;
+            let bearing = wrap_angle((g - b.pos).angle() - h);
+            let frac = ((bearing + width / 2.0) / width).fract().abs();
+            prop_assume!(frac > 1e-6 && frac < 1.0 - 1e-6 && (g - b.pos).norm() > 1e-3);
+            let rb = Pose::new(1.0, -2.0, -h);
+            let rg = Vec2::new(gx, -gy);
+            let t = Table::new(1, sectors, 8, 1);
+            let s = bearing_state(&b, g, sectors);
+            prop_assert_eq!(bearing_state(&rb, rg, sectors), t.mirrored(s, 0).0);
+        }
+    }
+}
