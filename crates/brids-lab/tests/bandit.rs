@@ -109,3 +109,23 @@ fn a_corrupted_bandit_state_is_refused_on_resume() {
         "{msg}"
     );
 }
+
+#[test]
+fn every_ablation_preset_differs_from_b_plus_in_one_bandit_field() {
+    let root = brids_lab::preset::repo_root();
+    let base = load("B+", &[]);
+    let base_bandit = toml::Value::try_from(base.file.bandit.clone().unwrap()).unwrap();
+    let mut seen = 0;
+    for entry in std::fs::read_dir(root.join("configs/ablations")).unwrap() {
+        let path = entry.unwrap().path();
+        let p = brids_lab::preset::load(&path, &[], &root).unwrap();
+        assert_eq!(p.file.experiment.actor, Actor::Bandit);
+        assert_eq!(p.file.learner, base.file.learner, "{}", path.display());
+        let b = toml::Value::try_from(p.file.bandit.clone().unwrap()).unwrap();
+        let (x, y) = (b.as_table().unwrap(), base_bandit.as_table().unwrap());
+        let differing = x.iter().filter(|(k, v)| y.get(*k) != Some(v)).count();
+        assert_eq!(differing, 1, "{}", path.display());
+        seen += 1;
+    }
+    assert_eq!(seen, 10);
+}
