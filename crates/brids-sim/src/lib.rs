@@ -1,6 +1,7 @@
 //! The brids arena simulator: arena (TOML), beetle model v1, e-puck robots with a travel
 //! planner, the environment (`reset(seed)`, `step(actions)`), scripted policies and
-//! trajectories. The model card is `docs/MODEL.md`; [`MODEL_VERSION`] bumps whenever
+//! trajectories, and the [`physical`] world alone (wheel speeds and pumps in, poses out)
+//! that the fake lab runs behind the real protocols. The model card is `docs/MODEL.md`; [`MODEL_VERSION`] bumps whenever
 //! results could change.
 //!
 //! ```
@@ -34,6 +35,7 @@ pub mod calibration;
 pub mod config;
 pub mod env;
 mod error;
+pub mod physical;
 mod robot;
 pub mod trajectory;
 mod world;
@@ -43,6 +45,16 @@ mod world;
 /// Wheel speeds are in cm/s, left then right.
 pub mod controller {
     pub use crate::robot::{drive_toward, turn_toward};
+}
+
+/// The simulator's travel planner, public so that the live platform (brids-live) steers
+/// real e-pucks round walls, restricted zones, the beetle and each other with the same
+/// code: [`Nav`](planner::Nav) (free-space tests and a visibility graph round inner
+/// walls and restricted zones), [`Disc`](planner::Disc) (a keep-out disc: a beetle's
+/// clearance or another robot's body) and [`Route`](planner::Route) (a route being
+/// followed, steered each control step exactly as a simulated robot is).
+pub mod planner {
+    pub use crate::robot::{Disc, Nav, Route};
 }
 
 pub use beetle::{BeetleConfig, BeetleParams, BeetleTraits, Behaviour};
