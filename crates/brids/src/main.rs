@@ -12,6 +12,7 @@ mod live;
 mod output;
 mod progress;
 mod sweep;
+#[cfg(feature = "camera")]
 mod track;
 mod view;
 
@@ -170,9 +171,11 @@ enum Command {
     Sweep(sweep::SweepCommand),
     /// Track robots (AprilTags) and the beetle (no marker) in recorded frames; one CSV
     /// row per frame and object, optionally annotated frames (docs/VISION.md).
+    #[cfg(feature = "camera")]
     Track(track::TrackArgs),
     /// The overhead camera: calibrate it into a rig file, or write synthetic frames
     /// with exact ground truth (docs/VISION.md).
+    #[cfg(feature = "camera")]
     #[command(subcommand)]
     Camera(track::CameraCommand),
     /// The simulator behind the real robot and tracker protocols (pseudo-terminals,
@@ -338,7 +341,9 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         }
         Some(Command::Fis(cmd)) => fis::run(cmd),
         Some(Command::Sweep(cmd)) => sweep::run(cmd),
+        #[cfg(feature = "camera")]
         Some(Command::Track(args)) => track::track(args),
+        #[cfg(feature = "camera")]
         Some(Command::Camera(cmd)) => track::camera(cmd),
         Some(Command::FakeLab(args)) => fake_lab::run(args),
         Some(Command::Live(args)) => live::run(args),

@@ -1,4 +1,6 @@
-//! `brids camera synth`, `brids track` and `brids camera calibrate` end to end.
+//! `brids camera synth`, `brids track` and `brids camera calibrate` end to end (the
+//! `camera` feature: `cargo test --all-features`).
+#![cfg(feature = "camera")]
 
 use std::path::Path;
 use std::process::{Command, Output};
