@@ -24,6 +24,25 @@ pub trait RobotDriver {
     fn battery(&mut self) -> Result<Battery, LiveError>;
     /// How the link is doing.
     fn health(&self) -> Health;
+    /// Drops whatever the link has received and not yet read (partial lines, late
+    /// answers). Default: nothing to drop.
+    fn drop_input(&mut self) {}
+    /// Resynchronises the link before any motion command: drops pending input, sends
+    /// a stop, reads the version (the e-puck2 over Wi-Fi: a sensor packet), turns the
+    /// pump off. Returns the version text.
+    fn resync(&mut self) -> Result<String, LiveError> {
+        self.drop_input();
+        self.stop()?;
+        let version = self.version()?;
+        self.pump(false)?;
+        Ok(version)
+    }
+    /// One attempt to bring a failed link back: reopen it where the driver knows how
+    /// ([`crate::reconnect::Reconnecting`]), then [`RobotDriver::resync`]. Default: a
+    /// driver that cannot reopen its link resynchronises it as it is.
+    fn reconnect(&mut self) -> Result<String, LiveError> {
+        self.resync()
+    }
 }
 
 /// The settings every driver takes from the rig.

@@ -62,6 +62,17 @@ pub enum LiveError {
         #[source]
         source: std::io::Error,
     },
+    /// A robot's failed link could not be reopened and resynchronised at a reset.
+    #[error("robot {robot}: the link is still down after {attempts} reconnect attempts")]
+    LinkLost {
+        /// The robot's id.
+        robot: u32,
+        /// How many attempts were made.
+        attempts: u32,
+        /// The last attempt's error.
+        #[source]
+        last: Box<LiveError>,
+    },
     /// A serial port could not be opened or configured.
     #[error("serial port {port}: {message}")]
     Serial {

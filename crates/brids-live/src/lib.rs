@@ -47,6 +47,7 @@ pub mod pose_source;
 pub mod pose_tcp;
 pub mod pose_trace;
 pub mod pump;
+pub mod reconnect;
 pub mod rig;
 pub mod rig_open;
 pub mod safety;

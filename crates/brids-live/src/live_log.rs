@@ -13,7 +13,9 @@
 //! - `stop`: `reason`, an object whose `rule` is one of `stale_tracking` (with `who`
 //!   and `age_s`), `off_platform` (`robot`, `at`), `too_close_to_beetle` (`robot`,
 //!   `distance_cm`), `silent_link` (`robot`, `silent_s`), `link_failed` (`robot`),
-//!   `operator`, `signal`.
+//!   `operator`, `signal`;
+//! - `reconnect`: `robot`, `attempt` (1-based), `ok`, `detail` (the version text
+//!   after a resync, or why the attempt failed).
 
 use crate::safety::StopReason;
 use crate::{LiveError, Pose, Quality};
@@ -65,6 +67,19 @@ pub enum Record {
         targets_cm: Vec<[f64; 2]>,
         /// Whether each point was replaced.
         clamped: Vec<bool>,
+    },
+    /// One attempt to reopen and resynchronise a robot's failed link (at a reset).
+    Reconnect {
+        /// When, s.
+        t_s: f64,
+        /// The robot's index.
+        robot: usize,
+        /// The attempt, 1-based.
+        attempt: u32,
+        /// The link is back and resynchronised.
+        ok: bool,
+        /// The robot's version text when ok, else why not.
+        detail: String,
     },
     /// Everything stopped.
     Stop {

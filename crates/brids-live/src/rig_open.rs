@@ -6,6 +6,7 @@ use crate::LiveError;
 use crate::driver::{DriverSettings, RobotDriver};
 use crate::pose_source::{JsonUdpSource, PoseSource, TuioUdpSource};
 use crate::pose_tcp::JsonTcpSource;
+use crate::reconnect::{Opener, Reconnecting};
 use crate::rig::{DriverKind, Rig, RobotConfig, TrackerKind};
 use crate::sercom_driver::SercomDriver;
 use crate::wifi_driver::WifiDriver;
@@ -34,12 +35,21 @@ pub fn driver_settings(rig: &Rig, r: &RobotConfig) -> DriverSettings {
     }
 }
 
-/// One connected driver per robot, in rig order; the first failure is the error.
+/// One connected driver per robot, in rig order, each able to reopen its link
+/// ([`Reconnecting`]); the first failure to open is the error.
 pub fn open_drivers(rig: &Rig) -> Result<Vec<Box<dyn RobotDriver + Send>>, LiveError> {
-    rig.file.robot.iter().map(|r| open_driver(rig, r)).collect()
+    rig.file
+        .robot
+        .iter()
+        .map(|r| {
+            let driver = Reconnecting::open(format!("robot {}", r.id), opener(rig, r)?)?;
+            Ok(Box::new(driver) as Box<dyn RobotDriver + Send>)
+        })
+        .collect()
 }
 
-fn open_driver(rig: &Rig, r: &RobotConfig) -> Result<Box<dyn RobotDriver + Send>, LiveError> {
+/// How robot `r`'s link is opened: its serial port or its TCP address.
+fn opener(rig: &Rig, r: &RobotConfig) -> Result<Opener, LiveError> {
     let settings = driver_settings(rig, r);
     // A validated rig has a port for sercom and a parsable address for Wi-Fi.
     let missing = |what: &str| LiveError::InvalidRig {
@@ -48,8 +58,12 @@ fn open_driver(rig: &Rig, r: &RobotConfig) -> Result<Box<dyn RobotDriver + Send>
     };
     Ok(match r.driver {
         DriverKind::Sercom => {
-            let port = r.port.as_deref().ok_or_else(|| missing("port"))?;
-            Box::new(SercomDriver::open(port, r.baud, settings)?)
+            let port = r.port.clone().ok_or_else(|| missing("port"))?;
+            let baud = r.baud;
+            Box::new(move || {
+                let d = SercomDriver::open(&port, baud, settings.clone())?;
+                Ok(Box::new(d) as Box<dyn RobotDriver + Send>)
+            })
         }
         DriverKind::Epuck2Wifi => {
             let addr: SocketAddr = r
@@ -57,7 +71,10 @@ fn open_driver(rig: &Rig, r: &RobotConfig) -> Result<Box<dyn RobotDriver + Send>
                 .as_deref()
                 .and_then(|a| a.parse().ok())
                 .ok_or_else(|| missing("address"))?;
-            Box::new(WifiDriver::connect(addr, settings)?)
+            Box::new(move || {
+                let d = WifiDriver::connect(addr, settings.clone())?;
+                Ok(Box::new(d) as Box<dyn RobotDriver + Send>)
+            })
         }
     })
 }

@@ -12,6 +12,10 @@ use std::time::{Duration, Instant};
 /// How long one `read` may block before the deadline is checked again.
 const POLL: Duration = Duration::from_millis(10);
 
+/// At most this many reads of pending input are dropped by a resync (a robot that
+/// never stops talking cannot hold it up).
+const DRAIN_READS: usize = 64;
+
 /// The driver, over any byte link whose reads time out (a serial port, a pty).
 pub struct SercomDriver<L> {
     link: L,
@@ -127,14 +131,6 @@ impl<L: Read + Write> SercomDriver<L> {
             Err(e) => Err(LiveError::io(self.settings.name.clone(), e)),
         }
     }
-
-    /// Resynchronises after a reconnect or a timeout: drops partial input and checks
-    /// that the robot answers `V`.
-    pub fn resync(&mut self) -> Result<String, LiveError> {
-        self.splitter = LineSplitter::new();
-        self.queue.clear();
-        self.version()
-    }
 }
 
 impl<L: Read + Write> RobotDriver for SercomDriver<L> {
@@ -179,6 +175,19 @@ impl<L: Read + Write> RobotDriver for SercomDriver<L> {
 
     fn health(&self) -> Health {
         self.health
+    }
+
+    /// Drops partial lines, queued lines and whatever arrives within a few polls.
+    fn drop_input(&mut self) {
+        self.splitter = LineSplitter::new();
+        self.queue.clear();
+        let mut buf = [0u8; 128];
+        for _ in 0..DRAIN_READS {
+            match self.link.read(&mut buf) {
+                Ok(n) if n > 0 => {}
+                _ => break,
+            }
+        }
     }
 }
 

@@ -196,4 +196,15 @@ impl<S: Read + Write> RobotDriver for WifiDriver<S> {
     fn health(&self) -> Health {
         self.health
     }
+
+    /// Drops whatever bytes are waiting (a late sensor packet), at most a few reads.
+    fn drop_input(&mut self) {
+        let mut buf = [0u8; 128];
+        for _ in 0..64 {
+            match self.stream.read(&mut buf) {
+                Ok(n) if n > 0 => {}
+                _ => break,
+            }
+        }
+    }
 }

@@ -141,3 +141,74 @@ fn opening_a_missing_port_names_it() {
         "{err}"
     );
 }
+
+/// A link that opens a new pseudo-terminal pair, with a new fake robot, each time;
+/// the robots are kept in `robots` (the test drops one to cut its link).
+fn reopening(
+    robots: std::sync::Arc<std::sync::Mutex<Vec<Option<FakeRobot>>>>,
+) -> brids_live::reconnect::Opener {
+    Box::new(move || {
+        let (host, robot) = pty_robot(Firmware::Normal);
+        robots.lock().unwrap().push(Some(robot));
+        let driver = SercomDriver::new(host, settings(PumpCommand::default()));
+        Ok(Box::new(driver) as Box<dyn RobotDriver + Send>)
+    })
+}
+
+#[test]
+fn a_dropped_link_is_reopened_and_resynchronised_before_any_motion_command() {
+    use brids_live::reconnect::Reconnecting;
+    let robots = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let mut driver = Reconnecting::open("robot 1", reopening(robots.clone())).unwrap();
+    driver.set_speeds(100.0, 100.0).unwrap();
+    let first = robots.lock().unwrap()[0].take().unwrap();
+    // right gain 0.5: 100 · 0.5 = 50.
+    assert_eq!(next(&first), "D,100,50");
+    // The robot goes away: its end of the link closes.
+    drop(first);
+    assert!(driver.set_speeds(100.0, 100.0).is_err());
+    assert!(driver.health().failures_in_a_row > 0);
+    assert_eq!(
+        driver.reconnect().unwrap(),
+        "Version 1.2.2 August 2008 GCtronic"
+    );
+    driver.set_speeds(-100.0, 200.0).unwrap();
+    let second = robots.lock().unwrap()[1].take().unwrap();
+    // The new link's first bytes are the resync (stop, version, the default i2c
+    // pump's off line), and only then the motion command.
+    let lines: Vec<String> = (0..4).map(|_| next(&second)).collect();
+    assert_eq!(lines, ["S", "V", "W,160,0,0", "D,-100,100"]);
+    assert_eq!(driver.health().failures_in_a_row, 0);
+}
+
+#[test]
+fn a_failed_reopen_leaves_the_link_closed_until_one_succeeds() {
+    use brids_live::reconnect::{Opener, Reconnecting};
+    let tries = std::sync::Arc::new(std::sync::Mutex::new(0u32));
+    let robots = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let (count, mut inner) = (tries.clone(), reopening(robots.clone()));
+    // Opens, then fails once (the port is not back yet), then opens again.
+    let opener: Opener = Box::new(move || {
+        let mut n = count.lock().unwrap();
+        *n += 1;
+        if *n == 2 {
+            return Err(LiveError::Serial {
+                port: "/dev/rfcomm0".into(),
+                message: "No such file or directory".into(),
+            });
+        }
+        inner()
+    });
+    let mut driver = Reconnecting::open("robot 1", opener).unwrap();
+    let err = driver.reconnect().unwrap_err().to_string();
+    assert!(err.starts_with("serial port /dev/rfcomm0"), "{err}");
+    assert!(!driver.is_open());
+    let err = driver.stop().unwrap_err().to_string();
+    assert!(err.starts_with("robot 1: the link is closed"), "{err}");
+    assert!(driver.health().failures_in_a_row > 0);
+    driver.reconnect().unwrap();
+    assert!(driver.is_open());
+    let second = robots.lock().unwrap()[1].take().unwrap();
+    assert_eq!(next(&second), "S");
+    assert_eq!(*tries.lock().unwrap(), 3);
+}

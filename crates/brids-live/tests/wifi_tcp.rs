@@ -120,3 +120,60 @@ fn connecting_to_nothing_is_an_error_naming_the_address() {
         .to_string();
     assert!(err.contains(&addr.to_string()), "{err}");
 }
+
+#[test]
+fn a_robot_that_drops_the_connection_is_reconnected_and_first_sent_a_stop() {
+    use brids_live::reconnect::Reconnecting;
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (tx, rx) = channel();
+    // Connection 1 answers one packet, then closes; connection 2 answers all.
+    let server = std::thread::spawn(move || {
+        let mut answer = [0u8; 1 + SENSORS_LEN];
+        answer[0] = HEADER_SENSORS;
+        for connection in 0..2 {
+            let (mut s, _) = listener.accept().unwrap();
+            let mut packet = [0u8; COMMAND_LEN];
+            while s.read_exact(&mut packet).is_ok() {
+                let _ = tx.send((connection, packet));
+                if s.write_all(&answer).is_err() || connection == 0 {
+                    break;
+                }
+            }
+        }
+    });
+    let opener: brids_live::reconnect::Opener = Box::new(move || {
+        let d = WifiDriver::connect(addr, settings(PumpCommand::Led { led: 8 }))?;
+        Ok(Box::new(d) as Box<dyn RobotDriver + Send>)
+    });
+    let mut driver = Reconnecting::open("robot 1", opener).unwrap();
+    driver.pump(true).unwrap();
+    let (c, p) = rx.recv_timeout(Duration::from_secs(5)).unwrap();
+    // LED 8 is bit 4 of byte 7: 0x10.
+    assert_eq!((c, p[7]), (0, 0x10));
+    // The robot has closed the connection: the next command fails.
+    assert!(driver.set_speeds(100.0, 100.0).is_err());
+    driver.reconnect().unwrap();
+    driver.set_speeds(100.0, 100.0).unwrap();
+    let on_new: Vec<[u8; COMMAND_LEN]> = (0..4)
+        .map(|_| rx.recv_timeout(Duration::from_secs(5)).unwrap())
+        .map(|(c, p)| {
+            assert_eq!(c, 1);
+            p
+        })
+        .collect();
+    let speeds = |p: &[u8; COMMAND_LEN]| {
+        (
+            i16::from_le_bytes([p[3], p[4]]),
+            i16::from_le_bytes([p[5], p[6]]),
+        )
+    };
+    // Resync: stop (speeds 0, pump LED off), the sensor packet that stands for the
+    // version, pump off; then the speeds (left gain 2: 200, 100).
+    assert_eq!(
+        on_new.iter().map(|p| (speeds(p), p[7])).collect::<Vec<_>>(),
+        [((0, 0), 0), ((0, 0), 0), ((0, 0), 0), ((200, 100), 0)]
+    );
+    drop(driver);
+    server.join().unwrap();
+}

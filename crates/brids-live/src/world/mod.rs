@@ -570,6 +570,7 @@ impl Environment for LiveWorld {
         if !std::mem::take(&mut self.retry) {
             self.progress.index += 1;
         }
+        self.reconnect_failed_links()?;
         self.place(beetle, seed)?;
         let board = self.first_poses()?;
         let n = self.markers.len();
@@ -611,3 +612,4 @@ impl Environment for LiveWorld {
 }
 
 mod operator;
+mod relink;
