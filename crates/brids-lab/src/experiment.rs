@@ -6,6 +6,7 @@
 use crate::LabError;
 use crate::checkpoint::{self, Checkpointed};
 use crate::episode_loop::{Between, ReplicationPlan, run_episode, run_episodes};
+use crate::live_learner::Watched;
 use crate::preset::{Actor as ActorKind, Preset};
 use crate::record::EpisodeRecord;
 use crate::seeds;
@@ -16,6 +17,7 @@ use brids_env::{Arena, Scripted};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::ActionSet;
 use brids_learn::{BanditParams, BanditTeam, FisModels, LearnerState, Team};
+use brids_live::operator::LearnerSlot;
 use brids_sim::{SimReplication, SimWorld};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicIsize, AtomicUsize, Ordering};
@@ -250,17 +252,19 @@ impl Experiment {
         hooks: &Hooks,
     ) -> Result<Vec<EpisodeRecord>, LabError> {
         let mut env = self.env(run_seed, r)?;
-        self.run_replication_in(&mut env, run_seed, r, hooks)
+        self.run_replication_in(&mut env, run_seed, r, hooks, None)
     }
 
     /// Runs replication `r` (or its remainder, from an episode checkpoint) in any world
     /// (the live platform's); the world must have this experiment's robots and actions.
+    /// With `watch`, the actor's reports go to that slot for the live console.
     pub(crate) fn run_replication_in<E: brids_env::Environment>(
         &self,
         env: &mut E,
         run_seed: u64,
         r: u32,
         hooks: &Hooks,
+        watch: Option<&LearnerSlot>,
     ) -> Result<Vec<EpisodeRecord>, LabError> {
         let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
         let plan = self.plan(rep_seed, r);
@@ -284,7 +288,7 @@ impl Experiment {
                 ),
                 None => (self.new_team(rep_seed)?, Vec::new()),
             };
-            run_episodes(env, &mut team, &plan, done, &mut between)
+            run_watched(env, &mut team, &plan, done, &mut between, watch)
         } else if self.preset.file.experiment.actor == ActorKind::Bandit {
             let resumed = match &hooks.checkpoint_dir {
                 Some(dir) => checkpoint::load_bandit(
@@ -302,14 +306,14 @@ impl Experiment {
                 ),
                 None => (self.new_bandit(rep_seed)?, Vec::new()),
             };
-            run_episodes(env, &mut team, &plan, done, &mut between)
+            run_watched(env, &mut team, &plan, done, &mut between, watch)
         } else {
             let done = match &hooks.checkpoint_dir {
                 Some(dir) => checkpoint::load_records(dir, &expected)?,
                 None => Vec::new(),
             };
             let mut actor = self.new_scripted();
-            run_episodes(env, &mut actor, &plan, done, &mut between)
+            run_watched(env, &mut actor, &plan, done, &mut between, watch)
         }
     }
 
@@ -383,4 +387,29 @@ fn record_with<A: brids_env::Actor + Checkpointed>(
     )?;
     let learner = recorder.learner().map(|t| t.state().clone());
     Ok((plan.record(e, &out), recorder.iterations, learner))
+}
+
+/// [`run_episodes`], with the actor wrapped in [`Watched`] when there is a slot.
+fn run_watched<E, A>(
+    env: &mut E,
+    actor: &mut A,
+    plan: &ReplicationPlan,
+    done: Vec<EpisodeRecord>,
+    between: &mut &Hooks<'_>,
+    watch: Option<&LearnerSlot>,
+) -> Result<Vec<EpisodeRecord>, LabError>
+where
+    E: brids_env::Environment,
+    A: brids_env::Actor + Checkpointed,
+{
+    match watch {
+        Some(slot) => run_episodes(
+            env,
+            &mut Watched::new(actor, slot.clone()),
+            plan,
+            done,
+            between,
+        ),
+        None => run_episodes(env, actor, plan, done, between),
+    }
 }

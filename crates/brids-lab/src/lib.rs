@@ -20,6 +20,7 @@ pub mod fis_report;
 pub mod fis_surface;
 pub mod inputs;
 pub mod limits;
+pub mod live_learner;
 pub mod live_run;
 pub mod lock;
 pub mod overrides;

@@ -270,6 +270,7 @@ impl LiveReplicate {
                 source,
             })?;
         world.set_log(LiveLog::new(Box::new(log), LIVE_LOG));
+        let slot = world.learner_slot();
         let mut in_a_row = 0;
         loop {
             let done = completed(hooks)?;
@@ -278,7 +279,7 @@ impl LiveReplicate {
                 done as u32 + 1,
                 exp.preset.episodes() as u32,
             );
-            let err = match exp.run_replication_in(&mut *world, run_seed, r, hooks) {
+            let err = match exp.run_replication_in(&mut *world, run_seed, r, hooks, Some(&slot)) {
                 Ok(records) => return Ok(records),
                 Err(LabError::World(e)) => e,
                 Err(e) => return Err(e),

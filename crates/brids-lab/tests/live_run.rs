@@ -145,6 +145,68 @@ impl std::io::Write for Shared {
     }
 }
 
+/// A status line's value of `key`.
+fn field<'a>(line: &'a str, key: &str) -> Option<&'a str> {
+    line.split(' ')
+        .find_map(|kv| kv.strip_prefix(key)?.strip_prefix('='))
+}
+
+/// Drops consecutive repeats.
+fn runs<T: PartialEq>(v: Vec<T>) -> Vec<T> {
+    let mut out: Vec<T> = Vec::new();
+    for x in v {
+        if out.last() != Some(&x) {
+            out.push(x);
+        }
+    }
+    out
+}
+
+/// The console's learner fields come from the learner: each robot's shown action is
+/// the one the live log's decision records say, in the same order; once an iteration
+/// has been learnt from, the reward and each robot's Q are numbers.
+fn learner_fields_follow_the_decisions(text: &str, log: &Path) {
+    let status: Vec<&str> = text.lines().filter(|l| l.contains("kind=status")).collect();
+    let log = std::fs::read_to_string(log).unwrap();
+    let decisions: Vec<serde_json::Value> = log
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v["kind"] == "decision")
+        .collect();
+    assert!(!decisions.is_empty());
+    for (k, id) in ["r1", "r2"].into_iter().enumerate() {
+        let shown: Vec<u64> = status
+            .iter()
+            .filter_map(|l| field(l, &format!("{id}_learner")))
+            .filter(|v| *v != "-")
+            .map(|v| v.split(',').nth(1).unwrap().parse().unwrap())
+            .collect();
+        let decided: Vec<u64> = decisions
+            .iter()
+            .map(|d| d["actions"][k].as_u64().unwrap())
+            .collect();
+        assert_eq!(runs(shown), runs(decided), "{id}");
+        // Q of the chosen action after an update: a number on some status line.
+        assert!(
+            status
+                .iter()
+                .filter_map(|l| field(l, &format!("{id}_q")))
+                .any(|q| q.parse::<f64>().is_ok_and(f64::is_finite)),
+            "{id}"
+        );
+    }
+    // The fuzzy reward ρ lies in [-1, 1] (SPEC.md §6, the output universe); its mean too.
+    let rewards: Vec<f64> = status
+        .iter()
+        .filter_map(|l| field(l, "reward")?.parse().ok())
+        .collect();
+    assert!(!rewards.is_empty(), "{text}");
+    assert!(
+        rewards.iter().all(|r| (-1.0..=1.0).contains(r)),
+        "{rewards:?}"
+    );
+}
+
 #[test]
 fn a_live_run_pauses_after_n_episodes_and_resumes_to_the_records_of_a_simulated_run() {
     let tmp = tempfile::tempdir().unwrap();
@@ -170,6 +232,7 @@ fn a_live_run_pauses_after_n_episodes_and_resumes_to_the_records_of_a_simulated_
         "{text}"
     );
     assert!(text.contains("alpha=0.842"), "{text}");
+    learner_fields_follow_the_decisions(&text, &out.join("live.jsonl"));
     let saved = record::read_episodes_csv(&out.join("checkpoints/B/r00000/episodes.csv")).unwrap();
     assert_eq!(saved[1].alpha, Some(0.842));
     // Two episodes saved in the checkpoint, with the learner after them.

@@ -4,6 +4,7 @@
 
 use crate::driver::RobotDriver;
 use crate::observe::Target;
+use crate::operator::LearnerReport;
 use crate::operator::{
     ConsoleView, EpisodeProgress, LinkStatus, Phase, RobotStatus, Seen, Subgoal, TrackerStatus,
 };
@@ -86,6 +87,8 @@ pub struct ViewParts<'a> {
     pub stale_s: f64,
     /// This episode's (α, ε), for learners.
     pub rates: Option<(f64, f64)>,
+    /// What the actor last reported.
+    pub learner: &'a LearnerReport,
 }
 
 /// The view.
@@ -115,7 +118,7 @@ pub fn console_view(p: &ViewParts) -> ConsoleView {
                 p.board.and_then(|b| b.robot(k)),
                 robot_views.as_ref().and_then(|v| v[k].last_pose_s),
             ),
-            learner: None,
+            learner: p.learner.robots.get(k).copied().flatten(),
             target: p.targets.get(k).copied(),
             pumping: p.pumping,
             link: LinkStatus::from_health(&p.drivers[k].health(), now, None),
@@ -146,7 +149,7 @@ pub fn console_view(p: &ViewParts) -> ConsoleView {
             field,
             at_cm: p.arena.subgoal(field),
         }),
-        last_reward: None,
+        last_reward: p.learner.last_reward,
         epsilon: p.rates.map(|r| r.1),
         alpha: p.rates.map(|r| r.0),
         tracker: TrackerStatus {

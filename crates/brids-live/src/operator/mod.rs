@@ -35,8 +35,8 @@ pub use scripted::{ScriptedConsole, When};
 pub use tui::{CrosstermKeys, KeySource, NoKeys, TuiConsole, buffer_text};
 pub use tui_keys::{KeyMode, LEGEND, on_key, prompt};
 pub use view::{
-    ConsoleView, EpisodeProgress, LearnerStatus, LinkStatus, Phase, RobotStatus, Seen, Subgoal,
-    TrackerStatus,
+    ConsoleView, EpisodeProgress, LearnerReport, LearnerSlot, LearnerStatus, LinkStatus, Phase,
+    RobotStatus, Seen, Subgoal, TrackerStatus,
 };
 
 use crate::LiveError;

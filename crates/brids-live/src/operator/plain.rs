@@ -238,6 +238,7 @@ fn robot_fields(r: &RobotStatus, out: &mut Vec<(String, String)>) {
         format!("{},{}{how}", l.state, l.action)
     });
     out.push((key("learner"), learner));
+    out.push((key("q"), num(r.learner.and_then(|l| l.q), 3)));
     out.push((key("pump"), if r.pumping { "on" } else { "off" }.into()));
     let link = format!(
         "{},{}",

@@ -164,6 +164,21 @@ pub struct LearnerStatus {
     pub q: Option<f64>,
 }
 
+/// What the actor last reported, for the console: written by the lab's actor wrapper
+/// (`brids_lab::live_run`) after each choice and each learning step, read by the live
+/// world whenever it builds a [`ConsoleView`]. The world never sees the actor itself.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LearnerReport {
+    /// Per robot (rig order): its state, chosen action and Q; `None` for actors that
+    /// do not learn, or before the first choice.
+    pub robots: Vec<Option<LearnerStatus>>,
+    /// The last iteration's reward (the mean of the robots' ρ), once there is one.
+    pub last_reward: Option<f64>,
+}
+
+/// The shared, thread-safe slot a [`LearnerReport`] is passed through.
+pub type LearnerSlot = std::sync::Arc<std::sync::Mutex<LearnerReport>>;
+
 /// A robot link's health, as ages rather than instants so a view can be printed and
 /// compared.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -24,7 +24,9 @@ use crate::host_view::Rate;
 use crate::live_log::{LiveLog, Record};
 use crate::observe::Target;
 use crate::observe::{Observer, tracked_poses};
-use crate::operator::{Console, ConsoleEvent, EpisodeOutcome, EpisodeProgress, Phase as Shown};
+use crate::operator::{
+    Console, ConsoleEvent, EpisodeOutcome, EpisodeProgress, LearnerSlot, Phase as Shown,
+};
 use crate::placement::Placement;
 use crate::pose_board::PoseBoard;
 use crate::pose_source::PoseSource;
@@ -100,6 +102,8 @@ pub struct LiveWorld {
     fps: Rate,
     /// (α, ε) of each episode (0-based), for the console (learners only).
     rates: Vec<(f64, f64)>,
+    /// What the actor last reported, for the console.
+    learner: LearnerSlot,
 }
 
 impl LiveWorld {
@@ -145,6 +149,7 @@ impl LiveWorld {
             retry: false,
             fps: Rate::default(),
             rates: Vec::new(),
+            learner: LearnerSlot::default(),
         })
     }
 
@@ -163,6 +168,12 @@ impl LiveWorld {
     /// the console (learners' schedules; empty for scripted actors).
     pub fn set_rates(&mut self, rates: Vec<(f64, f64)>) {
         self.rates = rates;
+    }
+
+    /// The slot the actor's reports reach the console through: whoever drives the
+    /// actor writes into it (`brids_lab::live_run`), the world reads it for each view.
+    pub fn learner_slot(&self) -> LearnerSlot {
+        self.learner.clone()
     }
 
     /// Writes the live log to `log` from now on.

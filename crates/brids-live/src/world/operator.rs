@@ -44,6 +44,8 @@ impl LiveWorld {
         let rates = (self.progress.index as usize)
             .checked_sub(1)
             .and_then(|e| self.rates.get(e).copied());
+        // A poisoned slot (a panicked writer) shows nothing rather than stopping.
+        let learner = self.learner.lock().map(|r| r.clone()).unwrap_or_default();
         let parts = ViewParts {
             t_s: self.host_s(),
             epoch: self.started,
@@ -65,6 +67,7 @@ impl LiveWorld {
             safety: ep.map_or(State::Idle, |e| e.guard.state()),
             stale_s: self.limits.tracking_stale_s,
             rates,
+            learner: &learner,
         };
         let view = console_view(&parts);
         match &mut self.parts.console {
