@@ -301,3 +301,38 @@ fn the_operator_confirms_the_beetle_pauses_resumes_and_aborts_from_the_console()
     let n = s.lines[0].len();
     assert_eq!(s.lines[0][n - 2..], ["S", "W,160,0,0"]);
 }
+
+#[test]
+fn a_failed_link_aborts_its_episode_and_is_reopened_and_resynchronised_at_the_next_reset() {
+    let mut lab = lab(1, 5);
+    lab.world.reset(1, 0).unwrap();
+    lab.table.state.lock().unwrap().mute_robot0 = true;
+    let a = aborted(lab.world.step(&[0]));
+    assert_eq!(a.kind, AbortKind::LinkFailed);
+    // The robot answers again; the next episode reopens its port first.
+    let before = {
+        let mut s = lab.table.state.lock().unwrap();
+        s.mute_robot0 = false;
+        s.lines[0].len()
+    };
+    lab.world.reset(1, 0).unwrap();
+    lab.world.step(&[0]).unwrap();
+    let s = lab.table.state.lock().unwrap();
+    let after: Vec<&str> = s.lines[0][before..].iter().map(|l| l.as_str()).collect();
+    // Stop, version, pump off (the default i2c form), and only then anything else.
+    assert_eq!(after[..3], ["S", "V", "W,160,0,0"], "{after:?}");
+    assert!(after.iter().any(|l| l.starts_with("D,")), "{after:?}");
+    let log = String::from_utf8(lab.log.0.lock().unwrap().clone()).unwrap();
+    let reconnects: Vec<serde_json::Value> = log
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v["kind"] == "reconnect")
+        .collect();
+    assert_eq!(reconnects.len(), 1, "{log}");
+    assert_eq!(reconnects[0]["ok"], true);
+    assert_eq!(reconnects[0]["attempt"], 1);
+    assert_eq!(
+        reconnects[0]["detail"],
+        "Version 1.2.2 August 2008 GCtronic"
+    );
+}
