@@ -8,10 +8,13 @@
 //!   restricted zones, leaving the platform, static action masks: [`ActionRules`]) and
 //!   the separation rule between robots' points ([`Separation`]), which a camera-driven
 //!   world needs as much as the simulator;
+//! - what a robot is told each iteration ([`Choice`]: an action point, or the opt-in
+//!   Hold, and how it is written as an action index);
 //! - the scripted reference agents ([`Scripted`]: the operator, random points).
 #![forbid(unsafe_code)]
 
 pub mod arena;
+mod choice;
 pub mod draw;
 mod environment;
 mod error;
@@ -21,6 +24,7 @@ pub mod scripted;
 mod separation;
 
 pub use arena::{Arena, ArenaConfig};
+pub use choice::Choice;
 pub use environment::{Actor, ActorEpisode, Environment};
 pub use error::EnvError;
 pub use observation::{

@@ -5,7 +5,9 @@ use crate::beetle::{Beetle, BeetleTraits, Behaviour, Source};
 use crate::config::{RobotConfig, SimParams};
 use crate::robot::{self, Disc, Nav, Phase, Robot};
 use crate::trajectory::{BeetleFrame, Frame, RobotFrame, TrajPhase, Trajectory};
-use brids_env::{ActionRules, Arena, BeetleObs, Observation, Snapshot, Status, Step, Truncation};
+use brids_env::{
+    ActionRules, Arena, BeetleObs, Choice, Observation, Snapshot, Status, Step, Truncation,
+};
 use brids_geom::{
     ActionSet, Pose, Vec2, deg, point_segment_distance_sq, trig, wrap_angle, wrap_angle_near,
 };
@@ -268,7 +270,9 @@ impl Env {
     /// Runs one iteration: every robot drives to its action point (`actions[k]`, an
     /// index into the action set, relative to beetle 0 now), then all pumps blow for
     /// `timing.spray_s`. An infeasible action is replaced by the nearest feasible action
-    /// point (see [`Step::clamped`]).
+    /// point (see [`Step::clamped`]). The opt-in action index `actions.len()`
+    /// ([`Choice::Hold`]) keeps a robot where it is with its pump off for the iteration
+    /// (its target is its position; others plan around it; contacts still shock).
     pub fn step(&mut self, actions: &[usize]) -> Result<Step, SimError> {
         if !self.started {
             return Err(SimError::BadCall("call reset before step".into()));
@@ -283,9 +287,13 @@ impl Env {
                 self.n_robots
             )));
         }
-        if let Some(&a) = actions.iter().find(|&&a| a >= self.actions.len()) {
+        if let Some(&a) = actions
+            .iter()
+            .find(|&&a| Choice::decode(&self.actions, a).is_none())
+        {
             return Err(SimError::BadCall(format!(
-                "action {a} is out of range 0..{}",
+                "action {a} is out of range 0..={} ({} is Hold)",
+                self.actions.len(),
                 self.actions.len()
             )));
         }
@@ -295,7 +303,13 @@ impl Env {
         let b0 = self.beetles[0].pose;
         let mut targets = Vec::with_capacity(self.n_robots);
         let mut clamped = Vec::with_capacity(self.n_robots);
-        for &a in actions {
+        for (k, &a) in actions.iter().enumerate() {
+            if Choice::is_hold(&self.actions, a) {
+                // Hold: its target is where it stands (always allowed).
+                targets.push(self.robots[k].pose.pos);
+                clamped.push(false);
+                continue;
+            }
             let p = self.actions.point(&b0, a);
             if rules.allows(&self.arena, &b0, p) {
                 targets.push(p);
@@ -321,6 +335,13 @@ impl Env {
             r.replans = 0;
             r.arrived = false;
             r.phase = Phase::Moving;
+            if Choice::is_hold(&self.actions, actions[k]) {
+                // Hold: no travel, no aiming; it stands as an obstacle.
+                r.route.clear();
+                r.arrived = true;
+                r.phase = Phase::Ready;
+                continue;
+            }
             self.discs.clear();
             for (j, &t) in targets.iter().enumerate() {
                 if j != k && t.dist_plain(targets[k]) >= keep_out {
@@ -366,10 +387,12 @@ impl Env {
 
         // Spray.
         if self.status.is_running() {
-            for r in &mut self.robots {
-                r.pump_on = true;
+            for (r, &a) in self.robots.iter_mut().zip(actions) {
+                // A holding robot keeps its pump off and stays still (settled).
+                let hold = Choice::is_hold(&self.actions, a);
+                r.pump_on = !hold;
                 r.phase = Phase::Ready;
-                r.settled = false;
+                r.settled = hold;
             }
             let spray_ticks = (self.params.timing.spray_s / dt).round() as u64;
             let per_beetle = self.params.ticks_per_beetle_step() as u64;

@@ -66,6 +66,16 @@ pub struct BanditConfig {
     /// Subtracted from the credited reward when the beetle entered a restricted zone or
     /// left the platform in the iteration, cm, ≥ 0. Default 20.
     pub end_penalty_cm: f64,
+    /// Offer every robot one more arm, Hold ([`brids_env::Choice::Hold`]: stay still,
+    /// pump off), with its own posterior; a holding robot is credited with the team's
+    /// progress d, and the last robot may not hold when all the others do. Off by
+    /// default (and then left out of saved configurations). Default false.
+    #[serde(skip_serializing_if = "is_false")]
+    pub hold: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl Default for BanditConfig {
@@ -84,6 +94,7 @@ impl Default for BanditConfig {
             prior_count: 1.0,
             noise_cm: 1.0,
             end_penalty_cm: 20.0,
+            hold: false,
         }
     }
 }

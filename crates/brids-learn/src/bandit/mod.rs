@@ -24,7 +24,7 @@ pub use table::{Table, bearing_state, posterior};
 use crate::config::LearnerParams;
 use crate::error::LearnError;
 use crate::reward::{goal_progress_cm, robot_approach_cm};
-use brids_env::{Actor, ActorEpisode, Observation, Separation, Status, Step, Termination};
+use brids_env::{Actor, ActorEpisode, Choice, Observation, Separation, Status, Step, Termination};
 use brids_geom::{ActionSet, Vec2};
 use rand::Rng;
 use std::path::Path;
@@ -50,6 +50,10 @@ pub struct BanditTeam {
     pending: Option<Pending>,
     mask: Vec<bool>,
     rewards: Vec<f64>,
+    /// The last iteration's team reward (d less the end penalty), cm: a holder's credit.
+    team_reward: f64,
+    /// Scratch: the earlier robots' points (Hold left out) for the separation rule.
+    points: Vec<usize>,
 }
 
 fn input(call: &'static str, message: String) -> LearnError {
@@ -72,6 +76,8 @@ impl BanditTeam {
             separation: Separation::new(&actions, learner.min_separation_cm()),
             mask: vec![false; actions.len()],
             rewards: vec![0.0; learner.robots()],
+            team_reward: 0.0,
+            points: Vec::with_capacity(learner.robots()),
             robots: learner.robots(),
             fields: learner.fields(),
             actions,
@@ -140,20 +146,24 @@ impl BanditTeam {
 
     /// Robot k's action among `self.mask`'s allowed ones (at least one is: the
     /// separation rule falls back to every action).
-    fn choose(&mut self, g: usize, s: usize) -> usize {
+    /// With `hold_ok`, Hold (index `self.mask.len()`) is one more candidate, after the
+    /// points.
+    fn choose(&mut self, g: usize, s: usize, hold_ok: bool) -> usize {
+        let hold = Choice::hold_index(&self.actions);
+        let allowed = |a: usize, mask: &[bool]| if a == hold { hold_ok } else { mask[a] };
         if self.params.exploration == Exploration::Greedy
             && self.state.rng.random::<f64>() < self.params.epsilon
         {
-            let count = self.mask.iter().filter(|&&m| m).count();
+            let count = self.mask.iter().filter(|&&m| m).count() + usize::from(hold_ok);
             let i = self.state.rng.random_range(0..count);
-            return (0..self.mask.len())
-                .filter(|&a| self.mask[a])
+            return (0..=hold)
+                .filter(|&a| allowed(a, &self.mask))
                 .nth(i)
                 .expect("i < count");
         }
         let mut best = (0, f64::NEG_INFINITY);
-        for a in 0..self.mask.len() {
-            if self.mask[a] {
+        for a in 0..=hold {
+            if allowed(a, &self.mask) {
                 let v = self.score(g, s, a);
                 if v > best.1 {
                     best = (a, v);
@@ -161,6 +171,12 @@ impl BanditTeam {
             }
         }
         best.0
+    }
+
+    /// Whether robot k may hold: with Hold enabled, every robot but robot 0 (which
+    /// always acts, so the roles stay put and someone always sprays).
+    fn hold_allowed(&self, k: usize) -> bool {
+        self.params.hold && k > 0
     }
 
     fn check_observation(&self, obs: &Observation, out: &[usize]) -> Result<(), LearnError> {
@@ -206,7 +222,8 @@ impl BanditTeam {
     }
 
     /// The reward each robot is credited with for an iteration (into `self.rewards`).
-    fn credit(&mut self, step: &Step, p: &Pending) -> Result<(), LearnError> {
+    /// A holding robot cannot be the one followed (it sprays nothing).
+    fn credit(&mut self, step: &Step, p: &Pending, actions: &[usize]) -> Result<(), LearnError> {
         let call = "BanditTeam::observe";
         let (ts, te) = (&step.t_s, step.t_e());
         if ts.robots.len() != self.robots || te.robots.len() != self.robots {
@@ -230,9 +247,11 @@ impl BanditTeam {
         if !reward.is_finite() {
             return Err(input(call, "the step's poses are not finite".into()));
         }
+        self.team_reward = reward;
         let followed = match self.params.credit {
             Credit::Team => None,
             Credit::Followed => (0..self.robots)
+                .filter(|&k| !Choice::is_hold(&self.actions, actions[k]))
                 .map(|k| {
                     (
                         k,
@@ -267,12 +286,17 @@ impl Actor for BanditTeam {
         self.check_observation(obs, out)?;
         let b = obs.now.beetles[0];
         let state = bearing_state(&b.pose, b.subgoal, self.params.bearing_sectors);
+        let hold = Choice::hold_index(&self.actions);
         for k in 0..self.robots {
             let mut mask = std::mem::take(&mut self.mask);
+            // Separation from the earlier robots' points (a holding robot has none).
+            self.points.clear();
+            self.points.extend(out[..k].iter().filter(|&&a| a != hold));
             self.separation
-                .allowed_into(&obs.feasible[k], &out[..k], &mut mask);
+                .allowed_into(&obs.feasible[k], &self.points, &mut mask);
             self.mask = mask;
-            out[k] = self.choose(self.group(k, b.field), state);
+            let hold_ok = self.hold_allowed(k);
+            out[k] = self.choose(self.group(k, b.field), state, hold_ok);
         }
         self.pending = Some(Pending {
             field: b.field,
@@ -284,16 +308,22 @@ impl Actor for BanditTeam {
 
     fn observe(&mut self, step: &Step, actions: &[usize]) -> Result<(), LearnError> {
         let p = self.pending.take().ok_or(LearnError::NoPendingSelection)?;
-        if actions.len() != self.robots || actions.iter().any(|&a| a >= self.actions.len()) {
+        let top = self.state.table.actions();
+        if actions.len() != self.robots || actions.iter().any(|&a| a >= top) {
             return Err(input(
                 "BanditTeam::observe",
                 format!("actions {actions:?} do not fit {} robots", self.robots),
             ));
         }
-        self.credit(step, &p)?;
+        self.credit(step, &p, actions)?;
         for (k, &a) in actions.iter().enumerate() {
             let g = self.group(k, p.field);
-            let r = self.rewards[k];
+            // A holding robot left the beetle to the others: it gets the team's d.
+            let r = if Choice::is_hold(&self.actions, a) {
+                self.team_reward
+            } else {
+                self.rewards[k]
+            };
             self.state.table.add(g, p.state, a, r, self.params.mirror);
         }
         Ok(())

@@ -146,7 +146,8 @@ impl BanditState {
                 params.bearing_sectors,
                 a.directions(),
                 a.distances_cm().len(),
-            ),
+            )
+            .with_hold(params.hold),
             rng: ChaCha8Rng::seed_from_u64(seed),
             episodes_completed: 0,
         }

@@ -32,6 +32,9 @@ pub struct Table {
     pub directions: usize,
     /// Action distances.
     pub distances: usize,
+    /// One more arm per state after the points: Hold (`brids_env::Choice::Hold`, action
+    /// index `directions · distances`). Its own mirror image; it has no neighbours.
+    pub hold: bool,
     /// Samples per cell.
     pub n: Vec<f64>,
     /// Sum of rewards per cell, cm.
@@ -47,14 +50,29 @@ impl Table {
             states,
             directions,
             distances,
+            hold: false,
             n: vec![0.0; len],
             sum: vec![0.0; len],
         }
     }
 
-    /// Actions per state.
-    pub fn actions(&self) -> usize {
+    /// The same empty table with (or without) the Hold arm.
+    pub fn with_hold(self, hold: bool) -> Self {
+        let mut t = Table { hold, ..self };
+        let len = t.groups * t.states * t.actions();
+        t.n = vec![0.0; len];
+        t.sum = vec![0.0; len];
+        t
+    }
+
+    /// Action points per state (without Hold).
+    pub fn points(&self) -> usize {
         self.directions * self.distances
+    }
+
+    /// Arms per state: the points, and Hold when the table has it.
+    pub fn actions(&self) -> usize {
+        self.points() + usize::from(self.hold)
     }
 
     fn index(&self, g: usize, s: usize, a: usize) -> usize {
@@ -63,8 +81,11 @@ impl Table {
 
     /// The mirror image of (state, action): bearing and direction negated, distance kept.
     pub fn mirrored(&self, s: usize, a: usize) -> (usize, usize) {
-        let (dir, dist) = (a / self.distances, a % self.distances);
         let ms = (self.states - s) % self.states;
+        if a >= self.points() {
+            return (ms, a); // Hold mirrors to Hold
+        }
+        let (dir, dist) = (a / self.distances, a % self.distances);
         let md = (self.directions - dir) % self.directions;
         (ms, md * self.distances + dist)
     }
@@ -94,6 +115,9 @@ impl Table {
     /// The summed (count, sum) of the neighbours of (g, s, a): directions dir ± 1 at the
     /// same distance, distances dist ± 1 in the same direction.
     pub fn neighbours(&self, g: usize, s: usize, a: usize) -> (f64, f64) {
+        if a >= self.points() {
+            return (0.0, 0.0); // Hold has no neighbours
+        }
         let base = self.index(g, s, 0);
         let (dir, dist) = (a / self.distances, a % self.distances);
         let d = self.directions;
