@@ -66,16 +66,33 @@ pub struct BanditConfig {
     /// Subtracted from the credited reward when the beetle entered a restricted zone or
     /// left the platform in the iteration, cm, ≥ 0. Default 20.
     pub end_penalty_cm: f64,
-    /// Offer every robot one more arm, Hold ([`brids_env::Choice::Hold`]: stay still,
-    /// pump off), with its own posterior; a holding robot is credited with the team's
-    /// progress d, and the last robot may not hold when all the others do. Off by
-    /// default (and then left out of saved configurations). Default false.
-    #[serde(skip_serializing_if = "is_false")]
-    pub hold: bool,
+    /// Whether robots ≥ 1 may choose Hold ([`brids_env::Choice::Hold`]: stay still,
+    /// pump off); robot 0 always acts. Default `off` (and then left out of saved
+    /// configurations).
+    #[serde(skip_serializing_if = "HoldMode::is_off")]
+    pub hold: HoldMode,
 }
 
-fn is_false(b: &bool) -> bool {
-    !*b
+/// How the bandit decides on Hold (docs/LEARNER.md, "The Hold action").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HoldMode {
+    /// No Hold: every robot gets an action point every iteration (B+).
+    #[default]
+    Off,
+    /// Every iteration, Hold is one more arm of robots ≥ 1, its posterior read over all
+    /// states, credited with the team's progress d.
+    Iteration,
+    /// Once per episode: robots ≥ 1 hold for the whole episode or act in all of it,
+    /// chosen by Thompson sampling over the two modes' episode success rates.
+    Episode,
+}
+
+impl HoldMode {
+    /// True for [`HoldMode::Off`].
+    pub fn is_off(&self) -> bool {
+        *self == HoldMode::Off
+    }
 }
 
 impl Default for BanditConfig {
@@ -94,7 +111,7 @@ impl Default for BanditConfig {
             prior_count: 1.0,
             noise_cm: 1.0,
             end_penalty_cm: 20.0,
-            hold: false,
+            hold: HoldMode::Off,
         }
     }
 }

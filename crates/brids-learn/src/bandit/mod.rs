@@ -17,7 +17,7 @@ mod config;
 mod state;
 mod table;
 
-pub use config::{BanditConfig, BanditParams, Credit, Exploration};
+pub use config::{BanditConfig, BanditParams, Credit, Exploration, HoldMode};
 pub use state::{BANDIT_FORMAT, BANDIT_VERSION, BanditState};
 pub use table::{Table, bearing_state, posterior};
 
@@ -54,6 +54,10 @@ pub struct BanditTeam {
     team_reward: f64,
     /// Scratch: the earlier robots' points (Hold left out) for the separation rule.
     points: Vec<usize>,
+    /// `hold = "episode"`: robots ≥ 1 hold throughout this episode.
+    episode_hold: bool,
+    /// The episode has ended in success.
+    succeeded: bool,
 }
 
 fn input(call: &'static str, message: String) -> LearnError {
@@ -78,6 +82,8 @@ impl BanditTeam {
             rewards: vec![0.0; learner.robots()],
             team_reward: 0.0,
             points: Vec::with_capacity(learner.robots()),
+            episode_hold: false,
+            succeeded: false,
             robots: learner.robots(),
             fields: learner.fields(),
             actions,
@@ -128,8 +134,13 @@ impl BanditTeam {
         } else {
             (0.0, 0.0)
         };
+        let own = if a < t.points() {
+            t.own(g, s, a)
+        } else {
+            t.hold_all_states(g)
+        };
         let (mean, sd) = posterior(
-            t.own(g, s, a),
+            own,
             nb,
             p.neighbour_weight,
             p.prior_mean_cm,
@@ -176,7 +187,21 @@ impl BanditTeam {
     /// Whether robot k may hold: with Hold enabled, every robot but robot 0 (which
     /// always acts, so the roles stay put and someone always sprays).
     fn hold_allowed(&self, k: usize) -> bool {
-        self.params.hold && k > 0
+        self.params.hold == HoldMode::Iteration && k > 0
+    }
+
+    /// `hold = "episode"`: whether robots ≥ 1 hold this episode, by a draw from each
+    /// mode's posterior of the episode success rate (mean (s + 1)/(n + 2), the Beta
+    /// posterior's, with its sd (p(1 − p)/(n + 3))^½: a Gaussian approximation).
+    fn choose_episode_hold(&mut self) -> bool {
+        let draw = |(n, s): (f64, f64), rng: &mut rand_chacha::ChaCha8Rng| {
+            let p = (s + 1.0) / (n + 2.0);
+            p + (p * (1.0 - p) / (n + 3.0)).sqrt() * brids_env::draw::standard_normal(rng)
+        };
+        let [act, hold] = self.state.episode_modes;
+        let a = draw(act, &mut self.state.rng);
+        let h = draw(hold, &mut self.state.rng);
+        h > a
     }
 
     fn check_observation(&self, obs: &Observation, out: &[usize]) -> Result<(), LearnError> {
@@ -279,6 +304,8 @@ impl Actor for BanditTeam {
 
     fn start_episode(&mut self, _seed: u64) -> Result<(), LearnError> {
         self.pending = None;
+        self.succeeded = false;
+        self.episode_hold = self.params.hold == HoldMode::Episode && self.choose_episode_hold();
         Ok(())
     }
 
@@ -295,6 +322,10 @@ impl Actor for BanditTeam {
             self.separation
                 .allowed_into(&obs.feasible[k], &self.points, &mut mask);
             self.mask = mask;
+            if k > 0 && self.episode_hold {
+                out[k] = hold;
+                continue;
+            }
             let hold_ok = self.hold_allowed(k);
             out[k] = self.choose(self.group(k, b.field), state, hold_ok);
         }
@@ -316,7 +347,11 @@ impl Actor for BanditTeam {
             ));
         }
         self.credit(step, &p, actions)?;
+        self.succeeded |= step.status == Status::Terminated(Termination::Success);
         for (k, &a) in actions.iter().enumerate() {
+            if self.episode_hold && k > 0 {
+                continue; // the episode's mode is learnt from its outcome
+            }
             let g = self.group(k, p.field);
             // A holding robot left the beetle to the others: it gets the team's d.
             let r = if Choice::is_hold(&self.actions, a) {
@@ -331,6 +366,11 @@ impl Actor for BanditTeam {
 
     fn end_episode(&mut self) -> Result<ActorEpisode, LearnError> {
         self.state.episodes_completed += 1;
+        if self.params.hold == HoldMode::Episode {
+            let m = &mut self.state.episode_modes[usize::from(self.episode_hold)];
+            m.0 += 1.0;
+            m.1 += f64::from(u8::from(self.succeeded));
+        }
         Ok(ActorEpisode::default())
     }
 }

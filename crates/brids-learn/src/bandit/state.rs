@@ -2,7 +2,7 @@
 //! atomically, every f64 in its shortest round-trip form, checked against the
 //! configuration on load (every mismatch listed).
 
-use super::config::{BanditConfig, BanditParams};
+use super::config::{BanditConfig, BanditParams, HoldMode};
 use super::table::Table;
 use crate::atomic::write_atomic;
 use crate::config::LearnerParams;
@@ -35,6 +35,8 @@ pub struct BanditState {
     pub(crate) rng: ChaCha8Rng,
     /// Episodes ended.
     pub(crate) episodes_completed: u64,
+    /// `hold = "episode"`: (episodes, successes) of the two modes, [act, hold].
+    pub(crate) episode_modes: [(f64, f64); 2],
 }
 
 /// `[group][state][action]`.
@@ -59,6 +61,10 @@ struct BanditFile {
     n: Cube,
     /// Sum of rewards per cell, cm.
     sum: Cube,
+    /// `hold = "episode"` only: [[episodes, successes] acting, [episodes, successes]
+    /// holding].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    episode_modes: Option<[[f64; 2]; 2]>,
 }
 
 #[derive(Deserialize)]
@@ -147,9 +153,10 @@ impl BanditState {
                 a.directions(),
                 a.distances_cm().len(),
             )
-            .with_hold(params.hold),
+            .with_hold(!params.hold.is_off()),
             rng: ChaCha8Rng::seed_from_u64(seed),
             episodes_completed: 0,
+            episode_modes: [(0.0, 0.0); 2],
         }
     }
 
@@ -186,6 +193,8 @@ impl BanditState {
             rng: RngFile::of(&self.rng),
             n: cube(&t.n, t),
             sum: cube(&t.sum, t),
+            episode_modes: (self.config.hold == HoldMode::Episode)
+                .then(|| self.episode_modes.map(|(n, s)| [n, s])),
         };
         let mut s = serde_json::to_string_pretty(&file).expect("state always serializes");
         s.push('\n');
@@ -256,6 +265,9 @@ impl BanditState {
             table,
             rng: rng.expect("no problems"),
             episodes_completed: f.episodes_completed,
+            episode_modes: f
+                .episode_modes
+                .map_or([(0.0, 0.0); 2], |m| m.map(|[n, s]| (n, s))),
             ..want
         })
     }

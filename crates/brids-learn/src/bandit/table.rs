@@ -96,7 +96,8 @@ impl Table {
         let i = self.index(g, s, a);
         self.n[i] += 1.0;
         self.sum[i] += reward_cm;
-        if mirror {
+        // Hold is read over all states: a mirrored copy would count its sample twice.
+        if mirror && a < self.points() {
             let (ms, ma) = self.mirrored(s, a);
             if (ms, ma) != (s, a) {
                 let j = self.index(g, ms, ma);
@@ -104,6 +105,18 @@ impl Table {
                 self.sum[j] += reward_cm;
             }
         }
+    }
+
+    /// The (count, sum) of group g's Hold arm over every state (Hold's value is read
+    /// state-free: whether a second robot helps depends little on the bearing, and
+    /// pooling learns it eight times faster). (0, 0) without Hold.
+    pub fn hold_all_states(&self, g: usize) -> (f64, f64) {
+        if !self.hold {
+            return (0.0, 0.0);
+        }
+        (0..self.states)
+            .map(|s| self.own(g, s, self.points()))
+            .fold((0.0, 0.0), |acc, x| (acc.0 + x.0, acc.1 + x.1))
     }
 
     /// Own (count, sum) of (g, s, a).
