@@ -335,7 +335,8 @@ impl Env {
             r.replans = 0;
             r.arrived = false;
             r.phase = Phase::Moving;
-            if Choice::is_hold(&self.actions, actions[k]) {
+            r.holding = Choice::is_hold(&self.actions, actions[k]);
+            if r.holding {
                 // Hold: no travel, no aiming; it stands as an obstacle.
                 r.route.clear();
                 r.arrived = true;
@@ -387,12 +388,10 @@ impl Env {
 
         // Spray.
         if self.status.is_running() {
-            for (r, &a) in self.robots.iter_mut().zip(actions) {
-                // A holding robot keeps its pump off and stays still (settled).
-                let hold = Choice::is_hold(&self.actions, a);
-                r.pump_on = !hold;
+            for r in &mut self.robots {
+                r.pump_on = !r.holding; // a holding robot keeps its pump off
                 r.phase = Phase::Ready;
-                r.settled = hold;
+                r.settled = false;
             }
             let spray_ticks = (self.params.timing.spray_s / dt).round() as u64;
             let per_beetle = self.params.ticks_per_beetle_step() as u64;
@@ -402,7 +401,7 @@ impl Env {
                 // With every robot settled (aimed, not too close) and nothing recorded,
                 // the control steps before the next beetle step change nothing: skip
                 // them (the results are bit-for-bit those of stepping through).
-                if self.trajectory.is_none() && self.robots.iter().all(|r| r.settled) {
+                if self.trajectory.is_none() && self.robots.iter().all(|r| r.settled || r.holding) {
                     let next_beetle = (self.tick / per_beetle + 1) * per_beetle;
                     let skip = (next_beetle - 1 - self.tick)
                         .min(spray_ticks - done - 1)
@@ -468,7 +467,9 @@ impl Env {
             .extend(self.robots.iter().map(|r| r.pose.pos));
         for k in 0..self.robots.len() {
             let pose = self.robots[k].pose;
-            let idle = if spraying {
+            let idle = if self.robots[k].holding {
+                true // Hold: it keeps still all iteration
+            } else if spraying {
                 self.robots[k].settled
             } else {
                 self.robots[k].phase == Phase::Ready

@@ -45,6 +45,8 @@ pub(crate) struct Robot {
     pub stall_ticks: u32,
     /// Replans caused by stalls in this iteration (the deadlock breaker counts them).
     pub replans: u32,
+    /// Holding this iteration (`brids_env::Choice::Hold`): no travel, no aiming, pump off.
+    pub holding: bool,
 }
 
 impl Robot {
@@ -63,6 +65,7 @@ impl Robot {
             best_dist: f64::INFINITY,
             stall_ticks: 0,
             replans: 0,
+            holding: false,
         }
     }
 
