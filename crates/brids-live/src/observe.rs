@@ -141,6 +141,32 @@ impl Observer {
             .collect()
     }
 
+    /// [`Observer::targets`] with the opt-in Hold ([`brids_env::Choice::Hold`], index
+    /// = the action count): a holding robot's target is where it stands (`robots[k]`).
+    pub fn targets_with_hold(
+        &self,
+        beetle: &Pose,
+        robots: &[Pose],
+        actions: &[usize],
+    ) -> Result<Vec<Target>, LiveError> {
+        let hold = brids_env::Choice::hold_index(&self.actions);
+        // Points for every robot (a holder's placeholder 0), then holders' own positions.
+        let points: Vec<usize> = actions
+            .iter()
+            .map(|&a| if a == hold { 0 } else { a })
+            .collect();
+        let mut targets = self.targets(beetle, &points)?;
+        for ((t, &a), r) in targets.iter_mut().zip(actions).zip(robots) {
+            if a == hold {
+                *t = Target {
+                    point: r.pos,
+                    clamped: false,
+                };
+            }
+        }
+        Ok(targets)
+    }
+
     /// Whether the beetle at `p` ends the episode (success, restricted zone, off the
     /// platform); iteration and time caps are the world's to add.
     pub fn status(&self, p: Vec2) -> Status {

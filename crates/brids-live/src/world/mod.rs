@@ -74,6 +74,8 @@ struct Episode {
     targets: Vec<Target>,
     stage: Shown,
     pumping: bool,
+    /// Robots holding this iteration (`brids_env::Choice::Hold`): wheels 0, pump off.
+    holding: Vec<bool>,
     beetle: usize,
 }
 
@@ -414,9 +416,12 @@ impl LiveWorld {
                 break;
             }
             for k in 0..robots.len() {
-                let speeds = self
-                    .travel
-                    .travel_period(k, travel, &robots, beetle.pos, now);
+                let speeds = if self.episode()?.holding[k] {
+                    None // Hold: wheels stay at 0
+                } else {
+                    self.travel
+                        .travel_period(k, travel, &robots, beetle.pos, now)
+                };
                 self.drive(k, speeds)?;
             }
         }
@@ -426,7 +431,10 @@ impl LiveWorld {
     /// Spray: pumps on for `timing.spray_s`, robots kept aimed, then pumps off.
     fn spray_stage(&mut self) -> Result<(), LiveError> {
         let n = self.markers.len();
-        (0..n).try_for_each(|k| self.pump(k, true))?;
+        let holding = self.episode()?.holding.clone();
+        (0..n)
+            .filter(|&k| !holding[k])
+            .try_for_each(|k| self.pump(k, true))?;
         let ep = self.episode()?;
         ep.stage = Shown::Spray;
         ep.pumping = true;
@@ -437,7 +445,11 @@ impl LiveWorld {
                 break;
             }
             for (k, r) in robots.iter().enumerate() {
-                let speeds = self.travel.spray_period(r, beetle.pos);
+                let speeds = if holding[k] {
+                    None
+                } else {
+                    self.travel.spray_period(r, beetle.pos)
+                };
                 self.drive(k, speeds)?;
             }
         }
@@ -458,11 +470,14 @@ impl LiveWorld {
         let ep = self.episode()?;
         let (start_s, field) = (ep.clock.now_s(), ep.field);
         let (robots, beetle) = tracked_poses(self.board()?, n)?;
-        let targets = self.observer.targets(&beetle, actions)?;
+        let targets = self.observer.targets_with_hold(&beetle, &robots, actions)?;
+        let hold = brids_env::Choice::hold_index(self.observer.actions());
+        let holding: Vec<bool> = actions.iter().map(|&a| a == hold).collect();
         let points: Vec<Vec2> = targets.iter().map(|t| t.point).collect();
         let clamped: Vec<bool> = targets.iter().map(|t| t.clamped).collect();
         let ep = self.episode()?;
         ep.targets.clone_from(&targets);
+        ep.holding.clone_from(&holding);
         ep.stage = Shown::Travel;
         let iteration = ep.iteration;
         let t_s = self.host_s();
@@ -474,6 +489,10 @@ impl LiveWorld {
             clamped: clamped.clone(),
         })?;
         let mut travel = self.travel.start(&robots, &points, start_s);
+        for (t, _) in travel.iter_mut().zip(&holding).filter(|(_, h)| **h) {
+            t.phase = Phase::Ready; // Hold: no travel, already where it should be
+            t.arrived = true;
+        }
         self.travel_stage(&mut travel, start_s)?;
         let ep = self.episode()?;
         let (at_t_s, running) = (ep.clock.now_s(), ep.status.is_running());
@@ -581,6 +600,7 @@ impl Environment for LiveWorld {
             targets: Vec::new(),
             stage: Shown::Travel,
             pumping: false,
+            holding: vec![false; n],
             beetle,
         });
         self.tell(ConsoleEvent::EpisodeStarted {

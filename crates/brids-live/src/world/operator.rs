@@ -150,7 +150,10 @@ impl LiveWorld {
         let ep = self.episode()?;
         ep.clock.pause(started.elapsed());
         if ep.pumping {
-            (0..self.markers.len()).try_for_each(|k| self.pump(k, true))?;
+            let holding = ep.holding.clone();
+            (0..self.markers.len())
+                .filter(|&k| !holding[k])
+                .try_for_each(|k| self.pump(k, true))?;
         }
         self.tell(ConsoleEvent::Accepted(OperatorCommand::Resume))
     }
