@@ -226,3 +226,88 @@ fn bad_input_is_an_error_not_a_panic() {
         .unwrap_err();
     assert!(matches!(e, LearnError::NoPendingSelection));
 }
+
+fn hold_config(hold: HoldMode) -> BanditConfig {
+    BanditConfig {
+        hold,
+        ..BanditConfig::default()
+    }
+}
+
+#[test]
+fn hold_arm_gets_the_team_reward_and_wins_when_it_pays() {
+    let mut team = BanditTeam::new(&learner(), params(hold_config(HoldMode::Iteration)), 3);
+    // Hold is action 24 (one past the 24 points). Robot 0 at point 1, robot 1 holds;
+    // the beetle walks 3 cm toward the sub-goal: d = 3. Robot 0 is followed (e₀ = 3),
+    // robot 1's holding is credited with the team's d = 3 too.
+    iterate(&mut team, [1, 24], 3.0, Status::Running);
+    let t = team.state().table();
+    let hold = |s: usize| (s * 25) + 24; // group 0, state s, 25 arms per state
+    assert_eq!((t.n[1], t.sum[1]), (1.0, 3.0));
+    assert_eq!((t.n[hold(0)], t.sum[hold(0)]), (1.0, 3.0));
+    // Hold is not mirrored (it is read over all states): one sample in all.
+    assert_eq!(t.n.iter().sum::<f64>(), 2.0);
+    // Teach it: holding pays 5 cm a time, every point −5 (robot 0's point 1 too, but
+    // its table is the same, so robot 0 keeps its best point while robot 1 holds).
+    let mut team = BanditTeam::new(&learner(), params(hold_config(HoldMode::Iteration)), 3);
+    for a in 0..24 {
+        for _ in 0..5 {
+            iterate(&mut team, [a, a], -5.0, Status::Running);
+        }
+    }
+    for _ in 0..20 {
+        iterate(&mut team, [1, 24], 5.0, Status::Running);
+    }
+    let mut out = [0; 2];
+    let mut holds = 0;
+    for _ in 0..50 {
+        team.act(&obs(Pose::new(50.0, 50.0, 0.0), 0), &mut out)
+            .unwrap();
+        assert_ne!(out[0], 24, "robot 0 never holds");
+        holds += usize::from(out[1] == 24);
+        team.observe(&step(5.0, Status::Running), &out).unwrap();
+    }
+    // Hold's posterior mean is ≈ 5 (sd 1/√21). Robot 0 takes point 1 (20 samples of
+    // +5); the separation rule keeps robot 1 off it, and every other point has had
+    // five samples of 0 or −5 (and the prior 2): mean ≤ 2/6 ≈ 0.3 even with the
+    // neighbour prior, sd ≤ 1/√6. Thompson picks Hold for robot 1 essentially always.
+    assert!(holds >= 48, "robot 1 held {holds} of 50 times");
+}
+
+#[test]
+fn hold_off_never_holds_and_episode_mode_learns_from_outcomes() {
+    let mut out = [0; 2];
+    let o = obs(Pose::new(50.0, 50.0, 0.0), 0);
+    let mut off = BanditTeam::new(&learner(), params(BanditConfig::default()), 5);
+    for _ in 0..100 {
+        off.act(&o, &mut out).unwrap();
+        assert!(out.iter().all(|&a| a < 24));
+        off.observe(&step(1.0, Status::Running), &out).unwrap();
+    }
+    // Episode mode: holding episodes all succeed, acting ones all fail → after 20
+    // episodes, robot 1 holds in almost every episode (posterior means 21/22 vs 1/22
+    // or so, sd ≤ 0.2).
+    let mut team = BanditTeam::new(&learner(), params(hold_config(HoldMode::Episode)), 5);
+    let mut held = Vec::new();
+    for _ in 0..40 {
+        team.start_episode(0).unwrap();
+        team.act(&o, &mut out).unwrap();
+        assert!(out[0] < 24, "robot 0 acts");
+        let holding = out[1] == 24;
+        held.push(holding);
+        let end = if holding {
+            Status::Terminated(Termination::Success)
+        } else {
+            Status::Truncated(brids_env::Truncation::Exhausted)
+        };
+        team.observe(&step(1.0, end), &out).unwrap();
+        team.end_episode().unwrap();
+    }
+    let late = held[20..].iter().filter(|&&h| h).count();
+    assert!(late >= 18, "held in {late} of the last 20 episodes");
+    // The mode statistics survive a save and load.
+    let json = team.state().to_json();
+    let p = params(hold_config(HoldMode::Episode));
+    let back = BanditState::from_json(&json, &learner(), &p, Path::new("t")).unwrap();
+    assert_eq!(&back, team.state());
+}
