@@ -111,7 +111,9 @@ impl Experiment {
             ),
             _ => (lp.action_set().clone(), lp.robots()),
         };
-        let world = SimWorld::new(arena, sim, robots, actions.clone())?;
+        // Hold is opt-in: only a bandit with `hold` on may choose it.
+        let hold = preset.bandit.as_ref().is_some_and(|b| !b.hold.is_off());
+        let world = SimWorld::new(arena, sim, robots, actions.clone())?.with_hold(hold);
         Ok(Experiment {
             preset: preset.clone(),
             models,

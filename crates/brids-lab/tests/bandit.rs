@@ -44,6 +44,21 @@ fn presets_load_and_the_paper_presets_have_no_bandit_section() {
 }
 
 #[test]
+fn b_plus_hold_holds_by_episode_and_b_plus_is_unchanged() {
+    let h = load("B+hold", &[]);
+    assert!(
+        h.bandit
+            .as_ref()
+            .is_some_and(|p| p.hold == brids_learn::HoldMode::Episode)
+    );
+    assert!(h.to_toml().contains("hold = \"episode\""));
+    // B+ leaves Hold off, and off is not written (its resolved files are unchanged).
+    let b = load("B+", &[]);
+    assert!(b.bandit.as_ref().is_some_and(|p| p.hold.is_off()));
+    assert!(!b.to_toml().contains("hold"));
+}
+
+#[test]
 fn a_bad_bandit_value_is_named() {
     let root = brids_lab::preset::repo_root();
     let path = brids_lab::preset::find_preset("B+", &root).unwrap();

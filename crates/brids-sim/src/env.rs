@@ -62,6 +62,8 @@ pub struct Env {
     /// `BLOCKED_S` and `STALL_S` in control steps.
     blocked_limit: u32,
     stall_limit: u32,
+    /// Accept [`Choice::Hold`] (action index = the action count). Default false.
+    hold_allowed: bool,
 }
 
 impl Env {
@@ -105,7 +107,13 @@ impl Env {
             shocks_total: 0,
             recording: false,
             trajectory: None,
+            hold_allowed: false,
         })
+    }
+
+    /// Accepts (or refuses, the default) the opt-in [`Choice::Hold`] in `step`.
+    pub fn set_hold_allowed(&mut self, allowed: bool) {
+        self.hold_allowed = allowed;
     }
 
     /// The arena.
@@ -289,11 +297,15 @@ impl Env {
         }
         if let Some(&a) = actions
             .iter()
-            .find(|&&a| Choice::decode(&self.actions, a).is_none())
+            .find(|&&a| match Choice::decode(&self.actions, a) {
+                Some(Choice::Point(_)) => false,
+                Some(Choice::Hold) => !self.hold_allowed,
+                None => true,
+            })
         {
+            let hold = if self.hold_allowed { " or Hold" } else { "" };
             return Err(SimError::BadCall(format!(
-                "action {a} is out of range 0..={} ({} is Hold)",
-                self.actions.len(),
+                "action {a} is out of range 0..{}{hold}",
                 self.actions.len()
             )));
         }

@@ -21,6 +21,8 @@ pub struct SimWorld {
     params: SimParams,
     robots: usize,
     actions: ActionSet,
+    /// Its environments accept `brids_env::Choice::Hold` (default false).
+    hold_allowed: bool,
 }
 
 impl SimWorld {
@@ -41,7 +43,16 @@ impl SimWorld {
             params,
             robots,
             actions,
+            hold_allowed: false,
         })
+    }
+
+    /// The same world whose environments accept (or refuse) `brids_env::Choice::Hold`.
+    pub fn with_hold(self, allowed: bool) -> Self {
+        SimWorld {
+            hold_allowed: allowed,
+            ..self
+        }
     }
 
     /// The arena.
@@ -69,12 +80,13 @@ impl SimWorld {
         beetle_seed: u64,
         beetles: usize,
     ) -> Result<SimReplication, SimError> {
-        let env = Env::new(
+        let mut env = Env::new(
             self.arena.clone(),
             self.params.clone(),
             self.robots,
             self.actions.clone(),
         )?;
+        env.set_hold_allowed(self.hold_allowed);
         Ok(SimReplication {
             env,
             beetles: self.draw_beetles(beetle_seed, beetles),

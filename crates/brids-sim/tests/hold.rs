@@ -10,7 +10,9 @@ use rand_chacha::ChaCha8Rng;
 
 fn env(robots: usize) -> Env {
     let params = SimConfig::default().validate("test").unwrap();
-    Env::new(Arena::v1(), params, robots, ActionSet::paper24()).unwrap()
+    let mut env = Env::new(Arena::v1(), params, robots, ActionSet::paper24()).unwrap();
+    env.set_hold_allowed(true);
+    env
 }
 
 fn traits() -> BeetleTraits {
@@ -52,6 +54,16 @@ fn hold_is_in_range_and_one_past_it_is_not() {
     let mut env = env(1);
     env.reset(7, &[traits()]).unwrap();
     let hold = Choice::hold_index(env.action_set());
+    // Without the opt-in, Hold is out of range (as every index ≥ 24 was before).
+    let mut refusing = Env::new(
+        Arena::v1(),
+        SimConfig::default().validate("t").unwrap(),
+        1,
+        ActionSet::paper24(),
+    )
+    .unwrap();
+    refusing.reset(7, &[traits()]).unwrap();
+    assert!(matches!(refusing.step(&[hold]), Err(SimError::BadCall(_))));
     let err = env.step(&[hold + 1]).unwrap_err();
     assert!(
         matches!(err, SimError::BadCall(ref m) if m.contains("out of range")),
