@@ -55,7 +55,7 @@ fn b_plus_hold_holds_by_episode_and_b_plus_is_unchanged() {
     // B+ leaves Hold off, and off is not written (its resolved files are unchanged).
     let b = load("B+", &[]);
     assert!(b.bandit.as_ref().is_some_and(|p| p.hold.is_off()));
-    assert!(!b.to_toml().contains("hold"));
+    assert!(!b.to_toml().contains("\nhold ="));
 }
 
 #[test]
