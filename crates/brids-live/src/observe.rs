@@ -250,6 +250,22 @@ mod tests {
     }
 
     #[test]
+    fn a_holding_robots_target_is_where_it_stands() {
+        let o = observer();
+        let beetle = Pose {
+            pos: Vec2::new(50.0, 40.0),
+            heading_rad: 0.0,
+        };
+        let robots = [Pose::new(10.0, 10.0, 0.0), Pose::new(20.0, 70.0, 1.0)];
+        // 24 actions: index 24 is Hold. Robot 0 goes to point 1, robot 1 holds.
+        let t = o.targets_with_hold(&beetle, &robots, &[1, 24]).unwrap();
+        assert_eq!(t[0].point, o.targets(&beetle, &[1]).unwrap()[0].point);
+        assert_eq!(t[1].point, Vec2::new(20.0, 70.0));
+        assert!(!t[1].clamped);
+        assert!(o.targets_with_hold(&beetle, &robots, &[1, 25]).is_err());
+    }
+
+    #[test]
     fn targets_replace_infeasible_points_and_refuse_unknown_actions() {
         let o = observer();
         let arena = Arena::v1();
