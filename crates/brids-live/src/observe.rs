@@ -141,6 +141,32 @@ impl Observer {
             .collect()
     }
 
+    /// [`Observer::targets`] with the opt-in Hold ([`brids_env::Choice::Hold`], index
+    /// = the action count): a holding robot's target is where it stands (`robots[k]`).
+    pub fn targets_with_hold(
+        &self,
+        beetle: &Pose,
+        robots: &[Pose],
+        actions: &[usize],
+    ) -> Result<Vec<Target>, LiveError> {
+        let hold = brids_env::Choice::hold_index(&self.actions);
+        // Points for every robot (a holder's placeholder 0), then holders' own positions.
+        let points: Vec<usize> = actions
+            .iter()
+            .map(|&a| if a == hold { 0 } else { a })
+            .collect();
+        let mut targets = self.targets(beetle, &points)?;
+        for ((t, &a), r) in targets.iter_mut().zip(actions).zip(robots) {
+            if a == hold {
+                *t = Target {
+                    point: r.pos,
+                    clamped: false,
+                };
+            }
+        }
+        Ok(targets)
+    }
+
     /// Whether the beetle at `p` ends the episode (success, restricted zone, off the
     /// platform); iteration and time caps are the world's to add.
     pub fn status(&self, p: Vec2) -> Status {
@@ -221,6 +247,22 @@ mod tests {
             .snapshot(&board(Some((20.0, 20.0)), &[(40.0, 20.0)]), 2, 0.0, None)
             .unwrap_err();
         assert_eq!(err.to_string(), "robot 1 has no good pose");
+    }
+
+    #[test]
+    fn a_holding_robots_target_is_where_it_stands() {
+        let o = observer();
+        let beetle = Pose {
+            pos: Vec2::new(50.0, 40.0),
+            heading_rad: 0.0,
+        };
+        let robots = [Pose::new(10.0, 10.0, 0.0), Pose::new(20.0, 70.0, 1.0)];
+        // 24 actions: index 24 is Hold. Robot 0 goes to point 1, robot 1 holds.
+        let t = o.targets_with_hold(&beetle, &robots, &[1, 24]).unwrap();
+        assert_eq!(t[0].point, o.targets(&beetle, &[1]).unwrap()[0].point);
+        assert_eq!(t[1].point, Vec2::new(20.0, 70.0));
+        assert!(!t[1].clamped);
+        assert!(o.targets_with_hold(&beetle, &robots, &[1, 25]).is_err());
     }
 
     #[test]

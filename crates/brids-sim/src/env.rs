@@ -5,7 +5,9 @@ use crate::beetle::{Beetle, BeetleTraits, Behaviour, Source};
 use crate::config::{RobotConfig, SimParams};
 use crate::robot::{self, Disc, Nav, Phase, Robot};
 use crate::trajectory::{BeetleFrame, Frame, RobotFrame, TrajPhase, Trajectory};
-use brids_env::{ActionRules, Arena, BeetleObs, Observation, Snapshot, Status, Step, Truncation};
+use brids_env::{
+    ActionRules, Arena, BeetleObs, Choice, Observation, Snapshot, Status, Step, Truncation,
+};
 use brids_geom::{
     ActionSet, Pose, Vec2, deg, point_segment_distance_sq, trig, wrap_angle, wrap_angle_near,
 };
@@ -60,6 +62,8 @@ pub struct Env {
     /// `BLOCKED_S` and `STALL_S` in control steps.
     blocked_limit: u32,
     stall_limit: u32,
+    /// Accept [`Choice::Hold`] (action index = the action count). Default false.
+    hold_allowed: bool,
 }
 
 impl Env {
@@ -103,7 +107,13 @@ impl Env {
             shocks_total: 0,
             recording: false,
             trajectory: None,
+            hold_allowed: false,
         })
+    }
+
+    /// Accepts (or refuses, the default) the opt-in [`Choice::Hold`] in `step`.
+    pub fn set_hold_allowed(&mut self, allowed: bool) {
+        self.hold_allowed = allowed;
     }
 
     /// The arena.
@@ -268,7 +278,9 @@ impl Env {
     /// Runs one iteration: every robot drives to its action point (`actions[k]`, an
     /// index into the action set, relative to beetle 0 now), then all pumps blow for
     /// `timing.spray_s`. An infeasible action is replaced by the nearest feasible action
-    /// point (see [`Step::clamped`]).
+    /// point (see [`Step::clamped`]). The opt-in action index `actions.len()`
+    /// ([`Choice::Hold`]) keeps a robot where it is with its pump off for the iteration
+    /// (its target is its position; others plan around it; contacts still shock).
     pub fn step(&mut self, actions: &[usize]) -> Result<Step, SimError> {
         if !self.started {
             return Err(SimError::BadCall("call reset before step".into()));
@@ -283,9 +295,17 @@ impl Env {
                 self.n_robots
             )));
         }
-        if let Some(&a) = actions.iter().find(|&&a| a >= self.actions.len()) {
+        if let Some(&a) = actions
+            .iter()
+            .find(|&&a| match Choice::decode(&self.actions, a) {
+                Some(Choice::Point(_)) => false,
+                Some(Choice::Hold) => !self.hold_allowed,
+                None => true,
+            })
+        {
+            let hold = if self.hold_allowed { " or Hold" } else { "" };
             return Err(SimError::BadCall(format!(
-                "action {a} is out of range 0..{}",
+                "action {a} is out of range 0..{}{hold}",
                 self.actions.len()
             )));
         }
@@ -295,7 +315,13 @@ impl Env {
         let b0 = self.beetles[0].pose;
         let mut targets = Vec::with_capacity(self.n_robots);
         let mut clamped = Vec::with_capacity(self.n_robots);
-        for &a in actions {
+        for (k, &a) in actions.iter().enumerate() {
+            if Choice::is_hold(&self.actions, a) {
+                // Hold: its target is where it stands (always allowed).
+                targets.push(self.robots[k].pose.pos);
+                clamped.push(false);
+                continue;
+            }
             let p = self.actions.point(&b0, a);
             if rules.allows(&self.arena, &b0, p) {
                 targets.push(p);
@@ -321,6 +347,14 @@ impl Env {
             r.replans = 0;
             r.arrived = false;
             r.phase = Phase::Moving;
+            r.holding = Choice::is_hold(&self.actions, actions[k]);
+            if r.holding {
+                // Hold: no travel, no aiming; it stands as an obstacle.
+                r.route.clear();
+                r.arrived = true;
+                r.phase = Phase::Ready;
+                continue;
+            }
             self.discs.clear();
             for (j, &t) in targets.iter().enumerate() {
                 if j != k && t.dist_plain(targets[k]) >= keep_out {
@@ -367,7 +401,7 @@ impl Env {
         // Spray.
         if self.status.is_running() {
             for r in &mut self.robots {
-                r.pump_on = true;
+                r.pump_on = !r.holding; // a holding robot keeps its pump off
                 r.phase = Phase::Ready;
                 r.settled = false;
             }
@@ -379,7 +413,7 @@ impl Env {
                 // With every robot settled (aimed, not too close) and nothing recorded,
                 // the control steps before the next beetle step change nothing: skip
                 // them (the results are bit-for-bit those of stepping through).
-                if self.trajectory.is_none() && self.robots.iter().all(|r| r.settled) {
+                if self.trajectory.is_none() && self.robots.iter().all(|r| r.settled || r.holding) {
                     let next_beetle = (self.tick / per_beetle + 1) * per_beetle;
                     let skip = (next_beetle - 1 - self.tick)
                         .min(spray_ticks - done - 1)
@@ -445,7 +479,9 @@ impl Env {
             .extend(self.robots.iter().map(|r| r.pose.pos));
         for k in 0..self.robots.len() {
             let pose = self.robots[k].pose;
-            let idle = if spraying {
+            let idle = if self.robots[k].holding {
+                true // Hold: it keeps still all iteration
+            } else if spraying {
                 self.robots[k].settled
             } else {
                 self.robots[k].phase == Phase::Ready

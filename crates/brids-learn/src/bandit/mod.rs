@@ -17,14 +17,14 @@ mod config;
 mod state;
 mod table;
 
-pub use config::{BanditConfig, BanditParams, Credit, Exploration};
+pub use config::{BanditConfig, BanditParams, Credit, Exploration, HoldMode};
 pub use state::{BANDIT_FORMAT, BANDIT_VERSION, BanditState};
 pub use table::{Table, bearing_state, posterior};
 
 use crate::config::LearnerParams;
 use crate::error::LearnError;
 use crate::reward::{goal_progress_cm, robot_approach_cm};
-use brids_env::{Actor, ActorEpisode, Observation, Separation, Status, Step, Termination};
+use brids_env::{Actor, ActorEpisode, Choice, Observation, Separation, Status, Step, Termination};
 use brids_geom::{ActionSet, Vec2};
 use rand::Rng;
 use std::path::Path;
@@ -50,6 +50,14 @@ pub struct BanditTeam {
     pending: Option<Pending>,
     mask: Vec<bool>,
     rewards: Vec<f64>,
+    /// The last iteration's team reward (d less the end penalty), cm: a holder's credit.
+    team_reward: f64,
+    /// Scratch: the earlier robots' points (Hold left out) for the separation rule.
+    points: Vec<usize>,
+    /// `hold = "episode"`: robots ≥ 1 hold throughout this episode.
+    episode_hold: bool,
+    /// The episode has ended in success.
+    succeeded: bool,
 }
 
 fn input(call: &'static str, message: String) -> LearnError {
@@ -72,6 +80,10 @@ impl BanditTeam {
             separation: Separation::new(&actions, learner.min_separation_cm()),
             mask: vec![false; actions.len()],
             rewards: vec![0.0; learner.robots()],
+            team_reward: 0.0,
+            points: Vec::with_capacity(learner.robots()),
+            episode_hold: false,
+            succeeded: false,
             robots: learner.robots(),
             fields: learner.fields(),
             actions,
@@ -122,8 +134,13 @@ impl BanditTeam {
         } else {
             (0.0, 0.0)
         };
+        let own = if a < t.points() {
+            t.own(g, s, a)
+        } else {
+            t.hold_all_states(g)
+        };
         let (mean, sd) = posterior(
-            t.own(g, s, a),
+            own,
             nb,
             p.neighbour_weight,
             p.prior_mean_cm,
@@ -140,20 +157,24 @@ impl BanditTeam {
 
     /// Robot k's action among `self.mask`'s allowed ones (at least one is: the
     /// separation rule falls back to every action).
-    fn choose(&mut self, g: usize, s: usize) -> usize {
+    /// With `hold_ok`, Hold (index `self.mask.len()`) is one more candidate, after the
+    /// points.
+    fn choose(&mut self, g: usize, s: usize, hold_ok: bool) -> usize {
+        let hold = Choice::hold_index(&self.actions);
+        let allowed = |a: usize, mask: &[bool]| if a == hold { hold_ok } else { mask[a] };
         if self.params.exploration == Exploration::Greedy
             && self.state.rng.random::<f64>() < self.params.epsilon
         {
-            let count = self.mask.iter().filter(|&&m| m).count();
+            let count = self.mask.iter().filter(|&&m| m).count() + usize::from(hold_ok);
             let i = self.state.rng.random_range(0..count);
-            return (0..self.mask.len())
-                .filter(|&a| self.mask[a])
+            return (0..=hold)
+                .filter(|&a| allowed(a, &self.mask))
                 .nth(i)
                 .expect("i < count");
         }
         let mut best = (0, f64::NEG_INFINITY);
-        for a in 0..self.mask.len() {
-            if self.mask[a] {
+        for a in 0..=hold {
+            if allowed(a, &self.mask) {
                 let v = self.score(g, s, a);
                 if v > best.1 {
                     best = (a, v);
@@ -161,6 +182,26 @@ impl BanditTeam {
             }
         }
         best.0
+    }
+
+    /// Whether robot k may hold: with Hold enabled, every robot but robot 0 (which
+    /// always acts, so the roles stay put and someone always sprays).
+    fn hold_allowed(&self, k: usize) -> bool {
+        self.params.hold == HoldMode::Iteration && k > 0
+    }
+
+    /// `hold = "episode"`: whether robots ≥ 1 hold this episode, by a draw from each
+    /// mode's posterior of the episode success rate (mean (s + 1)/(n + 2), the Beta
+    /// posterior's, with its sd (p(1 − p)/(n + 3))^½: a Gaussian approximation).
+    fn choose_episode_hold(&mut self) -> bool {
+        let draw = |(n, s): (f64, f64), rng: &mut rand_chacha::ChaCha8Rng| {
+            let p = (s + 1.0) / (n + 2.0);
+            p + (p * (1.0 - p) / (n + 3.0)).sqrt() * brids_env::draw::standard_normal(rng)
+        };
+        let [act, hold] = self.state.episode_modes;
+        let a = draw(act, &mut self.state.rng);
+        let h = draw(hold, &mut self.state.rng);
+        h > a
     }
 
     fn check_observation(&self, obs: &Observation, out: &[usize]) -> Result<(), LearnError> {
@@ -206,7 +247,8 @@ impl BanditTeam {
     }
 
     /// The reward each robot is credited with for an iteration (into `self.rewards`).
-    fn credit(&mut self, step: &Step, p: &Pending) -> Result<(), LearnError> {
+    /// A holding robot cannot be the one followed (it sprays nothing).
+    fn credit(&mut self, step: &Step, p: &Pending, actions: &[usize]) -> Result<(), LearnError> {
         let call = "BanditTeam::observe";
         let (ts, te) = (&step.t_s, step.t_e());
         if ts.robots.len() != self.robots || te.robots.len() != self.robots {
@@ -230,9 +272,11 @@ impl BanditTeam {
         if !reward.is_finite() {
             return Err(input(call, "the step's poses are not finite".into()));
         }
+        self.team_reward = reward;
         let followed = match self.params.credit {
             Credit::Team => None,
             Credit::Followed => (0..self.robots)
+                .filter(|&k| !Choice::is_hold(&self.actions, actions[k]))
                 .map(|k| {
                     (
                         k,
@@ -260,6 +304,8 @@ impl Actor for BanditTeam {
 
     fn start_episode(&mut self, _seed: u64) -> Result<(), LearnError> {
         self.pending = None;
+        self.succeeded = false;
+        self.episode_hold = self.params.hold == HoldMode::Episode && self.choose_episode_hold();
         Ok(())
     }
 
@@ -267,12 +313,21 @@ impl Actor for BanditTeam {
         self.check_observation(obs, out)?;
         let b = obs.now.beetles[0];
         let state = bearing_state(&b.pose, b.subgoal, self.params.bearing_sectors);
+        let hold = Choice::hold_index(&self.actions);
         for k in 0..self.robots {
             let mut mask = std::mem::take(&mut self.mask);
+            // Separation from the earlier robots' points (a holding robot has none).
+            self.points.clear();
+            self.points.extend(out[..k].iter().filter(|&&a| a != hold));
             self.separation
-                .allowed_into(&obs.feasible[k], &out[..k], &mut mask);
+                .allowed_into(&obs.feasible[k], &self.points, &mut mask);
             self.mask = mask;
-            out[k] = self.choose(self.group(k, b.field), state);
+            if k > 0 && self.episode_hold {
+                out[k] = hold;
+                continue;
+            }
+            let hold_ok = self.hold_allowed(k);
+            out[k] = self.choose(self.group(k, b.field), state, hold_ok);
         }
         self.pending = Some(Pending {
             field: b.field,
@@ -284,16 +339,26 @@ impl Actor for BanditTeam {
 
     fn observe(&mut self, step: &Step, actions: &[usize]) -> Result<(), LearnError> {
         let p = self.pending.take().ok_or(LearnError::NoPendingSelection)?;
-        if actions.len() != self.robots || actions.iter().any(|&a| a >= self.actions.len()) {
+        let top = self.state.table.actions();
+        if actions.len() != self.robots || actions.iter().any(|&a| a >= top) {
             return Err(input(
                 "BanditTeam::observe",
                 format!("actions {actions:?} do not fit {} robots", self.robots),
             ));
         }
-        self.credit(step, &p)?;
+        self.credit(step, &p, actions)?;
+        self.succeeded |= step.status == Status::Terminated(Termination::Success);
         for (k, &a) in actions.iter().enumerate() {
+            if self.episode_hold && k > 0 {
+                continue; // the episode's mode is learnt from its outcome
+            }
             let g = self.group(k, p.field);
-            let r = self.rewards[k];
+            // A holding robot left the beetle to the others: it gets the team's d.
+            let r = if Choice::is_hold(&self.actions, a) {
+                self.team_reward
+            } else {
+                self.rewards[k]
+            };
             self.state.table.add(g, p.state, a, r, self.params.mirror);
         }
         Ok(())
@@ -301,6 +366,11 @@ impl Actor for BanditTeam {
 
     fn end_episode(&mut self) -> Result<ActorEpisode, LearnError> {
         self.state.episodes_completed += 1;
+        if self.params.hold == HoldMode::Episode {
+            let m = &mut self.state.episode_modes[usize::from(self.episode_hold)];
+            m.0 += 1.0;
+            m.1 += f64::from(u8::from(self.succeeded));
+        }
         Ok(ActorEpisode::default())
     }
 }
