@@ -43,6 +43,7 @@ pub mod placement;
 mod pose;
 pub mod pose_board;
 pub mod pose_json;
+pub mod pose_publish;
 pub mod pose_source;
 pub mod pose_tcp;
 pub mod pose_trace;

@@ -3,9 +3,9 @@
 //! frames, a robot that goes missing for a while), encoded in the rig's tracker protocol
 //! through its calibration inverted, so that the host's own source maps them back.
 
+use crate::pose_publish::{self, PublishedPose};
 use crate::rig::TrackerKind;
-use crate::tuio::{self, TuioFrame, TuioObject};
-use crate::{Calibration, Pose as TrackedPose, Quality, pose_json};
+use crate::{Calibration, Pose as TrackedPose, Quality};
 use brids_env::draw::standard_normal_pair;
 use brids_sim::physical::PhysicalWorld;
 use rand::{Rng, SeedableRng};
@@ -229,52 +229,38 @@ impl TrackerSim {
     }
 }
 
-/// A frame as bytes in the rig's protocol: one TUIO bundle, or JSON lines (one per
-/// sighting, each ended by a newline). Positions go through `calibration` inverted.
+/// A frame as bytes in the rig's protocol (`pose_publish::encode_frame`): one TUIO
+/// bundle, or JSON lines (one per sighting, each ended by a newline), every sighting
+/// `Good`. Positions go through `calibration` inverted.
 pub fn encode(frame: &Frame, kind: TrackerKind, calibration: &Calibration) -> Vec<u8> {
-    let unmapped = frame
+    let poses: Vec<PublishedPose> = frame
         .sightings
         .iter()
-        .map(|s| (s, calibration.invert(s.x_cm, s.y_cm, s.heading_rad)));
-    match kind {
-        TrackerKind::TuioUdp => {
-            let objects = unmapped
-                .map(|(s, (x, y, a))| TuioObject {
-                    session_id: s.session_id,
-                    class_id: s.marker_id as i32,
-                    x: x as f32,
-                    y: y as f32,
-                    angle_rad: a as f32,
-                })
-                .collect();
-            let f = TuioFrame {
-                fseq: Some(frame.fseq),
-                alive: None,
-                objects,
-            };
-            tuio::encode_frame(&f, "brids-fake-lab@127.0.0.1")
-        }
-        TrackerKind::JsonUdp | TrackerKind::JsonTcp => {
-            let mut text = String::new();
-            for (s, (x, y, a)) in unmapped {
-                text.push_str(&pose_json::encode_line(&TrackedPose {
-                    t_s: frame.t_s,
-                    marker_id: s.marker_id,
-                    x_cm: x,
-                    y_cm: y,
-                    heading_rad: a,
-                    quality: Quality::Good,
-                }));
-                text.push('\n');
-            }
-            text.into_bytes()
-        }
-    }
+        .map(|s| PublishedPose {
+            session_id: s.session_id,
+            pose: TrackedPose {
+                t_s: frame.t_s,
+                marker_id: s.marker_id,
+                x_cm: s.x_cm,
+                y_cm: s.y_cm,
+                heading_rad: s.heading_rad,
+                quality: Quality::Good,
+            },
+        })
+        .collect();
+    pose_publish::encode_frame(
+        frame.fseq,
+        &poses,
+        kind,
+        calibration,
+        "brids-fake-lab@127.0.0.1",
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::{pose_json, tuio};
     use brids_env::Arena;
     use brids_sim::SimParams;
     use brids_sim::physical::RobotsAtPlacement;
