@@ -64,4 +64,7 @@ pub enum VisionError {
         /// Why it is refused.
         message: &'static str,
     },
+    /// Publishing poses for other programs (`brids track --publish`).
+    #[error("publishing poses")]
+    Publish(#[source] brids_live::LiveError),
 }

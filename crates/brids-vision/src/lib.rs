@@ -41,4 +41,6 @@ pub mod output;
 pub use annotate::{annotate, annotate_tags};
 pub use output::{CameraFile, CsvOut};
 pub mod offline;
+pub mod publish;
 pub use offline::{TrackSummary, score, synth_to_dir, track_to_csv};
+pub use publish::published_poses;

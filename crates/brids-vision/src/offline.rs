@@ -4,6 +4,7 @@ use crate::{
     Accuracy, CameraFile, CsvOut, FrameSource, Sequence, SequenceSpec, Tracker, VisionError,
     annotate,
 };
+use brids_live::pose_publish::PosePublisher;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
@@ -38,12 +39,14 @@ fn mkdir(dir: &Path) -> Result<(), VisionError> {
 }
 
 /// Tracks every frame of `source` into `out` (CSV); with `show`, writes each frame
-/// annotated as `show/NAME.png`.
+/// annotated as `show/NAME.png`; with `publish`, sends each frame's poses through it
+/// (`published_poses`).
 pub fn track_to_csv(
     source: &mut dyn FrameSource,
     tracker: &mut Tracker,
     out: &Path,
     show: Option<&Path>,
+    mut publish: Option<&mut PosePublisher>,
 ) -> Result<TrackSummary, VisionError> {
     let mut csv = CsvOut::new(create(out)?, out, &crate::output::POSES_HEADER)?;
     if let Some(dir) = show {
@@ -59,6 +62,10 @@ pub fn track_to_csv(
                     message: e.to_string(),
                 })?;
         csv.track(frame.index, &track)?;
+        if let Some(p) = publish.as_deref_mut() {
+            p.send(&crate::published_poses(&track, tracker.config()))
+                .map_err(VisionError::Publish)?;
+        }
         sum.frames += 1;
         sum.rows += track.objects.len() as u64;
         for o in &track.objects {

@@ -3,6 +3,9 @@
 
 use crate::output::outln;
 use anyhow::Context as _;
+use brids_live::Calibration;
+use brids_live::pose_publish::PosePublisher;
+use brids_live::rig::TrackerKind;
 use brids_vision::calibrate::{self, Calibrated};
 use brids_vision::{
     Background, CameraFile, Conditions, Homography, ImageSequence, SequenceSpec, Tracker,
@@ -40,6 +43,26 @@ pub struct TrackArgs {
     /// A tag on the beetle (tag36h11 id): when seen it overrides the blob.
     #[arg(long)]
     beetle_tag: Option<u32>,
+    /// Also send each frame's poses to another program over UDP: `json` lines in arena
+    /// cm, or `tuio` 1.1 normalized through the rig's calibration (with --camera: over
+    /// the platform, image rows down).
+    #[arg(long, value_enum, requires = "to")]
+    publish: Option<Publish>,
+    /// Where to publish, ip:port (loopback unless --allow-remote).
+    #[arg(long, requires = "publish")]
+    to: Option<std::net::SocketAddr>,
+    /// Allow publishing to a non-loopback address.
+    #[arg(long, requires = "to")]
+    allow_remote: bool,
+}
+
+/// The protocol `brids track --publish` speaks.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Publish {
+    /// TUIO 1.1 `/tuio/2Dobj` bundles, one per frame.
+    Tuio,
+    /// JSON lines, one per pose (brids-live's pose codec).
+    Json,
 }
 
 /// `brids camera ...`.
@@ -101,8 +124,8 @@ pub enum Quality {
 
 /// Runs `brids track`.
 pub fn track(a: TrackArgs) -> anyhow::Result<()> {
-    let mut config = match (&a.camera, &a.rig) {
-        (Some(c), _) => config_from_camera(c)?,
+    let (mut config, rig_calibration) = match (&a.camera, &a.rig) {
+        (Some(c), _) => (config_from_camera(c)?, None),
         (None, Some(r)) => config_from_rig(r)?,
         (None, None) => {
             return Err(crate::usage(
@@ -119,8 +142,24 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
         None => source.median_background(15)?,
     };
     tracker.set_background(bg);
-    let sum = brids_vision::track_to_csv(&mut source, &mut tracker, &a.out, a.show.as_deref())
-        .with_context(|| format!("tracking {}", a.source))?;
+    let mut publisher = match (a.publish, a.to) {
+        (Some(p), Some(to)) => Some(publisher(
+            p,
+            to,
+            a.allow_remote,
+            tracker.config(),
+            rig_calibration,
+        )?),
+        _ => None,
+    };
+    let sum = brids_vision::track_to_csv(
+        &mut source,
+        &mut tracker,
+        &a.out,
+        a.show.as_deref(),
+        publisher.as_mut(),
+    )
+    .with_context(|| format!("tracking {}", a.source))?;
     outln!(
         "{} frames, {} rows → {}; robots seen by tag {} times, beetle good in {} frames",
         sum.frames,
@@ -130,6 +169,36 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
         sum.beetle_good
     )?;
     Ok(())
+}
+
+/// JSON lines in arena cm; TUIO through the rig's calibration, or normalized over the
+/// platform (image rows down) without a rig.
+fn publisher(
+    p: Publish,
+    to: std::net::SocketAddr,
+    allow_remote: bool,
+    config: &TrackerConfig,
+    rig_calibration: Option<Calibration>,
+) -> anyhow::Result<PosePublisher> {
+    let (kind, calibration) = match p {
+        Publish::Json => (TrackerKind::JsonUdp, Calibration::IDENTITY),
+        Publish::Tuio => (
+            TrackerKind::TuioUdp,
+            rig_calibration.unwrap_or(Calibration {
+                scale_x: config.arena_width_cm,
+                scale_y: config.arena_height_cm,
+                flip_y: true,
+                ..Calibration::IDENTITY
+            }),
+        ),
+    };
+    Ok(PosePublisher::open(
+        kind,
+        to,
+        calibration,
+        allow_remote,
+        "brids-track",
+    )?)
 }
 
 fn config_from_camera(path: &Path) -> anyhow::Result<TrackerConfig> {
@@ -143,7 +212,8 @@ fn config_from_camera(path: &Path) -> anyhow::Result<TrackerConfig> {
     ))
 }
 
-fn config_from_rig(path: &Path) -> anyhow::Result<TrackerConfig> {
+/// The tracker's settings from a rig, and the rig's tracker calibration (for TUIO).
+fn config_from_rig(path: &Path) -> anyhow::Result<(TrackerConfig, Option<Calibration>)> {
     let rig = brids_live::rig::Rig::from_file(path)?;
     let h = calibrate::rig_homography(&rig.file.tracker.calibration).ok_or_else(|| {
         crate::usage(format!(
@@ -153,13 +223,14 @@ fn config_from_rig(path: &Path) -> anyhow::Result<TrackerConfig> {
         ))
     })?;
     let markers = rig.file.robot.iter().map(|r| r.marker_id).collect();
-    Ok(TrackerConfig::new(
+    let config = TrackerConfig::new(
         h,
         rig.arena.width_cm(),
         rig.arena.height_cm(),
         markers,
         rig.file.beetle.marker_id,
-    ))
+    );
+    Ok((config, Some(rig.file.tracker.calibration)))
 }
 
 /// Runs `brids camera ...`.

@@ -119,3 +119,66 @@ fn calibrate_writes_the_corner_homography_into_a_rig_and_track_errors_are_clear(
     let o = brids(&["track", "/nonexistent/frames", "--out", "/tmp/never.csv"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
 }
+
+#[test]
+fn track_publishes_json_lines_to_a_loopback_listener_and_refuses_a_remote_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).display().to_string();
+    let o = brids(&[
+        "camera",
+        "synth",
+        "--out",
+        &d("syn"),
+        "--frames",
+        "3",
+        "--seed",
+        "2",
+        "--width",
+        "960",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let listener = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    listener
+        .set_read_timeout(Some(std::time::Duration::from_secs(5)))
+        .unwrap();
+    let to = listener.local_addr().unwrap().to_string();
+    let (frames, camera, background, out) = (
+        d("syn/frames"),
+        d("syn/camera.toml"),
+        d("syn/background.png"),
+        d("poses.csv"),
+    );
+    let track = |extra: &[&str]| {
+        let mut args = vec![
+            "track",
+            &frames,
+            "--camera",
+            &camera,
+            "--background",
+            &background,
+            "--out",
+            &out,
+        ];
+        args.extend_from_slice(extra);
+        brids(&args)
+    };
+    let o = track(&["--publish", "json", "--to", &to]);
+    assert!(o.status.success(), "{}", text(&o));
+    // One datagram per frame, three poses each, as the CSV has them.
+    let csv = std::fs::read_to_string(dir.path().join("poses.csv")).unwrap();
+    let mut buf = vec![0u8; 65_536];
+    for frame in 0..3 {
+        let n = listener.recv(&mut buf).unwrap();
+        let poses =
+            brids_live::pose_json::decode_lines(std::str::from_utf8(&buf[..n]).unwrap()).unwrap();
+        assert_eq!(poses.len(), 3);
+        let row: Vec<&str> = csv.lines().nth(1 + 3 * frame).unwrap().split(',').collect();
+        let x: f64 = row[4].parse().unwrap();
+        // The CSV rounds to 4 decimals.
+        assert!((poses[0].x_cm - x).abs() < 1e-3, "{} vs {x}", poses[0].x_cm);
+        assert_eq!(poses[0].marker_id.to_string(), row[3]);
+    }
+    let o = track(&["--publish", "tuio", "--to", "192.0.2.1:3333"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--allow-remote"), "{}", text(&o));
+}
