@@ -42,5 +42,9 @@ pub use annotate::{annotate, annotate_tags};
 pub use output::{CameraFile, CsvOut};
 pub mod offline;
 pub mod publish;
+#[cfg(feature = "v4l2")]
+pub mod v4l2;
 pub use offline::{TrackSummary, score, synth_to_dir, track_to_csv};
 pub use publish::published_poses;
+#[cfg(feature = "v4l2")]
+pub use v4l2::{PixelFormat, V4l2Settings, V4l2Source};

@@ -8,8 +8,8 @@ use brids_live::pose_publish::PosePublisher;
 use brids_live::rig::TrackerKind;
 use brids_vision::calibrate::{self, Calibrated};
 use brids_vision::{
-    Background, CameraFile, Conditions, Homography, ImageSequence, SequenceSpec, Tracker,
-    TrackerConfig, read_frame,
+    Background, CameraFile, Conditions, FrameSource, Homography, ImageSequence, SequenceSpec,
+    Tracker, TrackerConfig, read_frame,
 };
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -17,7 +17,8 @@ use std::path::{Path, PathBuf};
 /// `brids track`.
 #[derive(Debug, Args)]
 pub struct TrackArgs {
-    /// Frames: a folder of PNG/JPEG files, one file, or a glob ("rec/*.png").
+    /// Frames: a folder of PNG/JPEG files, one file, a glob ("rec/*.png"), or a V4L2
+    /// camera under /dev (the `v4l2` feature).
     source: String,
     /// The poses, one CSV row per frame and object.
     #[arg(long)]
@@ -54,6 +55,40 @@ pub struct TrackArgs {
     /// Allow publishing to a non-loopback address.
     #[arg(long, requires = "to")]
     allow_remote: bool,
+    /// The camera's settings, when SOURCE is a device.
+    #[cfg(feature = "v4l2")]
+    #[command(flatten)]
+    device: DeviceArgs,
+}
+
+/// `brids track /dev/videoN`'s camera settings.
+#[cfg(feature = "v4l2")]
+#[derive(Debug, Args)]
+pub struct DeviceArgs {
+    /// Frames to capture from a camera, then stop.
+    #[arg(long, default_value_t = 300)]
+    frames: u64,
+    /// Camera frame width, pixels (the driver may pick the nearest it has).
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+    /// Camera frame height, pixels.
+    #[arg(long, default_value_t = 960)]
+    height: u32,
+    /// Camera pixel format.
+    #[arg(long, value_enum, default_value_t = DeviceFormat::Yuyv)]
+    pixel_format: DeviceFormat,
+}
+
+/// A V4L2 pixel format `brids track` reads.
+#[cfg(feature = "v4l2")]
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DeviceFormat {
+    /// 8-bit grayscale.
+    Grey,
+    /// YUV 4:2:2 (the luma is used).
+    Yuyv,
+    /// Motion JPEG.
+    Mjpg,
 }
 
 /// The protocol `brids track --publish` speaks.
@@ -133,15 +168,10 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
             ));
         }
     };
-    let mut source = ImageSequence::open(&a.source, a.fps)?;
     config.tags.decimate = a.decimate;
     config.beetle_tag = a.beetle_tag;
     let mut tracker = Tracker::new(config)?;
-    let bg = match &a.background {
-        Some(p) => Background::from_image(&read_frame(p)?),
-        None => source.median_background(15)?,
-    };
-    tracker.set_background(bg);
+    let mut source = open_source(&a, &mut tracker)?;
     let mut publisher = match (a.publish, a.to) {
         (Some(p), Some(to)) => Some(publisher(
             p,
@@ -153,7 +183,7 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
         _ => None,
     };
     let sum = brids_vision::track_to_csv(
-        &mut source,
+        source.as_mut(),
         &mut tracker,
         &a.out,
         a.show.as_deref(),
@@ -169,6 +199,54 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
         sum.beetle_good
     )?;
     Ok(())
+}
+
+/// The frames, and the background: `--background`, else the median of frames spread
+/// over an image sequence; a camera without `--background` is learned live by the
+/// tracker from its first frames.
+fn open_source(a: &TrackArgs, tracker: &mut Tracker) -> anyhow::Result<Box<dyn FrameSource>> {
+    let saved = match &a.background {
+        Some(p) => Some(Background::from_image(&read_frame(p)?)),
+        None => None,
+    };
+    if a.source.starts_with("/dev/") {
+        if let Some(bg) = saved {
+            tracker.set_background(bg);
+        }
+        return open_device(a);
+    }
+    let source = ImageSequence::open(&a.source, a.fps)?;
+    tracker.set_background(match saved {
+        Some(bg) => bg,
+        None => source.median_background(15)?,
+    });
+    Ok(Box::new(source))
+}
+
+#[cfg(feature = "v4l2")]
+fn open_device(a: &TrackArgs) -> anyhow::Result<Box<dyn FrameSource>> {
+    use brids_vision::{PixelFormat, V4l2Settings, V4l2Source};
+    let d = &a.device;
+    let settings = V4l2Settings {
+        width_px: d.width,
+        height_px: d.height,
+        format: match d.pixel_format {
+            DeviceFormat::Grey => PixelFormat::Grey,
+            DeviceFormat::Yuyv => PixelFormat::Yuyv,
+            DeviceFormat::Mjpg => PixelFormat::Mjpg,
+        },
+        frames: d.frames,
+        ..V4l2Settings::default()
+    };
+    Ok(Box::new(V4l2Source::open(Path::new(&a.source), settings)?))
+}
+
+#[cfg(not(feature = "v4l2"))]
+fn open_device(a: &TrackArgs) -> anyhow::Result<Box<dyn FrameSource>> {
+    Err(crate::usage(format!(
+        "{} is a device: camera capture is the `v4l2` feature (cargo build --features v4l2, needs libclang-dev)",
+        a.source
+    )))
 }
 
 /// JSON lines in arena cm; TUIO through the rig's calibration, or normalized over the

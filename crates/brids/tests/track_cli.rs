@@ -182,3 +182,31 @@ fn track_publishes_json_lines_to_a_loopback_listener_and_refuses_a_remote_one() 
     assert!(!o.status.success());
     assert!(text(&o).contains("--allow-remote"), "{}", text(&o));
 }
+
+/// No camera here: a missing device and a device that is not a camera are clear errors.
+#[cfg(feature = "v4l2")]
+#[test]
+fn track_names_a_missing_camera_and_a_device_that_is_not_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).display().to_string();
+    let o = brids(&["camera", "synth", "--out", &d("syn"), "--frames", "1"]);
+    assert!(o.status.success(), "{}", text(&o));
+    for (device, says) in [
+        ("/dev/video-none-97", "no such device"),
+        ("/dev/null", "not a V4L2 device"),
+    ] {
+        let o = brids(&[
+            "track",
+            device,
+            "--camera",
+            &d("syn/camera.toml"),
+            "--out",
+            &d("poses.csv"),
+            "--frames",
+            "3",
+        ]);
+        assert!(!o.status.success());
+        let t = text(&o);
+        assert!(t.contains(device) && t.contains(says), "{t}");
+    }
+}
