@@ -3,10 +3,13 @@
 
 use crate::output::outln;
 use anyhow::Context as _;
+use brids_live::Calibration;
+use brids_live::pose_publish::PosePublisher;
+use brids_live::rig::TrackerKind;
 use brids_vision::calibrate::{self, Calibrated};
 use brids_vision::{
-    Background, CameraFile, Conditions, Homography, ImageSequence, SequenceSpec, Tracker,
-    TrackerConfig, read_frame,
+    Background, CameraFile, Conditions, FrameSource, Homography, ImageSequence, SequenceSpec,
+    Tracker, TrackerConfig, read_frame,
 };
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -14,7 +17,8 @@ use std::path::{Path, PathBuf};
 /// `brids track`.
 #[derive(Debug, Args)]
 pub struct TrackArgs {
-    /// Frames: a folder of PNG/JPEG files, one file, or a glob ("rec/*.png").
+    /// Frames: a folder of PNG/JPEG files, one file, a glob ("rec/*.png"), or a V4L2
+    /// camera under /dev (the `v4l2` feature).
     source: String,
     /// The poses, one CSV row per frame and object.
     #[arg(long)]
@@ -40,6 +44,60 @@ pub struct TrackArgs {
     /// A tag on the beetle (tag36h11 id): when seen it overrides the blob.
     #[arg(long)]
     beetle_tag: Option<u32>,
+    /// Also send each frame's poses to another program over UDP: `json` lines in arena
+    /// cm, or `tuio` 1.1 normalized through the rig's calibration (with --camera: over
+    /// the platform, image rows down).
+    #[arg(long, value_enum, requires = "to")]
+    publish: Option<Publish>,
+    /// Where to publish, ip:port (loopback unless --allow-remote).
+    #[arg(long, requires = "publish")]
+    to: Option<std::net::SocketAddr>,
+    /// Allow publishing to a non-loopback address.
+    #[arg(long, requires = "to")]
+    allow_remote: bool,
+    /// The camera's settings, when SOURCE is a device.
+    #[cfg(feature = "v4l2")]
+    #[command(flatten)]
+    device: DeviceArgs,
+}
+
+/// `brids track /dev/videoN`'s camera settings.
+#[cfg(feature = "v4l2")]
+#[derive(Debug, Args)]
+pub struct DeviceArgs {
+    /// Frames to capture from a camera, then stop.
+    #[arg(long, default_value_t = 300)]
+    frames: u64,
+    /// Camera frame width, pixels (the driver may pick the nearest it has).
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+    /// Camera frame height, pixels.
+    #[arg(long, default_value_t = 960)]
+    height: u32,
+    /// Camera pixel format.
+    #[arg(long, value_enum, default_value_t = DeviceFormat::Yuyv)]
+    pixel_format: DeviceFormat,
+}
+
+/// A V4L2 pixel format `brids track` reads.
+#[cfg(feature = "v4l2")]
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DeviceFormat {
+    /// 8-bit grayscale.
+    Grey,
+    /// YUV 4:2:2 (the luma is used).
+    Yuyv,
+    /// Motion JPEG.
+    Mjpg,
+}
+
+/// The protocol `brids track --publish` speaks.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Publish {
+    /// TUIO 1.1 `/tuio/2Dobj` bundles, one per frame.
+    Tuio,
+    /// JSON lines, one per pose (brids-live's pose codec).
+    Json,
 }
 
 /// `brids camera ...`.
@@ -101,8 +159,8 @@ pub enum Quality {
 
 /// Runs `brids track`.
 pub fn track(a: TrackArgs) -> anyhow::Result<()> {
-    let mut config = match (&a.camera, &a.rig) {
-        (Some(c), _) => config_from_camera(c)?,
+    let (mut config, rig_calibration) = match (&a.camera, &a.rig) {
+        (Some(c), _) => (config_from_camera(c)?, None),
         (None, Some(r)) => config_from_rig(r)?,
         (None, None) => {
             return Err(crate::usage(
@@ -110,17 +168,28 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
             ));
         }
     };
-    let mut source = ImageSequence::open(&a.source, a.fps)?;
     config.tags.decimate = a.decimate;
     config.beetle_tag = a.beetle_tag;
     let mut tracker = Tracker::new(config)?;
-    let bg = match &a.background {
-        Some(p) => Background::from_image(&read_frame(p)?),
-        None => source.median_background(15)?,
+    let mut source = open_source(&a, &mut tracker)?;
+    let mut publisher = match (a.publish, a.to) {
+        (Some(p), Some(to)) => Some(publisher(
+            p,
+            to,
+            a.allow_remote,
+            tracker.config(),
+            rig_calibration,
+        )?),
+        _ => None,
     };
-    tracker.set_background(bg);
-    let sum = brids_vision::track_to_csv(&mut source, &mut tracker, &a.out, a.show.as_deref())
-        .with_context(|| format!("tracking {}", a.source))?;
+    let sum = brids_vision::track_to_csv(
+        source.as_mut(),
+        &mut tracker,
+        &a.out,
+        a.show.as_deref(),
+        publisher.as_mut(),
+    )
+    .with_context(|| format!("tracking {}", a.source))?;
     outln!(
         "{} frames, {} rows → {}; robots seen by tag {} times, beetle good in {} frames",
         sum.frames,
@@ -130,6 +199,84 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
         sum.beetle_good
     )?;
     Ok(())
+}
+
+/// The frames, and the background: `--background`, else the median of frames spread
+/// over an image sequence; a camera without `--background` is learned live by the
+/// tracker from its first frames.
+fn open_source(a: &TrackArgs, tracker: &mut Tracker) -> anyhow::Result<Box<dyn FrameSource>> {
+    let saved = match &a.background {
+        Some(p) => Some(Background::from_image(&read_frame(p)?)),
+        None => None,
+    };
+    if a.source.starts_with("/dev/") {
+        if let Some(bg) = saved {
+            tracker.set_background(bg);
+        }
+        return open_device(a);
+    }
+    let source = ImageSequence::open(&a.source, a.fps)?;
+    tracker.set_background(match saved {
+        Some(bg) => bg,
+        None => source.median_background(15)?,
+    });
+    Ok(Box::new(source))
+}
+
+#[cfg(feature = "v4l2")]
+fn open_device(a: &TrackArgs) -> anyhow::Result<Box<dyn FrameSource>> {
+    use brids_vision::{PixelFormat, V4l2Settings, V4l2Source};
+    let d = &a.device;
+    let settings = V4l2Settings {
+        width_px: d.width,
+        height_px: d.height,
+        format: match d.pixel_format {
+            DeviceFormat::Grey => PixelFormat::Grey,
+            DeviceFormat::Yuyv => PixelFormat::Yuyv,
+            DeviceFormat::Mjpg => PixelFormat::Mjpg,
+        },
+        frames: d.frames,
+        ..V4l2Settings::default()
+    };
+    Ok(Box::new(V4l2Source::open(Path::new(&a.source), settings)?))
+}
+
+#[cfg(not(feature = "v4l2"))]
+fn open_device(a: &TrackArgs) -> anyhow::Result<Box<dyn FrameSource>> {
+    Err(crate::usage(format!(
+        "{} is a device: camera capture is the `v4l2` feature (cargo build --features v4l2, needs libclang-dev)",
+        a.source
+    )))
+}
+
+/// JSON lines in arena cm; TUIO through the rig's calibration, or normalized over the
+/// platform (image rows down) without a rig.
+fn publisher(
+    p: Publish,
+    to: std::net::SocketAddr,
+    allow_remote: bool,
+    config: &TrackerConfig,
+    rig_calibration: Option<Calibration>,
+) -> anyhow::Result<PosePublisher> {
+    let (kind, calibration) = match p {
+        Publish::Json => (TrackerKind::JsonUdp, Calibration::IDENTITY),
+        Publish::Tuio => (
+            TrackerKind::TuioUdp,
+            rig_calibration.unwrap_or(Calibration {
+                scale_x: config.arena_width_cm,
+                scale_y: config.arena_height_cm,
+                flip_y: true,
+                ..Calibration::IDENTITY
+            }),
+        ),
+    };
+    Ok(PosePublisher::open(
+        kind,
+        to,
+        calibration,
+        allow_remote,
+        "brids-track",
+    )?)
 }
 
 fn config_from_camera(path: &Path) -> anyhow::Result<TrackerConfig> {
@@ -143,7 +290,8 @@ fn config_from_camera(path: &Path) -> anyhow::Result<TrackerConfig> {
     ))
 }
 
-fn config_from_rig(path: &Path) -> anyhow::Result<TrackerConfig> {
+/// The tracker's settings from a rig, and the rig's tracker calibration (for TUIO).
+fn config_from_rig(path: &Path) -> anyhow::Result<(TrackerConfig, Option<Calibration>)> {
     let rig = brids_live::rig::Rig::from_file(path)?;
     let h = calibrate::rig_homography(&rig.file.tracker.calibration).ok_or_else(|| {
         crate::usage(format!(
@@ -153,13 +301,14 @@ fn config_from_rig(path: &Path) -> anyhow::Result<TrackerConfig> {
         ))
     })?;
     let markers = rig.file.robot.iter().map(|r| r.marker_id).collect();
-    Ok(TrackerConfig::new(
+    let config = TrackerConfig::new(
         h,
         rig.arena.width_cm(),
         rig.arena.height_cm(),
         markers,
         rig.file.beetle.marker_id,
-    ))
+    );
+    Ok((config, Some(rig.file.tracker.calibration)))
 }
 
 /// Runs `brids camera ...`.
