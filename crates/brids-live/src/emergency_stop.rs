@@ -20,7 +20,12 @@ pub struct StopFailure {
 /// robots acknowledged both).
 pub fn stop_all(drivers: &mut [&mut dyn RobotDriver]) -> Vec<StopFailure> {
     let mut failures = Vec::new();
-    for (index, d) in drivers.iter_mut().enumerate() {
+    // Robots whose link answers first: a failing link's timeouts (`reply_ms` per
+    // command) must not hold up the others' stop.
+    let mut order: Vec<usize> = (0..drivers.len()).collect();
+    order.sort_by_key(|&k| drivers[k].health().failures_in_a_row > 0);
+    for index in order {
+        let d = &mut drivers[index];
         if let Err(error) = d.stop() {
             failures.push(StopFailure {
                 index,
@@ -50,11 +55,20 @@ mod tests {
     struct Recorder {
         dead: bool,
         log: Vec<String>,
+        /// Its health's failures in a row.
+        failing: u32,
+        /// Its name, and the log every recorder shares: the order of all commands.
+        name: &'static str,
+        all: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
     }
 
     impl Recorder {
         fn record(&mut self, what: &str) -> Result<(), LiveError> {
             self.log.push(what.to_string());
+            self.all
+                .lock()
+                .unwrap()
+                .push(format!("{} {what}", self.name));
             if self.dead {
                 Err(LiveError::Timeout {
                     what: what.into(),
@@ -86,7 +100,10 @@ mod tests {
             })
         }
         fn health(&self) -> Health {
-            Health::default()
+            Health {
+                failures_in_a_row: self.failing,
+                ..Health::default()
+            }
         }
     }
 
@@ -106,5 +123,30 @@ mod tests {
         }
         let failed: Vec<_> = failures.iter().map(|f| (f.index, f.command)).collect();
         assert_eq!(failed, [(1, "stop"), (1, "pump off")]);
+    }
+
+    #[test]
+    fn a_failing_link_is_stopped_after_the_answering_ones() {
+        let all = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let rec = |name, failing| Recorder {
+            name,
+            failing,
+            all: all.clone(),
+            ..Default::default()
+        };
+        let (mut a, mut b, mut c) = (rec("a", 2), rec("b", 0), rec("c", 0));
+        stop_all(&mut [&mut a, &mut b, &mut c]);
+        // a's timeouts come last; b and c keep their order.
+        assert_eq!(
+            *all.lock().unwrap(),
+            [
+                "b stop",
+                "b pump off",
+                "c stop",
+                "c pump off",
+                "a stop",
+                "a pump off"
+            ]
+        );
     }
 }

@@ -2,14 +2,19 @@
 //! traffic on pseudo-terminals and 127.0.0.1, each lab stopped by the test.
 
 use brids_env::Arena;
+use brids_env::Environment;
 use brids_geom::ActionSet;
+use brids_live::abort::AbortKind;
 use brids_live::fake_lab::firmware::Action;
+use brids_live::fake_lab::lab::Silent;
 use brids_live::fake_lab::lab::{Event, Lab};
-use brids_live::fake_lab::tracker::{Missing, TrackerSettings, TrackerStats};
+use brids_live::fake_lab::tracker::{Misplaced, Missing, SeenAt, TrackerSettings, TrackerStats};
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
 use brids_live::motion::EPUCK_STEPS_PER_CM;
+use brids_live::operator::{Console, ConsoleEvent, ConsoleView, OperatorCommand};
 use brids_live::pose_source::PoseSource;
 use brids_live::rig::{Rig, TableHand};
+use brids_live::world::{LiveParts, LiveWorld};
 use brids_live::{rig_open, table};
 use brids_sim::{Env, SimConfig, SimParams, SimWorld};
 use std::net::SocketAddr;
@@ -58,6 +63,9 @@ struct Running {
     rig: Rig,
     /// The host's tracker source, listening before the lab's first frame.
     source: Option<Box<dyn PoseSource + Send>>,
+    /// When the lab's loop started (wall) and its clock then (experiment s): with the
+    /// time scale, the lab's clock at any wall instant.
+    started: (Instant, f64),
     _dir: tempfile::TempDir,
 }
 
@@ -72,17 +80,28 @@ impl Running {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let mut lab = lab;
+        let (tx, rx) = std::sync::mpsc::channel();
         let thread = std::thread::spawn(move || {
+            let _ = tx.send((Instant::now(), lab.lab().world().clock_s()));
             let s = lab.run(&flag, Some(Duration::from_secs(30))).unwrap();
             (lab, s.ended)
         });
+        let started = rx.recv_timeout(Duration::from_secs(10)).unwrap();
         Running {
             stop,
             thread: Some(thread),
             rig,
             source,
+            started,
             _dir: dir,
         }
+    }
+
+    /// The lab's clock at wall instant `t`, experiment s (its loop advances the clock
+    /// by the wall time passed, times the scale).
+    fn clock_at(&self, t: Instant) -> f64 {
+        let (wall, clock) = self.started;
+        clock + t.saturating_duration_since(wall).as_secs_f64() * self.rig.file.time_scale
     }
 
     fn control(&self) -> SocketAddr {
@@ -353,6 +372,78 @@ fn json_lines_over_tcp_reach_a_host_that_listens() {
     );
 }
 
+/// The live world over a running fake lab's drivers and tracker, reset into episode 0
+/// (beetle 3) ready for its first step.
+fn live_world(
+    lab: &mut Running,
+    console: Option<Box<dyn Console + Send>>,
+    interrupt: Arc<AtomicBool>,
+) -> LiveWorld {
+    let rig = lab.rig.clone();
+    let parts = LiveParts {
+        drivers: rig_open::open_drivers(&rig).unwrap(),
+        source: lab.source.take().unwrap(),
+        placement: brids_live::placement::from_rig(&rig.file.table).unwrap(),
+        console,
+        log: None,
+        interrupt,
+    };
+    let mut world =
+        LiveWorld::new(&rig, SimParams::default(), ActionSet::paper24(), 4, parts).unwrap();
+    world.reset(3, 0).unwrap();
+    world
+}
+
+/// The abort a step ended with.
+fn abort_of(r: Result<brids_env::Step, brids_live::LiveError>) -> brids_live::abort::Aborted {
+    match r {
+        Err(brids_live::LiveError::Aborted(a)) => *a,
+        other => panic!("expected an abort, got {other:?}"),
+    }
+}
+
+/// How long after `from_s` (the lab's clock, experiment s) each robot had received a
+/// wheel stop and its pump off, wall s (the lab's clock over `scale`): `[stop, pump]`
+/// per robot. Robot 1 speaks sercom (`S`), robot 2 the e-puck2's packets (zero speeds;
+/// every packet sets the pump too). After its stop and pump off nothing moves a
+/// robot's wheel or turns its pump on, and both pumps are off at the end.
+fn stop_delays_s(lab: &Lab, from_s: f64, scale: f64) -> Vec<[f64; 2]> {
+    let after: Vec<&Event> = lab
+        .events()
+        .iter()
+        .filter(|e| e.clock_s >= from_s)
+        .collect();
+    let mut delays = Vec::new();
+    for (k, stop) in [(0, Action::Stop), (1, Action::Speeds { left: 0, right: 0 })] {
+        let first = |a: Action| {
+            after
+                .iter()
+                .find(|e| e.robot == k && e.action == a)
+                .unwrap_or_else(|| panic!("robot {k}: no {a:?} after {from_s} s: {after:?}"))
+                .clock_s
+        };
+        let (halt, off) = (first(stop), first(Action::Pump(false)));
+        let moved = after.iter().find(|e| {
+            e.robot == k
+                && e.clock_s > halt.max(off)
+                && matches!(e.action, Action::Pump(true) | Action::Speeds { .. })
+                && e.action != stop
+        });
+        assert!(moved.is_none(), "robot {k} moved after its stop: {moved:?}");
+        delays.push([(halt - from_s) / scale, (off - from_s) / scale]);
+    }
+    assert!(!lab.world().pump_on(0) && !lab.world().pump_on(1));
+    delays
+}
+
+/// When every robot had its wheels stopped and its pump off, wall s after `from_s`.
+fn stop_latency_s(lab: &Lab, from_s: f64, scale: f64) -> f64 {
+    stop_delays_s(lab, from_s, scale)
+        .iter()
+        .flatten()
+        .fold(0.0, |a, &b| a.max(b))
+}
+
 /// Robot 1 vanishes from the tracker 5 experiment s after the lab starts (2.5 s wall
 /// at 2 × real time), in the first iteration of an episode of the live world. The
 /// rig's stale limit is 500 ms wall; the stop must reach the robot within 200 ms of
@@ -360,9 +451,6 @@ fn json_lines_over_tcp_reach_a_host_that_listens() {
 /// more is sent).
 #[test]
 fn a_robot_lost_by_the_tracker_is_stopped_within_200_ms_of_the_stale_limit() {
-    use brids_env::Environment;
-    use brids_live::abort::AbortKind;
-    use brids_live::world::{LiveParts, LiveWorld};
     const SCALE: f64 = 2.0;
     const FROM_S: f64 = 5.0;
     let options = FakeLabOptions {
@@ -378,24 +466,10 @@ fn a_robot_lost_by_the_tracker_is_stopped_within_200_ms_of_the_stale_limit() {
         ..FakeLabOptions::default()
     };
     let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let rig = lab.rig.clone();
-    let stale_s = rig.file.timeouts.tracking_stale_ms as f64 / 1000.0;
-    let parts = LiveParts {
-        drivers: rig_open::open_drivers(&rig).unwrap(),
-        source: lab.source.take().unwrap(),
-        placement: brids_live::placement::from_rig(&rig.file.table).unwrap(),
-        console: None,
-        log: None,
-        interrupt: Arc::new(AtomicBool::new(false)),
-    };
-    let mut world =
-        LiveWorld::new(&rig, SimParams::default(), ActionSet::paper24(), 4, parts).unwrap();
-    world.reset(3, 0).unwrap();
-    let err = world.step(&[0, 12]).unwrap_err();
+    let stale_s = lab.rig.file.timeouts.tracking_stale_ms as f64 / 1000.0;
+    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
+    let a = abort_of(world.step(&[0, 12]));
     let lab = lab.finish();
-    let brids_live::LiveError::Aborted(a) = err else {
-        panic!("expected an abort, got {err}")
-    };
     assert_eq!(a.kind, AbortKind::StaleTracking, "{}", a.detail);
     let stops: Vec<_> = lab
         .events()
@@ -421,4 +495,211 @@ fn a_robot_lost_by_the_tracker_is_stopped_within_200_ms_of_the_stale_limit() {
         && e.action == Action::Speeds { left: 0, right: 0 }
         && e.clock_s >= last.clock_s - 0.2));
     assert!(!lab.world().pump_on(0) && !lab.world().pump_on(1));
+}
+
+/// An operator console whose stop key is pressed at a wall instant: the host reads it
+/// at its next poll, as it would read a real key.
+struct KeyAt {
+    at: Instant,
+    pressed: bool,
+}
+
+impl Console for KeyAt {
+    fn show(&mut self, _: &ConsoleView) -> Result<(), brids_live::LiveError> {
+        Ok(())
+    }
+    fn event(&mut self, _: f64, _: &ConsoleEvent) -> Result<(), brids_live::LiveError> {
+        Ok(())
+    }
+    fn poll(
+        &mut self,
+        timeout: Duration,
+    ) -> Result<Option<OperatorCommand>, brids_live::LiveError> {
+        if !self.pressed && Instant::now() >= self.at {
+            self.pressed = true;
+            return Ok(Some(OperatorCommand::Stop));
+        }
+        std::thread::sleep(timeout);
+        Ok(None)
+    }
+}
+
+/// The wall instant a trigger fires: 1 s after now (the robots are travelling by then).
+fn in_one_second() -> Instant {
+    Instant::now() + Duration::from_secs(1)
+}
+
+/// The operator's stop key, pressed 1 s (wall) into the first iteration, at 2 × real
+/// time: every robot's wheels stop and its pump is off within 200 ms of the press, on
+/// the fake lab's clock.
+#[test]
+fn the_operators_stop_key_stops_every_robot_and_pump_within_200_ms() {
+    const SCALE: f64 = 2.0;
+    let options = FakeLabOptions {
+        time_scale: Some(SCALE),
+        ..FakeLabOptions::default()
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let at = in_one_second();
+    let key = KeyAt { at, pressed: false };
+    let mut world = live_world(
+        &mut lab,
+        Some(Box::new(key)),
+        Arc::new(AtomicBool::new(false)),
+    );
+    let a = abort_of(world.step(&[0, 12]));
+    let from_s = lab.clock_at(at);
+    let lab = lab.finish();
+    assert_eq!(a.kind, AbortKind::OperatorStop, "{}", a.detail);
+    let late_s = stop_latency_s(&lab, from_s, SCALE);
+    println!(
+        "operator stop: everything stopped {:.0} ms (wall) after the key",
+        late_s * 1e3
+    );
+    assert!(late_s <= 0.2, "the stop came {late_s:.3} s after the key");
+}
+
+/// Ctrl-C or SIGTERM: the interrupt flag the world watches, raised from another thread
+/// 1 s (wall) into the first iteration: everything stopped within 200 ms of it.
+#[test]
+fn an_interrupt_stops_every_robot_and_pump_within_200_ms() {
+    const SCALE: f64 = 2.0;
+    let options = FakeLabOptions {
+        time_scale: Some(SCALE),
+        ..FakeLabOptions::default()
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let mut world = live_world(&mut lab, None, interrupt.clone());
+    let at = in_one_second();
+    let raiser = std::thread::spawn(move || {
+        std::thread::sleep(at.saturating_duration_since(Instant::now()));
+        let now = Instant::now();
+        interrupt.store(true, Ordering::SeqCst);
+        now
+    });
+    let a = abort_of(world.step(&[0, 12]));
+    let raised = raiser.join().unwrap();
+    let from_s = lab.clock_at(raised);
+    let lab = lab.finish();
+    assert_eq!(a.kind, AbortKind::Signal, "{}", a.detail);
+    let late_s = stop_latency_s(&lab, from_s, SCALE);
+    println!(
+        "interrupt: everything stopped {:.0} ms (wall) after the flag",
+        late_s * 1e3
+    );
+    assert!(late_s <= 0.2, "the stop came {late_s:.3} s after the flag");
+}
+
+/// When a trigger the fake lab sets off fires: 6 experiment s after the lab starts
+/// (3 s wall at 2 × real time), in the first iteration of the episode.
+const TRIGGER_S: f64 = 6.0;
+
+/// Robot 1 (sercom) stops answering at [`TRIGGER_S`] (it still obeys what reaches it).
+/// The first command it leaves unanswered times out after the rig's `reply_ms`
+/// (200 ms wall): the link failed, and within 200 ms of that limit every robot is
+/// stopped, robot 2 first (answering links go first) and robot 1 too.
+#[test]
+fn a_silent_link_stops_every_robot_and_pump_within_200_ms_of_the_reply_limit() {
+    const SCALE: f64 = 2.0;
+    let options = FakeLabOptions {
+        time_scale: Some(SCALE),
+        silent: Some(Silent {
+            robot: 0,
+            from_s: TRIGGER_S,
+        }),
+        ..FakeLabOptions::default()
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let reply_s = lab.rig.file.timeouts.reply_ms as f64 / 1000.0;
+    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
+    let a = abort_of(world.step(&[0, 12]));
+    let lab = lab.finish();
+    assert_eq!(a.kind, AbortKind::LinkFailed, "{}", a.detail);
+    assert!(a.detail.starts_with("robot 1"), "{}", a.detail);
+    // The first command robot 1 got and did not answer, and the limit on the lab's
+    // clock: `reply_ms` wall after it.
+    let unanswered = lab
+        .events()
+        .iter()
+        .find(|e| e.robot == 0 && e.clock_s >= TRIGGER_S)
+        .expect("a command after the robot fell silent")
+        .clock_s;
+    let limit_s = unanswered + reply_s * SCALE;
+    let d = stop_delays_s(&lab, limit_s, SCALE);
+    println!(
+        "silent link, ms (wall) after the reply limit: robot 2 stop {:.0}, pump off {:.0}; \
+         robot 1 (silent) stop {:.0}, pump off {:.0}",
+        d[1][0] * 1e3,
+        d[1][1] * 1e3,
+        d[0][0] * 1e3,
+        d[0][1] * 1e3
+    );
+    // The answering robot, and the silent robot's wheels, within 200 ms.
+    for (what, late_s) in [
+        ("robot 2's stop", d[1][0]),
+        ("robot 2's pump off", d[1][1]),
+        ("robot 1's stop", d[0][0]),
+    ] {
+        assert!(late_s <= 0.2, "{what} came {late_s:.3} s after the limit");
+    }
+    // The silent robot's pump off is sent once its stop has gone unanswered for
+    // `reply_ms`: within 200 ms of that (docs/LIVE.md, "Not yet").
+    assert!(
+        d[0][1] <= reply_s + 0.2,
+        "robot 1's pump off came {:.3} s after the limit",
+        d[0][1]
+    );
+}
+
+/// The tracker sees robot 1 at `at` from [`TRIGGER_S`] on; the abort's kind and the
+/// stop's delay after that moment, wall s.
+fn misplaced_stop(at: SeenAt) -> (AbortKind, f64) {
+    const SCALE: f64 = 2.0;
+    let options = FakeLabOptions {
+        time_scale: Some(SCALE),
+        tracker: TrackerSettings {
+            misplaced: Some(Misplaced {
+                robot: 0,
+                from_s: TRIGGER_S,
+                at,
+            }),
+            ..TrackerSettings::default()
+        },
+        ..FakeLabOptions::default()
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
+    let a = abort_of(world.step(&[0, 12]));
+    let lab = lab.finish();
+    (a.kind, stop_latency_s(&lab, TRIGGER_S, SCALE))
+}
+
+/// Robot 1 seen on the beetle's centre (0 cm, the rig's limit is 8 cm) from
+/// [`TRIGGER_S`]: everything stopped within 200 ms of that moment.
+#[test]
+fn a_robot_too_close_to_the_beetle_stops_every_robot_and_pump_within_200_ms() {
+    let (kind, late_s) = misplaced_stop(SeenAt::Beetle);
+    assert_eq!(kind, AbortKind::TooCloseToBeetle);
+    println!(
+        "too close: everything stopped {:.0} ms (wall) after the robot came too close",
+        late_s * 1e3
+    );
+    assert!(late_s <= 0.2, "the stop came {late_s:.3} s after");
+}
+
+/// Robot 1 seen 20 cm left of the platform (its margin is 2 cm) from [`TRIGGER_S`]:
+/// everything stopped within 200 ms of that moment.
+#[test]
+fn a_robot_off_the_platform_stops_every_robot_and_pump_within_200_ms() {
+    let (kind, late_s) = misplaced_stop(SeenAt::Point {
+        x_cm: -20.0,
+        y_cm: 45.0,
+    });
+    assert_eq!(kind, AbortKind::OffPlatform);
+    println!(
+        "off the platform: everything stopped {:.0} ms (wall) after the robot left it",
+        late_s * 1e3
+    );
+    assert!(late_s <= 0.2, "the stop came {late_s:.3} s after");
 }

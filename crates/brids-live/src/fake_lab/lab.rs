@@ -46,6 +46,18 @@ pub struct Placement {
     pub robots: Vec<Pose>,
 }
 
+/// A robot that stops answering: from `from_s` on (the lab's clock, experiment s) it
+/// still obeys every command that reaches it but sends no reply, as a radio link lost
+/// on the way back to the host. The host's driver times out waiting (`reply_ms`) and
+/// the guard stops everything; the robot's events show whether the stop reached it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Silent {
+    /// The robot (index in the rig's robot list, 0-based).
+    pub robot: usize,
+    /// From this experiment time, s (for the rest of the run).
+    pub from_s: f64,
+}
+
 /// The lab.
 #[derive(Debug, Clone)]
 pub struct Lab {
@@ -57,6 +69,7 @@ pub struct Lab {
     steps: Vec<[f64; 2]>,
     events: VecDeque<Event>,
     placements: Vec<Placement>,
+    silent: Option<Silent>,
 }
 
 impl Lab {
@@ -75,7 +88,19 @@ impl Lab {
             world,
             events: VecDeque::new(),
             placements: Vec::new(),
+            silent: None,
         })
+    }
+
+    /// Makes a robot stop answering (see [`Silent`]); `None`: every robot answers.
+    pub fn silence(&mut self, silent: Option<Silent>) {
+        self.silent = silent;
+    }
+
+    /// Whether robot `k` is silent now.
+    fn is_silent(&self, k: usize) -> bool {
+        self.silent
+            .is_some_and(|s| s.robot == k && self.world.clock_s() >= s.from_s)
     }
 
     /// The simulated world.
@@ -108,15 +133,19 @@ impl Lab {
         }
     }
 
-    /// Robot `k`'s answer to one sercom line (without its line ending).
+    /// Robot `k`'s answer to one sercom line (without its line ending); nothing from a
+    /// silent robot.
     pub fn sercom_line(&mut self, k: usize, line: &str) -> String {
         let (action, reply) = self.sercom.answer(line);
         self.apply(k, action);
+        if self.is_silent(k) {
+            return String::new();
+        }
         reply
     }
 
-    /// Robot `k`'s answer to one e-puck2 command packet: speeds and the pump LED take
-    /// effect; a malformed packet is an error (the shell drops the connection, as the
+    /// Robot `k`'s answer to one e-puck2 command packet (nothing from a silent robot):
+    /// speeds and the pump LED take effect; a malformed packet is an error (the shell drops the connection, as the
     /// firmware would stop making sense of the stream).
     pub fn wifi_packet(&mut self, k: usize, packet: &[u8]) -> Result<Vec<u8>, LiveError> {
         let p = firmware::decode_command_packet(packet)?;
@@ -128,6 +157,9 @@ impl Lab {
             },
         );
         self.apply(k, Action::Pump(firmware::wifi_pump_on(&self.pump, p.leds)));
+        if self.is_silent(k) {
+            return Ok(Vec::new());
+        }
         let steps = self.steps.get(k).copied().unwrap_or([0.0; 2]);
         // The firmware's counters are 16 bits and wrap.
         let wrap = |s: f64| (s.round() as i64) as i16;

@@ -53,6 +53,8 @@ pub struct FakeLabOptions {
     /// Whether placing a beetle puts the robots back at the start (default, as the
     /// simulator does each episode) or leaves them.
     pub robots_at_placement: RobotsAtPlacement,
+    /// A robot that stops answering at some time (default none; see [`lab::Silent`]).
+    pub silent: Option<lab::Silent>,
 }
 
 impl Default for FakeLabOptions {
@@ -64,6 +66,7 @@ impl Default for FakeLabOptions {
             sim: SimParams::default(),
             tracker: TrackerSettings::default(),
             robots_at_placement: RobotsAtPlacement::ToStart,
+            silent: None,
         }
     }
 }
@@ -140,6 +143,15 @@ impl FakeLab {
         if options.beetles == 0 {
             problems.push("beetles: at least one".into());
         }
+        if let Some(s) = options.silent
+            && s.robot >= rig.file.robot.len()
+        {
+            problems.push(format!(
+                "silent robot {}: the rig has {} robots",
+                s.robot,
+                rig.file.robot.len()
+            ));
+        }
         if !problems.is_empty() {
             return Err(LiveError::InvalidRig {
                 origin: "fake lab options".into(),
@@ -147,7 +159,8 @@ impl FakeLab {
             });
         }
         let world = world(&rig.arena, rig.file.robot.len(), &options)?;
-        let lab = Lab::new(world, &rig.file.pump, options.robots_at_placement)?;
+        let mut lab = Lab::new(world, &rig.file.pump, options.robots_at_placement)?;
+        lab.silence(options.silent);
         let mut rig_file = rig.file.clone();
         let base = rig_path.parent().unwrap_or(Path::new("."));
         let arena = base.join(&rig.file.arena);

@@ -23,6 +23,33 @@ pub struct Missing {
     pub for_s: f64,
 }
 
+/// Where a misplaced robot is seen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SeenAt {
+    /// At this point, arena cm.
+    Point {
+        /// x, cm.
+        x_cm: f64,
+        /// y, cm.
+        y_cm: f64,
+    },
+    /// On the beetle's centre (where no beetle is placed, where the robot is).
+    Beetle,
+}
+
+/// A robot the tracker sees somewhere else from some time on, in one jump at a known
+/// moment (a mistaken marker; for the safety tests, a robot off the platform or on the
+/// beetle, the moment the rule is broken known to the frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Misplaced {
+    /// The robot (index in the rig's robot list, 0-based).
+    pub robot: usize,
+    /// From this experiment time, s (for the rest of the run).
+    pub from_s: f64,
+    /// Where it is seen then.
+    pub at: SeenAt,
+}
+
 /// How the fake tracker sees.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackerSettings {
@@ -38,6 +65,8 @@ pub struct TrackerSettings {
     pub drop_prob: f64,
     /// A robot that goes missing (default none).
     pub missing: Option<Missing>,
+    /// A robot seen elsewhere (default none).
+    pub misplaced: Option<Misplaced>,
 }
 
 impl Default for TrackerSettings {
@@ -49,6 +78,7 @@ impl Default for TrackerSettings {
             latency_s: 0.0,
             drop_prob: 0.0,
             missing: None,
+            misplaced: None,
         }
     }
 }
@@ -82,6 +112,15 @@ impl TrackerSettings {
             && !(m.from_s.is_finite() && m.for_s.is_finite() && m.from_s >= 0.0 && m.for_s >= 0.0)
         {
             p.push("missing robot: start and length must be 0 or more seconds".into());
+        }
+        if let Some(m) = self.misplaced {
+            let point_ok = match m.at {
+                SeenAt::Point { x_cm, y_cm } => x_cm.is_finite() && y_cm.is_finite(),
+                SeenAt::Beetle => true,
+            };
+            if !(m.from_s.is_finite() && m.from_s >= 0.0 && point_ok) {
+                p.push("misplaced robot: the start must be 0 s or more, the point finite".into());
+            }
         }
         p
     }
@@ -199,7 +238,18 @@ impl TrackerSim {
         let beetle = world.beetle().map(|b| (n, self.beetle_marker, b.pose));
         let robots =
             (0..n).filter_map(|k| world.robot_pose(k).map(|p| (k, self.robot_markers[k], p)));
-        for (k, marker, pose) in robots.chain(beetle) {
+        let beetle_at = beetle.map(|b| b.2.pos);
+        for (k, marker, mut pose) in robots.chain(beetle) {
+            if let Some(m) = s.misplaced
+                && m.robot == k
+                && k < n
+                && now >= m.from_s
+            {
+                pose.pos = match m.at {
+                    SeenAt::Point { x_cm, y_cm } => brids_geom::Vec2::new(x_cm, y_cm),
+                    SeenAt::Beetle => beetle_at.unwrap_or(pose.pos),
+                };
+            }
             let (zx, zy) = standard_normal_pair(&mut self.rng);
             let (zh, _) = standard_normal_pair(&mut self.rng);
             let gone = s.missing.is_some_and(|m| {
