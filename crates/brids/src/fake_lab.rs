@@ -100,12 +100,14 @@ fn options(a: &FakeLabArgs) -> anyhow::Result<FakeLabOptions> {
             latency_s: a.latency_ms / 1000.0,
             drop_prob: a.drop_prob,
             missing: a.missing.as_deref().map(parse_missing).transpose()?,
+            misplaced: None,
         },
         robots_at_placement: if a.keep_robots {
             RobotsAtPlacement::Stay
         } else {
             RobotsAtPlacement::ToStart
         },
+        silent: None,
     })
 }
 
