@@ -13,7 +13,7 @@ use brids_env::Arena;
 use brids_geom::{Pose, Vec2, deg, trig, wrap_angle_near};
 use brids_sim::RobotConfig;
 use brids_sim::controller::turn_toward;
-use brids_sim::planner::{Disc, Nav, Route};
+use brids_sim::planner::{Disc, Nav, Route, standing_discs};
 
 /// A travelling robot that has not come 1 cm closer to its point for this long replans
 /// from where it is, s (the simulator's `STALL_S`).
@@ -85,18 +85,7 @@ impl Travel {
         let n_b = 1;
         let mut out = Vec::with_capacity(robots.len());
         for (k, pose) in robots.iter().enumerate() {
-            self.discs.clear();
-            for (j, &t) in targets.iter().enumerate() {
-                if j != k && t.dist_plain(targets[k]) >= keep_out {
-                    self.discs.push(Disc {
-                        center: t,
-                        radius: keep_out,
-                        id: n_b + j,
-                        robot: true,
-                        priority: false,
-                    });
-                }
-            }
+            standing_discs(targets, k, keep_out, n_b, &mut self.discs);
             let mut route = Route::default();
             route.plan(
                 &mut self.nav,

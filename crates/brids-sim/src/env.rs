@@ -3,7 +3,7 @@
 use crate::SimError;
 use crate::beetle::{Beetle, BeetleTraits, Behaviour, Source};
 use crate::config::{RobotConfig, SimParams};
-use crate::robot::{self, Disc, Nav, Phase, Robot};
+use crate::robot::{self, Disc, Nav, Phase, Robot, standing_discs};
 use crate::trajectory::{BeetleFrame, Frame, RobotFrame, TrajPhase, Trajectory};
 use brids_env::{
     ActionRules, Arena, BeetleObs, Choice, Observation, Snapshot, Status, Step, Truncation,
@@ -355,18 +355,7 @@ impl Env {
                 r.phase = Phase::Ready;
                 continue;
             }
-            self.discs.clear();
-            for (j, &t) in targets.iter().enumerate() {
-                if j != k && t.dist_plain(targets[k]) >= keep_out {
-                    self.discs.push(Disc {
-                        center: t,
-                        radius: keep_out,
-                        id: n_b + j,
-                        robot: true,
-                        priority: false,
-                    });
-                }
-            }
+            standing_discs(&targets, k, keep_out, n_b, &mut self.discs);
             if self.discs.is_empty() {
                 self.nav
                     .plan(&self.arena, r.pose.pos, targets[k], &mut r.route);

@@ -54,7 +54,7 @@ pub mod controller {
 /// clearance or another robot's body) and [`Route`](planner::Route) (a route being
 /// followed, steered each control step exactly as a simulated robot is).
 pub mod planner {
-    pub use crate::robot::{Disc, Nav, Route};
+    pub use crate::robot::{Disc, Nav, Route, standing_discs};
 }
 
 pub use beetle::{BeetleConfig, BeetleParams, BeetleTraits, Behaviour};

@@ -539,6 +539,32 @@ pub struct Disc {
     pub priority: bool,
 }
 
+/// Fills `discs` with the keep-out discs of the points where the other robots will
+/// stand (`targets[j]`, j ≠ k), each of radius `keep_out_cm`, skipping points within
+/// `keep_out_cm` of robot k's own; ids start after the `first_id` beetle discs. Every
+/// robot plans its route round these at an iteration's start, in the simulator and on
+/// the live platform alike.
+pub fn standing_discs(
+    targets: &[Vec2],
+    k: usize,
+    keep_out_cm: f64,
+    first_id: usize,
+    discs: &mut Vec<Disc>,
+) {
+    discs.clear();
+    for (j, &t) in targets.iter().enumerate() {
+        if j != k && t.dist_plain(targets[k]) >= keep_out_cm {
+            discs.push(Disc {
+                center: t,
+                radius: keep_out_cm,
+                id: first_id + j,
+                robot: true,
+                priority: false,
+            });
+        }
+    }
+}
+
 /// Chooses where robot `k` should head this control step. `discs` holds the keep-out
 /// discs of beetles and other robots (not robot `k` itself).
 pub(crate) fn steer_point(robot: &mut Robot, nav: &Nav, arena: &Arena, discs: &[Disc]) -> Vec2 {
