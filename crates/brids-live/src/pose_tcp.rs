@@ -12,9 +12,36 @@ use std::time::{Duration, Instant};
 /// A connection's unfinished line may not grow past this; the connection is dropped.
 const MAX_PENDING_BYTES: usize = 65_536;
 
-struct Connection {
-    stream: TcpStream,
-    pending: Vec<u8>,
+/// One accepted connection and the bytes of its unfinished line (shared with the
+/// table's control server, `table.rs`).
+pub(crate) struct Connection {
+    pub(crate) stream: TcpStream,
+    pub(crate) pending: Vec<u8>,
+}
+
+/// Accepts every connection waiting on a non-blocking `listener`, each made
+/// non-blocking and pushed onto `connections`; `name` names the listener in errors.
+pub(crate) fn accept_waiting(
+    listener: &TcpListener,
+    name: &str,
+    connections: &mut Vec<Connection>,
+) -> Result<(), LiveError> {
+    loop {
+        match listener.accept() {
+            Ok((stream, _)) => {
+                stream
+                    .set_nonblocking(true)
+                    .map_err(|e| LiveError::io(name.to_string(), e))?;
+                connections.push(Connection {
+                    stream,
+                    pending: Vec::new(),
+                });
+            }
+            Err(e) if e.kind() == ErrorKind::WouldBlock => return Ok(()),
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(e) => return Err(LiveError::io(name.to_string(), e)),
+        }
+    }
 }
 
 /// The listening source.
@@ -55,22 +82,7 @@ impl JsonTcpSource {
     }
 
     fn accept(&mut self) -> Result<(), LiveError> {
-        loop {
-            match self.listener.accept() {
-                Ok((stream, _)) => {
-                    stream
-                        .set_nonblocking(true)
-                        .map_err(|e| LiveError::io(self.name.clone(), e))?;
-                    self.connections.push(Connection {
-                        stream,
-                        pending: Vec::new(),
-                    });
-                }
-                Err(e) if e.kind() == ErrorKind::WouldBlock => return Ok(()),
-                Err(e) if e.kind() == ErrorKind::Interrupted => {}
-                Err(e) => return Err(LiveError::io(self.name.clone(), e)),
-            }
-        }
+        accept_waiting(&self.listener, &self.name, &mut self.connections)
     }
 
     /// Reads what every connection has; returns complete lines, dropping closed or

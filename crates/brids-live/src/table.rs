@@ -17,6 +17,7 @@
 
 use crate::LiveError;
 use crate::pose_source::check_loopback;
+use crate::pose_tcp::Connection;
 use serde::{Deserialize, Serialize};
 use std::io::{ErrorKind, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
@@ -164,11 +165,6 @@ fn remaining(deadline: Instant) -> Duration {
     deadline.saturating_duration_since(Instant::now())
 }
 
-struct Connection {
-    stream: TcpStream,
-    pending: Vec<u8>,
-}
-
 /// The table's side: a non-blocking loopback listener polled by its owner (the fake
 /// lab's loop), which answers each request with a handler.
 pub struct TableServer {
@@ -251,22 +247,7 @@ impl TableServer {
     }
 
     fn accept(&mut self) -> Result<(), LiveError> {
-        loop {
-            match self.listener.accept() {
-                Ok((stream, _)) => {
-                    stream
-                        .set_nonblocking(true)
-                        .map_err(|e| LiveError::io(self.name.clone(), e))?;
-                    self.connections.push(Connection {
-                        stream,
-                        pending: Vec::new(),
-                    });
-                }
-                Err(e) if e.kind() == ErrorKind::WouldBlock => return Ok(()),
-                Err(e) if e.kind() == ErrorKind::Interrupted => {}
-                Err(e) => return Err(LiveError::io(self.name.clone(), e)),
-            }
-        }
+        crate::pose_tcp::accept_waiting(&self.listener, &self.name, &mut self.connections)
     }
 }
 

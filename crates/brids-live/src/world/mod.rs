@@ -249,12 +249,7 @@ impl LiveWorld {
     /// An abort: everything stopped (once more, in case the guard did not), the stop
     /// logged, the episode over.
     fn abort(&mut self, kind: AbortKind, detail: String) -> LiveError {
-        let mut refs: Vec<&mut dyn RobotDriver> = self
-            .parts
-            .drivers
-            .iter_mut()
-            .map(|d| d.as_mut() as &mut dyn RobotDriver)
-            .collect();
+        let mut refs = driver_refs(&mut self.parts.drivers);
         let _ = stop_all(&mut refs);
         let (iteration, time_s) = self
             .ep
@@ -290,12 +285,7 @@ impl LiveWorld {
     fn guard_tick(&mut self) -> Result<(), LiveError> {
         self.episode()?;
         let ep = self.ep.as_mut().expect("checked above");
-        let mut refs: Vec<&mut dyn RobotDriver> = self
-            .parts
-            .drivers
-            .iter_mut()
-            .map(|d| d.as_mut() as &mut dyn RobotDriver)
-            .collect();
+        let mut refs = driver_refs(&mut self.parts.drivers);
         let mut tick = ep
             .guard
             .tick(self.parts.source.as_mut(), &mut refs, Duration::ZERO)?;
@@ -644,3 +634,14 @@ impl Environment for LiveWorld {
 
 mod operator;
 mod relink;
+
+/// The world's drivers lent as plain trait objects, as the guard and `stop_all` take
+/// them.
+pub(super) fn driver_refs(
+    drivers: &mut [Box<dyn RobotDriver + Send>],
+) -> Vec<&mut dyn RobotDriver> {
+    drivers
+        .iter_mut()
+        .map(|d| d.as_mut() as &mut dyn RobotDriver)
+        .collect()
+}

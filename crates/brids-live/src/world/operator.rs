@@ -1,10 +1,9 @@
 //! The live world and the operator console: a view every control period, commands
 //! acted on (pause, resume, stop, abort the episode), the wait for the next beetle.
 
-use super::LiveWorld;
+use super::{LiveWorld, driver_refs};
 use crate::LiveError;
 use crate::abort::AbortKind;
-use crate::driver::RobotDriver;
 use crate::emergency_stop::stop_all;
 use crate::host_view::{ViewParts, console_view};
 use crate::live_log::Record;
@@ -86,12 +85,7 @@ impl LiveWorld {
     /// The operator's stop key: everything stops, the run ends.
     fn operator_stop(&mut self, command: OperatorCommand) -> LiveError {
         if let Some(ep) = &mut self.ep {
-            let mut refs: Vec<&mut dyn RobotDriver> = self
-                .parts
-                .drivers
-                .iter_mut()
-                .map(|d| d.as_mut() as &mut dyn RobotDriver)
-                .collect();
+            let mut refs = driver_refs(&mut self.parts.drivers);
             ep.guard.event(Event::OperatorStop, &mut refs);
         }
         let t_s = self.host_s();
@@ -124,12 +118,7 @@ impl LiveWorld {
     /// Resume (the episode clock does not count the pause) or a stop or abort.
     fn pause(&mut self) -> Result<(), LiveError> {
         let started = Instant::now();
-        let mut refs: Vec<&mut dyn RobotDriver> = self
-            .parts
-            .drivers
-            .iter_mut()
-            .map(|d| d.as_mut() as &mut dyn RobotDriver)
-            .collect();
+        let mut refs = driver_refs(&mut self.parts.drivers);
         let _ = stop_all(&mut refs);
         drop(refs);
         self.episode()?.moving.fill(false);
