@@ -11,6 +11,7 @@ use brids_lab::run::{self, CheckpointMode, RunOptions};
 use brids_lab::seeds;
 use brids_lab::stats::wilson;
 use brids_lab::stop::StopSignal;
+use brids_live::fake_lab::firmware::Action;
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions, Summary};
 use brids_live::rig::TableHand;
 use brids_live::table::{self, TableRequest};
@@ -22,29 +23,31 @@ use std::time::Duration;
 const RUN_SEED: u64 = 5;
 
 fn operator_preset(sets: &[&str]) -> Preset {
-    let root = preset::repo_root();
-    let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
-    preset::load(
-        &preset::find_preset("operator", &root).unwrap(),
-        &sets,
-        &root,
-    )
-    .unwrap()
+    load_preset("operator", sets)
 }
 
-/// A one-robot rig for the fake lab in `dir`, at `scale` × real time.
-fn rig(dir: &Path, scale: f64) -> std::path::PathBuf {
+fn load_preset(id: &str, sets: &[&str]) -> Preset {
+    let root = preset::repo_root();
+    let sets: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+    preset::load(&preset::find_preset(id, &root).unwrap(), &sets, &root).unwrap()
+}
+
+/// A rig with `p`'s number of robots (sercom, markers 1, 2, …) for the fake lab in
+/// `dir`, at `scale` × real time.
+fn rig(dir: &Path, p: &Preset, scale: f64) -> std::path::PathBuf {
     let arena = preset::repo_root().join("configs/arena_v1.toml");
+    let robots: String = (1..=p.file.learner.robots)
+        .map(|k| {
+            format!(
+                "[[robot]]\nid = {k}\ndriver = \"sercom\"\nport = \"/dev/null\"\nmarker_id = {k}\n"
+            )
+        })
+        .collect();
     let text = format!(
         r#"arena = {arena:?}
 control_rate_hz = 10.0
 time_scale = {scale:?}
-[[robot]]
-id = 1
-driver = "sercom"
-port = "/dev/null"
-marker_id = 1
-[beetle]
+{robots}[beetle]
 marker_id = 0
 [tracker]
 source = "tuio_udp"
@@ -74,16 +77,27 @@ struct LiveRun {
 }
 
 /// `brids live` of `p` (run seed `run_seed`, one replication) in `tmp` against a fake
-/// lab at `scale` × real time holding that replication's beetles.
+/// lab at `scale` × real time holding that replication's beetles: every episode, or
+/// (`pause_after`) that many, as `--episodes N` does.
 fn live_against_fake_lab(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> LiveRun {
+    live_against_fake_lab_for(tmp, p, run_seed, scale, None)
+}
+
+fn live_against_fake_lab_for(
+    tmp: &Path,
+    p: &Preset,
+    run_seed: u64,
+    scale: f64,
+    pause_after: Option<usize>,
+) -> LiveRun {
     let options = FakeLabOptions {
         // The beetles of the live run's replication, as the simulator would draw them.
         seed: seeds::beetle_seed(run_seed, 0),
         beetles: p.file.experiment.beetles,
-        sim: p.sim.validate("operator").unwrap(),
+        sim: p.sim.validate(p.id()).unwrap(),
         ..FakeLabOptions::default()
     };
-    let mut lab = FakeLab::open(&rig(tmp, scale), options).unwrap();
+    let mut lab = FakeLab::open(&rig(tmp, p, scale), options).unwrap();
     let live_rig = tmp.join("live.toml");
     lab.write_rig(&live_rig).unwrap();
     let TableHand::FakeLab { control } = lab.rig_file().table.clone() else {
@@ -99,8 +113,8 @@ fn live_against_fake_lab(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> L
     let opts = LiveOptions {
         rig: Some(live_rig),
         run_seed,
-        episodes: None,
-        command: "brids live operator (test)".into(),
+        episodes: pause_after,
+        command: format!("brids live {} (test)", p.id()),
         console: None,
         placement: None,
         interrupt: Arc::new(AtomicBool::new(false)),
@@ -116,7 +130,10 @@ fn live_against_fake_lab(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> L
     .unwrap();
     let (lab, summary) = thread.join().unwrap();
     let done = done.unwrap();
-    assert!(matches!(done, LiveOutcome::Complete(_)), "{done:?}");
+    match pause_after {
+        None => assert!(matches!(done, LiveOutcome::Complete(_)), "{done:?}"),
+        Some(_) => assert!(matches!(done, LiveOutcome::Paused { .. }), "{done:?}"),
+    }
     assert_eq!(summary.ended, Ended::Shutdown);
     LiveRun { out, lab, summary }
 }
@@ -158,6 +175,54 @@ fn a_live_run_against_the_fake_lab_gives_the_records_of_a_simulated_run() {
         summary.commands > 10 && summary.tracker.captured > 100,
         "{summary:?}"
     );
+}
+
+/// `B+hold`, the bandit that may park its second robot for an episode, through the live
+/// loop with two sercom robots: its records, its saved state, and in the episodes it
+/// held, a second robot whose pump stayed off.
+#[test]
+fn the_bandit_with_hold_runs_two_robots_through_the_live_loop() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = load_preset(
+        "B+hold",
+        &[
+            "experiment.episodes=5",
+            "sim.episode.max_iterations=3",
+            "sim.timing.spray_s=2.0",
+        ],
+    );
+    // Paused after 4 of 5 episodes, so the learner's checkpoint is still there.
+    let LiveRun { out, lab, .. } =
+        live_against_fake_lab_for(tmp.path(), &p, RUN_SEED, 20.0, Some(4));
+    let checkpoint = run::checkpoint_dir(&out, "B+hold", 0);
+    let rows = record::read_episodes_csv(&checkpoint.join("episodes.csv")).unwrap();
+    assert_eq!(rows.len(), 4);
+    let state = checkpoint.join("bandit.json");
+    let text = std::fs::read_to_string(&state).unwrap_or_else(|e| panic!("{state:?}: {e}"));
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["episodes_completed"], 4, "{text}");
+    // [[episodes, successes] acting, [episodes, successes] holding]
+    let modes = &v["episode_modes"];
+    let (acted, held) = (modes[0][0].as_f64().unwrap(), modes[1][0].as_f64().unwrap());
+    assert_eq!(acted + held, 4.0, "{modes}");
+    // Each pump switched on, by robot: a holding robot sprays nothing in its episode.
+    let mut sprays = [0usize; 2];
+    for e in lab.lab().events() {
+        if e.action == Action::Pump(true) {
+            sprays[e.robot] += 1;
+        }
+    }
+    println!("pump-on commands per robot {sprays:?}; episodes acted {acted}, held {held}");
+    assert!(sprays[0] >= 4, "robot 0 sprays every iteration: {sprays:?}");
+    if held > 0.0 {
+        assert!(
+            sprays[1] < sprays[0],
+            "{sprays:?} with {held} held episodes"
+        );
+    }
+    if acted > 0.0 {
+        assert!(sprays[1] > 0, "{sprays:?} with {acted} acting episodes");
+    }
 }
 
 /// Successes among the episodes in `dir`'s episodes.csv, and how many there are.
