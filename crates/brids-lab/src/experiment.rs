@@ -336,7 +336,7 @@ impl Experiment {
         let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
         let mut env = self.env(run_seed, r)?;
         let plan = self.plan(rep_seed, r);
-        let (record, iterations, learner) =
+        let (record, iterations, (learner, bandit)) =
             if self.preset.file.experiment.actor == ActorKind::Learner {
                 let mut team = self.new_team(rep_seed)?;
                 record_with(&mut env, &mut team, &plan, episode)?
@@ -356,20 +356,24 @@ impl Experiment {
             trajectory,
             iterations,
             learner,
+            bandit,
             encoding: self.preset.learner.state_encoding(),
         })
     }
 }
 
+/// What an actor had learned: the paper's Team's state, the bandit's, or neither.
+type LearnedStates = (Option<LearnerState>, Option<brids_learn::BanditState>);
+
 /// Runs episodes 1..=`episode` (≥ 1) of `plan` with `actor`, recording the last one's
 /// trajectory in `env` and its iterations through a [`Recorder`]; returns the last
-/// episode's record, its iterations and the learner state after it.
+/// episode's record, its iterations and the learner's (Team's or bandit's) state after it.
 fn record_with<A: brids_env::Actor + Checkpointed>(
     env: &mut SimReplication,
     actor: &mut A,
     plan: &ReplicationPlan,
     episode: usize,
-) -> Result<(EpisodeRecord, Vec<IterationRecord>, Option<LearnerState>), LabError> {
+) -> Result<(EpisodeRecord, Vec<IterationRecord>, LearnedStates), LabError> {
     let mut actions = Vec::new();
     for e in 0..episode - 1 {
         env.set_recording(false);
@@ -387,8 +391,11 @@ fn record_with<A: brids_env::Actor + Checkpointed>(
         seed,
         &mut actions,
     )?;
-    let learner = recorder.learner().map(|t| t.state().clone());
-    Ok((plan.record(e, &out), recorder.iterations, learner))
+    let learned = (
+        recorder.learner().map(|t| t.state().clone()),
+        recorder.bandit().map(|b| b.state().clone()),
+    );
+    Ok((plan.record(e, &out), recorder.iterations, learned))
 }
 
 /// [`run_episodes`], with the actor wrapped in [`Watched`] when there is a slot.

@@ -41,6 +41,14 @@ impl Actor {
             Actor::Bandit => "bandit",
         }
     }
+
+    /// Whether it learns (has a state worth drawing with `brids policy`).
+    pub fn learns(self) -> bool {
+        match self {
+            Actor::Learner | Actor::Bandit => true,
+            Actor::Operator | Actor::Random => false,
+        }
+    }
 }
 
 /// `[experiment]`: the plan.

@@ -15,8 +15,16 @@ use brids_sim::{Behaviour, Trajectory};
 use std::path::Path;
 
 fn load(name: &str) -> Preset {
+    load_with(name, &[])
+}
+
+fn load_with(name: &str, sets: &[&str]) -> Preset {
     let root = preset::repo_root();
-    preset::load(&preset::find_preset(name, &root).unwrap(), &[], &root).unwrap()
+    let sets: Vec<brids_lab::overrides::Override> = sets
+        .iter()
+        .map(|s| brids_lab::overrides::Override::parse(s).unwrap())
+        .collect();
+    preset::load(&preset::find_preset(name, &root).unwrap(), &sets, &root).unwrap()
 }
 
 fn frame(
@@ -421,4 +429,51 @@ fn policy_of_a_state_file_and_of_a_replay_agree() {
         err.is_usage() && err.to_string().contains("learner.json"),
         "{err}"
     );
+}
+
+#[test]
+fn a_bandits_policy_from_a_replay_and_from_its_state_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rec = viewer::record_episode(&load("B+hold"), 1, 0, 30).unwrap();
+    assert!(rec.learner.is_none());
+    let state = rec.bandit.as_ref().expect("a bandit's state");
+    let from_run = rec.policy("B+hold".into()).unwrap();
+    let path = tmp.path().join("bandit.json");
+    state.save(&path).unwrap();
+    let from_file = Policy::from_state_file(&path).unwrap();
+    assert_eq!(from_file.q, from_run.q);
+    assert_eq!(from_file.episodes_completed, 30);
+    // One pooled table over every field: one panel of 8 bearing sectors × 24 points,
+    // valued by the posterior means the learner keeps.
+    let sh = from_run.q.shape();
+    assert_eq!((sh.robots, sh.fields, sh.states, sh.actions), (1, 1, 8, 24));
+    assert_eq!(
+        from_run.q.row(0, 0, 3),
+        &state.posterior_means_cm()[3 * 24..4 * 24]
+    );
+    let svg = policy_svg::policy_svg(&from_run);
+    assert_eq!(svg.matches(r#"class="policy-panel""#).count(), 1);
+    assert_eq!(svg.matches(r#"<g class="state"#).count(), 8);
+    assert!(svg.contains("all robots (one pooled table)"), "{svg}");
+    assert!(svg.contains("all fields (one table)"));
+    // The Hold episodes' tally, as the state holds it, 30 episodes in all.
+    let [(acted, _), (held, _)] = state.episode_modes();
+    assert_eq!(acted + held, 30.0);
+    assert!(svg.contains(&format!("acted in {acted} episodes")), "{svg}");
+    assert!(svg.contains(&format!("held in {held} (")));
+    // Without pooling or sharing fields: a row per robot, a panel per field.
+    let rec = viewer::record_episode(
+        &load_with(
+            "B+",
+            &["bandit.pool_robots=false", "bandit.share_fields=false"],
+        ),
+        1,
+        0,
+        3,
+    )
+    .unwrap();
+    let p = rec.policy("B+ apart".into()).unwrap();
+    let sh = p.q.shape();
+    assert_eq!((sh.robots, sh.fields), (2, 4));
+    assert_eq!(p.field_names.len(), 4);
 }

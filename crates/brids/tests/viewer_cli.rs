@@ -214,3 +214,20 @@ fn policy_of_a_checkpointed_learner_state() {
         "policy"
     );
 }
+
+#[test]
+fn a_bandit_runs_policy_in_its_index_and_from_brids_policy() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    ok(
+        "run B+ --seeds 1 --set experiment.episodes=3 --out run --quiet",
+        d,
+    );
+    // The run's only learning experiment is a bandit: brids policy finds it.
+    ok("policy run --svg p.svg", d);
+    let svg = read(&d.join("p.svg"));
+    assert!(svg.contains("B+, replication 0, after episode 3"), "{svg}");
+    assert!(svg.contains("posterior mean progress (cm)"));
+    assert_eq!(count(&svg, "policy-panel"), 1);
+    assert_eq!(count(&read(&d.join("run/index.html")), "policy-panel"), 1);
+}

@@ -11,7 +11,7 @@ use super::policy_svg::policy_svg;
 use super::{record_episode, replay_html};
 use crate::LabError;
 use crate::plot::escape;
-use crate::preset::{Actor, Preset};
+use crate::preset::Preset;
 use crate::record::{self, EpisodeRecord, write_atomic};
 use crate::report;
 use crate::run::{self, Manifest};
@@ -243,10 +243,10 @@ pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
                 .filter(|r| r.experiment == p.id() && r.replication == 0)
                 .collect();
             let row = replays_row(dir, p, manifest.run_seed, &rep0)?;
-            let policy = if p.file.experiment.actor == Actor::Learner {
+            let policy = if p.file.experiment.actor.learns() {
                 let first = presets[..i]
                     .iter()
-                    .all(|q| q.file.experiment.actor != Actor::Learner);
+                    .all(|q| !q.file.experiment.actor.learns());
                 policy_section(p, manifest.run_seed, first)?
             } else {
                 String::new()

@@ -28,7 +28,7 @@ use crate::record::{self, EpisodeRecord};
 use crate::{LabError, run};
 use brids_env::{Arena, EndReason};
 use brids_geom::ActionSet;
-use brids_learn::{LearnerState, StateEncoding};
+use brids_learn::{BanditState, LearnerState, StateEncoding};
 use brids_sim::Trajectory;
 use brids_sim::trajectory::TrajPhase;
 use std::path::Path;
@@ -49,6 +49,8 @@ pub struct RecordedEpisode {
     /// The learner state after the episode (after sharing and the decay of α and ε);
     /// `None` for scripted actors.
     pub learner: Option<LearnerState>,
+    /// The bandit's state after the episode, for a bandit actor.
+    pub bandit: Option<BanditState>,
     /// The learner's state encoding (to name states).
     pub encoding: StateEncoding,
 }
@@ -150,7 +152,7 @@ pub fn run_dir_policy(
     let (_, presets) = run::load_run(dir)?;
     let learners: Vec<&Preset> = presets
         .iter()
-        .filter(|p| p.file.experiment.actor == crate::preset::Actor::Learner)
+        .filter(|p| p.file.experiment.actor.learns())
         .collect();
     let id = match (experiment, learners.as_slice()) {
         (Some(id), _) => id,
@@ -205,6 +207,10 @@ impl RecordedEpisode {
     /// The policy the learner held after this episode, titled `title`; `None` for a
     /// scripted actor.
     pub fn policy(&self, title: String) -> Option<policy_svg::Policy> {
+        let names = || self.arena.areas().iter().map(|a| a.name.clone()).collect();
+        if let Some(b) = &self.bandit {
+            return Some(policy_svg::Policy::of_bandit(title, b, names()));
+        }
         let state = self.learner.as_ref()?;
         Some(policy_svg::Policy {
             title,
@@ -213,6 +219,9 @@ impl RecordedEpisode {
             q: state.q().clone(),
             field_names: self.arena.areas().iter().map(|a| a.name.clone()).collect(),
             episodes_completed: state.episodes_completed(),
+            values: policy_svg::PolicyValues::Q,
+            robot_names: Vec::new(),
+            note: None,
         })
     }
 

@@ -1,13 +1,17 @@
 //! What the robots learned (`brids policy`): for each robot and field, each state's best
 //! action point as an arrow around a beetle glyph, its length by the Q-value margin over
 //! the second-best action, its colour by where the point lies from the beetle (ahead,
-//! aside, behind), faded where the state was never visited.
+//! aside, behind), faded where the state was never visited. The paper's Q-tables and the
+//! bandit's (`brids_learn::BanditState`: posterior mean rewards over body-frame bearing
+//! sectors) are drawn alike.
 
 use super::draw::{self, GOAL_COLOUR, ZONE_COLOUR};
 use crate::LabError;
 use crate::plot::{Svg, decimal, fixed};
 use brids_geom::{ActionSet, SECTORS};
-use brids_learn::{QTable, STATE_FORMAT, Shape, StateEncoding};
+use brids_learn::{
+    BANDIT_FORMAT, BanditState, HoldMode, QTable, STATE_FORMAT, Shape, StateEncoding,
+};
 use serde::Deserialize;
 use std::f64::consts::PI;
 use std::path::Path;
@@ -27,13 +31,108 @@ pub struct Policy {
     pub field_names: Vec<String>,
     /// Episodes the team had completed.
     pub episodes_completed: u64,
+    /// What the values are.
+    pub values: PolicyValues,
+    /// Names of the table rows (robots, or robot groups for a pooled bandit); empty:
+    /// `robot k`.
+    pub robot_names: Vec<String>,
+    /// One more line under the title, if any (a bandit's Hold episodes).
+    pub note: Option<String>,
 }
 
 impl Policy {
     /// The policy in a learner state file (docs/LEARNER.md), named by its path.
     pub fn from_state_file(path: &Path) -> Result<Policy, LabError> {
         let text = std::fs::read_to_string(path).map_err(|e| LabError::io(path, e))?;
-        parse_state_json(&text, path)
+        #[derive(Deserialize)]
+        struct Format {
+            format: String,
+        }
+        match serde_json::from_str::<Format>(&text) {
+            Ok(f) if f.format == BANDIT_FORMAT => {
+                let state = BanditState::read(path)?;
+                let fields = (0..state.group_layout().1)
+                    .map(|l| format!("field {l}"))
+                    .collect();
+                Ok(Policy::of_bandit(
+                    path.display().to_string(),
+                    &state,
+                    fields,
+                ))
+            }
+            _ => parse_state_json(&text, path),
+        }
+    }
+
+    /// A bandit's policy: one row per robot group, one panel per field group, one cell
+    /// per bearing sector, valued by posterior mean reward. `field_names` names the
+    /// fields (used when fields keep their own tables).
+    pub fn of_bandit(title: String, state: &BanditState, field_names: Vec<String>) -> Policy {
+        let c = state.config();
+        let (robot_groups, field_groups) = state.group_layout();
+        let actions = state.action_set();
+        let shape = Shape {
+            robots: robot_groups,
+            fields: field_groups,
+            states: c.bearing_sectors,
+            actions: actions.len(),
+        };
+        let q = QTable::from_vec(shape, state.posterior_means_cm())
+            .expect("the bandit's layout is [group][state][point]");
+        let robot_names = match (c.helper_role, c.pool_robots) {
+            (true, true) => vec!["robot 0 (leader)".into(), "robots 1+ (helpers)".into()],
+            (_, false) => (0..robot_groups).map(|k| format!("robot {k}")).collect(),
+            (false, true) => vec!["all robots (one pooled table)".into()],
+        };
+        let field_names = if c.share_fields {
+            vec!["all fields (one table)".into()]
+        } else {
+            field_names
+        };
+        let note = (c.hold == HoldMode::Episode).then(|| {
+            let [(na, sa), (nh, sh)] = state.episode_modes();
+            format!(
+                "Hold by episode: robots 1+ acted in {na} episodes ({sa} successes) and held in {nh} ({sh} successes)."
+            )
+        });
+        Policy {
+            title,
+            encoding: StateEncoding::Relative,
+            actions,
+            q,
+            field_names,
+            episodes_completed: state.episodes_completed(),
+            values: PolicyValues::MeanProgressCm,
+            robot_names,
+            note,
+        }
+    }
+}
+
+/// What a policy's values are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PolicyValues {
+    /// The paper's Q-values.
+    Q,
+    /// A bandit's posterior mean reward: the beetle's progress per iteration, cm.
+    MeanProgressCm,
+}
+
+impl PolicyValues {
+    /// How the header names them.
+    pub fn name(self) -> &'static str {
+        match self {
+            PolicyValues::Q => "Q-value",
+            PolicyValues::MeanProgressCm => "posterior mean progress (cm)",
+        }
+    }
+
+    /// How a cell's tooltip names one.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            PolicyValues::Q => "Q",
+            PolicyValues::MeanProgressCm => "mean progress cm",
+        }
     }
 }
 
@@ -96,6 +195,9 @@ fn parse_state_json(text: &str, path: &Path) -> Result<Policy, LabError> {
         q,
         field_names: (0..f.fields).map(|l| format!("field {l}")).collect(),
         episodes_completed: f.episodes_completed,
+        values: PolicyValues::Q,
+        robot_names: Vec::new(),
+        note: None,
     })
 }
 
@@ -170,13 +272,16 @@ pub fn choice(row: &[f64]) -> Choice {
     }
 }
 
-/// A representative (heading, direction to the sub-goal) of state `s`, radians: the
-/// sector centres for the paper's encoding; heading up for the relative one.
-pub fn state_angles(encoding: StateEncoding, s: usize) -> (f64, f64) {
-    let sector = 2.0 * PI / SECTORS as f64;
+/// A representative (heading, direction to the sub-goal) of state `s` of `states`,
+/// radians: the sector centres for the paper's encoding; heading up for the relative one
+/// (`states` sectors counter-clockwise, sector 0 straight ahead).
+pub fn state_angles(encoding: StateEncoding, states: usize, s: usize) -> (f64, f64) {
     match encoding {
-        StateEncoding::Paper => ((s / SECTORS) as f64 * sector, (s % SECTORS) as f64 * sector),
-        StateEncoding::Relative => (PI / 2.0, PI / 2.0 + s as f64 * sector),
+        StateEncoding::Paper => {
+            let sector = 2.0 * PI / SECTORS as f64;
+            ((s / SECTORS) as f64 * sector, (s % SECTORS) as f64 * sector)
+        }
+        StateEncoding::Relative => (PI / 2.0, PI / 2.0 + s as f64 * 2.0 * PI / states as f64),
     }
 }
 
@@ -232,12 +337,13 @@ pub fn policy_svg(policy: &Policy) -> String {
     let groups = robot_groups(&policy.q);
     let (rows, cols) = match policy.encoding {
         StateEncoding::Paper => (SECTORS, SECTORS),
-        StateEncoding::Relative => (1, SECTORS),
+        StateEncoding::Relative => (1, sh.states),
     };
     let pw = cols as f64 * CELL;
     let ph = rows as f64 * CELL + PANEL_HEAD + 16.0;
     let width = (LEFT + sh.fields as f64 * (pw + GAP)).max(760.0);
-    let height = TOP + groups.len() as f64 * (ph + GAP);
+    let top = TOP + if policy.note.is_some() { 16.0 } else { 0.0 };
+    let height = top + groups.len() as f64 * (ph + GAP);
     let max_margin = (0..sh.robots * sh.fields * sh.states)
         .map(|i| {
             let (k, l, s) = (
@@ -269,23 +375,28 @@ pub fn policy_svg(policy: &Policy) -> String {
         "Each cell is a state: the beetle's heading (rows, the grey beetle) and the direction to its sub-goal (columns, the green dot).",
     );
     svg.text(16, 60).attr("font-size", 12).content(format_args!(
-        "The arrow points to the best action point, its length by the Q-value margin over the second best (longest {}); faded: never visited (all Q-values 0).",
-        decimal(max_margin, 3)
+        "The arrow points to the best action point, its length by the {v} margin over the second best (longest {}); faded: never visited (all {v}s 0).",
+        decimal(max_margin, 3),
+        v = policy.values.name()
     ));
+    if let Some(note) = &policy.note {
+        svg.text(16, 76).attr("font-size", 12).content(note);
+    }
+    let legend_y = top - 22.0;
     let mut x = 16.0;
     for (c, name) in BEARING_COLOURS.iter().zip(BEARING_NAMES) {
-        svg.line(fixed(x, 1), 78, fixed(x + 18.0, 1), 78)
+        svg.line(fixed(x, 1), legend_y, fixed(x + 18.0, 1), legend_y)
             .attr("stroke", *c)
             .attr("stroke-width", 3)
             .end();
-        svg.text(fixed(x + 24.0, 1), 82)
+        svg.text(fixed(x + 24.0, 1), legend_y + 4.0)
             .content(format_args!("best point {name}"));
         x += 150.0;
     }
     for (gi, group) in groups.iter().enumerate() {
         for l in 0..sh.fields {
             let x0 = LEFT + l as f64 * (pw + GAP);
-            let y0 = TOP + gi as f64 * (ph + GAP);
+            let y0 = top + gi as f64 * (ph + GAP);
             let ctx = PanelCtx {
                 robots: group,
                 field: l,
@@ -310,8 +421,9 @@ struct PanelCtx<'a> {
     glyph: &'a str,
 }
 
-fn robots_label(robots: &[usize]) -> String {
+fn robots_label(robots: &[usize], names: &[String]) -> String {
     match robots {
+        [k] if *k < names.len() => names[*k].clone(),
         [k] => format!("robot {k}"),
         _ => format!(
             "robots {} (equal tables)",
@@ -341,7 +453,7 @@ fn panel(svg: &mut Svg, policy: &Policy, p: &PanelCtx<'_>) {
         .attr("font-size", 12)
         .content(format_args!(
             "{} · {}",
-            robots_label(p.robots),
+            robots_label(p.robots, &policy.robot_names),
             policy.field_names.get(l).map_or("?", String::as_str)
         ));
     svg.text(fixed(x0, 1), fixed(y0 + 27.0, 1))
@@ -367,7 +479,7 @@ fn panel(svg: &mut Svg, policy: &Policy, p: &PanelCtx<'_>) {
         cell(svg, policy, *ch, s, centre, p);
     }
     for c in 0..cols {
-        let angle = state_angles(policy.encoding, c)
+        let angle = state_angles(policy.encoding, states, c)
             .1
             .to_degrees()
             .rem_euclid(360.0);
@@ -399,7 +511,7 @@ fn cell(
     (cx, cy): (f64, f64),
     p: &PanelCtx<'_>,
 ) {
-    let (heading, goal) = state_angles(policy.encoding, s);
+    let (heading, goal) = state_angles(policy.encoding, policy.q.shape().states, s);
     let r = CELL * 0.46;
     let e = svg.el("g").attr(
         "class",
@@ -419,10 +531,11 @@ fn cell(
         let rel = policy.actions.relative_angle(ch.best);
         let (_, dist) = policy.actions.decompose(ch.best);
         svg.el("title").content(format_args!(
-            "state {s}: best action {} ({:.0}° left of the heading, {} cm), Q = {}, margin {}",
+            "state {s}: best action {} ({:.0}° left of the heading, {} cm), {} = {}, margin {}",
             ch.best,
             brids_geom::wrap_angle(rel).to_degrees(),
             decimal(dist, 1),
+            policy.values.symbol(),
             decimal(ch.q, 3),
             decimal(ch.margin, 3)
         ));
@@ -493,11 +606,14 @@ mod tests {
     #[test]
     fn state_angles_and_bearings() {
         // Paper state 8·2 + 5 = 21: heading 90°, goal 225°.
-        let (h, g) = state_angles(StateEncoding::Paper, 21);
+        let (h, g) = state_angles(StateEncoding::Paper, 64, 21);
         assert!((h.to_degrees() - 90.0).abs() < 1e-9 && (g.to_degrees() - 225.0).abs() < 1e-9);
         // Relative state 2: heading up, goal 90° + 2·45° = 180°.
-        let (h, g) = state_angles(StateEncoding::Relative, 2);
+        let (h, g) = state_angles(StateEncoding::Relative, 8, 2);
         assert!((h.to_degrees() - 90.0).abs() < 1e-9 && (g.to_degrees() - 180.0).abs() < 1e-9);
+        // A bandit's 16 sectors: state 3 is 90° + 3·22.5° = 157.5°.
+        let (_, g) = state_angles(StateEncoding::Relative, 16, 3);
+        assert!((g.to_degrees() - 157.5).abs() < 1e-9);
         let b = |d: f64| bearing_class(d.to_radians());
         assert_eq!(
             (b(0.0), b(45.0), b(-90.0), b(180.0), b(315.0)),

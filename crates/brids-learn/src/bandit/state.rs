@@ -3,11 +3,12 @@
 //! configuration on load (every mismatch listed).
 
 use super::config::{BanditConfig, BanditParams, HoldMode};
-use super::table::Table;
+use super::table::{Table, posterior};
 use crate::atomic::write_atomic;
-use crate::config::LearnerParams;
+use crate::config::{ActionsConfig, LearnerConfig, LearnerParams};
 use crate::error::LearnError;
 use crate::state::RngFile;
+use brids_geom::ActionSet;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -65,6 +66,16 @@ struct BanditFile {
     /// holding].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     episode_modes: Option<[[f64; 2]; 2]>,
+}
+
+/// What a state file says about itself, enough to rebuild its configuration.
+#[derive(Deserialize)]
+struct SelfDescription {
+    config: BanditConfig,
+    action_directions: usize,
+    action_distances_cm: Vec<f64>,
+    robots: usize,
+    fields: usize,
 }
 
 #[derive(Deserialize)]
@@ -173,6 +184,96 @@ impl BanditState {
     /// The generator.
     pub fn rng(&self) -> &ChaCha8Rng {
         &self.rng
+    }
+
+    /// The configuration the state was built with.
+    pub fn config(&self) -> &BanditConfig {
+        &self.config
+    }
+
+    /// The action set the statistics are over.
+    pub fn action_set(&self) -> ActionSet {
+        ActionSet::new(self.directions, self.distances_cm.clone())
+            .expect("checked when the state was built")
+    }
+
+    /// (robot groups, field groups): table group `g` is robot group `g / field groups`
+    /// and field group `g % field groups` (one field group when fields share a table).
+    pub fn group_layout(&self) -> (usize, usize) {
+        let f = if self.config.share_fields {
+            1
+        } else {
+            self.fields
+        };
+        (robot_groups(self.robots, &self.config), f)
+    }
+
+    /// `hold = "episode"`: (episodes, successes) acting and holding, in that order.
+    pub fn episode_modes(&self) -> [(f64, f64); 2] {
+        self.episode_modes
+    }
+
+    /// The posterior mean reward of every action point, cm per iteration, flattened
+    /// `[group][state][point]` (Hold left out): what the greedy learner ranks points by,
+    /// the neighbour prior included. A state no sample has reached reads 0 throughout,
+    /// so a picture can tell it from a learned one.
+    pub fn posterior_means_cm(&self) -> Vec<f64> {
+        let (t, c) = (&self.table, &self.config);
+        let mut out = Vec::with_capacity(t.groups * t.states * t.points());
+        for g in 0..t.groups {
+            for s in 0..t.states {
+                let seen = (0..t.points()).any(|a| t.own(g, s, a).0 > 0.0);
+                for a in 0..t.points() {
+                    let nb = if c.neighbour_weight > 0.0 {
+                        t.neighbours(g, s, a)
+                    } else {
+                        (0.0, 0.0)
+                    };
+                    let (mean, _) = posterior(
+                        t.own(g, s, a),
+                        nb,
+                        c.neighbour_weight,
+                        c.prior_mean_cm,
+                        c.prior_count,
+                        c.noise_cm,
+                    );
+                    out.push(if seen { mean } else { 0.0 });
+                }
+            }
+        }
+        out
+    }
+
+    /// Reads a state file on its own, with no preset: the file's configuration, robots,
+    /// fields and action set are taken as given, then checked as [`BanditState::load`]
+    /// checks them. For tools that only look (`brids policy`).
+    pub fn read(path: &Path) -> Result<Self, LearnError> {
+        let text = std::fs::read_to_string(path).map_err(|source| LearnError::StateIo {
+            path: path.to_path_buf(),
+            action: "reading",
+            source,
+        })?;
+        let bad = |message: String| LearnError::StateFormat {
+            path: path.to_path_buf(),
+            message,
+        };
+        let f: SelfDescription = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        let learner = LearnerConfig {
+            robots: f.robots,
+            fields: f.fields,
+            actions: ActionsConfig {
+                directions: f.action_directions,
+                distances_cm: f.action_distances_cm,
+            },
+            ..LearnerConfig::default()
+        }
+        .validate(&path.display().to_string())
+        .map_err(|e| bad(e.to_string()))?;
+        let params = f
+            .config
+            .validate(&path.display().to_string())
+            .map_err(|e| bad(e.to_string()))?;
+        Self::from_json(&text, &learner, &params, path)
     }
 
     /// The state as JSON text (pretty-printed).

@@ -311,3 +311,33 @@ fn hold_off_never_holds_and_episode_mode_learns_from_outcomes() {
     let back = BanditState::from_json(&json, &learner(), &p, Path::new("t")).unwrap();
     assert_eq!(&back, team.state());
 }
+
+#[test]
+fn posterior_means_by_hand_and_a_state_read_on_its_own() {
+    let mut team = BanditTeam::new(&learner(), params(BanditConfig::default()), 7);
+    // As in `followed_credit_by_hand`: state 0, action 1 gets (n 1, sum 3), action 13
+    // (n 1, sum 0).
+    iterate(&mut team, [1, 13], 3.0, Status::Running);
+    let st = team.state();
+    assert_eq!(st.group_layout(), (1, 1));
+    let m = st.posterior_means_cm();
+    assert_eq!(m.len(), 8 * 24);
+    // Action 1: no neighbour has samples, so μ₀ = prior 2; mean (3 + 1·2)/(1 + 1) = 2.5.
+    assert!((m[1] - 2.5).abs() < 1e-12, "{}", m[1]);
+    // Action 0 (23 cm ahead): its neighbour action 1 (n 1, sum 3) at weight 0.3:
+    // μ₀ = (0.3·3 + 1·2)/(0.3·1 + 1) = 2.9/1.3; no own samples, so the mean is μ₀.
+    assert!((m[0] - 2.9 / 1.3).abs() < 1e-12, "{}", m[0]);
+    // Action 13: μ₀ = 2, mean (0 + 2)/(1 + 1) = 1.
+    assert!((m[13] - 1.0).abs() < 1e-12, "{}", m[13]);
+    // State 1 was never reached: 0 throughout.
+    assert!(m[24..48].iter().all(|&v| v == 0.0));
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bandit.json");
+    team.save(&path).unwrap();
+    assert_eq!(&BanditState::read(&path).unwrap(), team.state());
+    // Anything but a bandit state is refused, naming the file.
+    std::fs::write(&path, r#"{"format":"brids-learner-state","version":1}"#).unwrap();
+    let e = BanditState::read(&path).unwrap_err().to_string();
+    assert!(e.contains("bandit.json"), "{e}");
+}
