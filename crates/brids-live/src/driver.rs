@@ -37,6 +37,13 @@ pub trait RobotDriver {
         self.pump(false)?;
         Ok(version)
     }
+    /// Stops both wheels and turns the pump off, both commands sent before any reply is
+    /// awaited where the protocol allows, so that on a link that stopped answering the
+    /// pump off is not held up behind the stop's reply timeout. The outcomes of
+    /// [stop, pump off]. Default: [`RobotDriver::stop`], then [`RobotDriver::pump`].
+    fn halt(&mut self) -> [Result<(), LiveError>; 2] {
+        [self.stop(), self.pump(false)]
+    }
     /// One attempt to bring a failed link back: reopen it where the driver knows how
     /// ([`crate::reconnect::Reconnecting`]), then [`RobotDriver::resync`]. Default: a
     /// driver that cannot reopen its link resynchronises it as it is.

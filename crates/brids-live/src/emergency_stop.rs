@@ -16,8 +16,9 @@ pub struct StopFailure {
     pub error: LiveError,
 }
 
-/// Sends stop, then pump off, to every robot; returns the failures (empty when all
-/// robots acknowledged both).
+/// Sends stop and pump off to every robot ([`RobotDriver::halt`]: both leave before
+/// any reply is awaited); returns the failures (empty when all robots acknowledged
+/// both).
 pub fn stop_all(drivers: &mut [&mut dyn RobotDriver]) -> Vec<StopFailure> {
     let mut failures = Vec::new();
     // Robots whose link answers first: a failing link's timeouts (`reply_ms` per
@@ -25,20 +26,15 @@ pub fn stop_all(drivers: &mut [&mut dyn RobotDriver]) -> Vec<StopFailure> {
     let mut order: Vec<usize> = (0..drivers.len()).collect();
     order.sort_by_key(|&k| drivers[k].health().failures_in_a_row > 0);
     for index in order {
-        let d = &mut drivers[index];
-        if let Err(error) = d.stop() {
-            failures.push(StopFailure {
-                index,
-                command: "stop",
-                error,
-            });
-        }
-        if let Err(error) = d.pump(false) {
-            failures.push(StopFailure {
-                index,
-                command: "pump off",
-                error,
-            });
+        let [stop, pump] = drivers[index].halt();
+        for (command, result) in [("stop", stop), ("pump off", pump)] {
+            if let Err(error) = result {
+                failures.push(StopFailure {
+                    index,
+                    command,
+                    error,
+                });
+            }
         }
     }
     failures

@@ -92,6 +92,17 @@ impl RobotDriver for Reconnecting {
         self.with(|d| d.stop())
     }
 
+    fn halt(&mut self) -> [Result<(), LiveError>; 2] {
+        match self.link.as_deref_mut() {
+            Some(link) => {
+                let results = link.halt();
+                self.last_health = link.health();
+                results
+            }
+            None => [self.stop(), self.pump(false)],
+        }
+    }
+
     fn version(&mut self) -> Result<String, LiveError> {
         self.with(|d| d.version())
     }

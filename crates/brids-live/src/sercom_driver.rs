@@ -66,14 +66,24 @@ impl<L: Read + Write> SercomDriver<L> {
     }
 
     fn exchange(&mut self, command: &Command) -> Result<Reply, LiveError> {
-        let bytes = command.encode();
-        let name = self.settings.name.clone();
-        self.link
-            .write_all(&bytes)
-            .and_then(|()| self.link.flush())
-            .map_err(|e| LiveError::io(name.clone(), e))?;
+        self.write(&command.encode())?;
         let deadline = Instant::now() + self.settings.reply_timeout;
+        self.await_reply(command, deadline)
+    }
+
+    fn write(&mut self, bytes: &[u8]) -> Result<(), LiveError> {
+        let name = &self.settings.name;
+        self.link
+            .write_all(bytes)
+            .and_then(|()| self.link.flush())
+            .map_err(|e| LiveError::io(name.clone(), e))
+    }
+
+    /// Reads until `command`'s reply or `deadline`, skipping stray lines.
+    fn await_reply(&mut self, command: &Command, deadline: Instant) -> Result<Reply, LiveError> {
+        let name = self.settings.name.clone();
         let letter = command.reply_letter();
+        let bytes = command.encode();
         let sent = String::from_utf8_lossy(&bytes[..bytes.len() - 1]).into_owned();
         loop {
             if self.queue.is_empty() {
@@ -144,19 +154,38 @@ impl<L: Read + Write> RobotDriver for SercomDriver<L> {
     }
 
     fn pump(&mut self, on: bool) -> Result<(), LiveError> {
-        let command = self
-            .settings
-            .pump
-            .command(on)
-            .map_err(|e| LiveError::Rejected {
-                command: format!("pump {}", if on { "on" } else { "off" }),
-                reply: e,
-            })?;
+        let command = self.pump_command(on)?;
         self.send(&command).map(drop)
     }
 
     fn stop(&mut self) -> Result<(), LiveError> {
         self.send(&Command::Stop).map(drop)
+    }
+
+    /// `S` and the pump-off line in one write, then both replies within one
+    /// `reply_ms`: a silent robot gets its pump off at once, not a timeout later.
+    fn halt(&mut self) -> [Result<(), LiveError>; 2] {
+        let pump = match self.pump_command(false) {
+            Ok(c) => c,
+            Err(e) => return [self.stop(), Err(e)],
+        };
+        let mut burst = Command::Stop.encode();
+        burst.extend_from_slice(&pump.encode());
+        if let Err(e) = self.write(&burst) {
+            self.health.failed();
+            let again = LiveError::io(
+                self.settings.name.clone(),
+                std::io::Error::other(e.to_string()),
+            );
+            return [Err(e), Err(again)];
+        }
+        let deadline = Instant::now() + self.settings.reply_timeout;
+        let results = [Command::Stop, pump].map(|c| self.await_reply(&c, deadline).map(drop));
+        match results.iter().all(Result::is_ok) {
+            true => self.health.ok(Instant::now()),
+            false => self.health.failed(),
+        }
+        results
     }
 
     fn version(&mut self) -> Result<String, LiveError> {
@@ -188,6 +217,19 @@ impl<L: Read + Write> RobotDriver for SercomDriver<L> {
                 _ => break,
             }
         }
+    }
+}
+
+impl<L> SercomDriver<L> {
+    /// The rig's pump line for on or off.
+    fn pump_command(&self, on: bool) -> Result<Command, LiveError> {
+        self.settings
+            .pump
+            .command(on)
+            .map_err(|e| LiveError::Rejected {
+                command: format!("pump {}", if on { "on" } else { "off" }),
+                reply: e,
+            })
     }
 }
 

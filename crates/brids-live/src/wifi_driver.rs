@@ -111,6 +111,26 @@ impl<S: Read + Write> WifiDriver<S> {
         }
     }
 
+    /// Sets or clears the pump's LED bit in the next packet (not sent).
+    fn set_pump_bit(&mut self, on: bool) -> Result<(), LiveError> {
+        let bit = match &self.settings.pump {
+            PumpCommand::Led { led } => led_bit(*led),
+            _ => None,
+        };
+        let Some(bit) = bit else {
+            return Err(LiveError::Rejected {
+                command: format!("pump {}", if on { "on" } else { "off" }),
+                reply: pump_problem(&self.settings.pump).unwrap_or_default(),
+            });
+        };
+        if on {
+            self.packet.leds |= bit;
+        } else {
+            self.packet.leds &= !bit;
+        }
+        Ok(())
+    }
+
     fn read_exact_by(&mut self, buf: &mut [u8], deadline: Instant) -> Result<(), LiveError> {
         let mut got = 0;
         while got < buf.len() {
@@ -157,27 +177,31 @@ impl<S: Read + Write> RobotDriver for WifiDriver<S> {
     }
 
     fn pump(&mut self, on: bool) -> Result<(), LiveError> {
-        let bit = match &self.settings.pump {
-            PumpCommand::Led { led } => led_bit(*led),
-            _ => None,
-        };
-        let Some(bit) = bit else {
-            return Err(LiveError::Rejected {
-                command: format!("pump {}", if on { "on" } else { "off" }),
-                reply: pump_problem(&self.settings.pump).unwrap_or_default(),
-            });
-        };
-        if on {
-            self.packet.leds |= bit;
-        } else {
-            self.packet.leds &= !bit;
-        }
+        self.set_pump_bit(on)?;
         self.exchange().map(drop)
     }
 
     fn stop(&mut self) -> Result<(), LiveError> {
         (self.packet.left, self.packet.right) = (0, 0);
         self.exchange().map(drop)
+    }
+
+    /// Wheels 0 and the pump's LED bit cleared in one packet: one send, one answer.
+    fn halt(&mut self) -> [Result<(), LiveError>; 2] {
+        (self.packet.left, self.packet.right) = (0, 0);
+        if let Err(e) = self.set_pump_bit(false) {
+            return [self.exchange().map(drop), Err(e)];
+        }
+        match self.exchange() {
+            Ok(_) => [Ok(()), Ok(())],
+            Err(e) => {
+                let again = LiveError::io(
+                    self.settings.name.clone(),
+                    std::io::Error::other(format!("pump off in the same packet: {e}")),
+                );
+                [Err(e), Err(again)]
+            }
+        }
     }
 
     fn version(&mut self) -> Result<String, LiveError> {

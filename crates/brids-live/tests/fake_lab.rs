@@ -598,7 +598,7 @@ const TRIGGER_S: f64 = 6.0;
 /// Robot 1 (sercom) stops answering at [`TRIGGER_S`] (it still obeys what reaches it).
 /// The first command it leaves unanswered times out after the rig's `reply_ms`
 /// (200 ms wall): the link failed, and within 200 ms of that limit every robot is
-/// stopped, robot 2 first (answering links go first) and robot 1 too.
+/// stopped and its pump off, robot 2 first (answering links go first) and robot 1 too.
 #[test]
 fn a_silent_link_stops_every_robot_and_pump_within_200_ms_of_the_reply_limit() {
     const SCALE: f64 = 2.0;
@@ -635,21 +635,16 @@ fn a_silent_link_stops_every_robot_and_pump_within_200_ms_of_the_reply_limit() {
         d[0][0] * 1e3,
         d[0][1] * 1e3
     );
-    // The answering robot, and the silent robot's wheels, within 200 ms.
+    // Every robot's wheels and pump within 200 ms: the silent robot's pump off leaves
+    // in the same write as its stop (`RobotDriver::halt`), not a reply timeout later.
     for (what, late_s) in [
         ("robot 2's stop", d[1][0]),
         ("robot 2's pump off", d[1][1]),
         ("robot 1's stop", d[0][0]),
+        ("robot 1's pump off", d[0][1]),
     ] {
         assert!(late_s <= 0.2, "{what} came {late_s:.3} s after the limit");
     }
-    // The silent robot's pump off is sent once its stop has gone unanswered for
-    // `reply_ms`: within 200 ms of that (docs/LIVE.md, "Not yet").
-    assert!(
-        d[0][1] <= reply_s + 0.2,
-        "robot 1's pump off came {:.3} s after the limit",
-        d[0][1]
-    );
 }
 
 /// The tracker sees robot 1 at `at` from [`TRIGGER_S`] on; the abort's kind and the

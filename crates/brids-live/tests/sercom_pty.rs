@@ -119,6 +119,34 @@ fn a_silent_robot_times_out_and_counts_as_failing() {
 }
 
 #[test]
+fn halt_sends_stop_and_pump_off_before_waiting_even_to_a_silent_robot() {
+    let (mut driver, robot) = rig(Firmware::Normal, PumpCommand::default());
+    let [stop, pump] = driver.halt();
+    assert!(stop.is_ok() && pump.is_ok(), "{stop:?} {pump:?}");
+    assert_eq!(
+        (next(&robot), next(&robot)),
+        ("S".into(), "W,160,0,0".into())
+    );
+    assert_eq!(driver.health().failures_in_a_row, 0);
+    // A robot that answers nothing gets both lines at once: the pump-off line is not
+    // held back by the stop's 500 ms reply timeout.
+    let (mut driver, robot) = rig(Firmware::Silent, PumpCommand::default());
+    let started = std::time::Instant::now();
+    let [stop, pump] = driver.halt();
+    assert!(matches!(stop, Err(LiveError::Timeout { .. })), "{stop:?}");
+    assert!(matches!(pump, Err(LiveError::Timeout { .. })), "{pump:?}");
+    assert_eq!(next(&robot), "S");
+    assert_eq!(next(&robot), "W,160,0,0");
+    // Both replies were awaited within one timeout, not one each (500 ms + 500 ms).
+    assert!(
+        started.elapsed() < Duration::from_millis(900),
+        "{:?}",
+        started.elapsed()
+    );
+    assert_eq!(driver.health().failures_in_a_row, 1);
+}
+
+#[test]
 fn an_unknown_command_reply_is_a_rejection() {
     let (mut driver, _robot) = rig(Firmware::Confused, PumpCommand::default());
     let err = driver.set_speeds(1.0, 1.0).unwrap_err();

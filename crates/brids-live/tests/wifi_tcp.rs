@@ -80,6 +80,24 @@ fn speeds_pump_and_stop_travel_in_the_packet() {
 }
 
 #[test]
+fn halt_stops_the_wheels_and_the_pump_in_one_packet() {
+    let (addr, rx) = spawn_robot(Firmware::Normal);
+    let mut d = WifiDriver::connect(addr, settings(PumpCommand::Led { led: 8 })).unwrap();
+    d.set_speeds(300.0, -1.0).unwrap();
+    d.pump(true).unwrap();
+    let _ = (next(&rx), next(&rx));
+    let [stop, pump] = d.halt();
+    assert!(stop.is_ok() && pump.is_ok(), "{stop:?} {pump:?}");
+    // One packet: both wheels 0 (bytes 3..7) and the body LED bit cleared (byte 7).
+    assert_eq!(next(&rx)[3..8], [0, 0, 0, 0, 0]);
+    assert!(
+        rx.recv_timeout(Duration::from_millis(200)).is_err(),
+        "one packet only"
+    );
+    assert_eq!(d.health().acknowledged, 3);
+}
+
+#[test]
 fn a_truncated_sensor_packet_times_out_naming_the_bytes() {
     let (addr, _rx) = spawn_robot(Firmware::Truncated);
     let mut d = WifiDriver::connect(addr, settings(PumpCommand::Led { led: 8 })).unwrap();
