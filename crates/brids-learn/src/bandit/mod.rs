@@ -103,6 +103,25 @@ impl BanditTeam {
         &self.params
     }
 
+    /// The body-frame state of `beetle` (the sector of its sub-goal's bearing).
+    pub fn state_of(&self, beetle: &brids_env::BeetleObs) -> usize {
+        bearing_state(&beetle.pose, beetle.subgoal, self.params.bearing_sectors)
+    }
+
+    /// Each robot's reward credited for the last iteration observed, cm (0 before one).
+    pub fn last_rewards(&self) -> &[f64] {
+        &self.rewards
+    }
+
+    /// The posterior mean reward, cm per iteration, of robot `k`'s `action` (Hold
+    /// included) in `field` and bearing state `state`: what the greedy choice ranks by.
+    pub fn mean_reward_cm(&self, k: usize, field: usize, state: usize, action: usize) -> f64 {
+        let t = &self.state.table;
+        let g = self.group(k.min(self.robots - 1), field.min(self.fields - 1));
+        let (s, a) = (state.min(t.states - 1), action.min(t.actions() - 1));
+        t.posterior_of(&self.params, g, s, a).0
+    }
+
     /// Saves the state atomically (see [`BanditState::save`]).
     pub fn save(&self, path: &Path) -> Result<(), LearnError> {
         self.state.save(path)
@@ -127,27 +146,8 @@ impl BanditTeam {
     /// The value an action is ranked by: a posterior draw (Thompson) or the posterior
     /// mean (greedy).
     fn score(&mut self, g: usize, s: usize, a: usize) -> f64 {
-        let p = &self.params;
-        let t = &self.state.table;
-        let nb = if p.neighbour_weight > 0.0 {
-            t.neighbours(g, s, a)
-        } else {
-            (0.0, 0.0)
-        };
-        let own = if a < t.points() {
-            t.own(g, s, a)
-        } else {
-            t.hold_all_states(g)
-        };
-        let (mean, sd) = posterior(
-            own,
-            nb,
-            p.neighbour_weight,
-            p.prior_mean_cm,
-            p.prior_count,
-            p.noise_cm,
-        );
-        match p.exploration {
+        let (mean, sd) = self.state.table.posterior_of(&self.params, g, s, a);
+        match self.params.exploration {
             Exploration::Thompson => {
                 mean + sd * brids_env::draw::standard_normal(&mut self.state.rng)
             }

@@ -3,7 +3,7 @@
 //! configuration on load (every mismatch listed).
 
 use super::config::{BanditConfig, BanditParams, HoldMode};
-use super::table::{Table, posterior};
+use super::table::Table;
 use crate::atomic::write_atomic;
 use crate::config::{ActionsConfig, LearnerConfig, LearnerParams};
 use crate::error::LearnError;
@@ -218,25 +218,13 @@ impl BanditState {
     /// the neighbour prior included. A state no sample has reached reads 0 throughout,
     /// so a picture can tell it from a learned one.
     pub fn posterior_means_cm(&self) -> Vec<f64> {
-        let (t, c) = (&self.table, &self.config);
+        let t = &self.table;
         let mut out = Vec::with_capacity(t.groups * t.states * t.points());
         for g in 0..t.groups {
             for s in 0..t.states {
                 let seen = (0..t.points()).any(|a| t.own(g, s, a).0 > 0.0);
                 for a in 0..t.points() {
-                    let nb = if c.neighbour_weight > 0.0 {
-                        t.neighbours(g, s, a)
-                    } else {
-                        (0.0, 0.0)
-                    };
-                    let (mean, _) = posterior(
-                        t.own(g, s, a),
-                        nb,
-                        c.neighbour_weight,
-                        c.prior_mean_cm,
-                        c.prior_count,
-                        c.noise_cm,
-                    );
+                    let mean = t.posterior_of(&self.config, g, s, a).0;
                     out.push(if seen { mean } else { 0.0 });
                 }
             }

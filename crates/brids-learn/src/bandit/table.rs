@@ -2,6 +2,7 @@
 //! their sum, with the two generalisations of the learner (mirror symmetry on update,
 //! neighbouring actions on read) and the Gaussian posterior an action is chosen by.
 
+use super::config::BanditConfig;
 use brids_geom::{Pose, Vec2, wrap_angle};
 use std::f64::consts::TAU;
 
@@ -152,6 +153,31 @@ impl Table {
             add(a - 1);
         }
         (n, sum)
+    }
+}
+
+impl Table {
+    /// The posterior (mean, sd) of (g, s, a) under configuration `c`, cm: its own
+    /// samples (Hold: its samples over all states) on the neighbour-updated prior.
+    pub fn posterior_of(&self, c: &BanditConfig, g: usize, s: usize, a: usize) -> (f64, f64) {
+        let nb = if c.neighbour_weight > 0.0 {
+            self.neighbours(g, s, a)
+        } else {
+            (0.0, 0.0)
+        };
+        let own = if a < self.points() {
+            self.own(g, s, a)
+        } else {
+            self.hold_all_states(g)
+        };
+        posterior(
+            own,
+            nb,
+            c.neighbour_weight,
+            c.prior_mean_cm,
+            c.prior_count,
+            c.noise_cm,
+        )
     }
 }
 
