@@ -8,6 +8,7 @@ use crate::checkpoint::{self, Checkpointed};
 use crate::episode_loop::{Between, ReplicationPlan, run_episode, run_episodes};
 use crate::live_learner::Watched;
 use crate::preset::{Actor as ActorKind, Preset};
+use crate::preset_actor::PresetActor;
 use crate::record::EpisodeRecord;
 use crate::seeds;
 use crate::summary::ExperimentMeta;
@@ -271,52 +272,60 @@ impl Experiment {
         let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
         let plan = self.plan(rep_seed, r);
         let mut between = hooks;
+        let (mut actor, done) = self.actor_from(hooks.checkpoint_dir.as_deref(), &plan)?;
+        run_watched(env, &mut actor, &plan, done, &mut between, watch)
+    }
+
+    /// The preset's actor for `plan`'s replication, fresh, or resumed from the
+    /// checkpoint in `checkpoint_dir` when one is there, with the records done so far.
+    fn actor_from(
+        &self,
+        checkpoint_dir: Option<&Path>,
+        plan: &ReplicationPlan<'_>,
+    ) -> Result<(PresetActor, Vec<EpisodeRecord>), LabError> {
         let learner = self.preset.file.experiment.actor == ActorKind::Learner;
-        let expected = Expected { plan, learner };
-        if learner {
-            let resumed = match &hooks.checkpoint_dir {
-                Some(dir) => checkpoint::load_learner(
-                    dir,
-                    &self.preset.learner,
-                    &expected,
-                    seeds::learner_seed(rep_seed),
-                )?,
-                None => None,
-            };
-            let (mut team, done) = match resumed {
-                Some((state, done)) => (
-                    Team::resume(self.preset.learner.clone(), &self.models, state)?,
-                    done,
-                ),
-                None => (self.new_team(rep_seed)?, Vec::new()),
-            };
-            run_watched(env, &mut team, &plan, done, &mut between, watch)
-        } else if self.preset.file.experiment.actor == ActorKind::Bandit {
-            let resumed = match &hooks.checkpoint_dir {
-                Some(dir) => checkpoint::load_bandit(
-                    dir,
-                    &self.preset.learner,
-                    self.bandit_params()?,
-                    &expected,
-                )?,
-                None => None,
-            };
-            let (mut team, done) = match resumed {
-                Some((state, done)) => (
-                    BanditTeam::resume(&self.preset.learner, self.bandit_params()?.clone(), state),
-                    done,
-                ),
-                None => (self.new_bandit(rep_seed)?, Vec::new()),
-            };
-            run_watched(env, &mut team, &plan, done, &mut between, watch)
-        } else {
-            let done = match &hooks.checkpoint_dir {
-                Some(dir) => checkpoint::load_records(dir, &expected)?,
-                None => Vec::new(),
-            };
-            let mut actor = self.new_scripted();
-            run_watched(env, &mut actor, &plan, done, &mut between, watch)
+        let expected = Expected {
+            plan: *plan,
+            learner,
+        };
+        let Some(dir) = checkpoint_dir else {
+            return Ok((self.new_actor(plan.seed)?, Vec::new()));
+        };
+        let lp = &self.preset.learner;
+        let resumed = match self.preset.file.experiment.actor {
+            ActorKind::Learner => {
+                checkpoint::load_learner(dir, lp, &expected, seeds::learner_seed(plan.seed))?
+                    .map(|(state, done)| -> Result<_, LabError> {
+                        let team = Team::resume(lp.clone(), &self.models, state)?;
+                        Ok((PresetActor::Team(team), done))
+                    })
+                    .transpose()?
+            }
+            ActorKind::Bandit => {
+                let params = self.bandit_params()?;
+                checkpoint::load_bandit(dir, lp, params, &expected)?.map(|(state, done)| {
+                    let team = BanditTeam::resume(lp, params.clone(), state);
+                    (PresetActor::Bandit(team), done)
+                })
+            }
+            ActorKind::Operator | ActorKind::Random => {
+                let done = checkpoint::load_records(dir, &expected)?;
+                Some((self.new_actor(plan.seed)?, done))
+            }
+        };
+        match resumed {
+            Some(r) => Ok(r),
+            None => Ok((self.new_actor(plan.seed)?, Vec::new())),
         }
+    }
+
+    /// The preset's actor, fresh, for the replication seeded `rep_seed`.
+    fn new_actor(&self, rep_seed: u64) -> Result<PresetActor, LabError> {
+        Ok(match self.preset.file.experiment.actor {
+            ActorKind::Learner => PresetActor::Team(self.new_team(rep_seed)?),
+            ActorKind::Bandit => PresetActor::Bandit(self.new_bandit(rep_seed)?),
+            ActorKind::Operator | ActorKind::Random => PresetActor::Scripted(self.new_scripted()),
+        })
     }
 
     /// Runs episodes 1..=`episode` of replication `r`, recording the last: its
@@ -336,16 +345,9 @@ impl Experiment {
         let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
         let mut env = self.env(run_seed, r)?;
         let plan = self.plan(rep_seed, r);
+        let mut actor = self.new_actor(rep_seed)?;
         let (record, iterations, (learner, bandit)) =
-            if self.preset.file.experiment.actor == ActorKind::Learner {
-                let mut team = self.new_team(rep_seed)?;
-                record_with(&mut env, &mut team, &plan, episode)?
-            } else if self.preset.file.experiment.actor == ActorKind::Bandit {
-                let mut team = self.new_bandit(rep_seed)?;
-                record_with(&mut env, &mut team, &plan, episode)?
-            } else {
-                record_with(&mut env, &mut self.new_scripted(), &plan, episode)?
-            };
+            record_with(&mut env, &mut actor, &plan, episode)?;
         let trajectory = env
             .take_trajectory()
             .ok_or_else(|| LabError::Usage("the simulator recorded no trajectory".into()))?;

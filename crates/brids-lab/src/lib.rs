@@ -27,6 +27,7 @@ pub mod overrides;
 pub mod paper;
 pub mod plot;
 pub mod preset;
+pub mod preset_actor;
 pub mod record;
 pub mod report;
 pub mod run;
