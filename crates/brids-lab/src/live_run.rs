@@ -209,7 +209,13 @@ fn open_world(
         (p, _) => p,
     };
     let parts = LiveParts {
-        drivers: brids_live::rig_open::open_drivers(rig)?,
+        drivers: brids_live::rig_open::open_drivers_telling(rig, &mut |a| {
+            // Before the console exists: the terminal is the only place to say it.
+            eprintln!(
+                "brids live: {}: opening its link, attempt {} of {} failed: {}",
+                a.robot, a.attempt, a.of, a.error
+            )
+        })?,
         source: brids_live::rig_open::open_pose_source(rig)?,
         placement,
         console,

@@ -62,6 +62,17 @@ pub enum LiveError {
         #[source]
         source: std::io::Error,
     },
+    /// A robot's link could not be opened when the host started, in every attempt.
+    #[error("{robot}: its link could not be opened in {attempts} attempts")]
+    OpenFailed {
+        /// The robot ("robot 2").
+        robot: String,
+        /// How many attempts were made.
+        attempts: u32,
+        /// The last attempt's error.
+        #[source]
+        last: Box<LiveError>,
+    },
     /// A robot's failed link could not be reopened and resynchronised at a reset.
     #[error("robot {robot}: the link is still down after {attempts} reconnect attempts")]
     LinkLost {

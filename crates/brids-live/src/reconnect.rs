@@ -49,6 +49,44 @@ impl Reconnecting {
         })
     }
 
+    /// Opens the link with up to `attempts` tries (at least one), [`backoff`] apart;
+    /// `on_failure(attempt, error)` hears each failed one. After the last,
+    /// [`LiveError::OpenFailed`] with the last error as its source.
+    pub fn open_with_retries(
+        name: impl Into<String>,
+        mut open: Opener,
+        attempts: u32,
+        mut on_failure: impl FnMut(u32, &LiveError),
+    ) -> Result<Self, LiveError> {
+        let name = name.into();
+        let attempts = attempts.max(1);
+        let mut last = None;
+        for attempt in 1..=attempts {
+            if attempt > 1 {
+                std::thread::sleep(backoff(attempt));
+            }
+            match open() {
+                Ok(link) => {
+                    return Ok(Self {
+                        name,
+                        open,
+                        last_health: link.health(),
+                        link: Some(link),
+                    });
+                }
+                Err(e) => {
+                    on_failure(attempt, &e);
+                    last = Some(e);
+                }
+            }
+        }
+        Err(LiveError::OpenFailed {
+            robot: name,
+            attempts,
+            last: Box::new(last.expect("at least one attempt")),
+        })
+    }
+
     /// Whether a link is open (it is closed from a failed reopen until the next one).
     pub fn is_open(&self) -> bool {
         self.link.is_some()

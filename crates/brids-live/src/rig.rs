@@ -103,6 +103,15 @@ pub struct TimeoutConfig {
     pub link_silent_ms: u64,
     /// No good pose of a robot or the beetle for this long: stop everything.
     pub tracking_stale_ms: u64,
+    /// Attempts to open each robot's link when `brids live` starts, backoff 0.25 s
+    /// doubling between them (a Bluetooth port often refuses the first connection
+    /// after pairing; a robot may be switched on a moment late). 1 to 10, default 3.
+    #[serde(default = "default_open_attempts")]
+    pub open_attempts: u32,
+}
+
+fn default_open_attempts() -> u32 {
+    3
 }
 
 /// The `[safety]` table.
@@ -356,6 +365,12 @@ impl RigFile {
             if v == 0 || v > 10_000 {
                 p.push(format!("timeouts.{name} = {v}: must be 1 to 10000"));
             }
+        }
+        if !(1..=10).contains(&t.open_attempts) {
+            p.push(format!(
+                "timeouts.open_attempts = {}: must be 1 to 10",
+                t.open_attempts
+            ));
         }
         if t.link_silent_ms < t.reply_ms {
             p.push(format!(

@@ -36,13 +36,46 @@ pub fn driver_settings(rig: &Rig, r: &RobotConfig) -> DriverSettings {
 }
 
 /// One connected driver per robot, in rig order, each able to reopen its link
-/// ([`Reconnecting`]); the first failure to open is the error.
+/// ([`Reconnecting`]), each opened in up to `timeouts.open_attempts` tries; a robot
+/// that failed them all is the error ([`LiveError::OpenFailed`]).
 pub fn open_drivers(rig: &Rig) -> Result<Vec<Box<dyn RobotDriver + Send>>, LiveError> {
+    open_drivers_telling(rig, &mut |_: &OpenAttempt<'_>| {})
+}
+
+/// One failed attempt to open a robot's link at the start.
+#[derive(Debug)]
+pub struct OpenAttempt<'a> {
+    /// The robot ("robot 2").
+    pub robot: &'a str,
+    /// This attempt, 1-based.
+    pub attempt: u32,
+    /// Attempts in all (`timeouts.open_attempts`).
+    pub of: u32,
+    /// Why it failed.
+    pub error: &'a LiveError,
+}
+
+/// [`open_drivers`], telling `failed` of every failed attempt (for a message: the host
+/// waits up to a few seconds between them).
+pub fn open_drivers_telling(
+    rig: &Rig,
+    failed: &mut dyn FnMut(&OpenAttempt<'_>),
+) -> Result<Vec<Box<dyn RobotDriver + Send>>, LiveError> {
+    let of = rig.file.timeouts.open_attempts;
     rig.file
         .robot
         .iter()
         .map(|r| {
-            let driver = Reconnecting::open(format!("robot {}", r.id), opener(rig, r)?)?;
+            let robot = format!("robot {}", r.id);
+            let tell = |attempt: u32, error: &LiveError| {
+                failed(&OpenAttempt {
+                    robot: &robot,
+                    attempt,
+                    of,
+                    error,
+                })
+            };
+            let driver = Reconnecting::open_with_retries(robot.clone(), opener(rig, r)?, of, tell)?;
             Ok(Box::new(driver) as Box<dyn RobotDriver + Send>)
         })
         .collect()
@@ -106,14 +139,28 @@ mod tests {
         }
     }
 
+    /// An error and its sources, as the binary prints them.
+    fn chain(e: LiveError) -> String {
+        let mut text = e.to_string();
+        let mut source = std::error::Error::source(&e);
+        while let Some(s) = source {
+            text.push_str(&format!(": {s}"));
+            source = s.source();
+        }
+        text
+    }
+
     #[test]
     fn driver_errors_name_the_robot_port_or_address() {
         let r = rig("epuck1-bluetooth.toml", |t| {
             t.replace("/dev/rfcomm0", "/dev/brids-missing-0")
         });
-        let err = open_drivers(&r).err().unwrap().to_string();
+        // Three attempts (the rig's default), the last one's error as the source.
+        let err = chain(open_drivers(&r).err().unwrap());
         assert!(
-            err.starts_with("serial port /dev/brids-missing-0:"),
+            err.starts_with(
+                "robot 1: its link could not be opened in 3 attempts: serial port /dev/brids-missing-0:"
+            ),
             "{err}"
         );
         let free = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
@@ -122,8 +169,13 @@ mod tests {
         let r = rig("epuck2-wifi.toml", |t| {
             t.replace("192.168.1.21:1000", &addr)
         });
-        let err = open_drivers(&r).err().unwrap().to_string();
-        assert!(err.starts_with(&format!("robot 1 ({addr}):")), "{err}");
+        let err = chain(open_drivers(&r).err().unwrap());
+        assert!(
+            err.starts_with(&format!(
+                "robot 1: its link could not be opened in 3 attempts: robot 1 ({addr}):"
+            )),
+            "{err}"
+        );
         let s = driver_settings(&r, &r.file.robot[0]);
         // reply_ms = 100; max_speed_steps_s = 800.
         assert_eq!(

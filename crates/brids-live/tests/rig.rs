@@ -65,6 +65,7 @@ led = 12
 reply_ms = 500
 link_silent_ms = 100
 tracking_stale_ms = 0
+open_attempts = 0
 [safety]
 max_speed_steps_s = 5000
 min_beetle_distance_cm = -1.0
@@ -86,6 +87,7 @@ fn every_problem_is_listed_naming_its_field() {
         "pump.led = 12",
         "pump: robot[1] uses Wi-Fi, and LED 12 cannot be switched",
         "timeouts.tracking_stale_ms = 0",
+        "timeouts.open_attempts = 0: must be 1 to 10",
         "timeouts.link_silent_ms = 100: must be at least timeouts.reply_ms (500)",
         "safety.max_speed_steps_s = 5000",
         "safety.min_beetle_distance_cm = -1",

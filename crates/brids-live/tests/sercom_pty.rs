@@ -240,3 +240,49 @@ fn a_failed_reopen_leaves_the_link_closed_until_one_succeeds() {
     assert_eq!(next(&second), "S");
     assert_eq!(*tries.lock().unwrap(), 3);
 }
+
+/// An opener that fails its first `failures` calls (the port not there yet), then opens.
+fn late_port(failures: u32) -> brids_live::reconnect::Opener {
+    let robots = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let (mut calls, mut inner) = (0, reopening(robots));
+    Box::new(move || {
+        calls += 1;
+        if calls <= failures {
+            return Err(LiveError::Serial {
+                port: "/dev/rfcomm0".into(),
+                message: format!("not there yet (call {calls})"),
+            });
+        }
+        inner()
+    })
+}
+
+#[test]
+fn a_first_open_is_retried_and_every_failed_attempt_told() {
+    use brids_live::reconnect::Reconnecting;
+    // Two refusals, then the port opens: the third of three attempts succeeds.
+    let mut told = Vec::new();
+    let mut driver = Reconnecting::open_with_retries("robot 1", late_port(2), 3, |attempt, e| {
+        told.push(format!("{attempt}: {e}"))
+    })
+    .unwrap();
+    assert!(driver.is_open());
+    driver.stop().unwrap();
+    assert_eq!(
+        told,
+        [
+            "1: serial port /dev/rfcomm0: not there yet (call 1)",
+            "2: serial port /dev/rfcomm0: not there yet (call 2)"
+        ]
+    );
+    // With only two attempts it gives up, naming them, the last refusal as the source.
+    let err = Reconnecting::open_with_retries("robot 1", late_port(2), 2, |_, _| {})
+        .err()
+        .unwrap();
+    assert_eq!(
+        err.to_string(),
+        "robot 1: its link could not be opened in 2 attempts"
+    );
+    let source = std::error::Error::source(&err).unwrap().to_string();
+    assert_eq!(source, "serial port /dev/rfcomm0: not there yet (call 2)");
+}
