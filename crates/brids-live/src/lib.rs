@@ -61,4 +61,4 @@ pub mod wifi_driver;
 pub mod world;
 
 pub use error::LiveError;
-pub use pose::{Calibration, Pose, Quality};
+pub use pose::{Calibration, LensDistortion, Pose, Quality};

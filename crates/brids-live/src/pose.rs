@@ -55,6 +55,59 @@ pub struct Calibration {
     /// docs/VISION.md). Absent by default; the network sources ignore it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub homography: Option<[[f64; 3]; 3]>,
+    /// The camera lens's radial distortion, written by `brids camera calibrate --grid`
+    /// for the in-process camera tracker, which undistorts detected points with it
+    /// before the homography (docs/VISION.md). Absent by default (no correction); the
+    /// network sources ignore it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distortion: Option<LensDistortion>,
+}
+
+/// Brown's radial lens distortion around the principal point: an ideal (pinhole) pixel
+/// `p` is seen at `c + (p − c)(1 + k1 ρ² + k2 ρ⁴)`, `ρ = |p − c| / radius_px`.
+/// brids-vision does the arithmetic (`brids_vision::distortion`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LensDistortion {
+    /// The ρ² coefficient (negative: barrel, positive: pincushion; no default).
+    pub k1: f64,
+    /// The ρ⁴ coefficient (default 0).
+    #[serde(default)]
+    pub k2: f64,
+    /// The principal point (distortion centre), pixel column (no default; the image
+    /// centre, width / 2, as `brids camera calibrate` writes it).
+    pub cx_px: f64,
+    /// The principal point, pixel row (no default; height / 2).
+    pub cy_px: f64,
+    /// The radius at which ρ = 1, pixels (no default; half the image diagonal as
+    /// `brids camera calibrate` and `brids camera synth` write it, so ρ ≤ 1 over the
+    /// whole image).
+    pub radius_px: f64,
+}
+
+impl LensDistortion {
+    /// Why this distortion is unusable, if it is: a value not finite, a radius not
+    /// positive, or a model that folds over (not monotonic in ρ on [0, 1], i.e.
+    /// `1 + 3 k1 ρ² + 5 k2 ρ⁴ ≤ 0` somewhere there; checked at 101 points).
+    pub fn problem(&self) -> Option<String> {
+        let all = [self.k1, self.k2, self.cx_px, self.cy_px, self.radius_px];
+        if !all.iter().all(|v| v.is_finite()) {
+            return Some("every value must be finite".into());
+        }
+        if self.radius_px <= 0.0 {
+            return Some(format!("radius_px = {}: must be positive", self.radius_px));
+        }
+        let folds = (0..=100).any(|i| {
+            let r2 = (f64::from(i) / 100.0).powi(2);
+            1.0 + 3.0 * self.k1 * r2 + 5.0 * self.k2 * r2 * r2 <= 0.0
+        });
+        folds.then(|| {
+            format!(
+                "k1 = {}, k2 = {}: the distortion folds over inside radius_px (|k1| too large?)",
+                self.k1, self.k2
+            )
+        })
+    }
 }
 
 impl Calibration {
@@ -66,6 +119,7 @@ impl Calibration {
         offset_y_cm: 0.0,
         flip_y: false,
         homography: None,
+        distortion: None,
     };
 
     /// Arena position and heading of a tracker position and angle.
@@ -120,6 +174,7 @@ mod tests {
             offset_y_cm: 0.0,
             flip_y: true,
             homography: None,
+            distortion: None,
         };
         // x: 0.25 * 200 + 5 = 55; y: (1 - 0.2) * 100 = 80; heading negated.
         let (x, y, h) = c.apply(0.25, 0.2, 0.5);

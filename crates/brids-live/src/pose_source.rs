@@ -288,6 +288,7 @@ mod tests {
             offset_y_cm: 0.0,
             flip_y: true,
             homography: None,
+            distortion: None,
         };
         let mut source = TuioUdpSource::bind(loopback(), calibration, false).unwrap();
         let to = source.local_addr().unwrap();

@@ -344,6 +344,9 @@ impl RigFile {
         if bad_homography {
             p.push("tracker.calibration.homography: every entry must be finite".to_string());
         }
+        if let Some(why) = c.distortion.as_ref().and_then(|d| d.problem()) {
+            p.push(format!("tracker.calibration.distortion: {why}"));
+        }
     }
 
     fn limit_problems(&self, p: &mut Vec<String>) {

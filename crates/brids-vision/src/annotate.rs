@@ -2,7 +2,8 @@
 //! headings drawn as arrows, the beetle's blob boxed. Colours: green `Good`, orange
 //! `Poor`, red `Lost`, blue other tags.
 
-use crate::{FrameTrack, Homography, Measured, Object};
+use crate::distortion::PixelMap;
+use crate::{FrameTrack, Measured, Object};
 use brids_live::Quality;
 use image::{GrayImage, Rgb, RgbImage};
 
@@ -42,14 +43,14 @@ fn line(img: &mut RgbImage, a: (f64, f64), b: (f64, f64), c: Rgb<u8>, width: i64
 /// An arrow from arena point `(x, y)` along `heading` for `len_cm`, in pixels.
 fn arrow(
     img: &mut RgbImage,
-    to_px: &Homography,
+    to_px: &PixelMap,
     (x, y): (f64, f64),
     heading: f64,
     len_cm: f64,
     c: Rgb<u8>,
 ) {
     let tip = (x + len_cm * heading.cos(), y + len_cm * heading.sin());
-    let (Some(a), Some(b)) = (to_px.apply(x, y), to_px.apply(tip.0, tip.1)) else {
+    let (Some(a), Some(b)) = (to_px.to_px(x, y), to_px.to_px(tip.0, tip.1)) else {
         return;
     };
     line(img, a, b, c, 3);
@@ -58,18 +59,17 @@ fn arrow(
             tip.0 + 0.3 * len_cm * (heading + side).cos(),
             tip.1 + 0.3 * len_cm * (heading + side).sin(),
         );
-        if let Some(p) = to_px.apply(back.0, back.1) {
+        if let Some(p) = to_px.to_px(back.0, back.1) {
             line(img, b, p, c, 3);
         }
     }
 }
 
-/// The frame in colour with `track` drawn on it; `px_to_cm` is the tracker's.
-pub fn annotate(frame: &GrayImage, track: &FrameTrack, px_to_cm: &Homography) -> RgbImage {
+/// The frame in colour with `track` drawn on it; `map` is the tracker's
+/// ([`crate::Tracker::pixel_map`]).
+pub fn annotate(frame: &GrayImage, track: &FrameTrack, map: &PixelMap) -> RgbImage {
     let mut img = image::DynamicImage::ImageLuma8(frame.clone()).to_rgb8();
-    let Ok(to_px) = px_to_cm.inverse() else {
-        return img;
-    };
+    let to_px = map;
     if let Some(b) = &track.beetle_blob {
         let (x0, y0, x1, y1) = b.bbox_px;
         let (x0, y0, x1, y1) = (
@@ -91,7 +91,7 @@ pub fn annotate(frame: &GrayImage, track: &FrameTrack, px_to_cm: &Homography) ->
     for t in &track.other_tags {
         arrow(
             &mut img,
-            &to_px,
+            to_px,
             (t.x_cm, t.y_cm),
             t.heading_rad,
             4.0,
@@ -106,14 +106,14 @@ pub fn annotate(frame: &GrayImage, track: &FrameTrack, px_to_cm: &Homography) ->
         let c = colour(o.pose.quality);
         arrow(
             &mut img,
-            &to_px,
+            to_px,
             (o.pose.x_cm, o.pose.y_cm),
             o.pose.heading_rad,
             len,
             c,
         );
         if matches!(o.measured, Measured::Held) {
-            if let Some(p) = to_px.apply(o.pose.x_cm, o.pose.y_cm) {
+            if let Some(p) = to_px.to_px(o.pose.x_cm, o.pose.y_cm) {
                 line(
                     &mut img,
                     (p.0 - 8.0, p.1 - 8.0),

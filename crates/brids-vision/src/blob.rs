@@ -1,7 +1,8 @@
 //! The beetle's blob: pixels much darker than the background and not under a robot,
 //! grouped into 4-connected components; the chosen one's moments in arena cm.
 
-use crate::{Background, Homography};
+use crate::Background;
+use crate::distortion::PixelMap;
 use image::GrayImage;
 
 /// How a pixel counts as foreground.
@@ -56,8 +57,8 @@ pub struct Search<'a> {
     pub roi: (u32, u32, u32, u32),
     /// Whether pixel `(col, row)` is under a robot.
     pub masked: &'a dyn Fn(u32, u32) -> bool,
-    /// Pixel → cm.
-    pub px_to_cm: &'a Homography,
+    /// Camera pixel → cm (lens undistorted, then the homography).
+    pub px_to_cm: &'a PixelMap,
     /// Blobs smaller than this are dropped, pixels.
     pub min_area_px: usize,
 }
@@ -177,7 +178,7 @@ impl BlobFinder {
 }
 
 /// Centroid, axis and skew of pixel centres mapped to cm.
-fn moments(pixels: &[u32], w: usize, touches_mask: bool, h: &Homography) -> Blob {
+fn moments(pixels: &[u32], w: usize, touches_mask: bool, h: &PixelMap) -> Blob {
     let mut pts = Vec::with_capacity(pixels.len());
     let mut bbox = (u32::MAX, u32::MAX, 0, 0);
     for &i in pixels {
@@ -188,7 +189,7 @@ fn moments(pixels: &[u32], w: usize, touches_mask: bool, h: &Homography) -> Blob
             bbox.2.max(col),
             bbox.3.max(row),
         );
-        if let Some(p) = h.apply(f64::from(col) + 0.5, f64::from(row) + 0.5) {
+        if let Some(p) = h.to_cm(f64::from(col) + 0.5, f64::from(row) + 0.5) {
             pts.push(p);
         }
     }
@@ -215,7 +216,7 @@ fn moments(pixels: &[u32], w: usize, touches_mask: bool, h: &Homography) -> Blob
         minor += across * across / n;
     }
     let skew = if m2 > 0.0 { m3 / m2.powf(1.5) } else { 0.0 };
-    let px_area = pixel_area_cm2(h, mx, my);
+    let px_area = h.pixel_area_cm2(mx, my);
     Blob {
         area_px: pixels.len(),
         area_cm2: pixels.len() as f64 * px_area,
@@ -233,29 +234,14 @@ fn moments(pixels: &[u32], w: usize, touches_mask: bool, h: &Homography) -> Blob
     }
 }
 
-/// Area of one pixel at arena point `(x, y)`, cm² (the inverse map's local Jacobian).
-pub(crate) fn pixel_area_cm2(px_to_cm: &Homography, x_cm: f64, y_cm: f64) -> f64 {
-    let Ok(to_px) = px_to_cm.inverse() else {
-        return 0.0;
-    };
-    let Some((u, v)) = to_px.apply(x_cm, y_cm) else {
-        return 0.0;
-    };
-    match (
-        px_to_cm.apply(u, v),
-        px_to_cm.apply(u + 1.0, v),
-        px_to_cm.apply(u, v + 1.0),
-    ) {
-        (Some(a), Some(b), Some(c)) => {
-            ((b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0)).abs()
-        }
-        _ => 0.0,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Homography;
+
+    fn identity() -> PixelMap {
+        PixelMap::new(Homography::IDENTITY, None).unwrap()
+    }
 
     #[test]
     fn a_drawn_bar_with_a_thin_end_gives_centroid_axis_and_skew() {
@@ -272,7 +258,7 @@ mod tests {
         }
         let bg = Background::from_image(&GrayImage::from_pixel(20, 6, image::Luma([200])));
         let mut finder = BlobFinder::default();
-        let h = Homography::IDENTITY;
+        let h = identity();
         let search = Search {
             rule: ForegroundRule::default(),
             roi: (0, 0, 20, 6),
@@ -306,7 +292,7 @@ mod tests {
             rule: ForegroundRule::default(),
             roi: (0, 0, 10, 3),
             masked: &|c, _| c >= 6,
-            px_to_cm: &Homography::IDENTITY,
+            px_to_cm: &identity(),
             min_area_px: 1,
         };
         let blobs = finder.find(&frame, &bg, &search);

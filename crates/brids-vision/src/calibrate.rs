@@ -1,8 +1,9 @@
 //! Calibration: the pixel → arena cm homography from reference tags at known
 //! positions or from the platform's four corners, and writing it into a rig file's
-//! `[tracker] calibration` (comments and layout kept).
+//! `[tracker] calibration` (comments and layout kept); with a printed grid of tags, the
+//! lens's radial distortion too (`lens_fit`).
 
-use crate::{Homography, TagDetector, TagSettings, VisionError};
+use crate::{Homography, LensDistortion, TagDetector, TagSettings, VisionError};
 use image::GrayImage;
 use std::path::Path;
 
@@ -15,6 +16,11 @@ pub struct Calibrated {
     pub rms_cm: f64,
     /// Reference tags used (ids), or empty for corners.
     pub used: Vec<u32>,
+    /// The lens, when fitted from a grid ([`from_grid`]); `px_to_cm` then maps
+    /// undistorted pixels.
+    pub distortion: Option<LensDistortion>,
+    /// Root-mean-square residual at the points in pixels (a grid fit only).
+    pub rms_px: Option<f64>,
 }
 
 /// A reference tag: its id and where its centre lies on the platform, cm.
@@ -88,6 +94,78 @@ pub fn from_tags(
         rms_cm: h.rms_error(&px, &cm),
         px_to_cm: h,
         used,
+        distortion: None,
+        rms_px: None,
+    })
+}
+
+/// The arena points of a grid tag: its centre, then (with `tag_side_cm`, the black
+/// border's side, tags printed upright: their +x along the arena's +x) its corners in
+/// the library's order, bottom-left, bottom-right, top-right, top-left.
+fn grid_points(r: &Reference, tag_side_cm: Option<f64>) -> Vec<(f64, f64)> {
+    let mut out = vec![(r.x_cm, r.y_cm)];
+    if let Some(side) = tag_side_cm {
+        let s = 0.5 * side;
+        out.extend([(-s, -s), (s, -s), (s, s), (-s, s)].map(|(dx, dy)| (r.x_cm + dx, r.y_cm + dy)));
+    }
+    out
+}
+
+/// Fits the lens's radial distortion (k1, k2; principal point at the image centre)
+/// and the homography together from a printed grid of tags at known positions
+/// (`refs`), by least squares on the tags' centres and, given `tag_side_cm`, their
+/// corners (`lens_fit::fit_lens`). At least 6 grid tags must be seen; spread over the
+/// whole picture, since the edges carry the distortion.
+pub fn from_grid(
+    frame: &GrayImage,
+    refs: &[Reference],
+    tag_side_cm: Option<f64>,
+    settings: TagSettings,
+) -> Result<Calibrated, VisionError> {
+    if tag_side_cm.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
+        return Err(VisionError::Setting {
+            field: "tag side",
+            value: format!("{tag_side_cm:?}"),
+            message: "must be a positive number of cm",
+        });
+    }
+    let found = TagDetector::new(settings)?.detect(frame)?;
+    let (mut px, mut cm, mut used) = (Vec::new(), Vec::new(), Vec::new());
+    for r in refs {
+        let Some(d) = found.iter().find(|d| d.id == r.id) else {
+            continue;
+        };
+        let seen = std::iter::once(d.center_px).chain(d.corners_px);
+        for (p, c) in seen.zip(grid_points(r, tag_side_cm)) {
+            px.push(p);
+            cm.push(c);
+        }
+        used.push(r.id);
+    }
+    if used.len() < 6 {
+        let seen: Vec<u32> = found.iter().map(|d| d.id).collect();
+        return Err(VisionError::Homography(format!(
+            "only {} of the {} grid tags were found (tags seen: {seen:?}); a lens fit needs at least 6",
+            used.len(),
+            refs.len()
+        )));
+    }
+    let fit = crate::lens_fit::fit_lens(&cm, &px, frame.width(), frame.height())?;
+    let map = crate::PixelMap::new(fit.px_to_cm, Some(fit.distortion))?;
+    let sq: f64 = px
+        .iter()
+        .zip(&cm)
+        .map(|(&(u, v), &(x, y))| match map.to_cm(u, v) {
+            Some((a, b)) => (a - x).powi(2) + (b - y).powi(2),
+            None => f64::INFINITY,
+        })
+        .sum();
+    Ok(Calibrated {
+        px_to_cm: fit.px_to_cm,
+        rms_cm: (sq / px.len() as f64).sqrt(),
+        used,
+        distortion: Some(fit.distortion),
+        rms_px: Some(fit.rms_px),
     })
 }
 
@@ -100,6 +178,8 @@ pub fn from_corners(px: [(f64, f64); 4], w_cm: f64, h_cm: f64) -> Result<Calibra
         rms_cm: h.rms_error(&px, &cm),
         px_to_cm: h,
         used: Vec::new(),
+        distortion: None,
+        rms_px: None,
     })
 }
 
@@ -119,9 +199,16 @@ pub fn parse_corners(text: &str) -> Result<[(f64, f64); 4], VisionError> {
         .map_err(|_| bad("expected exactly four corners separated by ';'"))
 }
 
-/// Writes `h` as `tracker.calibration.homography` into the rig file at `path`,
-/// keeping everything else as written; atomically (old or new file, never torn).
-pub fn write_into_rig(path: &Path, h: &Homography) -> Result<(), VisionError> {
+/// Writes `h` as `tracker.calibration.homography` into the rig file at `path`, and
+/// `distortion` as `tracker.calibration.distortion = { k1, k2, cx_px, cy_px,
+/// radius_px }` (or removes an old one when `None`: the homography was then fitted to
+/// raw pixels), keeping everything else as written; atomically (old or new file, never
+/// torn).
+pub fn write_into_rig(
+    path: &Path,
+    h: &Homography,
+    distortion: Option<&LensDistortion>,
+) -> Result<(), VisionError> {
     let fail = |message: String| VisionError::Input {
         path: path.to_path_buf(),
         message,
@@ -138,12 +225,33 @@ pub fn write_into_rig(path: &Path, h: &Homography) -> Result<(), VisionError> {
         .get_mut("tracker")
         .and_then(|t| t.get_mut("calibration"))
         .ok_or_else(|| fail("no [tracker] calibration to write the homography into".into()))?;
+    let lens = distortion.map(|d| {
+        let mut t = toml_edit::InlineTable::new();
+        for (k, v) in [
+            ("k1", d.k1),
+            ("k2", d.k2),
+            ("cx_px", d.cx_px),
+            ("cy_px", d.cy_px),
+            ("radius_px", d.radius_px),
+        ] {
+            t.insert(k, v.into());
+        }
+        t
+    });
     match cal {
         toml_edit::Item::Table(t) => {
             t.insert("homography", toml_edit::value(rows));
+            match lens {
+                Some(l) => t.insert("distortion", toml_edit::value(l)),
+                None => t.remove("distortion"),
+            };
         }
         toml_edit::Item::Value(toml_edit::Value::InlineTable(t)) => {
             t.insert("homography", toml_edit::Value::Array(rows));
+            match lens {
+                Some(l) => t.insert("distortion", toml_edit::Value::InlineTable(l)),
+                None => t.remove("distortion"),
+            };
         }
         _ => return Err(fail("tracker.calibration is not a table".into())),
     }

@@ -1,5 +1,7 @@
-//! Where a camera looks: image size and the arena cm → pixel homography.
+//! Where a camera looks: image size, the arena cm → pixel homography, and optional
+//! radial lens distortion.
 
+use crate::distortion::{self, LensDistortion, PixelMap};
 use crate::{Homography, VisionError};
 
 /// An overhead camera's geometry.
@@ -9,8 +11,10 @@ pub struct Camera {
     pub width_px: u32,
     /// Image height, pixels.
     pub height_px: u32,
-    /// Arena cm → pixel (pixel centres at integer + 0.5).
+    /// Arena cm → ideal (undistorted) pixel (pixel centres at integer + 0.5).
     pub cm_to_px: Homography,
+    /// The lens: where it shows each ideal pixel (default `None`: a perfect lens).
+    pub distortion: Option<LensDistortion>,
 }
 
 impl Camera {
@@ -39,6 +43,7 @@ impl Camera {
             width_px,
             height_px,
             cm_to_px: Homography::affine_scale(s, -s, tx, ty),
+            distortion: None,
         })
     }
 
@@ -61,8 +66,32 @@ impl Camera {
         })
     }
 
-    /// Pixel → arena cm.
+    /// The same camera behind a lens with radial distortion `k1`, `k2` (Brown's model,
+    /// [`crate::distortion`]) centred on the image, ρ = 1 at its corners; `k1 = k2 = 0`
+    /// is `self` with no lens.
+    pub fn with_distortion(self, k1: f64, k2: f64) -> Result<Camera, VisionError> {
+        if k1 == 0.0 && k2 == 0.0 {
+            return Ok(Camera {
+                distortion: None,
+                ..self
+            });
+        }
+        let d = distortion::centred(k1, k2, self.width_px, self.height_px);
+        distortion::check(&d)?;
+        Ok(Camera {
+            distortion: Some(d),
+            ..self
+        })
+    }
+
+    /// Ideal pixel → arena cm (the homography; undistort camera pixels first, or use
+    /// [`Camera::pixel_map`]).
     pub fn px_to_cm(&self) -> Result<Homography, VisionError> {
         self.cm_to_px.inverse()
+    }
+
+    /// Camera pixel ↔ arena cm through the lens and the homography.
+    pub fn pixel_map(&self) -> Result<PixelMap, VisionError> {
+        PixelMap::new(self.px_to_cm()?, self.distortion)
     }
 }

@@ -167,17 +167,21 @@ fn solve_dlt(from: &[(f64, f64)], to: &[(f64, f64)]) -> Result<Homography, Visio
     ]))
 }
 
-/// Solves `a x = b` (8 × 8); `None` when `a` is singular.
-fn gauss_solve(mut a: [[f64; 8]; 8], mut b: [f64; 8]) -> Option<[f64; 8]> {
-    for col in 0..8 {
-        let pivot = (col..8).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+/// Solves `a x = b` (N × N) by Gaussian elimination with partial pivoting; `None`
+/// when `a` is singular (a pivot under 1e-10).
+pub(crate) fn gauss_solve<const N: usize>(
+    mut a: [[f64; N]; N],
+    mut b: [f64; N],
+) -> Option<[f64; N]> {
+    for col in 0..N {
+        let pivot = (col..N).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
         if a[pivot][col].abs() < 1e-10 {
             return None;
         }
         a.swap(col, pivot);
         b.swap(col, pivot);
         let pivot_row = a[col];
-        for row in col + 1..8 {
+        for row in col + 1..N {
             let f = a[row][col] / pivot_row[col];
             for (v, p) in a[row][col..].iter_mut().zip(&pivot_row[col..]) {
                 *v -= f * p;
@@ -185,9 +189,9 @@ fn gauss_solve(mut a: [[f64; 8]; 8], mut b: [f64; 8]) -> Option<[f64; 8]> {
             b[row] -= f * b[col];
         }
     }
-    let mut x = [0.0; 8];
-    for row in (0..8).rev() {
-        let s: f64 = (row + 1..8).map(|k| a[row][k] * x[k]).sum();
+    let mut x = [0.0; N];
+    for row in (0..N).rev() {
+        let s: f64 = (row + 1..N).map(|k| a[row][k] * x[k]).sum();
         x[row] = (b[row] - s) / a[row][row];
     }
     Some(x)

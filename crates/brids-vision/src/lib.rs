@@ -6,7 +6,9 @@ pub mod family;
 
 pub use error::VisionError;
 pub use family::TagFamily;
+pub mod distortion;
 pub mod homography;
+pub use distortion::{LensDistortion, PixelMap};
 pub use homography::Homography;
 pub mod camera;
 pub mod scene;
@@ -35,6 +37,7 @@ pub mod source;
 pub use live_source::{CameraPoseSource, ThreadedCameraSource};
 pub use source::{Frame, FrameSource, ImageSequence, read_frame};
 pub mod calibrate;
+pub mod lens_fit;
 pub use calibrate::{Calibrated, Reference};
 pub mod annotate;
 pub mod output;

@@ -81,7 +81,7 @@ pub fn track_to_csv(
                 |s| s.to_string_lossy().into_owned(),
             );
             let path = dir.join(format!("{stem}.png"));
-            annotate(&frame.image, &track, &tracker.config().px_to_cm)
+            annotate(&frame.image, &track, tracker.pixel_map())
                 .save(&path)
                 .map_err(|e| VisionError::Write {
                     path: path.clone(),
@@ -109,6 +109,7 @@ pub fn synth_to_dir(
         robot_markers: spec.robot_markers.clone(),
         beetle_marker,
         homography: spec.camera.px_to_cm()?.0,
+        distortion: spec.camera.distortion,
     };
     let write_text = |name: &str, text: String| {
         let path = dir.join(name);

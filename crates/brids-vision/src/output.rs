@@ -148,8 +148,11 @@ pub struct CameraFile {
     pub robot_markers: Vec<u32>,
     /// The id the beetle is reported under.
     pub beetle_marker: u32,
-    /// Pixel → cm, row-major.
+    /// Pixel → cm, row-major (of undistorted pixels when `distortion` is given).
     pub homography: [[f64; 3]; 3],
+    /// The lens's radial distortion (`brids camera synth --distortion`; default none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distortion: Option<crate::LensDistortion>,
 }
 
 impl CameraFile {
@@ -161,8 +164,7 @@ impl CameraFile {
         };
         let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
         let file: CameraFile = toml::from_str(&text).map_err(|e| fail(e.to_string()))?;
-        Homography(file.homography)
-            .inverse()
+        crate::PixelMap::new(Homography(file.homography), file.distortion)
             .map_err(|e| fail(e.to_string()))?;
         Ok(file)
     }

@@ -1,7 +1,8 @@
 //! Robots from their tags: position from the tag's centre, heading from its corners,
 //! quality from the decoder's decision margin, all mapped to arena centimetres.
 
-use crate::{Homography, TagDetection};
+use crate::TagDetection;
+use crate::distortion::PixelMap;
 use brids_live::Quality;
 
 /// A tag's pose in the arena.
@@ -28,11 +29,12 @@ pub struct TagPose {
 /// as drawn (its corner 0 → 1 runs along the tag's +x), so the heading is the direction
 /// from the midpoint of corners 0 and 3 to that of corners 1 and 2, measured after the
 /// homography (perspective-correct), averaged with the 3 → 0 direction turned by +90°.
-pub fn tag_pose(d: &TagDetection, px_to_cm: &Homography, good_margin: f32) -> Option<TagPose> {
-    let (x_cm, y_cm) = px_to_cm.apply(d.center_px.0, d.center_px.1)?;
+/// Centre and corners are undistorted first when `px_to_cm` has a lens.
+pub fn tag_pose(d: &TagDetection, px_to_cm: &PixelMap, good_margin: f32) -> Option<TagPose> {
+    let (x_cm, y_cm) = px_to_cm.to_cm(d.center_px.0, d.center_px.1)?;
     let mut c = [(0.0, 0.0); 4];
     for (out, p) in c.iter_mut().zip(d.corners_px) {
-        *out = px_to_cm.apply(p.0, p.1)?;
+        *out = px_to_cm.to_cm(p.0, p.1)?;
     }
     // Along +x: (c1 + c2) - (c0 + c3). Along +y: (c3 + c2) - (c0 + c1); +x is +y turned
     // by -90°: (y_y, -y_x).
@@ -67,7 +69,7 @@ mod tests {
     #[test]
     fn centre_and_heading_of_a_hand_placed_tag() {
         // Pixels → cm: x = u / 10, y = 90 - v / 10 (rows grow downwards).
-        let h = Homography::affine_scale(0.1, -0.1, 0.0, 90.0);
+        let h = PixelMap::new(crate::Homography::affine_scale(0.1, -0.1, 0.0, 90.0), None).unwrap();
         // A tag turned by +90° in the arena: its +x points up (arena +y), which is up
         // in the image (−v). Corners 0..3 in cm: (32,28), (32,32), (28,32), (28,28);
         // in pixels v = (90 - y) * 10.

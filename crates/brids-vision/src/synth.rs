@@ -66,7 +66,7 @@ pub struct SynthCamera {
     pub camera: Camera,
     /// Picture quality.
     pub conditions: Conditions,
-    px_to_cm: crate::Homography,
+    px_to_cm: crate::distortion::PixelMap,
     art: TagArt,
     rng: ChaCha8Rng,
 }
@@ -77,7 +77,7 @@ impl SynthCamera {
         Ok(SynthCamera {
             camera,
             conditions,
-            px_to_cm: camera.px_to_cm()?,
+            px_to_cm: camera.pixel_map()?,
             art: TagArt::new(TagFamily::tag36h11()?),
             rng: ChaCha8Rng::seed_from_u64(seed),
         })
@@ -93,14 +93,14 @@ impl SynthCamera {
             self.camera.width_px as usize,
             self.camera.height_px as usize,
         );
-        // Two pixels' width in cm at the image centre, for the flat-floor shortcut.
+        // Two pixels' width in cm at the image centre (widened by the most a lens
+        // shrinks the picture anywhere), for the flat-floor shortcut.
         let pad_cm = 2.0
-            * crate::blob::pixel_area_cm2(
-                &self.px_to_cm,
-                0.5 * scene.arena_width_cm,
-                0.5 * scene.arena_height_cm,
-            )
-            .sqrt();
+            * self
+                .px_to_cm
+                .pixel_area_cm2(0.5 * scene.arena_width_cm, 0.5 * scene.arena_height_cm)
+                .sqrt()
+            / self.camera.distortion.map_or(1.0, |d| least_scale(&d));
         let mut lum = vec![0f32; w * h];
         for (row, line) in lum.chunks_mut(w).enumerate() {
             for (col, v) in line.iter_mut().enumerate() {
@@ -118,7 +118,7 @@ impl SynthCamera {
     fn pixel(&self, shader: &Shader<'_>, col: usize, row: usize, pad_cm: f64) -> f32 {
         let (uc, vc) = (col as f64 + 0.5, row as f64 + 0.5);
         let light = self.light(uc, vc) as f32;
-        let Some((x, y)) = self.px_to_cm.apply(uc, vc) else {
+        let Some((x, y)) = self.px_to_cm.to_cm(uc, vc) else {
             return 0.0;
         };
         if !shader.busy(x, y, pad_cm) {
@@ -127,7 +127,7 @@ impl SynthCamera {
         let mut sum = 0.0;
         for (dx, dy) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
             let (u, v) = (col as f64 + dx, row as f64 + dy);
-            if let Some((x, y)) = self.px_to_cm.apply(u, v) {
+            if let Some((x, y)) = self.px_to_cm.to_cm(u, v) {
                 sum += shader.at(x, y);
             }
         }
@@ -159,6 +159,19 @@ impl SynthCamera {
         }
         img
     }
+}
+
+/// The smallest local scale of a lens over ρ ∈ [0, 1], radial (`1 + 3 k1 ρ² + 5 k2 ρ⁴`)
+/// or tangential (`1 + k1 ρ² + k2 ρ⁴`), sampled at 51 points; at most 1.
+fn least_scale(d: &crate::LensDistortion) -> f64 {
+    (0..=50)
+        .map(|i| (f64::from(i) / 50.0).powi(2))
+        .map(|r2| {
+            let radial = 1.0 + 3.0 * d.k1 * r2 + 5.0 * d.k2 * r2 * r2;
+            radial.min(1.0 + d.k1 * r2 + d.k2 * r2 * r2)
+        })
+        .fold(1.0, f64::min)
+        .max(1e-3)
 }
 
 /// Separable Gaussian blur in place, kernel radius 3σ, edges clamped.

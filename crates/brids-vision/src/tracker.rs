@@ -1,7 +1,8 @@
 //! `track_frame`: one grayscale frame in, every robot's and the beetle's pose out, in
 //! arena centimetres, each with a quality.
 
-use crate::blob::{Search, pixel_area_cm2};
+use crate::blob::Search;
+use crate::distortion::{LensDistortion, PixelMap};
 use crate::{
     Background, BeetleSettings, BeetleState, Blob, BlobFinder, ForegroundRule, Homography,
     TagDetector, TagPose, TagSettings, VisionError, tag_pose,
@@ -12,8 +13,12 @@ use image::GrayImage;
 /// Everything the tracker needs to know about the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackerConfig {
-    /// Pixel → arena cm (from `brids camera calibrate`).
+    /// Pixel → arena cm (from `brids camera calibrate`), applied to undistorted pixels.
     pub px_to_cm: Homography,
+    /// The lens's radial distortion, undone on every detected point before
+    /// `px_to_cm` (the rig's `tracker.calibration.distortion`; default `None`: a
+    /// perfect lens).
+    pub distortion: Option<LensDistortion>,
     /// Platform width, cm: the beetle is only looked for on the platform.
     pub arena_width_cm: f64,
     /// Platform height, cm.
@@ -52,6 +57,7 @@ impl TrackerConfig {
     ) -> Self {
         TrackerConfig {
             px_to_cm,
+            distortion: None,
             arena_width_cm: w,
             arena_height_cm: h,
             robot_markers,
@@ -130,6 +136,7 @@ impl FrameTrack {
 #[derive(Debug)]
 pub struct Tracker {
     config: TrackerConfig,
+    map: PixelMap,
     detector: TagDetector,
     finder: BlobFinder,
     background: Option<Background>,
@@ -142,8 +149,9 @@ impl Tracker {
     /// A tracker; the background is learned from the first frames unless
     /// [`Tracker::set_background`] gives one.
     pub fn new(config: TrackerConfig) -> Result<Tracker, VisionError> {
-        config.px_to_cm.inverse()?;
+        let map = PixelMap::new(config.px_to_cm, config.distortion)?;
         Ok(Tracker {
+            map,
             detector: TagDetector::new(config.tags)?,
             finder: BlobFinder::default(),
             background: None,
@@ -157,6 +165,11 @@ impl Tracker {
     /// The configuration.
     pub fn config(&self) -> &TrackerConfig {
         &self.config
+    }
+
+    /// Camera pixel ↔ arena cm as this tracker maps them (lens and homography).
+    pub fn pixel_map(&self) -> &PixelMap {
+        &self.map
     }
 
     /// Uses `bg` as the empty platform from now on.
@@ -192,7 +205,7 @@ impl Tracker {
             .detector
             .detect(frame)?
             .iter()
-            .filter_map(|d| tag_pose(d, &self.config.px_to_cm, self.config.good_margin))
+            .filter_map(|d| tag_pose(d, &self.map, self.config.good_margin))
             .collect();
         let mut objects = self.robots(&tags, t_s);
         let beetle_tag = self.config.beetle_tag.and_then(|id| {
@@ -295,7 +308,7 @@ impl Tracker {
             return None;
         };
         let c = &self.config;
-        let to_px = c.px_to_cm.inverse().ok()?;
+        let map = &self.map;
         let (w, h) = frame.dimensions();
         // Robot discs in pixels: every tag but the beetle's, and robots held as lost.
         let mut discs: Vec<(f64, f64, f64)> = Vec::new();
@@ -305,8 +318,8 @@ impl Tracker {
             .filter(|t| Some(t.id) != c.beetle_tag)
             .map(|t| (t.x_cm, t.y_cm));
         for (x, y) in seen.chain(held) {
-            let area = pixel_area_cm2(&c.px_to_cm, x, y);
-            if let (Some((u, v)), true) = (to_px.apply(x, y), area > 0.0) {
+            let area = map.pixel_area_cm2(x, y);
+            if let (Some((u, v)), true) = (map.to_px(x, y), area > 0.0) {
                 discs.push((u, v, c.robot_mask_cm / area.sqrt()));
             }
         }
@@ -316,8 +329,8 @@ impl Tracker {
                 .iter()
                 .any(|&(du, dv, r)| (u - du).powi(2) + (v - dv).powi(2) <= r * r)
         };
-        let roi = arena_roi(&to_px, c.arena_width_cm, c.arena_height_cm, w, h);
-        let px_area = pixel_area_cm2(&c.px_to_cm, 0.5 * c.arena_width_cm, 0.5 * c.arena_height_cm);
+        let roi = arena_roi(map, c.arena_width_cm, c.arena_height_cm, w, h);
+        let px_area = map.pixel_area_cm2(0.5 * c.arena_width_cm, 0.5 * c.arena_height_cm);
         let min_px = if px_area > 0.0 {
             (c.beetle.min_area_cm2 / px_area) as usize
         } else {
@@ -327,7 +340,7 @@ impl Tracker {
             rule: c.foreground,
             roi,
             masked: &masked,
-            px_to_cm: &c.px_to_cm,
+            px_to_cm: map,
             min_area_px: min_px.max(1),
         };
         let blobs = self.finder.find(frame, bg, &search);
@@ -365,15 +378,30 @@ impl Tracker {
     }
 }
 
+/// Points along the platform's edge: 16 per side from each corner (a lens bows the
+/// edges, so the corners alone may not bound them).
+const EDGE_SAMPLES: usize = 16;
+
 /// The platform's bounding box in pixels, clamped to the image: (min col, min row,
 /// max col exclusive, max row exclusive).
-fn arena_roi(cm_to_px: &Homography, w_cm: f64, h_cm: f64, w: u32, h: u32) -> (u32, u32, u32, u32) {
-    let corners = [(0.0, 0.0), (w_cm, 0.0), (w_cm, h_cm), (0.0, h_cm)];
-    let pts: Vec<(f64, f64)> = corners
-        .iter()
-        .filter_map(|&(x, y)| cm_to_px.apply(x, y))
-        .collect();
-    if pts.len() < 4 {
+fn arena_roi(map: &PixelMap, w_cm: f64, h_cm: f64, w: u32, h: u32) -> (u32, u32, u32, u32) {
+    let corners = [
+        (0.0, 0.0),
+        (w_cm, 0.0),
+        (w_cm, h_cm),
+        (0.0, h_cm),
+        (0.0, 0.0),
+    ];
+    let n = EDGE_SAMPLES;
+    let edge = corners.windows(2).flat_map(|s| {
+        let ((x0, y0), (x1, y1)) = (s[0], s[1]);
+        (0..n).map(move |k| {
+            let f = k as f64 / n as f64;
+            (x0 + f * (x1 - x0), y0 + f * (y1 - y0))
+        })
+    });
+    let pts: Vec<(f64, f64)> = edge.filter_map(|(x, y)| map.to_px(x, y)).collect();
+    if pts.len() < 4 * n {
         return (0, 0, w, h);
     }
     let lo = |f: fn(&(f64, f64)) -> f64| pts.iter().map(f).fold(f64::INFINITY, f64::min);

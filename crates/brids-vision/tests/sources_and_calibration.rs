@@ -188,7 +188,7 @@ fn reference_tags_calibrate_the_camera_and_the_rig_keeps_its_comments() {
     std::fs::create_dir(dir.path().join("rig")).unwrap();
     let rig_path = dir.path().join("rig/epuck2-wifi.toml");
     std::fs::copy(configs.join("rig/epuck2-wifi.toml"), &rig_path).unwrap();
-    calibrate::write_into_rig(&rig_path, &cal.px_to_cm).unwrap();
+    calibrate::write_into_rig(&rig_path, &cal.px_to_cm, None).unwrap();
     let text = std::fs::read_to_string(&rig_path).unwrap();
     assert!(text.contains("# The tracker already speaks arena centimetres."));
     let rig = Rig::from_file(&rig_path).unwrap();

@@ -395,6 +395,7 @@ mod tests {
             offset_y_cm: 0.0,
             flip_y: true,
             homography: None,
+            distortion: None,
         };
         let frame = Frame {
             t_s: 2.5,
