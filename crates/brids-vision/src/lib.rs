@@ -36,6 +36,8 @@ pub mod live_source;
 pub mod source;
 pub use live_source::{CameraPoseSource, ThreadedCameraSource};
 pub use source::{Frame, FrameSource, ImageSequence, read_frame};
+pub mod video;
+pub use video::{VideoInfo, VideoSettings, VideoSource, video_path};
 pub mod calibrate;
 pub mod lens_fit;
 pub use calibrate::{Calibrated, Reference};

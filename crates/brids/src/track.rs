@@ -9,7 +9,7 @@ use brids_live::rig::TrackerKind;
 use brids_vision::calibrate::{self, Calibrated};
 use brids_vision::{
     Background, CameraFile, Conditions, FrameSource, Homography, ImageSequence, SequenceSpec,
-    Tracker, TrackerConfig, read_frame,
+    Tracker, TrackerConfig, VideoSettings, VideoSource, read_frame, video_path,
 };
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};
@@ -17,8 +17,9 @@ use std::path::{Path, PathBuf};
 /// `brids track`.
 #[derive(Debug, Args)]
 pub struct TrackArgs {
-    /// Frames: a folder of PNG/JPEG files, one file, a glob ("rec/*.png"), or a V4L2
-    /// camera under /dev (the `v4l2` feature).
+    /// Frames: a folder of PNG/JPEG files, one file, a glob ("rec/*.png"), a video file
+    /// (.mp4, .mkv, .avi, .mov, .webm, or any name after `video:`; decoded by ffmpeg),
+    /// or a V4L2 camera under /dev (the `v4l2` feature).
     source: String,
     /// The poses, one CSV row per frame and object.
     #[arg(long)]
@@ -35,9 +36,10 @@ pub struct TrackArgs {
     /// The empty platform, saved; default: the median of frames spread over SOURCE.
     #[arg(long)]
     background: Option<PathBuf>,
-    /// Frames per second, for the time stamps.
-    #[arg(long, default_value_t = 30.0)]
-    fps: f64,
+    /// Frames per second, for the time stamps [default: 30 for image sequences, the
+    /// stream's own rate for a video].
+    #[arg(long)]
+    fps: Option<f64>,
     /// Quad detection on the image shrunk by this factor (1 for small tags).
     #[arg(long, default_value_t = 2.0)]
     decimate: f32,
@@ -115,6 +117,15 @@ pub enum CameraCommand {
         /// Reference tags: a CSV of `id,x_cm,y_cm` (tag centres on the platform).
         #[arg(long, requires = "frame", conflicts_with = "corners")]
         tags: Option<PathBuf>,
+        /// A printed grid of tags filling the picture, a CSV of `id,x_cm,y_cm` (tag
+        /// centres): fits the lens's radial distortion (k1, k2) with the homography and
+        /// writes both (tracker.calibration.distortion).
+        #[arg(long, requires = "frame", conflicts_with_all = ["tags", "corners"])]
+        grid: Option<PathBuf>,
+        /// With --grid: the tags' black-border side, cm, printed upright (their +x
+        /// along the arena's +x), to fit their corners too [default: centres only].
+        #[arg(long, requires = "grid")]
+        tag_cm: Option<f64>,
         /// The platform's corners in pixels, `u,v;u,v;u,v;u,v`: bottom-left,
         /// bottom-right, top-right, top-left (arena (0,0), (w,0), (w,h), (0,h)).
         #[arg(long)]
@@ -143,6 +154,10 @@ pub enum CameraCommand {
         /// Keystone tilt (0 = straight overhead; 0.05 = the top edge 5 % narrower).
         #[arg(long, default_value_t = 0.0)]
         tilt: f64,
+        /// Radial lens distortion `k1[,k2]` (Brown, centred, ρ = 1 at the image
+        /// corners; k1 < 0 barrel), recorded in camera.toml [default: none].
+        #[arg(long)]
+        distortion: Option<String>,
     },
 }
 
@@ -215,7 +230,19 @@ fn open_source(a: &TrackArgs, tracker: &mut Tracker) -> anyhow::Result<Box<dyn F
         }
         return open_device(a);
     }
-    let source = ImageSequence::open(&a.source, a.fps)?;
+    if let Some(path) = video_path(&a.source) {
+        let settings = VideoSettings {
+            fps: a.fps,
+            ..VideoSettings::default()
+        };
+        let source = VideoSource::open(path, &settings)?;
+        tracker.set_background(match saved {
+            Some(bg) => bg,
+            None => VideoSource::median_background(path, &settings, 15)?,
+        });
+        return Ok(Box::new(source));
+    }
+    let source = ImageSequence::open(&a.source, a.fps.unwrap_or(30.0))?;
     tracker.set_background(match saved {
         Some(bg) => bg,
         None => source.median_background(15)?,
@@ -281,13 +308,15 @@ fn publisher(
 
 fn config_from_camera(path: &Path) -> anyhow::Result<TrackerConfig> {
     let c = CameraFile::read(path)?;
-    Ok(TrackerConfig::new(
+    let mut config = TrackerConfig::new(
         c.px_to_cm(),
         c.arena_width_cm,
         c.arena_height_cm,
         c.robot_markers.clone(),
         c.beetle_marker,
-    ))
+    );
+    config.distortion = c.distortion;
+    Ok(config)
 }
 
 /// The tracker's settings from a rig, and the rig's tracker calibration (for TUIO).
@@ -301,13 +330,14 @@ fn config_from_rig(path: &Path) -> anyhow::Result<(TrackerConfig, Option<Calibra
         ))
     })?;
     let markers = rig.file.robot.iter().map(|r| r.marker_id).collect();
-    let config = TrackerConfig::new(
+    let mut config = TrackerConfig::new(
         h,
         rig.arena.width_cm(),
         rig.arena.height_cm(),
         markers,
         rig.file.beetle.marker_id,
     );
+    config.distortion = rig.file.tracker.calibration.distortion;
     Ok((config, Some(rig.file.tracker.calibration)))
 }
 
@@ -318,34 +348,46 @@ pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
             rig,
             frame,
             tags,
+            grid,
+            tag_cm,
             corners,
             dry_run,
         } => {
             let r = brids_live::rig::Rig::from_file(&rig)?;
-            let cal = match (tags, corners, frame) {
-                (Some(t), _, Some(f)) => {
+            let cal = match (grid, tags, corners, frame) {
+                (Some(g), _, _, Some(f)) => {
+                    let refs = calibrate::read_references(&g)?;
+                    calibrate::from_grid(&read_frame(&f)?, &refs, tag_cm, Default::default())
+                        .with_context(|| format!("calibrating the lens from {}", f.display()))?
+                }
+                (None, Some(t), _, Some(f)) => {
                     let refs = calibrate::read_references(&t)?;
                     calibrate::from_tags(&read_frame(&f)?, &refs, Default::default())
                         .with_context(|| format!("calibrating from {}", f.display()))?
                 }
-                (None, Some(c), _) => calibrate::from_corners(
+                (None, None, Some(c), _) => calibrate::from_corners(
                     calibrate::parse_corners(&c)?,
                     r.arena.width_cm(),
                     r.arena.height_cm(),
                 )?,
                 _ => {
                     return Err(crate::usage(
-                        "give --frame F --tags T, or --corners \"u,v;u,v;u,v;u,v\"".into(),
+                        "give --frame F --tags T, --frame F --grid G, or --corners \"u,v;u,v;u,v;u,v\"".into(),
                     ));
                 }
             };
             print_calibration(&cal)?;
             if !dry_run {
-                calibrate::write_into_rig(&rig, &cal.px_to_cm)?;
+                calibrate::write_into_rig(&rig, &cal.px_to_cm, cal.distortion.as_ref())?;
                 brids_live::rig::Rig::from_file(&rig)
                     .context("the updated rig file no longer loads")?;
+                let what = if cal.distortion.is_some() {
+                    "homography and distortion"
+                } else {
+                    "homography; any old distortion removed"
+                };
                 outln!(
-                    "written into {} (tracker.calibration.homography)",
+                    "written into {} (tracker.calibration: {what})",
                     rig.display()
                 )?;
             }
@@ -358,6 +400,7 @@ pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
             width,
             conditions,
             tilt,
+            distortion,
         } => {
             let c = match conditions {
                 Quality::Clean => Conditions::CLEAN,
@@ -366,6 +409,10 @@ pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
             };
             let mut spec = SequenceSpec::new(width, width * 3 / 4, c)?;
             spec.camera = spec.camera.with_keystone(tilt)?;
+            if let Some(text) = distortion {
+                let (k1, k2) = parse_k(&text)?;
+                spec.camera = spec.camera.with_distortion(k1, k2)?;
+            }
             brids_vision::synth_to_dir(&out, spec, frames, seed, 0)?;
             outln!(
                 "{frames} frames in frames/, background.png, truth.csv, camera.toml → {}",
@@ -376,11 +423,40 @@ pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
     }
 }
 
+/// `k1` or `k1,k2`.
+fn parse_k(text: &str) -> anyhow::Result<(f64, f64)> {
+    let bad = || {
+        crate::usage(format!(
+            "--distortion {text:?}: expected k1 or k1,k2 (numbers)"
+        ))
+    };
+    let mut parts = text.split(',').map(|p| p.trim().parse::<f64>());
+    let k1 = parts.next().and_then(Result::ok).ok_or_else(bad)?;
+    let k2 = match parts.next() {
+        None => 0.0,
+        Some(k) => k.map_err(|_| bad())?,
+    };
+    if parts.next().is_some() {
+        return Err(bad());
+    }
+    Ok((k1, k2))
+}
+
 fn print_calibration(cal: &Calibrated) -> anyhow::Result<()> {
     let Homography(h) = cal.px_to_cm;
     outln!("pixel → cm homography (rms residual {:.3} cm):", cal.rms_cm)?;
     for row in h {
         outln!("  [{:.9e}, {:.9e}, {:.9e}]", row[0], row[1], row[2])?;
+    }
+    if let (Some(d), Some(px)) = (cal.distortion, cal.rms_px) {
+        outln!(
+            "lens: k1 {:.6}, k2 {:.6} around ({:.1}, {:.1}) px, radius {:.1} px (rms residual {px:.3} px)",
+            d.k1,
+            d.k2,
+            d.cx_px,
+            d.cy_px,
+            d.radius_px
+        )?;
     }
     if !cal.used.is_empty() {
         outln!("reference tags used: {:?}", cal.used)?;
