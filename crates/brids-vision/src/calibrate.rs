@@ -34,6 +34,47 @@ pub struct Reference {
     pub y_cm: f64,
 }
 
+/// A calibration grid for the synthetic camera: `cols × rows` upright tags (ids from
+/// `first_id`) spread evenly over a `w × h` cm platform, each `margin_cm` from the edge
+/// at the outside, as a scene (tags on e-puck-sized discs) and its reference list.
+pub fn grid_scene(
+    w_cm: f64,
+    h_cm: f64,
+    (cols, rows): (u32, u32),
+    margin_cm: f64,
+    first_id: u32,
+) -> (crate::Scene, Vec<Reference>) {
+    let at = |k: u32, n: u32, size: f64| {
+        margin_cm + (size - 2.0 * margin_cm) * f64::from(k) / f64::from(n.max(2) - 1)
+    };
+    let refs: Vec<Reference> = (0..rows)
+        .flat_map(|j| (0..cols).map(move |i| (i, j)))
+        .map(|(i, j)| Reference {
+            id: first_id + j * cols + i,
+            x_cm: at(i, cols, w_cm),
+            y_cm: at(j, rows, h_cm),
+        })
+        .collect();
+    let robots = refs
+        .iter()
+        .map(|r| (brids_geom::Pose::new(r.x_cm, r.y_cm, 0.0), r.id));
+    let (poses, ids): (Vec<_>, Vec<_>) = robots.unzip();
+    (
+        crate::Scene::from_poses(w_cm, h_cm, &poses, &ids, None),
+        refs,
+    )
+}
+
+/// Writes `refs` as `id,x_cm,y_cm` lines under a header (what [`read_references`]
+/// reads).
+pub fn references_csv(refs: &[Reference]) -> String {
+    let mut s = String::from("id,x_cm,y_cm\n");
+    for r in refs {
+        s.push_str(&format!("{},{},{}\n", r.id, r.x_cm, r.y_cm));
+    }
+    s
+}
+
 /// Reads `id,x_cm,y_cm` lines (a header line and `#` comments allowed).
 pub fn read_references(path: &Path) -> Result<Vec<Reference>, VisionError> {
     let text = std::fs::read_to_string(path).map_err(|e| VisionError::Input {

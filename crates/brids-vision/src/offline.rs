@@ -9,6 +9,9 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
+/// The first tag id of the calibration grid `synth_to_dir` writes.
+pub const GRID_FIRST_ID: u32 = 100;
+
 /// What a tracking run did.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrackSummary {
@@ -94,7 +97,9 @@ pub fn track_to_csv(
 }
 
 /// Writes a synthetic sequence into `dir`: `frames/frame_00000.png`…, `background.png` (the
-/// empty platform), `truth.csv` (exact poses) and `camera.toml` (the homography).
+/// empty platform), `truth.csv` (exact poses) and `camera.toml` (the homography); when the
+/// camera has a lens, also `grid.png` and `grid.csv`, a 6 × 5 calibration grid of tags
+/// (ids 100–129) for `brids camera calibrate --grid grid.csv --frame grid.png --tag-cm 4`.
 pub fn synth_to_dir(
     dir: &Path,
     spec: SequenceSpec,
@@ -116,6 +121,9 @@ pub fn synth_to_dir(
         std::fs::write(&path, text).map_err(|source| VisionError::Write { path, source })
     };
     write_text("camera.toml", camera.to_toml()?)?;
+    if spec.camera.distortion.is_some() {
+        write_grid(dir, &spec, seed)?;
+    }
     let mut seq = Sequence::new(spec, seed)?;
     let save = |img: &image::GrayImage, name: &str| {
         let path = dir.join(name);
@@ -138,6 +146,30 @@ pub fn synth_to_dir(
         truth.truth(&t, beetle_marker)?;
     }
     truth.finish()
+}
+
+/// `grid.png` (a 6 × 5 grid of upright tags from [`GRID_FIRST_ID`], 8 cm in from the
+/// platform's edges, through `spec`'s camera) and `grid.csv` (their centres) in `dir`.
+fn write_grid(dir: &Path, spec: &SequenceSpec, seed: u64) -> Result<(), VisionError> {
+    let (scene, refs) = crate::calibrate::grid_scene(
+        spec.arena_width_cm,
+        spec.arena_height_cm,
+        (6, 5),
+        8.0,
+        GRID_FIRST_ID,
+    );
+    let mut camera = crate::SynthCamera::new(spec.camera, spec.conditions, seed)?;
+    let path = dir.join("grid.png");
+    camera
+        .render(&scene)?
+        .save(&path)
+        .map_err(|e| VisionError::Write {
+            path,
+            source: std::io::Error::other(e.to_string()),
+        })?;
+    let path = dir.join("grid.csv");
+    std::fs::write(&path, crate::calibrate::references_csv(&refs))
+        .map_err(|source| VisionError::Write { path, source })
 }
 
 /// Runs a tracker over a fresh synthetic sequence and scores it against the truth.

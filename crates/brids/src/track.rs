@@ -156,7 +156,7 @@ pub enum CameraCommand {
         tilt: f64,
         /// Radial lens distortion `k1[,k2]` (Brown, centred, ρ = 1 at the image
         /// corners; k1 < 0 barrel), recorded in camera.toml [default: none].
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         distortion: Option<String>,
     },
 }
