@@ -1,0 +1,160 @@
+//! Radial lens distortion end to end: the synthetic camera draws through a known lens,
+//! `calibrate::from_grid` recovers k1 from a printed grid of tags, and the tracker with
+//! the fitted lens is back within the issue's accuracy targets, where without it the
+//! robots are centimetres off.
+
+use brids_vision::calibrate::{self, from_grid, grid_scene};
+use brids_vision::{
+    Accuracy, Conditions, LensDistortion, SequenceSpec, SynthCamera, TagSettings, Tracker,
+    TrackerConfig, score,
+};
+
+/// The lens of these tests: strong barrel distortion (the image's corners drawn 13 %
+/// nearer its centre: 1 − 0.15 + 0.02 = 0.87).
+const K1: f64 = -0.15;
+const K2: f64 = 0.02;
+
+fn spec(conditions: Conditions) -> SequenceSpec {
+    let mut s = SequenceSpec::new(960, 720, conditions).unwrap();
+    s.camera = s.camera.with_distortion(K1, K2).unwrap();
+    s
+}
+
+/// The lens and homography fitted from a 6 × 5 grid of tags seen through `s`'s camera.
+fn fitted(s: &SequenceSpec) -> calibrate::Calibrated {
+    let (scene, refs) = grid_scene(120.0, 90.0, (6, 5), 8.0, 100);
+    let frame = SynthCamera::new(s.camera, s.conditions, 7)
+        .unwrap()
+        .render(&scene)
+        .unwrap();
+    from_grid(&frame, &refs, Some(4.0), TagSettings::default()).unwrap()
+}
+
+fn run(
+    s: &SequenceSpec,
+    seed: u64,
+    px_to_cm: brids_vision::Homography,
+    lens: Option<LensDistortion>,
+) -> Accuracy {
+    let mut cfg = TrackerConfig::new(px_to_cm, 120.0, 90.0, s.robot_markers.clone(), 0);
+    cfg.distortion = lens;
+    let mut tracker = Tracker::new(cfg).unwrap();
+    score(s.clone(), seed, 30, &mut tracker, true).unwrap()
+}
+
+fn summary(a: &Accuracy) -> String {
+    format!(
+        "robots det {:.3}, pos p95 {:.3} / max {:.3} cm, head max {:.2}°; beetle good {:.3}, \
+         pos max {:.3} cm, within 15° {:.3}, flips {:.3}; swaps {}",
+        a.robot_detection_rate(),
+        Accuracy::quantile(&a.robot_pos_cm, 0.95),
+        Accuracy::quantile(&a.robot_pos_cm, 1.0),
+        Accuracy::quantile(&a.robot_heading_deg, 1.0),
+        a.beetle_detection_rate(),
+        Accuracy::quantile(&a.beetle_pos_cm, 1.0),
+        Accuracy::share_within(&a.beetle_heading_deg, 15.0),
+        a.beetle_flip_share(),
+        a.identity_swaps,
+    )
+}
+
+#[test]
+fn the_grid_fit_recovers_the_lens_and_the_corrected_tracker_meets_the_targets() {
+    let s = spec(Conditions::MILD);
+    let cal = fitted(&s);
+    let lens = cal.distortion.unwrap();
+    eprintln!(
+        "fitted k1 {:.5} (true {K1}), k2 {:.5} (true {K2}), rms {:.3} px, {:.4} cm",
+        lens.k1,
+        lens.k2,
+        cal.rms_px.unwrap(),
+        cal.rms_cm
+    );
+    assert_eq!(cal.used.len(), 30);
+    assert!((lens.k1 - K1).abs() < 0.01, "k1 {}", lens.k1);
+    assert!((lens.k2 - K2).abs() < 0.02, "k2 {}", lens.k2);
+    assert!(cal.rms_px.unwrap() < 0.3 && cal.rms_cm < 0.05, "{cal:?}");
+    for seed in [1, 2] {
+        // Before: the homography alone, fitted by the same grid with no lens (the best a
+        // lens-blind calibration can do).
+        let (scene, refs) = grid_scene(120.0, 90.0, (6, 5), 8.0, 100);
+        let frame = SynthCamera::new(s.camera, s.conditions, 7)
+            .unwrap()
+            .render(&scene)
+            .unwrap();
+        let blind = calibrate::from_tags(&frame, &refs, TagSettings::default()).unwrap();
+        let before = run(&s, seed, blind.px_to_cm, None);
+        let after = run(&s, seed, cal.px_to_cm, Some(lens));
+        eprintln!("seed {seed} before: {}", summary(&before));
+        eprintln!("seed {seed} after:  {}", summary(&after));
+        assert!(
+            Accuracy::quantile(&before.robot_pos_cm, 1.0) > 0.5,
+            "{}",
+            summary(&before)
+        );
+        assert!(
+            Accuracy::quantile(&after.robot_pos_cm, 1.0) <= 0.5,
+            "{}",
+            summary(&after)
+        );
+        assert!(
+            Accuracy::quantile(&after.robot_heading_deg, 1.0) <= 3.0,
+            "{}",
+            summary(&after)
+        );
+        assert!(after.robot_detection_rate() >= 0.99, "{}", summary(&after));
+        assert!(after.beetle_detection_rate() >= 0.95, "{}", summary(&after));
+        assert!(
+            Accuracy::share_within(&after.beetle_pos_cm, 1.0) >= 0.95,
+            "{}",
+            summary(&after)
+        );
+        assert!(
+            Accuracy::share_within(&after.beetle_heading_deg, 15.0) >= 0.95,
+            "{}",
+            summary(&after)
+        );
+        // Identity swaps and head/tail flips still hold with the lens on.
+        assert_eq!(after.identity_swaps, 0, "{}", summary(&after));
+        assert!(after.beetle_flip_share() <= 0.05, "{}", summary(&after));
+    }
+}
+
+#[test]
+fn the_exact_lens_gives_the_targets_on_noisy_frames() {
+    let s = spec(Conditions::NOISY);
+    let a = run(&s, 3, s.camera.px_to_cm().unwrap(), s.camera.distortion);
+    eprintln!("noisy, exact lens: {}", summary(&a));
+    assert!(
+        Accuracy::quantile(&a.robot_pos_cm, 1.0) <= 0.5,
+        "{}",
+        summary(&a)
+    );
+    assert!(
+        Accuracy::share_within(&a.beetle_pos_cm, 1.0) >= 0.95,
+        "{}",
+        summary(&a)
+    );
+    assert_eq!(a.identity_swaps, 0);
+    assert!(a.beetle_flip_share() <= 0.05);
+}
+
+#[test]
+fn a_lens_that_folds_over_or_too_few_grid_tags_are_refused() {
+    let s = SequenceSpec::new(960, 720, Conditions::CLEAN).unwrap();
+    let e = s.camera.with_distortion(-0.5, 0.0).unwrap_err().to_string();
+    assert!(e.contains("folds over"), "{e}");
+    // Four tags only: a lens fit needs six.
+    let (scene, refs) = grid_scene(120.0, 90.0, (2, 2), 10.0, 100);
+    let frame = SynthCamera::new(s.camera, Conditions::CLEAN, 1)
+        .unwrap()
+        .render(&scene)
+        .unwrap();
+    let e = from_grid(&frame, &refs, Some(4.0), TagSettings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("only 4 of the 4 grid tags") && e.contains("at least 6"),
+        "{e}"
+    );
+}
