@@ -321,6 +321,11 @@ impl VideoSource {
         self.info
     }
 
+    /// The ffmpeg child's process id (it is killed and reaped when `self` drops).
+    pub fn child_id(&self) -> u32 {
+        self.child.id()
+    }
+
     fn fail(&self, message: String) -> VisionError {
         source_error(&self.path, message)
     }
