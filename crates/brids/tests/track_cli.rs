@@ -210,3 +210,123 @@ fn track_names_a_missing_camera_and_a_device_that_is_not_one() {
         assert!(t.contains(device) && t.contains(says), "{t}");
     }
 }
+
+#[test]
+fn a_lens_is_synthesised_calibrated_from_a_grid_into_a_rig_and_a_video_is_tracked() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).display().to_string();
+    let o = brids(&[
+        "camera",
+        "synth",
+        "--out",
+        &d("syn"),
+        "--frames",
+        "4",
+        "--width",
+        "960",
+        "--distortion",
+        "-0.12,0.01",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let camera = std::fs::read_to_string(dir.path().join("syn/camera.toml")).unwrap();
+    assert!(
+        camera.contains("k1 = -0.12") && camera.contains("radius_px = 600.0"),
+        "{camera}"
+    );
+    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    std::fs::copy(
+        configs.join("arena_v1.toml"),
+        dir.path().join("arena_v1.toml"),
+    )
+    .unwrap();
+    std::fs::create_dir(dir.path().join("rig")).unwrap();
+    let rig = dir.path().join("rig/r.toml");
+    std::fs::copy(configs.join("rig/epuck2-wifi.toml"), &rig).unwrap();
+    let rig_s = rig.display().to_string();
+    let o = brids(&[
+        "camera",
+        "calibrate",
+        "--rig",
+        &rig_s,
+        "--grid",
+        &d("syn/grid.csv"),
+        "--frame",
+        &d("syn/grid.png"),
+        "--tag-cm",
+        "4",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("lens: k1 -0.1"), "{}", text(&o));
+    let written = std::fs::read_to_string(&rig).unwrap();
+    assert!(written.contains("distortion = { k1 = -0.1"), "{written}");
+    // The corners alone fit no lens: the old distortion goes.
+    let o = brids(&[
+        "camera",
+        "calibrate",
+        "--rig",
+        &rig_s,
+        "--corners",
+        "100,900;1300,900;1300,0;100,0",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        !std::fs::read_to_string(&rig)
+            .unwrap()
+            .contains("distortion")
+    );
+    let o = brids(&[
+        "camera",
+        "synth",
+        "--out",
+        &d("x"),
+        "--distortion",
+        "-0.1,a",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    if Command::new("ffmpeg").arg("-version").output().is_err() {
+        eprintln!("video part skipped: ffmpeg not installed");
+        return;
+    }
+    let status = Command::new("ffmpeg")
+        .args(["-v", "error", "-nostdin", "-framerate", "10", "-i"])
+        .arg(dir.path().join("syn/frames/frame_%05d.png"))
+        .args(["-c:v", "ffv1", "-pix_fmt", "gray"])
+        .arg(dir.path().join("clip.mkv"))
+        .status()
+        .unwrap();
+    assert!(status.success());
+    for source in [d("clip.mkv"), format!("video:{}", d("clip.mkv"))] {
+        let o = brids(&[
+            "track",
+            &source,
+            "--camera",
+            &d("syn/camera.toml"),
+            "--background",
+            &d("syn/background.png"),
+            "--out",
+            &d("v.csv"),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let poses = std::fs::read_to_string(dir.path().join("v.csv")).unwrap();
+        // Four frames × three objects; frame 3 at 3 / 10 s (the stream's rate).
+        assert_eq!(poses.lines().count(), 1 + 12, "{poses}");
+        assert!(
+            poses.lines().last().unwrap().starts_with("3,0.3000,"),
+            "{poses}"
+        );
+    }
+    let o = brids(&[
+        "track",
+        &d("none.mp4"),
+        "--camera",
+        &d("syn/camera.toml"),
+        "--out",
+        &d("n.csv"),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o).contains("none.mp4: no such video file"),
+        "{}",
+        text(&o)
+    );
+}
