@@ -41,9 +41,9 @@ fn cell(a: &Accuracy) -> String {
 
 fn lens_table() {
     println!(
-        "| lens k1, k2 | fitted k1, k2 | grid rms px | no correction: robot p95 / max cm, beetle p95 cm | fitted lens | exact lens |"
+        "| lens k1, k2 | fitted k1, k2 | grid rms px | robot p95 / max cm, no correction | beetle p95 cm, no correction | robot, fitted lens | beetle, fitted lens | robot, exact lens | beetle, exact lens |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for (k1, k2) in [(-0.05, 0.0), (-0.15, 0.02), (0.08, 0.0)] {
         let mut spec = SequenceSpec::new(1280, 960, Conditions::MILD).unwrap();
         spec.camera = spec.camera.with_distortion(k1, k2).unwrap();
