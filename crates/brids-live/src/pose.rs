@@ -186,4 +186,26 @@ mod tests {
         let (x, y, h) = c.invert(55.0, 80.0, -0.5);
         assert!((x - 0.25).abs() < 1e-12 && (y - 0.2).abs() < 1e-12 && (h - 0.5).abs() < 1e-12);
     }
+
+    #[test]
+    fn a_lens_must_be_finite_have_a_radius_and_not_fold_over() {
+        let ok = LensDistortion {
+            k1: -0.3,
+            k2: 0.0,
+            cx_px: 640.0,
+            cy_px: 480.0,
+            radius_px: 800.0,
+        };
+        // 1 + 3 · (−0.3) · ρ² ≥ 0.1 on ρ ≤ 1.
+        assert_eq!(ok.problem(), None);
+        // 1 + 3 · (−0.34) = −0.02 at ρ = 1: folds over.
+        let folds = LensDistortion { k1: -0.34, ..ok };
+        assert!(folds.problem().unwrap().contains("folds over"));
+        // k2 can rescue it: 1 − 1.02 + 5 · 0.01 = 0.03 at ρ = 1, and larger inside.
+        assert_eq!(LensDistortion { k2: 0.01, ..folds }.problem(), None);
+        let flat = LensDistortion { radius_px: 0.0, ..ok };
+        assert!(flat.problem().unwrap().contains("radius_px = 0"));
+        let nan = LensDistortion { cx_px: f64::NAN, ..ok };
+        assert!(nan.problem().unwrap().contains("finite"));
+    }
 }

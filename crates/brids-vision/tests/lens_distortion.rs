@@ -158,3 +158,51 @@ fn a_lens_that_folds_over_or_too_few_grid_tags_are_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn the_lens_goes_into_a_rig_file_keeping_its_comments_and_a_bad_one_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    std::fs::copy(
+        configs.join("arena_v1.toml"),
+        dir.path().join("arena_v1.toml"),
+    )
+    .unwrap();
+    std::fs::create_dir(dir.path().join("rig")).unwrap();
+    let rig = dir.path().join("rig/r.toml");
+    std::fs::copy(configs.join("rig/epuck2-wifi.toml"), &rig).unwrap();
+    let h = brids_vision::Homography::affine_scale(0.1, -0.1, 0.0, 90.0);
+    let lens = brids_vision::distortion::centred(K1, K2, 1280, 960);
+    calibrate::write_into_rig(&rig, &h, Some(&lens)).unwrap();
+    let text = std::fs::read_to_string(&rig).unwrap();
+    assert!(
+        text.contains("# The tracker already speaks arena centimetres."),
+        "{text}"
+    );
+    let loaded = brids_live::rig::Rig::from_file(&rig).unwrap();
+    assert_eq!(loaded.file.tracker.calibration.distortion, Some(lens));
+    assert_eq!(loaded.file.tracker.calibration.homography, Some(h.0));
+    // A lens that folds over inside the image: the rig no longer loads, and says why.
+    let bad = LensDistortion { k1: -0.6, ..lens };
+    calibrate::write_into_rig(&rig, &h, Some(&bad)).unwrap();
+    let e = anyhow_chain(brids_live::rig::Rig::from_file(&rig).unwrap_err());
+    assert!(
+        e.contains("tracker.calibration.distortion: k1 = -0.6"),
+        "{e}"
+    );
+    // Without a lens the old one is removed.
+    calibrate::write_into_rig(&rig, &h, None).unwrap();
+    let loaded = brids_live::rig::Rig::from_file(&rig).unwrap();
+    assert_eq!(loaded.file.tracker.calibration.distortion, None);
+}
+
+/// An error and its sources, one line.
+fn anyhow_chain(e: impl std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cur = e.source();
+    while let Some(c) = cur {
+        s.push_str(&format!(": {c}"));
+        cur = c.source();
+    }
+    s
+}
