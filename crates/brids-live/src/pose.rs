@@ -203,9 +203,15 @@ mod tests {
         assert!(folds.problem().unwrap().contains("folds over"));
         // k2 can rescue it: 1 − 1.02 + 5 · 0.01 = 0.03 at ρ = 1, and larger inside.
         assert_eq!(LensDistortion { k2: 0.01, ..folds }.problem(), None);
-        let flat = LensDistortion { radius_px: 0.0, ..ok };
+        let flat = LensDistortion {
+            radius_px: 0.0,
+            ..ok
+        };
         assert!(flat.problem().unwrap().contains("radius_px = 0"));
-        let nan = LensDistortion { cx_px: f64::NAN, ..ok };
+        let nan = LensDistortion {
+            cx_px: f64::NAN,
+            ..ok
+        };
         assert!(nan.problem().unwrap().contains("finite"));
     }
 }

@@ -79,7 +79,9 @@ pub fn track_to_csv(
             }
         }
         if let Some(dir) = show {
-            let stem = Path::new(&frame.origin).file_stem().map_or_else(
+            // A frame file's own name; a video's frames are numbered.
+            let origin = Path::new(&frame.origin);
+            let stem = origin.file_stem().filter(|_| origin.is_file()).map_or_else(
                 || format!("frame_{:05}", frame.index),
                 |s| s.to_string_lossy().into_owned(),
             );

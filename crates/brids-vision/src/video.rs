@@ -30,8 +30,11 @@ pub struct VideoSettings {
     pub ffprobe: PathBuf,
     /// Frames per second for the time stamps; default `None`: the stream's own rate.
     pub fps: Option<f64>,
-    /// The longest wait for one frame (or for a program to finish), s (default 30).
+    /// The longest wait for one frame, or for ffmpeg to finish, s (default 30).
     pub timeout_s: f64,
+    /// The longest wait for `ffprobe`, which reads every packet header of the file to
+    /// count the frames, s (default 300: hours of video from a local disk).
+    pub probe_timeout_s: f64,
 }
 
 impl Default for VideoSettings {
@@ -41,6 +44,7 @@ impl Default for VideoSettings {
             ffprobe: "ffprobe".into(),
             fps: None,
             timeout_s: 30.0,
+            probe_timeout_s: 300.0,
         }
     }
 }
@@ -135,6 +139,21 @@ fn spawn(program: &Path, args: &[&str], path: &Path) -> Result<Child, VisionErro
         })
 }
 
+/// The child's stdout and stderr (both piped by [`spawn`]).
+fn pipes(
+    child: &mut Child,
+    path: &Path,
+) -> Result<(std::process::ChildStdout, std::process::ChildStderr), VisionError> {
+    match (child.stdout.take(), child.stderr.take()) {
+        (Some(o), Some(e)) => Ok((o, e)),
+        _ => {
+            let _ = child.kill();
+            let _ = child.wait();
+            Err(source_error(path, "no pipes to the decoder".into()))
+        }
+    }
+}
+
 /// Reads a pipe to its end on a thread, keeping at most `MAX_STDERR` bytes.
 fn drain<R: Read + Send + 'static>(pipe: R) -> JoinHandle<String> {
     std::thread::spawn(move || {
@@ -149,7 +168,8 @@ fn drain<R: Read + Send + 'static>(pipe: R) -> JoinHandle<String> {
     })
 }
 
-/// Waits for `child` at most `timeout`, then kills it; its exit status if it ended.
+/// Waits for `child` at most `timeout` (polling every 5 ms), then kills it; its exit
+/// status if it ended.
 fn wait_bounded(child: &mut Child, timeout: Duration) -> Option<std::process::ExitStatus> {
     let deadline = Instant::now() + timeout;
     loop {
@@ -192,9 +212,12 @@ pub fn probe(path: &Path, settings: &VideoSettings) -> Result<VideoInfo, VisionE
         url.as_str(),
     ];
     let mut child = spawn(&settings.ffprobe, &args, path)?;
-    let out = drain(child.stdout.take().expect("piped"));
-    let err = drain(child.stderr.take().expect("piped"));
-    let status = wait_bounded(&mut child, Duration::from_secs_f64(settings.timeout_s));
+    let (out, err) = pipes(&mut child, path)?;
+    let (out, err) = (drain(out), drain(err));
+    let status = wait_bounded(
+        &mut child,
+        Duration::from_secs_f64(settings.probe_timeout_s),
+    );
     let (out, err) = (
         out.join().unwrap_or_default(),
         err.join().unwrap_or_default(),
@@ -295,8 +318,8 @@ impl VideoSource {
             "-",
         ];
         let mut child = spawn(&settings.ffmpeg, &args, path)?;
-        let stdout = child.stdout.take().expect("piped");
-        let stderr = drain(child.stderr.take().expect("piped"));
+        let (stdout, stderr) = pipes(&mut child, path)?;
+        let stderr = drain(stderr);
         let len = info.width_px as usize * info.height_px as usize;
         // Two frames decoded ahead at most.
         let (tx, rx) = sync_channel(2);

@@ -305,6 +305,8 @@ fn a_lens_is_synthesised_calibrated_from_a_grid_into_a_rig_and_a_video_is_tracke
             &d("syn/background.png"),
             "--out",
             &d("v.csv"),
+            "--show",
+            &d("vshow"),
         ]);
         assert!(o.status.success(), "{}", text(&o));
         let poses = std::fs::read_to_string(dir.path().join("v.csv")).unwrap();
@@ -313,6 +315,12 @@ fn a_lens_is_synthesised_calibrated_from_a_grid_into_a_rig_and_a_video_is_tracke
         assert!(
             poses.lines().last().unwrap().starts_with("3,0.3000,"),
             "{poses}"
+        );
+        // Annotated frames numbered: frame_00000.png … frame_00003.png.
+        assert!(dir.path().join("vshow/frame_00003.png").is_file());
+        assert_eq!(
+            std::fs::read_dir(dir.path().join("vshow")).unwrap().count(),
+            4
         );
     }
     let o = brids(&[
