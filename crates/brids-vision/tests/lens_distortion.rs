@@ -20,14 +20,14 @@ fn spec(conditions: Conditions) -> SequenceSpec {
     s
 }
 
-/// The lens and homography fitted from a 6 × 5 grid of tags seen through `s`'s camera.
-fn fitted(s: &SequenceSpec) -> calibrate::Calibrated {
+/// A 6 × 5 grid of tags seen through `s`'s camera, and its reference list.
+fn grid_frame(s: &SequenceSpec) -> (image::GrayImage, Vec<calibrate::Reference>) {
     let (scene, refs) = grid_scene(120.0, 90.0, (6, 5), 8.0, 100);
     let frame = SynthCamera::new(s.camera, s.conditions, 7)
         .unwrap()
         .render(&scene)
         .unwrap();
-    from_grid(&frame, &refs, Some(4.0), TagSettings::default()).unwrap()
+    (frame, refs)
 }
 
 fn run(
@@ -61,7 +61,8 @@ fn summary(a: &Accuracy) -> String {
 #[test]
 fn the_grid_fit_recovers_the_lens_and_the_corrected_tracker_meets_the_targets() {
     let s = spec(Conditions::MILD);
-    let cal = fitted(&s);
+    let (frame, refs) = grid_frame(&s);
+    let cal = from_grid(&frame, &refs, Some(4.0), TagSettings::default()).unwrap();
     let lens = cal.distortion.unwrap();
     eprintln!(
         "fitted k1 {:.5} (true {K1}), k2 {:.5} (true {K2}), rms {:.3} px, {:.4} cm",
@@ -74,14 +75,21 @@ fn the_grid_fit_recovers_the_lens_and_the_corrected_tracker_meets_the_targets() 
     assert!((lens.k1 - K1).abs() < 0.01, "k1 {}", lens.k1);
     assert!((lens.k2 - K2).abs() < 0.02, "k2 {}", lens.k2);
     assert!(cal.rms_px.unwrap() < 0.3 && cal.rms_cm < 0.05, "{cal:?}");
+    // Centres alone (no --tag-cm): 30 points, looser but still close.
+    let centres = from_grid(&frame, &refs, None, TagSettings::default()).unwrap();
+    let k1 = centres.distortion.unwrap().k1;
+    eprintln!(
+        "centres only: k1 {k1:.5}, rms {:.3} px",
+        centres.rms_px.unwrap()
+    );
+    assert!((k1 - K1).abs() < 0.02, "k1 {k1}");
+    let e = from_grid(&frame, &refs, Some(-1.0), TagSettings::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("tag side"), "{e}");
     for seed in [1, 2] {
         // Before: the homography alone, fitted by the same grid with no lens (the best a
         // lens-blind calibration can do).
-        let (scene, refs) = grid_scene(120.0, 90.0, (6, 5), 8.0, 100);
-        let frame = SynthCamera::new(s.camera, s.conditions, 7)
-            .unwrap()
-            .render(&scene)
-            .unwrap();
         let blind = calibrate::from_tags(&frame, &refs, TagSettings::default()).unwrap();
         let before = run(&s, seed, blind.px_to_cm, None);
         let after = run(&s, seed, cal.px_to_cm, Some(lens));
