@@ -9,6 +9,9 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
+/// The first tag id of the calibration grid `synth_to_dir` writes.
+pub const GRID_FIRST_ID: u32 = 100;
+
 /// What a tracking run did.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrackSummary {
@@ -76,12 +79,14 @@ pub fn track_to_csv(
             }
         }
         if let Some(dir) = show {
-            let stem = Path::new(&frame.origin).file_stem().map_or_else(
+            // A frame file's own name; a video's frames are numbered.
+            let origin = Path::new(&frame.origin);
+            let stem = origin.file_stem().filter(|_| origin.is_file()).map_or_else(
                 || format!("frame_{:05}", frame.index),
                 |s| s.to_string_lossy().into_owned(),
             );
             let path = dir.join(format!("{stem}.png"));
-            annotate(&frame.image, &track, &tracker.config().px_to_cm)
+            annotate(&frame.image, &track, tracker.pixel_map())
                 .save(&path)
                 .map_err(|e| VisionError::Write {
                     path: path.clone(),
@@ -94,7 +99,9 @@ pub fn track_to_csv(
 }
 
 /// Writes a synthetic sequence into `dir`: `frames/frame_00000.png`…, `background.png` (the
-/// empty platform), `truth.csv` (exact poses) and `camera.toml` (the homography).
+/// empty platform), `truth.csv` (exact poses) and `camera.toml` (the homography); when the
+/// camera has a lens, also `grid.png` and `grid.csv`, a 6 × 5 calibration grid of tags
+/// (ids 100–129) for `brids camera calibrate --grid grid.csv --frame grid.png --tag-cm 4`.
 pub fn synth_to_dir(
     dir: &Path,
     spec: SequenceSpec,
@@ -109,12 +116,16 @@ pub fn synth_to_dir(
         robot_markers: spec.robot_markers.clone(),
         beetle_marker,
         homography: spec.camera.px_to_cm()?.0,
+        distortion: spec.camera.distortion,
     };
     let write_text = |name: &str, text: String| {
         let path = dir.join(name);
         std::fs::write(&path, text).map_err(|source| VisionError::Write { path, source })
     };
     write_text("camera.toml", camera.to_toml()?)?;
+    if spec.camera.distortion.is_some() {
+        write_grid(dir, &spec, seed)?;
+    }
     let mut seq = Sequence::new(spec, seed)?;
     let save = |img: &image::GrayImage, name: &str| {
         let path = dir.join(name);
@@ -137,6 +148,30 @@ pub fn synth_to_dir(
         truth.truth(&t, beetle_marker)?;
     }
     truth.finish()
+}
+
+/// `grid.png` (a 6 × 5 grid of upright tags from [`GRID_FIRST_ID`], 8 cm in from the
+/// platform's edges, through `spec`'s camera) and `grid.csv` (their centres) in `dir`.
+fn write_grid(dir: &Path, spec: &SequenceSpec, seed: u64) -> Result<(), VisionError> {
+    let (scene, refs) = crate::calibrate::grid_scene(
+        spec.arena_width_cm,
+        spec.arena_height_cm,
+        (6, 5),
+        8.0,
+        GRID_FIRST_ID,
+    );
+    let mut camera = crate::SynthCamera::new(spec.camera, spec.conditions, seed)?;
+    let path = dir.join("grid.png");
+    camera
+        .render(&scene)?
+        .save(&path)
+        .map_err(|e| VisionError::Write {
+            path,
+            source: std::io::Error::other(e.to_string()),
+        })?;
+    let path = dir.join("grid.csv");
+    std::fs::write(&path, crate::calibrate::references_csv(&refs))
+        .map_err(|source| VisionError::Write { path, source })
 }
 
 /// Runs a tracker over a fresh synthetic sequence and scores it against the truth.
