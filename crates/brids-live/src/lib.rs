@@ -9,11 +9,13 @@
 //!   port, the [`wifi_driver`] for the e-puck2's TCP server, the [`pump`] command
 //!   template;
 //! - trackers: the [`pose_source::PoseSource`] trait, TUIO and JSON lines over UDP,
-//!   JSON lines over TCP ([`pose_tcp`]), a recorded [`pose_trace`] replayed;
+//!   JSON lines over TCP ([`pose_tcp`]), a recorded [`pose_trace`] replayed; camera
+//!   frames over a byte stream ([`frame_stream`], for the in-process camera tracker);
 //! - the [`fake_lab`]: the simulator behind the real protocols, for dry runs and CI;
 //! - the [`table`] placement protocol (the host asks the fake lab to place a beetle);
 //! - the [`live_log`] (JSON lines of commands, poses, decisions and stops);
-//! - the [`rig`] file, and [`rig_open`]: its tracker source and drivers, opened;
+//! - the [`rig`] file (its camera table in [`rig_camera`]), and [`rig_open`]: its
+//!   tracker source (a camera through a [`rig_open::CameraOpener`]) and drivers, opened;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
 //!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger; the
 //!   [`guard`] that ties tracker, board, rules and stop together each period;
@@ -33,6 +35,7 @@ pub mod emergency_stop;
 pub mod epuck2_wifi;
 mod error;
 pub mod fake_lab;
+pub mod frame_stream;
 pub mod guard;
 pub mod host_view;
 pub mod live_log;
@@ -50,6 +53,7 @@ pub mod pose_trace;
 pub mod pump;
 pub mod reconnect;
 pub mod rig;
+pub mod rig_camera;
 pub mod rig_open;
 pub mod safety;
 pub mod sercom;

@@ -51,7 +51,8 @@ pub fn encode_frame(
             };
             tuio::encode_frame(&f, source)
         }
-        TrackerKind::JsonUdp | TrackerKind::JsonTcp => {
+        // A camera is not a pose protocol; its poses, if published, are JSON lines.
+        TrackerKind::JsonUdp | TrackerKind::JsonTcp | TrackerKind::Camera => {
             let mut text = String::new();
             for (p, (x, y, a)) in unmapped {
                 text.push_str(&pose_json::encode_line(&Pose {
@@ -90,7 +91,7 @@ impl PosePublisher {
         source: &str,
     ) -> Result<Self, LiveError> {
         let name = format!("publishing to UDP {to}");
-        if kind == TrackerKind::JsonTcp {
+        if matches!(kind, TrackerKind::JsonTcp | TrackerKind::Camera) {
             return Err(LiveError::io(
                 name,
                 std::io::Error::new(

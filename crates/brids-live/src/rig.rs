@@ -4,6 +4,7 @@
 
 use crate::driver::WheelCalibration;
 use crate::pump::PumpCommand;
+use crate::rig_camera::{CameraConfig, CameraSetup};
 use crate::{Calibration, LiveError};
 use brids_env::Arena;
 use serde::{Deserialize, Serialize};
@@ -68,6 +69,10 @@ pub enum TrackerKind {
     JsonUdp,
     /// JSON-lines poses over TCP (the tracker connects to `listen`).
     JsonTcp,
+    /// An overhead camera tracked in this process (`[tracker.camera]`; the binary's
+    /// `camera` feature): frames from a device, an image sequence or a frame stream,
+    /// through `calibration.homography`. Needs no `listen`.
+    Camera,
 }
 
 /// The `[tracker]` table.
@@ -76,13 +81,17 @@ pub enum TrackerKind {
 pub struct TrackerConfig {
     /// The protocol.
     pub source: TrackerKind,
-    /// `ip:port` to listen on.
+    /// `ip:port` to listen on (every source but `camera`, which must leave it out).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub listen: String,
     /// Allow a non-loopback `listen` address.
     #[serde(default)]
     pub allow_remote: bool,
     /// Tracker coordinates to arena centimetres.
     pub calibration: Calibration,
+    /// The camera (`source = "camera"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraConfig>,
 }
 
 /// The `[beetle]` table.
@@ -173,8 +182,10 @@ pub struct Rig {
     pub file: RigFile,
     /// The arena, loaded and validated.
     pub arena: Arena,
-    /// Where the tracker listens.
+    /// Where the tracker listens (`camera`: unused, `127.0.0.1:0`).
     pub tracker_listen: SocketAddr,
+    /// The camera table, validated (`source = "camera"` only).
+    pub camera: Option<CameraSetup>,
 }
 
 impl Rig {
@@ -195,6 +206,7 @@ impl Rig {
             message: e.to_string(),
         })?;
         let mut problems = file.problems();
+        let camera = file.camera_setup(base, &mut problems);
         let arena = match Arena::from_toml_file(base.join(&file.arena)) {
             Ok(a) => Some(a),
             Err(e) => {
@@ -202,12 +214,16 @@ impl Rig {
                 None
             }
         };
-        let listen = file.tracker.listen.parse::<SocketAddr>();
+        let listen = match file.tracker.source {
+            TrackerKind::Camera => Ok(SocketAddr::from(([127, 0, 0, 1], 0))),
+            _ => file.tracker.listen.parse::<SocketAddr>(),
+        };
         match (problems.is_empty(), arena, listen) {
             (true, Some(arena), Ok(tracker_listen)) => Ok(Rig {
                 file,
                 arena,
                 tracker_listen,
+                camera,
             }),
             _ => Err(LiveError::InvalidRig {
                 origin: origin.to_string(),
@@ -312,9 +328,53 @@ impl RigFile {
         }
     }
 
+    /// The camera table validated against the rig's folder `base` (problems added to
+    /// `p`), for `source = "camera"`.
+    fn camera_setup(&self, base: &Path, p: &mut Vec<String>) -> Option<CameraSetup> {
+        let t = &self.tracker;
+        match (t.source, &t.camera) {
+            (TrackerKind::Camera, Some(c)) => {
+                let found = c.problems(t.allow_remote, base);
+                let setup = c
+                    .setup(t.allow_remote, base)
+                    .ok()
+                    .filter(|_| found.is_empty());
+                p.extend(found);
+                setup
+            }
+            (TrackerKind::Camera, None) => {
+                p.push(
+                    "tracker.camera: source = \"camera\" needs a [tracker.camera] table (frames = ...)"
+                        .into(),
+                );
+                None
+            }
+            (_, Some(_)) => {
+                p.push("tracker.camera: only for source = \"camera\"".into());
+                None
+            }
+            (_, None) => None,
+        }
+    }
+
     fn tracker_problems(&self, p: &mut Vec<String>) {
         let t = &self.tracker;
+        if t.source == TrackerKind::Camera {
+            if !t.listen.is_empty() {
+                p.push(format!(
+                    "tracker.listen = {:?}: not used by source = \"camera\" (frames come from tracker.camera.frames); leave it out",
+                    t.listen
+                ));
+            }
+            if t.calibration.homography.is_none() {
+                p.push(
+                    "tracker.calibration.homography: source = \"camera\" needs the pixel → cm homography (`brids camera calibrate`)"
+                        .into(),
+                );
+            }
+        }
         match t.listen.parse::<SocketAddr>() {
+            _ if t.source == TrackerKind::Camera => {}
             Err(_) => p.push(format!("tracker.listen = {:?}: not ip:port", t.listen)),
             Ok(a) if !a.ip().is_loopback() && !t.allow_remote => p.push(format!(
                 "tracker.listen = {:?}: not a loopback address; set tracker.allow_remote = true to listen on it",

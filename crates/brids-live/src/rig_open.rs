@@ -13,14 +13,46 @@ use crate::wifi_driver::WifiDriver;
 use std::net::SocketAddr;
 use std::time::Duration;
 
-/// The rig's tracker source, listening.
+/// Opens a rig's camera tracker (`tracker.source = "camera"`): frames from
+/// `rig.camera`, tracked in this process. brids-live cannot track frames itself (the
+/// tracker, brids-vision, depends on it); the binary supplies brids-vision's opener
+/// when built with its `camera` feature.
+pub trait CameraOpener {
+    /// The camera as a pose source, its frames already flowing or about to.
+    fn open(&self, rig: &Rig) -> Result<Box<dyn PoseSource + Send>, LiveError>;
+}
+
+/// What `open_pose_source_with` says when a rig names a camera and no opener is given.
+pub const NO_CAMERA_SUPPORT: &str =
+    "this build has no camera support: rebuild with --features camera";
+
+/// The rig's tracker source, listening (a network tracker; a camera needs
+/// [`open_pose_source_with`]).
 pub fn open_pose_source(rig: &Rig) -> Result<Box<dyn PoseSource + Send>, LiveError> {
+    open_pose_source_with(rig, None)
+}
+
+/// The rig's tracker source: a network tracker listening, or the camera opened by
+/// `camera` (without one, a camera rig is an error saying how to get camera support).
+pub fn open_pose_source_with(
+    rig: &Rig,
+    camera: Option<&dyn CameraOpener>,
+) -> Result<Box<dyn PoseSource + Send>, LiveError> {
     let t = &rig.file.tracker;
     let (addr, cal, remote) = (rig.tracker_listen, t.calibration, t.allow_remote);
     Ok(match t.source {
         TrackerKind::TuioUdp => Box::new(TuioUdpSource::bind(addr, cal, remote)?),
         TrackerKind::JsonUdp => Box::new(JsonUdpSource::bind(addr, cal, remote)?),
         TrackerKind::JsonTcp => Box::new(JsonTcpSource::bind(addr, cal, remote)?),
+        TrackerKind::Camera => match camera {
+            Some(c) => c.open(rig)?,
+            None => {
+                return Err(LiveError::InvalidRig {
+                    origin: "tracker.source = \"camera\"".into(),
+                    problems: vec![NO_CAMERA_SUPPORT.into()],
+                });
+            }
+        },
     })
 }
 
@@ -104,6 +136,47 @@ mod tests {
             let mut s = open_pose_source(&r).unwrap();
             assert!(s.poll(Duration::ZERO).unwrap().is_empty(), "{source}");
         }
+    }
+
+    #[test]
+    fn a_camera_rig_needs_an_opener_and_uses_the_one_given() {
+        let camera = |t: String| {
+            t.replace("source = \"json_udp\"", "source = \"camera\"")
+                .replace("listen = \"127.0.0.1:5005\"", "")
+                .replace(
+                    "calibration = {",
+                    "camera = { frames = \"tcp://127.0.0.1:9\" }\ncalibration = { homography = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], ",
+                )
+        };
+        let r = rig("epuck2-wifi.toml", camera);
+        let err = open_pose_source(&r).err().unwrap().to_string();
+        assert!(err.contains(NO_CAMERA_SUPPORT), "{err}");
+        struct Fake;
+        impl CameraOpener for Fake {
+            fn open(&self, rig: &Rig) -> Result<Box<dyn PoseSource + Send>, LiveError> {
+                // Stands in for a camera: proves the opener saw the rig's camera table.
+                let c = rig.camera.as_ref().unwrap();
+                assert_eq!(
+                    c.frames,
+                    crate::rig_camera::CameraFrames::Stream("127.0.0.1:9".parse().unwrap())
+                );
+                Ok(Box::new(Still(crate::pose_source::SourceStats::default())))
+            }
+        }
+        struct Still(crate::pose_source::SourceStats);
+        impl PoseSource for Still {
+            fn poll(
+                &mut self,
+                _: Duration,
+            ) -> Result<Vec<crate::pose_source::Received>, LiveError> {
+                Ok(Vec::new())
+            }
+            fn stats(&self) -> &crate::pose_source::SourceStats {
+                &self.0
+            }
+        }
+        let mut s = open_pose_source_with(&r, Some(&Fake)).unwrap();
+        assert!(s.poll(Duration::ZERO).unwrap().is_empty());
     }
 
     #[test]

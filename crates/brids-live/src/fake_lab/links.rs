@@ -175,6 +175,12 @@ impl TrackerOut {
                     .map_err(|e| LiveError::io("the fake tracker's UDP socket", e))?,
                 to,
             },
+            TrackerKind::Camera => {
+                return Err(LiveError::InvalidRig {
+                    origin: "fake tracker".into(),
+                    problems: vec!["a camera sends frames, not poses (fake_lab::camera)".into()],
+                });
+            }
             TrackerKind::JsonTcp => TrackerOut::Tcp {
                 to,
                 stream: None,

@@ -9,11 +9,15 @@
 //!   lines, UDP or TCP) to the rig's tracker address, through its calibration inverted,
 //!   with noise, latency, dropped frames and a robot that goes missing
 //!   ([`tracker::TrackerSettings`]);
+//! - or, with a [`camera::FakeCamera`] (`brids fake-lab --camera`), the same sightings
+//!   drawn as camera frames and served as a frame stream, for the host's in-process
+//!   camera tracker;
 //! - the table's control socket ([`crate::table`]): the host asks it to place a beetle.
 //!
 //! Its clock runs at `time_scale` experiment seconds per wall second. [`FakeLab::rig_file`]
 //! is the rig to give `brids live`: the ports, addresses, time scale and table it made.
 
+pub mod camera;
 pub mod firmware;
 pub mod lab;
 pub mod links;
@@ -21,11 +25,13 @@ pub mod tracker;
 
 use crate::LiveError;
 use crate::rig::{DriverKind, MAX_TIME_SCALE, Rig, RigFile, TableHand, TrackerKind};
+use crate::rig_camera::{CameraConfig, STREAM_PREFIX};
 use crate::table::{TableRequest, TableServer};
 use brids_env::Arena;
 use brids_geom::ActionSet;
 use brids_sim::physical::{PhysicalWorld, RobotsAtPlacement};
 use brids_sim::{SimParams, SimWorld};
+use camera::{CameraOut, CameraStats, FakeCamera, View};
 use lab::Lab;
 use links::{PtyRobot, TrackerOut, WifiRobot};
 use std::net::{SocketAddr, TcpListener, UdpSocket};
@@ -99,15 +105,27 @@ pub struct Summary {
     pub tracker: TrackerStats,
     /// Frames that could not be sent (no host listening yet).
     pub unsent_frames: u64,
+    /// The camera's counts and render times (`--camera` only).
+    pub camera: Option<CameraStats>,
+}
+
+/// Where the tracker's frames go.
+enum Output {
+    /// Poses in the rig's protocol, through its calibration inverted.
+    Poses {
+        kind: TrackerKind,
+        calibration: crate::Calibration,
+        out: TrackerOut,
+    },
+    /// Drawn by the camera and streamed.
+    Camera(CameraOut),
 }
 
 /// A running fake lab: the core and its wires.
 pub struct FakeLab {
     lab: Lab,
     tracker: TrackerSim,
-    kind: TrackerKind,
-    calibration: crate::Calibration,
-    out: TrackerOut,
+    output: Output,
     ptys: Vec<PtyRobot>,
     wifi: Vec<WifiRobot>,
     table: TableServer,
@@ -132,6 +150,18 @@ impl FakeLab {
     /// new pseudo-terminal or loopback server), its tracker protocol and calibration
     /// (a tracker port of 0 picks a free one), its pump form.
     pub fn open(rig_path: &Path, options: FakeLabOptions) -> Result<Self, LiveError> {
+        Self::open_with_camera(rig_path, options, None)
+    }
+
+    /// As [`FakeLab::open`], and with `camera` the tracker's sightings are drawn and
+    /// served as a frame stream instead: the written rig then has a `camera` tracker
+    /// reading that stream through the camera's homography, whatever tracker the rig
+    /// at `rig_path` names. A `camera` rig needs `camera`.
+    pub fn open_with_camera(
+        rig_path: &Path,
+        options: FakeLabOptions,
+        camera: Option<FakeCamera>,
+    ) -> Result<Self, LiveError> {
         let rig = Rig::from_file(rig_path)?;
         let mut problems = options.tracker.problems();
         let time_scale = options.time_scale.unwrap_or(rig.file.time_scale);
@@ -142,6 +172,12 @@ impl FakeLab {
         }
         if options.beetles == 0 {
             problems.push("beetles: at least one".into());
+        }
+        if camera.is_none() && rig.file.tracker.source == TrackerKind::Camera {
+            problems.push(
+                "tracker.source = \"camera\": the fake lab draws camera frames only with --camera (the binary's `camera` feature)"
+                    .into(),
+            );
         }
         if let Some(s) = options.silent
             && s.robot >= rig.file.robot.len()
@@ -182,12 +218,7 @@ impl FakeLab {
                 }
             }
         }
-        let kind = rig.file.tracker.source;
-        let mut listen = rig.tracker_listen;
-        if listen.port() == 0 {
-            listen.set_port(free_port(kind)?);
-        }
-        rig_file.tracker.listen = listen.to_string();
+        let output = open_output(&rig, &mut rig_file, camera, options.tracker.rate_hz)?;
         let table = TableServer::bind(SocketAddr::from(([127, 0, 0, 1], 0)))?;
         rig_file.table = TableHand::FakeLab {
             control: table.local_addr()?.to_string(),
@@ -201,9 +232,7 @@ impl FakeLab {
                 options.seed ^ 0x0074_7261_636b_6572,
             ),
             lab,
-            kind,
-            calibration: rig.file.tracker.calibration,
-            out: TrackerOut::open(kind, listen)?,
+            output,
             ptys,
             wifi,
             table,
@@ -276,7 +305,16 @@ impl FakeLab {
             placements: self.lab.placements().len() as u32,
             tracker: self.tracker.stats(),
             unsent_frames: self.unsent,
+            camera: self.camera_stats(),
         })
+    }
+
+    /// The camera's counts so far (`--camera` only).
+    pub fn camera_stats(&self) -> Option<CameraStats> {
+        match &self.output {
+            Output::Camera(c) => Some(c.stats()),
+            Output::Poses { .. } => None,
+        }
     }
 
     /// One round: every link answered, the table served, due frames sent. Returns
@@ -290,13 +328,91 @@ impl FakeLab {
         }
         let lab = &mut self.lab;
         let handled = self.table.serve_pending(|r| lab.table(r))?;
+        let n = self.rig_file.robot.len();
+        let clock_s = self.lab.world().clock_s();
         for frame in self.tracker.poll(self.lab.world()) {
-            let bytes = tracker::encode(&frame, self.kind, &self.calibration);
-            if !self.out.send(&bytes) {
-                self.unsent += 1;
+            match &mut self.output {
+                Output::Poses {
+                    kind,
+                    calibration,
+                    out,
+                } => {
+                    let bytes = tracker::encode(&frame, *kind, calibration);
+                    if !out.send(&bytes) {
+                        self.unsent += 1;
+                    }
+                }
+                Output::Camera(c) => c.offer(view(&frame, n, clock_s, self.time_scale)),
             }
         }
         Ok(handled.contains(&TableRequest::Shutdown {}))
+    }
+}
+
+/// The tracker's output, and the written rig's tracker table to match: poses in the
+/// rig's protocol to its `listen` address (port 0: a free one), or the camera's stream.
+fn open_output(
+    rig: &Rig,
+    rig_file: &mut RigFile,
+    camera: Option<FakeCamera>,
+    rate_hz: f64,
+) -> Result<Output, LiveError> {
+    let Some(cam) = camera else {
+        let kind = rig.file.tracker.source;
+        let mut listen = rig.tracker_listen;
+        if listen.port() == 0 {
+            listen.set_port(free_port(kind)?);
+        }
+        rig_file.tracker.listen = listen.to_string();
+        return Ok(Output::Poses {
+            kind,
+            calibration: rig.file.tracker.calibration,
+            out: TrackerOut::open(kind, listen)?,
+        });
+    };
+    let out = CameraOut::start(cam.renderer)?;
+    let t = &mut rig_file.tracker;
+    t.source = TrackerKind::Camera;
+    t.listen = String::new();
+    t.allow_remote = false;
+    t.calibration = crate::Calibration {
+        homography: Some(cam.px_to_cm),
+        ..crate::Calibration::IDENTITY
+    };
+    t.camera = Some(CameraConfig {
+        frames: format!("{STREAM_PREFIX}{}", out.addr()),
+        fps: rate_hz,
+        background: cam.background,
+        decimate: cam.decimate,
+        width_px: cam.width_px,
+        height_px: cam.height_px,
+    });
+    Ok(Output::Camera(out))
+}
+
+/// What the camera sees in `frame`: sightings with session ids 1..=n are the robots,
+/// n + 1 the beetle; the capture's wall time is `frame`'s experiment age (now
+/// `clock_s`) back from now.
+fn view(frame: &tracker::Frame, n: usize, clock_s: f64, time_scale: f64) -> View {
+    let pose = |s: &tracker::Sighting| brids_geom::Pose {
+        pos: brids_geom::Vec2::new(s.x_cm, s.y_cm),
+        heading_rad: s.heading_rad,
+    };
+    let age_us = ((clock_s - frame.t_s).max(0.0) / time_scale * 1e6) as u64;
+    View {
+        t_s: frame.t_s,
+        captured_unix_us: crate::frame_stream::unix_us_now().saturating_sub(age_us),
+        robots: frame
+            .sightings
+            .iter()
+            .filter(|s| s.session_id as usize <= n)
+            .map(|s| (s.marker_id, pose(s)))
+            .collect(),
+        beetle: frame
+            .sightings
+            .iter()
+            .find(|s| s.session_id as usize == n + 1)
+            .map(pose),
     }
 }
 
