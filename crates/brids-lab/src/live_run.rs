@@ -6,7 +6,7 @@
 //! continues from the last completed one.
 //!
 //! Beside the usual files the run directory holds `live.json` (the rig file the run
-//! uses), `live.jsonl` (the live log: every command, pose and decision, appended across
+//! uses and its tracker kind), `live.jsonl` (the live log: every command, pose and decision, appended across
 //! invocations) and, when any episode was aborted, `aborted.csv` ([`crate::aborted`]).
 //! An aborted episode (a safety stop, the operator) is recorded there with its reason
 //! and run again from the learner state saved after the last completed episode; a
@@ -26,7 +26,8 @@ use brids_live::abort::Aborted;
 use brids_live::live_log::LiveLog;
 use brids_live::operator::Console;
 use brids_live::placement::{self, Person, Placement};
-use brids_live::rig::Rig;
+use brids_live::rig::{Rig, TrackerKind};
+use brids_live::rig_open::CameraOpener;
 use brids_live::world::{LiveParts, LiveWorld};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -47,6 +48,10 @@ pub const LIVE_LOG: &str = "live.jsonl";
 pub struct LiveRecord {
     /// The rig file, absolute.
     pub rig: PathBuf,
+    /// Its tracker kind when the run started (absent in runs from before it was
+    /// recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracker: Option<TrackerKind>,
 }
 
 /// How a live run goes, beyond the preset.
@@ -70,6 +75,9 @@ pub struct LiveOptions {
     pub stop: StopSignal,
     /// Resume although inputs or the build changed.
     pub accept_changed_inputs: bool,
+    /// Opens a `camera` tracker (brids-vision's, given by the binary built with its
+    /// `camera` feature); `None`: a camera rig is refused with a message saying so.
+    pub camera: Option<Box<dyn CameraOpener>>,
 }
 
 /// How an invocation ended.
@@ -85,7 +93,7 @@ pub enum LiveOutcome {
 }
 
 /// Starts a live run of `preset` in a new run directory `out`.
-pub fn start(preset: &Preset, out: &Path, opts: LiveOptions) -> Result<LiveOutcome, LabError> {
+pub fn start(preset: &Preset, out: &Path, mut opts: LiveOptions) -> Result<LiveOutcome, LabError> {
     let rig_path = opts
         .rig
         .clone()
@@ -96,7 +104,8 @@ pub fn start(preset: &Preset, out: &Path, opts: LiveOptions) -> Result<LiveOutco
     })?;
     let rig = Rig::from_file(&rig_path)?;
     let exp = Experiment::new(preset)?;
-    let world = open_world(&rig, &exp, opts.console, opts.placement, opts.interrupt)?;
+    let tracker = rig.file.tracker.source;
+    let world = open_world(&rig, &exp, &mut opts)?;
     let run_opts = RunOptions {
         seeds: Some(1),
         run_seed: opts.run_seed,
@@ -109,7 +118,11 @@ pub fn start(preset: &Preset, out: &Path, opts: LiveOptions) -> Result<LiveOutco
         stop: Some(opts.stop),
     };
     let live =
-        serde_json::to_vec_pretty(&LiveRecord { rig: rig_path }).map_err(|e| LabError::Record {
+        serde_json::to_vec_pretty(&LiveRecord {
+            rig: rig_path,
+            tracker: Some(tracker),
+        })
+        .map_err(|e| LabError::Record {
             path: LIVE_JSON.into(),
             message: e.to_string(),
         })?;
@@ -125,7 +138,7 @@ pub fn start(preset: &Preset, out: &Path, opts: LiveOptions) -> Result<LiveOutco
 }
 
 /// Continues the live run in `dir` from its last completed episode.
-pub fn resume(dir: &Path, opts: LiveOptions) -> Result<LiveOutcome, LabError> {
+pub fn resume(dir: &Path, mut opts: LiveOptions) -> Result<LiveOutcome, LabError> {
     let ro = ResumeOptions {
         threads: 1,
         accept_changed_inputs: opts.accept_changed_inputs,
@@ -147,7 +160,7 @@ pub fn resume(dir: &Path, opts: LiveOptions) -> Result<LiveOutcome, LabError> {
     };
     let exp = Experiment::new(preset)?;
     let rig = Rig::from_file(&rig_path)?;
-    let world = open_world(&rig, &exp, opts.console, opts.placement, opts.interrupt)?;
+    let world = open_world(&rig, &exp, &mut opts)?;
     pending.stop_after(opts.episodes);
     let replicate = LiveReplicate::new(dir, world);
     let result = pending.run_with(None, &|e: &Experiment, s: u64, r: u32, h: &Hooks| {
@@ -180,14 +193,10 @@ fn outcome(result: Result<RunOutput, LabError>, dir: &Path) -> Result<LiveOutcom
     }
 }
 
-/// The rig's drivers and tracker opened, and the live world on them.
-fn open_world(
-    rig: &Rig,
-    exp: &Experiment,
-    console: Option<Box<dyn Console + Send>>,
-    placement: Option<Box<dyn Placement>>,
-    interrupt: Arc<AtomicBool>,
-) -> Result<LiveWorld, LabError> {
+/// The rig's drivers and tracker opened, and the live world on them (the console and
+/// placement taken out of `opts`).
+fn open_world(rig: &Rig, exp: &Experiment, opts: &mut LiveOptions) -> Result<LiveWorld, LabError> {
+    let (console, placement) = (opts.console.take(), opts.placement.take());
     if rig.file.robot.len() != exp.robots() {
         return Err(LabError::Usage(format!(
             "the rig has {} robots, experiment {} needs {}",
@@ -210,11 +219,11 @@ fn open_world(
     };
     let parts = LiveParts {
         drivers: brids_live::rig_open::open_drivers(rig)?,
-        source: brids_live::rig_open::open_pose_source(rig)?,
+        source: brids_live::rig_open::open_pose_source_with(rig, opts.camera.as_deref())?,
         placement,
         console,
         log: None,
-        interrupt,
+        interrupt: opts.interrupt.clone(),
     };
     let beetles = exp.preset.file.experiment.beetles;
     let mut world = LiveWorld::new(

@@ -106,6 +106,7 @@ fn live_against_fake_lab(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> L
         interrupt: Arc::new(AtomicBool::new(false)),
         stop: StopSignal::new(),
         accept_changed_inputs: false,
+        camera: None,
     };
     let done = live_run::start(p, &out, opts);
     table::request(

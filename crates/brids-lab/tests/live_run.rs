@@ -128,6 +128,7 @@ fn options(
         interrupt: Arc::new(AtomicBool::new(false)),
         stop: StopSignal::new(),
         accept_changed_inputs: false,
+        camera: None,
     }
 }
 

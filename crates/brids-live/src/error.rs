@@ -81,6 +81,10 @@ pub enum LiveError {
         /// The serialport crate's message.
         message: String,
     },
+    /// The in-process camera tracker could not be opened (brids-vision's message: the
+    /// device, frame source, stream or background it names).
+    #[error("camera: {0}")]
+    Camera(String),
     /// A rig file could not be read.
     #[error("cannot read {path}: {source}")]
     ReadRig {

@@ -114,12 +114,28 @@ impl ThreadedCameraSource {
         config: crate::TrackerConfig,
         background: Option<crate::Background>,
     ) -> Result<Self, crate::VisionError> {
+        Self::spawn_with(move || Ok(source), config, background)
+    }
+
+    /// As [`ThreadedCameraSource::spawn`], the source opened by `open` on the thread
+    /// itself (for a source that cannot move between threads, such as a V4L2 device's
+    /// mapped buffers). A source that cannot be opened is an error here.
+    pub fn spawn_with<S, F>(
+        open: F,
+        config: crate::TrackerConfig,
+        background: Option<crate::Background>,
+    ) -> Result<Self, crate::VisionError>
+    where
+        S: FrameSource,
+        F: FnOnce() -> Result<S, crate::VisionError> + Send + 'static,
+    {
         let (tx, rx) = std::sync::mpsc::sync_channel(QUEUE);
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("brids-camera".into())
             .spawn(move || {
-                let mut tracker = match Tracker::new(config) {
+                let opened = Tracker::new(config).and_then(|t| Ok((t, open()?)));
+                let (mut tracker, source) = match opened {
                     Ok(t) => t,
                     Err(e) => {
                         let _ = ready_tx.send(Err(e));

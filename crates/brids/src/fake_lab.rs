@@ -2,10 +2,12 @@
 //! live` without hardware (docs/LIVE.md, "Fake lab").
 
 use crate::output::outln;
+use crate::picture::Quality;
 use crate::usage;
 use anyhow::Context as _;
 use brids_live::LiveError;
 use brids_live::fake_lab::tracker::{Missing, TrackerSettings};
+use brids_live::fake_lab::camera::FakeCamera;
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
 use brids_sim::SimParams;
 use brids_sim::physical::RobotsAtPlacement;
@@ -68,6 +70,68 @@ pub struct FakeLabArgs {
     /// Stop when standard input closes (for a parent process that holds a pipe to it).
     #[arg(long)]
     until_stdin_closes: bool,
+    /// Draw what the tracker sees with the synthetic camera and serve the frames over
+    /// loopback TCP (docs/VISION.md, "Frame stream"); the written rig then has a
+    /// `camera` tracker reading them (the `camera` feature). The tracker options
+    /// above still apply (rate, noise, missing robot).
+    #[arg(long)]
+    camera: bool,
+    /// The camera's frame size, WIDTHxHEIGHT pixels.
+    #[arg(long, default_value = "1280x960", requires = "camera")]
+    camera_size: String,
+    /// The camera's picture conditions.
+    #[arg(long, value_enum, default_value_t = Quality::Mild, requires = "camera")]
+    conditions: Quality,
+}
+
+/// `WIDTHxHEIGHT` in pixels, each 16 to 8192.
+fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
+    let bad = || usage(format!("--camera-size {text:?}: expected WIDTHxHEIGHT, each 16 to 8192 pixels"));
+    let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
+    let side = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|n| (16..=8192).contains(n))
+            .ok_or_else(bad)
+    };
+    Ok((side(w)?, side(h)?))
+}
+
+/// The synthetic camera over the rig's platform; the empty platform written beside
+/// the rig `brids live` gets (`RIG.background.png`).
+#[cfg(feature = "camera")]
+fn camera(a: &FakeLabArgs) -> anyhow::Result<Option<FakeCamera>> {
+    if !a.camera {
+        return Ok(None);
+    }
+    let size = parse_size(&a.camera_size)?;
+    let rig = brids_live::rig::Rig::from_file(&a.rig).map_err(|e| usage(e.to_string()))?;
+    let background = a
+        .write_rig
+        .as_ref()
+        .map(|r| std::path::absolute(r.with_extension("background.png")))
+        .transpose()
+        .context("the background's path")?;
+    let cam = brids_vision::fake_camera(
+        rig.arena.width_cm(),
+        rig.arena.height_cm(),
+        size,
+        a.conditions.conditions(),
+        a.seed ^ 0x0063_616d_6572_61,
+        background.as_deref(),
+    )
+    .context("the synthetic camera")?;
+    Ok(Some(cam))
+}
+
+#[cfg(not(feature = "camera"))]
+fn camera(a: &FakeLabArgs) -> anyhow::Result<Option<FakeCamera>> {
+    if !a.camera {
+        return Ok(None);
+    }
+    parse_size(&a.camera_size)?;
+    Err(usage(brids_live::rig_open::NO_CAMERA_SUPPORT.into()))
 }
 
 fn parse_missing(text: &str) -> anyhow::Result<Missing> {
@@ -120,7 +184,8 @@ pub fn run(a: FakeLabArgs) -> anyhow::Result<()> {
         )));
     }
     let opts = options(&a)?;
-    let mut lab = FakeLab::open(&a.rig, opts)
+    let cam = camera(&a)?;
+    let mut lab = FakeLab::open_with_camera(&a.rig, opts, cam)
         .map_err(|e| match e {
             LiveError::ReadRig { .. }
             | LiveError::ParseRig { .. }
@@ -145,11 +210,14 @@ pub fn run(a: FakeLabArgs) -> anyhow::Result<()> {
         });
     }
     let rig = lab.rig_file();
+    let to = match &rig.tracker.camera {
+        Some(c) => format!("frames served at {}", c.frames),
+        None => rig.tracker.listen.clone(),
+    };
     outln!(
-        "fake lab ready: time scale {}, tracker {:?} to {}, table {}",
+        "fake lab ready: time scale {}, tracker {:?} to {to}, table {}",
         rig.time_scale,
         rig.tracker.source,
-        rig.tracker.listen,
         match &rig.table {
             brids_live::rig::TableHand::FakeLab { control } => control.as_str(),
             brids_live::rig::TableHand::Person => "a person",
@@ -180,5 +248,18 @@ pub fn run(a: FakeLabArgs) -> anyhow::Result<()> {
         s.tracker.dropped,
         s.unsent_frames
     )?;
+    if let Some(c) = s.camera {
+        outln!(
+            "camera: {} frames drawn, {} sent, {} views skipped while drawing, {} unsent, \
+             {} failed; drawing took {:.1} ms median, {:.1} ms p99",
+            c.rendered,
+            c.sent,
+            c.skipped,
+            c.unsent,
+            c.errors,
+            c.render_ms_median,
+            c.render_ms_p99
+        )?;
+    }
     Ok(())
 }

@@ -86,6 +86,18 @@ fn console(plain: bool, rig: Option<&PathBuf>) -> anyhow::Result<Box<dyn Console
     Ok(Box::new(TuiConsole::open(arena)?))
 }
 
+/// brids-vision's camera tracker, in a build with the `camera` feature.
+#[cfg(feature = "camera")]
+fn camera_opener() -> Option<Box<dyn brids_live::rig_open::CameraOpener>> {
+    Some(Box::new(brids_vision::RigCamera))
+}
+
+/// No camera tracker in this build: a camera rig is refused, saying how to get one.
+#[cfg(not(feature = "camera"))]
+fn camera_opener() -> Option<Box<dyn brids_live::rig_open::CameraOpener>> {
+    None
+}
+
 /// `brids live`.
 pub fn run(args: LiveArgs) -> anyhow::Result<()> {
     let (interrupt, stop) = install_signals();
@@ -100,6 +112,7 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
         interrupt,
         stop,
         accept_changed_inputs: args.accept_changed_inputs,
+        camera: camera_opener(),
     };
     let (dir, result) = match (&args.resume, &args.preset) {
         (Some(dir), _) => (dir.clone(), live_run::resume(dir, opts)),

@@ -10,6 +10,7 @@ mod fis;
 mod interrupt;
 mod live;
 mod output;
+mod picture;
 mod progress;
 mod sweep;
 #[cfg(feature = "camera")]

@@ -2,13 +2,14 @@
 //! brids-vision.
 
 use crate::output::outln;
+use crate::picture::Quality;
 use anyhow::Context as _;
 use brids_live::Calibration;
 use brids_live::pose_publish::PosePublisher;
 use brids_live::rig::TrackerKind;
 use brids_vision::calibrate::{self, Calibrated};
 use brids_vision::{
-    Background, CameraFile, Conditions, FrameSource, Homography, ImageSequence, SequenceSpec,
+    Background, CameraFile, FrameSource, Homography, ImageSequence, SequenceSpec,
     Tracker, TrackerConfig, read_frame,
 };
 use clap::{Args, Subcommand, ValueEnum};
@@ -144,17 +145,6 @@ pub enum CameraCommand {
         #[arg(long, default_value_t = 0.0)]
         tilt: f64,
     },
-}
-
-/// Named picture conditions.
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum Quality {
-    /// No noise, blur or uneven light.
-    Clean,
-    /// Some noise, blur, vignetting and shadows.
-    Mild,
-    /// More of each.
-    Noisy,
 }
 
 /// Runs `brids track`.
@@ -293,21 +283,13 @@ fn config_from_camera(path: &Path) -> anyhow::Result<TrackerConfig> {
 /// The tracker's settings from a rig, and the rig's tracker calibration (for TUIO).
 fn config_from_rig(path: &Path) -> anyhow::Result<(TrackerConfig, Option<Calibration>)> {
     let rig = brids_live::rig::Rig::from_file(path)?;
-    let h = calibrate::rig_homography(&rig.file.tracker.calibration).ok_or_else(|| {
+    let config = brids_vision::live_camera::tracker_config(&rig).map_err(|e| {
         crate::usage(format!(
-            "{}: tracker.calibration has no homography; run `brids camera calibrate --rig {}` first",
+            "{}: {e}; run `brids camera calibrate --rig {}` first",
             path.display(),
             path.display()
         ))
     })?;
-    let markers = rig.file.robot.iter().map(|r| r.marker_id).collect();
-    let config = TrackerConfig::new(
-        h,
-        rig.arena.width_cm(),
-        rig.arena.height_cm(),
-        markers,
-        rig.file.beetle.marker_id,
-    );
     Ok((config, Some(rig.file.tracker.calibration)))
 }
 
@@ -359,11 +341,7 @@ pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
             conditions,
             tilt,
         } => {
-            let c = match conditions {
-                Quality::Clean => Conditions::CLEAN,
-                Quality::Mild => Conditions::MILD,
-                Quality::Noisy => Conditions::NOISY,
-            };
+            let c = conditions.conditions();
             let mut spec = SequenceSpec::new(width, width * 3 / 4, c)?;
             spec.camera = spec.camera.with_keystone(tilt)?;
             brids_vision::synth_to_dir(&out, spec, frames, seed, 0)?;
