@@ -1,0 +1,139 @@
+//! The whole loop without hardware, through the camera: `brids fake-lab --camera`
+//! draws its simulated table with the synthetic camera and serves the frames over
+//! loopback TCP; `brids live II` tracks them in process (AprilTag robots, the
+//! marker-less beetle), learns, and commands the fake lab's robot (the `camera`
+//! feature: `cargo test --all-features`).
+#![cfg(feature = "camera")]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+fn configs() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+}
+
+/// The fake lab with its camera, its rig written to `rig`; it ends when the test
+/// drops its stdin (or after 120 s). The thread returns the rest of its output.
+fn fake_lab(rig: &Path) -> (Child, JoinHandle<String>) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_brids"))
+        .args(["fake-lab", "--rig"])
+        .arg(configs().join("rig/fake-lab-operator.toml"))
+        .arg("--write-rig")
+        .arg(rig)
+        .args(["--time-scale", "10", "--camera", "--camera-size", "640x480"])
+        .args(["--conditions", "clean", "--duration-s", "120"])
+        .arg("--until-stdin-closes")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut reader = BufReader::new(child.stdout.take().unwrap());
+    let mut seen = String::new();
+    while !seen.contains("rig written") {
+        let mut line = String::new();
+        assert!(reader.read_line(&mut line).unwrap() > 0, "fake lab: {seen}");
+        seen += &line;
+    }
+    assert!(seen.contains("tracker Camera to frames served at tcp://127.0.0.1:"), "{seen}");
+    let rest = std::thread::spawn(move || {
+        reader
+            .lines()
+            .map_while(Result::ok)
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    (child, rest)
+}
+
+/// Waits for `child` at most `limit`, killing it after.
+fn wait(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
+    let end = Instant::now() + limit;
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return Some(s);
+        }
+        if Instant::now() >= end {
+            let _ = child.kill();
+            let _ = child.wait();
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn live_learns_and_commands_through_the_fake_labs_camera() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("rig.toml");
+    let (mut lab, lab_out) = fake_lab(&rig);
+    let written = std::fs::read_to_string(&rig).unwrap();
+    assert!(written.contains("source = \"camera\""), "{written}");
+    assert!(dir.path().join("rig.background.png").is_file());
+    let out = dir.path().join("run");
+    let mut live = Command::new(env!("CARGO_BIN_EXE_brids"))
+        .args(["live", "II", "--plain", "--rig"])
+        .arg(&rig)
+        .arg("--out")
+        .arg(&out)
+        .args(["--set", "experiment.episodes=2"])
+        .args(["--set", "sim.episode.max_iterations=2"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = wait(&mut live, Duration::from_secs(90));
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut live.stderr.take().unwrap(), &mut stderr).unwrap();
+    drop(lab.stdin.take());
+    let lab_status = wait(&mut lab, Duration::from_secs(10));
+    let lab_text = lab_out.join().unwrap();
+    assert!(status.is_some_and(|s| s.success()), "{status:?}: {stderr}");
+    assert!(lab_status.is_some_and(|s| s.success()), "{lab_text}");
+
+    let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    assert_eq!(episodes.lines().count(), 1 + 2, "{episodes}");
+    let record = std::fs::read_to_string(out.join("live.json")).unwrap();
+    assert!(record.contains("\"tracker\": \"camera\""), "{record}");
+
+    // The robot (marker 1) moved as the camera saw it, and was commanded to.
+    let log = std::fs::read_to_string(out.join("live.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = log
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let robot: Vec<(f64, f64)> = lines
+        .iter()
+        .filter(|v| v["kind"] == "pose" && v["marker_id"] == 1)
+        .map(|v| (v["x_cm"].as_f64().unwrap(), v["y_cm"].as_f64().unwrap()))
+        .collect();
+    let (x0, y0) = robot[0];
+    let farthest = robot
+        .iter()
+        .map(|(x, y)| (x - x0).hypot(y - y0))
+        .fold(0.0, f64::max);
+    assert!(farthest > 3.0, "the robot moved {farthest} cm");
+    let speeds = lines
+        .iter()
+        .filter(|v| v["kind"] == "command" && v["command"].as_str().unwrap().starts_with("speeds"))
+        .count();
+    assert!(speeds > 10, "{speeds} speed commands");
+    // The beetle was tracked too (the marker-less detector, reported as marker 0).
+    assert!(lines.iter().any(|v| v["kind"] == "pose" && v["marker_id"] == 0));
+
+    // The frames came from the camera: drawn and sent by the fake lab.
+    let camera = lab_text
+        .lines()
+        .find(|l| l.starts_with("camera: "))
+        .unwrap_or_else(|| panic!("{lab_text}"));
+    let sent: u64 = camera
+        .split(", ")
+        .nth(1)
+        .and_then(|s| s.strip_suffix(" sent"))
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{camera}"));
+    assert!(sent > 20, "{camera}");
+}
