@@ -184,3 +184,61 @@ fn time_scale_and_the_table_hand_default_to_a_real_table_and_are_checked() {
         "{p:?}"
     );
 }
+
+#[test]
+fn the_camera_example_loads_with_its_table_parsed() {
+    use brids_live::rig_camera::CameraFrames;
+    let rig = Rig::from_file(&rig_dir().join("camera-usb.toml")).unwrap();
+    assert_eq!(rig.file.tracker.source, TrackerKind::Camera);
+    let c = rig.camera.as_ref().unwrap();
+    assert_eq!(c.frames, CameraFrames::Device("/dev/video0".into()));
+    assert_eq!((c.config.width_px, c.config.height_px), (1280, 960));
+    assert_eq!(c.background, None);
+    // Pixel (64, 912) is the platform's (0, 0) corner: 0.1041667 × 64 − 6.6667 = 0 and
+    // −0.1041667 × 912 + 95 = 0.
+    let h = rig.file.tracker.calibration.homography.unwrap();
+    assert!((h[0][0] * 64.0 + h[0][2]).abs() < 1e-9);
+    assert!((h[1][1] * 912.0 + h[1][2]).abs() < 1e-9);
+    // A sequence is made absolute against the rig's folder.
+    let text = std::fs::read_to_string(rig_dir().join("camera-usb.toml")).unwrap();
+    let seq = text.replace("frames = \"/dev/video0\"", "frames = \"rec/*.png\"");
+    let rig = Rig::from_str(&seq, "seq.toml", &rig_dir()).unwrap();
+    let want = rig_dir().join("rec/*.png").display().to_string();
+    assert_eq!(rig.camera.unwrap().frames, CameraFrames::Sequence(want));
+}
+
+#[test]
+fn a_camera_rig_lists_every_problem_with_its_camera_fields() {
+    let text = std::fs::read_to_string(rig_dir().join("camera-usb.toml")).unwrap();
+    let bad = text
+        .replace("source = \"camera\"", "source = \"camera\"\nlisten = \"127.0.0.1:3333\"")
+        .replace(", homography = [[0.10416666666666667, 0.0, -6.666666666666667], [0.0, -0.10416666666666667, 95.0], [0.0, 0.0, 1.0]]", "")
+        .replace("frames = \"/dev/video0\"", "frames = \"tcp://192.168.1.9:5000\"")
+        .replace("fps = 30.0", "fps = -1.0")
+        .replace("# background = \"empty-platform.png\"", "background = \"missing.png\"");
+    let p = problems(&bad);
+    let expected = [
+        "tracker.listen = \"127.0.0.1:3333\": not used by source = \"camera\"",
+        "tracker.calibration.homography: source = \"camera\" needs the pixel → cm homography",
+        "tracker.camera.frames = \"tcp://192.168.1.9:5000\": not a loopback address",
+        "tracker.camera.fps = -1: must be above 0",
+        "tracker.camera.background = \"missing.png\": no such file",
+    ];
+    for needle in expected {
+        assert!(p.iter().any(|l| l.starts_with(needle)), "missing {needle:?} in {p:#?}");
+    }
+    assert_eq!(p.len(), expected.len(), "{p:#?}");
+    // A camera without its table, and a table on another tracker.
+    let no_table = text.split("[tracker.camera]").next().unwrap().to_string()
+        + &text[text.find("[pump]").unwrap()..];
+    let p = problems(&no_table);
+    assert_eq!(p.len(), 1, "{p:?}");
+    assert!(p[0].starts_with("tracker.camera: source = \"camera\" needs a [tracker.camera] table"));
+    let tuio = text.replace("source = \"camera\"", "source = \"tuio_udp\"\nlisten = \"127.0.0.1:3333\"");
+    let p = problems(&tuio);
+    assert_eq!(p, ["tracker.camera: only for source = \"camera\""], "{p:?}");
+    // Other trackers still need `listen`.
+    let wifi = std::fs::read_to_string(rig_dir().join("epuck2-wifi.toml")).unwrap();
+    let p = problems(&wifi.replace("listen = \"127.0.0.1:5005\"", ""));
+    assert_eq!(p, ["tracker.listen = \"\": not ip:port"], "{p:?}");
+}
