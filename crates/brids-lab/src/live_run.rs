@@ -117,15 +117,14 @@ pub fn start(preset: &Preset, out: &Path, mut opts: LiveOptions) -> Result<LiveO
         comparisons: Some(Vec::new()),
         stop: Some(opts.stop),
     };
-    let live =
-        serde_json::to_vec_pretty(&LiveRecord {
-            rig: rig_path,
-            tracker: Some(tracker),
-        })
-        .map_err(|e| LabError::Record {
-            path: LIVE_JSON.into(),
-            message: e.to_string(),
-        })?;
+    let live = serde_json::to_vec_pretty(&LiveRecord {
+        rig: rig_path,
+        tracker: Some(tracker),
+    })
+    .map_err(|e| LabError::Record {
+        path: LIVE_JSON.into(),
+        message: e.to_string(),
+    })?;
     let replicate = LiveReplicate::new(out, world);
     let result = run::run_with(
         std::slice::from_ref(preset),

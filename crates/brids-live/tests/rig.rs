@@ -225,7 +225,10 @@ fn a_camera_rig_lists_every_problem_with_its_camera_fields() {
         "tracker.camera.background = \"missing.png\": no such file",
     ];
     for needle in expected {
-        assert!(p.iter().any(|l| l.starts_with(needle)), "missing {needle:?} in {p:#?}");
+        assert!(
+            p.iter().any(|l| l.starts_with(needle)),
+            "missing {needle:?} in {p:#?}"
+        );
     }
     assert_eq!(p.len(), expected.len(), "{p:#?}");
     // A camera without its table, and a table on another tracker.
@@ -234,7 +237,10 @@ fn a_camera_rig_lists_every_problem_with_its_camera_fields() {
     let p = problems(&no_table);
     assert_eq!(p.len(), 1, "{p:?}");
     assert!(p[0].starts_with("tracker.camera: source = \"camera\" needs a [tracker.camera] table"));
-    let tuio = text.replace("source = \"camera\"", "source = \"tuio_udp\"\nlisten = \"127.0.0.1:3333\"");
+    let tuio = text.replace(
+        "source = \"camera\"",
+        "source = \"tuio_udp\"\nlisten = \"127.0.0.1:3333\"",
+    );
     let p = problems(&tuio);
     assert_eq!(p, ["tracker.camera: only for source = \"camera\""], "{p:?}");
     // Other trackers still need `listen`.

@@ -5,8 +5,8 @@
 //! the live loop".
 
 use crate::{
-    Background, Camera, Conditions, ImageSequence, Scene, SynthCamera, TrackerConfig,
-    VisionError, calibrate, read_frame,
+    Background, Camera, Conditions, ImageSequence, Scene, SynthCamera, TrackerConfig, VisionError,
+    calibrate, read_frame,
 };
 use brids_live::LiveError;
 use brids_live::fake_lab::camera::{FakeCamera, FrameRenderer, View};

@@ -140,7 +140,10 @@ mod tests {
         );
         assert!(src.next_frame().unwrap().is_none());
         let remote: SocketAddr = "10.1.2.3:4000".parse().unwrap();
-        let refused = StreamSource::connect(remote, false).err().unwrap().to_string();
+        let refused = StreamSource::connect(remote, false)
+            .err()
+            .unwrap()
+            .to_string();
         assert!(refused.contains("not a loopback address"), "{refused}");
     }
 }

@@ -6,8 +6,8 @@ use crate::picture::Quality;
 use crate::usage;
 use anyhow::Context as _;
 use brids_live::LiveError;
-use brids_live::fake_lab::tracker::{Missing, TrackerSettings};
 use brids_live::fake_lab::camera::FakeCamera;
+use brids_live::fake_lab::tracker::{Missing, TrackerSettings};
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
 use brids_sim::SimParams;
 use brids_sim::physical::RobotsAtPlacement;
@@ -86,7 +86,11 @@ pub struct FakeLabArgs {
 
 /// `WIDTHxHEIGHT` in pixels, each 16 to 8192.
 fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
-    let bad = || usage(format!("--camera-size {text:?}: expected WIDTHxHEIGHT, each 16 to 8192 pixels"));
+    let bad = || {
+        usage(format!(
+            "--camera-size {text:?}: expected WIDTHxHEIGHT, each 16 to 8192 pixels"
+        ))
+    };
     let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
     let side = |v: &str| {
         v.trim()

@@ -9,8 +9,8 @@ use brids_live::pose_publish::PosePublisher;
 use brids_live::rig::TrackerKind;
 use brids_vision::calibrate::{self, Calibrated};
 use brids_vision::{
-    Background, CameraFile, FrameSource, Homography, ImageSequence, SequenceSpec,
-    Tracker, TrackerConfig, read_frame,
+    Background, CameraFile, FrameSource, Homography, ImageSequence, SequenceSpec, Tracker,
+    TrackerConfig, read_frame,
 };
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::{Path, PathBuf};

@@ -37,7 +37,10 @@ fn fake_lab(rig: &Path) -> (Child, JoinHandle<String>) {
         assert!(reader.read_line(&mut line).unwrap() > 0, "fake lab: {seen}");
         seen += &line;
     }
-    assert!(seen.contains("tracker Camera to frames served at tcp://127.0.0.1:"), "{seen}");
+    assert!(
+        seen.contains("tracker Camera to frames served at tcp://127.0.0.1:"),
+        "{seen}"
+    );
     let rest = std::thread::spawn(move || {
         reader
             .lines()
@@ -122,7 +125,11 @@ fn live_learns_and_commands_through_the_fake_labs_camera() {
         .count();
     assert!(speeds > 10, "{speeds} speed commands");
     // The beetle was tracked too (the marker-less detector, reported as marker 0).
-    assert!(lines.iter().any(|v| v["kind"] == "pose" && v["marker_id"] == 0));
+    assert!(
+        lines
+            .iter()
+            .any(|v| v["kind"] == "pose" && v["marker_id"] == 0)
+    );
 
     // The frames came from the camera: drawn and sent by the fake lab.
     let camera = lab_text
