@@ -195,6 +195,12 @@ fn outcome(result: Result<RunOutput, LabError>, dir: &Path) -> Result<LiveOutcom
 /// The rig's drivers and tracker opened, and the live world on them (the console and
 /// placement taken out of `opts`).
 fn open_world(rig: &Rig, exp: &Experiment, opts: &mut LiveOptions) -> Result<LiveWorld, LabError> {
+    if rig.file.tracker.source == TrackerKind::Camera && opts.camera.is_none() {
+        // Before any robot's link is opened: nothing to do without the camera.
+        return Err(LabError::Usage(
+            brids_live::rig_open::NO_CAMERA_SUPPORT.to_string(),
+        ));
+    }
     let (console, placement) = (opts.console.take(), opts.placement.take());
     if rig.file.robot.len() != exp.robots() {
         return Err(LabError::Usage(format!(

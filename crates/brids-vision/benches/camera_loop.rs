@@ -83,7 +83,12 @@ impl Rig {
         let t0 = Instant::now();
         frame_stream::write_frame(&mut self.out, &f).unwrap();
         let deadline = t0 + Duration::from_secs(5);
-        while self.source.poll(Duration::from_millis(100)).unwrap().is_empty() {
+        while self
+            .source
+            .poll(Duration::from_millis(100))
+            .unwrap()
+            .is_empty()
+        {
             assert!(Instant::now() < deadline, "no poses for frame {k}");
         }
         t0.elapsed()
@@ -104,7 +109,10 @@ fn bench(c: &mut Criterion) {
         let view = View {
             t_s: 0.0,
             captured_unix_us: 0,
-            robots: vec![(1, Pose::new(30.0, 20.0, 0.4)), (2, Pose::new(90.0, 65.0, -2.0))],
+            robots: vec![
+                (1, Pose::new(30.0, 20.0, 0.4)),
+                (2, Pose::new(90.0, 65.0, -2.0)),
+            ],
             beetle: Some(Pose::new(60.0, 45.0, 1.0)),
         };
         c.bench_function(&format!("fake_camera_render_{w}x{h}"), |b| {

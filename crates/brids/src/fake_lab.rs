@@ -122,7 +122,7 @@ fn camera(a: &FakeLabArgs) -> anyhow::Result<Option<FakeCamera>> {
         rig.arena.height_cm(),
         size,
         a.conditions.conditions(),
-        a.seed ^ 0x0063_616d_6572_61,
+        a.seed ^ 0x0000_6361_6d65_7261,
         background.as_deref(),
     )
     .context("the synthetic camera")?;

@@ -142,3 +142,35 @@ fn bad_options_are_usage_errors() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("INDEX,FROM_S,FOR_S"));
 }
+
+/// A build without the `camera` feature says how to get one, for the fake lab's camera
+/// and for a camera rig in `brids live` (before opening any robot's port).
+#[cfg(not(feature = "camera"))]
+#[test]
+fn without_the_camera_feature_camera_requests_say_how_to_rebuild() {
+    let rigs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/rig");
+    let fake = Command::new(env!("CARGO_BIN_EXE_brids"))
+        .args(["fake-lab", "--camera", "--rig"])
+        .arg(rigs.join("fake-lab.toml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&fake.stderr);
+    assert_eq!(fake.status.code(), Some(2), "{err}");
+    assert!(err.contains("rebuild with --features camera"), "{err}");
+    let dir = tempfile::tempdir().unwrap();
+    let live = Command::new(env!("CARGO_BIN_EXE_brids"))
+        .args(["live", "I", "--plain", "--rig"])
+        .arg(rigs.join("camera-usb.toml"))
+        .arg("--out")
+        .arg(dir.path().join("run"))
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&live.stderr);
+    assert!(!live.status.success(), "{err}");
+    assert!(
+        err.contains("this build has no camera support: rebuild with --features camera"),
+        "{err}"
+    );
+    assert!(!err.contains("rfcomm"), "{err}");
+}
