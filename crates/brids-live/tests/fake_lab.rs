@@ -703,3 +703,72 @@ fn a_robot_off_the_platform_stops_every_robot_and_pump_within_200_ms() {
     );
     assert!(late_s <= 0.2, "the stop came {late_s:.3} s after");
 }
+
+/// Draws every robot seen as one bright pixel per robot in the top row.
+struct Dots;
+impl brids_live::fake_lab::camera::FrameRenderer for Dots {
+    fn render(
+        &mut self,
+        view: &brids_live::fake_lab::camera::View,
+    ) -> Result<brids_live::frame_stream::GrayFrame, String> {
+        let mut pixels = vec![0u8; 8 * 4];
+        for k in 0..view.robots.len() {
+            pixels[k] = 255;
+        }
+        Ok(brids_live::frame_stream::GrayFrame {
+            width_px: 8,
+            height_px: 4,
+            pixels,
+        })
+    }
+}
+
+#[test]
+fn with_a_camera_the_fake_lab_writes_a_camera_rig_and_serves_its_frames() {
+    use brids_live::fake_lab::camera::FakeCamera;
+    use brids_live::rig::TrackerKind;
+    use brids_live::rig_camera::CameraFrames;
+    let dir = tempfile::tempdir().unwrap();
+    let rig_path = write_rig(dir.path(), "tuio_udp", TUIO_CAL);
+    let camera = || FakeCamera {
+        renderer: Box::new(Dots),
+        px_to_cm: [[0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 1.0]],
+        background: None,
+        decimate: 1.0,
+        width_px: 8,
+        height_px: 4,
+    };
+    let mut lab =
+        FakeLab::open_with_camera(&rig_path, FakeLabOptions::default(), Some(camera())).unwrap();
+    let out = dir.path().join("out.toml");
+    lab.write_rig(&out).unwrap();
+    let rig = Rig::from_file(&out).unwrap();
+    assert_eq!(rig.file.tracker.source, TrackerKind::Camera);
+    assert_eq!(rig.file.tracker.calibration.homography.unwrap()[0][0], 0.5);
+    let CameraFrames::Stream(addr) = rig.camera.unwrap().frames else {
+        panic!("not a stream");
+    };
+    // A host reads one frame while the lab runs for at most 10 s.
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let host = std::thread::spawn(move || {
+        let s = std::net::TcpStream::connect(addr).unwrap();
+        s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        let mut r = std::io::BufReader::new(s);
+        let f = brids_live::frame_stream::read_frame(&mut r, 0);
+        flag.store(true, Ordering::SeqCst);
+        f
+    });
+    let summary = lab.run(&stop, Some(Duration::from_secs(10))).unwrap();
+    let frame = host.join().unwrap().unwrap().unwrap();
+    // Two robots seen: two bright pixels, then dark.
+    assert_eq!(&frame.image.pixels[..3], &[255, 255, 0]);
+    assert_eq!(summary.ended, Ended::Stopped);
+    assert!(summary.camera.unwrap().sent >= 1);
+    // A camera rig without the camera: refused, naming the option.
+    let err = FakeLab::open(&out, FakeLabOptions::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("only with --camera"), "{err}");
+}
