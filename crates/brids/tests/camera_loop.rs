@@ -5,7 +5,9 @@
 //! feature: `cargo test --all-features`).
 #![cfg(feature = "camera")]
 
-use std::io::{BufRead, BufReader};
+mod support;
+
+use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::thread::JoinHandle;
@@ -18,25 +20,15 @@ fn configs() -> PathBuf {
 /// The fake lab with its camera, its rig written to `rig`; it ends when the test
 /// drops its stdin (or after 120 s). The thread returns the rest of its output.
 fn fake_lab(rig: &Path) -> (Child, JoinHandle<String>) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_brids"))
-        .args(["fake-lab", "--rig"])
+    let mut c = Command::new(env!("CARGO_BIN_EXE_brids"));
+    c.args(["fake-lab", "--rig"])
         .arg(configs().join("rig/fake-lab-operator.toml"))
         .arg("--write-rig")
         .arg(rig)
         .args(["--time-scale", "10", "--camera", "--camera-size", "640x480"])
         .args(["--conditions", "clean", "--duration-s", "120"])
-        .arg("--until-stdin-closes")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut reader = BufReader::new(child.stdout.take().unwrap());
-    let mut seen = String::new();
-    while !seen.contains("rig written") {
-        let mut line = String::new();
-        assert!(reader.read_line(&mut line).unwrap() > 0, "fake lab: {seen}");
-        seen += &line;
-    }
+        .arg("--until-stdin-closes");
+    let (child, seen, reader) = support::start_fake_lab(c);
     assert!(
         seen.contains("tracker Camera to frames served at tcp://127.0.0.1:"),
         "{seen}"

@@ -4,7 +4,9 @@
 //! with `--rig`) to the end: nothing that was saved is lost, and the run directory is a
 //! simulated run's.
 
-use std::io::{BufRead, BufReader};
+mod support;
+
+use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -16,8 +18,8 @@ fn configs() -> PathBuf {
 /// The fake lab for the one-robot rig, its rig written to `rig`; it ends when the test
 /// drops its stdin (or after 120 s).
 fn fake_lab(rig: &Path) -> Child {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_brids"))
-        .args(["fake-lab", "--rig"])
+    let mut c = Command::new(env!("CARGO_BIN_EXE_brids"));
+    c.args(["fake-lab", "--rig"])
         .arg(configs().join("rig/fake-lab-operator.toml"))
         .arg("--write-rig")
         .arg(rig)
@@ -27,18 +29,8 @@ fn fake_lab(rig: &Path) -> Child {
             "--duration-s",
             "120",
             "--until-stdin-closes",
-        ])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut reader = BufReader::new(child.stdout.take().unwrap());
-    let mut seen = String::new();
-    while !seen.contains("rig written") {
-        let mut line = String::new();
-        assert!(reader.read_line(&mut line).unwrap() > 0, "fake lab: {seen}");
-        seen += &line;
-    }
+        ]);
+    let (child, _, reader) = support::start_fake_lab(c);
     std::thread::spawn(move || for _ in reader.lines() {});
     child
 }
