@@ -712,9 +712,7 @@ impl brids_live::fake_lab::camera::FrameRenderer for Dots {
         view: &brids_live::fake_lab::camera::View,
     ) -> Result<brids_live::frame_stream::GrayFrame, String> {
         let mut pixels = vec![0u8; 8 * 4];
-        for k in 0..view.robots.len() {
-            pixels[k] = 255;
-        }
+        pixels[..view.robots.len().min(8)].fill(255);
         Ok(brids_live::frame_stream::GrayFrame {
             width_px: 8,
             height_px: 4,
