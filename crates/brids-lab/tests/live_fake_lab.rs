@@ -120,6 +120,7 @@ fn live_against_fake_lab_for(
         interrupt: Arc::new(AtomicBool::new(false)),
         stop: StopSignal::new(),
         accept_changed_inputs: false,
+        camera: None,
     };
     let done = live_run::start(p, &out, opts);
     table::request(
