@@ -71,6 +71,32 @@ pub struct BanditConfig {
     /// configurations).
     #[serde(skip_serializing_if = "HoldMode::is_off")]
     pub hold: HoldMode,
+    /// What the bandit learns per action: `table` (the mean reward per bearing sector ×
+    /// point, B+) or `response` (the beetle's body-frame displacement per point, scored
+    /// for the exact state; `B+model`). Default `table` (and then left out of saved
+    /// configurations).
+    #[serde(skip_serializing_if = "ValueModel::is_table")]
+    pub model: ValueModel,
+}
+
+/// What the bandit learns per action point (docs/LEARNER.md, "The response model").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ValueModel {
+    /// A mean reward per (bearing sector, point) cell.
+    #[default]
+    Table,
+    /// The beetle's displacement per point in its body frame, whatever the sub-goal;
+    /// each point is scored by its predicted progress from the exact pose
+    /// ([`super::response`]). `bearing_sectors` is unused.
+    Response,
+}
+
+impl ValueModel {
+    /// True for [`ValueModel::Table`].
+    pub fn is_table(&self) -> bool {
+        *self == ValueModel::Table
+    }
 }
 
 /// How the bandit decides on Hold (docs/LEARNER.md, "The Hold action").
@@ -112,6 +138,7 @@ impl Default for BanditConfig {
             noise_cm: 1.0,
             end_penalty_cm: 20.0,
             hold: HoldMode::Off,
+            model: ValueModel::Table,
         }
     }
 }
@@ -165,6 +192,13 @@ impl BanditConfig {
         }
         if !self.prior_mean_cm.is_finite() {
             bad("prior_mean_cm", "must be finite".to_string());
+        }
+        if self.model == ValueModel::Response && self.hold == HoldMode::Iteration {
+            bad(
+                "hold",
+                "`iteration` needs model = \"table\" (the response model has no Hold arm)"
+                    .to_string(),
+            );
         }
         p
     }

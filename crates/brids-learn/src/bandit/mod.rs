@@ -14,10 +14,11 @@
 //! the guide, with the analysis behind each ingredient and its ablation.
 
 mod config;
+pub mod response;
 mod state;
 mod table;
 
-pub use config::{BanditConfig, BanditParams, Credit, Exploration, HoldMode};
+pub use config::{BanditConfig, BanditParams, Credit, Exploration, HoldMode, ValueModel};
 pub use state::{BANDIT_FORMAT, BANDIT_VERSION, BanditState};
 pub use table::{Table, bearing_state, posterior};
 
@@ -25,7 +26,8 @@ use crate::config::LearnerParams;
 use crate::error::LearnError;
 use crate::reward::{goal_progress_cm, robot_approach_cm};
 use brids_env::{Actor, ActorEpisode, Choice, Observation, Separation, Status, Step, Termination};
-use brids_geom::{ActionSet, Vec2};
+use brids_geom::{ActionSet, Pose, Vec2};
+use response::{Prior, body_displacement, predicted_progress_cm};
 use rand::Rng;
 use std::path::Path;
 
@@ -35,6 +37,8 @@ struct Pending {
     field: usize,
     state: usize,
     subgoal: Vec2,
+    /// The target beetle's pose at the decision (the response model's body frame).
+    pose: Pose,
 }
 
 /// The bandit team: its state (tables, generator, episode count) and what it derives
@@ -58,6 +62,10 @@ pub struct BanditTeam {
     episode_hold: bool,
     /// The episode has ended in success.
     succeeded: bool,
+    /// The last iteration's robot followed (`credit = "followed"`), if any.
+    followed: Option<usize>,
+    /// The last iteration ended the episode in a restricted zone or off the platform.
+    bad_end: bool,
 }
 
 fn input(call: &'static str, message: String) -> LearnError {
@@ -84,6 +92,8 @@ impl BanditTeam {
             points: Vec::with_capacity(learner.robots()),
             episode_hold: false,
             succeeded: false,
+            followed: None,
+            bad_end: false,
             robots: learner.robots(),
             fields: learner.fields(),
             actions,
@@ -125,8 +135,13 @@ impl BanditTeam {
     }
 
     /// The value an action is ranked by: a posterior draw (Thompson) or the posterior
-    /// mean (greedy).
-    fn score(&mut self, g: usize, s: usize, a: usize) -> f64 {
+    /// mean (greedy), of the table's mean reward or of the response model's predicted
+    /// progress.
+    fn score(&mut self, g: usize, at: &Pending, a: usize) -> f64 {
+        if self.params.model == ValueModel::Response {
+            return self.score_response(g, at, a);
+        }
+        let s = at.state;
         let p = &self.params;
         let t = &self.state.table;
         let nb = if p.neighbour_weight > 0.0 {
@@ -155,11 +170,34 @@ impl BanditTeam {
         }
     }
 
+    /// The response model's score of point `a` (module [`response`]): the predicted
+    /// progress of a displacement drawn from its posterior (its mean with `greedy`),
+    /// plus the fading optimism bonus, minus `end_penalty_cm` × its bad-end rate.
+    fn score_response(&mut self, g: usize, at: &Pending, a: usize) -> f64 {
+        let p = &self.params;
+        let prior = Prior {
+            neighbour_weight: p.neighbour_weight,
+            prior_mean_cm: p.prior_mean_cm,
+            prior_count: p.prior_count,
+            noise_cm: p.noise_cm,
+        };
+        let q = self.state.response.posterior(g, a, &prior);
+        let disp = match p.exploration {
+            Exploration::Thompson => {
+                let (zx, zy) = brids_env::draw::standard_normal_pair(&mut self.state.rng);
+                q.mean + Vec2::new(zx, zy) * q.sd
+            }
+            Exploration::Greedy => q.mean,
+        };
+        predicted_progress_cm(&at.pose, disp, at.subgoal) + q.bonus_cm
+            - p.end_penalty_cm * q.bad_rate
+    }
+
     /// Robot k's action among `self.mask`'s allowed ones (at least one is: the
     /// separation rule falls back to every action).
     /// With `hold_ok`, Hold (index `self.mask.len()`) is one more candidate, after the
     /// points.
-    fn choose(&mut self, g: usize, s: usize, hold_ok: bool) -> usize {
+    fn choose(&mut self, g: usize, at: &Pending, hold_ok: bool) -> usize {
         let hold = Choice::hold_index(&self.actions);
         let allowed = |a: usize, mask: &[bool]| if a == hold { hold_ok } else { mask[a] };
         if self.params.exploration == Exploration::Greedy
@@ -175,7 +213,7 @@ impl BanditTeam {
         let mut best = (0, f64::NEG_INFINITY);
         for a in 0..=hold {
             if allowed(a, &self.mask) {
-                let v = self.score(g, s, a);
+                let v = self.score(g, at, a);
                 if v > best.1 {
                     best = (a, v);
                 }
@@ -268,6 +306,10 @@ impl BanditTeam {
             }
             _ => 0.0,
         };
+        self.bad_end = matches!(
+            step.status,
+            Status::Terminated(Termination::RestrictedZone | Termination::LeftPlatform)
+        );
         let reward = d - penalty;
         if !reward.is_finite() {
             return Err(input(call, "the step's poses are not finite".into()));
@@ -287,6 +329,7 @@ impl BanditTeam {
                 .max_by(|x, y| x.1.total_cmp(&y.1))
                 .map(|(k, _)| k),
         };
+        self.followed = followed;
         let helpers = self.params.helper_role;
         for (k, r) in self.rewards.iter_mut().enumerate() {
             *r = match followed {
@@ -294,6 +337,40 @@ impl BanditTeam {
                 Some(f) if f != k => 0.0,
                 _ => reward,
             };
+        }
+        Ok(())
+    }
+}
+
+impl BanditTeam {
+    /// The response model's update: the beetle's displacement from the decision to t_e,
+    /// in its body frame at the decision, goes to the robot it followed (or, when it
+    /// followed none or with `credit = "team"`, to every acting robot); the other acting
+    /// robots' points are taught "no displacement". Holders learn nothing.
+    fn learn_response(
+        &mut self,
+        step: &Step,
+        p: &Pending,
+        actions: &[usize],
+    ) -> Result<(), LearnError> {
+        let end = step
+            .t_e()
+            .target()
+            .ok_or_else(|| input("BanditTeam::observe", "the step has no beetle".into()))?;
+        let disp = body_displacement(&p.pose, end.pose.pos);
+        let none = Vec2::new(0.0, 0.0);
+        for (k, &a) in actions.iter().enumerate() {
+            if Choice::is_hold(&self.actions, a) || (self.episode_hold && k > 0) {
+                continue;
+            }
+            let credited = self.followed.is_none_or(|f| f == k);
+            let (d, bad) = if credited {
+                (disp, self.bad_end)
+            } else {
+                (none, false)
+            };
+            let g = self.group(k, p.field);
+            self.state.response.add(g, a, d, bad, self.params.mirror);
         }
         Ok(())
     }
@@ -313,6 +390,12 @@ impl Actor for BanditTeam {
         self.check_observation(obs, out)?;
         let b = obs.now.beetles[0];
         let state = bearing_state(&b.pose, b.subgoal, self.params.bearing_sectors);
+        let at = Pending {
+            field: b.field,
+            state,
+            subgoal: b.subgoal,
+            pose: b.pose,
+        };
         let hold = Choice::hold_index(&self.actions);
         for k in 0..self.robots {
             let mut mask = std::mem::take(&mut self.mask);
@@ -327,13 +410,9 @@ impl Actor for BanditTeam {
                 continue;
             }
             let hold_ok = self.hold_allowed(k);
-            out[k] = self.choose(self.group(k, b.field), state, hold_ok);
+            out[k] = self.choose(self.group(k, b.field), &at, hold_ok);
         }
-        self.pending = Some(Pending {
-            field: b.field,
-            state,
-            subgoal: b.subgoal,
-        });
+        self.pending = Some(at);
         Ok(())
     }
 
@@ -348,6 +427,9 @@ impl Actor for BanditTeam {
         }
         self.credit(step, &p, actions)?;
         self.succeeded |= step.status == Status::Terminated(Termination::Success);
+        if self.params.model == ValueModel::Response {
+            return self.learn_response(step, &p, actions);
+        }
         for (k, &a) in actions.iter().enumerate() {
             if self.episode_hold && k > 0 {
                 continue; // the episode's mode is learnt from its outcome

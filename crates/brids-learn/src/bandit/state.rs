@@ -2,7 +2,8 @@
 //! atomically, every f64 in its shortest round-trip form, checked against the
 //! configuration on load (every mismatch listed).
 
-use super::config::{BanditConfig, BanditParams, HoldMode};
+use super::config::{BanditConfig, BanditParams, HoldMode, ValueModel};
+use super::response::Response;
 use super::table::Table;
 use crate::atomic::write_atomic;
 use crate::config::LearnerParams;
@@ -37,6 +38,8 @@ pub struct BanditState {
     pub(crate) episodes_completed: u64,
     /// `hold = "episode"`: (episodes, successes) of the two modes, [act, hold].
     pub(crate) episode_modes: [(f64, f64); 2],
+    /// `model = "response"`: the displacement statistics per group and point.
+    pub(crate) response: Response,
 }
 
 /// `[group][state][action]`.
@@ -65,6 +68,68 @@ struct BanditFile {
     /// holding].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     episode_modes: Option<[[f64; 2]; 2]>,
+    /// `model = "response"` only: its statistics.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    response: Option<ResponseFile>,
+}
+
+/// The response model's statistics, each `[group][action point]`.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ResponseFile {
+    /// Samples.
+    n: Vec<Vec<f64>>,
+    /// Summed displacement ahead (body frame), cm.
+    sum_x_cm: Vec<Vec<f64>>,
+    /// Summed displacement to the left (body frame), cm.
+    sum_y_cm: Vec<Vec<f64>>,
+    /// Samples whose iteration ended the episode badly.
+    bad: Vec<Vec<f64>>,
+}
+
+impl ResponseFile {
+    fn of(r: &Response) -> Self {
+        let rows = |v: &[f64]| v.chunks_exact(r.points()).map(<[f64]>::to_vec).collect();
+        ResponseFile {
+            n: rows(&r.n),
+            sum_x_cm: rows(&r.sum_x),
+            sum_y_cm: rows(&r.sum_y),
+            bad: rows(&r.bad),
+        }
+    }
+
+    /// The statistics, checked against `want`'s shape (counts finite and ≥ 0, sums
+    /// finite); problems are pushed instead.
+    fn into_response(self, want: &Response, problems: &mut Vec<String>) -> Response {
+        let mut out = want.clone();
+        let before = problems.len();
+        for (name, rows, counts, dst) in [
+            ("response.n", &self.n, true, &mut out.n),
+            ("response.sum_x_cm", &self.sum_x_cm, false, &mut out.sum_x),
+            ("response.sum_y_cm", &self.sum_y_cm, false, &mut out.sum_y),
+            ("response.bad", &self.bad, true, &mut out.bad),
+        ] {
+            if rows.len() != want.groups || rows.iter().any(|r| r.len() != want.points()) {
+                problems.push(format!(
+                    "{name} is not {} groups × {} points",
+                    want.groups,
+                    want.points()
+                ));
+            } else if let Some((g, a)) = rows.iter().enumerate().find_map(|(g, r)| {
+                r.iter()
+                    .position(|v| !v.is_finite() || (counts && *v < 0.0))
+                    .map(|a| (g, a))
+            }) {
+                problems.push(format!("{name}[{g}][{a}] is not a valid value"));
+            } else {
+                *dst = rows.concat();
+            }
+        }
+        if problems.len() > before {
+            return want.clone();
+        }
+        out
+    }
 }
 
 #[derive(Deserialize)]
@@ -157,6 +222,15 @@ impl BanditState {
             rng: ChaCha8Rng::seed_from_u64(seed),
             episodes_completed: 0,
             episode_modes: [(0.0, 0.0); 2],
+            response: Response::new(
+                if params.model == ValueModel::Response {
+                    groups_of(learner, params)
+                } else {
+                    0
+                },
+                a.directions(),
+                a.distances_cm().len(),
+            ),
         }
     }
 
@@ -195,6 +269,8 @@ impl BanditState {
             sum: cube(&t.sum, t),
             episode_modes: (self.config.hold == HoldMode::Episode)
                 .then(|| self.episode_modes.map(|(n, s)| [n, s])),
+            response: (self.config.model == ValueModel::Response)
+                .then(|| ResponseFile::of(&self.response)),
         };
         let mut s = serde_json::to_string_pretty(&file).expect("state always serializes");
         s.push('\n');
@@ -254,6 +330,18 @@ impl BanditState {
         }
         let n = flatten("n", &f.n, t, true, &mut problems);
         let sum = flatten("sum", &f.sum, t, false, &mut problems);
+        let response = match (f.response, params.model) {
+            (Some(r), ValueModel::Response) => r.into_response(&want.response, &mut problems),
+            (None, ValueModel::Response) => {
+                problems.push("response statistics missing (model = \"response\")".into());
+                want.response.clone()
+            }
+            (Some(_), ValueModel::Table) => {
+                problems.push("response statistics present, but model = \"table\"".into());
+                want.response.clone()
+            }
+            (None, ValueModel::Table) => want.response.clone(),
+        };
         let rng = f.rng.rng().map_err(|m| problems.push(m)).ok();
         if !problems.is_empty() {
             return Err(mismatch(problems));
@@ -268,6 +356,7 @@ impl BanditState {
             episode_modes: f
                 .episode_modes
                 .map_or([(0.0, 0.0); 2], |m| m.map(|[n, s]| (n, s))),
+            response,
             ..want
         })
     }
