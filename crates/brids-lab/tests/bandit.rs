@@ -1,4 +1,4 @@
-//! The bandit learner of presets `B+` and `II+` in the lab (issue 14): the presets load
+//! The bandit learner of presets `B+`, `II+`, `B+model` and `II+model` in the lab (issue 14): the presets load
 //! with every bandit default written out, runs are deterministic, an interrupted run
 //! with episode checkpoints (`bandit.json` after every episode) resumes to the records of
 //! an uninterrupted one, and a corrupted bandit state is refused by name.
@@ -56,6 +56,38 @@ fn b_plus_hold_holds_by_episode_and_b_plus_is_unchanged() {
     let b = load("B+", &[]);
     assert!(b.bandit.as_ref().is_some_and(|p| p.hold.is_off()));
     assert!(!b.to_toml().contains("\nhold ="));
+    // Nor are the response model's fields at their defaults.
+    for field in ["model = \"table\"", "\nhold_signal =", "\nact_margin_cm ="] {
+        assert!(!b.to_toml().contains(field), "{field}");
+    }
+}
+
+#[test]
+fn b_plus_model_loads_and_resumes_from_episode_checkpoints() {
+    let m = load("B+model", &[]);
+    let p = m.bandit.as_ref().unwrap();
+    assert_eq!(p.model, brids_learn::ValueModel::Response);
+    assert_eq!(p.hold, brids_learn::HoldMode::Episode);
+    assert_eq!(p.act_margin_cm, 10.0);
+    assert_eq!(load("II+model", &[]).learner.robots(), 1);
+    // An interrupted run resumes to the records of an uninterrupted one.
+    let tmp = tempfile::tempdir().unwrap();
+    let presets = vec![load("B+model", &["experiment.episodes=6"])];
+    let full = run::run(&presets, &tmp.path().join("full"), &opts(3, 2)).unwrap();
+    let part = tmp.path().join("part");
+    let o = RunOptions {
+        checkpoint: CheckpointMode::Episode,
+        stop_after_episodes: Some(4),
+        ..opts(3, 1)
+    };
+    run::run(&presets, &part, &o).unwrap_err();
+    let state = read(&run::checkpoint_dir(&part, "B+model", 0), "bandit.json");
+    assert!(state.contains("\"response\"") && state.contains("\"episode_progress\""));
+    let resumed = run::resume(&part, 2, None).unwrap();
+    assert_eq!(
+        read(&full.dir, "episodes.csv"),
+        read(&resumed.dir, "episodes.csv")
+    );
 }
 
 #[test]
@@ -126,21 +158,31 @@ fn a_corrupted_bandit_state_is_refused_on_resume() {
 }
 
 #[test]
-fn every_ablation_preset_differs_from_b_plus_in_one_bandit_field() {
+fn every_ablation_preset_differs_from_its_base_in_its_bandit_fields() {
     let root = brids_lab::preset::repo_root();
-    let base = load("B+", &[]);
-    let base_bandit = toml::Value::try_from(base.file.bandit.clone().unwrap()).unwrap();
     let mut seen = 0;
     for entry in std::fs::read_dir(root.join("configs/ablations")).unwrap() {
         let path = entry.unwrap().path();
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        // B+model-X removes one ingredient of B+model: one field, or two where the
+        // second only goes with the first (the margin needs the progress signal; the
+        // table keeps B+'s noise).
+        let (base, allowed) = match name.strip_prefix("B+model-") {
+            Some("progress" | "response") => (load("B+model", &[]), 2),
+            Some(_) => (load("B+model", &[]), 1),
+            None => (load("B+", &[]), 1),
+        };
+        let base_bandit = toml::Value::try_from(base.file.bandit.clone().unwrap()).unwrap();
         let p = brids_lab::preset::load(&path, &[], &root).unwrap();
         assert_eq!(p.file.experiment.actor, Actor::Bandit);
         assert_eq!(p.file.learner, base.file.learner, "{}", path.display());
         let b = toml::Value::try_from(p.file.bandit.clone().unwrap()).unwrap();
         let (x, y) = (b.as_table().unwrap(), base_bandit.as_table().unwrap());
-        let differing = x.iter().filter(|(k, v)| y.get(*k) != Some(v)).count();
-        assert_eq!(differing, 1, "{}", path.display());
+        // Fields at their default are not written: count those only one side has too.
+        let differing = x.iter().filter(|(k, v)| y.get(*k) != Some(v)).count()
+            + y.keys().filter(|k| !x.contains_key(*k)).count();
+        assert_eq!(differing, allowed, "{}", path.display());
         seen += 1;
     }
-    assert_eq!(seen, 10);
+    assert_eq!(seen, 17);
 }

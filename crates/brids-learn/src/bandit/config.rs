@@ -77,6 +77,42 @@ pub struct BanditConfig {
     /// configurations).
     #[serde(skip_serializing_if = "ValueModel::is_table")]
     pub model: ValueModel,
+    /// With `hold = "episode"`: what an episode's mode is judged by, `success` (Beta
+    /// posterior of the success rate, B+hold) or `progress` (Gaussian posterior of the
+    /// episode's summed team progress, cm; `B+model`). Default `success` (and then left
+    /// out of saved configurations).
+    #[serde(skip_serializing_if = "HoldSignal::is_success")]
+    pub hold_signal: HoldSignal,
+    /// With `hold_signal = "progress"`: the parsimony prior, cm of episode progress. The
+    /// second robot must earn its place: acting is chosen only when its posterior draw
+    /// beats holding's by this much (0 = no prior), ≥ 0. Default 0 (and then left out of
+    /// saved configurations).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub act_margin_cm: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+/// What `hold = "episode"` judges a mode by (docs/LEARNER.md, "The response model").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HoldSignal {
+    /// Whether the episode succeeded.
+    #[default]
+    Success,
+    /// The team's summed progress toward its sub-goals over the episode, cm, less
+    /// `end_penalty_cm` on a restricted-zone or off-platform end
+    /// ([`super::episode_mode`]).
+    Progress,
+}
+
+impl HoldSignal {
+    /// True for [`HoldSignal::Success`].
+    pub fn is_success(&self) -> bool {
+        *self == HoldSignal::Success
+    }
 }
 
 /// What the bandit learns per action point (docs/LEARNER.md, "The response model").
@@ -112,6 +148,9 @@ pub enum HoldMode {
     /// Once per episode: robots ≥ 1 hold for the whole episode or act in all of it,
     /// chosen by Thompson sampling over the two modes' episode success rates.
     Episode,
+    /// Robots ≥ 1 hold in every episode: not a learner's choice but the reference that
+    /// bounds what choosing Hold can add (docs/LEARNER.md, "The response model").
+    Always,
 }
 
 impl HoldMode {
@@ -139,6 +178,8 @@ impl Default for BanditConfig {
             end_penalty_cm: 20.0,
             hold: HoldMode::Off,
             model: ValueModel::Table,
+            hold_signal: HoldSignal::Success,
+            act_margin_cm: 0.0,
         }
     }
 }
@@ -193,6 +234,18 @@ impl BanditConfig {
         if !self.prior_mean_cm.is_finite() {
             bad("prior_mean_cm", "must be finite".to_string());
         }
+        if !(self.act_margin_cm.is_finite() && self.act_margin_cm >= 0.0) {
+            bad(
+                "act_margin_cm",
+                format!("{} must be finite and ≥ 0", self.act_margin_cm),
+            );
+        }
+        if self.act_margin_cm != 0.0 && self.hold_signal != HoldSignal::Progress {
+            bad(
+                "act_margin_cm",
+                "needs hold_signal = \"progress\"".to_string(),
+            );
+        }
         if self.model == ValueModel::Response && self.hold == HoldMode::Iteration {
             bad(
                 "hold",
@@ -243,6 +296,37 @@ mod tests {
                 "prior_mean_cm"
             ]
         );
+    }
+
+    #[test]
+    fn the_response_model_fields_are_checked_by_name() {
+        let bad = BanditConfig {
+            act_margin_cm: -1.0,
+            model: ValueModel::Response,
+            hold: HoldMode::Iteration,
+            ..BanditConfig::default()
+        };
+        let problems = bad.problems();
+        let fields: Vec<&str> = problems.iter().map(|p| p.field.as_str()).collect();
+        // −1 is out of range, and a margin needs the progress signal; the response
+        // model has no per-iteration Hold arm.
+        assert_eq!(fields, ["act_margin_cm", "act_margin_cm", "hold"]);
+        let ok = BanditConfig {
+            model: ValueModel::Response,
+            hold: HoldMode::Episode,
+            hold_signal: HoldSignal::Progress,
+            act_margin_cm: 10.0,
+            ..BanditConfig::default()
+        };
+        assert!(ok.problems().is_empty());
+        let c: BanditConfig =
+            toml::from_str("model = \"response\"\nhold_signal = \"progress\"\nhold = \"always\"")
+                .unwrap();
+        assert_eq!(
+            (c.model, c.hold_signal, c.hold),
+            (ValueModel::Response, HoldSignal::Progress, HoldMode::Always)
+        );
+        assert!(toml::from_str::<BanditConfig>("model = \"tables\"").is_err());
     }
 
     #[test]

@@ -14,11 +14,14 @@
 //! the guide, with the analysis behind each ingredient and its ablation.
 
 mod config;
+pub mod episode_mode;
 pub mod response;
 mod state;
 mod table;
 
-pub use config::{BanditConfig, BanditParams, Credit, Exploration, HoldMode, ValueModel};
+pub use config::{
+    BanditConfig, BanditParams, Credit, Exploration, HoldMode, HoldSignal, ValueModel,
+};
 pub use state::{BANDIT_FORMAT, BANDIT_VERSION, BanditState};
 pub use table::{Table, bearing_state, posterior};
 
@@ -27,8 +30,8 @@ use crate::error::LearnError;
 use crate::reward::{goal_progress_cm, robot_approach_cm};
 use brids_env::{Actor, ActorEpisode, Choice, Observation, Separation, Status, Step, Termination};
 use brids_geom::{ActionSet, Pose, Vec2};
-use response::{Prior, body_displacement, predicted_progress_cm};
 use rand::Rng;
+use response::{Prior, body_displacement, predicted_progress_cm};
 use std::path::Path;
 
 /// What `act` remembers for `observe`.
@@ -66,6 +69,8 @@ pub struct BanditTeam {
     followed: Option<usize>,
     /// The last iteration ended the episode in a restricted zone or off the platform.
     bad_end: bool,
+    /// This episode's summed team reward so far (d less the end penalty), cm.
+    episode_score: f64,
 }
 
 fn input(call: &'static str, message: String) -> LearnError {
@@ -94,6 +99,7 @@ impl BanditTeam {
             succeeded: false,
             followed: None,
             bad_end: false,
+            episode_score: 0.0,
             robots: learner.robots(),
             fields: learner.fields(),
             actions,
@@ -174,13 +180,8 @@ impl BanditTeam {
     /// progress of a displacement drawn from its posterior (its mean with `greedy`),
     /// plus the fading optimism bonus, minus `end_penalty_cm` × its bad-end rate.
     fn score_response(&mut self, g: usize, at: &Pending, a: usize) -> f64 {
+        let prior = self.prior();
         let p = &self.params;
-        let prior = Prior {
-            neighbour_weight: p.neighbour_weight,
-            prior_mean_cm: p.prior_mean_cm,
-            prior_count: p.prior_count,
-            noise_cm: p.noise_cm,
-        };
         let q = self.state.response.posterior(g, a, &prior);
         let disp = match p.exploration {
             Exploration::Thompson => {
@@ -191,6 +192,17 @@ impl BanditTeam {
         };
         predicted_progress_cm(&at.pose, disp, at.subgoal) + q.bonus_cm
             - p.end_penalty_cm * q.bad_rate
+    }
+
+    /// The response model's settings as a [`Prior`].
+    fn prior(&self) -> Prior {
+        let p = &self.params;
+        Prior {
+            neighbour_weight: p.neighbour_weight,
+            prior_mean_cm: p.prior_mean_cm,
+            prior_count: p.prior_count,
+            noise_cm: p.noise_cm,
+        }
     }
 
     /// Robot k's action among `self.mask`'s allowed ones (at least one is: the
@@ -364,13 +376,14 @@ impl BanditTeam {
                 continue;
             }
             let credited = self.followed.is_none_or(|f| f == k);
-            let (d, bad) = if credited {
+            let (disp, bad) = if credited {
                 (disp, self.bad_end)
             } else {
                 (none, false)
             };
             let g = self.group(k, p.field);
-            self.state.response.add(g, a, d, bad, self.params.mirror);
+            let sample = response::Sample { disp, bad };
+            self.state.response.add(g, a, &sample, self.params.mirror);
         }
         Ok(())
     }
@@ -382,7 +395,16 @@ impl Actor for BanditTeam {
     fn start_episode(&mut self, _seed: u64) -> Result<(), LearnError> {
         self.pending = None;
         self.succeeded = false;
-        self.episode_hold = self.params.hold == HoldMode::Episode && self.choose_episode_hold();
+        self.episode_score = 0.0;
+        self.episode_hold = match self.params.hold {
+            HoldMode::Always => true,
+            HoldMode::Episode if self.params.hold_signal == HoldSignal::Progress => {
+                let margin = self.params.act_margin_cm;
+                episode_mode::choose_hold(&self.state.episode_progress, margin, &mut self.state.rng)
+            }
+            HoldMode::Episode => self.choose_episode_hold(),
+            HoldMode::Off | HoldMode::Iteration => false,
+        };
         Ok(())
     }
 
@@ -427,6 +449,7 @@ impl Actor for BanditTeam {
         }
         self.credit(step, &p, actions)?;
         self.succeeded |= step.status == Status::Terminated(Termination::Success);
+        self.episode_score += self.team_reward;
         if self.params.model == ValueModel::Response {
             return self.learn_response(step, &p, actions);
         }
@@ -448,7 +471,11 @@ impl Actor for BanditTeam {
 
     fn end_episode(&mut self) -> Result<ActorEpisode, LearnError> {
         self.state.episodes_completed += 1;
-        if self.params.hold == HoldMode::Episode {
+        if self.params.hold == HoldMode::Episode && self.params.hold_signal == HoldSignal::Progress
+        {
+            let s = self.episode_score;
+            episode_mode::record(&mut self.state.episode_progress, self.episode_hold, s);
+        } else if self.params.hold == HoldMode::Episode {
             let m = &mut self.state.episode_modes[usize::from(self.episode_hold)];
             m.0 += 1.0;
             m.1 += f64::from(u8::from(self.succeeded));

@@ -37,6 +37,15 @@ pub struct Response {
     pub bad: Vec<f64>,
 }
 
+/// One observed reaction to a point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Displacement over the iteration, body frame at its start (x ahead, y left), cm.
+    pub disp: Vec2,
+    /// The iteration ended the episode in a restricted zone or off the platform.
+    pub bad: bool,
+}
+
 /// One action's posterior, ready to be scored.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Posterior {
@@ -93,33 +102,39 @@ impl Response {
         ((self.directions - dir) % self.directions) * self.distances + dist
     }
 
-    fn add_weighted(&mut self, g: usize, a: usize, disp: Vec2, bad: bool, w: f64) {
+    fn add_weighted(&mut self, g: usize, a: usize, s: &Sample, w: f64) {
         let i = self.index(g, a);
         self.n[i] += w;
-        self.sum_x[i] += w * disp.x;
-        self.sum_y[i] += w * disp.y;
-        self.bad[i] += w * f64::from(u8::from(bad));
+        self.sum_x[i] += w * s.disp.x;
+        self.sum_y[i] += w * s.disp.y;
+        self.bad[i] += w * f64::from(u8::from(s.bad));
     }
 
-    /// Adds one sample: displacement `disp` (body frame, cm) after spraying from `a`,
-    /// `bad` if the episode ended badly. With `mirror` the reflected sample (a's mirror
-    /// image, y negated) is added too; a point that is its own mirror image gets half of
-    /// each, so its count grows by one.
-    pub fn add(&mut self, g: usize, a: usize, disp: Vec2, bad: bool, mirror: bool) {
+    /// Adds one sample after spraying from `a`. With `mirror` the reflected sample (a's
+    /// mirror image, y negated) is added too; a point that is its own
+    /// mirror image gets half of each, so its count grows by one.
+    pub fn add(&mut self, g: usize, a: usize, s: &Sample, mirror: bool) {
         if !mirror {
-            return self.add_weighted(g, a, disp, bad, 1.0);
+            return self.add_weighted(g, a, s, 1.0);
         }
         let m = self.mirrored(a);
-        let flipped = Vec2::new(disp.x, -disp.y);
+        let flipped = Sample {
+            disp: Vec2::new(s.disp.x, -s.disp.y),
+            bad: s.bad,
+        };
         let w = if m == a { 0.5 } else { 1.0 };
-        self.add_weighted(g, a, disp, bad, w);
-        self.add_weighted(g, m, flipped, bad, w);
+        self.add_weighted(g, a, s, w);
+        self.add_weighted(g, m, &flipped, w);
     }
 
     /// Own (n, Σx, Σy, bad) of (g, a).
     pub fn own(&self, g: usize, a: usize) -> (f64, Vec2, f64) {
         let i = self.index(g, a);
-        (self.n[i], Vec2::new(self.sum_x[i], self.sum_y[i]), self.bad[i])
+        (
+            self.n[i],
+            Vec2::new(self.sum_x[i], self.sum_y[i]),
+            self.bad[i],
+        )
     }
 
     /// Summed (n, Σdisp) of a's neighbours: directions ± 1 at the same distance,
@@ -187,6 +202,13 @@ mod tests {
     use super::*;
     use brids_geom::deg;
 
+    fn sample(x: f64, y: f64, bad: bool) -> Sample {
+        Sample {
+            disp: Vec2::new(x, y),
+            bad,
+        }
+    }
+
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-9
     }
@@ -202,7 +224,10 @@ mod tests {
         assert!(close(d.x, 0.0) && close(d.y, 2.0));
         // Sub-goal at (10, 30), 20 cm ahead: 3 cm ahead brings it 3 cm closer.
         let g = Vec2::new(10.0, 30.0);
-        assert!(close(predicted_progress_cm(&b, Vec2::new(3.0, 0.0), g), 3.0));
+        assert!(close(
+            predicted_progress_cm(&b, Vec2::new(3.0, 0.0), g),
+            3.0
+        ));
         // 4 cm to the left puts it at (6, 10): |(6, 10) − (10, 30)| = √(16 + 400), so
         // progress 20 − √416 ≈ −0.396.
         let p = predicted_progress_cm(&b, Vec2::new(0.0, 4.0), g);
@@ -216,14 +241,14 @@ mod tests {
         let mut r = Response::new(1, 8, 3);
         assert_eq!(r.mirrored(4), 22);
         assert_eq!(r.mirrored(1), 1); // straight ahead is its own mirror
-        r.add(0, 4, Vec2::new(2.0, 1.0), false, true);
+        r.add(0, 4, &sample(2.0, 1.0, false), true);
         assert_eq!(r.own(0, 4), (1.0, Vec2::new(2.0, 1.0), 0.0));
         assert_eq!(r.own(0, 22), (1.0, Vec2::new(2.0, -1.0), 0.0));
         // A self-mirror point: half of (3, 2) and half of (3, −2), one sample in all.
-        r.add(0, 1, Vec2::new(3.0, 2.0), true, true);
+        r.add(0, 1, &sample(3.0, 2.0, true), true);
         assert_eq!(r.own(0, 1), (1.0, Vec2::new(3.0, 0.0), 1.0));
         // Without the mirror only the point itself.
-        r.add(0, 7, Vec2::new(1.0, 1.0), false, false);
+        r.add(0, 7, &sample(1.0, 1.0, false), false);
         assert_eq!(r.own(0, 17), (0.0, Vec2::new(0.0, 0.0), 0.0));
     }
 
@@ -231,8 +256,8 @@ mod tests {
     fn posterior_by_hand() {
         let mut r = Response::new(1, 8, 3);
         // Action 4's neighbours: 7 (dir 2), 1 (dir 0), 5 (29 cm), 3 (23 cm).
-        r.add(0, 7, Vec2::new(4.0, 0.0), false, false);
-        r.add(0, 5, Vec2::new(2.0, 2.0), false, false);
+        r.add(0, 7, &sample(4.0, 0.0, false), false);
+        r.add(0, 5, &sample(2.0, 2.0, false), false);
         let p = Prior {
             neighbour_weight: 0.5,
             prior_mean_cm: 2.0,
@@ -246,8 +271,8 @@ mod tests {
         assert!(close(q.sd, 3.0) && close(q.bonus_cm, 2.0) && q.bad_rate == 0.0);
         // Two own samples (1, 1) and (3, −1), one bad: mean ((4, 0) + (1.5, 0.5)) / 3,
         // sd 3 / √3, bonus 2 / 3, bad rate 1 / 3.
-        r.add(0, 4, Vec2::new(1.0, 1.0), true, false);
-        r.add(0, 4, Vec2::new(3.0, -1.0), false, false);
+        r.add(0, 4, &sample(1.0, 1.0, true), false);
+        r.add(0, 4, &sample(3.0, -1.0, false), false);
         let q = r.posterior(0, 4, &p);
         assert!(close(q.mean.x, 5.5 / 3.0) && close(q.mean.y, 0.5 / 3.0));
         assert!(close(q.sd, 3f64.sqrt()) && close(q.bonus_cm, 2.0 / 3.0));

@@ -2,7 +2,8 @@
 //! atomically, every f64 in its shortest round-trip form, checked against the
 //! configuration on load (every mismatch listed).
 
-use super::config::{BanditConfig, BanditParams, HoldMode, ValueModel};
+use super::config::{BanditConfig, BanditParams, HoldMode, HoldSignal, ValueModel};
+use super::episode_mode::ModeScores;
 use super::response::Response;
 use super::table::Table;
 use crate::atomic::write_atomic;
@@ -40,6 +41,8 @@ pub struct BanditState {
     pub(crate) episode_modes: [(f64, f64); 2],
     /// `model = "response"`: the displacement statistics per group and point.
     pub(crate) response: Response,
+    /// `hold_signal = "progress"`: per mode [act, hold] (episodes, Σ score cm, Σ score²).
+    pub(crate) episode_progress: ModeScores,
 }
 
 /// `[group][state][action]`.
@@ -71,6 +74,10 @@ struct BanditFile {
     /// `model = "response"` only: its statistics.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     response: Option<ResponseFile>,
+    /// `hold = "episode"` with `hold_signal = "progress"` only: [[episodes, Σ score
+    /// (cm), Σ score² (cm²)] acting, [...] holding].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    episode_progress: Option<ModeScores>,
 }
 
 /// The response model's statistics, each `[group][action point]`.
@@ -231,7 +238,13 @@ impl BanditState {
                 a.directions(),
                 a.distances_cm().len(),
             ),
+            episode_progress: [[0.0; 3]; 2],
         }
+    }
+
+    /// Whether the episode mode is judged by progress (its scores are saved).
+    fn progress_signal(&self) -> bool {
+        self.config.hold == HoldMode::Episode && self.config.hold_signal == HoldSignal::Progress
     }
 
     /// Episodes ended so far.
@@ -271,6 +284,7 @@ impl BanditState {
                 .then(|| self.episode_modes.map(|(n, s)| [n, s])),
             response: (self.config.model == ValueModel::Response)
                 .then(|| ResponseFile::of(&self.response)),
+            episode_progress: self.progress_signal().then_some(self.episode_progress),
         };
         let mut s = serde_json::to_string_pretty(&file).expect("state always serializes");
         s.push('\n');
@@ -342,6 +356,19 @@ impl BanditState {
             }
             (None, ValueModel::Table) => want.response.clone(),
         };
+        let progress = want.progress_signal();
+        match (f.episode_progress, progress) {
+            (Some(p), true) if p.iter().flatten().all(|v| v.is_finite()) => {}
+            (Some(_), true) => {
+                problems.push("episode_progress has a value that is not finite".into())
+            }
+            (None, true) => {
+                problems.push("episode_progress missing (hold_signal = \"progress\")".into())
+            }
+            (Some(_), false) => problems
+                .push("episode_progress present, but hold_signal is not \"progress\"".into()),
+            (None, false) => {}
+        }
         let rng = f.rng.rng().map_err(|m| problems.push(m)).ok();
         if !problems.is_empty() {
             return Err(mismatch(problems));
@@ -357,6 +384,7 @@ impl BanditState {
                 .episode_modes
                 .map_or([(0.0, 0.0); 2], |m| m.map(|[n, s]| (n, s))),
             response,
+            episode_progress: f.episode_progress.unwrap_or([[0.0; 3]; 2]),
             ..want
         })
     }

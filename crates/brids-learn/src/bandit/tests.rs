@@ -311,3 +311,176 @@ fn hold_off_never_holds_and_episode_mode_learns_from_outcomes() {
     let back = BanditState::from_json(&json, &learner(), &p, Path::new("t")).unwrap();
     assert_eq!(&back, team.state());
 }
+
+/// B+model's `[bandit]`: the response model, episode hold judged by progress, margin 10.
+fn model_config() -> BanditConfig {
+    BanditConfig {
+        model: ValueModel::Response,
+        noise_cm: 2.0,
+        hold: HoldMode::Episode,
+        hold_signal: HoldSignal::Progress,
+        act_margin_cm: 10.0,
+        ..BanditConfig::default()
+    }
+}
+
+#[test]
+fn response_model_credits_the_followed_robot_by_hand() {
+    let c = BanditConfig {
+        hold: HoldMode::Off,
+        ..model_config()
+    };
+    let mut team = BanditTeam::new(&learner(), params(c), 7);
+    // The beetle at (50, 50) facing +x walks 3 cm along +x: body-frame displacement
+    // (3, 0). Robot 0 (26 cm ahead) is approached (e₀ = 3), robot 1 is not: point 1 gets
+    // (3, 0); point 13 (behind at 26 cm) is taught "no displacement". Both are their own
+    // mirror images: each gets half of (3, 0) and half of (3, −0), one sample in all.
+    iterate(&mut team, [1, 13], 3.0, Status::Running);
+    let r = &team.state().response;
+    assert_eq!(r.own(0, 1), (1.0, Vec2::new(3.0, 0.0), 0.0));
+    assert_eq!(r.own(0, 13), (1.0, Vec2::new(0.0, 0.0), 0.0));
+    assert_eq!(r.n.iter().sum::<f64>(), 2.0);
+    // The value table stays empty: the response model replaces it.
+    assert_eq!(team.state().table().n.iter().sum::<f64>(), 0.0);
+    // A restricted-zone end while walking 2 cm toward robot 0 counts as bad for it.
+    let rz = Status::Terminated(Termination::RestrictedZone);
+    iterate(&mut team, [1, 13], 2.0, rz);
+    let r = &team.state().response;
+    assert_eq!(r.own(0, 1), (2.0, Vec2::new(5.0, 0.0), 1.0));
+    assert_eq!(r.own(0, 13), (2.0, Vec2::new(0.0, 0.0), 0.0));
+}
+
+#[test]
+fn response_model_chooses_by_predicted_progress_for_any_bearing() {
+    // Greedy: the posterior mean decides. Teach point 4 (45° left, 26 cm): the beetle
+    // walks 4 cm to its left each time (body frame (0, 4)); by the mirror, point 22
+    // (45° right) walks it 4 cm to the right. Every other point: no displacement.
+    let c = BanditConfig {
+        exploration: Exploration::Greedy,
+        epsilon: 0.0,
+        hold: HoldMode::Off,
+        neighbour_weight: 0.0,
+        prior_mean_cm: 0.0,
+        ..model_config()
+    };
+    let mut team = BanditTeam::new(&learner(), params(c), 3);
+    let left = Pose::new(50.0, 50.0, 0.0);
+    let mut out = [0; 2];
+    for a in 0..24 {
+        let disp = if a == 4 { 4.0 } else { 0.0 };
+        for _ in 0..5 {
+            team.act(&obs(left, 0), &mut out).unwrap();
+            // Robot 0 followed: e₀ > 0 because robot 0 stands 26 cm ahead in `step`.
+            let mut s = step(0.0, Status::Running);
+            s.observation.now.beetles[0].pose.pos = Vec2::new(50.0, 50.0 + disp);
+            s.observation.now.robots[0] = Pose::new(50.0, 50.0 + disp, 0.0);
+            team.observe(&s, &[a, (a + 12) % 24]).unwrap();
+        }
+    }
+    // A beetle facing +x with its sub-goal (100, 50) straight ahead: walking 4 cm to a
+    // side gains √(50²) − √(50² + 4²) ≈ −0.16 cm, nothing else moves it, so the best
+    // point gains 0. Put the sub-goal to its left instead: facing −y (−90°) at (50, 50),
+    // the sub-goal (100, 50) lies to its left (+x is its left-hand side), 50 cm away:
+    // point 4's (0, 4) moves it 4 cm toward it, predicted progress 4 cm (mean 4 · 5/6
+    // with the prior worth one sample of no displacement: 3.33 cm).
+    let facing_down = Pose::new(50.0, 50.0, -std::f64::consts::FRAC_PI_2);
+    team.act(&obs(facing_down, 0), &mut out).unwrap();
+    assert_eq!(out[0], 4);
+    // Facing +y, the sub-goal lies to its right: the mirror image, point 22.
+    let facing_up = Pose::new(50.0, 50.0, std::f64::consts::FRAC_PI_2);
+    team.act(&obs(facing_up, 0), &mut out).unwrap();
+    assert_eq!(out[0], 22);
+}
+
+/// Runs `episodes` episodes of 5 iterations in which the beetle walks `act_cm` per
+/// iteration toward the sub-goal when robot 1 acts and `hold_cm` when it holds; returns
+/// whether robot 1 held, per episode.
+fn hold_episodes(team: &mut BanditTeam, episodes: usize, act_cm: f64, hold_cm: f64) -> Vec<bool> {
+    let o = obs(Pose::new(50.0, 50.0, 0.0), 0);
+    let mut out = [0; 2];
+    let mut held = Vec::new();
+    for _ in 0..episodes {
+        team.start_episode(0).unwrap();
+        let mut holding = false;
+        for _ in 0..5 {
+            team.act(&o, &mut out).unwrap();
+            assert!(out[0] < 24, "robot 0 acts");
+            holding = out[1] == 24;
+            let dx = if holding { hold_cm } else { act_cm };
+            team.observe(&step(dx, Status::Running), &out).unwrap();
+        }
+        held.push(holding);
+        team.end_episode().unwrap();
+    }
+    held
+}
+
+#[test]
+fn the_parsimony_prior_still_learns_to_act_when_acting_helps() {
+    // Acting: 6 cm per iteration, 30 cm an episode; holding: 1 cm, 5 cm an episode. The
+    // spread of the scores is ≈ 12.5 cm, so after a few episodes of each the act mode's
+    // draw beats the hold mode's + 10 cm almost always: it is learnt, not hard-coded.
+    let mut team = BanditTeam::new(&learner(), params(model_config()), 5);
+    let held = hold_episodes(&mut team, 30, 6.0, 1.0);
+    let late = held[20..].iter().filter(|&&h| h).count();
+    assert!(late <= 1, "held in {late} of the last 10 episodes");
+    // And the other way round it holds: acting 1 cm, holding 6 cm.
+    let mut team = BanditTeam::new(&learner(), params(model_config()), 5);
+    let held = hold_episodes(&mut team, 30, 1.0, 6.0);
+    let late = held[20..].iter().filter(|&&h| h).count();
+    assert!(late >= 9, "held in {late} of the last 10 episodes");
+    // The mode scores are kept: [episodes, Σ score, Σ score²] per mode.
+    let [act, hold] = team.state().episode_progress;
+    assert_eq!(act[0] + hold[0], 30.0);
+    assert!(
+        (hold[1] - 30.0 * hold[0]).abs() < 1e-9,
+        "every hold episode scored 30 cm"
+    );
+}
+
+#[test]
+fn response_model_saves_and_resumes_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bandit.json");
+    let p = params(model_config());
+    let mut whole = BanditTeam::new(&learner(), p.clone(), 5);
+    let mut first = whole.clone();
+    // `run` ends an episode every 7 iterations (28 = 4 episodes) without starting one:
+    // acting, as a fresh team does. The lab saves between episodes, as here.
+    run(&mut first, 28);
+    hold_episodes(&mut first, 6, 3.0, 2.0);
+    first.save(&path).unwrap();
+    let state = BanditState::load(&path, &learner(), &p).unwrap();
+    assert_eq!(&state, first.state());
+    assert_eq!(state.to_json(), std::fs::read_to_string(&path).unwrap());
+    let mut resumed = BanditTeam::resume(&learner(), p.clone(), state);
+    run(&mut whole, 28);
+    hold_episodes(&mut whole, 6, 3.0, 2.0);
+    assert_eq!(whole.state(), resumed.state());
+    assert_eq!(
+        hold_episodes(&mut whole, 12, 3.0, 2.0),
+        hold_episodes(&mut resumed, 12, 3.0, 2.0)
+    );
+    assert_eq!(whole.state(), resumed.state());
+    // The table model's file (B+) has no response statistics; loading it as a response
+    // model names what is missing, and a corrupted count is named by its cell.
+    let table = BanditTeam::new(&learner(), params(BanditConfig::default()), 5);
+    let e = BanditState::from_json(&table.state().to_json(), &learner(), &p, &path).unwrap_err();
+    let msg = e.to_string();
+    for want in [
+        "config differs",
+        "response statistics missing",
+        "episode_progress missing",
+    ] {
+        assert!(msg.contains(want), "{msg}");
+    }
+    let json = whole.state().to_json();
+    let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    v["response"]["n"][0][3] = serde_json::json!(-1.0);
+    let e = BanditState::from_json(&v.to_string(), &learner(), &p, &path).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("response.n[0][3] is not a valid value"),
+        "{e}"
+    );
+}
