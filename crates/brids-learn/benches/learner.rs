@@ -12,6 +12,9 @@
 //!   draws over the feasible actions of both robots with the 15 cm rule) and `observe`
 //!   (progress, credit, mirrored update). Target: well under the simulator's iteration
 //!   (about 187 000 instructions, docs/BENCHMARKS.md).
+//! - `bandit_model_learner_step` (and `_cpu`): the same for B+model's response model
+//!   (issue 14): a posterior draw of a displacement and its predicted progress per
+//!   feasible point, and the mirrored displacement update.
 //! - `learner_step_cpu`, `sharing_round_cpu`: the same two, timed with this thread's CPU
 //!   clock instead of the wall clock. The sandbox has 2 cores shared by several builds, so
 //!   wall-clock figures include time the thread spent waiting for a core; CPU time does not.
@@ -20,7 +23,8 @@ use brids_env::{Actor, BeetleObs, Observation, Snapshot, Status, Step};
 use brids_fuzzy::FuzzySystem;
 use brids_geom::{Pose, Vec2};
 use brids_learn::{
-    BanditConfig, BanditTeam, FisModels, LearnerParams, RewardKind, StepReport, Team,
+    BanditConfig, BanditTeam, FisModels, HoldSignal, LearnerParams, RewardKind, StepReport, Team,
+    ValueModel,
 };
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use std::path::PathBuf;
@@ -230,8 +234,21 @@ fn bandit_situations() -> Vec<(Observation, Step)> {
 }
 
 fn bench_bandit(c: &mut Criterion) {
+    bench_bandit_as(c, "bandit_learner_step", BanditConfig::default());
+    // B+model's learner with both robots acting (its most expensive iteration).
+    let model = BanditConfig {
+        model: ValueModel::Response,
+        noise_cm: 2.0,
+        hold_signal: HoldSignal::Progress,
+        act_margin_cm: 10.0,
+        ..BanditConfig::default()
+    };
+    bench_bandit_as(c, "bandit_model_learner_step", model);
+}
+
+fn bench_bandit_as(c: &mut Criterion, name: &str, config: BanditConfig) {
     let sits = bandit_situations();
-    let params = BanditConfig::default().validate("<bench>").unwrap();
+    let params = config.validate("<bench>").unwrap();
     let mut team = BanditTeam::new(&LearnerParams::paper(), params, 1);
     let mut actions = vec![0usize; 2];
     let mut i = 0usize;
@@ -242,10 +259,8 @@ fn bench_bandit(c: &mut Criterion) {
         team.observe(step, actions).unwrap();
         black_box(actions[1]);
     };
-    c.bench_function("bandit_learner_step", |b| {
-        b.iter(|| step(&mut team, &mut actions))
-    });
-    c.bench_function("bandit_learner_step_cpu", |b| {
+    c.bench_function(name, |b| b.iter(|| step(&mut team, &mut actions)));
+    c.bench_function(&format!("{name}_cpu"), |b| {
         b.iter_custom(|iters| cpu_timed(iters, || step(&mut team, &mut actions)))
     });
 }

@@ -36,7 +36,9 @@ mod sharing;
 mod state;
 mod team;
 
-pub use bandit::{BanditConfig, BanditParams, BanditState, BanditTeam, HoldMode, ValueModel};
+pub use bandit::{
+    BanditConfig, BanditParams, BanditState, BanditTeam, HoldMode, HoldSignal, ValueModel,
+};
 pub use config::{
     ActionsConfig, AlphaConfig, EpsilonConfig, ExpertiseConfig, LearnerConfig, LearnerParams,
     MAX_Q_ENTRIES, RewardConfig, RewardKind, SharingConfig, SharingKind,
