@@ -209,6 +209,43 @@ fn flatten(name: &str, c: &Cube, t: &Table, counts: bool, problems: &mut Vec<Str
     out
 }
 
+/// The response statistics of a file, checked against the configuration `want` was
+/// built from (present exactly when `model = "response"`); problems are pushed instead.
+fn response_of(
+    file: Option<ResponseFile>,
+    want: &BanditState,
+    problems: &mut Vec<String>,
+) -> Response {
+    match (file, want.config.model) {
+        (Some(r), ValueModel::Response) => r.into_response(&want.response, problems),
+        (None, ValueModel::Response) => {
+            problems.push("response statistics missing (model = \"response\")".into());
+            want.response.clone()
+        }
+        (Some(_), ValueModel::Table) => {
+            problems.push("response statistics present, but model = \"table\"".into());
+            want.response.clone()
+        }
+        (None, ValueModel::Table) => want.response.clone(),
+    }
+}
+
+/// Checks a file's episode-mode scores: present (and finite) exactly when
+/// `hold_signal = "progress"` is in use.
+fn check_progress(scores: Option<&ModeScores>, want: &BanditState, problems: &mut Vec<String>) {
+    match (scores, want.progress_signal()) {
+        (Some(p), true) if p.iter().flatten().all(|v| v.is_finite()) => {}
+        (Some(_), true) => problems.push("episode_progress has a value that is not finite".into()),
+        (None, true) => {
+            problems.push("episode_progress missing (hold_signal = \"progress\")".into())
+        }
+        (Some(_), false) => {
+            problems.push("episode_progress present, but hold_signal is not \"progress\"".into())
+        }
+        (None, false) => {}
+    }
+}
+
 impl BanditState {
     /// A fresh state: empty statistics, the generator seeded with `seed`.
     pub fn new(learner: &LearnerParams, params: &BanditParams, seed: u64) -> Self {
@@ -314,7 +351,7 @@ impl BanditState {
                 header.format, header.version
             )]));
         }
-        let f: BanditFile = serde_json::from_str(text).map_err(format_err)?;
+        let mut f: BanditFile = serde_json::from_str(text).map_err(format_err)?;
         let want = BanditState::new(learner, params, 0);
         let mut problems = Vec::new();
         if f.config != want.config {
@@ -344,31 +381,8 @@ impl BanditState {
         }
         let n = flatten("n", &f.n, t, true, &mut problems);
         let sum = flatten("sum", &f.sum, t, false, &mut problems);
-        let response = match (f.response, params.model) {
-            (Some(r), ValueModel::Response) => r.into_response(&want.response, &mut problems),
-            (None, ValueModel::Response) => {
-                problems.push("response statistics missing (model = \"response\")".into());
-                want.response.clone()
-            }
-            (Some(_), ValueModel::Table) => {
-                problems.push("response statistics present, but model = \"table\"".into());
-                want.response.clone()
-            }
-            (None, ValueModel::Table) => want.response.clone(),
-        };
-        let progress = want.progress_signal();
-        match (f.episode_progress, progress) {
-            (Some(p), true) if p.iter().flatten().all(|v| v.is_finite()) => {}
-            (Some(_), true) => {
-                problems.push("episode_progress has a value that is not finite".into())
-            }
-            (None, true) => {
-                problems.push("episode_progress missing (hold_signal = \"progress\")".into())
-            }
-            (Some(_), false) => problems
-                .push("episode_progress present, but hold_signal is not \"progress\"".into()),
-            (None, false) => {}
-        }
+        let response = response_of(f.response.take(), &want, &mut problems);
+        check_progress(f.episode_progress.as_ref(), &want, &mut problems);
         let rng = f.rng.rng().map_err(|m| problems.push(m)).ok();
         if !problems.is_empty() {
             return Err(mismatch(problems));
