@@ -9,6 +9,12 @@
 //! Thompson sampling from each feasible action's Gaussian posterior, keeping
 //! `brids_env::Separation`'s distance from earlier robots' points.
 //!
+//! With `model = "response"` (presets `B+model`, `II+model`) it learns, instead of the
+//! table, the beetle's body-frame displacement per point ([`response`]) and scores each
+//! point by its predicted progress from the exact pose; with `hold_signal = "progress"`
+//! the episode-level Hold is judged by the episode's summed progress with a parsimony
+//! prior ([`episode_mode`]).
+//!
 //! It reads only what a live rig gives (poses, fields, sub-goals, static masks) and
 //! implements [`brids_env::Actor`]. docs/LEARNER.md ("A learner beyond the paper") is
 //! the guide, with the analysis behind each ingredient and its ablation.
