@@ -9,15 +9,25 @@
 //! Thompson sampling from each feasible action's Gaussian posterior, keeping
 //! `brids_env::Separation`'s distance from earlier robots' points.
 //!
+//! With `model = "response"` (presets `B+model`, `II+model`) it learns, instead of the
+//! table, the beetle's body-frame displacement per point ([`response`]) and scores each
+//! point by its predicted progress from the exact pose; with `hold_signal = "progress"`
+//! the episode-level Hold is judged by the episode's summed progress with a parsimony
+//! prior ([`episode_mode`]).
+//!
 //! It reads only what a live rig gives (poses, fields, sub-goals, static masks) and
 //! implements [`brids_env::Actor`]. docs/LEARNER.md ("A learner beyond the paper") is
 //! the guide, with the analysis behind each ingredient and its ablation.
 
 mod config;
+pub mod episode_mode;
+pub mod response;
 mod state;
 mod table;
 
-pub use config::{BanditConfig, BanditParams, Credit, Exploration, HoldMode};
+pub use config::{
+    BanditConfig, BanditParams, Credit, Exploration, HoldMode, HoldSignal, ValueModel,
+};
 pub use state::{BANDIT_FORMAT, BANDIT_VERSION, BanditState};
 pub use table::{Table, bearing_state, posterior};
 
@@ -25,8 +35,9 @@ use crate::config::LearnerParams;
 use crate::error::LearnError;
 use crate::reward::{goal_progress_cm, robot_approach_cm};
 use brids_env::{Actor, ActorEpisode, Choice, Observation, Separation, Status, Step, Termination};
-use brids_geom::{ActionSet, Vec2};
+use brids_geom::{ActionSet, Pose, Vec2};
 use rand::Rng;
+use response::{Prior, body_displacement, predicted_progress_cm};
 use std::path::Path;
 
 /// What `act` remembers for `observe`.
@@ -35,6 +46,8 @@ struct Pending {
     field: usize,
     state: usize,
     subgoal: Vec2,
+    /// The target beetle's pose at the decision (the response model's body frame).
+    pose: Pose,
 }
 
 /// The bandit team: its state (tables, generator, episode count) and what it derives
@@ -58,6 +71,12 @@ pub struct BanditTeam {
     episode_hold: bool,
     /// The episode has ended in success.
     succeeded: bool,
+    /// The last iteration's robot followed (`credit = "followed"`), if any.
+    followed: Option<usize>,
+    /// The last iteration ended the episode in a restricted zone or off the platform.
+    bad_end: bool,
+    /// This episode's summed team reward so far (d less the end penalty), cm.
+    episode_score: f64,
 }
 
 fn input(call: &'static str, message: String) -> LearnError {
@@ -84,6 +103,9 @@ impl BanditTeam {
             points: Vec::with_capacity(learner.robots()),
             episode_hold: false,
             succeeded: false,
+            followed: None,
+            bad_end: false,
+            episode_score: 0.0,
             robots: learner.robots(),
             fields: learner.fields(),
             actions,
@@ -144,9 +166,13 @@ impl BanditTeam {
     }
 
     /// The value an action is ranked by: a posterior draw (Thompson) or the posterior
-    /// mean (greedy).
-    fn score(&mut self, g: usize, s: usize, a: usize) -> f64 {
-        let (mean, sd) = self.state.table.posterior_of(&self.params, g, s, a);
+    /// mean (greedy), of the table's mean reward or of the response model's predicted
+    /// progress.
+    fn score(&mut self, g: usize, at: &Pending, a: usize) -> f64 {
+        if self.params.model == ValueModel::Response {
+            return self.score_response(g, at, a);
+        }
+        let (mean, sd) = self.state.table.posterior_of(&self.params, g, at.state, a);
         match self.params.exploration {
             Exploration::Thompson => {
                 mean + sd * brids_env::draw::standard_normal(&mut self.state.rng)
@@ -155,11 +181,40 @@ impl BanditTeam {
         }
     }
 
+    /// The response model's score of point `a` (module [`response`]): the predicted
+    /// progress of a displacement drawn from its posterior (its mean with `greedy`),
+    /// plus the fading optimism bonus, minus `end_penalty_cm` × its bad-end rate.
+    fn score_response(&mut self, g: usize, at: &Pending, a: usize) -> f64 {
+        let prior = self.prior();
+        let p = &self.params;
+        let q = self.state.response.posterior(g, a, &prior);
+        let disp = match p.exploration {
+            Exploration::Thompson => {
+                let (zx, zy) = brids_env::draw::standard_normal_pair(&mut self.state.rng);
+                q.mean + Vec2::new(zx, zy) * q.sd
+            }
+            Exploration::Greedy => q.mean,
+        };
+        predicted_progress_cm(&at.pose, disp, at.subgoal) + q.bonus_cm
+            - p.end_penalty_cm * q.bad_rate
+    }
+
+    /// The response model's settings as a [`Prior`].
+    fn prior(&self) -> Prior {
+        let p = &self.params;
+        Prior {
+            neighbour_weight: p.neighbour_weight,
+            prior_mean_cm: p.prior_mean_cm,
+            prior_count: p.prior_count,
+            noise_cm: p.noise_cm,
+        }
+    }
+
     /// Robot k's action among `self.mask`'s allowed ones (at least one is: the
     /// separation rule falls back to every action).
     /// With `hold_ok`, Hold (index `self.mask.len()`) is one more candidate, after the
     /// points.
-    fn choose(&mut self, g: usize, s: usize, hold_ok: bool) -> usize {
+    fn choose(&mut self, g: usize, at: &Pending, hold_ok: bool) -> usize {
         let hold = Choice::hold_index(&self.actions);
         let allowed = |a: usize, mask: &[bool]| if a == hold { hold_ok } else { mask[a] };
         if self.params.exploration == Exploration::Greedy
@@ -175,7 +230,7 @@ impl BanditTeam {
         let mut best = (0, f64::NEG_INFINITY);
         for a in 0..=hold {
             if allowed(a, &self.mask) {
-                let v = self.score(g, s, a);
+                let v = self.score(g, at, a);
                 if v > best.1 {
                     best = (a, v);
                 }
@@ -268,6 +323,10 @@ impl BanditTeam {
             }
             _ => 0.0,
         };
+        self.bad_end = matches!(
+            step.status,
+            Status::Terminated(Termination::RestrictedZone | Termination::LeftPlatform)
+        );
         let reward = d - penalty;
         if !reward.is_finite() {
             return Err(input(call, "the step's poses are not finite".into()));
@@ -287,6 +346,7 @@ impl BanditTeam {
                 .max_by(|x, y| x.1.total_cmp(&y.1))
                 .map(|(k, _)| k),
         };
+        self.followed = followed;
         let helpers = self.params.helper_role;
         for (k, r) in self.rewards.iter_mut().enumerate() {
             *r = match followed {
@@ -299,13 +359,57 @@ impl BanditTeam {
     }
 }
 
+impl BanditTeam {
+    /// The response model's update: the beetle's displacement from the decision to t_e,
+    /// in its body frame at the decision, goes to the robot it followed (or, when it
+    /// followed none or with `credit = "team"`, to every acting robot); the other acting
+    /// robots' points are taught "no displacement". Holders learn nothing.
+    fn learn_response(
+        &mut self,
+        step: &Step,
+        p: &Pending,
+        actions: &[usize],
+    ) -> Result<(), LearnError> {
+        let end = step
+            .t_e()
+            .target()
+            .ok_or_else(|| input("BanditTeam::observe", "the step has no beetle".into()))?;
+        let disp = body_displacement(&p.pose, end.pose.pos);
+        let none = Vec2::new(0.0, 0.0);
+        for (k, &a) in actions.iter().enumerate() {
+            if Choice::is_hold(&self.actions, a) || (self.episode_hold && k > 0) {
+                continue;
+            }
+            let credited = self.followed.is_none_or(|f| f == k);
+            let (disp, bad) = if credited {
+                (disp, self.bad_end)
+            } else {
+                (none, false)
+            };
+            let g = self.group(k, p.field);
+            let sample = response::Sample { disp, bad };
+            self.state.response.add(g, a, &sample, self.params.mirror);
+        }
+        Ok(())
+    }
+}
+
 impl Actor for BanditTeam {
     type Error = LearnError;
 
     fn start_episode(&mut self, _seed: u64) -> Result<(), LearnError> {
         self.pending = None;
         self.succeeded = false;
-        self.episode_hold = self.params.hold == HoldMode::Episode && self.choose_episode_hold();
+        self.episode_score = 0.0;
+        self.episode_hold = match self.params.hold {
+            HoldMode::Always => true,
+            HoldMode::Episode if self.params.hold_signal == HoldSignal::Progress => {
+                let margin = self.params.act_margin_cm;
+                episode_mode::choose_hold(&self.state.episode_progress, margin, &mut self.state.rng)
+            }
+            HoldMode::Episode => self.choose_episode_hold(),
+            HoldMode::Off | HoldMode::Iteration => false,
+        };
         Ok(())
     }
 
@@ -313,6 +417,12 @@ impl Actor for BanditTeam {
         self.check_observation(obs, out)?;
         let b = obs.now.beetles[0];
         let state = bearing_state(&b.pose, b.subgoal, self.params.bearing_sectors);
+        let at = Pending {
+            field: b.field,
+            state,
+            subgoal: b.subgoal,
+            pose: b.pose,
+        };
         let hold = Choice::hold_index(&self.actions);
         for k in 0..self.robots {
             let mut mask = std::mem::take(&mut self.mask);
@@ -327,13 +437,9 @@ impl Actor for BanditTeam {
                 continue;
             }
             let hold_ok = self.hold_allowed(k);
-            out[k] = self.choose(self.group(k, b.field), state, hold_ok);
+            out[k] = self.choose(self.group(k, b.field), &at, hold_ok);
         }
-        self.pending = Some(Pending {
-            field: b.field,
-            state,
-            subgoal: b.subgoal,
-        });
+        self.pending = Some(at);
         Ok(())
     }
 
@@ -348,6 +454,10 @@ impl Actor for BanditTeam {
         }
         self.credit(step, &p, actions)?;
         self.succeeded |= step.status == Status::Terminated(Termination::Success);
+        self.episode_score += self.team_reward;
+        if self.params.model == ValueModel::Response {
+            return self.learn_response(step, &p, actions);
+        }
         for (k, &a) in actions.iter().enumerate() {
             if self.episode_hold && k > 0 {
                 continue; // the episode's mode is learnt from its outcome
@@ -366,7 +476,11 @@ impl Actor for BanditTeam {
 
     fn end_episode(&mut self) -> Result<ActorEpisode, LearnError> {
         self.state.episodes_completed += 1;
-        if self.params.hold == HoldMode::Episode {
+        if self.params.hold == HoldMode::Episode && self.params.hold_signal == HoldSignal::Progress
+        {
+            let s = self.episode_score;
+            episode_mode::record(&mut self.state.episode_progress, self.episode_hold, s);
+        } else if self.params.hold == HoldMode::Episode {
             let m = &mut self.state.episode_modes[usize::from(self.episode_hold)];
             m.0 += 1.0;
             m.1 += f64::from(u8::from(self.succeeded));
