@@ -167,7 +167,10 @@ impl Experiment {
                     brids_learn::RewardKind::Simple => "simple".into(),
                 }
             } else if e.actor == ActorKind::Bandit {
-                "progress".into()
+                match self.preset.bandit.as_ref().map(|b| b.model) {
+                    Some(brids_learn::ValueModel::Response) => "predicted progress".into(),
+                    _ => "progress".into(),
+                }
             } else {
                 "none".into()
             },

@@ -185,6 +185,9 @@ pub fn table2_markdown(summaries: &[ExperimentSummary]) -> String {
         let intelligence = match (s.meta.actor.as_str(), s.meta.reward.as_str()) {
             ("operator", _) => "scripted operator".to_string(),
             ("random", _) => "random action points".to_string(),
+            ("bandit", "predicted progress") => {
+                "bandit, response model (predicted progress)".to_string()
+            }
             ("bandit", _) => "contextual bandit (progress)".to_string(),
             (_, "simple") => "RL (simple reward)".to_string(),
             _ if s.meta.sharing != "none" => format!("FL + RL + {}", s.meta.sharing),

@@ -137,11 +137,16 @@ impl BanditTeam {
 
     /// The posterior mean reward, cm per iteration, of robot `k`'s `action` (Hold
     /// included) in `field` and bearing state `state`: what the greedy choice ranks by.
+    /// For `model = "response"`, [`BanditState::response_progress_cm`] (progress toward a
+    /// distant sub-goal in that sector's direction; Hold 0).
     pub fn mean_reward_cm(&self, k: usize, field: usize, state: usize, action: usize) -> f64 {
         let t = &self.state.table;
         let g = self.group(k.min(self.robots - 1), field.min(self.fields - 1));
         let (s, a) = (state.min(t.states - 1), action.min(t.actions() - 1));
-        t.posterior_of(&self.params, g, s, a).0
+        match self.params.model {
+            ValueModel::Table => t.posterior_of(&self.params, g, s, a).0,
+            ValueModel::Response => self.state.response_progress_cm(g, s, a),
+        }
     }
 
     /// Saves the state atomically (see [`BanditState::save`]).
@@ -201,13 +206,7 @@ impl BanditTeam {
 
     /// The response model's settings as a [`Prior`].
     fn prior(&self) -> Prior {
-        let p = &self.params;
-        Prior {
-            neighbour_weight: p.neighbour_weight,
-            prior_mean_cm: p.prior_mean_cm,
-            prior_count: p.prior_count,
-            noise_cm: p.noise_cm,
-        }
+        Prior::of(&self.params)
     }
 
     /// Robot k's action among `self.mask`'s allowed ones (at least one is: the

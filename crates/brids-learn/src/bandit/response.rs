@@ -72,6 +72,18 @@ pub struct Prior {
     pub noise_cm: f64,
 }
 
+impl Prior {
+    /// The prior settings of a `[bandit]` configuration.
+    pub fn of(c: &super::config::BanditConfig) -> Self {
+        Prior {
+            neighbour_weight: c.neighbour_weight,
+            prior_mean_cm: c.prior_mean_cm,
+            prior_count: c.prior_count,
+            noise_cm: c.noise_cm,
+        }
+    }
+}
+
 impl Response {
     /// Empty statistics.
     pub fn new(groups: usize, directions: usize, distances: usize) -> Self {

@@ -4,7 +4,7 @@
 
 use super::config::{BanditConfig, BanditParams, HoldMode, HoldSignal, ValueModel};
 use super::episode_mode::ModeScores;
-use super::response::Response;
+use super::response::{Prior, Response};
 use super::table::Table;
 use crate::atomic::write_atomic;
 use crate::config::{ActionsConfig, LearnerConfig, LearnerParams};
@@ -340,20 +340,43 @@ impl BanditState {
     /// The posterior mean reward of every action point, cm per iteration, flattened
     /// `[group][state][point]` (Hold left out): what the greedy learner ranks points by,
     /// the neighbour prior included. A state no sample has reached reads 0 throughout,
-    /// so a picture can tell it from a learned one.
+    /// so a picture can tell it from a learned one. For `model = "response"`, whose
+    /// choice has no states, the states are `bearing_sectors` directions of a distant
+    /// sub-goal and the value is [`BanditState::response_progress_cm`].
     pub fn posterior_means_cm(&self) -> Vec<f64> {
         let t = &self.table;
         let mut out = Vec::with_capacity(t.groups * t.states * t.points());
         for g in 0..t.groups {
             for s in 0..t.states {
-                let seen = (0..t.points()).any(|a| t.own(g, s, a).0 > 0.0);
+                let seen = match self.config.model {
+                    ValueModel::Table => (0..t.points()).any(|a| t.own(g, s, a).0 > 0.0),
+                    ValueModel::Response => {
+                        (0..t.points()).any(|a| self.response.own(g, a).0 > 0.0)
+                    }
+                };
                 for a in 0..t.points() {
-                    let mean = t.posterior_of(&self.config, g, s, a).0;
+                    let mean = match self.config.model {
+                        ValueModel::Table => t.posterior_of(&self.config, g, s, a).0,
+                        ValueModel::Response => self.response_progress_cm(g, s, a),
+                    };
                     out.push(if seen { mean } else { 0.0 });
                 }
             }
         }
         out
+    }
+
+    /// `model = "response"`: the progress per iteration, cm, that point `a`'s posterior
+    /// mean displacement (group `g`) makes toward a distant sub-goal in the centre of
+    /// bearing sector `s` (of `bearing_sectors`, counter-clockwise from straight ahead):
+    /// the displacement's component along that direction. 0 for the table model.
+    pub fn response_progress_cm(&self, g: usize, s: usize, a: usize) -> f64 {
+        if self.config.model != ValueModel::Response || a >= self.response.points() {
+            return 0.0;
+        }
+        let q = self.response.posterior(g, a, &Prior::of(&self.config));
+        let bearing = s as f64 * std::f64::consts::TAU / self.table.states as f64;
+        q.mean.x * bearing.cos() + q.mean.y * bearing.sin()
     }
 
     /// Reads a state file on its own, with no preset: the file's configuration, robots,

@@ -514,3 +514,25 @@ fn posterior_means_by_hand_and_a_state_read_on_its_own() {
     let e = BanditState::read(&path).unwrap_err().to_string();
     assert!(e.contains("bandit.json"), "{e}");
 }
+
+#[test]
+fn a_response_models_policy_values_by_hand() {
+    let mut team = BanditTeam::new(&learner(), params(model_config()), 7);
+    // The beetle facing +x walks 3 cm straight on toward robot 0 (action 1, ahead at 26
+    // cm): action 1 learns the body-frame displacement (3, 0), its own mirror image, so
+    // n = 1. Posterior mean with no neighbour samples and one prior sample of no
+    // displacement: (3, 0)/(1 + 1) = (1.5, 0).
+    iterate(&mut team, [1, 13], 3.0, Status::Running);
+    let st = team.state();
+    // Toward a distant sub-goal straight ahead (sector 0): 1.5 cm; 90° left (sector 2):
+    // 0; behind (sector 4): −1.5.
+    assert!((st.response_progress_cm(0, 0, 1) - 1.5).abs() < 1e-12);
+    assert!(st.response_progress_cm(0, 2, 1).abs() < 1e-12);
+    assert!((st.response_progress_cm(0, 4, 1) + 1.5).abs() < 1e-12);
+    // The picture's values are these, and the console's the same.
+    let m = st.posterior_means_cm();
+    assert!((m[1] - 1.5).abs() < 1e-12 && (m[4 * 24 + 1] + 1.5).abs() < 1e-12);
+    assert!((team.mean_reward_cm(0, 0, 0, 1) - 1.5).abs() < 1e-12);
+    // Hold has no displacement of its own: 0.
+    assert_eq!(team.mean_reward_cm(1, 0, 0, 24), 0.0);
+}
