@@ -79,18 +79,21 @@ fn synth_then_track_writes_one_row_per_frame_and_object_and_annotated_frames() {
     assert!((a.0 - b.0).hypot(a.1 - b.1) < 0.5, "{a:?} {b:?}");
 }
 
+/// A copy of the Wi-Fi example rig at `dir/rig/r.toml`, with its arena beside it as the
+/// rig's relative path expects.
+fn wifi_rig_in(dir: &Path) -> std::path::PathBuf {
+    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    std::fs::copy(configs.join("arena_v1.toml"), dir.join("arena_v1.toml")).unwrap();
+    std::fs::create_dir(dir.join("rig")).unwrap();
+    let rig = dir.join("rig/r.toml");
+    std::fs::copy(configs.join("rig/epuck2-wifi.toml"), &rig).unwrap();
+    rig
+}
+
 #[test]
 fn calibrate_writes_the_corner_homography_into_a_rig_and_track_errors_are_clear() {
     let dir = tempfile::tempdir().unwrap();
-    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-    std::fs::copy(
-        configs.join("arena_v1.toml"),
-        dir.path().join("arena_v1.toml"),
-    )
-    .unwrap();
-    std::fs::create_dir(dir.path().join("rig")).unwrap();
-    let rig = dir.path().join("rig/r.toml");
-    std::fs::copy(configs.join("rig/epuck2-wifi.toml"), &rig).unwrap();
+    let rig = wifi_rig_in(dir.path());
     let rig_s = rig.display().to_string();
     let o = brids(&[
         "camera",
@@ -233,15 +236,7 @@ fn a_lens_is_synthesised_calibrated_from_a_grid_into_a_rig_and_a_video_is_tracke
         camera.contains("k1 = -0.12") && camera.contains("radius_px = 600.0"),
         "{camera}"
     );
-    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-    std::fs::copy(
-        configs.join("arena_v1.toml"),
-        dir.path().join("arena_v1.toml"),
-    )
-    .unwrap();
-    std::fs::create_dir(dir.path().join("rig")).unwrap();
-    let rig = dir.path().join("rig/r.toml");
-    std::fs::copy(configs.join("rig/epuck2-wifi.toml"), &rig).unwrap();
+    let rig = wifi_rig_in(dir.path());
     let rig_s = rig.display().to_string();
     let o = brids(&[
         "camera",
