@@ -37,6 +37,9 @@ pub trait PoseSource {
     fn poll(&mut self, wait: Duration) -> Result<Vec<Received>, LiveError>;
     /// What was dropped so far.
     fn stats(&self) -> &SourceStats;
+    /// A new beetle has been placed: a source that keeps state about the beetle (a
+    /// camera tracker's heading and head/tail memory) forgets it. Default: nothing kept.
+    fn new_beetle(&mut self) {}
 }
 
 /// Refuses a non-loopback listening address unless the rig allows it.

@@ -7,7 +7,7 @@ use brids_env::{Environment, Status, Truncation};
 use brids_geom::ActionSet;
 use brids_live::abort::AbortKind;
 use brids_live::live_log::LiveLog;
-use brids_live::pose_source::JsonUdpSource;
+use brids_live::pose_source::{JsonUdpSource, PoseSource};
 use brids_live::rig::Rig;
 use brids_live::world::{LiveParts, LiveWorld};
 use brids_live::{Calibration, LiveError, rig_open};
@@ -73,6 +73,29 @@ struct Lab {
     world: LiveWorld,
     log: Shared,
     interrupt: Arc<AtomicBool>,
+    /// How often the world told its pose source a new beetle was placed.
+    new_beetles: Arc<std::sync::atomic::AtomicUsize>,
+}
+
+/// The tracker, counting the world's `new_beetle` calls.
+struct Counting<S> {
+    inner: S,
+    new_beetles: Arc<std::sync::atomic::AtomicUsize>,
+}
+
+impl<S: PoseSource> PoseSource for Counting<S> {
+    fn poll(
+        &mut self,
+        wait: std::time::Duration,
+    ) -> Result<Vec<brids_live::pose_source::Received>, LiveError> {
+        self.inner.poll(wait)
+    }
+    fn stats(&self) -> &brids_live::pose_source::SourceStats {
+        self.inner.stats()
+    }
+    fn new_beetle(&mut self) {
+        self.new_beetles.fetch_add(1, Ordering::SeqCst);
+    }
 }
 
 fn lab(robots: usize, max_iterations: u32) -> Lab {
@@ -91,6 +114,11 @@ fn lab_with(
     let rig = rig(&table.ports);
     let log = Shared::default();
     let interrupt = Arc::new(AtomicBool::new(false));
+    let new_beetles = Arc::default();
+    let source = Counting {
+        inner: source,
+        new_beetles: Arc::clone(&new_beetles),
+    };
     let parts = LiveParts {
         drivers: rig_open::open_drivers(&rig).unwrap(),
         source: Box::new(source),
@@ -108,6 +136,7 @@ fn lab_with(
         world,
         log,
         interrupt,
+        new_beetles,
     }
 }
 
@@ -116,6 +145,8 @@ fn iterations_travel_spray_and_end_by_the_simulators_rules() {
     let mut lab = lab(2, 2);
     let obs = lab.world.reset(7, 1).unwrap();
     assert_eq!(lab.table.state.lock().unwrap().placed, [1]);
+    // The tracker was told before the beetle went down (a camera forgets the last one).
+    assert_eq!(lab.new_beetles.load(Ordering::SeqCst), 1);
     assert_eq!((obs.iteration, obs.now.robots.len()), (0, 2));
     assert_eq!(obs.feasible.len(), 2);
     // Two points on opposite sides of the beetle (actions 0 and 12 of paper24).

@@ -81,6 +81,10 @@ impl<S: FrameSource> PoseSource for CameraPoseSource<S> {
     fn stats(&self) -> &SourceStats {
         &self.stats
     }
+
+    fn new_beetle(&mut self) {
+        self.tracker.reset_beetle();
+    }
 }
 
 /// What the tracking thread sends.
@@ -98,6 +102,9 @@ enum Message {
 /// source, or when this handle is dropped.
 pub struct ThreadedCameraSource {
     rx: std::sync::mpsc::Receiver<Message>,
+    /// Raised by [`PoseSource::new_beetle`]; the thread forgets the beetle before its
+    /// next frame.
+    new_beetle: std::sync::Arc<std::sync::atomic::AtomicBool>,
     stats: SourceStats,
     ended: bool,
     thread: Option<std::thread::JoinHandle<()>>,
@@ -131,6 +138,8 @@ impl ThreadedCameraSource {
     {
         let (tx, rx) = std::sync::mpsc::sync_channel(QUEUE);
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let new_beetle = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let forget = new_beetle.clone();
         let thread = std::thread::Builder::new()
             .name("brids-camera".into())
             .spawn(move || {
@@ -146,7 +155,7 @@ impl ThreadedCameraSource {
                     tracker.set_background(bg);
                 }
                 let _ = ready_tx.send(Ok(()));
-                track_loop(source, tracker, &tx);
+                track_loop(source, tracker, &tx, &forget);
             })
             .map_err(|e| {
                 crate::VisionError::Detector(format!("cannot start the camera thread: {e}"))
@@ -154,6 +163,7 @@ impl ThreadedCameraSource {
         match ready_rx.recv() {
             Ok(Ok(())) => Ok(ThreadedCameraSource {
                 rx,
+                new_beetle,
                 stats: SourceStats::default(),
                 ended: false,
                 thread: Some(thread),
@@ -190,9 +200,15 @@ fn track_loop<S: FrameSource>(
     mut source: S,
     mut tracker: Tracker,
     tx: &std::sync::mpsc::SyncSender<Message>,
+    new_beetle: &std::sync::atomic::AtomicBool,
 ) {
     loop {
-        let msg = match source.next_frame() {
+        let next = source.next_frame();
+        // After the read, so a frame that arrives after `new_beetle` is tracked afresh.
+        if new_beetle.swap(false, std::sync::atomic::Ordering::SeqCst) {
+            tracker.reset_beetle();
+        }
+        let msg = match next {
             Ok(Some(f)) => Message::Frame(
                 tracker
                     .track_frame(&f.image, f.t_s)
@@ -235,6 +251,11 @@ impl PoseSource for ThreadedCameraSource {
 
     fn stats(&self) -> &SourceStats {
         &self.stats
+    }
+
+    fn new_beetle(&mut self) {
+        self.new_beetle
+            .store(true, std::sync::atomic::Ordering::SeqCst);
     }
 }
 

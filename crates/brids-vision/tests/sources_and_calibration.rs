@@ -236,3 +236,93 @@ fn the_threaded_source_is_send_delivers_every_frame_and_stops_when_dropped() {
         .to_string();
     assert!(e.contains("decimate"), "{e}");
 }
+
+/// Frames handed over one at a time through a channel, so a test decides when each
+/// reaches the tracker.
+struct Handed(std::sync::mpsc::Receiver<brids_vision::Frame>);
+
+impl brids_vision::FrameSource for Handed {
+    fn next_frame(&mut self) -> Result<Option<brids_vision::Frame>, brids_vision::VisionError> {
+        // Bounded: a test that fails early still ends (the thread reads None).
+        Ok(self.0.recv_timeout(Duration::from_secs(10)).ok())
+    }
+    fn name(&self) -> &str {
+        "handed"
+    }
+}
+
+#[test]
+fn a_new_beetle_is_tracked_afresh_by_both_camera_sources() {
+    let dir = tempfile::tempdir().unwrap();
+    let cam = small_sequence(dir.path(), 3);
+    let image = |name: &str| read_frame(&dir.path().join(name)).unwrap();
+    let empty = image("background.png");
+    let with_beetle: Vec<_> = (0..3)
+        .map(|k| image(&format!("frames/frame_{k:05}.png")))
+        .collect();
+    let cfg = TrackerConfig::new(cam.px_to_cm(), 120.0, 90.0, cam.robot_markers.clone(), 0);
+    let bg = Background::from_image(&empty);
+    let (tx, rx) = std::sync::mpsc::channel();
+    let threaded =
+        brids_vision::ThreadedCameraSource::spawn(Handed(rx), cfg.clone(), Some(bg.clone()));
+    let mut source: Box<dyn PoseSource + Send> = Box::new(threaded.unwrap());
+    let mut index = 0;
+    // The beetle's pose (marker 0) in the next frame handed over, if any.
+    let mut beetle_in = |source: &mut Box<dyn PoseSource + Send>, img: &image::GrayImage| {
+        let frame = brids_vision::Frame {
+            index,
+            t_s: index as f64 / 30.0,
+            image: img.clone(),
+            origin: format!("frame {index}"),
+        };
+        index += 1;
+        tx.send(frame).unwrap();
+        let got = source.poll(Duration::from_secs(10)).unwrap();
+        assert!(
+            !got.is_empty() || img == &empty,
+            "no poses from frame {index}"
+        );
+        got.into_iter()
+            .find(|r| r.pose.marker_id == 0)
+            .map(|r| r.pose)
+    };
+    for img in &with_beetle {
+        assert!(beetle_in(&mut source, img).is_some());
+    }
+    // The platform empties: the beetle is held where it was last seen, as lost.
+    let held = beetle_in(&mut source, &empty).expect("held");
+    assert_eq!(held.quality, brids_live::Quality::Lost);
+    // A new beetle is placed: nothing of the last one is kept, so nothing is reported
+    // until the new one is seen.
+    source.new_beetle();
+    assert_eq!(beetle_in(&mut source, &empty), None);
+    assert!(beetle_in(&mut source, &with_beetle[0]).is_some());
+    // No more frames: the thread reads the end and the source is dropped at once.
+    drop(tx);
+    drop(source);
+
+    // The same through the tracker in the host's own thread: three frames with the
+    // beetle, then two of the empty platform, a new beetle placed between them.
+    let seq = dir.path().join("seq");
+    std::fs::create_dir(&seq).unwrap();
+    for (k, img) in with_beetle.iter().chain([&empty, &empty]).enumerate() {
+        img.save(seq.join(format!("f_{k}.png"))).unwrap();
+    }
+    let mut tracker = Tracker::new(cfg).unwrap();
+    tracker.set_background(bg);
+    let frames = ImageSequence::open(seq.to_str().unwrap(), 30.0).unwrap();
+    let mut same = CameraPoseSource::new(frames, tracker);
+    let beetle = |s: &mut CameraPoseSource<ImageSequence>| {
+        let got = s.poll(Duration::ZERO).unwrap();
+        got.into_iter()
+            .find(|r| r.pose.marker_id == 0)
+            .map(|r| r.pose)
+    };
+    for _ in 0..3 {
+        assert!(beetle(&mut same).is_some());
+    }
+    let held = beetle(&mut same).expect("held");
+    assert_eq!(held.quality, brids_live::Quality::Lost);
+    same.new_beetle();
+    assert_eq!(beetle(&mut same), None);
+}

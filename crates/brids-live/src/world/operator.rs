@@ -159,6 +159,8 @@ impl LiveWorld {
     pub(super) fn place(&mut self, beetle: usize, seed: u64) -> Result<(), LiveError> {
         self.tell(ConsoleEvent::PlaceBeetle { beetle })?;
         self.show(Phase::WaitingForPlacement { beetle })?;
+        // Whatever the source remembers of the last beetle is not this one's.
+        self.parts.source.new_beetle();
         if let Some(p) = &mut self.parts.placement {
             return p.place(beetle, seed);
         }
