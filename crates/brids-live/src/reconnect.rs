@@ -41,12 +41,17 @@ impl Reconnecting {
     /// robot in errors ("robot 2").
     pub fn open(name: impl Into<String>, mut open: Opener) -> Result<Self, LiveError> {
         let link = open()?;
-        Ok(Self {
-            name: name.into(),
+        Ok(Self::holding(name.into(), open, link))
+    }
+
+    /// A wrapper around the link `open` just opened.
+    fn holding(name: String, open: Opener, link: Box<dyn RobotDriver + Send>) -> Self {
+        Self {
+            name,
             open,
             last_health: link.health(),
             link: Some(link),
-        })
+        }
     }
 
     /// Opens the link with up to `attempts` tries (at least one), [`backoff`] apart;
@@ -66,14 +71,7 @@ impl Reconnecting {
                 std::thread::sleep(backoff(attempt));
             }
             match open() {
-                Ok(link) => {
-                    return Ok(Self {
-                        name,
-                        open,
-                        last_health: link.health(),
-                        link: Some(link),
-                    });
-                }
+                Ok(link) => return Ok(Self::holding(name, open, link)),
                 Err(e) => {
                     on_failure(attempt, &e);
                     last = Some(e);

@@ -50,7 +50,7 @@ impl Policy {
         }
         match serde_json::from_str::<Format>(&text) {
             Ok(f) if f.format == BANDIT_FORMAT => {
-                let state = BanditState::read(path)?;
+                let state = BanditState::from_json_described(&text, path)?;
                 let fields = (0..state.group_layout().1)
                     .map(|l| format!("field {l}"))
                     .collect();

@@ -156,6 +156,15 @@ struct Header {
     version: u32,
 }
 
+/// A state file's text, or an error naming it.
+fn read_text(path: &Path) -> Result<String, LearnError> {
+    std::fs::read_to_string(path).map_err(|source| LearnError::StateIo {
+        path: path.to_path_buf(),
+        action: "reading",
+        source,
+    })
+}
+
 /// Table groups: robot groups × field groups (see `BanditTeam::group`).
 pub(crate) fn robot_groups(robots: usize, c: &BanditConfig) -> usize {
     match (c.helper_role, c.pool_robots) {
@@ -383,16 +392,17 @@ impl BanditState {
     /// fields and action set are taken as given, then checked as [`BanditState::load`]
     /// checks them. For tools that only look (`brids policy`).
     pub fn read(path: &Path) -> Result<Self, LearnError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LearnError::StateIo {
-            path: path.to_path_buf(),
-            action: "reading",
-            source,
-        })?;
+        Self::from_json_described(&read_text(path)?, path)
+    }
+
+    /// [`BanditState::read`] of a state file's text; `origin` names it in errors.
+    pub fn from_json_described(text: &str, origin: &Path) -> Result<Self, LearnError> {
         let bad = |message: String| LearnError::StateFormat {
-            path: path.to_path_buf(),
+            path: origin.to_path_buf(),
             message,
         };
-        let f: SelfDescription = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        let f: SelfDescription = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
+        let name = origin.display().to_string();
         let learner = LearnerConfig {
             robots: f.robots,
             fields: f.fields,
@@ -402,13 +412,10 @@ impl BanditState {
             },
             ..LearnerConfig::default()
         }
-        .validate(&path.display().to_string())
+        .validate(&name)
         .map_err(|e| bad(e.to_string()))?;
-        let params = f
-            .config
-            .validate(&path.display().to_string())
-            .map_err(|e| bad(e.to_string()))?;
-        Self::from_json(&text, &learner, &params, path)
+        let params = f.config.validate(&name).map_err(|e| bad(e.to_string()))?;
+        Self::from_json(text, &learner, &params, origin)
     }
 
     /// The state as JSON text (pretty-printed).
@@ -532,11 +539,6 @@ impl BanditState {
         learner: &LearnerParams,
         params: &BanditParams,
     ) -> Result<Self, LearnError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LearnError::StateIo {
-            path: path.to_path_buf(),
-            action: "reading",
-            source,
-        })?;
-        Self::from_json(&text, learner, params, path)
+        Self::from_json(&read_text(path)?, learner, params, path)
     }
 }
