@@ -152,27 +152,13 @@ impl Response {
     /// Summed (n, Σdisp) of a's neighbours: directions ± 1 at the same distance,
     /// distances ± 1 in the same direction.
     pub fn neighbours(&self, g: usize, a: usize) -> (f64, Vec2) {
-        let (dir, dist) = (a / self.distances, a % self.distances);
-        let d = self.directions;
-        let mut js = [usize::MAX; 4];
-        if d > 1 {
-            js[0] = ((dir + 1) % d) * self.distances + dist;
-            if d > 2 {
-                js[1] = ((dir + d - 1) % d) * self.distances + dist;
-            }
-        }
-        if dist + 1 < self.distances {
-            js[2] = a + 1;
-        }
-        if dist > 0 {
-            js[3] = a - 1;
-        }
-        js.iter()
-            .filter(|&&j| j != usize::MAX)
-            .fold((0.0, Vec2::new(0.0, 0.0)), |(n, s), &j| {
+        super::table::neighbour_points(a, self.directions, self.distances).fold(
+            (0.0, Vec2::new(0.0, 0.0)),
+            |(n, s), j| {
                 let (jn, js, _) = self.own(g, j);
                 (n + jn, s + js)
-            })
+            },
+        )
     }
 
     /// The posterior of (g, a): prior mean μ₀ = w·Σ_nb / (w·n_nb + n₀) (the neighbours'

@@ -133,27 +133,32 @@ impl Table {
             return (0.0, 0.0); // Hold has no neighbours
         }
         let base = self.index(g, s, 0);
-        let (dir, dist) = (a / self.distances, a % self.distances);
-        let d = self.directions;
         let (mut n, mut sum) = (0.0, 0.0);
-        let mut add = |j: usize| {
+        for j in neighbour_points(a, self.directions, self.distances) {
             n += self.n[base + j];
             sum += self.sum[base + j];
-        };
-        if d > 1 {
-            add(((dir + 1) % d) * self.distances + dist);
-            if d > 2 {
-                add(((dir + d - 1) % d) * self.distances + dist);
-            }
-        }
-        if dist + 1 < self.distances {
-            add(a + 1);
-        }
-        if dist > 0 {
-            add(a - 1);
         }
         (n, sum)
     }
+}
+
+/// The neighbours of action point `a` (of `directions` × `distances`, direction-major):
+/// directions ± 1 at the same distance, then distances ± 1 in the same direction, in
+/// that order (sums over them are then the same to the bit wherever they are taken).
+pub(crate) fn neighbour_points(
+    a: usize,
+    directions: usize,
+    distances: usize,
+) -> impl Iterator<Item = usize> {
+    let (dir, dist) = (a / distances, a % distances);
+    let d = directions;
+    let around = [
+        (d > 1).then(|| ((dir + 1) % d) * distances + dist),
+        (d > 2).then(|| ((dir + d - 1) % d) * distances + dist),
+        (dist + 1 < distances).then(|| a + 1),
+        (dist > 0).then(|| a - 1),
+    ];
+    around.into_iter().flatten()
 }
 
 impl Table {
