@@ -404,22 +404,20 @@ fn abort_of(r: Result<brids_env::Step, brids_live::LiveError>) -> brids_live::ab
 
 /// How long after `from_s` (the lab's clock, experiment s) each robot had received a
 /// wheel stop and its pump off, wall s (the lab's clock over `scale`): `[stop, pump]`
-/// per robot. Robot 1 speaks sercom (`S`), robot 2 the e-puck2's packets (zero speeds;
-/// every packet sets the pump too). After its stop and pump off nothing moves a
-/// robot's wheel or turns its pump on, and both pumps are off at the end.
-fn stop_delays_s(lab: &Lab, from_s: f64, scale: f64) -> Vec<[f64; 2]> {
-    let after: Vec<&Event> = lab
-        .events()
-        .iter()
-        .filter(|e| e.clock_s >= from_s)
-        .collect();
+/// per robot, the first of each among the lab's events from index `first` on (a
+/// delay may be below zero when `first` comes before `from_s`). Robot 1 speaks sercom
+/// (`S`), robot 2 the e-puck2's packets (zero speeds; every packet sets the pump too).
+/// After its stop and pump off nothing moves a robot's wheel or turns its pump on, and
+/// both pumps are off at the end.
+fn stop_delays_s(lab: &Lab, first: usize, from_s: f64, scale: f64) -> Vec<[f64; 2]> {
+    let after: Vec<&Event> = lab.events().iter().skip(first).collect();
     let mut delays = Vec::new();
     for (k, stop) in [(0, Action::Stop), (1, Action::Speeds { left: 0, right: 0 })] {
         let first = |a: Action| {
             after
                 .iter()
                 .find(|e| e.robot == k && e.action == a)
-                .unwrap_or_else(|| panic!("robot {k}: no {a:?} after {from_s} s: {after:?}"))
+                .unwrap_or_else(|| panic!("robot {k}: no {a:?} from event {first} on: {after:?}"))
                 .clock_s
         };
         let (halt, off) = (first(stop), first(Action::Pump(false)));
@@ -438,7 +436,8 @@ fn stop_delays_s(lab: &Lab, from_s: f64, scale: f64) -> Vec<[f64; 2]> {
 
 /// When every robot had its wheels stopped and its pump off, wall s after `from_s`.
 fn stop_latency_s(lab: &Lab, from_s: f64, scale: f64) -> f64 {
-    stop_delays_s(lab, from_s, scale)
+    let first = lab.events().partition_point(|e| e.clock_s < from_s);
+    stop_delays_s(lab, first, from_s, scale)
         .iter()
         .flatten()
         .fold(0.0, |a, &b| a.max(b))
@@ -622,11 +621,16 @@ fn a_silent_link_stops_every_robot_and_pump_within_200_ms_of_the_reply_limit() {
     let unanswered = lab
         .events()
         .iter()
-        .find(|e| e.robot == 0 && e.clock_s >= TRIGGER_S)
-        .expect("a command after the robot fell silent")
-        .clock_s;
-    let limit_s = unanswered + reply_s * SCALE;
-    let d = stop_delays_s(&lab, limit_s, SCALE);
+        .position(|e| e.robot == 0 && e.clock_s >= TRIGGER_S)
+        .expect("a command after the robot fell silent");
+    let limit_s = lab.events()[unanswered].clock_s + reply_s * SCALE;
+    // The stops are looked for among the commands after the unanswered one, not from
+    // the limit on: the lab stamps a command when it gets to it, so under load the
+    // unanswered command (and the limit with it) can be stamped later than the host
+    // wrote it, and a stop sent right at the host's limit can carry a stamp a few ms
+    // before ours (CI saw robot 2's stop land before it, and the test found none).
+    // Nothing reaches robot 2 between the two: the host waits on robot 1's reply.
+    let d = stop_delays_s(&lab, unanswered + 1, limit_s, SCALE);
     println!(
         "silent link, ms (wall) after the reply limit: robot 2 stop {:.0}, pump off {:.0}; \
          robot 1 (silent) stop {:.0}, pump off {:.0}",
