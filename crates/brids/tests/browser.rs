@@ -200,25 +200,23 @@ fn the_replay_plays_and_the_scrubber_moves_the_beetle_to_the_recorded_pose() {
     // By step number too.
     let dom = chromium(&bin, &["--dump-dom"], &url(&html, "#frame=7"));
     assert_eq!(attr(&dom, "status", "data-frame").as_deref(), Some("7"));
-    // Playing from a time moves on from the step at that time. Animation frames come
-    // from the browser's clock, which a loaded machine can starve for the whole virtual
-    // time budget: up to three tries, each of which must show the player playing.
-    let mut at = j;
-    for _ in 0..3 {
-        let dom = chromium(
-            &bin,
-            &["--dump-dom"],
-            &url(&html, &format!("#t={t:.3}&play")),
-        );
-        assert_eq!(attr(&dom, "status", "data-playing").as_deref(), Some("1"));
-        at = attr(&dom, "status", "data-frame").unwrap().parse().unwrap();
-        if at > j {
-            break;
-        }
-    }
+    // Playing from a time moves on from the step at that time. The player's fallback
+    // timer runs in the browser's virtual time (animation frames may not come at all
+    // headless), so the 5 s budget plays about 25 s of the episode at the default 5×.
+    let dom = chromium(
+        &bin,
+        &["--dump-dom"],
+        &url(&html, &format!("#t={t:.3}&play")),
+    );
+    assert_eq!(attr(&dom, "status", "data-playing").as_deref(), Some("1"));
+    let at: usize = attr(&dom, "status", "data-frame").unwrap().parse().unwrap();
+    // 5 s × 5 = 25 s (seen: 25.2–25.3 s, under load too); the player shows the last
+    // step at or before its clock, and a timer may fire late, so 20–30 s.
+    let played_s = frames[at].time_s - t;
+    eprintln!("played {played_s:.2} s of the episode in the 5 s budget at 5×");
     assert!(
-        at > j,
-        "still at step {at} after playing from step {j}, three times"
+        (20.0..=30.0).contains(&played_s),
+        "played {played_s:.2} s of the episode (step {j} to {at}) in a 5 s budget at 5×"
     );
     screenshot(&bin, &html, "replay.png", "1280,900", &format!("#t={t:.3}"));
 }

@@ -213,16 +213,27 @@
     return lo;
   }
 
-  var playing = false, last = 0, simT = 0;
+  // Playback runs on animation frames, with a timer as a fallback: a page the browser
+  // does not paint (headless, or a frame budget run in virtual time) still plays, at
+  // about 10 steps a second of wall time. Time is read from one clock
+  // (performance.now), and never runs backwards.
+  var playing = false, last = 0, simT = 0, frameReq = 0, timer = 0;
   var playBtn = el("play"), speedSel = el("speed");
-  function tick(now) {
+  function schedule() {
+    frameReq = requestAnimationFrame(tick);
+    timer = setTimeout(tick, 100);
+  }
+  function tick() {
+    cancelAnimationFrame(frameReq);
+    clearTimeout(timer);
     if (!playing) return;
-    simT += ((now - last) / 1000) * Number(speedSel.value);
+    var now = performance.now();
+    simT += (Math.max(0, now - last) / 1000) * Number(speedSel.value);
     last = now;
     var j = frameAt(simT);
     if (j !== idx) show(j);
     if (idx >= N - 1) { pause(); return; }
-    requestAnimationFrame(tick);
+    schedule();
   }
   function play() {
     if (idx >= N - 1) show(0);
@@ -231,10 +242,12 @@
     last = performance.now();
     playBtn.textContent = "❚❚ pause";
     statusEl.setAttribute("data-playing", "1");
-    requestAnimationFrame(tick);
+    schedule();
   }
   function pause() {
     playing = false;
+    cancelAnimationFrame(frameReq);
+    clearTimeout(timer);
     playBtn.textContent = "▶ play";
     statusEl.setAttribute("data-playing", "0");
   }
