@@ -3,9 +3,11 @@
 //! chosen action and Q of that action; the last reward) into the live world's
 //! [`LearnerSlot`], so that the world shows them without depending on the learner.
 //!
-//! The paper's [`brids_learn::Team`] reports its states, rewards ρ and Q values; the
-//! bandit ([`brids_learn::BanditTeam`]) its bearing state, the rewards credited (cm)
-//! and, as "Q", the posterior mean reward of each chosen action (cm per iteration).
+//! The paper's [`brids_learn::Team`] reports its states, rewards ρ and Q values, and
+//! whether each choice was the ε coin's exploration; the bandit
+//! ([`brids_learn::BanditTeam`]) its bearing state, the rewards credited (cm), as "Q"
+//! the posterior mean reward of each chosen action (cm per iteration), and whether a
+//! choice explored (its posterior mean was not the highest allowed).
 //! For scripted actors the slot stays empty (the console shows `-`, and the targets).
 
 use crate::checkpoint::Checkpointed;
@@ -28,6 +30,12 @@ impl<'a, A> Watched<'a, A> {
             slot,
             bandit_choice: None,
         }
+    }
+
+    /// Robot k's `explored` from the report written at the choice.
+    fn explored_at_choice(&self, k: usize) -> Option<bool> {
+        let slot = self.slot.lock().ok()?;
+        slot.robots.get(k).copied().flatten()?.explored
     }
 
     fn write(&self, report: LearnerReport) {
@@ -53,12 +61,12 @@ impl<A: Actor + Checkpointed> Actor for Watched<'_, A> {
         let Some(beetle) = observation.now.beetles.first() else {
             return Ok(());
         };
-        let state = match (self.inner.learner(), self.inner.bandit()) {
-            (Some(team), _) => team.encode(beetle),
+        let (state, explored) = match (self.inner.learner(), self.inner.bandit()) {
+            (Some(team), _) => (team.encode(beetle), team.last_explored().to_vec()),
             (None, Some(bandit)) => {
                 let s = bandit.state_of(beetle);
                 self.bandit_choice = Some((beetle.field, s));
-                s
+                (s, bandit.last_explored().to_vec())
             }
             (None, None) => return Ok(()),
         };
@@ -66,11 +74,12 @@ impl<A: Actor + Checkpointed> Actor for Watched<'_, A> {
         self.write(LearnerReport {
             robots: actions
                 .iter()
-                .map(|&action| {
+                .enumerate()
+                .map(|(k, &action)| {
                     Some(LearnerStatus {
                         state,
                         action,
-                        explored: None,
+                        explored: explored.get(k).copied(),
                         q: None,
                     })
                 })
@@ -93,7 +102,7 @@ impl<A: Actor + Checkpointed> Actor for Watched<'_, A> {
                     Some(LearnerStatus {
                         state,
                         action,
-                        explored: None,
+                        explored: self.explored_at_choice(k),
                         q: Some(bandit.mean_reward_cm(k, field, state, action)),
                     })
                 })
@@ -117,7 +126,7 @@ impl<A: Actor + Checkpointed> Actor for Watched<'_, A> {
                     Some(LearnerStatus {
                         state: r.state,
                         action,
-                        explored: None,
+                        explored: self.explored_at_choice(k),
                         q: r.q_updated.get(k).copied(),
                     })
                 })
@@ -179,6 +188,14 @@ mod tests {
         let report = slot.lock().unwrap().clone();
         assert_eq!(report.robots.len(), 2);
         assert!(report.robots.iter().all(|r| r.unwrap().state == 0));
+        // A fresh table: every posterior mean is the prior's 2 cm, so no choice had a
+        // mean below the best: neither explored.
+        assert!(
+            report
+                .robots
+                .iter()
+                .all(|r| r.unwrap().explored == Some(false))
+        );
         // It walks 3 cm toward the sub-goal and robot 0 (ahead, action 1): robot 0 is
         // credited d = 3, robot 1 (behind, action 13) 0; mean 1.5. Posterior means as
         // in brids-learn's `posterior_means_by_hand…`: (3 + 2)/2 = 2.5 and (0 + 2)/2 = 1.
@@ -204,5 +221,36 @@ mod tests {
         assert_eq!((r0.state, r0.action, r1.action), (0, 1, 13));
         assert!((r0.q.unwrap() - 2.5).abs() < 1e-12, "{r0:?}");
         assert!((r1.q.unwrap() - 1.0).abs() < 1e-12, "{r1:?}");
+        // What the choice said stays with the learning step's report.
+        assert_eq!((r0.explored, r1.explored), (Some(false), Some(false)));
+    }
+
+    #[test]
+    fn the_paper_teams_exploration_reaches_the_console() {
+        use brids_learn::{FisModels, LearnerConfig, RewardKind, SharingKind, Team};
+        // ε = 1 at the start: every choice is the coin's exploration.
+        let mut c = LearnerConfig::default();
+        c.reward.model = RewardKind::Simple;
+        c.sharing.strategy = SharingKind::Average;
+        c.epsilon.start = 1.0;
+        let mut team = Team::new(c.validate("test").unwrap(), &FisModels::none(), 3).unwrap();
+        let slot = LearnerSlot::default();
+        let mut watched = Watched::new(&mut team, slot.clone());
+        let robots = [Vec2::new(76.0, 50.0), Vec2::new(24.0, 50.0)];
+        let obs = Observation {
+            now: snap(50.0, robots),
+            feasible: vec![vec![true; 24]; 2],
+            iteration: 0,
+        };
+        watched.start_episode(1).unwrap();
+        let mut out = [0; 2];
+        watched.act(&obs, &mut out).unwrap();
+        let report = slot.lock().unwrap().clone();
+        assert!(
+            report
+                .robots
+                .iter()
+                .all(|r| r.unwrap().explored == Some(true))
+        );
     }
 }

@@ -54,7 +54,7 @@ pub use fis::{
 pub use qtable::{QTable, Shape};
 pub use reward::{RewardModel, Rewarded, SimpleReward, goal_progress_cm, robot_approach_cm};
 pub use schedule::Schedule;
-pub use select::epsilon_greedy;
+pub use select::{epsilon_greedy, epsilon_greedy_explained};
 pub use sharing::{
     Average, Expertness, FieldSharing, NoSharing, SharingReport, SharingStrategy, Wss,
 };

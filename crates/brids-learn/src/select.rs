@@ -18,6 +18,18 @@ pub fn epsilon_greedy<R: Rng + ?Sized>(
     epsilon: f64,
     rng: &mut R,
 ) -> Option<usize> {
+    epsilon_greedy_explained(q_row, mask, epsilon, rng).map(|(a, _)| a)
+}
+
+/// [`epsilon_greedy`], also saying whether the ε coin chose exploration (then the
+/// action is uniformly random among the feasible ones, and may still be a best one).
+/// The same draws in the same order: the two give the same action for one generator.
+pub fn epsilon_greedy_explained<R: Rng + ?Sized>(
+    q_row: &[f64],
+    mask: &[bool],
+    epsilon: f64,
+    rng: &mut R,
+) -> Option<(usize, bool)> {
     debug_assert_eq!(q_row.len(), mask.len());
     // One pass for the feasible count, the best value, its ties and its first index.
     let (mut feasible, mut ties, mut first_best) = (0usize, 0usize, 0usize);
@@ -39,7 +51,7 @@ pub fn epsilon_greedy<R: Rng + ?Sized>(
     }
     let explore = rng.random::<f64>() < epsilon;
     if !explore && ties == 1 {
-        return Some(first_best);
+        return Some((first_best, false));
     }
     // ties = 0 only when every feasible value is NaN: then nothing is best, pick uniformly.
     let (count, pick_best) = if explore || ties == 0 {
@@ -56,7 +68,7 @@ pub fn epsilon_greedy<R: Rng + ?Sized>(
     for (a, (&q, &m)) in q_row.iter().zip(mask).enumerate() {
         if m && (!pick_best || q == best) {
             if left == 0 {
-                return Some(a);
+                return Some((a, explore));
             }
             left -= 1;
         }
@@ -70,6 +82,29 @@ mod tests {
     use proptest::prelude::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn explained_says_when_the_coin_explored_and_draws_the_same() {
+        // ε = 0: never exploring; ε = 1: always (the coin is < 1 for every draw).
+        let q = [0.0, 2.0, 1.0];
+        let m = [true; 3];
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        assert_eq!(
+            epsilon_greedy_explained(&q, &m, 0.0, &mut rng),
+            Some((1, false))
+        );
+        for _ in 0..20 {
+            let (_, explored) = epsilon_greedy_explained(&q, &m, 1.0, &mut rng).unwrap();
+            assert!(explored);
+        }
+        // Same generator state, same action, for ε in between.
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(3), ChaCha8Rng::seed_from_u64(3));
+        for _ in 0..200 {
+            let plain = epsilon_greedy(&q, &m, 0.4, &mut a);
+            let told = epsilon_greedy_explained(&q, &m, 0.4, &mut b).map(|(x, _)| x);
+            assert_eq!(plain, told);
+        }
+    }
 
     #[test]
     fn epsilon_zero_picks_the_argmax() {

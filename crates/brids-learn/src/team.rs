@@ -6,7 +6,7 @@ use crate::error::LearnError;
 use crate::fis::FisModels;
 use crate::qtable::QTable;
 use crate::reward::{RewardModel, goal_progress_cm, robot_approach_cm};
-use crate::select::epsilon_greedy;
+use crate::select::epsilon_greedy_explained;
 use crate::sharing::{ShareScratch, SharingReport, SharingStrategy, share_round};
 use crate::state::LearnerState;
 use brids_env::{
@@ -92,6 +92,8 @@ pub struct Team {
     share: ShareScratch,
     /// What the last [`Actor::observe`] computed (reused buffers).
     last_report: StepReport,
+    /// Per robot: whether its last choice was the ε coin's exploration.
+    explored: Vec<bool>,
 }
 
 impl std::fmt::Debug for Team {
@@ -171,6 +173,7 @@ impl Team {
         Self {
             separation: Separation::new(params.action_set(), params.min_separation_cm()),
             last_report: StepReport::default(),
+            explored: vec![false; params.robots()],
             mask: vec![false; a],
             share: ShareScratch::default(),
             pending: None,
@@ -287,8 +290,11 @@ impl Team {
                 Fallback::All => self.stats.fallbacks_all += 1,
             }
             let row = self.state.q.row(k, field, state);
-            rest[0] = epsilon_greedy(row, &self.mask, epsilon, &mut self.state.rng)
-                .expect("mask has a feasible action");
+            let (a, explored) =
+                epsilon_greedy_explained(row, &self.mask, epsilon, &mut self.state.rng)
+                    .expect("mask has a feasible action");
+            rest[0] = a;
+            self.explored[k] = explored;
         }
         self.pending = Some(Pending {
             state,
@@ -557,6 +563,13 @@ impl Team {
     /// What the last step seen through [`Actor::observe`] computed (states, rewards).
     pub fn last_report(&self) -> &StepReport {
         &self.last_report
+    }
+
+    /// Per robot: whether the last [`Team::select`] explored (the ε coin chose a
+    /// uniformly random feasible action) rather than took a best one; all false before
+    /// the first choice.
+    pub fn last_explored(&self) -> &[bool] {
+        &self.explored
     }
 }
 

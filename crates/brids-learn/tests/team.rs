@@ -226,7 +226,42 @@ fn epsilon_zero_team_exploits_learned_values() {
     t.learn(&start, &start, &better, &[13], true).unwrap();
     for _ in 0..50 {
         assert_eq!(t.select(&start, &[vec![true; 24]]).unwrap(), vec![13]);
+        assert_eq!(t.last_explored(), &[false]);
     }
+}
+
+#[test]
+fn the_team_says_which_choices_explored() {
+    // ε = 0.5 for every choice (start and floor): the coin explores about half the
+    // time; an explored choice is any action, a greedy one is the learnt action 13
+    // (Q = 0.85, every other 0). Over 400 choices both kinds occur, every greedy choice
+    // is 13, and an explored one is 13 only by chance (1 in 24).
+    let mut t = team(
+        |c| {
+            c.epsilon.start = 0.5;
+            c.epsilon.floor = 0.5;
+            c.robots = 1;
+        },
+        4,
+    );
+    let goal = Vec2::new(100.0, 40.0);
+    let start = snap(Pose::new(50.0, 40.0, 0.0), 0, goal, &[(0.0, 0.0)]);
+    let better = snap(Pose::new(55.0, 40.0, 0.0), 0, goal, &[(0.0, 0.0)]);
+    assert_eq!(t.last_explored(), &[false], "before any choice");
+    t.learn(&start, &start, &better, &[13], true).unwrap();
+    let (mut explored, mut explored_13) = (0, 0);
+    for _ in 0..400 {
+        let a = t.select(&start, &[vec![true; 24]]).unwrap()[0];
+        if t.last_explored()[0] {
+            explored += 1;
+            explored_13 += usize::from(a == 13);
+        } else {
+            assert_eq!(a, 13, "a greedy choice is the best action");
+        }
+    }
+    // Binomial(400, 0.5): 200 ± 10 (sd); 150..250 is 5 sd either side.
+    assert!((150..250).contains(&explored), "{explored} of 400 explored");
+    assert!(explored_13 < explored / 4, "{explored_13} of {explored}");
 }
 
 proptest! {

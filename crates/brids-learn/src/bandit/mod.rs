@@ -77,6 +77,8 @@ pub struct BanditTeam {
     bad_end: bool,
     /// This episode's summed team reward so far (d less the end penalty), cm.
     episode_score: f64,
+    /// Per robot: whether its last choice explored (see [`BanditTeam::last_explored`]).
+    explored: Vec<bool>,
 }
 
 fn input(call: &'static str, message: String) -> LearnError {
@@ -106,6 +108,7 @@ impl BanditTeam {
             followed: None,
             bad_end: false,
             episode_score: 0.0,
+            explored: vec![false; learner.robots()],
             robots: learner.robots(),
             fields: learner.fields(),
             actions,
@@ -128,6 +131,15 @@ impl BanditTeam {
     /// The body-frame state of `beetle` (the sector of its sub-goal's bearing).
     pub fn state_of(&self, beetle: &brids_env::BeetleObs) -> usize {
         bearing_state(&beetle.pose, beetle.subgoal, self.params.bearing_sectors)
+    }
+
+    /// Per robot: whether its last choice explored, i.e. was not a choice of highest
+    /// posterior mean among the actions it was allowed: a Thompson draw (or the
+    /// response model's optimism bonus) that put another first, or the greedy
+    /// variant's ε coin. A robot held by the episode's mode did not explore. All false
+    /// before the first choice.
+    pub fn last_explored(&self) -> &[bool] {
+        &self.explored
     }
 
     /// Each robot's reward credited for the last iteration observed, cm (0 before one).
@@ -173,23 +185,27 @@ impl BanditTeam {
     /// The value an action is ranked by: a posterior draw (Thompson) or the posterior
     /// mean (greedy), of the table's mean reward or of the response model's predicted
     /// progress.
-    fn score(&mut self, g: usize, at: &Pending, a: usize) -> f64 {
+    /// Also the value ranked by the posterior mean alone, which says whether the
+    /// choice explored.
+    fn score(&mut self, g: usize, at: &Pending, a: usize) -> (f64, f64) {
         if self.params.model == ValueModel::Response {
             return self.score_response(g, at, a);
         }
         let (mean, sd) = self.state.table.posterior_of(&self.params, g, at.state, a);
-        match self.params.exploration {
+        let score = match self.params.exploration {
             Exploration::Thompson => {
                 mean + sd * brids_env::draw::standard_normal(&mut self.state.rng)
             }
             Exploration::Greedy => mean,
-        }
+        };
+        (score, mean)
     }
 
     /// The response model's score of point `a` (module [`response`]): the predicted
     /// progress of a displacement drawn from its posterior (its mean with `greedy`),
-    /// plus the fading optimism bonus, minus `end_penalty_cm` × its bad-end rate.
-    fn score_response(&mut self, g: usize, at: &Pending, a: usize) -> f64 {
+    /// plus the fading optimism bonus, minus `end_penalty_cm` × its bad-end rate; and
+    /// the same of the mean displacement without the bonus.
+    fn score_response(&mut self, g: usize, at: &Pending, a: usize) -> (f64, f64) {
         let prior = self.prior();
         let p = &self.params;
         let q = self.state.response.posterior(g, a, &prior);
@@ -200,8 +216,11 @@ impl BanditTeam {
             }
             Exploration::Greedy => q.mean,
         };
-        predicted_progress_cm(&at.pose, disp, at.subgoal) + q.bonus_cm
-            - p.end_penalty_cm * q.bad_rate
+        let penalty = p.end_penalty_cm * q.bad_rate;
+        (
+            predicted_progress_cm(&at.pose, disp, at.subgoal) + q.bonus_cm - penalty,
+            predicted_progress_cm(&at.pose, q.mean, at.subgoal) - penalty,
+        )
     }
 
     /// The response model's settings as a [`Prior`].
@@ -213,7 +232,8 @@ impl BanditTeam {
     /// separation rule falls back to every action).
     /// With `hold_ok`, Hold (index `self.mask.len()`) is one more candidate, after the
     /// points.
-    fn choose(&mut self, g: usize, at: &Pending, hold_ok: bool) -> usize {
+    /// Also whether the choice explored ([`BanditTeam::last_explored`]).
+    fn choose(&mut self, g: usize, at: &Pending, hold_ok: bool) -> (usize, bool) {
         let hold = Choice::hold_index(&self.actions);
         let allowed = |a: usize, mask: &[bool]| if a == hold { hold_ok } else { mask[a] };
         if self.params.exploration == Exploration::Greedy
@@ -221,21 +241,25 @@ impl BanditTeam {
         {
             let count = self.mask.iter().filter(|&&m| m).count() + usize::from(hold_ok);
             let i = self.state.rng.random_range(0..count);
-            return (0..=hold)
+            let a = (0..=hold)
                 .filter(|&a| allowed(a, &self.mask))
                 .nth(i)
                 .expect("i < count");
+            return (a, true);
         }
-        let mut best = (0, f64::NEG_INFINITY);
+        let (mut best, mut best_mean) = ((0, f64::NEG_INFINITY), f64::NEG_INFINITY);
+        let mut chosen_mean = f64::NEG_INFINITY;
         for a in 0..=hold {
             if allowed(a, &self.mask) {
-                let v = self.score(g, at, a);
+                let (v, mean) = self.score(g, at, a);
                 if v > best.1 {
                     best = (a, v);
+                    chosen_mean = mean;
                 }
+                best_mean = best_mean.max(mean);
             }
         }
-        best.0
+        (best.0, chosen_mean < best_mean)
     }
 
     /// Whether robot k may hold: with Hold enabled, every robot but robot 0 (which
@@ -433,10 +457,11 @@ impl Actor for BanditTeam {
             self.mask = mask;
             if k > 0 && self.episode_hold {
                 out[k] = hold;
+                self.explored[k] = false;
                 continue;
             }
             let hold_ok = self.hold_allowed(k);
-            out[k] = self.choose(self.group(k, b.field), &at, hold_ok);
+            (out[k], self.explored[k]) = self.choose(self.group(k, b.field), &at, hold_ok);
         }
         self.pending = Some(at);
         Ok(())

@@ -536,3 +536,47 @@ fn a_response_models_policy_values_by_hand() {
     // Hold has no displacement of its own: 0.
     assert_eq!(team.mean_reward_cm(1, 0, 0, 24), 0.0);
 }
+
+#[test]
+fn a_choice_explored_when_its_posterior_mean_was_not_the_highest() {
+    // Thompson over the table: action 1 pays 6 cm forty times (mean 5.86, see
+    // `learns_the_paying_action_and_keeps_separation`, the highest), but the draws of
+    // 21 untried actions (prior means 2 to 5.69, sd up to 4) often beat its draw.
+    // Robot 0 has no earlier robot to keep clear of, so every action is allowed to it:
+    // it explored exactly when its action's posterior mean is below the best mean.
+    let mut team = BanditTeam::new(&learner(), params(BanditConfig::default()), 3);
+    for i in 0..40 {
+        iterate(&mut team, [1, 2 * (i % 2)], 6.0, Status::Running);
+    }
+    let beetle = Pose::new(50.0, 50.0, 0.0);
+    let state = 0; // sub-goal straight ahead
+    let best = (0..24)
+        .map(|a| team.mean_reward_cm(0, 0, state, a))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let (mut explored, mut greedy) = (0, 0);
+    for _ in 0..300 {
+        let mut out = [0; 2];
+        team.act(&obs(beetle, 0), &mut out).unwrap();
+        let mean = team.mean_reward_cm(0, 0, state, out[0]);
+        assert_eq!(team.last_explored()[0], mean < best, "action {}", out[0]);
+        if team.last_explored()[0] {
+            explored += 1;
+        } else {
+            greedy += 1;
+        }
+    }
+    assert!(
+        explored > 0 && greedy > 0,
+        "{explored} explored, {greedy} not"
+    );
+    // The greedy variant's ε coin: ε = 1 explores every time.
+    let c = BanditConfig {
+        exploration: Exploration::Greedy,
+        epsilon: 1.0,
+        ..BanditConfig::default()
+    };
+    let mut team = BanditTeam::new(&learner(), params(c), 5);
+    let mut out = [0; 2];
+    team.act(&obs(beetle, 0), &mut out).unwrap();
+    assert_eq!(team.last_explored(), &[true, true]);
+}
