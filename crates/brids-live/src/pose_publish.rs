@@ -1,12 +1,22 @@
 //! Publishing poses for other programs, as a tracker does: one frame of poses encoded in
 //! a tracker protocol (one TUIO bundle, or JSON lines) with a calibration inverted, so a
 //! listener using that calibration maps them back to arena centimetres. The fake lab's
-//! tracker and `brids track --publish` both send through here.
+//! tracker and `brids track --publish` both send through here ([`PublishLink`]).
 
 use crate::rig::TrackerKind;
 use crate::tuio::{self, TuioFrame, TuioObject};
 use crate::{Calibration, LiveError, Pose, Quality, pose_json};
-use std::net::{SocketAddr, UdpSocket};
+use std::io::Write;
+use std::net::{SocketAddr, TcpStream, UdpSocket};
+use std::time::{Duration, Instant};
+
+/// How long connecting to a listening host may take before this frame is dropped.
+const CONNECT_TIMEOUT: Duration = Duration::from_millis(50);
+/// How long after a failed connection the next frame tries again.
+const CONNECT_RETRY: Duration = Duration::from_millis(500);
+/// How long a write to the host may block before the connection is given up (and
+/// made again later): a host that stops reading must not stall the tracker.
+const WRITE_TIMEOUT: Duration = Duration::from_millis(200);
 
 /// One pose in a published frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,11 +78,108 @@ pub fn encode_frame(
     }
 }
 
-/// Sends frames of poses over UDP to one listener (TUIO or JSON lines).
+/// How published frames travel to a host: datagrams to its UDP port (TUIO, JSON
+/// lines), or JSON lines over one TCP connection to its listening port (the rig's
+/// `json_tcp`: the host listens, the tracker connects). The connection is made at the
+/// first frame and again after it breaks, at most every half second; frames sent
+/// while there is none are dropped, as a host that is not up misses a real tracker's.
+#[derive(Debug)]
+pub enum PublishLink {
+    /// Datagrams.
+    Udp {
+        /// Our socket.
+        socket: UdpSocket,
+        /// The host's.
+        to: SocketAddr,
+    },
+    /// One TCP connection.
+    Tcp {
+        /// The host's listening address.
+        to: SocketAddr,
+        /// The connection, once made.
+        stream: Option<TcpStream>,
+        /// When to try connecting again.
+        retry_at: Instant,
+    },
+}
+
+impl PublishLink {
+    /// The way to a host at `to` speaking `kind` (a camera sends frames, not poses:
+    /// refused). The UDP socket is bound on `to`'s loopback, or on every interface of
+    /// its family for another machine.
+    pub fn open(kind: TrackerKind, to: SocketAddr) -> Result<Self, LiveError> {
+        let name = format!("publishing to {to}");
+        Ok(match kind {
+            TrackerKind::TuioUdp | TrackerKind::JsonUdp => {
+                let local = match (to.ip().is_loopback(), to.is_ipv6()) {
+                    (true, false) => "127.0.0.1:0",
+                    (true, true) => "[::1]:0",
+                    (false, false) => "0.0.0.0:0",
+                    (false, true) => "[::]:0",
+                };
+                let socket = UdpSocket::bind(local).map_err(|e| LiveError::io(name, e))?;
+                PublishLink::Udp { socket, to }
+            }
+            TrackerKind::JsonTcp => PublishLink::Tcp {
+                to,
+                stream: None,
+                retry_at: Instant::now(),
+            },
+            TrackerKind::Camera => {
+                return Err(LiveError::io(
+                    name,
+                    std::io::Error::new(
+                        std::io::ErrorKind::Unsupported,
+                        "a camera sends frames, not poses: publish TUIO or JSON lines",
+                    ),
+                ));
+            }
+        })
+    }
+
+    /// Sends one frame's bytes: `Ok(true)` when they left, `Ok(false)` when no host
+    /// took them (a UDP port refusing, no TCP connection, or one that broke now: it is
+    /// made again later); an error only for any other UDP failure.
+    pub fn send(&mut self, bytes: &[u8]) -> std::io::Result<bool> {
+        match self {
+            PublishLink::Udp { socket, to } => match socket.send_to(bytes, *to) {
+                Ok(_) => Ok(true),
+                Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(false),
+                Err(e) => Err(e),
+            },
+            PublishLink::Tcp {
+                to,
+                stream,
+                retry_at,
+            } => {
+                if stream.is_none() && Instant::now() >= *retry_at {
+                    *retry_at = Instant::now() + CONNECT_RETRY;
+                    *stream = TcpStream::connect_timeout(to, CONNECT_TIMEOUT)
+                        .ok()
+                        .filter(|s| s.set_write_timeout(Some(WRITE_TIMEOUT)).is_ok());
+                }
+                let sent = stream.as_mut().is_some_and(|s| s.write_all(bytes).is_ok());
+                if !sent {
+                    *stream = None;
+                }
+                Ok(sent)
+            }
+        }
+    }
+
+    /// The host's address.
+    pub fn to(&self) -> SocketAddr {
+        match self {
+            PublishLink::Udp { to, .. } | PublishLink::Tcp { to, .. } => *to,
+        }
+    }
+}
+
+/// Sends frames of poses to one listener: TUIO or JSON lines over UDP, or JSON lines
+/// over TCP ([`PublishLink`]).
 #[derive(Debug)]
 pub struct PosePublisher {
-    socket: UdpSocket,
-    to: SocketAddr,
+    link: PublishLink,
     kind: TrackerKind,
     calibration: Calibration,
     source: String,
@@ -80,7 +187,7 @@ pub struct PosePublisher {
 }
 
 impl PosePublisher {
-    /// A publisher to `to` in `kind` (`TuioUdp` or `JsonUdp`; TCP is refused), positions
+    /// A publisher to `to` in `kind` (`TuioUdp`, `JsonUdp` or `JsonTcp`), positions
     /// through `calibration` inverted, TUIO frames naming `source`. A non-loopback `to`
     /// needs `allow_remote`.
     pub fn open(
@@ -90,29 +197,11 @@ impl PosePublisher {
         allow_remote: bool,
         source: &str,
     ) -> Result<Self, LiveError> {
-        let name = format!("publishing to UDP {to}");
-        if matches!(kind, TrackerKind::JsonTcp | TrackerKind::Camera) {
-            return Err(LiveError::io(
-                name,
-                std::io::Error::new(
-                    std::io::ErrorKind::Unsupported,
-                    "poses are published over UDP only (TUIO or JSON lines)",
-                ),
-            ));
-        }
         if !to.ip().is_loopback() && !allow_remote {
-            return Err(remote_refused(&name));
+            return Err(remote_refused(&format!("publishing to {to}")));
         }
-        let local = match (to.ip().is_loopback(), to.is_ipv6()) {
-            (true, false) => "127.0.0.1:0",
-            (true, true) => "[::1]:0",
-            (false, false) => "0.0.0.0:0",
-            (false, true) => "[::]:0",
-        };
-        let socket = UdpSocket::bind(local).map_err(|e| LiveError::io(name.clone(), e))?;
         Ok(Self {
-            socket,
-            to,
+            link: PublishLink::open(kind, to)?,
             kind,
             calibration,
             source: source.to_string(),
@@ -120,16 +209,20 @@ impl PosePublisher {
         })
     }
 
-    /// Sends one frame of poses (frame numbers count up from 1). A listener that is not
-    /// there yet is not an error (UDP); any other send error is.
-    pub fn send(&mut self, poses: &[PublishedPose]) -> Result<(), LiveError> {
+    /// Sends one frame of poses (frame numbers count up from 1); whether a host took
+    /// it. A host that is not there (yet, or any more) is not an error; any other UDP
+    /// send error is.
+    pub fn send(&mut self, poses: &[PublishedPose]) -> Result<bool, LiveError> {
         self.fseq = self.fseq.wrapping_add(1);
         let bytes = encode_frame(self.fseq, poses, self.kind, &self.calibration, &self.source);
-        match self.socket.send_to(&bytes, self.to) {
-            Ok(_) => Ok(()),
-            Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(()),
-            Err(e) => Err(LiveError::io(format!("publishing to UDP {}", self.to), e)),
-        }
+        self.link
+            .send(&bytes)
+            .map_err(|e| LiveError::io(format!("publishing to {}", self.link.to()), e))
+    }
+
+    /// The listener's address.
+    pub fn to(&self) -> SocketAddr {
+        self.link.to()
     }
 }
 
@@ -182,7 +275,7 @@ mod tests {
     }
 
     #[test]
-    fn a_remote_address_needs_allow_remote_and_tcp_is_refused() {
+    fn a_remote_address_needs_allow_remote_and_a_camera_is_refused() {
         let remote: SocketAddr = "192.0.2.1:3333".parse().unwrap();
         let e = PosePublisher::open(
             TrackerKind::JsonUdp,
@@ -195,13 +288,45 @@ mod tests {
         assert!(e.to_string().contains("--allow-remote"), "{e}");
         let local: SocketAddr = "127.0.0.1:3333".parse().unwrap();
         let e = PosePublisher::open(
-            TrackerKind::JsonTcp,
+            TrackerKind::Camera,
             local,
             Calibration::IDENTITY,
             false,
             "t",
         )
         .unwrap_err();
-        assert!(e.to_string().contains("UDP only"), "{e}");
+        assert!(e.to_string().contains("not poses"), "{e}");
+    }
+
+    #[test]
+    fn json_lines_over_tcp_wait_for_a_host_and_come_back_after_it_goes() {
+        use std::io::{BufRead, BufReader};
+        use std::net::TcpListener;
+        // A port with nobody listening: frames are dropped, not an error.
+        let probe = TcpListener::bind("127.0.0.1:0").unwrap();
+        let to = probe.local_addr().unwrap();
+        drop(probe);
+        let mut out =
+            PosePublisher::open(TrackerKind::JsonTcp, to, Calibration::IDENTITY, false, "t")
+                .unwrap();
+        let frame = [pose(1, Quality::Good)];
+        assert!(!out.send(&frame).unwrap(), "nobody listens yet");
+        // The host comes up: after the retry delay (500 ms) the next frame connects
+        // and arrives as one JSON line.
+        let host = TcpListener::bind(to).unwrap();
+        std::thread::sleep(CONNECT_RETRY + Duration::from_millis(50));
+        assert!(out.send(&frame).unwrap());
+        let (conn, _) = host.accept().unwrap();
+        conn.set_read_timeout(Some(Duration::from_secs(2))).unwrap();
+        let mut lines = BufReader::new(conn);
+        let mut line = String::new();
+        lines.read_line(&mut line).unwrap();
+        assert_eq!(pose_json::decode_lines(&line).unwrap(), [frame[0].pose]);
+        // The host goes away: sends fail quietly (the first may still be buffered by
+        // the kernel), and the link drops the connection to make it again later.
+        drop(lines);
+        drop(host);
+        let sent: Vec<bool> = (0..5).map(|_| out.send(&frame).unwrap()).collect();
+        assert!(sent.contains(&false), "{sent:?}");
     }
 }

@@ -23,6 +23,9 @@ pub struct TrackSummary {
     pub beetle_good: u64,
     /// Robot-frames measured from a tag.
     pub robot_tags: u64,
+    /// Frames a listening program took, when publishing (UDP: every frame sent to a
+    /// port that did not refuse it; TCP: frames written to a connection).
+    pub published: u64,
 }
 
 fn create(path: &Path) -> Result<BufWriter<File>, VisionError> {
@@ -66,8 +69,10 @@ pub fn track_to_csv(
                 })?;
         csv.track(frame.index, &track)?;
         if let Some(p) = publish.as_deref_mut() {
-            p.send(&crate::published_poses(&track, tracker.config()))
+            let took = p
+                .send(&crate::published_poses(&track, tracker.config()))
                 .map_err(VisionError::Publish)?;
+            sum.published += u64::from(took);
         }
         sum.frames += 1;
         sum.rows += track.objects.len() as u64;

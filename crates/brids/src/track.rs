@@ -47,9 +47,11 @@ pub struct TrackArgs {
     /// A tag on the beetle (tag36h11 id): when seen it overrides the blob.
     #[arg(long)]
     beetle_tag: Option<u32>,
-    /// Also send each frame's poses to another program over UDP: `json` lines in arena
-    /// cm, or `tuio` 1.1 normalized through the rig's calibration (with --camera: over
-    /// the platform, image rows down).
+    /// Also send each frame's poses to another program: `json` lines in arena cm over
+    /// UDP, `json-tcp` the same lines over TCP to a program listening at --to (a rig's
+    /// `json_tcp` tracker: `brids live` listens, this connects, and reconnects if the
+    /// connection breaks), or `tuio` 1.1 over UDP normalized through the rig's
+    /// calibration (with --camera: over the platform, image rows down).
     #[arg(long, value_enum, requires = "to")]
     publish: Option<Publish>,
     /// Where to publish, ip:port (loopback unless --allow-remote).
@@ -95,12 +97,25 @@ pub enum DeviceFormat {
 }
 
 /// The protocol `brids track --publish` speaks.
-#[derive(Debug, Clone, Copy, ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
 pub enum Publish {
     /// TUIO 1.1 `/tuio/2Dobj` bundles, one per frame.
     Tuio,
-    /// JSON lines, one per pose (brids-live's pose codec).
+    /// JSON lines, one per pose (brids-live's pose codec), over UDP.
     Json,
+    /// The same JSON lines over TCP, to a program that listens.
+    JsonTcp,
+}
+
+impl Publish {
+    /// As given on the command line.
+    fn name(self) -> &'static str {
+        match self {
+            Publish::Tuio => "tuio",
+            Publish::Json => "json",
+            Publish::JsonTcp => "json-tcp",
+        }
+    }
 }
 
 /// `brids camera ...`.
@@ -203,6 +218,15 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
         sum.robot_tags,
         sum.beetle_good
     )?;
+    if let Some(p) = &publisher {
+        outln!(
+            "published {} of {} frames to {} ({})",
+            sum.published,
+            sum.frames,
+            p.to(),
+            a.publish.map_or("", |p| p.name())
+        )?;
+    }
     Ok(())
 }
 
@@ -277,6 +301,7 @@ fn publisher(
 ) -> anyhow::Result<PosePublisher> {
     let (kind, calibration) = match p {
         Publish::Json => (TrackerKind::JsonUdp, Calibration::IDENTITY),
+        Publish::JsonTcp => (TrackerKind::JsonTcp, Calibration::IDENTITY),
         Publish::Tuio => (
             TrackerKind::TuioUdp,
             rig_calibration.unwrap_or(Calibration {

@@ -184,6 +184,46 @@ fn track_publishes_json_lines_to_a_loopback_listener_and_refuses_a_remote_one() 
     let o = track(&["--publish", "tuio", "--to", "192.0.2.1:3333"]);
     assert!(!o.status.success());
     assert!(text(&o).contains("--allow-remote"), "{}", text(&o));
+
+    // JSON lines over TCP into the host's own listening source (a rig's `json_tcp`):
+    // the tracker connects at its first frame; all three frames' poses arrive, in
+    // order, with the CSV's robot positions.
+    use brids_live::pose_source::PoseSource;
+    let mut host = brids_live::pose_tcp::JsonTcpSource::bind(
+        "127.0.0.1:0".parse().unwrap(),
+        brids_live::Calibration::IDENTITY,
+        false,
+    )
+    .unwrap();
+    let to = host.local_addr().unwrap().to_string();
+    let o = track(&["--publish", "json-tcp", "--to", &to]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains(&format!("published 3 of 3 frames to {to} (json-tcp)")),
+        "{}",
+        text(&o)
+    );
+    let mut got = Vec::new();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    while got.len() < 9 && std::time::Instant::now() < deadline {
+        let polled = host.poll(std::time::Duration::from_millis(100)).unwrap();
+        got.extend(polled.into_iter().map(|r| r.pose));
+    }
+    assert_eq!(got.len(), 9, "{got:?}");
+    for frame in 0..3 {
+        let row: Vec<&str> = csv.lines().nth(1 + 3 * frame).unwrap().split(',').collect();
+        let x: f64 = row[4].parse().unwrap();
+        assert!(
+            (got[3 * frame].x_cm - x).abs() < 1e-3,
+            "{:?} vs {x}",
+            got[3 * frame]
+        );
+    }
+    // Nobody listening: the frames are dropped, the run still succeeds and says so.
+    drop(host);
+    let o = track(&["--publish", "json-tcp", "--to", &to]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("published 0 of 3 frames"), "{}", text(&o));
 }
 
 /// No camera here: a missing device and a device that is not a camera are clear errors.

@@ -1,16 +1,15 @@
-//! The fake lab's wires: a pseudo-terminal per sercom robot, a loopback TCP server per
-//! e-puck2, and the tracker's socket toward the host. Each is polled without blocking
-//! by the fake lab's loop.
+//! The fake lab's wires: a pseudo-terminal per sercom robot and a loopback TCP server
+//! per e-puck2, each polled without blocking by the fake lab's loop. (The tracker's
+//! way to the host is [`crate::pose_publish::PublishLink`], as `brids track`'s.)
 
 use super::lab::Lab;
 use crate::LiveError;
 use crate::epuck2_wifi::COMMAND_LEN;
-use crate::rig::TrackerKind;
 use crate::sercom::LineSplitter;
 use serialport::{SerialPort, TTYPort};
 use std::io::{ErrorKind, Read, Write};
-use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
-use std::time::{Duration, Instant};
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::time::Duration;
 
 /// How long a write to the host may block before the link gives up on it.
 const WRITE_TIMEOUT: Duration = Duration::from_millis(200);
@@ -142,75 +141,5 @@ impl WifiRobot {
             self.conn = None;
         }
         served
-    }
-}
-
-/// The tracker's way to the host: datagrams to its UDP port, or a TCP connection to
-/// its listening port (retried every half second while the host is not up).
-pub enum TrackerOut {
-    /// TUIO or JSON lines over UDP.
-    Udp {
-        /// Our socket.
-        socket: UdpSocket,
-        /// The host's.
-        to: SocketAddr,
-    },
-    /// JSON lines over TCP.
-    Tcp {
-        /// The host's listening address.
-        to: SocketAddr,
-        /// The connection, once made.
-        stream: Option<TcpStream>,
-        /// When to try connecting again.
-        retry_at: Instant,
-    },
-}
-
-impl TrackerOut {
-    /// The way to a host listening at `to` with `kind`.
-    pub fn open(kind: TrackerKind, to: SocketAddr) -> Result<Self, LiveError> {
-        Ok(match kind {
-            TrackerKind::TuioUdp | TrackerKind::JsonUdp => TrackerOut::Udp {
-                socket: UdpSocket::bind("127.0.0.1:0")
-                    .map_err(|e| LiveError::io("the fake tracker's UDP socket", e))?,
-                to,
-            },
-            TrackerKind::Camera => {
-                return Err(LiveError::InvalidRig {
-                    origin: "fake tracker".into(),
-                    problems: vec!["a camera sends frames, not poses (fake_lab::camera)".into()],
-                });
-            }
-            TrackerKind::JsonTcp => TrackerOut::Tcp {
-                to,
-                stream: None,
-                retry_at: Instant::now(),
-            },
-        })
-    }
-
-    /// Sends one frame's bytes; returns whether they left (a host not listening yet
-    /// misses them, as it would miss a real tracker's).
-    pub fn send(&mut self, bytes: &[u8]) -> bool {
-        match self {
-            TrackerOut::Udp { socket, to } => socket.send_to(bytes, *to).is_ok(),
-            TrackerOut::Tcp {
-                to,
-                stream,
-                retry_at,
-            } => {
-                if stream.is_none() && Instant::now() >= *retry_at {
-                    *retry_at = Instant::now() + Duration::from_millis(500);
-                    *stream = TcpStream::connect_timeout(to, Duration::from_millis(50))
-                        .ok()
-                        .filter(|s| s.set_write_timeout(Some(WRITE_TIMEOUT)).is_ok());
-                }
-                let sent = stream.as_mut().is_some_and(|s| s.write_all(bytes).is_ok());
-                if !sent {
-                    *stream = None;
-                }
-                sent
-            }
-        }
     }
 }

@@ -24,6 +24,7 @@ pub mod links;
 pub mod tracker;
 
 use crate::LiveError;
+use crate::pose_publish::PublishLink;
 use crate::rig::{DriverKind, MAX_TIME_SCALE, Rig, RigFile, TableHand, TrackerKind};
 use crate::rig_camera::{CameraConfig, STREAM_PREFIX};
 use crate::table::{TableRequest, TableServer};
@@ -33,7 +34,7 @@ use brids_sim::physical::{PhysicalWorld, RobotsAtPlacement};
 use brids_sim::{SimParams, SimWorld};
 use camera::{CameraOut, CameraStats, FakeCamera, View};
 use lab::Lab;
-use links::{PtyRobot, TrackerOut, WifiRobot};
+use links::{PtyRobot, WifiRobot};
 use std::net::{SocketAddr, TcpListener, UdpSocket};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -115,7 +116,7 @@ enum Output {
     Poses {
         kind: TrackerKind,
         calibration: crate::Calibration,
-        out: TrackerOut,
+        out: PublishLink,
     },
     /// Drawn by the camera and streamed.
     Camera(CameraOut),
@@ -338,7 +339,7 @@ impl FakeLab {
                     out,
                 } => {
                     let bytes = tracker::encode(&frame, *kind, calibration);
-                    if !out.send(&bytes) {
+                    if !matches!(out.send(&bytes), Ok(true)) {
                         self.unsent += 1;
                     }
                 }
@@ -367,7 +368,7 @@ fn open_output(
         return Ok(Output::Poses {
             kind,
             calibration: rig.file.tracker.calibration,
-            out: TrackerOut::open(kind, listen)?,
+            out: PublishLink::open(kind, listen)?,
         });
     };
     let out = CameraOut::start(cam.renderer)?;
