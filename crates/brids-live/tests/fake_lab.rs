@@ -727,9 +727,17 @@ fn with_a_camera_the_fake_lab_writes_a_camera_rig_and_serves_its_frames() {
     use brids_live::rig_camera::CameraFrames;
     let dir = tempfile::tempdir().unwrap();
     let rig_path = write_rig(dir.path(), "tuio_udp", TUIO_CAL);
+    let lens = brids_live::LensDistortion {
+        k1: -0.1,
+        k2: 0.01,
+        cx_px: 4.0,
+        cy_px: 2.0,
+        radius_px: 20f64.sqrt(),
+    };
     let camera = || FakeCamera {
         renderer: Box::new(Dots),
         px_to_cm: [[0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 1.0]],
+        distortion: Some(lens),
         background: None,
         decimate: 1.0,
         width_px: 8,
@@ -742,6 +750,8 @@ fn with_a_camera_the_fake_lab_writes_a_camera_rig_and_serves_its_frames() {
     let rig = Rig::from_file(&out).unwrap();
     assert_eq!(rig.file.tracker.source, TrackerKind::Camera);
     assert_eq!(rig.file.tracker.calibration.homography.unwrap()[0][0], 0.5);
+    // The camera's lens is written beside its homography.
+    assert_eq!(rig.file.tracker.calibration.distortion, Some(lens));
     let CameraFrames::Stream(addr) = rig.camera.unwrap().frames else {
         panic!("not a stream");
     };

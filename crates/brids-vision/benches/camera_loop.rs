@@ -16,8 +16,8 @@ use brids_live::fake_lab::camera::View;
 use brids_live::frame_stream::{self, GrayFrame, StreamFrame};
 use brids_live::pose_source::PoseSource;
 use brids_vision::{
-    Background, Conditions, Sequence, SequenceSpec, StreamSource, ThreadedCameraSource,
-    TrackerConfig, fake_camera,
+    Background, Conditions, FakeCameraSpec, Sequence, SequenceSpec, StreamSource,
+    ThreadedCameraSource, TrackerConfig, fake_camera,
 };
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
 use std::io::BufWriter;
@@ -105,7 +105,8 @@ fn bench(c: &mut Criterion) {
         c.bench_function(&format!("camera_to_pose_{w}x{h}"), |b| {
             b.iter_custom(|iters| (0..iters).map(|_| r.one()).sum())
         });
-        let mut cam = fake_camera(120.0, 90.0, (w, h), Conditions::MILD, 1, None).unwrap();
+        let spec = FakeCameraSpec::overhead((120.0, 90.0), (w, h), Conditions::MILD, 1);
+        let (mut cam, _) = fake_camera(&spec).unwrap();
         let view = View {
             t_s: 0.0,
             captured_unix_us: 0,

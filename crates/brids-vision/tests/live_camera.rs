@@ -7,8 +7,8 @@ use brids_live::fake_lab::camera::View;
 use brids_live::rig::Rig;
 use brids_live::rig_open::CameraOpener;
 use brids_vision::{
-    Background, Conditions, RigCamera, SequenceSpec, Tracker, TrackerConfig, fake_camera,
-    read_frame, synth_to_dir,
+    Background, Conditions, FakeCameraSpec, FakeView, RigCamera, SequenceSpec, TagDetector,
+    TagSettings, Tracker, TrackerConfig, fake_camera, read_frame, synth_to_dir,
 };
 use image::GrayImage;
 use std::path::{Path, PathBuf};
@@ -91,11 +91,19 @@ fn opening_errors_name_the_stream_and_the_missing_homography() {
 fn the_fake_labs_camera_draws_views_that_track_back_to_their_poses() {
     let dir = tempfile::tempdir().unwrap();
     let bg_path = dir.path().join("bg.png");
-    let mut cam =
-        fake_camera(120.0, 90.0, (960, 720), Conditions::MILD, 3, Some(&bg_path)).unwrap();
+    let spec = FakeCameraSpec {
+        background: Some(&bg_path),
+        ..FakeCameraSpec::overhead((120.0, 90.0), (960, 720), Conditions::MILD, 3)
+    };
+    let (mut cam, cal) = fake_camera(&spec).unwrap();
+    // Calibrated from the grid's tags (no lens: a homography alone), not told the truth.
+    assert_eq!((cam.distortion, cal.fit.used.len()), (None, 30));
+    assert!(cal.max_error_cm < 0.1, "{cal:?}");
+    assert!(dir.path().join("bg.grid.png").is_file() && dir.path().join("bg.grid.csv").is_file());
     let h = brids_vision::Homography(cam.px_to_cm);
-    // 960 / 130 = 7.38 px/cm, 3.7 px per 0.5 cm cell: decimation 1.
+    // min(960 / 130, 720 / 100) = 7.2 px/cm, 3.6 px per 0.5 cm cell: decimation 1.
     assert_eq!(cam.decimate, 1.0);
+    assert!((cal.min_px_per_cell - 3.6).abs() < 1e-9, "{cal:?}");
     let robots = [
         (1, Pose::new(30.0, 20.0, 0.4)),
         (2, Pose::new(90.0, 65.0, -2.0)),
@@ -126,4 +134,122 @@ fn the_fake_labs_camera_draws_views_that_track_back_to_their_poses() {
         let dh = brids_geom::wrap_angle(p.heading_rad - want.heading_rad).abs();
         assert!(dh < 0.26, "marker {id}: heading {dh} rad off");
     }
+}
+
+/// Robots (tag ids 1–8) spread over the platform, near its corners and edges too,
+/// where the lens bends most.
+fn spread_robots() -> Vec<(u32, Pose)> {
+    [
+        (6.0, 6.0),
+        (114.0, 6.0),
+        (114.0, 84.0),
+        (6.0, 84.0),
+        (60.0, 45.0),
+        (60.0, 6.0),
+        (114.0, 45.0),
+        (30.0, 70.0),
+    ]
+    .into_iter()
+    .zip(1..)
+    .map(|((x, y), id)| (id, Pose::new(x, y, 0.3 * f64::from(id))))
+    .collect()
+}
+
+/// The largest distance, cm, between each robot and its tag's centre in `frame`
+/// mapped through `map`; every robot's tag must be found.
+fn tag_error_cm(
+    frame: &GrayImage,
+    robots: &[(u32, Pose)],
+    map: &brids_vision::PixelMap,
+    decimate: f32,
+) -> f64 {
+    let settings = TagSettings {
+        decimate,
+        ..TagSettings::default()
+    };
+    let found = TagDetector::new(settings).unwrap().detect(frame).unwrap();
+    robots
+        .iter()
+        .map(|(id, want)| {
+            let d = found.iter().find(|d| d.id == *id);
+            let d = d.unwrap_or_else(|| panic!("tag {id} not found"));
+            let (x, y) = map.to_cm(d.center_px.0, d.center_px.1).unwrap();
+            (x - want.pos.x).hypot(y - want.pos.y)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The fake lab with a tilted camera behind a strong barrel lens writes a rig calibrated
+/// from its own grid frame; that rig's map puts the rendered robots' tag centres on the
+/// lab's true robot positions, and the same rig without its `distortion` entry does not.
+#[test]
+fn a_tilted_lens_camera_writes_a_calibrated_rig_that_maps_tags_to_the_truth() {
+    use brids_live::fake_lab::{FakeLab, FakeLabOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let view = FakeView {
+        tilt: 0.05,
+        k1: -0.15,
+        k2: 0.02,
+    };
+    let spec = FakeCameraSpec {
+        view,
+        ..FakeCameraSpec::overhead((120.0, 90.0), (960, 720), Conditions::MILD, 7)
+    };
+    // One camera for the lab (its rig), one to draw frames here: the same spec draws and
+    // calibrates the same (seeded), so both carry the same fit.
+    let (for_lab, cal) = fake_camera(&spec).unwrap();
+    let (mut cam, again) = fake_camera(&spec).unwrap();
+    assert_eq!(cal, again);
+    let lens = cal.fit.distortion.expect("a lens fitted");
+    // Hand-checked bounds around the true k1 −0.15, k2 0.02 (measured −0.1502, 0.0198).
+    assert!(
+        (lens.k1 + 0.15).abs() < 0.01 && (lens.k2 - 0.02).abs() < 0.02,
+        "{lens:?}"
+    );
+    assert!(
+        cal.fit.used.len() >= 25 && cal.max_error_cm < 0.2,
+        "{cal:?}"
+    );
+    eprintln!(
+        "fitted k1 {:.4}, k2 {:.4}, {} grid tags, rms {:.3} px, {:.3} cm off the truth at most",
+        lens.k1,
+        lens.k2,
+        cal.fit.used.len(),
+        cal.fit.rms_px.unwrap_or(f64::NAN),
+        cal.max_error_cm
+    );
+
+    let rig_in = configs().join("rig/fake-lab-operator.toml");
+    let lab = FakeLab::open_with_camera(&rig_in, FakeLabOptions::default(), Some(for_lab));
+    let lab = lab.unwrap();
+    let rig_path = dir.path().join("rig.toml");
+    lab.write_rig(&rig_path).unwrap();
+    drop(lab);
+    let mut rig = Rig::from_file(&rig_path).unwrap();
+    assert_eq!(rig.file.tracker.calibration.distortion, Some(lens));
+
+    let robots = spread_robots();
+    let g = cam
+        .renderer
+        .render(&View {
+            t_s: 0.0,
+            captured_unix_us: 0,
+            robots: robots.clone(),
+            beetle: None,
+        })
+        .unwrap();
+    let frame = GrayImage::from_raw(g.width_px, g.height_px, g.pixels).unwrap();
+    let rig_map = |rig: &Rig| {
+        let config = brids_vision::live_camera::tracker_config(rig).unwrap();
+        *Tracker::new(config).unwrap().pixel_map()
+    };
+    let with_lens = tag_error_cm(&frame, &robots, &rig_map(&rig), cam.decimate);
+    rig.file.tracker.calibration.distortion = None;
+    let without = tag_error_cm(&frame, &robots, &rig_map(&rig), cam.decimate);
+    eprintln!("robot tag centres: {with_lens:.3} cm off with the lens, {without:.3} cm without");
+    assert!(with_lens <= 0.5, "{with_lens} cm with the fitted lens");
+    assert!(
+        without > 2.0 * 0.5 && without > 5.0 * with_lens,
+        "{without} cm without"
+    );
 }

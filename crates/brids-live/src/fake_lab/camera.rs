@@ -49,8 +49,13 @@ pub trait FrameRenderer: Send {
 pub struct FakeCamera {
     /// Draws the frames.
     pub renderer: Box<dyn FrameRenderer>,
-    /// Pixel → arena cm, row-major (the rig's `tracker.calibration.homography`).
+    /// Pixel → arena cm, row-major (the rig's `tracker.calibration.homography`): of
+    /// undistorted pixels when `distortion` is given. The binary writes what it
+    /// calibrated from a frame of its own camera, not the renderer's truth.
     pub px_to_cm: [[f64; 3]; 3],
+    /// The lens the homography was fitted through (the rig's
+    /// `tracker.calibration.distortion`); `None`: pixels are mapped as they are.
+    pub distortion: Option<crate::LensDistortion>,
     /// The empty platform as an image file, absolute (the rig's
     /// `tracker.camera.background`), if the binary wrote one.
     pub background: Option<PathBuf>,

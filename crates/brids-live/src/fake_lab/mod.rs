@@ -377,6 +377,7 @@ fn open_output(
     t.allow_remote = false;
     t.calibration = crate::Calibration {
         homography: Some(cam.px_to_cm),
+        distortion: cam.distortion,
         ..crate::Calibration::IDENTITY
     };
     t.camera = Some(CameraConfig {
