@@ -82,6 +82,28 @@ pub struct FakeLabArgs {
     /// The camera's picture conditions.
     #[arg(long, value_enum, default_value_t = Quality::Mild, requires = "camera")]
     conditions: Quality,
+    /// The camera's keystone tilt, a fraction of the image, 0 to 0.15 (as `brids camera
+    /// synth --tilt`: 0 straight overhead, 0.05 the top edge 10 % narrower).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        allow_negative_numbers = true,
+        requires = "camera"
+    )]
+    camera_tilt: f64,
+    /// The camera's radial lens distortion `k1[,k2]` (Brown, centred, ρ = 1 at the
+    /// image corners, k1 < 0 barrel; |k1| ≤ 0.25, |k2| ≤ 0.1) [default: none].
+    #[arg(long, allow_hyphen_values = true, requires = "camera")]
+    camera_distortion: Option<String>,
+}
+
+/// The camera's tilt and lens options as (tilt, k1, k2), their syntax checked.
+fn view_options(a: &FakeLabArgs) -> anyhow::Result<(f64, f64, f64)> {
+    let (k1, k2) = match &a.camera_distortion {
+        Some(text) => crate::picture::parse_k("--camera-distortion", text)?,
+        None => (0.0, 0.0),
+    };
+    Ok((a.camera_tilt, k1, k2))
 }
 
 /// `WIDTHxHEIGHT` in pixels, each 16 to 8192.
@@ -102,14 +124,27 @@ fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
     Ok((side(w)?, side(h)?))
 }
 
-/// The synthetic camera over the rig's platform; the empty platform written beside
-/// the rig `brids live` gets (`RIG.background.png`).
+/// The synthetic camera over the rig's platform, tilted and behind a lens as asked, and
+/// calibrated from a grid of tags drawn through it (brids-vision's `fake_camera`: the
+/// calibration `brids camera calibrate` runs); the empty platform and the grid written
+/// beside the rig `brids live` gets (`RIG.background.png`, `RIG.background.grid.png`,
+/// `RIG.background.grid.csv`).
 #[cfg(feature = "camera")]
 fn camera(a: &FakeLabArgs) -> anyhow::Result<Option<FakeCamera>> {
     if !a.camera {
         return Ok(None);
     }
     let size = parse_size(&a.camera_size)?;
+    let (tilt, k1, k2) = view_options(a)?;
+    let view = brids_vision::FakeView { tilt, k1, k2 };
+    view.check().map_err(|e| {
+        let option = if e.to_string().starts_with("tilt") {
+            "--camera-tilt"
+        } else {
+            "--camera-distortion"
+        };
+        usage(format!("{option}: {e}"))
+    })?;
     let rig = brids_live::rig::Rig::from_file(&a.rig).map_err(|e| usage(e.to_string()))?;
     let background = a
         .write_rig
@@ -117,16 +152,53 @@ fn camera(a: &FakeLabArgs) -> anyhow::Result<Option<FakeCamera>> {
         .map(|r| std::path::absolute(r.with_extension("background.png")))
         .transpose()
         .context("the background's path")?;
-    let cam = brids_vision::fake_camera(
-        rig.arena.width_cm(),
-        rig.arena.height_cm(),
-        size,
-        a.conditions.conditions(),
-        a.seed ^ 0x0000_6361_6d65_7261,
-        background.as_deref(),
-    )
-    .context("the synthetic camera")?;
+    let spec = brids_vision::FakeCameraSpec {
+        arena_w_cm: rig.arena.width_cm(),
+        arena_h_cm: rig.arena.height_cm(),
+        size_px: size,
+        conditions: a.conditions.conditions(),
+        seed: a.seed ^ 0x0000_6361_6d65_7261,
+        view,
+        background: background.as_deref(),
+    };
+    let (cam, cal) = brids_vision::fake_camera(&spec).map_err(|e| match e {
+        brids_vision::VisionError::Setting { .. } => {
+            usage(format!("--camera-tilt/--camera-distortion: {e}"))
+        }
+        other => anyhow::Error::new(other).context(
+            "calibrating the synthetic camera (a larger --camera-size or milder --conditions may help)",
+        ),
+    })?;
+    report_calibration(&cal)?;
     Ok(Some(cam))
+}
+
+/// One line on how the camera was calibrated and how far the fit is from the truth.
+#[cfg(feature = "camera")]
+fn report_calibration(cal: &brids_vision::FakeCalibration) -> anyhow::Result<()> {
+    let lens = match cal.fit.distortion {
+        Some(d) => format!(
+            "lens and homography from {} of {} grid tags: k1 {:.4}, k2 {:.4}, rms {:.3} px",
+            cal.fit.used.len(),
+            cal.grid_tags,
+            d.k1,
+            d.k2,
+            cal.fit.rms_px.unwrap_or(f64::NAN)
+        ),
+        None => format!(
+            "homography from {} of {} grid tags, rms {:.3} cm",
+            cal.fit.used.len(),
+            cal.grid_tags,
+            cal.fit.rms_cm
+        ),
+    };
+    outln!(
+        "camera calibrated: {lens}; against the truth at most {:.3} cm off over the platform; \
+         {:.1} px per tag cell at the least",
+        cal.max_error_cm,
+        cal.min_px_per_cell
+    )?;
+    Ok(())
 }
 
 #[cfg(not(feature = "camera"))]
@@ -135,6 +207,7 @@ fn camera(a: &FakeLabArgs) -> anyhow::Result<Option<FakeCamera>> {
         return Ok(None);
     }
     parse_size(&a.camera_size)?;
+    view_options(a)?;
     Err(usage(brids_live::rig_open::NO_CAMERA_SUPPORT.into()))
 }
 

@@ -387,7 +387,7 @@ pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
             let mut spec = SequenceSpec::new(width, width * 3 / 4, c)?;
             spec.camera = spec.camera.with_keystone(tilt)?;
             if let Some(text) = distortion {
-                let (k1, k2) = parse_k(&text)?;
+                let (k1, k2) = crate::picture::parse_k("--distortion", &text)?;
                 spec.camera = spec.camera.with_distortion(k1, k2)?;
             }
             brids_vision::synth_to_dir(&out, spec, frames, seed, 0)?;
@@ -398,25 +398,6 @@ pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
             Ok(())
         }
     }
-}
-
-/// `k1` or `k1,k2`.
-fn parse_k(text: &str) -> anyhow::Result<(f64, f64)> {
-    let bad = || {
-        crate::usage(format!(
-            "--distortion {text:?}: expected k1 or k1,k2 (numbers)"
-        ))
-    };
-    let mut parts = text.split(',').map(|p| p.trim().parse::<f64>());
-    let k1 = parts.next().and_then(Result::ok).ok_or_else(bad)?;
-    let k2 = match parts.next() {
-        None => 0.0,
-        Some(k) => k.map_err(|_| bad())?,
-    };
-    if parts.next().is_some() {
-        return Err(bad());
-    }
-    Ok((k1, k2))
 }
 
 fn print_calibration(cal: &Calibrated) -> anyhow::Result<()> {

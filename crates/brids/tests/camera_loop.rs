@@ -17,9 +17,10 @@ fn configs() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
 }
 
-/// The fake lab with its camera, its rig written to `rig`; it ends when the test
-/// drops its stdin (or after 120 s). The thread returns the rest of its output.
-fn fake_lab(rig: &Path) -> (Child, JoinHandle<String>) {
+/// The fake lab with its camera (`view`: more options, e.g. a tilt and a lens), its rig
+/// written to `rig`; it ends when the test drops its stdin (or after 120 s). Returns
+/// what it printed up to "rig written", and a thread returning the rest of its output.
+fn fake_lab(rig: &Path, view: &[&str]) -> (Child, String, JoinHandle<String>) {
     let mut c = Command::new(env!("CARGO_BIN_EXE_brids"));
     c.args(["fake-lab", "--rig"])
         .arg(configs().join("rig/fake-lab-operator.toml"))
@@ -27,6 +28,7 @@ fn fake_lab(rig: &Path) -> (Child, JoinHandle<String>) {
         .arg(rig)
         .args(["--time-scale", "10", "--camera", "--camera-size", "640x480"])
         .args(["--conditions", "clean", "--duration-s", "120"])
+        .args(view)
         .arg("--until-stdin-closes");
     let (child, seen, reader) = support::start_fake_lab(c);
     assert!(
@@ -40,7 +42,7 @@ fn fake_lab(rig: &Path) -> (Child, JoinHandle<String>) {
             .collect::<Vec<_>>()
             .join("\n")
     });
-    (child, rest)
+    (child, seen, rest)
 }
 
 /// Waits for `child` at most `limit`, killing it after.
@@ -63,11 +65,48 @@ fn wait(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> 
 fn live_learns_and_commands_through_the_fake_labs_camera() {
     let dir = tempfile::tempdir().unwrap();
     let rig = dir.path().join("rig.toml");
-    let (mut lab, lab_out) = fake_lab(&rig);
+    let (lab, seen, lab_out) = fake_lab(&rig, &[]);
+    // Calibrated from the grid of tags (a homography alone: no lens).
+    assert!(
+        seen.contains("camera calibrated: homography from 30 of 30 grid tags"),
+        "{seen}"
+    );
+    let written = std::fs::read_to_string(&rig).unwrap();
+    assert!(!written.contains("distortion"), "{written}");
+    learn_through(dir.path(), lab, lab_out);
+}
+
+/// As above with the camera tilted and behind a barrel lens: the rig the fake lab
+/// writes is calibrated from its grid frame (homography and lens), and II tracks the
+/// robot and the beetle through it.
+#[test]
+fn live_learns_through_a_tilted_camera_with_a_lens() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("rig.toml");
+    let view = ["--camera-tilt", "0.04", "--camera-distortion", "-0.1,0.01"];
+    let (lab, seen, lab_out) = fake_lab(&rig, &view);
+    assert!(
+        seen.contains("camera calibrated: lens and homography from "),
+        "{seen}"
+    );
+    let r = brids_live::rig::Rig::from_file(&rig).unwrap();
+    let lens = r.file.tracker.calibration.distortion.expect("a lens");
+    assert!((lens.k1 + 0.1).abs() < 0.02, "{lens:?}");
+    for f in ["rig.background.grid.png", "rig.background.grid.csv"] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    learn_through(dir.path(), lab, lab_out);
+}
+
+/// Runs II for 2 episodes against the fake lab whose rig is `dir/rig.toml`, then stops
+/// the lab, and checks the robot moved as tracked and commanded, the beetle was
+/// tracked, and the frames came from the camera.
+fn learn_through(dir: &Path, mut lab: Child, lab_out: JoinHandle<String>) {
+    let rig = dir.join("rig.toml");
     let written = std::fs::read_to_string(&rig).unwrap();
     assert!(written.contains("source = \"camera\""), "{written}");
-    assert!(dir.path().join("rig.background.png").is_file());
-    let out = dir.path().join("run");
+    assert!(dir.join("rig.background.png").is_file());
+    let out = dir.join("run");
     let mut live = Command::new(env!("CARGO_BIN_EXE_brids"))
         .args(["live", "II", "--plain", "--rig"])
         .arg(&rig)
@@ -135,4 +174,48 @@ fn live_learns_and_commands_through_the_fake_labs_camera() {
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("{camera}"));
     assert!(sent > 20, "{camera}");
+}
+
+/// A tilt or lens out of range, or a lens pushing the platform out of the frame, is a
+/// usage error (exit 2) naming the option, before anything is opened.
+#[test]
+fn a_view_out_of_range_is_refused_naming_the_option() {
+    let dir = tempfile::tempdir().unwrap();
+    for (view, want) in [
+        (
+            ["--camera-tilt", "0.2"],
+            "--camera-tilt: tilt = 0.2: must be 0 to 0.15",
+        ),
+        (
+            ["--camera-tilt", "-0.1"],
+            "--camera-tilt: tilt = -0.1: must be 0 to 0.15",
+        ),
+        (
+            ["--camera-distortion", "-0.3"],
+            "--camera-distortion: k1 = -0.3: must be",
+        ),
+        (
+            ["--camera-distortion", "0.1,x"],
+            "--camera-distortion \"0.1,x\": expected k1 or k1,k2",
+        ),
+        (
+            ["--camera-distortion", "0.25"],
+            "falls outside the frame (less pincushion",
+        ),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_brids"))
+            .args(["fake-lab", "--rig"])
+            .arg(configs().join("rig/fake-lab-operator.toml"))
+            .arg("--write-rig")
+            .arg(dir.path().join("rig.toml"))
+            .args(["--camera", "--camera-size", "640x480", "--duration-s", "1"])
+            .args(view)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{view:?}: {err}");
+        assert!(err.contains(want), "{view:?}: {err}");
+    }
+    assert!(!dir.path().join("rig.toml").exists());
 }
