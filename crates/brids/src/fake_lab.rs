@@ -138,10 +138,9 @@ fn camera(a: &FakeLabArgs) -> anyhow::Result<Option<FakeCamera>> {
     let (tilt, k1, k2) = view_options(a)?;
     let view = brids_vision::FakeView { tilt, k1, k2 };
     view.check().map_err(|e| {
-        let option = if e.to_string().starts_with("tilt") {
-            "--camera-tilt"
-        } else {
-            "--camera-distortion"
+        let option = match e {
+            brids_vision::VisionError::Setting { field: "tilt", .. } => "--camera-tilt",
+            _ => "--camera-distortion",
         };
         usage(format!("{option}: {e}"))
     })?;

@@ -157,6 +157,17 @@ fn without_the_camera_feature_camera_requests_say_how_to_rebuild() {
     let err = String::from_utf8_lossy(&fake.stderr);
     assert_eq!(fake.status.code(), Some(2), "{err}");
     assert!(err.contains("rebuild with --features camera"), "{err}");
+    // The view's options are accepted (their syntax checked) and lead to the same.
+    let view = ["--camera-tilt", "0.05", "--camera-distortion", "-0.1,0.01"];
+    let fake = Command::new(env!("CARGO_BIN_EXE_brids"))
+        .args(["fake-lab", "--camera", "--rig"])
+        .arg(rigs.join("fake-lab.toml"))
+        .args(view)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&fake.stderr);
+    assert_eq!(fake.status.code(), Some(2), "{err}");
+    assert!(err.contains("rebuild with --features camera"), "{err}");
     let dir = tempfile::tempdir().unwrap();
     let live = Command::new(env!("CARGO_BIN_EXE_brids"))
         .args(["live", "I", "--plain", "--rig"])
