@@ -28,7 +28,7 @@ pub const MAX_K2: f64 = 0.1;
 /// The calibration grid: columns × rows of upright tags, their distance in from the
 /// platform's edges (cm) and first id (what `brids camera synth` draws, ids 100–129).
 const GRID: ((u32, u32), f64, u32) = ((6, 5), 8.0, crate::offline::GRID_FIRST_ID);
-/// Arena points per cm when measuring a map over the platform (one every 2.5 cm).
+/// Spacing of the arena points where a map is measured over the platform, cm.
 const LATTICE_CM: f64 = 2.5;
 
 /// How the fake camera looks at the platform.
@@ -72,6 +72,17 @@ impl FakeView {
         }
         if !(self.k2.is_finite() && self.k2.abs() <= MAX_K2) {
             return bad("k2", self.k2, "must be −0.1 to 0.1");
+        }
+        // ρ is normalised, so whether the lens folds over does not depend on the size.
+        if crate::distortion::centred(self.k1, self.k2, 2, 2)
+            .problem()
+            .is_some()
+        {
+            return Err(VisionError::Setting {
+                field: "k1, k2",
+                value: format!("{}, {}", self.k1, self.k2),
+                message: "the lens folds over inside the image (1 + 3 k1 ρ² + 5 k2 ρ⁴ ≤ 0 somewhere)",
+            });
         }
         Ok(())
     }
@@ -394,6 +405,15 @@ mod tests {
                     ..FakeView::default()
                 },
                 "k2 = 0.2",
+            ),
+            // 1 + 3 (−0.25) + 5 (−0.1) = −0.25 ≤ 0 at ρ = 1: folds over.
+            (
+                FakeView {
+                    k1: -0.25,
+                    k2: -0.1,
+                    ..FakeView::default()
+                },
+                "k1, k2 = -0.25, -0.1: the lens folds over",
             ),
         ] {
             let e = true_camera(&spec(view)).unwrap_err().to_string();

@@ -202,6 +202,10 @@ fn a_view_out_of_range_is_refused_naming_the_option() {
             ["--camera-distortion", "0.25"],
             "falls outside the frame (less pincushion",
         ),
+        (
+            ["--camera-distortion", "-0.25,-0.1"],
+            "--camera-distortion: k1, k2 = -0.25, -0.1: the lens folds over",
+        ),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_brids"))
             .args(["fake-lab", "--rig"])
