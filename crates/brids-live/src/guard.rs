@@ -8,7 +8,7 @@ use crate::driver::RobotDriver;
 use crate::emergency_stop::{StopFailure, stop_all};
 use crate::pose_board::PoseBoard;
 use crate::pose_source::PoseSource;
-use crate::safety::{Event, Limits, Safety, State};
+use crate::safety::{BeetleView, Event, Limits, RobotView, Safety, State};
 use std::time::{Duration, Instant};
 
 /// What one guard tick did.
@@ -68,12 +68,36 @@ impl Guard {
         drivers: &mut [&mut dyn RobotDriver],
         wait: Duration,
     ) -> Result<Tick, LiveError> {
+        let (robots, beetle) = self.read(source, drivers, wait)?;
+        let state = self.safety.check(self.now_s(), &robots, &beetle);
+        Ok(self.stop_if_needed(state, drivers))
+    }
+
+    /// As [`Guard::tick`] while the episode is paused (every robot already stopped): a
+    /// link silent too long stops nothing and is returned instead, `(robot index,
+    /// silent_s)` ([`Safety::check_paused`]); every other rule stops as in `tick`.
+    pub fn tick_paused(
+        &mut self,
+        source: &mut dyn PoseSource,
+        drivers: &mut [&mut dyn RobotDriver],
+        wait: Duration,
+    ) -> Result<(Tick, Vec<(usize, f64)>), LiveError> {
+        let (robots, beetle) = self.read(source, drivers, wait)?;
+        let (state, silent) = self.safety.check_paused(self.now_s(), &robots, &beetle);
+        Ok((self.stop_if_needed(state, drivers), silent))
+    }
+
+    /// Reads poses into the board; what the rules look at: every robot and the beetle.
+    fn read(
+        &mut self,
+        source: &mut dyn PoseSource,
+        drivers: &[&mut dyn RobotDriver],
+        wait: Duration,
+    ) -> Result<(Vec<RobotView>, BeetleView), LiveError> {
         let received = source.poll(wait)?;
         self.board.update(&received);
         let last_reply: Vec<_> = drivers.iter().map(|d| d.health().last_reply).collect();
-        let (robots, beetle) = self.board.views(self.epoch, &last_reply);
-        let state = self.safety.check(self.now_s(), &robots, &beetle);
-        Ok(self.stop_if_needed(state, drivers))
+        Ok(self.board.views(self.epoch, &last_reply))
     }
 
     /// An operator stop, a signal or a failed command: stops everything at once.

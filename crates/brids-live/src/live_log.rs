@@ -15,7 +15,9 @@
 //!   `distance_cm`), `silent_link` (`robot`, `silent_s`), `link_failed` (`robot`),
 //!   `operator`, `signal`;
 //! - `reconnect`: `robot`, `attempt` (1-based), `ok`, `detail` (the version text
-//!   after a resync, or why the attempt failed).
+//!   after a resync, or why the attempt failed);
+//! - `link_down`: `robot`, `detail` (a link that failed while paused: the command's
+//!   error or the silence; it is reconnected at resume).
 
 use crate::safety::StopReason;
 use crate::{LiveError, Pose, Quality};
@@ -68,7 +70,19 @@ pub enum Record {
         /// Whether each point was replaced.
         clamped: Vec<bool>,
     },
-    /// One attempt to reopen and resynchronise a robot's failed link (at a reset).
+    /// A robot's link failed while the episode was paused (a command that failed, or
+    /// a silence longer than `link_silent_ms`): nothing stops (everything is stopped
+    /// already), the link is reconnected at resume.
+    LinkDown {
+        /// When, s.
+        t_s: f64,
+        /// The robot's index.
+        robot: usize,
+        /// What failed: the command's error, or the silence.
+        detail: String,
+    },
+    /// One attempt to reopen and resynchronise a robot's failed link (at a reset, or at
+    /// the operator's resume after a pause).
     Reconnect {
         /// When, s.
         t_s: f64,

@@ -211,10 +211,37 @@ impl Safety {
         if self.state != State::Running {
             return self.state;
         }
-        match self.broken_rule(now_s, robots, beetle) {
+        match self.broken_rule(now_s, robots, beetle, true) {
             Some(reason) => self.stop(now_s, reason),
             None => self.state,
         }
+    }
+
+    /// As [`Safety::check`] while the episode is paused: every robot is stopped
+    /// already, so a link silent for longer than `link_silent_s` does not stop
+    /// anything; it is returned instead, `(index in robots, silent_s)`, for the host to
+    /// mark the link down and reconnect it at resume. Every other rule stops as in
+    /// `check`.
+    pub fn check_paused(
+        &mut self,
+        now_s: f64,
+        robots: &[RobotView],
+        beetle: &BeetleView,
+    ) -> (State, Vec<(usize, f64)>) {
+        let silent = robots
+            .iter()
+            .enumerate()
+            .map(|(k, r)| (k, self.age(now_s, r.last_reply_s)))
+            .filter(|&(_, s)| s > self.limits.link_silent_s)
+            .collect();
+        if self.state != State::Running {
+            return (self.state, silent);
+        }
+        let state = match self.broken_rule(now_s, robots, beetle, false) {
+            Some(reason) => self.stop(now_s, reason),
+            None => self.state,
+        };
+        (state, silent)
     }
 
     /// Clears a stop (the operator, between episodes) if no rule is broken at `now_s`;
@@ -228,7 +255,7 @@ impl Safety {
     ) -> Result<(), StopReason> {
         let saved = self.started_s;
         self.started_s = now_s;
-        match self.broken_rule(now_s, robots, beetle) {
+        match self.broken_rule(now_s, robots, beetle, true) {
             Some(reason) => {
                 self.started_s = saved;
                 Err(reason)
@@ -250,14 +277,22 @@ impl Safety {
         self.state
     }
 
+    /// How long ago `last` was at `now_s`, s; what never happened counts from the
+    /// start.
+    fn age(&self, now_s: f64, last: Option<f64>) -> f64 {
+        now_s - last.unwrap_or(self.started_s).max(self.started_s)
+    }
+
+    /// The first rule broken at `now_s`; the link-silence rule only with `links`.
     fn broken_rule(
         &self,
         now_s: f64,
         robots: &[RobotView],
         beetle: &BeetleView,
+        links: bool,
     ) -> Option<StopReason> {
         let l = &self.limits;
-        let age = |last: Option<f64>| now_s - last.unwrap_or(self.started_s).max(self.started_s);
+        let age = |last: Option<f64>| self.age(now_s, last);
         for r in robots {
             let age_s = age(r.last_pose_s);
             if age_s > l.tracking_stale_s {
@@ -267,7 +302,7 @@ impl Safety {
                 });
             }
             let silent_s = age(r.last_reply_s);
-            if silent_s > l.link_silent_s {
+            if links && silent_s > l.link_silent_s {
                 return Some(StopReason::SilentLink {
                     robot: r.id,
                     silent_s,
@@ -325,6 +360,15 @@ impl RateLimiter {
         Self {
             min_interval_s: 1.0 / max_per_s,
             last_sent_s: vec![None; robots],
+        }
+    }
+
+    /// Moves every command sent back by `by_s`: the host's clock was stopped for that
+    /// long (a pause, whose heartbeat stops were stamped on the running clock), so
+    /// that after it the intervals are what they were in time not paused.
+    pub fn rewind(&mut self, by_s: f64) {
+        for t in self.last_sent_s.iter_mut().flatten() {
+            *t -= by_s;
         }
     }
 
@@ -482,6 +526,38 @@ mod tests {
     }
 
     #[test]
+    fn paused_a_silent_link_is_reported_not_a_stop_and_the_other_rules_still_stop() {
+        let mut s = running();
+        let quiet = |id, x| RobotView {
+            last_reply_s: Some(0.5),
+            ..robot(id, 0.95, x, 10.0)
+        };
+        let fine = robot(4, 0.95, 30.0, 10.0);
+        // Robot 3 (index 0): 0.95 - 0.5 = 0.45 s > 0.4, reported; robot 4 answered now.
+        let (state, silent) = s.check_paused(0.95, &[quiet(3, 10.0), fine], &beetle(0.95));
+        assert_eq!(state, State::Running);
+        assert_eq!(silent.len(), 1);
+        assert_eq!(silent[0].0, 0);
+        assert!((silent[0].1 - 0.45).abs() < 1e-9);
+        // Off the platform while paused and silent: a stop, for the platform.
+        let (state, silent) = s.check_paused(1.0, &[quiet(3, -10.0)], &beetle(1.0));
+        assert!(matches!(
+            reason(state),
+            StopReason::OffPlatform { robot: 3, .. }
+        ));
+        assert_eq!(silent.len(), 1);
+        // Once resumed, the same silence is the SilentLink stop (a fresh machine: the
+        // stop above latched).
+        let mut s = running();
+        s.check_paused(0.95, &[quiet(3, 10.0)], &beetle(0.95));
+        let state = s.check(0.95, &[quiet(3, 10.0)], &beetle(0.95));
+        assert!(matches!(
+            reason(state),
+            StopReason::SilentLink { robot: 3, .. }
+        ));
+    }
+
+    #[test]
     fn leaving_the_platform_beyond_the_margin_stops_everything() {
         // x = -1.9 is inside the 2 cm margin; x = -2.1 and y = 92.5 are not.
         let mut s = running();
@@ -611,5 +687,20 @@ mod tests {
         assert!(!r.allow(0, 0.1, Urgency::Normal), "the stop at 0.06 counts");
         assert!(r.allow(0, 0.16, Urgency::Normal));
         assert!(!r.allow(5, 1.0, Urgency::Stop), "no such robot");
+    }
+
+    #[test]
+    fn a_rewound_limiter_counts_intervals_on_the_clock_that_was_stopped() {
+        // A stop at 5.0 on the running clock during a 3 s pause; the clock resumes at
+        // 2.0 (its reading when the pause began). Rewound by 3 s, the stop was at 2.0:
+        // a command at 2.05 is too soon (0.05 < 0.1), one at 2.1 goes. Not rewound, no
+        // command would go until 5.1.
+        let mut r = RateLimiter::new(1, 10.0);
+        assert!(r.allow(0, 5.0, Urgency::Stop));
+        let mut stale = r.clone();
+        r.rewind(3.0);
+        assert!(!r.allow(0, 2.05, Urgency::Normal));
+        assert!(r.allow(0, 2.1, Urgency::Normal));
+        assert!(!stale.allow(0, 2.1, Urgency::Normal));
     }
 }

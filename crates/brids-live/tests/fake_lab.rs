@@ -10,8 +10,9 @@ use brids_live::fake_lab::lab::Silent;
 use brids_live::fake_lab::lab::{Event, Lab};
 use brids_live::fake_lab::tracker::{Misplaced, Missing, SeenAt, TrackerSettings, TrackerStats};
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
+use brids_live::live_log::LiveLog;
 use brids_live::motion::EPUCK_STEPS_PER_CM;
-use brids_live::operator::{Console, ConsoleEvent, ConsoleView, OperatorCommand};
+use brids_live::operator::{Console, ConsoleEvent, ConsoleView, OperatorCommand, Phase};
 use brids_live::pose_source::PoseSource;
 use brids_live::rig::{Rig, TableHand};
 use brids_live::world::{LiveParts, LiveWorld};
@@ -19,8 +20,8 @@ use brids_live::{rig_open, table};
 use brids_sim::{Env, SimConfig, SimParams, SimWorld};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -83,7 +84,7 @@ impl Running {
         let (tx, rx) = std::sync::mpsc::channel();
         let thread = std::thread::spawn(move || {
             let _ = tx.send((Instant::now(), lab.lab().world().clock_s()));
-            let s = lab.run(&flag, Some(Duration::from_secs(30))).unwrap();
+            let s = lab.run(&flag, Some(Duration::from_secs(60))).unwrap();
             (lab, s.ended)
         });
         let started = rx.recv_timeout(Duration::from_secs(10)).unwrap();
@@ -102,6 +103,13 @@ impl Running {
     fn clock_at(&self, t: Instant) -> f64 {
         let (wall, clock) = self.started;
         clock + t.saturating_duration_since(wall).as_secs_f64() * self.rig.file.time_scale
+    }
+
+    /// The wall instant the lab's clock reaches `clock_s` (experiment s), by the same
+    /// rule as [`Running::clock_at`].
+    fn wall_at(&self, clock_s: f64) -> Instant {
+        let (wall, clock) = self.started;
+        wall + Duration::from_secs_f64((clock_s - clock).max(0.0) / self.rig.file.time_scale)
     }
 
     fn control(&self) -> SocketAddr {
@@ -379,17 +387,30 @@ fn live_world(
     console: Option<Box<dyn Console + Send>>,
     interrupt: Arc<AtomicBool>,
 ) -> LiveWorld {
+    let parts = (console, None, interrupt);
+    live_world_with(lab, parts, SimParams::default())
+}
+
+/// [`live_world`] with a live log and simulator parameters of the test's own.
+fn live_world_with(
+    lab: &mut Running,
+    (console, log, interrupt): (
+        Option<Box<dyn Console + Send>>,
+        Option<LiveLog<Box<dyn std::io::Write + Send>>>,
+        Arc<AtomicBool>,
+    ),
+    params: SimParams,
+) -> LiveWorld {
     let rig = lab.rig.clone();
     let parts = LiveParts {
         drivers: rig_open::open_drivers(&rig).unwrap(),
         source: lab.source.take().unwrap(),
         placement: brids_live::placement::from_rig(&rig.file.table).unwrap(),
         console,
-        log: None,
+        log,
         interrupt,
     };
-    let mut world =
-        LiveWorld::new(&rig, SimParams::default(), ActionSet::paper24(), 4, parts).unwrap();
+    let mut world = LiveWorld::new(&rig, params, ActionSet::paper24(), 4, parts).unwrap();
     world.reset(3, 0).unwrap();
     world
 }
@@ -606,6 +627,7 @@ fn a_silent_link_stops_every_robot_and_pump_within_200_ms_of_the_reply_limit() {
         silent: Some(Silent {
             robot: 0,
             from_s: TRIGGER_S,
+            until_s: None,
         }),
         ..FakeLabOptions::default()
     };
@@ -768,4 +790,285 @@ fn with_a_camera_the_fake_lab_writes_a_camera_rig_and_serves_its_frames() {
         .unwrap()
         .to_string();
     assert!(err.contains("only with --camera"), "{err}");
+}
+
+/// A shared in-memory live log.
+#[derive(Clone, Default)]
+struct SharedLog(Arc<Mutex<Vec<u8>>>);
+
+impl std::io::Write for SharedLog {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl SharedLog {
+    fn records(&self) -> Vec<serde_json::Value> {
+        let text = String::from_utf8(self.0.lock().unwrap().clone()).unwrap();
+        text.lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    }
+}
+
+/// What the pausing console was told and when it acted, for the test to read.
+#[derive(Default)]
+struct Told {
+    notes: Vec<String>,
+    /// The wall instants it gave Pause and Resume.
+    paused_at: Option<Instant>,
+    resumed_at: Option<Instant>,
+}
+
+/// The operator who pauses at the first travel view and resumes once the host has told
+/// them a link went down while paused and `resume_not_before` has passed. Bounded: 30 s
+/// (wall) after the pause it resumes whatever it was told (the test's checks then
+/// fail, not hang).
+struct Pauser {
+    told: Arc<Mutex<Told>>,
+    resume_not_before: Instant,
+    phase: Option<Phase>,
+}
+
+impl Console for Pauser {
+    fn show(&mut self, view: &ConsoleView) -> Result<(), brids_live::LiveError> {
+        self.phase = Some(view.phase);
+        Ok(())
+    }
+    fn event(&mut self, _: f64, event: &ConsoleEvent) -> Result<(), brids_live::LiveError> {
+        if let ConsoleEvent::Note { text, .. } = event {
+            self.told.lock().unwrap().notes.push(text.clone());
+        }
+        Ok(())
+    }
+    fn poll(
+        &mut self,
+        timeout: Duration,
+    ) -> Result<Option<OperatorCommand>, brids_live::LiveError> {
+        let now = Instant::now();
+        let mut told = self.told.lock().unwrap();
+        match (self.phase, told.paused_at, told.resumed_at) {
+            (Some(Phase::Travel), None, _) => {
+                told.paused_at = Some(now);
+                return Ok(Some(OperatorCommand::Pause));
+            }
+            (Some(Phase::Paused), Some(paused), None) => {
+                let down = told
+                    .notes
+                    .iter()
+                    .any(|n| n.contains("link down while paused"));
+                let bound = now >= paused + Duration::from_secs(30);
+                if (down && now >= self.resume_not_before) || bound {
+                    told.resumed_at = Some(now);
+                    return Ok(Some(OperatorCommand::Resume));
+                }
+            }
+            _ => {}
+        }
+        drop(told);
+        std::thread::sleep(timeout);
+        Ok(None)
+    }
+}
+
+/// The fake lab at 4 × real time with `silent`, a live world with a [`Pauser`] (resuming
+/// no earlier than `resume_not_before_s` on the lab's clock) and a live log, episodes of
+/// one iteration; the lab, the world, what the console was told and the log.
+fn paused_lab(
+    silent: Silent,
+    resume_not_before_s: f64,
+) -> (Running, LiveWorld, Arc<Mutex<Told>>, SharedLog) {
+    let options = FakeLabOptions {
+        time_scale: Some(4.0),
+        silent: Some(silent),
+        ..FakeLabOptions::default()
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let told = Arc::new(Mutex::new(Told::default()));
+    let console = Pauser {
+        told: told.clone(),
+        resume_not_before: lab.wall_at(resume_not_before_s),
+        phase: None,
+    };
+    let log = SharedLog::default();
+    let live_log = LiveLog::new(
+        Box::new(log.clone()) as Box<dyn std::io::Write + Send>,
+        "live",
+    );
+    let mut config = SimConfig::default();
+    config.episode.max_iterations = 1;
+    let params = config.validate("<test>").unwrap();
+    let parts = (
+        Some(Box::new(console) as Box<dyn Console + Send>),
+        Some(live_log),
+        Arc::new(AtomicBool::new(false)),
+    );
+    let world = live_world_with(&mut lab, parts, params);
+    (lab, world, told, log)
+}
+
+/// Robot 1 (sercom) falls silent while the operator has paused the first iteration
+/// (experiment s 8 to 14 at 4 × real time: 2 to 3.5 s wall after the lab starts; the
+/// pause comes at the first travel view, well before). Its heartbeat stop goes
+/// unanswered: an alarm, a `link_down` record, no abort. The operator resumes after it
+/// answers again: its pty is reopened and resynchronised (`S`, `V`, pump off) before it
+/// moves, and the episode runs to its end (one iteration: the iteration cap), its clock
+/// not counting the pause.
+#[test]
+fn a_link_lost_while_paused_is_reconnected_at_resume_and_the_episode_goes_on() {
+    const FROM_S: f64 = 8.0;
+    const UNTIL_S: f64 = 14.0;
+    let silent = Silent {
+        robot: 0,
+        from_s: FROM_S,
+        until_s: Some(UNTIL_S),
+    };
+    // Resume 1 experiment s after the robot answers again.
+    let (lab, mut world, told, log) = paused_lab(silent, UNTIL_S + 1.0);
+    let started = Instant::now();
+    let step = world
+        .step(&[0, 12])
+        .expect("the episode goes on after the resume");
+    let step_wall_s = started.elapsed().as_secs_f64();
+    assert!(!step.status.is_running(), "{:?}", step.status);
+    let told = told.lock().unwrap();
+    let (paused, resumed) = (told.paused_at.unwrap(), told.resumed_at.unwrap());
+    // The silence began after the pause and ended before the resume.
+    assert!(
+        lab.clock_at(paused) < FROM_S,
+        "paused at {}",
+        lab.clock_at(paused)
+    );
+    assert!(lab.clock_at(resumed) >= UNTIL_S);
+    let down: Vec<&String> = told
+        .notes
+        .iter()
+        .filter(|n| n.contains("link down"))
+        .collect();
+    assert_eq!(down.len(), 1, "{:?}", told.notes);
+    assert!(
+        down[0].starts_with("robot 1: link down while paused"),
+        "{}",
+        down[0]
+    );
+    assert!(
+        told.notes
+            .iter()
+            .any(|n| n == "robot 1 reconnected (attempt 1); resynchronised"),
+        "{:?}",
+        told.notes
+    );
+    assert!(
+        !told.notes.iter().any(|n| n.contains("aborted")),
+        "{:?}",
+        told.notes
+    );
+    // The episode clock leaves the pause out: at most the step's wall time less the
+    // pause, times the scale, plus a second of scheduling slack.
+    let pause_s = (resumed - paused).as_secs_f64();
+    let end_s = step.observation.now.time_s;
+    assert!(
+        end_s <= (step_wall_s - pause_s) * 4.0 + 1.0,
+        "episode time {end_s} s, step {step_wall_s} s wall with a {pause_s} s pause"
+    );
+    drop(told);
+    drop(world);
+    let lab = lab.finish();
+    // Robot 1's commands once it answers again: the resync's stop and pump off first
+    // (the `V` between them moves nothing), only then wheel speeds.
+    let after: Vec<Action> = lab
+        .events()
+        .iter()
+        .filter(|e| e.robot == 0 && e.clock_s >= UNTIL_S)
+        .map(|e| e.action)
+        .collect();
+    assert_eq!(after[..2], [Action::Stop, Action::Pump(false)], "{after:?}");
+    assert!(
+        after.iter().any(|a| matches!(a, Action::Speeds { .. })),
+        "robot 1 never moved again: {after:?}"
+    );
+    // The log: the link down, one reconnect (the version text: `V` was answered), no
+    // stop record, and robot 1's next command after it.
+    let records = log.records();
+    let at = |kind: &str| records.iter().position(|r| r["kind"] == kind);
+    let (down, reconnect) = (at("link_down").unwrap(), at("reconnect").unwrap());
+    assert_eq!(records[down]["robot"], 0);
+    let r = &records[reconnect];
+    assert_eq!(
+        (r["robot"].clone(), r["attempt"].clone(), r["ok"].clone()),
+        (0.into(), 1.into(), true.into())
+    );
+    assert!(
+        r["detail"].as_str().unwrap().contains("brids fake lab"),
+        "{r}"
+    );
+    assert!(down < reconnect);
+    assert_eq!(
+        records.iter().filter(|r| r["kind"] == "reconnect").count(),
+        1
+    );
+    assert!(at("stop").is_none(), "a stop record");
+}
+
+/// Robot 2 (e-puck2 over Wi-Fi) falls silent while paused and stays so: at the resume
+/// its 5 reconnect attempts fail and the episode is aborted as a failed link, every
+/// robot's wheels and pump off.
+#[test]
+fn a_link_still_down_at_resume_aborts_the_episode_with_everything_off() {
+    let silent = Silent {
+        robot: 1,
+        from_s: 8.0,
+        until_s: None,
+    };
+    let (lab, mut world, told, log) = paused_lab(silent, 0.0);
+    let a = abort_of(world.step(&[0, 12]));
+    assert_eq!(a.kind, AbortKind::LinkFailed, "{}", a.detail);
+    assert!(
+        a.detail.starts_with(
+            "robot 2: the link is still down after 5 reconnect attempts at the resume"
+        ),
+        "{}",
+        a.detail
+    );
+    assert_eq!(a.iteration, 0);
+    let notes = told.lock().unwrap().notes.clone();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.starts_with("robot 2: link down while paused")),
+        "{notes:?}"
+    );
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("reconnect attempt 5 of 5 failed")),
+        "{notes:?}"
+    );
+    drop(world);
+    let lab = lab.finish();
+    for k in 0..2 {
+        assert!(!lab.world().pump_on(k), "robot {k}'s pump is on");
+        assert_eq!(
+            lab.world().wheels_cm_s(k),
+            Some((0.0, 0.0)),
+            "robot {k} moves"
+        );
+    }
+    let records = log.records();
+    let tried: Vec<&serde_json::Value> = records
+        .iter()
+        .filter(|r| r["kind"] == "reconnect")
+        .collect();
+    assert_eq!(tried.len(), 5);
+    assert!(tried.iter().all(|r| r["ok"] == false && r["robot"] == 1));
+    let stop = records
+        .iter()
+        .find(|r| r["kind"] == "stop")
+        .expect("a stop record");
+    assert_eq!(stop["reason"]["rule"], "link_failed");
+    assert_eq!(stop["reason"]["robot"], 2);
 }

@@ -46,16 +46,19 @@ pub struct Placement {
     pub robots: Vec<Pose>,
 }
 
-/// A robot that stops answering: from `from_s` on (the lab's clock, experiment s) it
-/// still obeys every command that reaches it but sends no reply, as a radio link lost
-/// on the way back to the host. The host's driver times out waiting (`reply_ms`) and
-/// the guard stops everything; the robot's events show whether the stop reached it.
+/// A robot that stops answering: from `from_s` until `until_s` (the lab's clock,
+/// experiment s) it still obeys every command that reaches it but sends no reply, as a
+/// radio link lost on the way back to the host. The host's driver times out waiting
+/// (`reply_ms`) and the guard stops everything; the robot's events show whether the
+/// stop reached it. From `until_s` on it answers again (a link that came back).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Silent {
     /// The robot (index in the rig's robot list, 0-based).
     pub robot: usize,
-    /// From this experiment time, s (for the rest of the run).
+    /// From this experiment time, s.
     pub from_s: f64,
+    /// Until this experiment time, s (exclusive); `None`: for the rest of the run.
+    pub until_s: Option<f64>,
 }
 
 /// The lab.
@@ -99,8 +102,10 @@ impl Lab {
 
     /// Whether robot `k` is silent now.
     fn is_silent(&self, k: usize) -> bool {
-        self.silent
-            .is_some_and(|s| s.robot == k && self.world.clock_s() >= s.from_s)
+        let now_s = self.world.clock_s();
+        self.silent.is_some_and(|s| {
+            s.robot == k && now_s >= s.from_s && s.until_s.is_none_or(|until| now_s < until)
+        })
     }
 
     /// The simulated world.

@@ -188,6 +188,15 @@ impl FakeLab {
                 rig.file.robot.len()
             ));
         }
+        if let Some(s) = options.silent
+            && let Some(until_s) = s.until_s
+            && until_s.partial_cmp(&s.from_s) != Some(std::cmp::Ordering::Greater)
+        {
+            problems.push(format!(
+                "silent robot {}: until {until_s} s must come after from {} s",
+                s.robot, s.from_s
+            ));
+        }
         if !problems.is_empty() {
             return Err(LiveError::InvalidRig {
                 origin: "fake lab options".into(),

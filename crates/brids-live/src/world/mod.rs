@@ -79,6 +79,9 @@ struct Episode {
     /// Robots holding this iteration (`brids_env::Choice::Hold`): wheels 0, pump off.
     holding: Vec<bool>,
     beetle: usize,
+    /// The operator paused the episode: a failed link marks it down rather than
+    /// aborting (every robot is stopped); it is reconnected at resume.
+    paused: bool,
 }
 
 /// Robots, tracker and beetle as an [`Environment`].
@@ -106,6 +109,9 @@ pub struct LiveWorld {
     rates: Vec<(f64, f64)>,
     /// What the actor last reported, for the console.
     learner: LearnerSlot,
+    /// Per robot: its link went down while paused (a failed command or a silence) and
+    /// has not been reconnected since.
+    down: Vec<bool>,
 }
 
 impl LiveWorld {
@@ -152,6 +158,7 @@ impl LiveWorld {
             fps: Rate::default(),
             rates: Vec::new(),
             learner: LearnerSlot::default(),
+            down: vec![false; n],
         })
     }
 
@@ -281,20 +288,27 @@ impl LiveWorld {
     }
 
     /// Reads the tracker and checks the safety rules and the signal; a stop stops
-    /// everything and aborts the episode.
+    /// everything and aborts the episode. While paused a silent link is marked down
+    /// instead ([`Guard::tick_paused`]).
     fn guard_tick(&mut self) -> Result<(), LiveError> {
         self.episode()?;
         let ep = self.ep.as_mut().expect("checked above");
         let mut refs = driver_refs(&mut self.parts.drivers);
-        let mut tick = ep
-            .guard
-            .tick(self.parts.source.as_mut(), &mut refs, Duration::ZERO)?;
+        let source = self.parts.source.as_mut();
+        let (mut tick, silent) = if ep.paused {
+            ep.guard.tick_paused(source, &mut refs, Duration::ZERO)?
+        } else {
+            (
+                ep.guard.tick(source, &mut refs, Duration::ZERO)?,
+                Vec::new(),
+            )
+        };
         if self.parts.interrupt.load(Ordering::SeqCst) {
             tick = ep.guard.event(Event::Signal, &mut refs);
         }
         drop(refs);
         let Some(reason) = tick.state.stop_reason() else {
-            return Ok(());
+            return self.silent_while_paused(&silent);
         };
         let t_s = self.host_s();
         self.log(Record::Stop { t_s, reason })?;
@@ -334,7 +348,8 @@ impl LiveWorld {
 
     /// Sends robot `k` wheel speeds (steps/s), or with `None` a stop when it is moving
     /// (or has not answered for a third of `link_silent_ms`: a heartbeat).
-    /// A failed command stops everything and aborts the episode.
+    /// A failed command stops everything and aborts the episode (while paused it marks
+    /// the link down instead: see `relink`).
     fn drive(&mut self, k: usize, speeds: Option<(f64, f64)>) -> Result<(), LiveError> {
         let ep = self.episode()?;
         let now = ep.clock.now_s();
@@ -389,6 +404,9 @@ impl LiveWorld {
             error: error.clone(),
         })?;
         let Some(error) = error else { return Ok(()) };
+        if self.episode()?.paused {
+            return self.link_down(k, error);
+        }
         let id = self.markers[k].0;
         let reason = crate::safety::StopReason::LinkFailed { robot: id };
         self.log(Record::Stop { t_s, reason })?;
@@ -613,6 +631,7 @@ impl Environment for LiveWorld {
             pumping: false,
             holding: vec![false; n],
             beetle,
+            paused: false,
         });
         self.tell(ConsoleEvent::EpisodeStarted {
             episode: self.progress.index,

@@ -115,18 +115,27 @@ impl LiveWorld {
     }
 
     /// Paused: wheels and pumps off, the safety rules still checked every period, until
-    /// Resume (the episode clock does not count the pause) or a stop or abort.
+    /// Resume (the episode clock does not count the pause) or a stop or abort. A link
+    /// that fails meanwhile (a command or a silence) is marked down, not an abort, and
+    /// reconnected at Resume before anything moves (`relink`).
     fn pause(&mut self) -> Result<(), LiveError> {
         let started = Instant::now();
         let mut refs = driver_refs(&mut self.parts.drivers);
         let _ = stop_all(&mut refs);
         drop(refs);
-        self.episode()?.moving.fill(false);
+        let ep = self.episode()?;
+        ep.moving.fill(false);
+        ep.paused = true;
         self.tell(ConsoleEvent::Accepted(OperatorCommand::Pause))?;
         loop {
             self.wait_tick()?;
             self.guard_tick()?;
-            (0..self.markers.len()).try_for_each(|k| self.drive(k, None))?;
+            // A link down gets nothing more until it is reconnected.
+            (0..self.markers.len())
+                .filter(|&k| !self.is_down(k))
+                .collect::<Vec<_>>()
+                .into_iter()
+                .try_for_each(|k| self.drive(k, None))?;
             self.show(Phase::Paused)?;
             match self.poll(Duration::ZERO)? {
                 Some(OperatorCommand::Resume) => break,
@@ -143,8 +152,13 @@ impl LiveWorld {
                 None => {}
             }
         }
+        self.relink_at_resume()?;
+        let paused = started.elapsed();
+        // The heartbeats were counted on the running clock: the limiter forgets the
+        // pause as the clock does (else no wheel command went for as long as it lasted).
+        self.limiter.rewind(paused.as_secs_f64() * self.time_scale);
         let ep = self.episode()?;
-        ep.clock.pause(started.elapsed());
+        ep.clock.pause(paused);
         if ep.pumping {
             let holding = ep.holding.clone();
             (0..self.markers.len())
