@@ -1,20 +1,23 @@
 //! Reopening a robot's link: [`Reconnecting`] wraps a driver with the way to open it
 //! again (the rig's serial port path or TCP address), so that a link that failed (a
 //! write error, the port or socket closed, replies that stopped) can be brought back
-//! at the next episode instead of ending the invocation. A reopened link is
-//! resynchronised ([`RobotDriver::resync`]: input dropped, `S`, the version or a
-//! sensor packet, pump off) before the world sends it anything else.
+//! at the next episode instead of ending the invocation. A link is resynchronised
+//! ([`RobotDriver::resync`]: input dropped, `S`, the version or a sensor packet, pump
+//! off) when it is first opened and whenever it is reopened, before anything else is
+//! sent to it: a robot left moving or spraying by an earlier host is stopped first.
 //!
-//! The world decides when: at every reset, each robot whose last command failed gets
+//! The world decides when: at every reset, and at the operator's resume after a pause,
+//! each robot whose last command failed (or whose link went down while paused) gets
 //! [`RECONNECT_ATTEMPTS`] attempts, [`backoff`] apart, each one logged and shown on the
-//! console (`world::LiveWorld`). During an episode a failed link still aborts it.
+//! console (`world::LiveWorld`). While an episode runs, a failed link still aborts it.
 
 use crate::LiveError;
 use crate::driver::{Health, RobotDriver};
 use crate::sercom::Battery;
 use std::time::Duration;
 
-/// Attempts to bring a failed link back at a reset before the invocation gives up.
+/// Attempts to bring a failed link back (at a reset, before the invocation gives up;
+/// at a resume, before the episode is aborted).
 pub const RECONNECT_ATTEMPTS: u32 = 5;
 
 /// The wait before attempt `attempt` (1-based) after the first: 0.25 s, doubling, at
@@ -37,10 +40,10 @@ pub struct Reconnecting {
 }
 
 impl Reconnecting {
-    /// Opens the link once with `open` (its error is the caller's); `name` names the
-    /// robot in errors ("robot 2").
+    /// Opens the link once with `open` and resynchronises it (either error is the
+    /// caller's); `name` names the robot in errors ("robot 2").
     pub fn open(name: impl Into<String>, mut open: Opener) -> Result<Self, LiveError> {
-        let link = open()?;
+        let link = open_synced(&mut open)?;
         Ok(Self::holding(name.into(), open, link))
     }
 
@@ -54,8 +57,9 @@ impl Reconnecting {
         }
     }
 
-    /// Opens the link with up to `attempts` tries (at least one), [`backoff`] apart;
-    /// `on_failure(attempt, error)` hears each failed one. After the last,
+    /// Opens and resynchronises the link with up to `attempts` tries (at least one),
+    /// [`backoff`] apart; `on_failure(attempt, error)` hears each failed one (the
+    /// open's error or the resync's). After the last,
     /// [`LiveError::OpenFailed`] with the last error as its source.
     pub fn open_with_retries(
         name: impl Into<String>,
@@ -70,7 +74,7 @@ impl Reconnecting {
             if attempt > 1 {
                 std::thread::sleep(backoff(attempt));
             }
-            match open() {
+            match open_synced(&mut open) {
                 Ok(link) => return Ok(Self::holding(name, open, link)),
                 Err(e) => {
                     on_failure(attempt, &e);
@@ -113,6 +117,13 @@ impl Reconnecting {
         self.last_health = link.health();
         result
     }
+}
+
+/// A link just opened with `open`, resynchronised before anything else is sent.
+fn open_synced(open: &mut Opener) -> Result<Box<dyn RobotDriver + Send>, LiveError> {
+    let mut link = open()?;
+    link.resync()?;
+    Ok(link)
 }
 
 impl RobotDriver for Reconnecting {

@@ -175,6 +175,16 @@ fn the_drivers_move_the_simulated_robots_by_the_kinematics() {
     drivers[1].pump(true).unwrap();
     let lab = lab.finish();
 
+    // Each link was resynchronised when first opened: a wheel stop and the pump off
+    // before anything else (robot 2's packets each set the wheels and the pump).
+    let firsts = |k: usize| -> Vec<Action> {
+        let robot = lab.events().iter().filter(|e| e.robot == k);
+        robot.take(2).map(|e| e.action).collect()
+    };
+    assert_eq!(firsts(0), [Action::Stop, Action::Pump(false)]);
+    let still = Action::Speeds { left: 0, right: 0 };
+    assert_eq!(firsts(1), [still, Action::Pump(false)]);
+
     // Robot 1 (sercom): D,500,500 then S. 500 steps/s ÷ 77.637 steps/cm = 6.440 cm/s,
     // straight, for the experiment time between the two commands.
     let go = event(

@@ -190,8 +190,10 @@ fn a_dropped_link_is_reopened_and_resynchronised_before_any_motion_command() {
     let mut driver = Reconnecting::open("robot 1", reopening(robots.clone())).unwrap();
     driver.set_speeds(100.0, 100.0).unwrap();
     let first = robots.lock().unwrap()[0].take().unwrap();
-    // right gain 0.5: 100 · 0.5 = 50.
-    assert_eq!(next(&first), "D,100,50");
+    // A link just opened is resynchronised as a reopened one is (stop, version, pump
+    // off), then the command: right gain 0.5, 100 · 0.5 = 50.
+    let lines: Vec<String> = (0..4).map(|_| next(&first)).collect();
+    assert_eq!(lines, ["S", "V", "W,160,0,0", "D,100,50"]);
     // The robot goes away: its end of the link closes.
     drop(first);
     assert!(driver.set_speeds(100.0, 100.0).is_err());

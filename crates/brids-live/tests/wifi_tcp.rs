@@ -145,16 +145,19 @@ fn a_robot_that_drops_the_connection_is_reconnected_and_first_sent_a_stop() {
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = listener.local_addr().unwrap();
     let (tx, rx) = channel();
-    // Connection 1 answers one packet, then closes; connection 2 answers all.
+    // Connection 1 answers four packets (the first open's resync, one command), then
+    // closes; connection 2 answers all.
     let server = std::thread::spawn(move || {
         let mut answer = [0u8; 1 + SENSORS_LEN];
         answer[0] = HEADER_SENSORS;
         for connection in 0..2 {
             let (mut s, _) = listener.accept().unwrap();
             let mut packet = [0u8; COMMAND_LEN];
+            let mut answered = 0;
             while s.read_exact(&mut packet).is_ok() {
                 let _ = tx.send((connection, packet));
-                if s.write_all(&answer).is_err() || connection == 0 {
+                answered += 1;
+                if s.write_all(&answer).is_err() || (connection == 0 && answered == 4) {
                     break;
                 }
             }
@@ -166,9 +169,13 @@ fn a_robot_that_drops_the_connection_is_reconnected_and_first_sent_a_stop() {
     });
     let mut driver = Reconnecting::open("robot 1", opener).unwrap();
     driver.pump(true).unwrap();
-    let (c, p) = rx.recv_timeout(Duration::from_secs(5)).unwrap();
-    // LED 8 is bit 4 of byte 7: 0x10.
-    assert_eq!((c, p[7]), (0, 0x10));
+    let first: Vec<(u32, u8)> = (0..4)
+        .map(|_| rx.recv_timeout(Duration::from_secs(5)).unwrap())
+        .map(|(c, p)| (c, p[7]))
+        .collect();
+    // The first open's resync (pump LED off in each), then the pump on: LED 8 is bit 4
+    // of byte 7, 0x10.
+    assert_eq!(first, [(0, 0), (0, 0), (0, 0), (0, 0x10)]);
     // The robot has closed the connection: the next command fails.
     assert!(driver.set_speeds(100.0, 100.0).is_err());
     driver.reconnect().unwrap();
