@@ -317,15 +317,16 @@ impl LiveWorld {
     }
 
     /// One control period: waits for its tick, reads the tracker, checks the safety
-    /// rules, the signal and the operator. Returns every robot's pose and the beetle's.
+    /// rules, the signal and the operator. Returns every robot's pose and the beetle's,
+    /// read after the operator's command (after a pause: the poses of its resume).
     fn period(&mut self) -> Result<(Vec<Pose>, Pose), LiveError> {
         self.wait_tick()?;
         self.guard_tick()?;
-        let (robots, beetle) = tracked_poses(self.board()?, self.markers.len())?;
-        self.log_poses()?;
         let stage = self.episode()?.stage;
         self.show(stage)?;
         self.operator()?;
+        let (robots, beetle) = tracked_poses(self.board()?, self.markers.len())?;
+        self.log_poses()?;
         Ok((robots, beetle))
     }
 

@@ -74,12 +74,16 @@ impl LiveWorld {
     /// link down is reconnected; one that stays down aborts the episode (`LinkFailed`,
     /// naming the robot and the attempts). Then every robot quiet for a third of
     /// `link_silent_ms` (the reconnect's waits) gets a stop, so that no link looks
-    /// silent to the guard once it checks links again.
+    /// silent to the guard once it checks links again, and the guard checks every rule
+    /// on fresh poses before anything moves (the reconnect may have taken seconds).
     pub(super) fn relink_at_resume(&mut self) -> Result<(), LiveError> {
         let result = self.reconnect_failed_links();
         self.episode()?.paused = false;
         match result {
-            Ok(()) => (0..self.markers.len()).try_for_each(|k| self.drive(k, None)),
+            Ok(()) => {
+                (0..self.markers.len()).try_for_each(|k| self.drive(k, None))?;
+                self.guard_tick()
+            }
             Err(e) => {
                 let LiveError::LinkLost { robot, last, .. } = &e else {
                     return Err(e); // the live log failed: not the link's doing
