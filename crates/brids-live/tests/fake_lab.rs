@@ -397,20 +397,28 @@ fn live_world(
     console: Option<Box<dyn Console + Send>>,
     interrupt: Arc<AtomicBool>,
 ) -> LiveWorld {
-    let parts = (console, None, interrupt);
-    live_world_with(lab, parts, SimParams::default())
+    let host = Host {
+        console,
+        log: None,
+        interrupt,
+    };
+    live_world_with(lab, host, SimParams::default())
+}
+
+/// What the host side of a live world gets besides the lab's drivers and tracker.
+struct Host {
+    console: Option<Box<dyn Console + Send>>,
+    log: Option<LiveLog<Box<dyn std::io::Write + Send>>>,
+    interrupt: Arc<AtomicBool>,
 }
 
 /// [`live_world`] with a live log and simulator parameters of the test's own.
-fn live_world_with(
-    lab: &mut Running,
-    (console, log, interrupt): (
-        Option<Box<dyn Console + Send>>,
-        Option<LiveLog<Box<dyn std::io::Write + Send>>>,
-        Arc<AtomicBool>,
-    ),
-    params: SimParams,
-) -> LiveWorld {
+fn live_world_with(lab: &mut Running, host: Host, params: SimParams) -> LiveWorld {
+    let Host {
+        console,
+        log,
+        interrupt,
+    } = host;
     let rig = lab.rig.clone();
     let parts = LiveParts {
         drivers: rig_open::open_drivers(&rig).unwrap(),
@@ -912,12 +920,12 @@ fn paused_lab(
     let mut config = SimConfig::default();
     config.episode.max_iterations = 1;
     let params = config.validate("<test>").unwrap();
-    let parts = (
-        Some(Box::new(console) as Box<dyn Console + Send>),
-        Some(live_log),
-        Arc::new(AtomicBool::new(false)),
-    );
-    let world = live_world_with(&mut lab, parts, params);
+    let host = Host {
+        console: Some(Box::new(console)),
+        log: Some(live_log),
+        interrupt: Arc::new(AtomicBool::new(false)),
+    };
+    let world = live_world_with(&mut lab, host, params);
     (lab, world, told, log)
 }
 
@@ -981,6 +989,11 @@ fn a_link_lost_while_paused_is_reconnected_at_resume_and_the_episode_goes_on() {
     // pause, times the scale, plus a second of scheduling slack.
     let pause_s = (resumed - paused).as_secs_f64();
     let end_s = step.observation.now.time_s;
+    println!(
+        "paused {pause_s:.2} s wall; step {step_wall_s:.2} s wall; episode clock {end_s:.2} \
+         experiment s (travel {:.2}, spray {:.2})",
+        step.travel_s, step.spray_s
+    );
     assert!(
         end_s <= (step_wall_s - pause_s) * 4.0 + 1.0,
         "episode time {end_s} s, step {step_wall_s} s wall with a {pause_s} s pause"
