@@ -939,8 +939,13 @@ fn paused_lab(
     (lab, world, told, log)
 }
 
+/// When a robot falls silent in the paused tests, experiment s: 4 s wall after the lab
+/// starts at 4 × real time, so that the pause (at the first travel view, right after
+/// the reset's placement) comes first even on a loaded machine.
+const PAUSED_SILENCE_FROM_S: f64 = 16.0;
+
 /// Robot 1 (sercom) falls silent while the operator has paused the first iteration
-/// (experiment s 8 to 14 at 4 × real time: 2 to 3.5 s wall after the lab starts; the
+/// (experiment s 16 to 22 at 4 × real time: 4 to 5.5 s wall after the lab starts; the
 /// pause comes at the first travel view, well before). Its heartbeat stop goes
 /// unanswered: an alarm, a `link_down` record, no abort. The operator resumes after it
 /// answers again: its pty is reopened and resynchronised (`S`, `V`, pump off) before it
@@ -948,8 +953,8 @@ fn paused_lab(
 /// not counting the pause.
 #[test]
 fn a_link_lost_while_paused_is_reconnected_at_resume_and_the_episode_goes_on() {
-    const FROM_S: f64 = 8.0;
-    const UNTIL_S: f64 = 14.0;
+    const FROM_S: f64 = PAUSED_SILENCE_FROM_S;
+    const UNTIL_S: f64 = PAUSED_SILENCE_FROM_S + 6.0;
     let silent = Silent {
         robot: 0,
         from_s: FROM_S,
@@ -1054,7 +1059,7 @@ fn a_link_lost_while_paused_is_reconnected_at_resume_and_the_episode_goes_on() {
 fn a_link_still_down_at_resume_aborts_the_episode_with_everything_off() {
     let silent = Silent {
         robot: 1,
-        from_s: 8.0,
+        from_s: PAUSED_SILENCE_FROM_S,
         until_s: None,
     };
     let (lab, mut world, told, log) = paused_lab(silent, 0.0);
