@@ -19,6 +19,7 @@ pub mod draw;
 mod environment;
 mod error;
 mod observation;
+mod park;
 mod rules;
 pub mod scripted;
 mod separation;
@@ -30,6 +31,7 @@ pub use error::EnvError;
 pub use observation::{
     BeetleObs, EndReason, Observation, Snapshot, Status, Step, Termination, Truncation,
 };
+pub use park::ParkRules;
 pub use rules::ActionRules;
 pub use scripted::{OperatorPolicy, Scripted, ScriptedPolicy};
 pub use separation::{Fallback, SPEC_MIN_SEPARATION_CM, Separation};

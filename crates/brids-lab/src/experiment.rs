@@ -116,7 +116,14 @@ impl Experiment {
         };
         // Hold is opt-in: only a bandit with `hold` on may choose it.
         let hold = preset.bandit.as_ref().is_some_and(|b| !b.hold.is_off());
-        let world = SimWorld::new(arena, sim, robots, actions.clone())?.with_hold(hold);
+        // Where a holder waits (`hold_place`, docs/LEARNER.md "Parking the holder").
+        let park = preset
+            .bandit
+            .as_ref()
+            .and_then(|b| b.hold_place.park_rules());
+        let world = SimWorld::new(arena, sim, robots, actions.clone())?
+            .with_hold(hold)
+            .with_park(park);
         Ok(Experiment {
             preset: preset.clone(),
             models,

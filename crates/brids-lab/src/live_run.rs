@@ -244,6 +244,13 @@ fn open_world(rig: &Rig, exp: &Experiment, opts: &mut LiveOptions) -> Result<Liv
         beetles,
         parts,
     )?;
+    // Where holders wait, as in the simulator (`[bandit] hold_place`).
+    world.set_park(
+        exp.preset
+            .bandit
+            .as_ref()
+            .and_then(|b| b.hold_place.park_rules()),
+    );
     if exp.preset.file.experiment.actor == crate::preset::Actor::Learner {
         // Episode e runs with the schedules' values after e episodes (as the learner
         // state saved after them holds: validate::check_learner_state).

@@ -37,8 +37,8 @@ mod state;
 mod team;
 
 pub use bandit::{
-    BANDIT_FORMAT, BanditConfig, BanditParams, BanditState, BanditTeam, HoldMode, HoldSignal,
-    ValueModel,
+    BANDIT_FORMAT, BanditConfig, BanditParams, BanditState, BanditTeam, HoldMode, HoldPlace,
+    HoldSignal, ValueModel,
 };
 pub use config::{
     ActionsConfig, AlphaConfig, EpsilonConfig, ExpertiseConfig, LearnerConfig, LearnerParams,

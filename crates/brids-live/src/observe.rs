@@ -6,7 +6,7 @@
 
 use crate::LiveError;
 use crate::pose_board::PoseBoard;
-use brids_env::{ActionRules, Arena, BeetleObs, Observation, Snapshot, Status};
+use brids_env::{ActionRules, Arena, BeetleObs, Observation, ParkRules, Snapshot, Status};
 use brids_geom::{ActionSet, Pose, Vec2};
 
 /// The latest good poses of the first `robots` robots (rig order) and of the beetle,
@@ -149,20 +149,47 @@ impl Observer {
         robots: &[Pose],
         actions: &[usize],
     ) -> Result<Vec<Target>, LiveError> {
+        self.targets_with_park(beetle, robots, actions, None)
+    }
+
+    /// [`Observer::targets_with_hold`] where, with `park` = (rules, the beetle's field),
+    /// a holding robot's target is its parking spot instead
+    /// ([`brids_env::Arena::parking_point`], clear of the earlier robots' targets), as the
+    /// simulator computes it.
+    pub fn targets_with_park(
+        &self,
+        beetle: &Pose,
+        robots: &[Pose],
+        actions: &[usize],
+        park: Option<(&ParkRules, usize)>,
+    ) -> Result<Vec<Target>, LiveError> {
         let hold = brids_env::Choice::hold_index(&self.actions);
-        // Points for every robot (a holder's placeholder 0), then holders' own positions.
+        // Points for every robot (a holder's placeholder 0), then holders' own targets.
         let points: Vec<usize> = actions
             .iter()
             .map(|&a| if a == hold { 0 } else { a })
             .collect();
         let mut targets = self.targets(beetle, &points)?;
-        for ((t, &a), r) in targets.iter_mut().zip(actions).zip(robots) {
-            if a == hold {
-                *t = Target {
-                    point: r.pos,
-                    clamped: false,
-                };
+        for k in 0..targets.len() {
+            let (Some(&a), Some(r)) = (actions.get(k), robots.get(k)) else {
+                continue;
+            };
+            if a != hold {
+                continue;
             }
+            let here = r.pos;
+            let point = match park {
+                None => here,
+                Some((rules, field)) => {
+                    let earlier: Vec<Vec2> = targets[..k].iter().map(|t| t.point).collect();
+                    self.arena
+                        .parking_point(rules, here, beetle.pos, field, &earlier)
+                }
+            };
+            targets[k] = Target {
+                point,
+                clamped: false,
+            };
         }
         Ok(targets)
     }

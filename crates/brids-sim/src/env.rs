@@ -6,7 +6,8 @@ use crate::config::{RobotConfig, SimParams};
 use crate::robot::{self, Disc, Nav, Phase, Robot, standing_discs};
 use crate::trajectory::{BeetleFrame, Frame, RobotFrame, TrajPhase, Trajectory};
 use brids_env::{
-    ActionRules, Arena, BeetleObs, Choice, Observation, Snapshot, Status, Step, Truncation,
+    ActionRules, Arena, BeetleObs, Choice, Observation, ParkRules, Snapshot, Status, Step,
+    Truncation,
 };
 use brids_geom::{
     ActionSet, Pose, Vec2, deg, point_segment_distance_sq, trig, wrap_angle, wrap_angle_near,
@@ -64,6 +65,9 @@ pub struct Env {
     stall_limit: u32,
     /// Accept [`Choice::Hold`] (action index = the action count). Default false.
     hold_allowed: bool,
+    /// Where a holder goes: `None` stays where it stands (Hold); `Some` parks it out of
+    /// the beetle's way ([`Arena::parking_point`]). Default `None`.
+    park: Option<ParkRules>,
 }
 
 impl Env {
@@ -108,12 +112,20 @@ impl Env {
             recording: false,
             trajectory: None,
             hold_allowed: false,
+            park: None,
         })
     }
 
     /// Accepts (or refuses, the default) the opt-in [`Choice::Hold`] in `step`.
     pub fn set_hold_allowed(&mut self, allowed: bool) {
         self.hold_allowed = allowed;
+    }
+
+    /// Makes a holding robot park out of the beetle's way (`Some`: it drives, pump off,
+    /// to [`Arena::parking_point`] and stands there) or stay where it is (`None`, the
+    /// default).
+    pub fn set_park(&mut self, park: Option<ParkRules>) {
+        self.park = park;
     }
 
     /// The arena.
@@ -317,8 +329,16 @@ impl Env {
         let mut clamped = Vec::with_capacity(self.n_robots);
         for (k, &a) in actions.iter().enumerate() {
             if Choice::is_hold(&self.actions, a) {
-                // Hold: its target is where it stands (always allowed).
-                targets.push(self.robots[k].pose.pos);
+                // Hold: its target is where it stands (always allowed), or with parking
+                // the spot out of the way, clear of the earlier robots' points.
+                let here = self.robots[k].pose.pos;
+                targets.push(match &self.park {
+                    None => here,
+                    Some(rules) => {
+                        self.arena
+                            .parking_point(rules, here, b0.pos, self.fields[0], &targets)
+                    }
+                });
                 clamped.push(false);
                 continue;
             }
@@ -348,8 +368,10 @@ impl Env {
             r.arrived = false;
             r.phase = Phase::Moving;
             r.holding = Choice::is_hold(&self.actions, actions[k]);
-            if r.holding {
-                // Hold: no travel, no aiming; it stands as an obstacle.
+            if r.holding && targets[k] == r.pose.pos {
+                // Hold (or parked already): no travel, no aiming; it stands as an
+                // obstacle. A parking holder plans its route like any robot and skips
+                // the aiming when it gets there.
                 r.route.clear();
                 r.arrived = true;
                 r.phase = Phase::Ready;
@@ -469,7 +491,9 @@ impl Env {
         for k in 0..self.robots.len() {
             let pose = self.robots[k].pose;
             let idle = if self.robots[k].holding {
-                true // Hold: it keeps still all iteration
+                // Hold: it keeps still all iteration; parking, it travels to its spot
+                // and then keeps still.
+                spraying || self.robots[k].phase == Phase::Ready
             } else if spraying {
                 self.robots[k].settled
             } else {
@@ -498,6 +522,11 @@ impl Env {
             } else {
                 match self.robots[k].phase {
                     Phase::Ready => continue, // (idle: skipped above)
+                    Phase::Aiming if self.robots[k].holding => {
+                        // Parked: no aiming, the pump stays off.
+                        self.robots[k].phase = Phase::Ready;
+                        continue;
+                    }
                     Phase::Aiming => {
                         let err = wrap_angle_near((b0 - pose.pos).angle() - pose.heading_rad);
                         if err.abs() <= aim_tol {

@@ -8,7 +8,7 @@ use crate::beetle::BeetleTraits;
 use crate::config::SimParams;
 use crate::env::Env;
 use crate::trajectory::Trajectory;
-use brids_env::{Arena, Environment, Observation, Step};
+use brids_env::{Arena, Environment, Observation, ParkRules, Step};
 use brids_geom::ActionSet;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -23,6 +23,8 @@ pub struct SimWorld {
     actions: ActionSet,
     /// Its environments accept `brids_env::Choice::Hold` (default false).
     hold_allowed: bool,
+    /// Where its holders go: `None` stand still, `Some` park (default `None`).
+    park: Option<ParkRules>,
 }
 
 impl SimWorld {
@@ -44,6 +46,7 @@ impl SimWorld {
             robots,
             actions,
             hold_allowed: false,
+            park: None,
         })
     }
 
@@ -53,6 +56,12 @@ impl SimWorld {
             hold_allowed: allowed,
             ..self
         }
+    }
+
+    /// The same world whose holders park out of the beetle's way (`Some`, at
+    /// [`Arena::parking_point`]) or stand where they are (`None`, the default).
+    pub fn with_park(self, park: Option<ParkRules>) -> Self {
+        SimWorld { park, ..self }
     }
 
     /// The arena.
@@ -87,6 +96,7 @@ impl SimWorld {
             self.actions.clone(),
         )?;
         env.set_hold_allowed(self.hold_allowed);
+        env.set_park(self.park);
         Ok(SimReplication {
             env,
             beetles: self.draw_beetles(beetle_seed, beetles),

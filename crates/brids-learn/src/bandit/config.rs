@@ -89,6 +89,40 @@ pub struct BanditConfig {
     /// saved configurations).
     #[serde(skip_serializing_if = "is_zero")]
     pub act_margin_cm: f64,
+    /// Where a holding robot waits: `stand` (where it is, B+hold and B+model) or `park`
+    /// (it drives, pump off, to a spot out of the beetle's way,
+    /// [`brids_env::Arena::parking_point`]; `B+park`). Read by the world the lab builds,
+    /// not by the learner. Needs `hold` on. Default `stand` (and then left out of saved
+    /// configurations).
+    #[serde(skip_serializing_if = "HoldPlace::is_stand")]
+    pub hold_place: HoldPlace,
+}
+
+/// Where a holding robot waits (docs/LEARNER.md, "Parking the holder").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HoldPlace {
+    /// Where it stands: no travel (the arena still holds it as an obstacle).
+    #[default]
+    Stand,
+    /// At its parking spot ([`brids_env::Arena::parking_point`] with the default
+    /// [`brids_env::ParkRules`]): it travels there, pump off, and waits.
+    Park,
+}
+
+impl HoldPlace {
+    /// True for [`HoldPlace::Stand`].
+    pub fn is_stand(&self) -> bool {
+        *self == HoldPlace::Stand
+    }
+
+    /// The worlds' form: `None` stand, `Some(rules)` park.
+    pub fn park_rules(&self) -> Option<brids_env::ParkRules> {
+        match self {
+            HoldPlace::Stand => None,
+            HoldPlace::Park => Some(brids_env::ParkRules::default()),
+        }
+    }
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -180,6 +214,7 @@ impl Default for BanditConfig {
             model: ValueModel::Table,
             hold_signal: HoldSignal::Success,
             act_margin_cm: 0.0,
+            hold_place: HoldPlace::Stand,
         }
     }
 }
@@ -245,6 +280,9 @@ impl BanditConfig {
                 "act_margin_cm",
                 "needs hold_signal = \"progress\"".to_string(),
             );
+        }
+        if self.hold_place == HoldPlace::Park && self.hold.is_off() {
+            bad("hold_place", "`park` needs hold on".to_string());
         }
         if self.model == ValueModel::Response && self.hold == HoldMode::Iteration {
             bad(
@@ -327,6 +365,23 @@ mod tests {
             (ValueModel::Response, HoldSignal::Progress, HoldMode::Always)
         );
         assert!(toml::from_str::<BanditConfig>("model = \"tables\"").is_err());
+    }
+
+    #[test]
+    fn park_needs_hold_and_stand_is_left_out_of_saved_configs() {
+        let c: BanditConfig = toml::from_str("hold_place = \"park\"").unwrap();
+        let fields: Vec<String> = c.problems().into_iter().map(|p| p.field).collect();
+        assert_eq!(fields, ["hold_place"]);
+        let ok = BanditConfig {
+            hold: HoldMode::Episode,
+            hold_place: HoldPlace::Park,
+            ..BanditConfig::default()
+        };
+        assert!(ok.problems().is_empty());
+        assert!(ok.hold_place.park_rules().is_some());
+        let saved = serde_json::to_string(&BanditConfig::default()).unwrap();
+        assert!(!saved.contains("hold_place"), "{saved}");
+        assert!(toml::from_str::<BanditConfig>("hold_place = \"corner\"").is_err());
     }
 
     #[test]

@@ -26,7 +26,7 @@ mod state;
 mod table;
 
 pub use config::{
-    BanditConfig, BanditParams, Credit, Exploration, HoldMode, HoldSignal, ValueModel,
+    BanditConfig, BanditParams, Credit, Exploration, HoldMode, HoldPlace, HoldSignal, ValueModel,
 };
 pub use state::{BANDIT_FORMAT, BANDIT_VERSION, BanditState};
 pub use table::{Table, bearing_state, posterior};

@@ -34,7 +34,7 @@ use crate::rig::Rig;
 use crate::safety::{Event, Limits, RateLimiter, Urgency};
 use crate::travel::{Phase, RobotTravel, Travel};
 use brids_env::{
-    ActionRules, BeetleObs, Environment, Observation, Snapshot, Status, Step, Truncation,
+    ActionRules, BeetleObs, Environment, Observation, ParkRules, Snapshot, Status, Step, Truncation,
 };
 use brids_geom::{ActionSet, Pose, Vec2};
 use brids_sim::SimParams;
@@ -106,6 +106,8 @@ pub struct LiveWorld {
     rates: Vec<(f64, f64)>,
     /// What the actor last reported, for the console.
     learner: LearnerSlot,
+    /// Where holders wait: `None` where they stand, `Some` at their parking spot.
+    park: Option<ParkRules>,
 }
 
 impl LiveWorld {
@@ -152,7 +154,15 @@ impl LiveWorld {
             fps: Rate::default(),
             rates: Vec::new(),
             learner: LearnerSlot::default(),
+            park: None,
         })
+    }
+
+    /// Makes holding robots park out of the beetle's way (`Some`: they drive, pump off,
+    /// to [`brids_env::Arena::parking_point`] and wait there, as in the simulator) or
+    /// stand where they are (`None`, the default).
+    pub fn set_park(&mut self, park: Option<ParkRules>) {
+        self.park = park;
     }
 
     /// Names the experiment and where it stands for the console: `next_episode`
@@ -426,8 +436,10 @@ impl LiveWorld {
                 break;
             }
             for k in 0..robots.len() {
-                let speeds = if self.episode()?.holding[k] {
-                    None // Hold: wheels stay at 0
+                let speeds = if self.episode()?.holding[k] && travel[k].phase != Phase::Moving {
+                    // Hold: wheels stay at 0; a parking holder at its spot does not aim.
+                    travel[k].phase = Phase::Ready;
+                    None
                 } else {
                     self.travel
                         .travel_period(k, travel, &robots, beetle.pos, now)
@@ -480,7 +492,10 @@ impl LiveWorld {
         let ep = self.episode()?;
         let (start_s, field) = (ep.clock.now_s(), ep.field);
         let (robots, beetle) = tracked_poses(self.board()?, n)?;
-        let targets = self.observer.targets_with_hold(&beetle, &robots, actions)?;
+        let park = self.park.as_ref().map(|r| (r, field));
+        let targets = self
+            .observer
+            .targets_with_park(&beetle, &robots, actions, park)?;
         let hold = brids_env::Choice::hold_index(self.observer.actions());
         let holding: Vec<bool> = actions.iter().map(|&a| a == hold).collect();
         let points: Vec<Vec2> = targets.iter().map(|t| t.point).collect();
@@ -499,9 +514,16 @@ impl LiveWorld {
             clamped: clamped.clone(),
         })?;
         let mut travel = self.travel.start(&robots, &points, start_s);
-        for (t, _) in travel.iter_mut().zip(&holding).filter(|(_, h)| **h) {
-            t.phase = Phase::Ready; // Hold: no travel, already where it should be
-            t.arrived = true;
+        for ((t, _), k) in travel
+            .iter_mut()
+            .zip(&holding)
+            .zip(0..)
+            .filter(|((_, h), _)| **h)
+        {
+            if points[k] == robots[k].pos {
+                t.phase = Phase::Ready; // Hold: no travel, already where it should be
+                t.arrived = true;
+            }
         }
         self.travel_stage(&mut travel, start_s)?;
         let ep = self.episode()?;
