@@ -66,9 +66,13 @@ impl Arena {
     /// The parking spot of a robot at `robot` (see the module docs): where it is, when
     /// that is at least `rules.stay_cm` from the beetle's route, an allowed point and at
     /// least `rules.keep_out_cm` from every point in `others`; otherwise the nearest
-    /// candidate spot on the border that is that far from the route and from `others`;
-    /// with none that far, the candidate farthest from the route (the first of equals).
-    /// With no allowed candidate at all (a degenerate arena) it stays where it is.
+    /// candidate spot on the border that is that far from the route and from `others`,
+    /// preferring spots the robot reaches in a straight line that neither crosses a wall
+    /// nor passes within `rules.stay_cm` of the beetle (a spot behind a divider is near
+    /// as the crow flies but its route runs round the divider, often through the beetle's
+    /// way; a drive past the beetle shocks it or stops short beside it); with no spot
+    /// that far, the candidate farthest from the route (the first of equals). With no allowed candidate at all (a degenerate
+    /// arena) it stays where it is.
     pub fn parking_point(
         &self,
         rules: &ParkRules,
@@ -85,7 +89,8 @@ impl Arena {
         if clear(robot) && route_distance(&route, robot) >= rules.stay_cm {
             return robot;
         }
-        let mut nearest_far: Option<(f64, Vec2)> = None;
+        // (blocked, travel distance) of the best spot far enough; the farthest.
+        let mut nearest_far: Option<((bool, f64), Vec2)> = None;
         let mut farthest: Option<(f64, Vec2)> = None;
         for p in self.border_spots(rules) {
             if !self.point_feasible(p, rules.inset_cm) || !clear(p) {
@@ -93,16 +98,21 @@ impl Arena {
             }
             let d = route_distance(&route, p);
             if d >= rules.stay_cm {
-                let travel = robot.dist_plain(p);
-                if nearest_far.is_none_or(|(t, _)| travel < t) {
-                    nearest_far = Some((travel, p));
+                let blocked = self.crosses_wall(robot, p).is_some()
+                    || point_segment_distance(beetle, robot, p) < rules.stay_cm;
+                let key = (blocked, robot.dist_plain(p));
+                if nearest_far.is_none_or(|(k, _)| key < k) {
+                    nearest_far = Some((key, p));
                 }
             }
             if farthest.is_none_or(|(fd, _)| d > fd) {
                 farthest = Some((d, p));
             }
         }
-        nearest_far.or(farthest).map_or(robot, |(_, p)| p)
+        nearest_far
+            .map(|(_, p)| p)
+            .or(farthest.map(|(_, p)| p))
+            .unwrap_or(robot)
     }
 
     /// Candidate spots: the rectangle `rules.inset_cm` inside the platform's edge, walked
@@ -187,7 +197,8 @@ mod tests {
     #[test]
     fn a_robot_in_the_way_goes_to_the_nearest_clear_spot() {
         // Beetle at (100, 30) in area4: the route is (100, 30)–(96, 22.5). A robot at
-        // (100, 40) is 10 cm from it and must move. The right side x = 112 runs 8 → 82
+        // (100, 40) is 10 cm from it and must move (every straight line from it passes
+        // within 15 cm of the beetle, so none is preferred for that). The right side x = 112 runs 8 → 82
         // in 15 steps of 74/15 = 4.93 cm. Spot 6, (112, 37.6), projects before the
         // segment's start: √(12² + 7.6²) = 14.2 < 15, not clear; spot 7, (112, 42.53):
         // √(12² + 12.53²) = 17.35 ≥ 15, the robot √(12² + 2.53²) = 12.26 cm away, the
@@ -219,6 +230,26 @@ mod tests {
         let p = a.parking_point(&rules, robot, Vec2::new(100.0, 30.0), 3, &[taken]);
         assert!(p.dist_plain(taken) >= 15.0, "{p:?}");
         assert_eq!(p, Vec2::new(112.0, 8.0 + 2.0 * (74.0 / 15.0)), "{p:?}");
+    }
+
+    #[test]
+    fn a_spot_behind_the_divider_loses_to_one_in_reach() {
+        // Robot at (52, 10) in area1, 8.9 cm from the other robot's point (44, 14): it
+        // must move. Beetle at (20, 30): route (20, 30)–(30, 67.5)–(90, 72)–(96, 22.5).
+        // Bottom spots lie at x = 8 + j · 104/21: (52.57, 8) is 7.4 cm from the divider
+        // (< 8), (47.6, 8) … (32.8, 8) are within 15 cm of (44, 14); across the divider
+        // (72.38, 8) is 20.5 cm away in a straight line and 27.7 cm from the route's end,
+        // but the line crosses the wall; (27.81, 8) is √(24.19² + 2²) = 24.27 cm away
+        // and 23.3 cm from the route: it is taken.
+        let a = Arena::v1();
+        let p = a.parking_point(
+            &ParkRules::default(),
+            Vec2::new(52.0, 10.0),
+            Vec2::new(20.0, 30.0),
+            0,
+            &[Vec2::new(44.0, 14.0)],
+        );
+        assert_eq!(p, Vec2::new(8.0 + 4.0 * 104.0 / 21.0, 8.0), "{p:?}");
     }
 
     #[test]

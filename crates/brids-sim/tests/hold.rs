@@ -2,7 +2,7 @@
 //! length): a holding robot keeps its pose, its pump stays off, its target is where it
 //! stands; the other robot drives and sprays as usual.
 
-use brids_env::{Arena, Choice};
+use brids_env::{Arena, Choice, ParkRules};
 use brids_geom::ActionSet;
 use brids_sim::{BeetleTraits, Env, SimConfig, SimError, SimParams};
 use rand::SeedableRng;
@@ -73,4 +73,72 @@ fn hold_is_in_range_and_one_past_it_is_not() {
     let before = env.observation().now.robots[0];
     let step = env.step(&[hold]).unwrap();
     assert_eq!(step.t_e().robots[0], before);
+}
+
+/// Hold with parking on (`Env::set_park`): the holder drives, pump off, to the spot
+/// `Arena::parking_point` gives for the poses at the decision, and stands still through
+/// the spray. Seed 7 is a hard case on purpose: robot 1 starts within 15 cm of robot 0's
+/// point and the beetle wanders toward it along the bottom wall, so its spot moves with
+/// the beetle (at t = 0: (8, 62.3), then (42.7, 8) which it reaches in iteration 2, …).
+#[test]
+fn a_parked_robot_ends_at_its_spot_with_its_pump_off() {
+    let mut env = env(2);
+    let rules = ParkRules::default();
+    env.set_park(Some(rules));
+    env.set_recording(true);
+    let mut obs = env.reset(7, &[traits()]).unwrap();
+    let hold = Choice::hold_index(env.action_set());
+    let arena = Arena::v1();
+    let (mut moved_there, mut iterations) = (0, 0);
+    // Bounded: at most 6 iterations (the episode may end sooner).
+    for _ in 0..6 {
+        let before = obs.now.clone();
+        let b = before.beetles[0];
+        let step = env.step(&[1, hold]).unwrap();
+        iterations += 1;
+        // The spot, computed from the poses at the decision and robot 0's target.
+        let spot = arena.parking_point(
+            &rules,
+            before.robots[1].pos,
+            b.pose.pos,
+            b.field,
+            &step.targets[..1],
+        );
+        assert_eq!(step.targets[1], spot);
+        assert!(!step.clamped[1]);
+        // Arrived means within the arrive tolerance (1 cm) of the spot at t_s.
+        let at = step.t_s.robots[1].pos;
+        assert_eq!(
+            step.arrived[1],
+            at.dist(spot) <= 1.0 + 1e-9,
+            "{at:?} {spot:?}"
+        );
+        if step.arrived[1] && spot != before.robots[1].pos {
+            moved_there += 1;
+        }
+        // Still through the spray (no aiming, no backing off).
+        assert_eq!(step.t_e().robots[1], step.t_s.robots[1]);
+        obs = step.observation.clone();
+        if !step.status.is_running() {
+            break;
+        }
+    }
+    assert!(iterations >= 3, "{iterations}");
+    // It drove to a new spot and reached it at least once; its pump never came on,
+    // robot 0's did.
+    assert!(moved_there >= 1);
+    let t = env.trajectory().unwrap();
+    assert!(t.frames.iter().all(|f| !f.robots[1].pump_on));
+    assert!(t.frames.iter().any(|f| f.robots[0].pump_on));
+}
+
+/// Without `set_park` a holder stands (the default is unchanged: the test above is the
+/// only one that parks).
+#[test]
+fn without_parking_a_holder_still_stands() {
+    let mut env = env(2);
+    let obs = env.reset(7, &[traits()]).unwrap();
+    let hold = Choice::hold_index(env.action_set());
+    let step = env.step(&[1, hold]).unwrap();
+    assert_eq!(step.targets[1], obs.now.robots[1].pos);
 }
