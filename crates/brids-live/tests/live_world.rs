@@ -367,3 +367,54 @@ fn a_failed_link_aborts_its_episode_and_is_reopened_and_resynchronised_at_the_ne
         "Version 1.2.2 August 2008 GCtronic"
     );
 }
+
+/// Hold with parking (`LiveWorld::set_park`, what `hold_place = "park"` turns on): robot
+/// 2 holds, gets its parking spot by the simulator's rule (`Arena::parking_point` from
+/// the tracked poses at the decision and robot 1's target), drives there and never
+/// switches its pump on; robot 1 sprays as usual.
+#[test]
+fn a_parking_holder_drives_to_its_spot_with_its_pump_off() {
+    let mut lab = lab(2, 2);
+    lab.world.set_park(Some(brids_env::ParkRules::default()));
+    let mut obs = lab.world.reset(7, 1).unwrap();
+    let arena = brids_env::Arena::v1();
+    let hold = brids_env::Choice::hold_index(&ActionSet::paper24());
+    let mut steps = Vec::new();
+    // Bounded by the iteration cap of 2.
+    loop {
+        let b = obs.now.beetles[0];
+        let step = lab.world.step(&[0, hold]).unwrap();
+        let spot = arena.parking_point(
+            &brids_env::ParkRules::default(),
+            obs.now.robots[1].pos,
+            b.pose.pos,
+            b.field,
+            &step.targets[..1],
+        );
+        assert_eq!(step.targets[1], spot);
+        if step.arrived[1] {
+            // Within the 1.5 cm tolerance (plus what it rolled since).
+            let at = step.t_s.robots[1].pos;
+            assert!(
+                at.dist_plain(spot) < 3.0,
+                "robot 2 at {at:?}, spot {spot:?}"
+            );
+        }
+        obs = step.observation.clone();
+        let done = !step.status.is_running();
+        steps.push(step);
+        if done {
+            break;
+        }
+    }
+    assert_eq!(steps.len(), 2);
+    // Over sercom: both robots drove (wheel commands); only robot 1 switched its pump on.
+    let state = lab.table.state.lock().unwrap();
+    assert!(state.lines[0].iter().any(|l| l == "W,160,0,1"));
+    assert!(!state.lines[1].iter().any(|l| l == "W,160,0,1"));
+    assert!(
+        state.lines[1]
+            .iter()
+            .any(|l| l.starts_with("D,") && l != "D,0,0")
+    );
+}
