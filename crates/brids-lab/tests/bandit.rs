@@ -1,4 +1,4 @@
-//! The bandit learner of presets `B+`, `II+`, `B+model` and `II+model` in the lab (issue 14): the presets load
+//! The bandit learner of presets `B+`, `II+`, `B+model`, `B+park` and `II+model` in the lab (issue 14): the presets load
 //! with every bandit default written out, runs are deterministic, an interrupted run
 //! with episode checkpoints (`bandit.json` after every episode) resumes to the records of
 //! an uninterrupted one, and a corrupted bandit state is refused by name.
@@ -185,4 +185,47 @@ fn every_ablation_preset_differs_from_its_base_in_its_bandit_fields() {
         seen += 1;
     }
     assert_eq!(seen, 17);
+}
+
+#[test]
+fn b_park_is_b_model_with_the_holder_parked() {
+    let park = load("B+park", &[]);
+    let model = load("B+model", &[]);
+    assert_eq!(
+        park.bandit.as_ref().unwrap().hold_place,
+        brids_learn::HoldPlace::Park
+    );
+    assert!(park.to_toml().contains("hold_place = \"park\""));
+    // B+model stands, and standing is not written (its resolved files are unchanged).
+    assert!(!model.to_toml().contains("hold_place"));
+    // The two [bandit] tables differ in hold_place alone; [learner] is the same.
+    let (p, m) = (
+        toml::Value::try_from(park.file.bandit.clone().unwrap()).unwrap(),
+        toml::Value::try_from(model.file.bandit.clone().unwrap()).unwrap(),
+    );
+    let (p, m) = (p.as_table().unwrap(), m.as_table().unwrap());
+    let differing: Vec<&String> = p.keys().filter(|k| m.get(*k) != p.get(*k)).collect();
+    assert_eq!(differing, ["hold_place"]);
+    assert_eq!(park.file.learner, model.file.learner);
+    // It runs (2 seeds × 3 episodes), and a run stopped after 2 episodes keeps a saved
+    // state that says where holders wait.
+    let tmp = tempfile::tempdir().unwrap();
+    let presets = vec![load("B+park", &["experiment.episodes=3"])];
+    let done = run::run(&presets, &tmp.path().join("r"), &opts(2, 1)).unwrap();
+    assert_eq!(read(&done.dir, "episodes.csv").lines().count(), 1 + 2 * 3);
+    let part = tmp.path().join("part");
+    let o = RunOptions {
+        checkpoint: CheckpointMode::Episode,
+        stop_after_episodes: Some(2),
+        ..opts(2, 1)
+    };
+    run::run(&presets, &part, &o).unwrap_err();
+    let state = read(&run::checkpoint_dir(&part, "B+park", 0), "bandit.json");
+    assert!(state.contains("\"hold_place\": \"park\""), "{state}");
+    // Parking without Hold is refused by name.
+    let root = brids_lab::preset::repo_root();
+    let path = brids_lab::preset::find_preset("B+", &root).unwrap();
+    let ov = [brids_lab::overrides::Override::parse("bandit.hold_place=park").unwrap()];
+    let e = brids_lab::preset::load(&path, &ov, &root).unwrap_err();
+    assert!(e.to_string().contains("bandit.hold_place"), "{e}");
 }
