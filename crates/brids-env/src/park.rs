@@ -121,7 +121,7 @@ impl Arena {
     fn border_spots(&self, rules: &ParkRules) -> Vec<Vec2> {
         let c = rules.inset_cm;
         let (w, h) = (self.width_cm() - c, self.height_cm() - c);
-        if w < c || h < c || !(rules.step_cm > 0.0) {
+        if w < c || h < c || rules.step_cm.is_nan() || rules.step_cm <= 0.0 {
             return Vec::new();
         }
         let corners = [
