@@ -226,6 +226,39 @@ fn the_bandit_with_hold_runs_two_robots_through_the_live_loop() {
     }
 }
 
+/// `B+park` with its second robot holding in every episode (`bandit.hold=always`, so the
+/// outcome does not hang on the learner's draw), through `brids live`'s loop against the
+/// fake lab: the second robot is driven (to its parking spot) but never switches its
+/// pump on; the first sprays every iteration.
+#[test]
+fn the_bandit_with_parking_drives_its_holder_without_spraying_through_the_live_loop() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = load_preset(
+        "B+park",
+        &[
+            "experiment.episodes=2",
+            "bandit.hold=always",
+            "sim.episode.max_iterations=3",
+            "sim.timing.spray_s=2.0",
+        ],
+    );
+    let LiveRun { out, lab, .. } = live_against_fake_lab(tmp.path(), &p, RUN_SEED, 20.0);
+    let rows = record::read_episodes_csv(&out.join("episodes.csv")).unwrap();
+    assert_eq!(rows.len(), 2);
+    let (mut sprays, mut moves) = ([0usize; 2], [0usize; 2]);
+    for e in lab.lab().events() {
+        match e.action {
+            Action::Pump(true) => sprays[e.robot] += 1,
+            Action::Speeds { left, right } if left != 0 || right != 0 => moves[e.robot] += 1,
+            _ => {}
+        }
+    }
+    println!("pump-on commands {sprays:?}, moving wheel commands {moves:?}");
+    assert!(sprays[0] >= 2, "robot 0 sprays every iteration: {sprays:?}");
+    assert_eq!(sprays[1], 0, "the parked robot never sprays: {sprays:?}");
+    assert!(moves[1] > 0, "the holder drove to its spot: {moves:?}");
+}
+
 /// Successes among the episodes in `dir`'s episodes.csv, and how many there are.
 fn successes(dir: &Path) -> (u64, u64) {
     let rows = record::read_episodes_csv(&dir.join("episodes.csv")).unwrap();
