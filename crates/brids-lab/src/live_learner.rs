@@ -169,21 +169,29 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_bandits_state_credit_and_posterior_mean_reach_the_console() {
-        let params = BanditConfig::default().validate("test").unwrap();
-        let mut bandit = BanditTeam::new(&LearnerParams::paper(), params, 7);
-        let slot = LearnerSlot::default();
-        let mut watched = Watched::new(&mut bandit, slot.clone());
-        let robots = [Vec2::new(76.0, 50.0), Vec2::new(24.0, 50.0)];
+    /// Robot 0 ahead of a beetle at (50, 50) facing +x, robot 1 behind.
+    const ROBOTS: [Vec2; 2] = [Vec2::new(76.0, 50.0), Vec2::new(24.0, 50.0)];
+
+    /// `watched`'s first choice in an episode, with every action allowed.
+    fn first_choice<A: Actor + Checkpointed>(watched: &mut Watched<'_, A>) {
         let obs = Observation {
-            now: snap(50.0, robots),
+            now: snap(50.0, ROBOTS),
             feasible: vec![vec![true; 24]; 2],
             iteration: 0,
         };
         watched.start_episode(1).unwrap();
         let mut out = [0; 2];
         watched.act(&obs, &mut out).unwrap();
+    }
+
+    #[test]
+    fn a_bandits_state_credit_and_posterior_mean_reach_the_console() {
+        let params = BanditConfig::default().validate("test").unwrap();
+        let mut bandit = BanditTeam::new(&LearnerParams::paper(), params, 7);
+        let slot = LearnerSlot::default();
+        let mut watched = Watched::new(&mut bandit, slot.clone());
+        let robots = ROBOTS;
+        first_choice(&mut watched);
         // The sub-goal (100, 50) lies straight ahead of a beetle facing +x: state 0.
         let report = slot.lock().unwrap().clone();
         assert_eq!(report.robots.len(), 2);
@@ -235,16 +243,7 @@ mod tests {
         c.epsilon.start = 1.0;
         let mut team = Team::new(c.validate("test").unwrap(), &FisModels::none(), 3).unwrap();
         let slot = LearnerSlot::default();
-        let mut watched = Watched::new(&mut team, slot.clone());
-        let robots = [Vec2::new(76.0, 50.0), Vec2::new(24.0, 50.0)];
-        let obs = Observation {
-            now: snap(50.0, robots),
-            feasible: vec![vec![true; 24]; 2],
-            iteration: 0,
-        };
-        watched.start_episode(1).unwrap();
-        let mut out = [0; 2];
-        watched.act(&obs, &mut out).unwrap();
+        first_choice(&mut Watched::new(&mut team, slot.clone()));
         let report = slot.lock().unwrap().clone();
         assert!(
             report

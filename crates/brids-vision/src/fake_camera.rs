@@ -180,7 +180,7 @@ pub fn true_camera(spec: &FakeCameraSpec<'_>) -> Result<Camera, VisionError> {
         .with_keystone(spec.view.tilt)?
         .with_distortion(spec.view.k1, spec.view.k2)?;
     let map = camera.pixel_map()?;
-    for (x, y) in platform_outline(spec.arena_w_cm, spec.arena_h_cm) {
+    for (x, y) in crate::tracker::platform_outline(spec.arena_w_cm, spec.arena_h_cm) {
         let inside = map.to_px(x, y).filter(|&(u, v)| {
             (0.0..=f64::from(w)).contains(&u) && (0.0..=f64::from(h)).contains(&v)
         });
@@ -196,29 +196,6 @@ pub fn true_camera(spec: &FakeCameraSpec<'_>) -> Result<Camera, VisionError> {
         }
     }
     Ok(camera)
-}
-
-/// 16 points along each edge of the platform (a lens bows the edges).
-fn platform_outline(w_cm: f64, h_cm: f64) -> Vec<(f64, f64)> {
-    let corners = [
-        (0.0, 0.0),
-        (w_cm, 0.0),
-        (w_cm, h_cm),
-        (0.0, h_cm),
-        (0.0, 0.0),
-    ];
-    corners
-        .windows(2)
-        .flat_map(|e| {
-            (0..16).map(move |k| {
-                let t = f64::from(k) / 16.0;
-                (
-                    e[0].0 + t * (e[1].0 - e[0].0),
-                    e[0].1 + t * (e[1].1 - e[0].1),
-                )
-            })
-        })
-        .collect()
 }
 
 /// Arena points every [`LATTICE_CM`] over the platform, its edges included.

@@ -382,9 +382,9 @@ impl Tracker {
 /// edges, so the corners alone may not bound them).
 const EDGE_SAMPLES: usize = 16;
 
-/// The platform's bounding box in pixels, clamped to the image: (min col, min row,
-/// max col exclusive, max row exclusive).
-fn arena_roi(map: &PixelMap, w_cm: f64, h_cm: f64, w: u32, h: u32) -> (u32, u32, u32, u32) {
+/// Points along the platform's edge, arena cm: [`EDGE_SAMPLES`] per side, from each
+/// corner on (a lens bows the edges, so the corners alone may not bound them).
+pub(crate) fn platform_outline(w_cm: f64, h_cm: f64) -> Vec<(f64, f64)> {
     let corners = [
         (0.0, 0.0),
         (w_cm, 0.0),
@@ -393,15 +393,26 @@ fn arena_roi(map: &PixelMap, w_cm: f64, h_cm: f64, w: u32, h: u32) -> (u32, u32,
         (0.0, 0.0),
     ];
     let n = EDGE_SAMPLES;
-    let edge = corners.windows(2).flat_map(|s| {
-        let ((x0, y0), (x1, y1)) = (s[0], s[1]);
-        (0..n).map(move |k| {
-            let f = k as f64 / n as f64;
-            (x0 + f * (x1 - x0), y0 + f * (y1 - y0))
+    corners
+        .windows(2)
+        .flat_map(|s| {
+            let ((x0, y0), (x1, y1)) = (s[0], s[1]);
+            (0..n).map(move |k| {
+                let f = k as f64 / n as f64;
+                (x0 + f * (x1 - x0), y0 + f * (y1 - y0))
+            })
         })
-    });
-    let pts: Vec<(f64, f64)> = edge.filter_map(|(x, y)| map.to_px(x, y)).collect();
-    if pts.len() < 4 * n {
+        .collect()
+}
+
+/// The platform's bounding box in pixels, clamped to the image: (min col, min row,
+/// max col exclusive, max row exclusive).
+fn arena_roi(map: &PixelMap, w_cm: f64, h_cm: f64, w: u32, h: u32) -> (u32, u32, u32, u32) {
+    let pts: Vec<(f64, f64)> = platform_outline(w_cm, h_cm)
+        .into_iter()
+        .filter_map(|(x, y)| map.to_px(x, y))
+        .collect();
+    if pts.len() < 4 * EDGE_SAMPLES {
         return (0, 0, w, h);
     }
     let lo = |f: fn(&(f64, f64)) -> f64| pts.iter().map(f).fold(f64::INFINITY, f64::min);
