@@ -6,11 +6,11 @@
 //! the fake lab writes carries a fitted homography and lens, not the renderer's truth.
 //! docs/VISION.md, "The camera in the live loop".
 
-use crate::calibrate::{self, Calibrated, Reference};
+use crate::calibrate::{self, Calibrated};
+use crate::offline::{grid_frame, save_grid, save_png};
 use crate::{Camera, Conditions, PixelMap, Scene, SynthCamera, TagSettings, VisionError};
 use brids_live::fake_lab::camera::{FakeCamera, FrameRenderer, View};
 use brids_live::frame_stream::GrayFrame;
-use image::GrayImage;
 use std::path::Path;
 
 /// Table visible around the platform in the fake lab's camera, cm on each side.
@@ -25,9 +25,6 @@ pub const MAX_TILT: f64 = 0.15;
 pub const MAX_K1: f64 = 0.25;
 /// The largest |k2| the fake camera draws.
 pub const MAX_K2: f64 = 0.1;
-/// The calibration grid: columns × rows of upright tags, their distance in from the
-/// platform's edges (cm) and first id (what `brids camera synth` draws, ids 100–129).
-const GRID: ((u32, u32), f64, u32) = ((6, 5), 8.0, crate::offline::GRID_FIRST_ID);
 /// Spacing of the arena points where a map is measured over the platform, cm.
 const LATTICE_CM: f64 = 2.5;
 
@@ -245,27 +242,6 @@ pub fn max_error_cm(truth: &PixelMap, fit: &PixelMap, w_cm: f64, h_cm: f64) -> f
         .fold(0.0, f64::max)
 }
 
-/// The calibration frame (a grid of tags, [`GRID`]) drawn by `camera` with `conditions`
-/// and noise from `seed`, and the tags' centres.
-pub fn calibration_frame(
-    camera: Camera,
-    conditions: Conditions,
-    seed: u64,
-    (w_cm, h_cm): (f64, f64),
-) -> Result<(GrayImage, Vec<Reference>), VisionError> {
-    let (grid, margin_cm, first_id) = GRID;
-    let (scene, refs) = calibrate::grid_scene(w_cm, h_cm, grid, margin_cm, first_id);
-    let img = SynthCamera::new(camera, conditions, seed)?.render(&scene)?;
-    Ok((img, refs))
-}
-
-fn save(img: &GrayImage, path: &Path) -> Result<(), VisionError> {
-    img.save(path).map_err(|e| VisionError::Write {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(e.to_string()),
-    })
-}
-
 /// The fake lab's camera for `spec`, calibrated from a grid frame drawn through the same
 /// view: with a lens by `calibrate::from_grid` (centres and corners, 4 cm tags: the
 /// homography and k1, k2), without one by `calibrate::from_tags` (the homography). The
@@ -287,7 +263,7 @@ pub fn fake_camera(
         ..TagSettings::default()
     };
     let grid_seed = spec.seed ^ 0x0067_7269_6400;
-    let (grid, refs) = calibration_frame(camera, spec.conditions, grid_seed, (w_cm, h_cm))?;
+    let (grid, refs) = grid_frame(camera, spec.conditions, grid_seed, (w_cm, h_cm))?;
     let fit = if spec.view.has_lens() {
         calibrate::from_grid(
             &grid,
@@ -305,11 +281,8 @@ pub fn fake_camera(
             ..spec.conditions
         };
         let empty = Scene::from_poses(w_cm, h_cm, &[], &[], None);
-        save(&SynthCamera::new(camera, quiet, 0)?.render(&empty)?, path)?;
-        save(&grid, &path.with_extension("grid.png"))?;
-        let csv = path.with_extension("grid.csv");
-        std::fs::write(&csv, calibrate::references_csv(&refs))
-            .map_err(|source| VisionError::Write { path: csv, source })?;
+        save_png(&SynthCamera::new(camera, quiet, 0)?.render(&empty)?, path)?;
+        save_grid(&grid, &refs, &path.with_extension("grid.png"))?;
     }
     let cam = FakeCamera {
         renderer: Box::new(SynthRenderer {

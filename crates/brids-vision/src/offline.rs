@@ -9,7 +9,8 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
-/// The first tag id of the calibration grid `synth_to_dir` writes.
+/// The first tag id of the calibration grid ([`grid_frame`]: what `synth_to_dir`
+/// writes and the fake lab's camera is calibrated from).
 pub const GRID_FIRST_ID: u32 = 100;
 
 /// What a tracking run did.
@@ -132,13 +133,7 @@ pub fn synth_to_dir(
         write_grid(dir, &spec, seed)?;
     }
     let mut seq = Sequence::new(spec, seed)?;
-    let save = |img: &image::GrayImage, name: &str| {
-        let path = dir.join(name);
-        img.save(&path).map_err(|e| VisionError::Write {
-            path,
-            source: std::io::Error::other(e.to_string()),
-        })
-    };
+    let save = |img: &image::GrayImage, name: &str| save_png(img, &dir.join(name));
     save(&seq.background()?, "background.png")?;
     mkdir(&dir.join("frames"))?;
     let truth_path = dir.join("truth.csv");
@@ -155,28 +150,46 @@ pub fn synth_to_dir(
     truth.finish()
 }
 
-/// `grid.png` (a 6 × 5 grid of upright tags from [`GRID_FIRST_ID`], 8 cm in from the
-/// platform's edges, through `spec`'s camera) and `grid.csv` (their centres) in `dir`.
+/// `grid.png` and `grid.csv` ([`grid_frame`] through `spec`'s camera) in `dir`.
 fn write_grid(dir: &Path, spec: &SequenceSpec, seed: u64) -> Result<(), VisionError> {
-    let (scene, refs) = crate::calibrate::grid_scene(
-        spec.arena_width_cm,
-        spec.arena_height_cm,
-        (6, 5),
-        8.0,
-        GRID_FIRST_ID,
-    );
-    let mut camera = crate::SynthCamera::new(spec.camera, spec.conditions, seed)?;
-    let path = dir.join("grid.png");
-    camera
-        .render(&scene)?
-        .save(&path)
-        .map_err(|e| VisionError::Write {
-            path,
-            source: std::io::Error::other(e.to_string()),
-        })?;
-    let path = dir.join("grid.csv");
-    std::fs::write(&path, crate::calibrate::references_csv(&refs))
+    let platform = (spec.arena_width_cm, spec.arena_height_cm);
+    let (img, refs) = grid_frame(spec.camera, spec.conditions, seed, platform)?;
+    save_grid(&img, &refs, &dir.join("grid.png"))
+}
+
+/// The calibration frame: a 6 × 5 grid of upright tags from [`GRID_FIRST_ID`], 8 cm in
+/// from the edges of a `w_cm × h_cm` platform, drawn by `camera` with `conditions` and
+/// noise from `seed`; and the tags' centres.
+pub fn grid_frame(
+    camera: crate::Camera,
+    conditions: crate::Conditions,
+    seed: u64,
+    (w_cm, h_cm): (f64, f64),
+) -> Result<(image::GrayImage, Vec<crate::calibrate::Reference>), VisionError> {
+    let (scene, refs) = crate::calibrate::grid_scene(w_cm, h_cm, (6, 5), 8.0, GRID_FIRST_ID);
+    let img = crate::SynthCamera::new(camera, conditions, seed)?.render(&scene)?;
+    Ok((img, refs))
+}
+
+/// A grid frame saved as `png` and its tags' centres beside it (the same name with
+/// `.csv`), as `brids camera calibrate --grid` reads them.
+pub(crate) fn save_grid(
+    img: &image::GrayImage,
+    refs: &[crate::calibrate::Reference],
+    png: &Path,
+) -> Result<(), VisionError> {
+    save_png(img, png)?;
+    let path = png.with_extension("csv");
+    std::fs::write(&path, crate::calibrate::references_csv(refs))
         .map_err(|source| VisionError::Write { path, source })
+}
+
+/// `img` saved as PNG at `path`.
+pub(crate) fn save_png(img: &image::GrayImage, path: &Path) -> Result<(), VisionError> {
+    img.save(path).map_err(|e| VisionError::Write {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    })
 }
 
 /// Runs a tracker over a fresh synthetic sequence and scores it against the truth.
