@@ -71,8 +71,8 @@ impl Arena {
     /// nor passes within `rules.stay_cm` of the beetle (a spot behind a divider is near
     /// as the crow flies but its route runs round the divider, often through the beetle's
     /// way; a drive past the beetle shocks it or stops short beside it); with no spot
-    /// that far, the candidate farthest from the route (the first of equals). With no allowed candidate at all (a degenerate
-    /// arena) it stays where it is.
+    /// that far, the candidate farthest from the route (the first of equals). With no
+    /// allowed candidate at all (a degenerate arena) it stays where it is.
     pub fn parking_point(
         &self,
         rules: &ParkRules,
@@ -82,18 +82,19 @@ impl Arena {
         others: &[Vec2],
     ) -> Vec2 {
         let route = self.route_from(beetle, field);
-        let clear = |p: Vec2| {
-            self.point_feasible(p, rules.inset_cm.min(6.0))
-                && others.iter().all(|o| o.dist_plain(p) >= rules.keep_out_cm)
-        };
-        if clear(robot) && route_distance(&route, robot) >= rules.stay_cm {
+        let apart = |p: Vec2| others.iter().all(|o| o.dist_plain(p) >= rules.keep_out_cm);
+        if self.point_feasible(robot, rules.inset_cm.min(6.0))
+            && apart(robot)
+            && route_distance(&route, robot) >= rules.stay_cm
+        {
             return robot;
         }
         // (blocked, travel distance) of the best spot far enough; the farthest.
         let mut nearest_far: Option<((bool, f64), Vec2)> = None;
         let mut farthest: Option<(f64, Vec2)> = None;
         for p in self.border_spots(rules) {
-            if !self.point_feasible(p, rules.inset_cm) || !clear(p) {
+            // (Clear of the walls by the inset: then also by the smaller clearance.)
+            if !self.point_feasible(p, rules.inset_cm) || !apart(p) {
                 continue;
             }
             let d = route_distance(&route, p);
