@@ -533,13 +533,8 @@ impl LiveWorld {
             clamped: clamped.clone(),
         })?;
         let mut travel = self.travel.start(&robots, &points, start_s);
-        for ((t, _), k) in travel
-            .iter_mut()
-            .zip(&holding)
-            .zip(0..)
-            .filter(|((_, h), _)| **h)
-        {
-            if points[k] == robots[k].pos {
+        for (k, (t, &held)) in travel.iter_mut().zip(&holding).enumerate() {
+            if held && points[k] == robots[k].pos {
                 t.phase = Phase::Ready; // Hold: no travel, already where it should be
                 t.arrived = true;
             }

@@ -131,11 +131,11 @@ impl LiveWorld {
             self.wait_tick()?;
             self.guard_tick()?;
             // A link down gets nothing more until it is reconnected.
-            (0..self.markers.len())
-                .filter(|&k| !self.is_down(k))
-                .collect::<Vec<_>>()
-                .into_iter()
-                .try_for_each(|k| self.drive(k, None))?;
+            for k in 0..self.markers.len() {
+                if !self.is_down(k) {
+                    self.drive(k, None)?;
+                }
+            }
             self.show(Phase::Paused)?;
             match self.poll(Duration::ZERO)? {
                 Some(OperatorCommand::Resume) => break,
