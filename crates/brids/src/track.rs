@@ -97,7 +97,7 @@ pub enum DeviceFormat {
 }
 
 /// The protocol `brids track --publish` speaks.
-#[derive(Debug, Clone, Copy, PartialEq, ValueEnum)]
+#[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum Publish {
     /// TUIO 1.1 `/tuio/2Dobj` bundles, one per frame.
     Tuio,
@@ -105,17 +105,6 @@ pub enum Publish {
     Json,
     /// The same JSON lines over TCP, to a program that listens.
     JsonTcp,
-}
-
-impl Publish {
-    /// As given on the command line.
-    fn name(self) -> &'static str {
-        match self {
-            Publish::Tuio => "tuio",
-            Publish::Json => "json",
-            Publish::JsonTcp => "json-tcp",
-        }
-    }
 }
 
 /// `brids camera ...`.
@@ -224,7 +213,10 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
             sum.published,
             sum.frames,
             p.to(),
-            a.publish.map_or("", |p| p.name())
+            // As given on the command line (clap's name of the value).
+            a.publish
+                .and_then(|p| p.to_possible_value())
+                .map_or_else(String::new, |v| v.get_name().to_string())
         )?;
     }
     Ok(())
