@@ -13,10 +13,11 @@ use brids_live::world::{LiveParts, LiveWorld};
 use brids_live::{Calibration, LiveError, rig_open};
 use brids_sim::{SimConfig, SimParams};
 use std::path::Path;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
 
 mod support;
+use support::shared_log::SharedLog;
 use support::table::FakeTable;
 
 const SCALE: f64 = 20.0;
@@ -54,24 +55,10 @@ max_commands_per_s = 20.0
     Rig::from_str(&text, "test rig", Path::new(".")).unwrap()
 }
 
-/// A shared in-memory live log.
-#[derive(Clone, Default)]
-struct Shared(Arc<Mutex<Vec<u8>>>);
-
-impl std::io::Write for Shared {
-    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
-        self.0.lock().unwrap().extend_from_slice(b);
-        Ok(b.len())
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        Ok(())
-    }
-}
-
 struct Lab {
     table: FakeTable,
     world: LiveWorld,
-    log: Shared,
+    log: SharedLog,
     interrupt: Arc<AtomicBool>,
     /// How often the world told its pose source a new beetle was placed.
     new_beetles: Arc<std::sync::atomic::AtomicUsize>,
@@ -112,7 +99,7 @@ fn lab_with(
         JsonUdpSource::bind("127.0.0.1:0".parse().unwrap(), Calibration::IDENTITY, false).unwrap();
     let table = FakeTable::start(robots, source.local_addr().unwrap(), SCALE);
     let rig = rig(&table.ports);
-    let log = Shared::default();
+    let log = SharedLog::default();
     let interrupt = Arc::new(AtomicBool::new(false));
     let new_beetles = Arc::default();
     let source = Counting {
@@ -194,7 +181,7 @@ fn iterations_travel_spray_and_end_by_the_simulators_rules() {
     }
     drop(state);
     // The live log: one decision per iteration, commands and poses.
-    let log = String::from_utf8(lab.log.0.lock().unwrap().clone()).unwrap();
+    let log = lab.log.text();
     let kinds: Vec<String> = log
         .lines()
         .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["kind"].to_string())
@@ -246,7 +233,7 @@ fn a_lost_beetle_or_a_signal_aborts_the_episode_with_everything_stopped() {
     let a = aborted(lab.world.step(&[0]));
     assert_eq!(a.kind, AbortKind::Signal);
     assert!(a.kind.stops_the_run());
-    let log = String::from_utf8(lab.log.0.lock().unwrap().clone()).unwrap();
+    let log = lab.log.text();
     assert!(log.contains(r#""rule":"stale_tracking""#) && log.contains(r#""rule":"signal""#));
 }
 
@@ -353,7 +340,7 @@ fn a_failed_link_aborts_its_episode_and_is_reopened_and_resynchronised_at_the_ne
     // Stop, version, pump off (the default i2c form), and only then anything else.
     assert_eq!(after[..3], ["S", "V", "W,160,0,0"], "{after:?}");
     assert!(after.iter().any(|l| l.starts_with("D,")), "{after:?}");
-    let log = String::from_utf8(lab.log.0.lock().unwrap().clone()).unwrap();
+    let log = lab.log.text();
     let reconnects: Vec<serde_json::Value> = log
         .lines()
         .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())

@@ -98,4 +98,5 @@ pub fn next(robot: &FakeRobot) -> String {
 
 /// A fake table (robots on ptys, a UDP tracker, a placement) for live-world tests.
 #[allow(dead_code)]
+pub mod shared_log;
 pub mod table;
