@@ -148,16 +148,16 @@ pub fn learning_curves_figure(summaries: &[ExperimentSummary]) -> Figure {
     }
 }
 
-/// Table 2 as a bar chart: our success rate with its Wilson interval, the paper's as a
-/// diamond.
+/// Table 2 as a bar chart: our success rate with its seed-level interval
+/// (`ExperimentSummary::reported_interval`), the paper's as a diamond.
 pub fn table2_figure(summaries: &[ExperimentSummary]) -> Figure {
     let bars: Vec<Bar> = summaries
         .iter()
         .map(|s| Bar {
             label: s.meta.id.clone(),
             value: s.success_rate,
-            low: s.success_ci_low,
-            high: s.success_ci_high,
+            low: s.reported_interval().0.low,
+            high: s.reported_interval().0.high,
             reference: s.meta.paper_success_rate,
         })
         .collect();
@@ -178,7 +178,7 @@ pub fn table2_figure(summaries: &[ExperimentSummary]) -> Figure {
 /// Table 2 in the paper's layout with our figures beside the paper's (Markdown).
 pub fn table2_markdown(summaries: &[ExperimentSummary]) -> String {
     let mut out = String::new();
-    out.push_str("| Experiment | Intelligence | Agents | Sharing | Episodes | Actions | Paper | brids (95 % CI) | seeds |\n");
+    out.push_str("| Experiment | Intelligence | Agents | Sharing | Episodes | Actions | Paper | brids (95 % CI over seeds) | seeds |\n");
     out.push_str("|---|---|---|---|---|---|---|---|---|\n");
     for s in summaries {
         let p = paper::table2(&s.meta.id);
@@ -193,9 +193,15 @@ pub fn table2_markdown(summaries: &[ExperimentSummary]) -> String {
             _ if s.meta.sharing != "none" => format!("FL + RL + {}", s.meta.sharing),
             _ => "FL + RL".to_string(),
         };
+        let (ci, kind) = s.reported_interval();
+        let one_seed = if kind == crate::summary::RateInterval::WilsonSingleSeed {
+            " (Wilson, 1 seed)"
+        } else {
+            ""
+        };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {} | {} | {} [{:.1}, {:.1}] | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} [{:.1}, {:.1}]{} | {} |",
             s.meta.id,
             intelligence,
             s.meta.robots,
@@ -212,8 +218,9 @@ pub fn table2_markdown(summaries: &[ExperimentSummary]) -> String {
             },
             p.map(|r| pct(r.success_rate)).unwrap_or_else(|| "–".into()),
             pct(s.success_rate),
-            100.0 * s.success_ci_low,
-            100.0 * s.success_ci_high,
+            100.0 * ci.low,
+            100.0 * ci.high,
+            one_seed,
             s.seeds
         );
     }
@@ -337,7 +344,7 @@ pub fn report_markdown(
             format!(", overrides `{}`", header.overrides.join("`, `"))
         }
     );
-    out.push_str("Every experiment is repeated over independent seeds on the simulator; the paper ran each once on real beetles. Intervals are Wilson 95 % intervals over all episodes (see docs/EXPERIMENTS.md for the formulas).\n\n");
+    out.push_str("Every experiment is repeated over independent seeds on the simulator; the paper ran each once on real beetles. Intervals are 95 % intervals over seeds, a percentile bootstrap of replications, as the episodes of one seed share a learner; a single seed gets a Wilson interval over its episodes, marked as such (see docs/EXPERIMENTS.md for the formulas).\n\n");
     out.push_str("## Table 2\n\n");
     out.push_str(&table2_markdown(summaries));
     if summaries.iter().any(|s| !s.meta.overrides.is_empty()) {

@@ -334,6 +334,37 @@ pub fn compare_records(
     })
 }
 
+/// Which interval a report prints for a success rate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RateInterval {
+    /// Percentile bootstrap over replications (seeds): the replication is the unit,
+    /// since episodes of one replication share a learner and beetles.
+    SeedBootstrap,
+    /// Wilson over episodes, for a single replication (a live run), where no seed-level
+    /// interval exists; it treats episodes as independent and is too narrow for a learner.
+    WilsonSingleSeed,
+}
+
+impl ExperimentSummary {
+    /// The 95 % interval of the success rate that reports print: seed-level with two or
+    /// more replications, Wilson over episodes with one (say which with `kind`).
+    pub fn reported_interval(&self) -> (stats::Interval, RateInterval) {
+        if self.seeds >= 2 {
+            let ci = stats::Interval {
+                low: self.success_ci_seed_low,
+                high: self.success_ci_seed_high,
+            };
+            (ci, RateInterval::SeedBootstrap)
+        } else {
+            let ci = stats::Interval {
+                low: self.success_ci_low,
+                high: self.success_ci_high,
+            };
+            (ci, RateInterval::WilsonSingleSeed)
+        }
+    }
+}
+
 #[cfg(test)]
 mod compare_spec_tests {
     use super::CompareSpec;
@@ -393,17 +424,21 @@ mod tests {
         }
     }
 
-    #[test]
-    fn summary_by_hand() {
-        // rep 0: S F S (beetles 1 1 2); rep 1: F F S. 3/6 successes.
-        let recs = [
+    /// rep 0: S F S (beetles 1 1 2); rep 1: F F S. 3/6 successes.
+    fn two_seeds() -> [EpisodeRecord; 6] {
+        [
             rec(0, 1, 1, true, 10),
             rec(0, 2, 1, false, 70),
             rec(0, 3, 2, true, 20),
             rec(1, 1, 1, false, 31),
             rec(1, 2, 1, false, 40),
             rec(1, 3, 2, true, 30),
-        ];
+        ]
+    }
+
+    #[test]
+    fn summary_by_hand() {
+        let recs = two_seeds();
         let refs: Vec<&EpisodeRecord> = recs.iter().collect();
         let s = summarise(meta(), &refs);
         assert_eq!((s.seeds, s.total_episodes, s.successes), (2, 6, 3));
@@ -443,5 +478,27 @@ mod tests {
                 .paired
                 .is_none()
         );
+    }
+
+    #[test]
+    fn reports_print_the_seed_interval_and_wilson_only_for_one_seed() {
+        // Two seeds: 2/3 and 1/3. The seed bootstrap is reported, within [1/3, 2/3].
+        let two = two_seeds();
+        let s = summarise(meta(), &two.iter().collect::<Vec<_>>());
+        let (ci, kind) = s.reported_interval();
+        assert_eq!(kind, RateInterval::SeedBootstrap);
+        assert_eq!(
+            (ci.low, ci.high),
+            (s.success_ci_seed_low, s.success_ci_seed_high)
+        );
+        // One seed: no seed-level interval exists; Wilson over its episodes is printed.
+        let one = &two[..3];
+        let s1 = summarise(meta(), &one.iter().collect::<Vec<_>>());
+        let (ci1, kind1) = s1.reported_interval();
+        assert_eq!(kind1, RateInterval::WilsonSingleSeed);
+        assert_eq!((ci1.low, ci1.high), (s1.success_ci_low, s1.success_ci_high));
+        // Wilson 95 % for 2/3: centre (2 + 1.96²/2)/(3 + 1.96²) = 3.9208/6.8416 = 0.5731,
+        // half-width 1.96·sqrt(3·(2/3)·(1/3) + 1.96²/4)/6.8416 = 1.96·1.2756/6.8416 = 0.3654.
+        assert!((ci1.low - 0.2077).abs() < 1e-3 && (ci1.high - 0.9385).abs() < 1e-3);
     }
 }

@@ -20,8 +20,8 @@ fn shown(c: &ConfigResult) -> Option<(f64, f64, f64, String)> {
     let e = c.experiments.first()?;
     Some((
         e.success_rate,
-        e.success_ci_low,
-        e.success_ci_high,
+        e.reported_interval().0.low,
+        e.reported_interval().0.high,
         format!("{} success rate", e.meta.id),
     ))
 }

@@ -170,7 +170,12 @@ pub fn csv(res: &SweepResult) -> String {
         row.extend(res.parameters.iter().map(|p| c.values[p].clone()));
         for e in &c.experiments {
             row.extend(
-                [e.success_rate, e.success_ci_low, e.success_ci_high].map(|x| x.to_string()),
+                [
+                    e.success_rate,
+                    e.reported_interval().0.low,
+                    e.reported_interval().0.high,
+                ]
+                .map(|x| x.to_string()),
             );
         }
         for cmp in &c.comparisons {
@@ -186,7 +191,7 @@ pub fn csv(res: &SweepResult) -> String {
 pub fn report(res: &SweepResult) -> String {
     let mut s = format!(
         "# Sweep {}\n\nSweep seed {}, {} seeds per configuration and experiment, {} configurations.\n\
-         Success rates with Wilson 95 % intervals; differences b − a of per-seed success rates \
+         Success rates with 95 % intervals over seeds (percentile bootstrap of replications; Wilson over episodes when a configuration has one seed); differences b − a of per-seed success rates \
          with bootstrap 95 % intervals and permutation p-values (paired by seed where configured).\n\n",
         res.content_hash,
         res.sweep_seed,
@@ -214,8 +219,8 @@ pub fn report(res: &SweepResult) -> String {
             format!(
                 "{:.1} % [{:.1}, {:.1}]",
                 100.0 * e.success_rate,
-                100.0 * e.success_ci_low,
-                100.0 * e.success_ci_high
+                100.0 * e.reported_interval().0.low,
+                100.0 * e.reported_interval().0.high
             )
         }));
         row.extend(c.comparisons.iter().map(|cmp| {

@@ -179,7 +179,7 @@ fn tables_and_figures(
     comparisons: &[ExperimentComparison],
 ) -> String {
     let mut html = String::new();
-    html.push_str("<h2>Table 2: success rate per experiment</h2>\n<p>Our rate over all episodes of all seeds with its Wilson 95 % interval, beside the paper's single run on real beetles.</p>\n");
+    html.push_str("<h2>Table 2: success rate per experiment</h2>\n<p>Our rate over all episodes of all seeds with its 95 % interval over seeds (a bootstrap of replications; Wilson over episodes for a single seed), beside the paper's single run on real beetles.</p>\n");
     html.push_str(&markdown_table_html(&report::table2_markdown(summaries)));
     let figure = |file: &str| std::fs::read_to_string(dir.join(file)).ok();
     if let Some(svg) = figure("table2.svg") {
