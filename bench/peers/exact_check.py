@@ -1,10 +1,11 @@
-"""Independent check of brids-fuzzy's exact centroid on the SPEC §6 reward system.
+"""Independent check of brids-fuzzy's exact centroid on the docs/PAPER.md §6 reward system.
 
 Usage: python3 exact_check.py BRIDS_BINARY [FCL] [--n N] [--seed S]
 
 Draws N (d, e) pairs (seeded: uniform on [-10, 10]^2, plus points on and within 1e-9 of
 every input breakpoint, plus the grid of integers), runs `BRIDS fis eval FCL` on them and
-compares each output with two references computed here from SPEC §6 alone (not from the FCL):
+compares each output with two references computed here from docs/PAPER.md §6 alone (not from
+the FCL):
   * analytic: the aggregated output is piecewise linear; it is linear between consecutive
     points of the set {term vertices} ∪ {pairwise intersections of every line that bounds it
     (term edges, clipping levels)}, so Simpson's rule on each such piece is exact;
@@ -25,7 +26,7 @@ try:
 except ImportError:
     np = None
 
-# SPEC §6 sets as point lists (x, membership).
+# docs/PAPER.md §6 sets as point lists (x, membership).
 IN_SETS = {
     "VB": [(-10, 1), (-6, 1), (-3, 0)],
     "BD": [(-6, 0), (-3, 1), (0, 0)],

@@ -1,4 +1,5 @@
-// The SPEC §6 reward system built in fuzzylite 6.0's C++ API, evaluated over a grid.
+// The docs/PAPER.md §6 reward system built in fuzzylite 6.0's C++ API, evaluated over a
+// grid.
 //
 // Usage: fuzzylite_reward GRID.csv OUT.csv REPEATS
 //   GRID.csv  header `d,e`, one input pair per line
@@ -8,7 +9,7 @@
 // Prints one line to stdout: `fuzzylite ns_per_eval_median=<x> evals_per_pass=<n> passes=<r>`,
 // the median over passes of (pass wall time / points in the grid).
 //
-// Operators as SPEC §6: AND = Minimum, OR = Maximum, implication = Minimum,
+// Operators as docs/PAPER.md §6: AND = Minimum, OR = Maximum, implication = Minimum,
 // aggregation = Maximum, defuzzifier = Centroid at fuzzylite's default resolution (100).
 
 #include <fl/Headers.h>
@@ -31,7 +32,7 @@ fl::InputVariable* make_input(const std::string& name) {
     v->setName(name);
     v->setEnabled(true);
     v->setRange(-10.0, 10.0);
-    // SPEC §6 clamps inputs to the universe; the grid stays inside it anyway.
+    // docs/PAPER.md §6 clamps inputs to the universe; the grid stays inside it anyway.
     v->setLockValueInRange(true);
     v->addTerm(new fl::Trapezoid("VB", -10.0, -10.0, -6.0, -3.0));
     v->addTerm(new fl::Triangle("BD", -6.0, -3.0, 0.0));
@@ -70,7 +71,7 @@ fl::Engine* make_engine() {
     rules->setDisjunction(new fl::Maximum);
     rules->setImplication(new fl::Minimum);
     rules->setActivation(new fl::General);
-    // SPEC §6 Table 3: rows d, columns e.
+    // docs/PAPER.md §6 Table 3: rows d, columns e.
     const char* cols[5] = {"VG", "GD", "NM", "BD", "VB"};
     const char* rows[5] = {"VG", "GD", "NM", "BD", "VB"};
     const char* table[5][5] = {

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Peers, side by side: fuzzylite 6.0 (Debian, C++) and scikit-fuzzy 0.5.0 (PyPI, Python)
-# against brids-fuzzy on the SPEC §6 reward system, over one grid of (d, e) pairs.
+# against brids-fuzzy on the docs/PAPER.md §6 reward system, over one grid of (d, e) pairs.
 #
 # Usage (from anywhere): bash bench/peers/run.sh
 # Environment:

@@ -1,4 +1,5 @@
-"""The SPEC §6 reward system in scikit-fuzzy 0.5.0's control API, evaluated over a grid.
+"""The docs/PAPER.md §6 reward system in scikit-fuzzy 0.5.0's control API, evaluated over a
+grid.
 
 Usage: python skfuzzy_reward.py GRID.csv OUT.csv [--points N]
 
@@ -12,8 +13,8 @@ scikit-fuzzy samples every universe; N is the number of samples of the output un
 [-1, 1] (default 101, i.e. 100 intervals, the same resolution as fuzzylite's default
 Centroid). The input universes [-10, 10] are sampled every 0.2 (101 points): every breakpoint
 of the input sets is a sample, so fuzzification is exact and all error comes from the output.
-Operators: scikit-fuzzy's defaults, which are SPEC §6's: AND = fmin, OR = fmax, implication
-clips (min), accumulation fmax, defuzzification centroid.
+Operators: scikit-fuzzy's defaults, which are docs/PAPER.md §6's: AND = fmin, OR = fmax,
+implication clips (min), accumulation fmax, defuzzification centroid.
 """
 
 import argparse
@@ -42,7 +43,7 @@ SETS_OUT = {
     "B": [0, 0.5, 1],
     "A": [0.5, 1, 1],
 }
-# SPEC §6 Table 3: rows d, columns e.
+# docs/PAPER.md §6 Table 3: rows d, columns e.
 COLS = ["VG", "GD", "NM", "BD", "VB"]
 TABLE = {
     "VG": ["A", "B", "C", "D", "E"],

@@ -1,5 +1,6 @@
 //! The arena: platform, walls, areas with their sub-goals, restricted zones, goal and start
-//! regions (SPEC §2), read from TOML and validated into an [`Arena`] that cannot be invalid.
+//! regions (docs/PAPER.md §2), read from TOML and validated into an [`Arena`] that cannot be
+//! invalid.
 
 use crate::EnvError;
 use brids_geom::{Vec2, segments_intersect};
@@ -31,7 +32,7 @@ pub struct PlatformConfig {
     /// Height along y, cm (arena_v1: 90).
     pub height_cm: f64,
     /// Whether walls stand on the platform's border (default true). Without them a beetle
-    /// can walk off the platform, which ends the episode (SPEC §9).
+    /// can walk off the platform, which ends the episode (docs/PAPER.md §9).
     #[serde(default = "yes")]
     pub outer_walls: bool,
 }
@@ -50,7 +51,7 @@ pub struct WallConfig {
     pub to_cm: [f64; 2],
 }
 
-/// An area (a field of the learner, SPEC §2 and Algorithm 3). Give exactly one of
+/// An area (a field of the learner, docs/PAPER.md §2 and Algorithm 3). Give exactly one of
 /// `rect_cm` and `polygon_cm`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -718,7 +719,7 @@ impl Arena {
         cfg.validate(origin)
     }
 
-    /// The default arena of SPEC §2 (`configs/arena_v1.toml`, compiled in).
+    /// The default arena of docs/PAPER.md §2 (`configs/arena_v1.toml`, compiled in).
     pub fn v1() -> Arena {
         Self::from_toml_str(ARENA_V1_TOML, "configs/arena_v1.toml")
             .expect("the committed arena_v1.toml is valid (tested)")
@@ -802,8 +803,8 @@ impl Arena {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// The static feasibility of an action point (SPEC §4): on the platform, at least
-    /// `wall_clearance_cm` from every wall and outside every restricted zone.
+    /// The static feasibility of an action point (docs/PAPER.md §4): on the platform, at
+    /// least `wall_clearance_cm` from every wall and outside every restricted zone.
     pub fn point_feasible(&self, p: Vec2, wall_clearance_cm: f64) -> bool {
         // A point outside a wall's bounding box grown by the clearance (and a slack far
         // above the exact test's rounding) is certainly clear of it: the same answer.

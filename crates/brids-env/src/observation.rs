@@ -1,5 +1,5 @@
 //! What a world tells the agents: poses at an instant, the observation at the start of an
-//! iteration, the outcome of an iteration, and how an episode ended (SPEC §5, §9).
+//! iteration, the outcome of an iteration, and how an episode ended (docs/PAPER.md §5, §9).
 //!
 //! One type per concept, for every world: the simulator fills them from its state, the
 //! live platform from the camera.

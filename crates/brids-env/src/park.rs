@@ -16,8 +16,9 @@ use brids_geom::{Vec2, point_segment_distance};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParkRules {
     /// Distance of the candidate spots from the platform's edge, and the wall clearance
-    /// they must keep from every wall (as an action point's), cm. Default 8 (the SPEC §4
-    /// clearance of 6 plus 2, so that a 3.7 cm e-puck body stays clear of the wall).
+    /// they must keep from every wall (as an action point's), cm. Default 8 (the
+    /// docs/PAPER.md §4 clearance of 6 plus 2, so that a 3.7 cm e-puck body stays clear of
+    /// the wall).
     pub inset_cm: f64,
     /// Spacing of the candidate spots along the border, cm. Default 5.
     pub step_cm: f64,
@@ -27,7 +28,7 @@ pub struct ParkRules {
     /// 25, 40 and 60 moved the robot more and did worse).
     pub stay_cm: f64,
     /// Least distance from a parking spot to the other robots' points this iteration, cm.
-    /// Default 15 (SPEC §4's separation).
+    /// Default 15 (docs/PAPER.md §4's separation).
     pub keep_out_cm: f64,
 }
 

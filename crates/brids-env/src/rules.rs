@@ -1,7 +1,7 @@
 //! The arena's rules every world applies the same way: which action points are allowed
-//! (SPEC §4), where an infeasible one is moved, which field a beetle is in and when an
-//! episode's task has ended (SPEC §9). The simulator and the live platform call these;
-//! nobody copies them.
+//! (docs/PAPER.md §4), where an infeasible one is moved, which field a beetle is in and
+//! when an episode's task has ended (docs/PAPER.md §9). The simulator and the live platform
+//! call these; nobody copies them.
 
 use crate::arena::Arena;
 use crate::observation::Termination;
@@ -37,13 +37,13 @@ impl Arena {
     }
 }
 
-/// The static rule for action points (SPEC §4): a point is allowed when it is on the
-/// platform, at least `wall_clearance_cm` from every wall, outside every restricted zone
-/// and, with `line_of_sight`, not behind a wall seen from the beetle.
+/// The static rule for action points (docs/PAPER.md §4): a point is allowed when it is on
+/// the platform, at least `wall_clearance_cm` from every wall, outside every restricted
+/// zone and, with `line_of_sight`, not behind a wall seen from the beetle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActionRules {
-    /// Least distance from an action point to any wall, cm. Default 6 (SPEC §4).
+    /// Least distance from an action point to any wall, cm. Default 6 (docs/PAPER.md §4).
     pub wall_clearance_cm: f64,
     /// Refuse points the beetle cannot see past a wall. Default true [reconstruction].
     pub line_of_sight: bool,

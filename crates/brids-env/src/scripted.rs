@@ -1,6 +1,6 @@
-//! Scripted reference agents: the operator of SPEC §13 (Experiment I) and uniformly
-//! random action points. They know only the observation, as a learner does, so they
-//! run in any world.
+//! Scripted reference agents: the operator of docs/PAPER.md §13 (Experiment I) and
+//! uniformly random action points. They know only the observation, as a learner does, so
+//! they run in any world.
 
 use crate::environment::{Actor, ActorEpisode};
 use crate::observation::{Observation, Step};
@@ -14,10 +14,10 @@ use rand_chacha::ChaCha8Rng;
 #[error("a scripted policy cannot fail")]
 pub enum NoError {}
 
-/// The operator's parameters (SPEC §13): one robot, straight ahead of the beetle when
-/// the sub-goal's bearing is within ±`straight_half_angle_deg` of the heading it reads,
-/// otherwise `side_angle_deg` to the side of the sub-goal, at `distance_cm`; it reads the
-/// heading with N(0, `heading_noise_deg`²) error.
+/// The operator's parameters (docs/PAPER.md §13): one robot, straight ahead of the beetle
+/// when the sub-goal's bearing is within ±`straight_half_angle_deg` of the heading it
+/// reads, otherwise `side_angle_deg` to the side of the sub-goal, at `distance_cm`; it
+/// reads the heading with N(0, `heading_noise_deg`²) error.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OperatorPolicy {
     /// Distance of the chosen point from the beetle, cm (26; the calibration also uses
@@ -38,7 +38,7 @@ impl Default for OperatorPolicy {
 }
 
 impl OperatorPolicy {
-    /// The SPEC §13 operator at `distance_cm`.
+    /// The docs/PAPER.md §13 operator at `distance_cm`.
     pub fn new(distance_cm: f64) -> Self {
         Self {
             distance_cm,

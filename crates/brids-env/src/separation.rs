@@ -1,7 +1,7 @@
-//! The dynamic rule for choosing action points (SPEC §4): robots choose in index order,
-//! and robot k may not take a point closer than `min_cm` to the points robots 0..k took
-//! this iteration. When that leaves nothing, the static mask alone applies; when that is
-//! empty too, every action does. Every agent (learner or scripted) applies it through
+//! The dynamic rule for choosing action points (docs/PAPER.md §4): robots choose in index
+//! order, and robot k may not take a point closer than `min_cm` to the points robots 0..k
+//! took this iteration. When that leaves nothing, the static mask alone applies; when that
+//! is empty too, every action does. Every agent (learner or scripted) applies it through
 //! [`Separation`], so it is written once.
 
 use brids_geom::{ActionSet, Pose};
@@ -17,8 +17,8 @@ pub enum Fallback {
     All,
 }
 
-/// SPEC §4's least distance between robots' points in one iteration, cm: the default of
-/// `learner.min_separation_cm`, the one place a preset sets it.
+/// docs/PAPER.md §4's least distance between robots' points in one iteration, cm: the
+/// default of `learner.min_separation_cm`, the one place a preset sets it.
 pub const SPEC_MIN_SEPARATION_CM: f64 = 15.0;
 
 /// The separation rule over one action set: which pairs of action points are too close.

@@ -1,5 +1,5 @@
-//! One evaluation of each shipped system (SPEC §6 reward, §8 expertise), with inputs
-//! cycling over a fixed pseudo-random set so that branch prediction cannot learn one
+//! One evaluation of each shipped system (docs/PAPER.md §6 reward, §8 expertise), with
+//! inputs cycling over a fixed pseudo-random set so that branch prediction cannot learn one
 //! point.
 //!
 //! - `reward_fis`, `expertise_fis`: wall clock (the targets).

@@ -1,8 +1,8 @@
 //! The two systems of the method, against values computed by hand.
 //!
-//! Reward output terms (SPEC §6): E trian(-1,-1,-0.5), D trian(-1,-0.5,0),
+//! Reward output terms (docs/PAPER.md §6): E trian(-1,-1,-0.5), D trian(-1,-0.5,0),
 //! C trian(-0.5,0,0.5), B trian(0,0.5,1), A trian(0.5,1,1). Expertise output terms
-//! (SPEC §8): E trian(0,0,0.25), D trian(0,0.25,0.5), C trian(0.25,0.5,0.75),
+//! (docs/PAPER.md §8): E trian(0,0,0.25), D trian(0,0.25,0.5), C trian(0.25,0.5,0.75),
 //! B trian(0.5,0.75,1), A trian(0.75,1,1). The centroid of a triangle (a, b, c) is
 //! (a + b + c) / 3.
 

@@ -4,7 +4,7 @@
 //! around the beetle, and on how headings are cut into sectors; both use this crate so
 //! the two cannot drift. It knows nothing of robots, beetles or learning.
 //!
-//! Frame (SPEC §0): centimetres; x to the right, y up, origin at the platform's
+//! Frame (docs/PAPER.md §0): centimetres; x to the right, y up, origin at the platform's
 //! bottom-left corner; angles in radians, counter-clockwise from +x.
 #![forbid(unsafe_code)]
 
@@ -239,8 +239,8 @@ pub fn deg(d: f64) -> f64 {
 pub const SECTORS: usize = 8;
 
 /// The 45° sector holding `angle_rad`: sector i covers [45i − 22.5°, 45i + 22.5°)
-/// (SPEC §3), so 0 is "along +x" (or "straight ahead" for a relative angle), 2 is +y,
-/// and the boundaries belong to the sector counter-clockwise of them.
+/// (docs/PAPER.md §3), so 0 is "along +x" (or "straight ahead" for a relative angle), 2 is
+/// +y, and the boundaries belong to the sector counter-clockwise of them.
 #[inline]
 pub fn sector8(angle_rad: f64) -> usize {
     let step = TAU / SECTORS as f64;
@@ -328,7 +328,7 @@ pub enum GeomError {
     NoDirections,
 }
 
-/// The action points a robot can choose, in the beetle's body frame (SPEC §4):
+/// The action points a robot can choose, in the beetle's body frame (docs/PAPER.md §4):
 /// `directions` equally spaced directions (0 = straight ahead of the beetle's heading,
 /// then counter-clockwise) × the listed distances from the beetle's centre.
 ///

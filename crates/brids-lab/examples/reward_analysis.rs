@@ -10,8 +10,8 @@
 //!     cargo run --release -p brids-lab --example reward_analysis -- 3000 2
 //!
 //! With `interference` as the first argument it measures instead what a second robot
-//! costs the scripted operator (SPEC §13) on B's 24 actions: the operator alone, with a
-//! second robot at random feasible points, and with a second robot 29 cm straight
+//! costs the scripted operator (docs/PAPER.md §13) on B's 24 actions: the operator alone,
+//! with a second robot at random feasible points, and with a second robot 29 cm straight
 //! behind the beetle (N episodes each, the same beetles and seeds):
 //!
 //!     cargo run --release -p brids-lab --example reward_analysis -- interference 2000
@@ -61,8 +61,9 @@ fn ranks(v: &[f64]) -> Vec<f64> {
     r
 }
 
-/// The operator's action (SPEC §13, without its reading noise) in relative state s over
-/// B's 24 actions: straight ahead at 26 cm when the sub-goal is ahead, else 45° toward it.
+/// The operator's action (docs/PAPER.md §13, without its reading noise) in relative state s
+/// over B's 24 actions: straight ahead at 26 cm when the sub-goal is ahead, else 45° toward
+/// it.
 fn operator_action(s: usize) -> usize {
     let dir = match s {
         0 => 0,

@@ -10,7 +10,7 @@ use brids_fuzzy::{Compact, Defuzzified, Defuzzifier, Evaluator, FuzzySystem, Ter
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The shipped reward system of SPEC §6, relative to the repository root
+/// The shipped reward system of docs/PAPER.md §6, relative to the repository root
 /// ([`crate::preset::repo_root`]); `brids fis summary` reads it when given no file.
 pub const SHIPPED_REWARD_FCL: &str = "configs/fis/reward.fcl";
 

@@ -22,7 +22,7 @@ pub const DEFAULT_RUN: [&str; 8] = ["I", "II", "III", "IV", "A", "B", "random", 
 pub enum Actor {
     /// The cooperative learner of brids-learn (`[learner]`).
     Learner,
-    /// The simulator's scripted operator (SPEC §13, Experiment I; `[operator]`).
+    /// The simulator's scripted operator (docs/PAPER.md §13, Experiment I; `[operator]`).
     Operator,
     /// Uniformly random feasible action points.
     Random,

@@ -109,7 +109,7 @@ impl SimSection {
     }
 }
 
-/// `[operator]`: the scripted operator of Experiment I (SPEC §13; brids-env's
+/// `[operator]`: the scripted operator of Experiment I (docs/PAPER.md §13; brids-env's
 /// `OperatorPolicy`). Robots after the first choose at random, kept
 /// `learner.min_separation_cm` apart (the one place the separation is set).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

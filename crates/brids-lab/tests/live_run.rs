@@ -196,7 +196,8 @@ fn learner_fields_follow_the_decisions(text: &str, log: &Path) {
             "{id}"
         );
     }
-    // The fuzzy reward ρ lies in [-1, 1] (SPEC.md §6, the output universe); its mean too.
+    // The fuzzy reward ρ lies in [-1, 1] (docs/PAPER.md §6, the output universe); its mean
+    // too.
     let rewards: Vec<f64> = status
         .iter()
         .filter_map(|l| field(l, "reward")?.parse().ok())

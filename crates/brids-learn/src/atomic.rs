@@ -1,8 +1,8 @@
 //! [`write_atomic`]: the one atomic file writer of brids.
 //!
 //! It lives here, in the learner, because the learner is the lowest crate that must write
-//! a file that survives a crash (its state after every episode, SPEC §10) and it must not
-//! depend on the lab; the lab depends on the learner and writes its records (run
+//! a file that survives a crash (its state after every episode, docs/PAPER.md §10) and it
+//! must not depend on the lab; the lab depends on the learner and writes its records (run
 //! directory files, per-replication and per-episode checkpoints) with the same function.
 //!
 //! The function takes the caller's error constructor instead of returning an error type

@@ -1,9 +1,9 @@
 //! The learner's configuration: [`LearnerConfig`] as written in TOML, validated into
 //! [`LearnerParams`], which cannot hold an invalid value.
 //!
-//! Every field has the paper's value (Son, Choi & Ahn 2014; SPEC §3–§8) as its default,
-//! so an empty file is Experiment B. Paths are taken relative to the process's current
-//! working directory (the repository root for the `brids` command line), not to the
+//! Every field has the paper's value (Son, Choi & Ahn 2014; docs/PAPER.md §3–§8) as its
+//! default, so an empty file is Experiment B. Paths are taken relative to the process's
+//! current working directory (the repository root for the `brids` command line), not to the
 //! config file, so a preset anywhere can name `configs/fis/reward.fcl`.
 
 use crate::encoding::StateEncoding;
@@ -34,17 +34,17 @@ pub struct LearnerConfig {
     /// Dynamic feasibility: an action point closer than this to a point an earlier robot
     /// chose in the same iteration is not feasible, cm, ≥ 0. Default 15.
     pub min_separation_cm: f64,
-    /// The action set (SPEC §4).
+    /// The action set (docs/PAPER.md §4).
     pub actions: ActionsConfig,
     /// Learning rate α and its per-episode schedule (eq. 24).
     pub alpha: AlphaConfig,
     /// Exploration probability ε and its per-episode schedule (eq. 25).
     pub epsilon: EpsilonConfig,
-    /// The reward model (SPEC §5–§6).
+    /// The reward model (docs/PAPER.md §5–§6).
     pub reward: RewardConfig,
-    /// Expertise bookkeeping and the expertise FIS (SPEC §8).
+    /// Expertise bookkeeping and the expertise FIS (docs/PAPER.md §8).
     pub expertise: ExpertiseConfig,
-    /// Knowledge sharing after each episode (SPEC §8).
+    /// Knowledge sharing after each episode (docs/PAPER.md §8).
     pub sharing: SharingConfig,
 }
 
@@ -137,7 +137,7 @@ impl Default for EpsilonConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RewardKind {
-    /// The reward FIS of SPEC §6 (`fis`).
+    /// The reward FIS of docs/PAPER.md §6 (`fis`).
     Fuzzy,
     /// Experiment III's regular reward: +1 if d > `threshold_cm`, −1 if d < −`threshold_cm`, else 0.
     Simple,
@@ -166,7 +166,7 @@ impl Default for RewardConfig {
     }
 }
 
-/// Expertise bookkeeping (SPEC §5 step 6, §8).
+/// Expertise bookkeeping (docs/PAPER.md §5 step 6, §8).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ExpertiseConfig {

@@ -1,4 +1,4 @@
-//! State encoding (SPEC §3): what the learner calls "the situation" of the beetle.
+//! State encoding (docs/PAPER.md §3): what the learner calls "the situation" of the beetle.
 
 use brids_geom::{Pose, SECTORS, Vec2, sector8};
 use serde::{Deserialize, Serialize};

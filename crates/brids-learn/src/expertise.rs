@@ -1,4 +1,4 @@
-//! Expertise bookkeeping per (robot, field) (SPEC §5 step 6, eqs. 10–14).
+//! Expertise bookkeeping per (robot, field) (docs/PAPER.md §5 step 6, eqs. 10–14).
 
 use serde::{Deserialize, Serialize};
 

@@ -1,5 +1,6 @@
-//! The two fuzzy systems of the method: the reward FIS (SPEC §6) and the expertise FIS
-//! (SPEC §8), wrapped so that variables are resolved by name once, at load time.
+//! The two fuzzy systems of the method: the reward FIS (docs/PAPER.md §6) and the expertise
+//! FIS (docs/PAPER.md §8), wrapped so that variables are resolved by name once, at load
+//! time.
 
 use crate::config::{LearnerParams, RewardKind, SharingKind};
 use crate::error::LearnError;
@@ -69,7 +70,7 @@ fn load_system(path: &Path) -> Result<FuzzySystem, LearnError> {
     })
 }
 
-/// The paper's reward: ρ = RewardFIS(d, e) (SPEC §6). When no rule fires ρ is the
+/// The paper's reward: ρ = RewardFIS(d, e) (docs/PAPER.md §6). When no rule fires ρ is the
 /// output's DEFAULT if the file sets one, else 0, and the step report says so.
 #[derive(Debug, Clone)]
 pub struct FuzzyReward {
@@ -145,7 +146,7 @@ impl RewardModel for FuzzyReward {
     }
 }
 
-/// The expertise FIS: S = ExpertiseFIS(avg, pst_avg, cnt_avg) (SPEC §8).
+/// The expertise FIS: S = ExpertiseFIS(avg, pst_avg, cnt_avg) (docs/PAPER.md §8).
 #[derive(Debug, Clone)]
 pub struct ExpertiseFis {
     eval: Evaluator,

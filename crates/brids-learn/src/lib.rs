@@ -1,6 +1,7 @@
-//! The cooperative learner of brids (Son, Choi & Ahn 2014; SPEC §3–§8, §10): tabular
-//! Q-learning per robot and field, rewards from the beetle's reaction (a fuzzy system or
-//! a simple rule), expertise bookkeeping, and knowledge sharing after each episode.
+//! The cooperative learner of brids (Son, Choi & Ahn 2014; docs/PAPER.md §3–§8, §10):
+//! tabular Q-learning per robot and field, rewards from the beetle's reaction (a fuzzy
+//! system or a simple rule), expertise bookkeeping, and knowledge sharing after each
+//! episode.
 //!
 //! It knows nothing of the simulator: a [`Team`] is handed [`brids_env::Snapshot`]s (what an
 //! overhead camera sees) and static feasibility masks, and returns actions, so the same

@@ -39,7 +39,7 @@ pub struct QTable {
 }
 
 impl QTable {
-    /// Tables of the given shape, all zero (SPEC §7).
+    /// Tables of the given shape, all zero (docs/PAPER.md §7).
     pub fn zeros(shape: Shape) -> Self {
         Self {
             shape,

@@ -1,4 +1,4 @@
-//! Rewards from the beetle's reaction (SPEC §5 eqs. 2–3, §6).
+//! Rewards from the beetle's reaction (docs/PAPER.md §5 eqs. 2–3, §6).
 
 use crate::error::LearnError;
 use brids_geom::Vec2;
@@ -51,8 +51,8 @@ pub struct SimpleReward {
 }
 
 impl SimpleReward {
-    /// A simple reward with dead band `threshold_cm` (SPEC: 1 cm); `None` unless it is
-    /// finite and ≥ 0.
+    /// A simple reward with dead band `threshold_cm` (docs/PAPER.md §6: 1 cm); `None`
+    /// unless it is finite and ≥ 0.
     pub fn new(threshold_cm: f64) -> Option<Self> {
         (threshold_cm.is_finite() && threshold_cm >= 0.0).then_some(Self { threshold_cm })
     }

@@ -1,4 +1,4 @@
-//! ε-greedy action selection over feasible actions (SPEC §7).
+//! ε-greedy action selection over feasible actions (docs/PAPER.md §7).
 
 use rand::Rng;
 

@@ -1,4 +1,4 @@
-//! Knowledge sharing after an episode (SPEC §8, eqs. 22–23, and WSS).
+//! Knowledge sharing after an episode (docs/PAPER.md §8, eqs. 22–23, and WSS).
 //!
 //! Every strategy has the same form: per field l it scores each robot's expertise
 //! S^{k,l} ≥ 0; the team then sets every robot's table for l to

@@ -1,4 +1,5 @@
-//! [`LearnerState`]: everything that persists between episodes (SPEC §10), and its file.
+//! [`LearnerState`]: everything that persists between episodes (docs/PAPER.md §10), and its
+//! file.
 //!
 //! The file is JSON (format `brids-learner-state`, version [`STATE_VERSION`]), written
 //! atomically by [`crate::atomic::write_atomic`]: a temporary file in the same directory,

@@ -310,7 +310,7 @@ impl Team {
     /// in this iteration (success, restricted zone, left the platform: the simulator's
     /// `terminated`). An end by a limit (iteration or time cap, "exhausted": the
     /// simulator's `truncated`) is not terminal: pass false then, so the step bootstraps
-    /// from ŝ (docs/LEARNER.md, "Where this differs from SPEC").
+    /// from ŝ (docs/LEARNER.md, "Where this differs from the paper").
     ///
     /// d uses the sub-goal the iteration started with; the field and state are those at
     /// the iteration's start; ŝ is encoded from `te`; a terminal step's target is ρ alone.

@@ -1,5 +1,5 @@
-//! The beetle model v1 (SPEC §12): behaviour states, odor perception with adaptation,
-//! drive, transitions, motion, shocks, and individual traits.
+//! The beetle model v1 (docs/PAPER.md §12): behaviour states, odor perception with
+//! adaptation, drive, transitions, motion, shocks, and individual traits.
 
 use brids_env::Arena;
 use brids_env::draw::{self, exp, ln, standard_normal};
@@ -8,8 +8,8 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 /// Every parameter of the beetle model, as written in `configs/beetle.toml` (section
-/// `[beetle]` of a simulator config). Defaults are SPEC §12 unless the field says it was
-/// tuned (see docs/MODEL.md, change log). Rates are per second; validate with
+/// `[beetle]` of a simulator config). Defaults are docs/PAPER.md §12 unless the field says
+/// it was tuned (see docs/MODEL.md, change log). Rates are per second; validate with
 /// [`BeetleConfig::problems`] (done by [`crate::SimConfig::validate`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -34,24 +34,26 @@ pub struct BeetleConfig {
     pub compression_k: f64,
 
     // --- distance window ------------------------------------------------------------
-    /// Width of the distance window beyond the preferred distance d*, cm (1.0; SPEC 2,
-    /// tuned in models 1.0.0 and 1.2.0 so that 29 cm is clearly worse than 26 cm).
+    /// Width of the distance window beyond the preferred distance d*, cm (1.0;
+    /// docs/PAPER.md §12 starts at 2, tuned in models 1.0.0 and 1.2.0 so that 29 cm is
+    /// clearly worse than 26 cm).
     pub sigma_far_cm: f64,
-    /// Width of the distance window inside d*, cm (2.0; SPEC 6, tuned in model 1.2.0 so
-    /// that 23 cm is clearly worse than 26 cm: with 6 cm they did not differ).
+    /// Width of the distance window inside d*, cm (2.0; docs/PAPER.md §12 starts at 6,
+    /// tuned in model 1.2.0 so that 23 cm is clearly worse than 26 cm: with 6 cm they did
+    /// not differ).
     pub sigma_near_cm: f64,
 
     // --- transition rates -------------------------------------------------------------
-    /// Idle/Explore → Follow rate per unit drive F, 1/s (2.5; SPEC 0.6, tuned in model
-    /// 1.0.0: the operator succeeded in too few episodes).
+    /// Idle/Explore → Follow rate per unit drive F, 1/s (2.5; docs/PAPER.md §12 starts at
+    /// 0.6, tuned in model 1.0.0: the operator succeeded in too few episodes).
     pub follow_gain_per_s: f64,
     /// Idle → Explore rate, 1/s (1/60).
     pub explore_rate_per_s: f64,
     /// Explore → Idle rate, 1/s (1/30).
     pub explore_end_rate_per_s: f64,
-    /// Idle → Hidden rate at zero odor, 1/s (1/400; multiplied by 1 − C; SPEC 1/150,
-    /// tuned in model 1.2.0 to win back the operator's success lost to the narrower
-    /// distance window without helping careless policies).
+    /// Idle → Hidden rate at zero odor, 1/s (1/400; multiplied by 1 − C; docs/PAPER.md §12
+    /// starts at 1/150, tuned in model 1.2.0 to win back the operator's success lost to the
+    /// narrower distance window without helping careless policies).
     pub hide_rate_per_s: f64,
     /// Hidden → Idle: rate (1/τ_wake)(1 + gain · C); this is the gain (2).
     pub wake_odor_gain: f64,
@@ -62,7 +64,7 @@ pub struct BeetleConfig {
     pub follow_lose_rate_per_s: f64,
     /// Follow → Idle extra rate while no pump is on (the source is gone), 1/s (0.02: a
     /// follower walks on through the robots' travel; tuned in model 1.0.0 from 0.2)
-    /// [reconstruction: SPEC §12 is silent].
+    /// [reconstruction; not in docs/PAPER.md §12's first model].
     pub follow_no_source_rate_per_s: f64,
 
     // --- motion -----------------------------------------------------------------------
@@ -86,8 +88,9 @@ pub struct BeetleConfig {
     pub body_radius_cm: f64,
 
     // --- shocks -----------------------------------------------------------------------
-    /// Fear added by one shock (3; SPEC 1, tuned in model 1.0.0: a shocked beetle shuns
-    /// odor for minutes, which separates careless policies from careful ones).
+    /// Fear added by one shock (3; docs/PAPER.md §12 starts at 1, tuned in model 1.0.0: a
+    /// shocked beetle shuns odor for minutes, which separates careless policies from
+    /// careful ones).
     pub fear_per_shock: f64,
     /// Fear decay time constant, s (120).
     pub fear_tau_s: f64,
@@ -111,22 +114,22 @@ pub struct BeetleConfig {
     pub rho_beta_b: f64,
     /// ρ_ind of an unmotivated beetle ~ U(0, this) (0.02).
     pub rho_unmotivated_max: f64,
-    /// Median of τ_wake, s (10; SPEC 45, tuned in models 1.0.0 and 1.2.0: long hiding
-    /// spells ended too many episodes by exhaustion).
+    /// Median of τ_wake, s (10; docs/PAPER.md §12 starts at 45, tuned in models 1.0.0 and
+    /// 1.2.0: long hiding spells ended too many episodes by exhaustion).
     pub tau_wake_median_s: f64,
     /// σ of τ_wake's log-normal factor (0.5).
     pub tau_wake_log_sd: f64,
-    /// Median of κ, the angular sharpness in f_θ = exp(κ (cos β − 1)) (1.2; SPEC 2.3,
-    /// tuned in models 1.0.0 and 1.2.0: beetles facing a wall, with only side points
-    /// feasible, hardly ever turned).
+    /// Median of κ, the angular sharpness in f_θ = exp(κ (cos β − 1)) (1.2;
+    /// docs/PAPER.md §12 starts at 2.3, tuned in models 1.0.0 and 1.2.0: beetles facing a
+    /// wall, with only side points feasible, hardly ever turned).
     pub kappa_median: f64,
     /// σ of κ's log-normal factor (0.25).
     pub kappa_log_sd: f64,
     /// Mean of the preferred distance d*, cm (26).
     pub d_star_mean_cm: f64,
-    /// Standard deviation of d*, cm (1.0; SPEC 2.5, tuned in model 1.2.0: with a wide
-    /// spread no single distance is best for most beetles, so the distance mattered
-    /// little).
+    /// Standard deviation of d*, cm (1.0; docs/PAPER.md §12 starts at 2.5, tuned in model
+    /// 1.2.0: with a wide spread no single distance is best for most beetles, so the
+    /// distance mattered little).
     pub d_star_sd_cm: f64,
     /// Probability that a beetle starts an episode Hidden (else Idle) (0.5).
     pub start_hidden_prob: f64,
@@ -330,8 +333,8 @@ fn lognormal_factor<R: Rng + ?Sized>(sd: f64, rng: &mut R) -> f64 {
 }
 
 impl BeetleTraits {
-    /// Draws traits from `rng` (SPEC §12: motivated ~ Bernoulli, ρ ~ Beta or U(0, ε),
-    /// τ_wake and κ log-normal around their medians, bold ~ U(0, 1), d* ~ N).
+    /// Draws traits from `rng` (docs/PAPER.md §12: motivated ~ Bernoulli, ρ ~ Beta or
+    /// U(0, ε), τ_wake and κ log-normal around their medians, bold ~ U(0, 1), d* ~ N).
     pub fn draw<R: Rng + ?Sized>(params: &BeetleParams, rng: &mut R) -> Self {
         let p = params.config();
         let motivated = rng.random::<f64>() < p.motivated_prob;
@@ -372,7 +375,7 @@ impl BeetleTraits {
     }
 }
 
-/// The beetle's behaviour state (SPEC §12).
+/// The beetle's behaviour state (docs/PAPER.md §12).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Behaviour {
     /// Antennae withdrawn: does not move and does not react.
@@ -458,7 +461,7 @@ impl Beetle {
         }
     }
 
-    /// A robot's body touched the beetle (SPEC §12, "Shock").
+    /// A robot's body touched the beetle (docs/PAPER.md §12, "Shock").
     pub fn shock<R: Rng + ?Sized>(&mut self, robot_pos: Vec2, p: &BeetleConfig, rng: &mut R) {
         self.fear += p.fear_per_shock;
         self.followed = None;
@@ -491,7 +494,7 @@ impl Beetle {
         dt: f64,
         rng: &mut R,
     ) {
-        // Perception: stimulus per robot, adaptation on the total (SPEC §12).
+        // Perception: stimulus per robot, adaptation on the total (docs/PAPER.md §12).
         // Computed at the first pump that is on (most steps have none).
         let mut cos_jet = f64::NAN;
         let mut i_total = 0.0;

@@ -1,5 +1,6 @@
-//! Simulator parameters: robots (SPEC §11), timing (SPEC §5), episode-end rules (SPEC §9)
-//! and the beetle model (SPEC §12), read from TOML and validated into [`SimParams`].
+//! Simulator parameters: robots (docs/PAPER.md §11), timing (docs/PAPER.md §5), episode-end
+//! rules (docs/PAPER.md §9) and the beetle model (docs/PAPER.md §12), read from TOML and
+//! validated into [`SimParams`].
 
 use crate::SimError;
 use crate::beetle::{BeetleConfig, BeetleParams};
@@ -7,7 +8,7 @@ use brids_env::EnvError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// The e-puck robots and their travel planner (SPEC §11, §5 step 3).
+/// The e-puck robots and their travel planner (docs/PAPER.md §11, §5 step 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotConfig {
@@ -33,7 +34,8 @@ pub struct RobotConfig {
     /// The pump is aimed when the beetle is within this angle of the robot's heading,
     /// degrees (5; the jet is ±15°).
     pub aim_tolerance_deg: f64,
-    /// Least centre distance to every beetle kept while travelling, cm (20, SPEC §5).
+    /// Least centre distance to every beetle kept while travelling, cm (20;
+    /// docs/PAPER.md §5).
     pub beetle_clearance_cm: f64,
     /// A travelling robot whose action point has come within `beetle_clearance_cm` of
     /// the moving beetle stops when it is this close to the beetle, cm (12).
@@ -44,7 +46,7 @@ pub struct RobotConfig {
     /// cm (0.5).
     pub wall_margin_cm: f64,
     /// Robot–beetle centre distance below which they touch and the beetle is shocked, cm
-    /// (6.5, SPEC §11).
+    /// (6.5, docs/PAPER.md §11).
     pub contact_distance_cm: f64,
     /// Travel gives up after this long and the pumps start wherever the robots are, s (20).
     pub max_travel_s: f64,
@@ -85,15 +87,15 @@ impl Default for RobotConfig {
     }
 }
 
-/// The iteration timeline (SPEC §5).
+/// The iteration timeline (docs/PAPER.md §5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TimingConfig {
     /// Pumps on from t_s to t_e, s (8).
     pub spray_s: f64,
     /// Robot control period: how often the host reads the camera and commands the wheels,
-    /// s (0.125, 8 Hz; SPEC §11 reconstructs 0.05. Success rates move by up to 4 points,
-    /// no comparison between experiments changes, and the simulation costs
+    /// s (0.125, 8 Hz; docs/PAPER.md §11 started at 0.05. Success rates move by up to 4
+    /// points, no comparison between experiments changes, and the simulation costs
     /// 1.7× less: docs/MODEL.md, "Control period").
     pub control_period_s: f64,
     /// Beetle integration step, s (0.5; a whole multiple of the control period).
@@ -110,7 +112,7 @@ impl Default for TimingConfig {
     }
 }
 
-/// Episode-end rules (SPEC §9) and action-point rules (SPEC §4).
+/// Episode-end rules (docs/PAPER.md §9) and action-point rules (docs/PAPER.md §4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EpisodeConfig {
@@ -125,9 +127,9 @@ pub struct EpisodeConfig {
     /// An action point must be at least this far from every wall, cm (6).
     pub action_wall_clearance_cm: f64,
     /// Whether an action point must also be in sight of the beetle: the segment from the
-    /// beetle to the point crosses no wall (true; beyond SPEC §4, which lists platform,
-    /// walls and restricted zones only: a robot behind a wall cannot blow odor at the
-    /// beetle, and walls block odor in this model).
+    /// beetle to the point crosses no wall (true; beyond the paper, docs/PAPER.md §4, whose
+    /// rule lists platform, walls and restricted zones only: a robot behind a wall cannot
+    /// blow odor at the beetle, and walls block odor in this model).
     pub action_line_of_sight: bool,
 }
 

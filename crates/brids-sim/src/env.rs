@@ -1,4 +1,4 @@
-//! The environment: `reset(seed, beetles)` and `step(actions)` (SPEC §5, §9).
+//! The environment: `reset(seed, beetles)` and `step(actions)` (docs/PAPER.md §5, §9).
 
 use crate::SimError;
 use crate::beetle::{Beetle, BeetleTraits, Behaviour, Source};
@@ -706,10 +706,10 @@ impl Env {
     }
 }
 
-/// Places `n_robots` robots in the arena's robot start area by the start rules (SPEC
-/// §5): random feasible points, each at least the start distances from the beetles and
-/// the robots placed before it (the best point of 10 000 tries when none is), with
-/// random headings; `robots` is cleared first. Shared by [`Env::reset`] and
+/// Places `n_robots` robots in the arena's robot start area by the start rules
+/// (docs/PAPER.md §2): random feasible points, each at least the start distances from the
+/// beetles and the robots placed before it (the best point of 10 000 tries when none is),
+/// with random headings; `robots` is cleared first. Shared by [`Env::reset`] and
 /// [`crate::physical::PhysicalWorld::place`].
 pub(crate) fn start_robots(
     arena: &Arena,

@@ -88,7 +88,7 @@ pub struct EpisodeSummary {
 /// Runs one whole episode of `env` with a scripted policy: `reset(seed, beetles)`, then
 /// steps until it ends. The policy's generator is seeded from `seed` too (a different
 /// stream from the environment's), so the episode depends on `seed` alone. Robots after
-/// the first keep SPEC §4's 15 cm separation.
+/// the first keep docs/PAPER.md §4's 15 cm separation.
 pub fn run_scripted(
     env: &mut Env,
     policy: &ScriptedPolicy,

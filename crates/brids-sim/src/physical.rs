@@ -33,8 +33,8 @@ pub struct BeetleView {
     pub pose: Pose,
     /// Its behaviour state.
     pub behaviour: Behaviour,
-    /// Its odor adaptation A (the time-filtered stimulus, SPEC §12): rises while a pump
-    /// blows at it, decays otherwise.
+    /// Its odor adaptation A (the time-filtered stimulus, docs/PAPER.md §12): rises while a
+    /// pump blows at it, decays otherwise.
     pub adaptation: f64,
     /// Its fear (from shocks).
     pub fear: f64,

@@ -1,5 +1,5 @@
-//! e-puck robots (SPEC §11): unicycle kinematics with midpoint integration, a travel
-//! planner (a visibility graph around walls and restricted zones, plus reactive
+//! e-puck robots (docs/PAPER.md §11): unicycle kinematics with midpoint integration, a
+//! travel planner (a visibility graph around walls and restricted zones, plus reactive
 //! circumnavigation of beetles and other robots), and the pump.
 
 use crate::config::RobotConfig;

@@ -1,8 +1,8 @@
-//! Calibration targets of issue 4 / SPEC §12 on arena_v1 with the default beetle, over
-//! 800 episodes per policy (seeds 1..=800, a fresh beetle per episode, the same beetle for
-//! every policy in one episode so the comparisons are paired). Bounds allow for sampling
-//! noise: 2.5 standard errors of an 800-episode proportion beyond each target band. The
-//! full table (2000 episodes) is in docs/MODEL.md; reproduce it with
+//! Calibration targets of issue 4 / docs/PAPER.md §12 on arena_v1 with the default beetle,
+//! over 800 episodes per policy (seeds 1..=800, a fresh beetle per episode, the same beetle
+//! for every policy in one episode so the comparisons are paired). Bounds allow for
+//! sampling noise: 2.5 standard errors of an 800-episode proportion beyond each target
+//! band. The full table (2000 episodes) is in docs/MODEL.md; reproduce it with
 //! `cargo run --release -p brids-sim --example calibrate -- 2000`.
 
 use brids_env::{Arena, OperatorPolicy, ScriptedPolicy};

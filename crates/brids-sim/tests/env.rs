@@ -198,7 +198,7 @@ fn infeasible_actions_are_clamped_to_the_nearest_feasible_point() {
     assert_eq!(step.targets[0], best);
 }
 
-/// The SPEC §13 operator at 26 cm with its generator seeded from `seed`.
+/// The docs/PAPER.md §13 operator at 26 cm with its generator seeded from `seed`.
 fn operator(seed: u64) -> Scripted {
     let mut op = Scripted::operator(OperatorPolicy::new(26.0), ActionSet::paper24(), 15.0);
     let Ok(()) = op.start_episode(seed);
@@ -240,7 +240,7 @@ fn iteration_timeline_and_end_flags() {
 #[test]
 fn a_beetle_that_never_follows_is_exhausted_or_capped() {
     // An unmotivated, never-waking beetle: it cannot move, so after 10 iterations the
-    // exhaustion rule ends the episode (SPEC §9).
+    // exhaustion rule ends the episode (docs/PAPER.md §9).
     let mut t = traits(1);
     t.motivated = false;
     t.rho = 0.0;

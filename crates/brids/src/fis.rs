@@ -56,7 +56,7 @@ pub enum FisCommand {
         #[arg(long, default_value_t = 100)]
         cells: usize,
     },
-    /// Evaluate a system (default: the shipped reward system of SPEC §6,
+    /// Evaluate a system (default: the shipped reward system of docs/PAPER.md §6,
     /// configs/fis/reward.fcl) over a grid of its first two inputs and print a readable
     /// table.
     Summary {
