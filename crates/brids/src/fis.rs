@@ -140,7 +140,7 @@ fn summary(file: Option<&Path>, timing: bool) -> anyhow::Result<()> {
                  directory holding configs/)",
             )?;
             let name = fis_report::SHIPPED_REWARD_FCL;
-            outln!("Reward FIS of SPEC §6 ({name}), exact centroid.")?;
+            outln!("Reward FIS of docs/PAPER.md §6 ({name}), exact centroid.")?;
             system
         }
     };

@@ -304,7 +304,7 @@ fn summary_prints_the_reward_grid() {
     let out = brids(&["fis", "summary"], None);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let s = text(&out.stdout);
-    assert!(s.contains("Reward FIS of SPEC §6"), "{s}");
+    assert!(s.contains("Reward FIS of docs/PAPER.md §6"), "{s}");
     // the row e = 10 starts at d = -10 with E = -5/6 = -0.833 and ends with A = 0.833
     let row = s
         .lines()
@@ -373,7 +373,9 @@ fn summary_finds_the_shipped_reward_system_from_any_directory() {
     };
     let out = run(&[]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    assert!(text(&out.stdout).starts_with("Reward FIS of SPEC §6 (configs/fis/reward.fcl)"));
+    assert!(
+        text(&out.stdout).starts_with("Reward FIS of docs/PAPER.md §6 (configs/fis/reward.fcl)")
+    );
     // a root without it: exit 2, naming the file and what to do
     let out = run(&[("BRIDS_ROOT", dir.path().as_os_str())]);
     assert_eq!(out.status.code(), Some(2));
