@@ -193,7 +193,10 @@ impl Experiment {
         }
     }
 
-    fn env(&self, run_seed: u64, r: u32) -> Result<SimReplication, LabError> {
+    /// Replication `r`'s simulated world in a run seeded `run_seed`: the beetles
+    /// `brids run` gives it, for stepping outside the lab's episode loop (the Python
+    /// package, docs/PYTHON.md).
+    pub fn replication_env(&self, run_seed: u64, r: u32) -> Result<SimReplication, LabError> {
         let beetles = self.preset.file.experiment.beetles;
         Ok(self
             .world
@@ -215,7 +218,9 @@ impl Experiment {
             .ok_or_else(|| LabError::Usage("the preset's actor is not the bandit".into()))
     }
 
-    fn new_team(&self, rep_seed: u64) -> Result<Team, LabError> {
+    /// The paper's learning team of the replication seeded `rep_seed`, fresh, exactly
+    /// as `brids run` starts it (for driving it outside the lab's episode loop).
+    pub fn new_team(&self, rep_seed: u64) -> Result<Team, LabError> {
         Ok(Team::new(
             self.preset.learner.clone(),
             &self.models,
@@ -264,7 +269,7 @@ impl Experiment {
         r: u32,
         hooks: &Hooks,
     ) -> Result<Vec<EpisodeRecord>, LabError> {
-        let mut env = self.env(run_seed, r)?;
+        let mut env = self.replication_env(run_seed, r)?;
         self.run_replication_in(&mut env, run_seed, r, hooks, None)
     }
 
@@ -353,7 +358,7 @@ impl Experiment {
             )));
         }
         let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
-        let mut env = self.env(run_seed, r)?;
+        let mut env = self.replication_env(run_seed, r)?;
         let plan = self.plan(rep_seed, r);
         let mut actor = self.new_actor(rep_seed)?;
         let (record, iterations, (learner, bandit)) =

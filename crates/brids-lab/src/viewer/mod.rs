@@ -14,6 +14,7 @@ mod iteration;
 pub mod policy_svg;
 mod recorder;
 pub mod replay_html;
+pub mod snapshot_svg;
 pub mod trace;
 
 pub use iteration::{
