@@ -13,7 +13,7 @@ pub mod render;
 pub mod spec;
 
 use batch::{Autoreset, Outputs, VecCore};
-use brids_env::{Actor, EndReason, Environment};
+use brids_env::{Actor, EndReason};
 use brids_lab::seeds;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyIndexError, PyValueError};
@@ -403,9 +403,8 @@ impl PaperLearner {
             .env(i)?
             .last_step()
             .ok_or_else(|| err("no step to observe".into()))?;
-        self.team
-            .observe(step, &actions)
-            .map_err(|e| err(e.to_string()))
+        // The Actor's observe (the lab's episode loop's), not Team's inherent one.
+        Actor::observe(&mut self.team, step, &actions).map_err(|e| err(e.to_string()))
     }
 
     /// Ends the episode (sharing, decay): returns (α, ε) the episode ran with.
