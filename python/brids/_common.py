@@ -91,7 +91,8 @@ def state_space(batch: "_native.Batch") -> spaces.Space:
 def agent_obs(batch: "_native.Batch", i: int, k: int):
     """Agent k's observation (without mask) in environment i."""
     if batch.obs_type == "discrete":
-        return batch.discrete(i, k)
+        # A numpy scalar of the space's dtype (PettingZoo's API test checks the dtype).
+        return np.int64(batch.discrete(i, k))
     return batch.vector(i, k)
 
 

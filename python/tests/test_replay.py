@@ -79,6 +79,10 @@ def test_episode_seeds_replay_one_episode_alone():
     obs_alone, info_alone = b.reset(
         options={"sim_seed": brids.episode_seed(rep, 2), "beetle": info_stream["robot_0"]["beetle"]}
     )
+    # Everything but the stream's episode count (3 there; an episode outside the
+    # stream does not count) agrees.
+    assert info_stream["robot_0"].pop("episode") == 3
+    assert info_alone["robot_0"].pop("episode") == 0
     assert info_alone == info_stream
     assert obs_alone["robot_0"]["observation"] == obs_stream["robot_0"]["observation"]
     # reset(seed=replication_seed) restarts the stream at its first episode.
