@@ -22,12 +22,16 @@ import brids
 
 
 def _median_rate(fn, steps, repeats):
-    rates = []
+    """Median steps per wall second and per CPU second of this process (all its
+    threads): on a machine shared with other work the CPU figure is the one that
+    does not depend on the load."""
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         n = fn(steps)
-        rates.append(n / (time.perf_counter() - t0))
-    return statistics.median(rates)
+        wall.append(n / (time.perf_counter() - t0))
+        cpu.append(n / max(time.process_time() - c0, 1e-9))
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def rps(steps):
@@ -136,12 +140,12 @@ def main(argv=None):
     ]
     print(f"python {platform.python_version()}, {platform.machine()}, brids {brids.__version__}, "
           f"model {brids.MODEL_VERSION}; median of {args.repeats} runs")
-    print(f"{'case':<52} {'steps/s':>12}")
+    print(f"{'case':<52} {'steps/s':>12} {'steps/CPU-s':>12}")
     results = {}
     for name, fn, steps in cases:
-        rate = _median_rate(fn, steps, args.repeats)
+        rate, cpu = _median_rate(fn, steps, args.repeats)
         results[name] = rate
-        print(f"{name:<52} {rate:>12,.0f}")
+        print(f"{name:<52} {rate:>12,.0f} {cpu:>12,.0f}", flush=True)
     return results
 
 
