@@ -34,7 +34,7 @@ impl ObsKind {
 #[derive(Debug, Clone)]
 pub enum RewardSource {
     /// The paper's reward FIS on (d, e) per robot (brids-learn's `FuzzyReward`).
-    Fuzzy(FuzzyReward),
+    Fuzzy(Box<FuzzyReward>),
     /// Experiment III's ±1 rule on d (brids-learn's `SimpleReward`).
     Simple(SimpleReward),
     /// 1 for every robot on the step the beetle reaches the goal, else 0.
@@ -108,9 +108,9 @@ impl Spec {
             Some(k) => k,
         };
         let reward = match kind {
-            "fuzzy" => RewardSource::Fuzzy(
+            "fuzzy" => RewardSource::Fuzzy(Box::new(
                 FuzzyReward::from_file(lp.reward_fis()).map_err(|e| e.to_string())?,
-            ),
+            )),
             "simple" => RewardSource::Simple(
                 SimpleReward::new(lp.reward_threshold_cm()).expect("validated by the learner"),
             ),
