@@ -6,6 +6,8 @@ from __future__ import annotations
 import csv
 import subprocess
 
+import pytest
+
 import brids
 
 
@@ -88,3 +90,10 @@ def test_episode_seeds_replay_one_episode_alone():
     # reset(seed=replication_seed) restarts the stream at its first episode.
     first = brids.parallel_env("II", run_seed=7, replication=1).reset()[1]
     assert a.reset(seed=rep)[1] == first
+
+
+def test_paper_learner_refuses_presets_without_the_learner():
+    # B+park's actor is the bandit, `random`'s a scripted agent: no Team to replay.
+    for preset in ("B+park", "random"):
+        with pytest.raises(ValueError, match="not the learner"):
+            brids.PaperLearner(brids.parallel_env(preset))

@@ -370,6 +370,15 @@ impl PaperLearner {
     #[pyo3(signature = (batch, i=0, seed=None))]
     fn new(batch: &Batch, i: usize, seed: Option<u64>) -> PyResult<Self> {
         let r = batch.env(i)?.replication();
+        let preset = &batch.spec.experiment.preset;
+        let actor = preset.file.experiment.actor;
+        if actor != brids_lab::preset::Actor::Learner {
+            return Err(err(format!(
+                "preset `{}`'s actor is {actor:?}, not the learner: PaperLearner drives the \
+                 Q-learning presets (A, B, I, II, ...) only",
+                preset.id()
+            )));
+        }
         let rep_seed =
             seed.unwrap_or_else(|| batch.spec.replication_seed(r - batch.spec.replication));
         let team = batch
