@@ -925,7 +925,7 @@ fn check_checkpoints(
     Ok(saved)
 }
 
-fn pool(threads: usize) -> Result<rayon::ThreadPool, LabError> {
+pub(crate) fn pool(threads: usize) -> Result<rayon::ThreadPool, LabError> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

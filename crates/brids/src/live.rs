@@ -3,7 +3,7 @@
 //! library's `live_run`, and what to print.
 
 use crate::output::outln;
-use crate::{command_line, lab, parse_overrides, print_result, usage};
+use crate::{beetle_and_set, command_line, lab, print_result, usage};
 use anyhow::Context as _;
 use brids_lab::live_run::{self, LiveOptions, LiveOutcome};
 use brids_lab::preset;
@@ -43,6 +43,10 @@ pub struct LiveArgs {
     /// Override a preset field, e.g. --set experiment.episodes=5 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// A `[beetle]` file (as `brids model fit` writes): its fields become `--set
+    /// sim.beetle.FIELD=VALUE` overrides, before any --set (new runs).
+    #[arg(long, value_name = "FILE", conflicts_with = "resume")]
+    beetle: Option<PathBuf>,
     /// Resume although an input file or the brids build changed.
     #[arg(long)]
     accept_changed_inputs: bool,
@@ -121,7 +125,7 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
                 return Err(usage("brids live PRESET needs --rig RIG.toml".into()));
             }
             let root = preset::repo_root();
-            let overrides = parse_overrides(&args.set)?;
+            let overrides = beetle_and_set(args.beetle.as_deref(), &args.set)?;
             let path = preset::find_preset(name, &root).map_err(lab)?;
             let p = preset::load(&path, &overrides, &root).map_err(lab)?;
             let out = match args.out {

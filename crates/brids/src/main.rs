@@ -9,6 +9,7 @@ mod fake_lab;
 mod fis;
 mod interrupt;
 mod live;
+mod model;
 mod output;
 mod picture;
 mod progress;
@@ -70,6 +71,10 @@ struct CommonRunArgs {
     /// values, bare words are strings). Recorded in the run.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// A `[beetle]` file (as `brids model fit` writes it, or configs/beetle.toml): its
+    /// fields become `--set sim.beetle.FIELD=VALUE` overrides, before any --set.
+    #[arg(long, value_name = "FILE")]
+    beetle: Option<PathBuf>,
     /// When to save progress: `replication` (after each finished replication; an
     /// interrupted one is re-run from its seed on resume, giving the same result) or
     /// `episode` (also the learner state after every episode, as on hardware).
@@ -186,6 +191,10 @@ enum Command {
     /// the fake lab), with the records, checkpoints and reports of a simulated run;
     /// `--resume DIR` continues from the last completed episode (docs/LIVE.md).
     Live(live::LiveArgs),
+    /// The beetle model against data: `fit` (Bayesian, likelihood-free inference of
+    /// `[beetle]` parameters), `priors`, `validate` (docs/MODEL.md "Fitting").
+    #[command(subcommand)]
+    Model(model::ModelCommand),
 }
 
 /// Marks an error as the user's (exit code 2). It is transparent: its message is the
@@ -223,6 +232,25 @@ fn command_line() -> String {
     std::env::args().collect::<Vec<_>>().join(" ")
 }
 
+/// The overrides of a `--beetle FILE` (none without one); a file that cannot be read is
+/// the user's mistake too (exit code 2).
+fn beetle_overrides(beetle: Option<&std::path::Path>) -> anyhow::Result<Vec<Override>> {
+    beetle.map_or(Ok(Vec::new()), |f| {
+        brids_lab::model::beetle_file::beetle_overrides(f)
+            .map_err(|e| anyhow::Error::new(UsageError(anyhow::Error::new(e))))
+    })
+}
+
+/// `--beetle FILE`'s overrides, then the `--set KEY=VALUE` arguments.
+fn beetle_and_set(
+    beetle: Option<&std::path::Path>,
+    set: &[String],
+) -> anyhow::Result<Vec<Override>> {
+    let mut o = beetle_overrides(beetle)?;
+    o.extend(parse_overrides(set)?);
+    Ok(o)
+}
+
 /// The `--set KEY=VALUE` arguments, parsed.
 fn parse_overrides(set: &[String]) -> anyhow::Result<Vec<Override>> {
     set.iter()
@@ -233,7 +261,7 @@ fn parse_overrides(set: &[String]) -> anyhow::Result<Vec<Override>> {
 
 fn run_presets(names: &[String], args: CommonRunArgs, default_run: bool) -> anyhow::Result<()> {
     let root = preset::repo_root();
-    let overrides = parse_overrides(&args.set)?;
+    let overrides = beetle_and_set(args.beetle.as_deref(), &args.set)?;
     let mut presets = Vec::new();
     for name in names {
         let path = preset::find_preset(name, &root).map_err(lab)?;
@@ -348,6 +376,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Camera(cmd)) => track::camera(cmd),
         Some(Command::FakeLab(args)) => fake_lab::run(args),
         Some(Command::Live(args)) => live::run(args),
+        Some(Command::Model(cmd)) => model::run(cmd),
     }
 }
 

@@ -18,6 +18,10 @@ pub enum SweepCommand {
         /// Shards (units of scheduling; aim for shards of minutes).
         #[arg(long, default_value_t = 1)]
         shards: usize,
+        /// A `[beetle]` file (as `brids model fit` writes) fixed in every configuration,
+        /// before the sweep file's `set`; paths the sweep varies keep their values.
+        #[arg(long, value_name = "FILE")]
+        beetle: Option<PathBuf>,
     },
     /// Run one shard (`--shard i/N`, or `--shard env` in a Slurm or Kubernetes array
     /// task), or every shard still to run, in parallel here.
@@ -94,7 +98,8 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
             sweep_file,
             out,
             shards,
-        } => plan(&sweep_file, &out, shards),
+            beetle,
+        } => plan(&sweep_file, &out, shards, beetle.as_deref()),
         SweepCommand::Run {
             dir,
             shard,
@@ -158,8 +163,9 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
     }
 }
 
-fn plan(sweep_file: &Path, out: &Path, shards: usize) -> anyhow::Result<()> {
-    let p = sweep::plan_into(sweep_file, out, shards).map_err(lab)?;
+fn plan(sweep_file: &Path, out: &Path, shards: usize, beetle: Option<&Path>) -> anyhow::Result<()> {
+    let beetle = crate::beetle_overrides(beetle)?;
+    let p = sweep::plan_into_with(sweep_file, out, shards, &beetle).map_err(lab)?;
     println!(
         "{} configurations × {} presets × {} seeds = {} runs in {} shards; plan {}",
         p.configurations.len(),

@@ -26,7 +26,21 @@ use std::path::Path;
 /// empty, or hold the very same plan (planning twice is harmless; re-planning another
 /// sweep over finished shards is refused).
 pub fn plan_into(sweep_file: &Path, dir: &Path, shards: usize) -> Result<plan::Plan, LabError> {
-    let sweep = file::load(sweep_file)?;
+    plan_into_with(sweep_file, dir, shards, &[])
+}
+
+/// As [`plan_into`], with `beetle` (a `--beetle FILE`'s overrides) fixed in every
+/// configuration before the sweep file's own `set`, except the paths the sweep varies.
+pub fn plan_into_with(
+    sweep_file: &Path,
+    dir: &Path,
+    shards: usize,
+    beetle: &[crate::overrides::Override],
+) -> Result<plan::Plan, LabError> {
+    let mut sweep = file::load(sweep_file)?;
+    let varied = |k: &str| sweep.grid.iter().chain(&sweep.random).any(|(p, _)| p == k);
+    let fixed: Vec<_> = beetle.iter().filter(|o| !varied(&o.key)).cloned().collect();
+    sweep.set.splice(0..0, fixed);
     let p = plan::plan(&sweep, sweep_file, shards)?;
     if dir.join("plan.json").exists() {
         let old = plan::read(dir)?;

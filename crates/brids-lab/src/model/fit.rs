@@ -1,0 +1,189 @@
+//! `brids model fit`: data → observed statistics → ABC-SMC over the chosen `[beetle]`
+//! parameters → the fit's directory (posterior.csv, summary.json, pairplot.svg,
+//! beetle.toml; generations/ and fit.json to resume from).
+
+use super::abc::{Abc, Distance, Outcome, Progress, Settings, Store};
+use super::obs::{DataSet, EpisodeObs};
+use super::pairplot::pair_plot;
+use super::posterior::{beetle_toml, hpd_index, posterior_csv, summary_json};
+use super::priors::Prior;
+use super::simulate::{BeetleSim, ExperimentPlan};
+use super::stats::Summaries;
+use crate::LabError;
+use crate::record::write_atomic;
+use std::path::{Path, PathBuf};
+
+/// Reads `--data PATH` where fitdata's readers do not (yet) apply: a run directory's
+/// `episodes.csv`, or an `episodes.csv` itself, through the run record reader. The
+/// beetle the run recorded is never read.
+pub fn read_episodes_data(path: &Path) -> Result<DataSet, LabError> {
+    let csv = if path.is_dir() {
+        path.join("episodes.csv")
+    } else {
+        path.to_path_buf()
+    };
+    let records = crate::record::read_episodes_csv(&csv)?;
+    if records.is_empty() {
+        return Err(LabError::Usage(format!(
+            "{}: holds no episodes",
+            csv.display()
+        )));
+    }
+    Ok(DataSet {
+        name: path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        ),
+        source: path.to_path_buf(),
+        imported: false,
+        episodes: records.iter().map(EpisodeObs::from_record).collect(),
+        trajectories: Vec::new(),
+    })
+}
+
+/// The data's statistics: outcome statistics of every episode of every data set.
+pub fn observed_statistics(data: &[DataSet]) -> Summaries {
+    let all: Vec<EpisodeObs> = data
+        .iter()
+        .flat_map(|d| d.episodes.iter().cloned())
+        .collect();
+    Summaries::outcomes(&all)
+}
+
+/// What the fit writes, and where.
+#[derive(Debug, Clone)]
+pub struct FitResult {
+    /// The ABC-SMC outcome.
+    pub outcome: Outcome,
+    /// The fit's directory.
+    pub dir: PathBuf,
+    /// The highest-density draw, natural units, in the priors' order.
+    pub best: Vec<f64>,
+    /// `summary.json`'s content.
+    pub summary: serde_json::Value,
+}
+
+/// Fits `priors` to `data` (whose experiments `plans` simulate) and writes `out`.
+/// Resumes from `out` when it holds the same fit.
+pub fn fit(
+    data: &[DataSet],
+    plans: Vec<ExperimentPlan>,
+    priors: Vec<Prior>,
+    settings: Settings,
+    out: &Path,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<FitResult, LabError> {
+    super::priors::check_set(&priors)?;
+    let observed = observed_statistics(data);
+    let distance = Distance::new(observed.clone());
+    let fingerprint = fingerprint(data, &plans, &priors, &settings, &observed);
+    let store = Store::open(out, &fingerprint)?;
+    let base = plans
+        .first()
+        .map(|p| p.preset.sim.beetle.clone())
+        .ok_or_else(|| LabError::Usage("the data hold no episodes".into()))?;
+    let sim = BeetleSim { plans, priors };
+    let abc = Abc {
+        priors: &sim.priors,
+        simulator: &sim,
+        distance: &distance,
+        settings: settings.clone(),
+    };
+    let outcome = abc.run(Some(&store), progress)?;
+    let g = outcome.last();
+    let priors = &sim.priors;
+    let best_i = hpd_index(priors, g);
+    let best: Vec<f64> = super::posterior::values(priors, g)[best_i].clone();
+    let mut extra = serde_json::Map::new();
+    extra.insert("data".into(), fingerprint["data"].clone());
+    extra.insert("statistics".into(), statistics_json(&observed));
+    let summary = summary_json(priors, &outcome, settings.seed, extra);
+    write_atomic(
+        &out.join("posterior.csv"),
+        posterior_csv(priors, g).as_bytes(),
+    )?;
+    let text = serde_json::to_string_pretty(&summary).expect("JSON serializes");
+    write_atomic(&out.join("summary.json"), format!("{text}\n").as_bytes())?;
+    write_atomic(
+        &out.join("pairplot.svg"),
+        pair_plot(priors, g, best_i, None).as_bytes(),
+    )?;
+    let header = format!(
+        "Beetle fitted by `brids model fit` (seed {}, {} simulations, generation {}):\n\
+         the joint posterior draw of highest density for {}; every other field is the\n\
+         data's preset's. Use with --beetle FILE.",
+        settings.seed,
+        outcome.finished.simulations,
+        g.t,
+        priors
+            .iter()
+            .map(|p| p.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    write_atomic(
+        &out.join("beetle.toml"),
+        beetle_toml(priors, g, &base, &header)?.as_bytes(),
+    )?;
+    Ok(FitResult {
+        outcome,
+        dir: out.to_path_buf(),
+        best,
+        summary,
+    })
+}
+
+fn statistics_json(s: &Summaries) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    for (n, v) in &s.scalars {
+        m.insert(n.clone(), serde_json::json!(v));
+    }
+    for (n, v) in &s.samples {
+        m.insert(n.clone(), serde_json::json!({ "n": v.len(), "mean": v.iter().sum::<f64>() / v.len().max(1) as f64 }));
+    }
+    serde_json::Value::Object(m)
+}
+
+/// What identifies a fit: its data (sources and statistics, exactly), presets,
+/// priors and settings. A directory holding another fingerprint is not resumed.
+fn fingerprint(
+    data: &[DataSet],
+    plans: &[ExperimentPlan],
+    priors: &[Prior],
+    settings: &Settings,
+    observed: &Summaries,
+) -> serde_json::Value {
+    let exact = |v: f64| format!("{v:?}");
+    serde_json::json!({
+        "format": "brids model fit 1",
+        "data": data.iter().map(|d| serde_json::json!({
+            "name": d.name,
+            "source": d.source.display().to_string(),
+            "imported": d.imported,
+            "episodes": d.episodes.len(),
+            "trajectories": d.trajectories.len(),
+        })).collect::<Vec<_>>(),
+        "presets": plans.iter().map(|p| serde_json::json!({
+            "id": p.preset.id(),
+            "path": p.preset.path.display().to_string(),
+            "fnv1a64": format!("{:016x}", crate::seeds::fnv1a64(p.preset.to_toml().as_bytes())),
+            "replications": p.episodes.len(),
+        })).collect::<Vec<_>>(),
+        "priors": priors.iter().map(|p| serde_json::json!({
+            "name": p.name(), "low": exact(p.low), "high": exact(p.high), "scale": p.scale.name(),
+        })).collect::<Vec<_>>(),
+        "settings": {
+            "population": settings.population,
+            "quantile": exact(settings.quantile),
+            "budget": settings.budget,
+            "max_generations": settings.max_generations,
+            "min_acceptance": exact(settings.min_acceptance),
+            "min_epsilon": exact(settings.min_epsilon),
+            "kernel_scale": exact(settings.kernel_scale),
+            "seed": settings.seed,
+        },
+        "statistics": observed.scalars.iter().map(|(n, v)| (n.clone(), serde_json::json!(exact(*v))))
+            .chain(observed.samples.iter().map(|(n, v)| (n.clone(), serde_json::json!(v.iter().map(|x| exact(*x)).collect::<Vec<_>>()))))
+            .collect::<serde_json::Map<_, _>>(),
+    })
+}
