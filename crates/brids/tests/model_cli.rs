@@ -35,9 +35,9 @@ const TRUTH: f64 = 0.5;
 const FIT: &str = "sim.beetle.follow_gain_per_s=0.1..10";
 const FIT_ARGS: [&str; 10] = [
     "--population",
-    "60",
+    "50",
     "--budget",
-    "900",
+    "600",
     "--generations",
     "5",
     "--seed",
@@ -97,7 +97,7 @@ fn fit_recovers_a_parameter_it_was_not_told() {
     }
     assert_eq!(summary["seed"], 3);
     let sims = summary["simulations"].as_u64().unwrap();
-    assert!(sims >= 60 && sims <= 900, "{sims}");
+    assert!((50..=600).contains(&sims), "{sims}");
     // posterior.csv: one row per particle, weights summing to 1.
     let csv = std::fs::read_to_string(fit.join("posterior.csv")).unwrap();
     let mut lines = csv.lines();

@@ -42,6 +42,12 @@ pub fn read_episodes_data(path: &Path) -> Result<DataSet, LabError> {
 }
 
 /// The data's statistics: outcome statistics of every episode of every data set.
+///
+/// Merge point with the data half: when the data hold trajectories, their statistics
+/// (`model::trajectory_stats`) are added here and, with the same function, in
+/// [`BeetleSim`]'s `simulate` (which then records trajectories,
+/// `Experiment::replicate_recorded`); and `--data` goes through `model::data::read_data`
+/// instead of [`read_episodes_data`].
 pub fn observed_statistics(data: &[DataSet]) -> Summaries {
     let all: Vec<EpisodeObs> = data
         .iter()

@@ -149,7 +149,7 @@ pub fn summary_json(
             "low": p.low, "high": p.high, "scale": p.scale.name(),
         }))).collect::<BTreeMap<_, _>>(),
         "identified": params.iter().zip(priors).map(|((n, s), p)| {
-            (n.clone(), s.q95 - s.q05 <= 0.5 * p.width())
+            (n.clone(), p.fraction(s.q05, s.q95) <= 0.5)
         }).collect::<BTreeMap<_, _>>(),
     });
     if let serde_json::Value::Object(o) = &mut out {

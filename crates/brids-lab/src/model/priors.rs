@@ -292,7 +292,7 @@ pub const PLAUSIBLE: &[Plausible] = &[
     p(
         "flee_prob_scale",
         0.0,
-        0.6667,
+        0.6666,
         Lin,
         false,
         "a probability scale; above 2/3 the boldest beetle's flee probability would pass 1",
@@ -459,9 +459,17 @@ impl Prior {
         (self.to_internal(self.low), self.to_internal(self.high))
     }
 
-    /// The range's width in the value (relative errors and "identified" use it).
+    /// The range's width in the value.
     pub fn width(&self) -> f64 {
         self.high - self.low
+    }
+
+    /// The distance from `a` to `b` as a fraction of the prior's width, both taken in
+    /// the prior's own coordinate (the logarithm on a log scale, where 1..10 is as wide
+    /// as 10..100): relative errors and "identified" (a 90 % interval at most 0.5) use it.
+    pub fn fraction(&self, a: f64, b: f64) -> f64 {
+        let (lo, hi) = self.internal_range();
+        (self.to_internal(b) - self.to_internal(a)).abs() / (hi - lo)
     }
 }
 
@@ -627,11 +635,13 @@ fn prior_of_entry(name: &str, value: &toml::Value) -> Result<Prior, String> {
         Some(toml::Value::Integer(i)) => Ok(*i as f64),
         Some(_) => Err(format!("{key}: expected a number")),
     };
-    let scale = match t.get("scale").map(|v| v.as_str()) {
+    let scale = match t.get("scale") {
         None => plaus.scale,
-        Some(Some("linear")) => Scale::Linear,
-        Some(Some("log")) => Scale::Log,
-        Some(_) => return Err("scale: expected \"linear\" or \"log\"".into()),
+        Some(v) => match v.as_str() {
+            Some("linear") => Scale::Linear,
+            Some("log") => Scale::Log,
+            _ => return Err(format!("scale: expected \"linear\" or \"log\" (got {v})")),
+        },
     };
     if let Some(k) = t
         .keys()
@@ -732,6 +742,16 @@ mod tests {
         assert!(e("sim.beetle.follow_speed_cm_s=a..1").contains("not a number"));
         assert!(e("sim.beetle.motivated_prob=0.5..1.5").contains("outside what the model"));
         assert!(e("sim.beetle.fear_tau_s=0..10").contains("log-scale"));
+    }
+
+    #[test]
+    fn fractions_of_the_prior_by_hand() {
+        // Linear 1..6: 2 to 3.5 is 1.5 / 5 = 0.3.
+        let p = parse_fit_arg("sim.beetle.follow_speed_cm_s=1..6").unwrap();
+        assert!((p.fraction(3.5, 2.0) - 0.3).abs() < 1e-12);
+        // Log 10..1000: 10 to 100 is ln 10 / ln 100 = 0.5.
+        let p = parse_fit_arg("sim.beetle.fear_tau_s=10..1000").unwrap();
+        assert!((p.fraction(10.0, 100.0) - 0.5).abs() < 1e-12);
     }
 
     #[test]

@@ -52,11 +52,11 @@ pub struct Recovered {
     pub q05: f64,
     /// Posterior 95 % quantile.
     pub q95: f64,
-    /// |median − truth| / prior width.
+    /// |median − truth| / prior width (in the prior's coordinate: [`Prior::fraction`]).
     pub relative_error: f64,
     /// q05 ≤ truth ≤ q95.
     pub covered: bool,
-    /// (q95 − q05) / prior width.
+    /// (q95 − q05) / prior width (as the relative error).
     pub width_ratio: f64,
     /// width_ratio ≤ 0.5.
     pub identified: bool,
@@ -105,14 +105,14 @@ pub fn recovery(
                 quantile(&sim.priors, &outcome, k, 0.5),
                 quantile(&sim.priors, &outcome, k, 0.95),
             );
-            let width_ratio = (q95 - q05) / p.width();
+            let width_ratio = p.fraction(q05, q95);
             Recovered {
                 name: p.name(),
                 truth: truth[k],
                 median,
                 q05,
                 q95,
-                relative_error: (median - truth[k]).abs() / p.width(),
+                relative_error: p.fraction(median, truth[k]),
                 covered: q05 <= truth[k] && truth[k] <= q95,
                 width_ratio,
                 identified: width_ratio <= 0.5,
