@@ -23,6 +23,7 @@ use crate::seeds;
 use crate::stop::StopSignal;
 use brids_live::LiveError;
 use brids_live::abort::Aborted;
+use brids_live::halt::HaltHandle;
 use brids_live::live_log::LiveLog;
 use brids_live::operator::Console;
 use brids_live::placement::{self, Person, Placement};
@@ -73,6 +74,9 @@ pub struct LiveOptions {
     pub interrupt: Arc<AtomicBool>,
     /// Raised with it: start no further episode.
     pub stop: StopSignal,
+    /// The live world registers its robots' links here: a signal handler holding a
+    /// clone halts every robot from its own thread (`HaltHandle::new()` if none does).
+    pub halt: HaltHandle,
     /// Resume although inputs or the build changed.
     pub accept_changed_inputs: bool,
     /// Opens a `camera` tracker (brids-vision's, given by the binary built with its
@@ -235,6 +239,7 @@ fn open_world(rig: &Rig, exp: &Experiment, opts: &mut LiveOptions) -> Result<Liv
         console,
         log: None,
         interrupt: opts.interrupt.clone(),
+        halt: opts.halt.clone(),
     };
     let beetles = exp.preset.file.experiment.beetles;
     let mut world = LiveWorld::new(
@@ -284,19 +289,48 @@ impl LiveReplicate {
         r: u32,
         hooks: &Hooks,
     ) -> Result<Vec<EpisodeRecord>, LabError> {
-        let mut world = self
-            .world
-            .lock()
-            .map_err(|_| LabError::Usage("the live world failed in another thread".into()))?;
-        let log = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(self.dir.join(LIVE_LOG))
-            .map_err(|source| LabError::Io {
-                path: self.dir.join(LIVE_LOG),
-                source,
-            })?;
-        world.set_log(LiveLog::new(Box::new(log), LIVE_LOG));
+        let mut world = match self.world.lock() {
+            Ok(w) => w,
+            Err(poisoned) => {
+                // A panic on another thread left the lock poisoned: halt every robot
+                // (the world is whole: its guard halted before the panic went on).
+                poisoned
+                    .into_inner()
+                    .halt("the live world's lock was poisoned");
+                return Err(LabError::Usage(
+                    "the live world failed in another thread; every robot was halted".into(),
+                ));
+            }
+        };
+        let log = LiveLog::append_to(&self.dir.join(LIVE_LOG), LIVE_LOG).map_err(|e| {
+            world.halt(&format!("the live log could not be opened: {e}"));
+            LabError::World(Box::new(e))
+        })?;
+        world.set_log(log);
+        let result = self.episodes(&mut world, exp, run_seed, r, hooks);
+        if let Err(e) = &result
+            && !matches!(
+                e,
+                LabError::Interrupted { .. } | LabError::TooManyAborts { .. }
+            )
+        {
+            // Not an abort (those stopped every robot already): whatever failed,
+            // the lab's side too (a checkpoint that could not be written), the
+            // robots stop before the error goes up.
+            world.halt(&format!("the live run failed: {e}"));
+        }
+        result
+    }
+
+    /// The replication's episodes, an aborted one recorded and run again.
+    fn episodes(
+        &self,
+        world: &mut LiveWorld,
+        exp: &Experiment,
+        run_seed: u64,
+        r: u32,
+        hooks: &Hooks,
+    ) -> Result<Vec<EpisodeRecord>, LabError> {
         let slot = world.learner_slot();
         let mut in_a_row = 0;
         loop {

@@ -119,6 +119,7 @@ fn live_against_fake_lab_for(
         placement: None,
         interrupt: Arc::new(AtomicBool::new(false)),
         stop: StopSignal::new(),
+        halt: brids_live::halt::HaltHandle::new(),
         accept_changed_inputs: false,
         camera: None,
     };

@@ -127,6 +127,7 @@ fn options(
         })),
         interrupt: Arc::new(AtomicBool::new(false)),
         stop: StopSignal::new(),
+        halt: brids_live::halt::HaltHandle::new(),
         accept_changed_inputs: false,
         camera: None,
     }

@@ -44,6 +44,12 @@ pub trait RobotDriver {
     fn halt(&mut self) -> [Result<(), LiveError>; 2] {
         [self.stop(), self.pump(false)]
     }
+    /// Starts a [`RobotDriver::halt`] without waiting for it, where the driver can (a
+    /// link on its own thread, [`crate::link::LinkDriver`]); the next `halt` then waits
+    /// for that one. [`crate::emergency_stop::stop_all`] starts every robot's halt
+    /// before it waits for any, so that one slow link delays no other robot's stop.
+    /// Default: nothing (the halt happens in `halt`).
+    fn begin_halt(&mut self) {}
     /// One attempt to bring a failed link back: reopen it where the driver knows how
     /// ([`crate::reconnect::Reconnecting`]), then [`RobotDriver::resync`]. Default: a
     /// driver that cannot reopen its link resynchronises it as it is.

@@ -17,7 +17,8 @@ pub struct StopFailure {
 }
 
 /// Sends stop and pump off to every robot ([`RobotDriver::halt`]: both leave before
-/// any reply is awaited); returns the failures (empty when all robots acknowledged
+/// any reply is awaited; every robot's halt is begun, [`RobotDriver::begin_halt`],
+/// before any is waited for); returns the failures (empty when all robots acknowledged
 /// both).
 pub fn stop_all(drivers: &mut [&mut dyn RobotDriver]) -> Vec<StopFailure> {
     let mut failures = Vec::new();
@@ -25,6 +26,9 @@ pub fn stop_all(drivers: &mut [&mut dyn RobotDriver]) -> Vec<StopFailure> {
     // command) must not hold up the others' stop.
     let mut order: Vec<usize> = (0..drivers.len()).collect();
     order.sort_by_key(|&k| drivers[k].health().failures_in_a_row > 0);
+    for &k in &order {
+        drivers[k].begin_halt();
+    }
     for index in order {
         let [stop, pump] = drivers[index].halt();
         for (command, result) in [("stop", stop), ("pump off", pump)] {

@@ -50,6 +50,15 @@ pub enum LiveError {
     /// apart and the learner keeps its last saved state.
     #[error("episode aborted after {} iterations ({:?}): {}", .0.iteration, .0.kind, .0.detail)]
     Aborted(Box<crate::abort::Aborted>),
+    /// A command that would move a robot or blow odor, refused after a latched halt (a
+    /// signal, the world dropped): only stops go out until the next episode.
+    #[error("{robot}: {what} refused: every robot is halted")]
+    Halted {
+        /// The robot ("robot 2").
+        robot: String,
+        /// The command refused.
+        what: String,
+    },
     /// The live world was used out of order (a step before a reset, say).
     #[error("live world: {0}")]
     BadCall(String),

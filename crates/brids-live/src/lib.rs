@@ -18,7 +18,8 @@
 //!   tracker source (a camera through a [`rig_open::CameraOpener`]) and drivers, opened;
 //! - the [`safety`] rules, a pure state machine, and the command rate limiter; the
 //!   [`pose_board`] they read; [`emergency_stop::stop_all`], what they trigger; the
-//!   [`guard`] that ties tracker, board, rules and stop together each period;
+//!   [`guard`] that ties tracker, board, rules and stop together each period; the
+//!   [`halt`] guarantee, reaching each robot's [`link`] thread from any thread;
 //! - the first part of the live world: [`observe`], observations from tracked poses
 //!   by brids-env's rules; [`motion`], wheel commands from the simulator's controller;
 //! - the [`operator`] console: what the operator sees and the commands they give;
@@ -37,8 +38,11 @@ mod error;
 pub mod fake_lab;
 pub mod frame_stream;
 pub mod guard;
+pub mod halt;
 pub mod host_view;
+pub mod link;
 pub mod live_log;
+mod log_writer;
 pub mod motion;
 pub mod observe;
 pub mod operator;

@@ -1,6 +1,7 @@
 //! The live log: one JSON object per line for every command sent, every pose used,
-//! every decision and every safety stop, for later analysis. Each line is written and
-//! flushed whole, so a killed host loses at most the line being written.
+//! every decision and every safety stop, for later analysis. Lines are written whole
+//! by a writer thread ([`crate::log_writer`]) and flushed to the system as soon as
+//! none wait, so a killed host loses at most the lines of the last milliseconds.
 //!
 //! Every line has `t_s` (seconds since the host loop started) and `kind`:
 //!
@@ -17,12 +18,18 @@
 //! - `reconnect`: `robot`, `attempt` (1-based), `ok`, `detail` (the version text
 //!   after a resync, or why the attempt failed);
 //! - `link_down`: `robot`, `detail` (a link that failed while paused: the command's
-//!   error or the silence; it is reconnected at resume).
+//!   error or the silence; it is reconnected at resume);
+//! - `halt`: `cause` (why: an abort, an error or a panic on the control path, a pause,
+//!   the world's end), `took_ms`, `robots` (per robot: `robot`, `stop_ok`,
+//!   `pump_off_ok`, `answered`): every robot sent stop and pump off by the halt guard.
 
+use crate::log_writer::{FileTarget, Writer};
 use crate::safety::StopReason;
 use crate::{LiveError, Pose, Quality};
 use serde::Serialize;
+use std::fs::OpenOptions;
 use std::io::Write;
+use std::path::Path;
 
 /// One line of the log.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -95,6 +102,20 @@ pub enum Record {
         /// The robot's version text when ok, else why not.
         detail: String,
     },
+    /// Every robot sent stop and pump off by the halt guard (docs/LIVE.md, "Halt by
+    /// construction"): at an abort, an error or a panic on the control path, a pause,
+    /// the world's end. Written after the halt, and only if the log still can be.
+    Halt {
+        /// When the halt ended, s.
+        t_s: f64,
+        /// Why it halted.
+        cause: String,
+        /// How long the halt took, from its start until every link answered or its
+        /// wait ran out, ms.
+        took_ms: f64,
+        /// Each robot's outcome.
+        robots: Vec<RobotHaltRecord>,
+    },
     /// Everything stopped.
     Stop {
         /// When, s.
@@ -102,6 +123,19 @@ pub enum Record {
         /// Why.
         reason: StopReason,
     },
+}
+
+/// One robot's part of a `halt` record.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RobotHaltRecord {
+    /// The robot's index.
+    pub robot: usize,
+    /// The stop was acknowledged.
+    pub stop_ok: bool,
+    /// The pump off was acknowledged.
+    pub pump_off_ok: bool,
+    /// The link finished the halt within its wait (false: dead or stuck).
+    pub answered: bool,
 }
 
 impl Record {
@@ -118,35 +152,64 @@ impl Record {
     }
 }
 
-/// The writer.
-pub struct LiveLog<W: Write> {
-    out: W,
+/// The writer: lines go to a writer thread ([`crate::log_writer`]), so a slow or full
+/// disk never holds up the control loop; a record fails with the thread's first
+/// error (a full disk, the file removed), and every record handed over before it is
+/// in the file.
+pub struct LiveLog {
+    writer: Writer,
     name: String,
 }
 
-impl<W: Write> LiveLog<W> {
+impl LiveLog {
     /// A log writing to `out`; `name` (the file) names it in errors.
-    pub fn new(out: W, name: impl Into<String>) -> Self {
-        Self {
-            out,
-            name: name.into(),
-        }
+    pub fn new(out: impl Write + Send + 'static, name: impl Into<String>) -> Self {
+        let name = name.into();
+        // Spawning a thread fails only when the system is out of threads.
+        let writer = Writer::spawn(&name, Box::new(out), None).expect("a log writer thread");
+        Self { writer, name }
     }
 
-    /// Writes and flushes one line.
+    /// A log appending to the file at `path` (created if missing), synced to the disk
+    /// every second and after every `stop` and `halt` record, its path checked to
+    /// still lead to it; `name` names it in errors.
+    pub fn append_to(path: &Path, name: impl Into<String>) -> Result<Self, LiveError> {
+        let name = name.into();
+        let io = |e| LiveError::io(path.display().to_string(), e);
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        let target = FileTarget {
+            file: file.try_clone().map_err(io)?,
+            path: path.to_path_buf(),
+        };
+        let writer = Writer::spawn(&name, Box::new(file), Some(target))?;
+        Ok(Self { writer, name })
+    }
+
+    /// Hands one line to the writer thread; the thread's error if it failed.
     pub fn record(&mut self, record: &Record) -> Result<(), LiveError> {
         let mut line =
             serde_json::to_vec(record).map_err(|e| LiveError::io(self.name.clone(), e.into()))?;
         line.push(b'\n');
-        self.out
-            .write_all(&line)
-            .and_then(|()| self.out.flush())
-            .map_err(|e| LiveError::io(self.name.clone(), e))
+        let sync = matches!(record, Record::Stop { .. } | Record::Halt { .. });
+        self.writer
+            .send(line, sync)
+            .map_err(|e| LiveError::io(self.name.clone(), std::io::Error::other(e)))
     }
 
-    /// The underlying writer.
-    pub fn into_inner(self) -> W {
-        self.out
+    /// Waits (at most `limit`) until every record handed over is written and flushed
+    /// to the system; whether they all were.
+    pub fn drain(&self, limit: std::time::Duration) -> bool {
+        self.writer.drain(limit)
+    }
+
+    /// Waits (at most 2 s) for every line to be written; the underlying writer, if
+    /// the thread gave it back.
+    pub fn close(mut self) -> Option<Box<dyn Write + Send>> {
+        self.writer.close()
     }
 }
 
@@ -158,7 +221,8 @@ mod tests {
 
     #[test]
     fn each_record_is_one_line_in_the_documented_shape() {
-        let mut log = LiveLog::new(Vec::new(), "live.jsonl");
+        let buf = Buffer::default();
+        let mut log = LiveLog::new(buf.clone(), "live.jsonl");
         let pose = Pose {
             t_s: 9.0,
             marker_id: 2,
@@ -205,7 +269,8 @@ mod tests {
         for r in &records {
             log.record(r).unwrap();
         }
-        let text = String::from_utf8(log.into_inner()).unwrap();
+        assert!(log.close().is_some(), "the thread wrote everything");
+        let text = String::from_utf8(buf.0.lock().unwrap().clone()).unwrap();
         let lines: Vec<Value> = text
             .lines()
             .map(|l| serde_json::from_str(l).unwrap())
@@ -239,12 +304,75 @@ mod tests {
         }
     }
 
+    /// A writer into memory the test keeps a handle on.
+    #[derive(Clone, Default)]
+    struct Buffer(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+    impl Write for Buffer {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
     #[test]
     fn a_failing_writer_is_an_error_naming_the_log() {
-        let err = LiveLog::new(Full, "live.jsonl").record(&Record::Stop {
+        let mut log = LiveLog::new(Full, "live.jsonl");
+        let stop = Record::Stop {
             t_s: 0.0,
             reason: StopReason::Signal,
-        });
-        assert_eq!(err.unwrap_err().to_string(), "live.jsonl: disk full");
+        };
+        // The first record is handed over; the thread's failure comes back with a
+        // later one (within the 5 s bound of this loop; it takes a millisecond).
+        let end = std::time::Instant::now() + std::time::Duration::from_secs(5);
+        let err = loop {
+            match log.record(&stop) {
+                Err(e) => break e,
+                Ok(()) if std::time::Instant::now() < end => {
+                    std::thread::sleep(std::time::Duration::from_millis(1))
+                }
+                Ok(()) => panic!("the failure never came back"),
+            }
+        };
+        assert_eq!(err.to_string(), "live.jsonl: disk full");
+    }
+
+    #[test]
+    fn a_removed_log_file_is_an_error_and_what_came_before_is_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("live.jsonl");
+        let mut log = LiveLog::append_to(&path, "live.jsonl").unwrap();
+        let stop = Record::Stop {
+            t_s: 1.0,
+            reason: StopReason::Operator,
+        };
+        log.record(&stop).unwrap();
+        // A stop is synced at once: it is in the file before the file goes.
+        let end = std::time::Instant::now() + std::time::Duration::from_secs(5);
+        while std::fs::read_to_string(&path)
+            .unwrap_or_default()
+            .is_empty()
+        {
+            assert!(std::time::Instant::now() < end, "never written");
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        let kept = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(
+            kept,
+            "{\"kind\":\"stop\",\"t_s\":1.0,\"reason\":{\"rule\":\"operator\"}}\n"
+        );
+        std::fs::remove_file(&path).unwrap();
+        let err = loop {
+            match log.record(&stop) {
+                Err(e) => break e,
+                Ok(()) if std::time::Instant::now() < end => {
+                    std::thread::sleep(std::time::Duration::from_millis(5))
+                }
+                Ok(()) => panic!("the removal was never noticed"),
+            }
+        };
+        assert!(err.to_string().contains("was removed"), "{err}");
     }
 }

@@ -50,11 +50,18 @@ pub struct WifiDriver<S> {
 }
 
 impl WifiDriver<TcpStream> {
-    /// Connects to the robot's TCP server.
+    /// Connects to the robot's TCP server; reads poll every few ms, a write fails after
+    /// the reply timeout.
     pub fn connect(address: SocketAddr, settings: DriverSettings) -> Result<Self, LiveError> {
         let name = format!("{} ({address})", settings.name);
         let stream = TcpStream::connect_timeout(&address, settings.reply_timeout)
             .and_then(|s| s.set_read_timeout(Some(POLL)).map(|()| s))
+            // A robot whose receive window stays full (out of range, hung) must not
+            // hold a write, and with it the link's thread, past its reply timeout.
+            .and_then(|s| {
+                s.set_write_timeout(Some(settings.reply_timeout))
+                    .map(|()| s)
+            })
             .and_then(|s| s.set_nodelay(true).map(|()| s))
             .map_err(|e| LiveError::io(name, e))?;
         Ok(Self::new(stream, settings))

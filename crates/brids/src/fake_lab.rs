@@ -324,6 +324,16 @@ pub fn run(a: FakeLabArgs) -> anyhow::Result<()> {
         s.tracker.dropped,
         s.unsent_frames
     )?;
+    // What each robot was last told (a host that halted shows stop and pump off).
+    for (k, r) in lab.rig_file().robot.iter().enumerate() {
+        let mut last: Vec<String> = (lab.lab().events().iter().rev())
+            .filter(|e| e.robot == k)
+            .take(2)
+            .map(|e| format!("{:?}", e.action))
+            .collect();
+        last.reverse();
+        outln!("robot {}: last commands: {}", r.id, last.join(", "))?;
+    }
     if let Some(c) = s.camera {
         outln!(
             "camera: {} frames drawn, {} sent, {} views skipped while drawing, {} unsent, \

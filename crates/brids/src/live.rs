@@ -9,7 +9,8 @@ use brids_lab::live_run::{self, LiveOptions, LiveOutcome};
 use brids_lab::preset;
 use brids_lab::run;
 use brids_lab::stop::StopSignal;
-use brids_live::operator::{Console, PlainConsole, TuiConsole};
+use brids_live::halt::HaltHandle;
+use brids_live::operator::{Console, PlainConsole, TuiConsole, restore_terminal};
 use std::io::IsTerminal as _;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -48,29 +49,49 @@ pub struct LiveArgs {
     accept_changed_inputs: bool,
 }
 
-/// Ctrl-C and SIGTERM: the first stops every robot at once and ends the run after
-/// recording the episode as aborted; a second one ends the process (exit 130).
-fn install_signals() -> (Arc<AtomicBool>, StopSignal) {
+/// Exit code of the second Ctrl-C (128 + SIGINT, as shells report a process it killed).
+const SECOND_SIGNAL_EXIT: i32 = 130;
+
+/// Ctrl-C, SIGTERM and SIGHUP (ctrlc's `termination` feature). The first halts every
+/// robot at once from the handler's own thread (stop and pump off on every link,
+/// latched until the next episode: the control loop cannot undo it), then the loop
+/// records the episode as aborted and the run ends. A second one halts again, gives
+/// the terminal back and ends the process (exit 130) without waiting for the loop.
+fn install_signals() -> (Arc<AtomicBool>, StopSignal, HaltHandle) {
     let interrupt = Arc::new(AtomicBool::new(false));
     let stop = StopSignal::new();
-    let (flag, signal) = (interrupt.clone(), stop.clone());
+    let halt = HaltHandle::new();
+    let (flag, signal, robots) = (interrupt.clone(), stop.clone(), halt.clone());
     let presses = AtomicUsize::new(0);
     let installed = ctrlc::set_handler(move || {
-        if presses.fetch_add(1, Ordering::SeqCst) == 0 {
-            flag.store(true, Ordering::SeqCst);
-            signal.request();
+        let first = presses.fetch_add(1, Ordering::SeqCst) == 0;
+        flag.store(true, Ordering::SeqCst);
+        signal.request();
+        let report = robots.halt(true);
+        if first {
             crate::output::to_stderr(
-                "\ninterrupt: stopping every robot; the episode is recorded as aborted \
+                "\ninterrupt: every robot halted; the episode is recorded as aborted \
                  (press Ctrl-C again to quit at once)",
             );
-        } else {
-            std::process::exit(130);
+            return;
         }
+        restore_terminal();
+        let failures = report.failures();
+        let not = if failures.is_empty() {
+            String::new()
+        } else {
+            format!(" (not acknowledged: {})", failures.join(", "))
+        };
+        crate::output::to_stderr(&format!(
+            "\nsecond interrupt: every robot halted{not}; quitting now; \
+             `brids live --resume DIR` continues from the last completed episode"
+        ));
+        std::process::exit(SECOND_SIGNAL_EXIT);
     });
     if let Err(e) = installed {
         crate::output::to_stderr(&format!("warning: Ctrl-C will stop brids at once ({e})"));
     }
-    (interrupt, stop)
+    (interrupt, stop, halt)
 }
 
 /// The plain console when asked or off a terminal, the terminal one otherwise.
@@ -100,7 +121,7 @@ fn camera_opener() -> Option<Box<dyn brids_live::rig_open::CameraOpener>> {
 
 /// `brids live`.
 pub fn run(args: LiveArgs) -> anyhow::Result<()> {
-    let (interrupt, stop) = install_signals();
+    let (interrupt, stop, halt) = install_signals();
     let console = console(args.plain, args.rig.as_ref())?;
     let opts = LiveOptions {
         rig: args.rig.clone(),
@@ -111,6 +132,7 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
         placement: None,
         interrupt,
         stop,
+        halt,
         accept_changed_inputs: args.accept_changed_inputs,
         camera: camera_opener(),
     };

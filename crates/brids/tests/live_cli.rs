@@ -2,7 +2,10 @@
 //! and 127.0.0.1): a few episodes of the scripted operator at 25 × real time, killed
 //! with SIGKILL in the middle of an episode, then `--resume` (on a new fake lab, named
 //! with `--rig`) to the end: nothing that was saved is lost, and the run directory is a
-//! simulated run's.
+//! simulated run's. And signals (SIGINT twice 20 ms apart, SIGTERM, SIGHUP) in the
+//! middle of an episode of two robots (sercom and e-puck2 Wi-Fi): every robot's last
+//! commands are stop and pump off, as the fake lab saw them, and every line of the
+//! live log is whole.
 
 mod support;
 
@@ -50,6 +53,130 @@ fn rows(path: &Path) -> Vec<String> {
     std::fs::read_to_string(path)
         .map(|t| t.lines().skip(1).map(str::to_owned).collect())
         .unwrap_or_default()
+}
+
+/// The two-robot fake lab (sercom and Wi-Fi) at 25 × real time; every line it prints
+/// is kept in the returned list.
+fn fake_lab_two(rig: &Path) -> (Child, std::sync::Arc<std::sync::Mutex<Vec<String>>>) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_brids"));
+    c.args(["fake-lab", "--rig"])
+        .arg(configs().join("rig/fake-lab.toml"))
+        .arg("--write-rig")
+        .arg(rig)
+        .args([
+            "--time-scale",
+            "25",
+            "--duration-s",
+            "120",
+            "--until-stdin-closes",
+        ]);
+    let (child, _, reader) = support::start_fake_lab(c);
+    let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let keep = lines.clone();
+    std::thread::spawn(move || {
+        for l in reader.lines().map_while(Result::ok) {
+            keep.lock().unwrap().push(l);
+        }
+    });
+    (child, lines)
+}
+
+/// Sends `signal` ("INT", "TERM", "HUP") to process `pid`.
+fn kill(signal: &str, pid: u32) {
+    let ok = Command::new("kill")
+        .arg(format!("-{signal}"))
+        .arg(pid.to_string())
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill -{signal} {pid}");
+}
+
+/// `brids live B` on the two-robot fake lab; once the first decision is logged (the
+/// robots driving), `signals` are sent `gap` apart. Returns the exit code, what the
+/// fake lab said each robot was last told, and the live log.
+fn signalled(signals: &[&str], gap: Duration) -> (Option<i32>, Vec<String>, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("rig.toml");
+    let (mut lab, said) = fake_lab_two(&rig);
+    let out = dir.path().join("run");
+    let (rig_s, out_s) = (rig.display().to_string(), out.display().to_string());
+    let mut host = live(&["B", "--rig", &rig_s, "--out", &out_s])
+        .spawn()
+        .unwrap();
+    let log = out.join("live.jsonl");
+    let decided =
+        || std::fs::read_to_string(&log).is_ok_and(|t| t.contains(r#""kind":"decision""#));
+    wait_for(Duration::from_secs(60), decided);
+    std::thread::sleep(Duration::from_millis(100));
+    for (i, sig) in signals.iter().enumerate() {
+        if i > 0 {
+            std::thread::sleep(gap);
+        }
+        kill(sig, host.id());
+    }
+    wait_for(Duration::from_secs(30), || {
+        host.try_wait().unwrap().is_some()
+    });
+    let code = host.wait().unwrap().code();
+    drop(lab.stdin.take());
+    wait_for(Duration::from_secs(10), || {
+        lab.try_wait().unwrap().is_some()
+    });
+    // The reader thread has the lab's last lines once its stdout closed.
+    std::thread::sleep(Duration::from_millis(100));
+    let last: Vec<String> = said
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|l| l.contains("last commands"))
+        .cloned()
+        .collect();
+    (
+        code,
+        last,
+        std::fs::read_to_string(&log).unwrap_or_default(),
+    )
+}
+
+/// Both robots' last commands are stop and pump off (the Wi-Fi robot's packet sets
+/// both wheels to 0 with the pump bit off), and the log is whole lines.
+fn assert_halted(last: &[String], log: &str) {
+    assert_eq!(
+        last,
+        [
+            "robot 1: last commands: Stop, Pump(false)",
+            "robot 2: last commands: Speeds { left: 0, right: 0 }, Pump(false)"
+        ],
+        "what the fake lab saw last"
+    );
+    for l in log.lines() {
+        assert!(
+            serde_json::from_str::<serde_json::Value>(l).is_ok(),
+            "a torn log line: {l:?}"
+        );
+    }
+}
+
+#[test]
+fn sigint_twice_20_ms_apart_halts_every_robot_and_quits() {
+    let (code, last, log) = signalled(&["INT", "INT"], Duration::from_millis(20));
+    // 130 from the second press; 1 if the run had ended on the first already.
+    assert!(matches!(code, Some(130) | Some(1)), "exit {code:?}");
+    assert_halted(&last, &log);
+}
+
+#[test]
+fn sigterm_and_sighup_halt_every_robot_and_end_the_run() {
+    for sig in ["TERM", "HUP"] {
+        let (code, last, log) = signalled(&[sig], Duration::ZERO);
+        assert_eq!(code, Some(1), "SIG{sig}: exit {code:?}");
+        assert_halted(&last, &log);
+        assert!(
+            log.contains(r#""rule":"signal""#),
+            "SIG{sig}: the stop is logged"
+        );
+    }
 }
 
 /// Waits (at most `limit`) until `done` holds.

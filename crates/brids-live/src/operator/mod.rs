@@ -32,7 +32,7 @@ pub use command::{AbortReason, HELP, Input, OperatorCommand, parse_line};
 pub use event::{ConsoleEvent, EpisodeOutcome, Level};
 pub use plain::PlainConsole;
 pub use scripted::{ScriptedConsole, When};
-pub use tui::{CrosstermKeys, KeySource, NoKeys, TuiConsole, buffer_text};
+pub use tui::{CrosstermKeys, KeySource, NoKeys, TuiConsole, buffer_text, restore_terminal};
 pub use tui_keys::{KeyMode, LEGEND, on_key, prompt};
 pub use view::{
     ConsoleView, EpisodeProgress, LearnerReport, LearnerSlot, LearnerStatus, LinkStatus, Phase,

@@ -16,6 +16,7 @@ use ratatui::buffer::Buffer;
 use ratatui::crossterm::event::{self, Event};
 use std::collections::VecDeque;
 use std::io;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// How many events the events pane keeps.
@@ -66,6 +67,19 @@ pub struct TuiConsole<B: Backend, K: KeySource> {
     restore_on_drop: bool,
 }
 
+/// Whether a [`TuiConsole::open`] holds the terminal (raw mode, the alternate screen).
+static TERMINAL_TAKEN: AtomicBool = AtomicBool::new(false);
+
+/// Gives the terminal back (raw mode off, the main screen, the cursor shown) if a
+/// terminal console took it; callable from any thread and more than once (a second
+/// Ctrl-C's handler, before the process ends without unwinding).
+pub fn restore_terminal() {
+    if TERMINAL_TAKEN.swap(false, Ordering::SeqCst) {
+        ratatui::restore();
+        let _ = ratatui::crossterm::execute!(io::stdout(), ratatui::crossterm::cursor::Show);
+    }
+}
+
 fn terminal_error(e: impl std::fmt::Display) -> LiveError {
     LiveError::io("terminal", io::Error::other(e.to_string()))
 }
@@ -96,6 +110,7 @@ impl TuiConsole<CrosstermBackend<io::Stdout>, CrosstermKeys> {
         };
         let mut console = Self::from_terminal(terminal, CrosstermKeys, arena);
         console.restore_on_drop = true;
+        TERMINAL_TAKEN.store(true, Ordering::SeqCst);
         Ok(console)
     }
 }
@@ -156,7 +171,7 @@ impl<B: Backend, K: KeySource> Drop for TuiConsole<B, K> {
     fn drop(&mut self) {
         if self.restore_on_drop {
             let _ = self.terminal.show_cursor();
-            ratatui::restore();
+            restore_terminal();
         }
     }
 }

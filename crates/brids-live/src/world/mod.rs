@@ -13,14 +13,23 @@
 //! Every control period goes through the [`Guard`]; a safety stop, the operator or a
 //! signal stops every robot and pump and ends the episode with
 //! [`LiveError::Aborted`]. Time is one [`Clock`] scaled by the rig's `time_scale`.
+//!
+//! Halt by construction (docs/LIVE.md): every robot's driver runs on its own link
+//! thread ([`crate::link`]), reachable from any thread through the world's
+//! [`HaltHandle`]. The control path has one way out, [`LiveWorld::guarded`], which
+//! both `Environment` methods go through: an error that did not stop the robots
+//! already, and a panic, halts them (stop and pump off to every robot, bounded) before
+//! it leaves; dropping the world halts them too. The halt needs neither the log nor
+//! the console; it is logged (a `halt` record) when the log can still be written.
 
 use crate::LiveError;
 use crate::abort::{AbortKind, Aborted, describe};
 use crate::clock::Clock;
 use crate::driver::RobotDriver;
-use crate::emergency_stop::stop_all;
 use crate::guard::Guard;
+use crate::halt::{HaltHandle, HaltReport};
 use crate::host_view::Rate;
+use crate::link::LinkDriver;
 use crate::live_log::{LiveLog, Record};
 use crate::observe::Target;
 use crate::observe::{Observer, tracked_poses};
@@ -38,10 +47,13 @@ use brids_env::{
 };
 use brids_geom::{ActionSet, Pose, Vec2};
 use brids_sim::SimParams;
-use std::io::Write;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+/// How long a step or reset waits, at its end, for the live log's writer thread to
+/// have written every record (a slow disk delays the next step by at most this).
+const LOG_DRAIN: Duration = Duration::from_millis(500);
 
 /// How long a reset waits for a good pose of every robot and the beetle, wall s.
 pub const FIRST_POSES_WAIT_S: f64 = 5.0;
@@ -58,9 +70,13 @@ pub struct LiveParts {
     /// The operator console, if any.
     pub console: Option<Box<dyn Console + Send>>,
     /// The live log, if any.
-    pub log: Option<LiveLog<Box<dyn Write + Send>>>,
+    pub log: Option<LiveLog>,
     /// Raised by a Ctrl-C or SIGTERM handler: stop everything now.
     pub interrupt: Arc<AtomicBool>,
+    /// The world registers its robots' links here, so that a signal handler holding
+    /// a clone halts them without the control thread ([`HaltHandle::halt`]);
+    /// `HaltHandle::new()` when nobody else needs to.
+    pub halt: HaltHandle,
 }
 
 /// The episode under way.
@@ -114,6 +130,9 @@ pub struct LiveWorld {
     down: Vec<bool>,
     /// Where holders wait: `None` where they stand, `Some` at their parking spot.
     park: Option<ParkRules>,
+    /// Every robot was sent stop and pump off and nothing that moves went out since
+    /// (a way out of the control path halts again only when this is false).
+    stopped: bool,
 }
 
 impl LiveWorld {
@@ -139,6 +158,15 @@ impl LiveWorld {
             line_of_sight: e.action_line_of_sight,
         };
         let f = &rig.file;
+        let mut parts = parts;
+        let wait = link_wait(Duration::from_millis(f.timeouts.reply_ms));
+        let mut handles = Vec::new();
+        for (k, d) in std::mem::take(&mut parts.drivers).into_iter().enumerate() {
+            let link = LinkDriver::spawn(&format!("robot {}", f.robot[k].id), d, wait)?;
+            handles.push(link.handle());
+            parts.drivers.push(Box::new(link));
+        }
+        parts.halt.register(handles);
         Ok(Self {
             observer: Observer::new(rig.arena.clone(), rules, actions),
             travel: Travel::new(rig.arena.clone(), params.robot.clone()),
@@ -162,6 +190,7 @@ impl LiveWorld {
             learner: LearnerSlot::default(),
             down: vec![false; n],
             park: None,
+            stopped: false,
         })
     }
 
@@ -196,7 +225,7 @@ impl LiveWorld {
     }
 
     /// Writes the live log to `log` from now on.
-    pub fn set_log(&mut self, log: LiveLog<Box<dyn Write + Send>>) {
+    pub fn set_log(&mut self, log: LiveLog) {
         self.parts.log = Some(log);
     }
 
@@ -266,8 +295,7 @@ impl LiveWorld {
     /// An abort: everything stopped (once more, in case the guard did not), the stop
     /// logged, the episode over.
     fn abort(&mut self, kind: AbortKind, detail: String) -> LiveError {
-        let mut refs = driver_refs(&mut self.parts.drivers);
-        let _ = stop_all(&mut refs);
+        self.halt(&format!("abort ({kind:?}): {detail}"));
         let (iteration, time_s) = self
             .ep
             .take()
@@ -317,6 +345,16 @@ impl LiveWorld {
             tick = ep.guard.event(Event::Signal, &mut refs);
         }
         drop(refs);
+        if let Some((k, how)) = self.parts.halt.unwell().into_iter().next() {
+            // A link thread that died or hangs: nothing may move on a rig with it.
+            let t_s = self.host_s();
+            let reason = crate::safety::StopReason::LinkFailed {
+                robot: self.markers[k].0,
+            };
+            let _ = self.log(Record::Stop { t_s, reason });
+            let detail = format!("robot {}: its link thread is {how:?}", self.markers[k].0);
+            return Err(self.abort(AbortKind::LinkFailed, detail));
+        }
         let Some(reason) = tick.state.stop_reason() else {
             return self.silent_while_paused(&silent);
         };
@@ -389,11 +427,13 @@ impl LiveWorld {
             }
         };
         self.episode()?.moving[k] = speeds.is_some();
+        self.stopped &= speeds.is_none();
         self.command_done(k, command, result)
     }
 
     /// Turns robot `k`'s pump on or off.
     fn pump(&mut self, k: usize, on: bool) -> Result<(), LiveError> {
+        self.stopped &= !on;
         let result = self.parts.drivers[k].pump(on);
         let command = format!("pump {}", if on { "on" } else { "off" });
         self.command_done(k, command, result)
@@ -600,27 +640,113 @@ impl LiveWorld {
     }
 }
 
-impl Environment for LiveWorld {
-    type Error = LiveError;
+/// How long a caller waits for one command on a link whose replies may take
+/// `reply`: a reconnect (open, then stop, version and pump off) awaits up to five
+/// replies, and a margin.
+fn link_wait(reply: Duration) -> Duration {
+    reply * 5 + Duration::from_millis(250)
+}
 
-    fn robots(&self) -> usize {
-        self.markers.len()
+/// What the halt record says of one robot.
+fn halt_records(report: &HaltReport) -> Vec<crate::live_log::RobotHaltRecord> {
+    report
+        .robots
+        .iter()
+        .enumerate()
+        .map(|(k, r)| crate::live_log::RobotHaltRecord {
+            robot: k,
+            stop_ok: r.outcome.as_ref().is_some_and(|o| o[0].is_ok()),
+            pump_off_ok: r.outcome.as_ref().is_some_and(|o| o[1].is_ok()),
+            answered: r.outcome.is_some(),
+        })
+        .collect()
+}
+
+impl LiveWorld {
+    /// A handle that halts this world's robots from any thread (a signal handler).
+    pub fn halt_handle(&self) -> HaltHandle {
+        self.parts.halt.clone()
     }
 
-    fn action_set(&self) -> &ActionSet {
-        self.observer.actions()
+    /// Stops every robot's wheels and pump now ([`HaltHandle::halt`], bounded), then,
+    /// if they can still be written, logs it (`halt`) and tells the console; `cause`
+    /// says why. Never fails: what could not be stopped is in the report.
+    pub fn halt(&mut self, cause: &str) -> HaltReport {
+        self.halt_latched(cause, false)
     }
 
-    fn beetles(&self) -> usize {
-        self.beetles
+    /// [`LiveWorld::halt`]; with `latch`, nothing moves again until the next reset.
+    fn halt_latched(&mut self, cause: &str, latch: bool) -> HaltReport {
+        let report = self.parts.halt.halt(latch);
+        self.stopped = true;
+        let t_s = self.host_s();
+        let failures = report.failures();
+        let _ = self.log(Record::Halt {
+            t_s,
+            cause: cause.to_string(),
+            took_ms: report.took.as_secs_f64() * 1e3,
+            robots: halt_records(&report),
+        });
+        if !failures.is_empty() {
+            let _ = self.tell(ConsoleEvent::Note {
+                level: crate::operator::Level::Alarm,
+                text: format!("halt: not acknowledged by {}", failures.join(", ")),
+            });
+        }
+        report
     }
 
-    fn reset(&mut self, seed: u64, beetle: usize) -> Result<Observation, LiveError> {
+    /// The control path's one way out: runs `f`; an error that left a robot
+    /// possibly moving, and any panic, halts every robot before leaving (the panic
+    /// goes on unwinding after the halt).
+    fn guarded<T>(
+        &mut self,
+        f: impl FnOnce(&mut Self) -> Result<T, LiveError>,
+    ) -> Result<T, LiveError> {
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(&mut *self)));
+        let result = self.halt_unless_stopped(result);
+        if let Some(log) = &self.parts.log {
+            // Records the caller may read are in the file when a step or reset returns
+            // (the robots stand still between them).
+            log.drain(LOG_DRAIN);
+        }
+        match result {
+            Ok(v) => v,
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    }
+
+    /// A way out of the control path: an error that did not stop every robot halts
+    /// them; a panic halts them and is handed back to go on unwinding.
+    fn halt_unless_stopped<T>(
+        &mut self,
+        result: std::thread::Result<Result<T, LiveError>>,
+    ) -> std::thread::Result<Result<T, LiveError>> {
+        match result {
+            Ok(Ok(v)) => Ok(Ok(v)),
+            Ok(Err(e)) => {
+                if !self.stopped {
+                    self.halt(&format!("error: {e}"));
+                }
+                Ok(Err(e))
+            }
+            Err(panic) => {
+                self.halt("a panic on the control path");
+                Err(panic)
+            }
+        }
+    }
+
+    fn reset_unguarded(&mut self, seed: u64, beetle: usize) -> Result<Observation, LiveError> {
         if beetle >= self.beetles {
             return Err(LiveError::BadCall(format!(
                 "beetle {beetle} of {}",
                 self.beetles
             )));
+        }
+        if !self.parts.interrupt.load(Ordering::SeqCst) {
+            // A latched halt (a signal's) holds until an episode starts without one.
+            self.parts.halt.release();
         }
         self.ep = None;
         if !std::mem::take(&mut self.retry) {
@@ -659,13 +785,45 @@ impl Environment for LiveWorld {
         Ok(self.observer.observation(now, 0))
     }
 
-    fn step(&mut self, actions: &[usize]) -> Result<Step, LiveError> {
+    fn step_unguarded(&mut self, actions: &[usize]) -> Result<Step, LiveError> {
         if !self.episode()?.status.is_running() {
             return Err(LiveError::BadCall(
                 "the episode is over: reset first".into(),
             ));
         }
         self.iterate(actions)
+    }
+}
+
+impl Environment for LiveWorld {
+    type Error = LiveError;
+
+    fn robots(&self) -> usize {
+        self.markers.len()
+    }
+
+    fn action_set(&self) -> &ActionSet {
+        self.observer.actions()
+    }
+
+    fn beetles(&self) -> usize {
+        self.beetles
+    }
+
+    fn reset(&mut self, seed: u64, beetle: usize) -> Result<Observation, LiveError> {
+        self.guarded(|w| w.reset_unguarded(seed, beetle))
+    }
+
+    fn step(&mut self, actions: &[usize]) -> Result<Step, LiveError> {
+        self.guarded(|w| w.step_unguarded(actions))
+    }
+}
+
+impl Drop for LiveWorld {
+    /// Halts every robot (all at once, bounded) before the links go; each link's own
+    /// drop then halts it once more on its way out.
+    fn drop(&mut self) {
+        self.halt_latched("the live world ended", true);
     }
 }
 

@@ -4,7 +4,6 @@
 use super::{LiveWorld, driver_refs};
 use crate::LiveError;
 use crate::abort::AbortKind;
-use crate::emergency_stop::stop_all;
 use crate::host_view::{ViewParts, console_view};
 use crate::live_log::Record;
 use crate::operator::{AbortReason, ConsoleEvent, OperatorCommand, Phase};
@@ -120,9 +119,7 @@ impl LiveWorld {
     /// reconnected at Resume before anything moves (`relink`).
     fn pause(&mut self) -> Result<(), LiveError> {
         let started = Instant::now();
-        let mut refs = driver_refs(&mut self.parts.drivers);
-        let _ = stop_all(&mut refs);
-        drop(refs);
+        self.halt("the operator's pause");
         let ep = self.episode()?;
         ep.moving.fill(false);
         ep.paused = true;

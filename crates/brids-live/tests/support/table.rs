@@ -49,6 +49,10 @@ pub struct State {
     pub hide_beetle: bool,
     /// When set, robot 0 stops answering (a lost link).
     pub mute_robot0: bool,
+    /// When set, robot 0 answers every line with bytes that are no sercom reply.
+    pub garble_robot0: bool,
+    /// When set, the tracker publishes nothing at all (a tracker that stopped).
+    pub tracker_off: bool,
 }
 
 pub struct FakeTable {
@@ -124,16 +128,21 @@ fn robot_thread(
                 }
             };
             for line in splitter.push(&buf[..n]).unwrap() {
-                let mute = {
+                let (mute, garble) = {
                     let mut s = state.lock().unwrap();
                     obey(&line, &mut s.robots[k]);
                     s.lines[k].push(line.clone());
                     s.stamps[k].push(Instant::now());
-                    k == 0 && s.mute_robot0
+                    (k == 0 && s.mute_robot0, k == 0 && s.garble_robot0)
+                };
+                let answer: &[u8] = if garble {
+                    b"\x07\xfe#garbage\xff\r\n"
+                } else {
+                    reply(&line).as_bytes()
                 };
                 if !mute {
                     // The host may have closed its end: nothing to answer then.
-                    let _ = port.write_all(reply(&line).as_bytes());
+                    let _ = port.write_all(answer);
                 }
             }
         }
@@ -203,9 +212,11 @@ fn world_thread(
             let text = {
                 let mut s = state.lock().unwrap();
                 advance(&mut s, dt);
-                poses(&s, (now - start).as_secs_f64() * scale)
+                (!s.tracker_off).then(|| poses(&s, (now - start).as_secs_f64() * scale))
             };
-            let _ = socket.send_to(text.as_bytes(), tracker);
+            if let Some(text) = text {
+                let _ = socket.send_to(text.as_bytes(), tracker);
+            }
         }
     })
 }
