@@ -217,6 +217,20 @@ pub enum LabError {
         /// `field: problem`, one per problem.
         problems: Vec<String>,
     },
+    /// A data file for the fit (observations, a run's or live run's records, a pose
+    /// file) is malformed or out of range; `line` is 1-based (1 = the header), 0 when
+    /// the file as a whole is at fault; `field` names the column or key.
+    #[error("{path}{}: {field}: {message}", if *.line > 0 { format!(":{}", .line) } else { String::new() })]
+    Data {
+        /// The file.
+        path: PathBuf,
+        /// The line at fault, or 0.
+        line: usize,
+        /// The column or key at fault.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 impl LabError {
@@ -233,6 +247,7 @@ impl LabError {
                 | LabError::Malformed { .. }
                 | LabError::FisInput(_)
                 | LabError::Sweep { .. }
+                | LabError::Data { .. }
                 | LabError::Fis { .. }
                 | LabError::FieldCount { .. }
                 | LabError::Arena(

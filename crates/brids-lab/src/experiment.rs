@@ -257,6 +257,38 @@ impl Experiment {
         self.run_replication(run_seed, r, &hooks)
     }
 
+    /// As [`Experiment::replicate`], with each episode's trajectory (every control step)
+    /// beside its record: the same records, as recording does not touch the world's
+    /// random streams.
+    pub fn replicate_recorded(
+        &self,
+        run_seed: u64,
+        r: u32,
+    ) -> Result<Vec<(EpisodeRecord, brids_sim::Trajectory)>, LabError> {
+        let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
+        let plan = self.plan(rep_seed, r);
+        let mut env = self.env(run_seed, r)?;
+        let mut actor = self.new_actor(rep_seed)?;
+        env.set_recording(true);
+        let mut actions = Vec::new();
+        let mut out = Vec::with_capacity(plan.episodes());
+        for e in 0..plan.episodes() {
+            let seed = seeds::episode_seed(plan.seed, e);
+            let o = run_episode(
+                &mut env,
+                &mut actor,
+                plan.beetle_of_episode[e],
+                seed,
+                &mut actions,
+            )?;
+            let trajectory = env
+                .take_trajectory()
+                .ok_or_else(|| LabError::Usage("the simulator recorded no trajectory".into()))?;
+            out.push((plan.record(e, &o), trajectory));
+        }
+        Ok(out)
+    }
+
     /// Runs replication `r` (or its remainder, from an episode checkpoint).
     pub(crate) fn run_replication(
         &self,

@@ -168,7 +168,7 @@ pub fn resume(dir: &Path, mut opts: LiveOptions) -> Result<LiveOutcome, LabError
     outcome(result, dir)
 }
 
-fn read_live_json(dir: &Path) -> Result<LiveRecord, LabError> {
+pub(crate) fn read_live_json(dir: &Path) -> Result<LiveRecord, LabError> {
     let path = dir.join(LIVE_JSON);
     let text = crate::limits::read_text(&path, crate::limits::MAX_FILE_BYTES).map_err(|e| {
         LabError::RunDir {

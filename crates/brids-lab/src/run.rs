@@ -356,7 +356,7 @@ fn refuse(path: PathBuf, message: impl Into<String>) -> LabError {
 }
 
 /// Reads `run.json` and checks it: format, checksum, and experiments within the limits.
-fn read_manifest(dir: &Path) -> Result<Manifest, LabError> {
+pub(crate) fn read_manifest(dir: &Path) -> Result<Manifest, LabError> {
     let path = dir.join("run.json");
     let text = limits::read_text(&path, MAX_FILE_BYTES).map_err(|e| {
         refuse(
@@ -925,7 +925,7 @@ fn check_checkpoints(
     Ok(saved)
 }
 
-fn pool(threads: usize) -> Result<rayon::ThreadPool, LabError> {
+pub(crate) fn pool(threads: usize) -> Result<rayon::ThreadPool, LabError> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -1110,6 +1110,29 @@ fn finalize(
     Ok((out, inputs::hex(fnv1a64(&episodes))))
 }
 
+/// The manifest and every episode of the finished run in `dir`: `run.json` checked,
+/// `episodes.csv` checked against its hash there. An unfinished run is refused.
+pub fn read_finished_episodes(dir: &Path) -> Result<(Manifest, Vec<EpisodeRecord>), LabError> {
+    let m = read_manifest(dir)?;
+    if m.status != RunStatus::Complete {
+        return Err(LabError::RunDir {
+            path: dir.to_path_buf(),
+            message: "the run is not finished; `brids resume` it first".into(),
+        });
+    }
+    let path = dir.join("episodes.csv");
+    let bytes = limits::read_regular(&path, limits::MAX_LARGE_FILE_BYTES)
+        .map_err(|e| refuse(path.clone(), format!("cannot read it ({e})")))?;
+    if m.episodes_csv_fnv1a64 != Some(inputs::hex(fnv1a64(&bytes))) {
+        return Err(refuse(
+            path,
+            "it does not match its hash in run.json: it was changed after the run ended                  (`brids resume` writes it again)",
+        ));
+    }
+    let records = record::parse_episodes_csv(&bytes, &path)?;
+    Ok((m, records))
+}
+
 /// Compares two finished runs (see `brids compare --help`).
 pub fn compare_dirs(
     a: &Path,
@@ -1118,24 +1141,9 @@ pub fn compare_dirs(
     b_id: Option<&str>,
 ) -> Result<Vec<ExperimentComparison>, LabError> {
     let load = |dir: &Path| -> Result<(u64, BTreeMap<String, Vec<EpisodeRecord>>), LabError> {
-        let m = read_manifest(dir)?;
-        if m.status != RunStatus::Complete {
-            return Err(LabError::RunDir {
-                path: dir.to_path_buf(),
-                message: "the run is not finished; `brids resume` it first".into(),
-            });
-        }
-        let path = dir.join("episodes.csv");
-        let bytes = limits::read_regular(&path, limits::MAX_LARGE_FILE_BYTES)
-            .map_err(|e| refuse(path.clone(), format!("cannot read it ({e})")))?;
-        if m.episodes_csv_fnv1a64 != Some(inputs::hex(fnv1a64(&bytes))) {
-            return Err(refuse(
-                path,
-                "it does not match its hash in run.json: it was changed after the run ended                  (`brids resume` writes it again)",
-            ));
-        }
+        let (m, records) = read_finished_episodes(dir)?;
         let mut map: BTreeMap<String, Vec<EpisodeRecord>> = BTreeMap::new();
-        for r in record::parse_episodes_csv(&bytes, &path)? {
+        for r in records {
             map.entry(r.experiment.clone()).or_default().push(r);
         }
         Ok((m.run_seed, map))

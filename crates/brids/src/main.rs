@@ -9,6 +9,8 @@ mod fake_lab;
 mod fis;
 mod interrupt;
 mod live;
+mod model;
+mod model_check;
 mod output;
 mod picture;
 mod progress;
@@ -186,6 +188,10 @@ enum Command {
     /// the fake lab), with the records, checkpoints and reports of a simulated run;
     /// `--resume DIR` continues from the last completed episode (docs/LIVE.md).
     Live(live::LiveArgs),
+    /// The beetle model against data: `check` (posterior predictive check); docs/MODEL.md
+    /// "Fitting", docs/OBSERVATIONS.md.
+    #[command(subcommand)]
+    Model(model::ModelCommand),
 }
 
 /// Marks an error as the user's (exit code 2). It is transparent: its message is the
@@ -348,6 +354,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Camera(cmd)) => track::camera(cmd),
         Some(Command::FakeLab(args)) => fake_lab::run(args),
         Some(Command::Live(args)) => live::run(args),
+        Some(Command::Model(cmd)) => model::run(cmd),
     }
 }
 
