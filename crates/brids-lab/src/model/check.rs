@@ -50,9 +50,11 @@ struct CopyPlan {
     trajectories: BTreeSet<u32>,
 }
 
-/// The plans of `data`: the fit's ([`super::simulate::plan`]) for outcomes, plus the
-/// experiments and episodes the data have trajectories of (one replication where the
-/// data have only poses).
+/// The plans of `data`: per experiment, the episodes observed in each replication
+/// (episodes without a replication are one), as the fit groups them (its
+/// `simulate::plan`; this local grouping stands in for it until the two meet), plus the
+/// episodes the data have trajectories of (one replication where the data have only
+/// poses).
 fn copy_plans(data: &[DataSet], opts: &CheckOptions) -> Result<Vec<CopyPlan>, LabError> {
     let mut overrides = match &opts.beetle {
         Some(b) => super::beetle_file::beetle_overrides(b)?,
@@ -85,20 +87,40 @@ fn copy_plans(data: &[DataSet], opts: &CheckOptions) -> Result<Vec<CopyPlan>, La
     let mut plans = Vec::new();
     for (id, reps) in groups {
         let trajectories = traj.remove(&id).unwrap_or_default();
-        plans.push(CopyPlan {
-            experiment: Experiment::new(&preset_of(&id)?)?,
-            episodes: reps.into_values().collect(),
-            trajectories,
-        });
+        let episodes = reps.into_values().collect();
+        plans.push(plan_of(&id, preset_of(&id)?, episodes, trajectories)?);
     }
     for (id, trajectories) in traj {
-        plans.push(CopyPlan {
-            experiment: Experiment::new(&preset_of(&id)?)?,
-            episodes: vec![BTreeSet::new()],
+        plans.push(plan_of(
+            &id,
+            preset_of(&id)?,
+            vec![BTreeSet::new()],
             trajectories,
-        });
+        )?);
     }
     Ok(plans)
+}
+
+/// The plan of experiment `id`; an episode beyond the preset's is an error.
+fn plan_of(
+    id: &str,
+    preset: Preset,
+    episodes: Vec<BTreeSet<u32>>,
+    trajectories: BTreeSet<u32>,
+) -> Result<CopyPlan, LabError> {
+    let n = preset.episodes() as u32;
+    let all = episodes.iter().flatten().chain(&trajectories);
+    if let Some(bad) = all.copied().find(|e| *e == 0 || *e > n) {
+        return Err(LabError::Usage(format!(
+            "experiment {id}: the data hold episode {bad}, the preset {} has episodes 1..={n}",
+            preset.path.display()
+        )));
+    }
+    Ok(CopyPlan {
+        experiment: Experiment::new(&preset)?,
+        episodes,
+        trajectories,
+    })
 }
 
 /// One simulated copy of the data under run seed `seed`.

@@ -277,3 +277,113 @@ fn pump_line(
     seg.pumps_on[robot] = on;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Robot 0 carries marker 1, the beetle marker 0.
+    fn markers() -> Markers {
+        Markers {
+            robots: vec![1],
+            beetle: 0,
+        }
+    }
+
+    fn pose(t: f64, marker: u32, x: f64, quality: &str) -> String {
+        format!(
+            r#"{{"t_s":{t},"kind":"pose","marker_id":{marker},"x_cm":{x},"y_cm":20.0,"heading_rad":0.0,"quality":"{quality}"}}"#
+        )
+    }
+
+    fn decision(t: f64, iteration: u32) -> String {
+        format!(
+            r#"{{"t_s":{t},"kind":"decision","iteration":{iteration},"actions":[0],"targets_cm":[[0,0]],"clamped":[false]}}"#
+        )
+    }
+
+    #[test]
+    fn the_log_splits_into_episodes_of_poses_and_pumps() {
+        let lines = [
+            decision(10.0, 1),
+            pose(10.1, 0, 50.0, "good"),
+            pose(10.1, 1, 5.0, "good"),
+            r#"{"t_s":10.2,"kind":"command","robot":0,"command":"pump on","ok":true}"#.into(),
+            // Not acknowledged: the pump state does not change.
+            r#"{"t_s":10.25,"kind":"command","robot":0,"command":"pump off","ok":false,"error":"timeout"}"#.into(),
+            pose(10.3, 0, 51.0, "lost"),
+            decision(11.0, 2),
+            // Iteration 1 again: episode 2, aborted by its stop line.
+            decision(20.0, 1),
+            pose(20.5, 0, 60.0, "poor"),
+            r#"{"t_s":20.6,"kind":"stop","reason":{"rule":"operator"}}"#.into(),
+            // Episode 3 (the rerun).
+            decision(30.0, 1),
+            pose(30.5, 0, 70.0, "good"),
+        ];
+        let text = lines.join("\n") + "\n";
+        let s = parse_log(&text, Path::new("live.jsonl"), &markers()).unwrap();
+        assert_eq!(s.len(), 3);
+        assert_eq!(
+            s.iter().map(|s| s.aborted).collect::<Vec<_>>(),
+            [false, true, false]
+        );
+        // Episode 1: times from its first decision at 10.0 s: 10.1 → 0.1, 10.3 → 0.3.
+        let e1 = &s[0].samples;
+        assert_eq!(e1.len(), 2);
+        assert!((e1[0].t_s - 0.1).abs() < 1e-9 && (e1[1].t_s - 0.3).abs() < 1e-9);
+        assert_eq!(e1[0].beetle, Some(Pose::new(50.0, 20.0, 0.0)));
+        assert_eq!(e1[0].robots, [Some(Pose::new(5.0, 20.0, 0.0))]);
+        assert_eq!(e1[0].pumps_on, [false]);
+        // After the acknowledged `pump on`; the lost pose counts as not seen.
+        assert_eq!((e1[1].beetle, e1[1].pumps_on.clone()), (None, vec![true]));
+        assert_eq!(s[2].samples.len(), 1);
+        assert!((s[2].samples[0].t_s - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_resumed_runs_clock_restart_starts_an_episode() {
+        // The second invocation's clock starts again at 0: iteration 5 after 3 would
+        // continue the episode, but the clock going back closes it.
+        let text = [
+            decision(50.0, 3),
+            decision(1.0, 5),
+            pose(1.5, 0, 1.0, "good"),
+        ]
+        .join("\n");
+        let s = parse_log(&text, Path::new("live.jsonl"), &markers()).unwrap();
+        assert_eq!(s.len(), 2);
+        assert!(s[0].samples.is_empty());
+        assert_eq!(s[1].samples.len(), 1);
+    }
+
+    #[test]
+    fn bad_log_lines_name_line_and_field() {
+        let err = |bad: &str| {
+            let text = [decision(0.0, 1), bad.to_string()].join("\n");
+            parse_log(&text, Path::new("run/live.jsonl"), &markers())
+                .unwrap_err()
+                .to_string()
+        };
+        let e = err(&pose(0.5, 0, 1.0, "blurry"));
+        assert_eq!(
+            e,
+            "run/live.jsonl:2: quality: `blurry` is not good, poor or lost"
+        );
+        let e = err(r#"{"kind":"pose"}"#);
+        assert_eq!(e, "run/live.jsonl:2: t_s: missing");
+        let e = err(r#"{"t_s":"soon","kind":"pose"}"#);
+        assert_eq!(e, "run/live.jsonl:2: t_s: not a finite number");
+        let e = err(
+            r#"{"t_s":1,"kind":"pose","marker_id":0,"x_cm":1,"heading_rad":0,"quality":"good"}"#,
+        );
+        assert_eq!(e, "run/live.jsonl:2: y_cm: missing");
+        let e = err(r#"{"t_s":1,"kind":"command","robot":3,"command":"pump on","ok":true}"#);
+        assert!(
+            e.starts_with("run/live.jsonl:2: robot: 3 is not a robot of the rig"),
+            "{e}"
+        );
+        let e = err("{not json");
+        assert!(e.starts_with("run/live.jsonl:2: json: "), "{e}");
+    }
+}

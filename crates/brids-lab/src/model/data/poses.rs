@@ -152,3 +152,87 @@ pub fn read_pose_file(path: &Path, experiment: &str) -> Result<DataSet, LabError
         }],
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str =
+        "frame,t_s,object,marker_id,x_cm,y_cm,heading_rad,quality,measured,detail\n";
+
+    fn read(rows: &str) -> Result<DataSet, LabError> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("poses.csv");
+        std::fs::write(&path, format!("{HEADER}{rows}")).unwrap();
+        assert!(is_pose_header(HEADER.trim_end()));
+        crate::model::data::read_data(&path, Some("B"))
+    }
+
+    #[test]
+    fn a_pose_file_is_one_trajectory() {
+        let ds = read(
+            "0,10.0,robot,2,1,1,0,good,1,\n\
+             0,10.0,beetle,0,50,40,0.5,good,1,\n\
+             0,10.0,robot,1,3,3,0,poor,1,\n\
+             1,10.5,beetle,0,51,40,0.5,lost,0,held\n\
+             1,10.5,robot,1,4,3,0,good,1,\n",
+        )
+        .unwrap();
+        assert!(!ds.imported && ds.episodes.is_empty());
+        let t = &ds.trajectories[0];
+        assert_eq!((t.experiment.as_str(), t.episode), ("B", 1));
+        // Time from the first frame: 10.0 → 0, 10.5 → 0.5. Robots by marker id:
+        // marker 1 first, marker 2 second (not seen in frame 1).
+        assert_eq!(t.samples.len(), 2);
+        assert_eq!((t.samples[0].t_s, t.samples[1].t_s), (0.0, 0.5));
+        assert_eq!(t.samples[0].beetle, Some(Pose::new(50.0, 40.0, 0.5)));
+        assert_eq!(
+            t.samples[0].robots,
+            [
+                Some(Pose::new(3.0, 3.0, 0.0)),
+                Some(Pose::new(1.0, 1.0, 0.0))
+            ]
+        );
+        assert_eq!(t.samples[1].beetle, None, "lost: not seen");
+        assert_eq!(t.samples[1].robots, [Some(Pose::new(4.0, 3.0, 0.0)), None]);
+        assert_eq!(t.samples[1].pumps_on, [false, false]);
+    }
+
+    #[test]
+    fn bad_pose_files_name_line_and_field() {
+        let err = |rows: &str| read(rows).unwrap_err().to_string();
+        let e = err("0,0.0,beetle,0,1,1,0,good,1,\n0,0.0,fish,3,1,1,0,good,1,\n");
+        assert!(
+            e.ends_with("poses.csv:3: object: `fish` is not robot or beetle"),
+            "{e}"
+        );
+        let e = err("1,0.5,beetle,0,1,1,0,good,1,\n0,0.0,beetle,0,1,1,0,good,1,\n");
+        assert!(
+            e.ends_with("poses.csv:3: frame: frame 0 at t = 0 s is out of order"),
+            "{e}"
+        );
+        let e = err("0,0.0,beetle,0,1,,0,good,1,\n");
+        assert!(e.ends_with("poses.csv:2: y_cm: empty"), "{e}");
+        let e = err("0,0.0,beetle,0,1e9,1,0,good,1,\n");
+        assert!(
+            e.ends_with("poses.csv:2: x_cm: 1000000000 is not in -10000..=10000"),
+            "{e}"
+        );
+        let e = err("0,0.0,beetle,0,1,1,0,good,1,\n1,1.0,beetle,7,1,1,0,good,1,\n");
+        assert!(
+            e.ends_with("poses.csv:3: marker_id: a second beetle marker 7"),
+            "{e}"
+        );
+        // Without the experiment's name a pose file cannot be read.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.csv");
+        std::fs::write(&path, HEADER).unwrap();
+        let e = crate::model::data::read_data(&path, None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("p.csv: experiment: a pose file does not say"),
+            "{e}"
+        );
+    }
+}

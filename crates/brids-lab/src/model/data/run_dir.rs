@@ -100,3 +100,93 @@ pub(crate) fn check_records(records: &[EpisodeRecord], path: &Path) -> Result<()
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{EndReason, EpisodeResult, HEADER};
+
+    fn rec(episode: u32, success: bool) -> EpisodeRecord {
+        EpisodeRecord {
+            experiment: "B".into(),
+            replication: 0,
+            seed: 9,
+            episode,
+            beetle: 2,
+            iterations: 12,
+            lap_time_s: 130.5,
+            result: EpisodeResult::of(success),
+            reason: if success {
+                EndReason::Success
+            } else {
+                EndReason::Exhausted
+            },
+            alpha: None,
+            epsilon: None,
+        }
+    }
+
+    fn write(records: &[EpisodeRecord]) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("episodes.csv");
+        std::fs::write(&path, crate::record::episodes_csv(records).unwrap()).unwrap();
+        (dir, path)
+    }
+
+    #[test]
+    fn a_bare_episodes_csv_is_imported_data() {
+        let (_dir, path) = write(&[rec(1, true), rec(2, false)]);
+        let ds = crate::model::data::read_data(&path, None).unwrap();
+        assert!(ds.imported);
+        assert_eq!(ds.episodes.len(), 2);
+        let e = &ds.episodes[1];
+        assert_eq!(e.insect.as_deref(), Some("2"));
+        assert_eq!(
+            (e.success, e.end_reason),
+            (false, Some(EndReason::Exhausted))
+        );
+        assert_eq!((e.iterations, e.duration_s), (Some(12), Some(130.5)));
+        // Asking for another experiment than the file holds is an error.
+        let err = crate::model::data::read_data(&path, Some("A")).unwrap_err();
+        assert!(
+            err.to_string()
+                .ends_with("experiment: asked for experiment A, but the data hold B")
+        );
+    }
+
+    #[test]
+    fn bad_rows_of_an_episodes_csv_name_line_and_field() {
+        let err = |records: &[EpisodeRecord]| {
+            let (_dir, path) = write(records);
+            read_episodes_file(&path).unwrap_err().to_string()
+        };
+        let mut bad = rec(2, true);
+        bad.reason = EndReason::TimeCap;
+        let e = err(&[rec(1, true), bad]);
+        assert!(
+            e.ends_with("episodes.csv:3: reason: `time_cap` contradicts result `Success`"),
+            "{e}"
+        );
+        let e = err(&[rec(1, true), rec(1, false)]);
+        assert!(
+            e.ends_with(
+                "episodes.csv:3: episode: experiment B replication 0 episode 1 appears twice"
+            ),
+            "{e}"
+        );
+        let mut bad = rec(1, true);
+        bad.lap_time_s = -1.0;
+        assert!(err(&[bad]).ends_with("episodes.csv:2: lap_time_s: -1 is not in 0..=1000000"));
+        let mut bad = rec(0, true);
+        bad.episode = 0;
+        assert!(err(&[bad]).ends_with("episodes.csv:2: episode: 0: episodes count from 1"));
+        // A file that is not an episodes.csv at all is refused by its first line.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.csv");
+        std::fs::write(&path, format!("{},extra\n", HEADER)).unwrap();
+        let e = crate::model::data::read_data(&path, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("x.csv: --data: line 1"), "{e}");
+    }
+}
