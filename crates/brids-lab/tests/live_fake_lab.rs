@@ -347,3 +347,72 @@ fn the_operators_success_rate_through_the_live_loop_matches_the_simulators() {
         "the intervals do not overlap"
     );
 }
+
+/// Fitting from a live log, its data half (issue 20, item 6): a live run against a fake
+/// lab whose beetle the model is not told (a follower at 1.5 cm/s, the preset's is 2.0)
+/// read back as data. Its episodes are the run's records; each has a trajectory from
+/// the live log, in experiment seconds, with the beetle seen and the pump on at times;
+/// and the posterior predictive check of the preset's own beetle runs on it, with the
+/// same statistics from the simulated copies.
+#[test]
+fn a_live_run_against_the_fake_lab_is_data_for_the_model() {
+    use brids_lab::model::check::{self, CheckOptions, Verdict};
+    use brids_lab::model::data::read_data;
+    let tmp = tempfile::tempdir().unwrap();
+    let sets = [
+        "experiment.episodes=3",
+        "sim.episode.max_iterations=3",
+        "sim.timing.spray_s=2.0",
+    ];
+    let hidden: Vec<&str> = sets
+        .iter()
+        .copied()
+        .chain(["sim.beetle.follow_speed_cm_s=1.5"])
+        .collect();
+    let LiveRun { out, .. } =
+        live_against_fake_lab(tmp.path(), &operator_preset(&hidden), RUN_SEED, 20.0);
+    let ds = read_data(&out, None).unwrap();
+    assert!(!ds.imported, "brids' own run");
+    let records = record::read_episodes_csv(&out.join("episodes.csv")).unwrap();
+    let from_records: Vec<_> = records
+        .iter()
+        .map(brids_lab::model::EpisodeObs::from_record)
+        .collect();
+    assert_eq!(ds.episodes, from_records);
+    assert_eq!(ds.trajectories.len(), 3);
+    for (t, r) in ds.trajectories.iter().zip(&records) {
+        assert_eq!((t.experiment.as_str(), t.episode), ("operator", r.episode));
+        let times: Vec<f64> = t.samples.iter().map(|s| s.t_s).collect();
+        assert!(times.windows(2).all(|w| w[0] < w[1]), "{times:?}");
+        // Cut at the record's lap time, and spanning most of it (experiment seconds:
+        // the log's wall seconds times 20).
+        let last = *times.last().unwrap();
+        assert!(
+            last <= r.lap_time_s + 1e-6 && last > 0.5 * r.lap_time_s,
+            "{last} of {r:?}"
+        );
+        let seen = t.samples.iter().filter(|s| s.beetle.is_some()).count();
+        assert!(seen * 2 > t.samples.len(), "{seen} of {}", t.samples.len());
+        assert!(t.samples.iter().any(|s| s.pumps_on[0]), "the pump went on");
+    }
+    let opts = CheckOptions {
+        sims: 3,
+        seed: 1,
+        beetle: None,
+        set: sets.iter().map(|s| Override::parse(s).unwrap()).collect(),
+        root: preset::repo_root(),
+        threads: 1,
+    };
+    let report = check::run_check(std::slice::from_ref(&ds), &opts, None).unwrap();
+    let row = |name: &str| report.stats.iter().find(|c| c.name == name);
+    for name in [
+        "success/operator",
+        "speed_cm_s/operator (mean)",
+        "odor_distance_cm/operator (W1)",
+        "hidden/operator",
+    ] {
+        let c = row(name).unwrap_or_else(|| panic!("no {name} in {:?}", report.stats));
+        assert_ne!(c.verdict, Verdict::NotSimulated, "{name}");
+    }
+    println!("{}", check::table(&report));
+}

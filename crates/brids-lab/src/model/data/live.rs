@@ -8,7 +8,9 @@
 //! resumes the run) and run until the next episode's first; a `stop` line marks the
 //! episode as aborted (it is in `aborted.csv` and was run again), so it is left out.
 //! The remaining episodes are matched in order with the records, and cut at each
-//! record's lap time. Poses of quality `lost` count as not seen.
+//! record's lap time. Poses of quality `lost` count as not seen. The log's `t_s` is the
+//! host's wall clock; experiment time (the records' lap time, the trajectories' `t_s`)
+//! is that times the rig's `time_scale` (1 in a real lab, more against a fake lab).
 
 use super::short_name;
 use crate::LabError;
@@ -28,6 +30,7 @@ pub fn read_live_run(dir: &Path) -> Result<DataSet, LabError> {
     let markers = Markers {
         robots: rig.file.robot.iter().map(|r| r.marker_id).collect(),
         beetle: rig.file.beetle.marker_id,
+        time_scale: rig.file.time_scale,
     };
     let log_path = dir.join(crate::live_run::LIVE_LOG);
     let text = read_text(&log_path, MAX_LARGE_FILE_BYTES).map_err(|e| LabError::Data {
@@ -90,10 +93,11 @@ fn live_records(dir: &Path) -> Result<Vec<EpisodeRecord>, LabError> {
     Ok(out)
 }
 
-/// Which marker is which.
+/// Which marker is which, and the rig's experiment seconds per wall second.
 struct Markers {
     robots: Vec<u32>,
     beetle: u32,
+    time_scale: f64,
 }
 
 /// One episode's lines of the log.
@@ -222,7 +226,7 @@ fn pose_line(
             });
         }
     };
-    let t = t_s - seg.start_s;
+    let t = (t_s - seg.start_s) * markers.time_scale;
     if seg.samples.last().is_none_or(|s| s.t_s != t) {
         seg.samples.push(PoseSample {
             t_s: t,
@@ -282,11 +286,12 @@ fn pump_line(
 mod tests {
     use super::*;
 
-    /// Robot 0 carries marker 1, the beetle marker 0.
+    /// Robot 0 carries marker 1, the beetle marker 0; real time.
     fn markers() -> Markers {
         Markers {
             robots: vec![1],
             beetle: 0,
+            time_scale: 1.0,
         }
     }
 
@@ -351,10 +356,16 @@ mod tests {
             pose(1.5, 0, 1.0, "good"),
         ]
         .join("\n");
-        let s = parse_log(&text, Path::new("live.jsonl"), &markers()).unwrap();
+        let fast = Markers {
+            time_scale: 20.0,
+            ..markers()
+        };
+        let s = parse_log(&text, Path::new("live.jsonl"), &fast).unwrap();
         assert_eq!(s.len(), 2);
         assert!(s[0].samples.is_empty());
+        // 0.5 wall s after the episode's first decision, at 20 × real time: 10 s.
         assert_eq!(s[1].samples.len(), 1);
+        assert!((s[1].samples[0].t_s - 10.0).abs() < 1e-9);
     }
 
     #[test]
