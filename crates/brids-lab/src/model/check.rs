@@ -591,4 +591,52 @@ mod tests {
         assert_eq!(rows[2].median, Some(5.0));
         assert_eq!(rows[2].quantile, Some(0.5));
     }
+
+    #[test]
+    fn the_copy_under_the_datas_own_seed_is_the_data() {
+        // Data: replication 0 of A under run seed 7, episodes 2..=4, with the trajectory
+        // of episode 3. The copy under seed 7 runs that same replication (recording
+        // does not touch the world's random streams): the same episodes and trajectory.
+        let root = crate::preset::repo_root();
+        let path = preset::find_preset("A", &root).unwrap();
+        let exp = Experiment::new(&preset::load(&path, &[], &root).unwrap()).unwrap();
+        let recorded = exp.replicate_recorded(7, 0).unwrap();
+        let plain = exp.replicate(7, 0).unwrap();
+        assert!(recorded.iter().map(|(r, _)| r).eq(plain.iter()));
+        let data = DataSet {
+            name: "d".into(),
+            source: "d".into(),
+            imported: false,
+            episodes: plain
+                .iter()
+                .filter(|r| (2..=4).contains(&r.episode))
+                .map(EpisodeObs::from_record)
+                .collect(),
+            trajectories: vec![trajectory_obs(&recorded[2].0, &recorded[2].1)],
+        };
+        let mut opts = CheckOptions {
+            sims: 2,
+            seed: 7,
+            beetle: None,
+            set: Vec::new(),
+            root,
+            threads: 1,
+        };
+        let plans = copy_plans(std::slice::from_ref(&data), &opts).unwrap();
+        let same = copy(&plans, 7).unwrap();
+        assert_eq!(
+            (&same.episodes, &same.trajectories),
+            (&data.episodes, &data.trajectories)
+        );
+        let other = copy(&plans, 8).unwrap();
+        let eps: Vec<u32> = other.episodes.iter().map(|e| e.episode).collect();
+        assert_eq!(eps, [2, 3, 4]);
+        assert_eq!(other.trajectories[0].episode, 3);
+        // An episode the preset does not have (A has 30) is refused.
+        let mut bad = data.clone();
+        bad.episodes[0].episode = 31;
+        opts.seed = 1;
+        let e = copy_plans(&[bad], &opts).err().unwrap().to_string();
+        assert!(e.contains("experiment A: the data hold episode 31"), "{e}");
+    }
 }
