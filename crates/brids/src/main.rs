@@ -10,6 +10,7 @@ mod fis;
 mod interrupt;
 mod live;
 mod model;
+mod model_check;
 mod output;
 mod picture;
 mod progress;
@@ -192,7 +193,8 @@ enum Command {
     /// `--resume DIR` continues from the last completed episode (docs/LIVE.md).
     Live(live::LiveArgs),
     /// The beetle model against data: `fit` (Bayesian, likelihood-free inference of
-    /// `[beetle]` parameters), `priors`, `validate` (docs/MODEL.md "Fitting").
+    /// `[beetle]` parameters), `priors`, `validate`, `check` (posterior predictive check);
+    /// docs/MODEL.md "Fitting", docs/OBSERVATIONS.md.
     #[command(subcommand)]
     Model(model::ModelCommand),
 }

@@ -1,5 +1,6 @@
 //! `brids model`: fit the beetle model to data, list the priors, validate the fit
-//! (docs/MODEL.md, "Fitting").
+//! (docs/MODEL.md, "Fitting"), check a beetle against data (`model_check`,
+//! docs/OBSERVATIONS.md).
 
 use crate::{beetle_and_set, lab, usage};
 use brids_lab::model::abc::{Progress, Settings};
@@ -32,8 +33,10 @@ pub enum ModelCommand {
     /// Test the fit on synthetic data from known parameters: recovery, shrinkage with
     /// more data, and simulation-based calibration (--sbc N).
     Validate(ValidateArgs),
-    // `brids model check` (the posterior predictive check) is the data half's
-    // (model::check): it goes here as `Check(CheckArgs)`, with its arm in `run`.
+    /// Posterior predictive check: each summary statistic of the data against its
+    /// distribution over simulated copies of the data under one beetle (observed value,
+    /// simulated median and 90 % band, quantile, verdict).
+    Check(crate::model_check::CheckArgs),
 }
 
 /// What both `fit` and `validate` take: the parameters, the base model, the ABC settings.
@@ -145,6 +148,7 @@ pub fn run(cmd: ModelCommand) -> anyhow::Result<()> {
             Ok(())
         }
         ModelCommand::Validate(args) => validate_cmd(args),
+        ModelCommand::Check(args) => crate::model_check::run(args),
     }
 }
 

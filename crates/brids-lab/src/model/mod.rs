@@ -9,17 +9,26 @@
 //! the fit's simulator), [`abc`] and [`kernel`] (ABC-SMC), [`posterior`] and
 //! [`pairplot`] (what a fit writes), [`fit`] (`brids model fit`), [`validate`]
 //! (`brids model validate`), [`beetle_file`] (`--beetle FILE`).
+//!
+//! The data half: [`data`] (readers of observation files, run directories, live runs and
+//! pose files, checked by schema and range), [`trajectory_stats`] and [`sim_data`]
+//! (trajectory statistics of data and of simulated copies), [`check`] (`brids model
+//! check`, the posterior predictive check).
 
 pub mod abc;
 pub mod beetle_file;
+pub mod check;
+pub mod data;
 pub mod fit;
 pub mod kernel;
 pub mod obs;
 pub mod pairplot;
 pub mod posterior;
 pub mod priors;
+pub mod sim_data;
 pub mod simulate;
 pub mod stats;
+pub mod trajectory_stats;
 pub mod validate;
 
 pub use obs::{DataSet, EpisodeObs, PoseSample, TrajectoryObs};
