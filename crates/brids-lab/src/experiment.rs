@@ -272,7 +272,7 @@ impl Experiment {
     ) -> Result<Vec<(EpisodeRecord, brids_sim::Trajectory)>, LabError> {
         let rep_seed = seeds::replication_seed(run_seed, self.preset.id(), r);
         let plan = self.plan(rep_seed, r);
-        let mut env = self.env(run_seed, r)?;
+        let mut env = self.replication_env(run_seed, r)?;
         let mut actor = self.new_actor(rep_seed)?;
         env.set_recording(true);
         let mut actions = Vec::new();
