@@ -347,3 +347,112 @@ fn the_operators_success_rate_through_the_live_loop_matches_the_simulators() {
         "the intervals do not overlap"
     );
 }
+
+/// What `brids live` of `p` did against a fake lab of LIVE.md's quick start
+/// (configs/rig/fake-lab.toml: robot 1 sercom on a pty, robot 2 an e-puck2 over
+/// loopback TCP, TUIO, `min_beetle_distance_cm` 8) at `scale` × real time.
+struct QuickStart {
+    out: std::path::PathBuf,
+    /// The runner's answer (three aborts in a row end it with an error).
+    done: Result<LiveOutcome, brids_lab::LabError>,
+    aborted: Vec<brids_lab::aborted::AbortRecord>,
+    episodes: Vec<record::EpisodeRecord>,
+}
+
+fn quick_start(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> QuickStart {
+    let options = FakeLabOptions {
+        time_scale: Some(scale),
+        seed: seeds::beetle_seed(run_seed, 0),
+        beetles: p.file.experiment.beetles,
+        sim: p.sim.validate(p.id()).unwrap(),
+        ..FakeLabOptions::default()
+    };
+    let rig = preset::repo_root().join("configs/rig/fake-lab.toml");
+    let mut lab = FakeLab::open(&rig, options).unwrap();
+    let live_rig = tmp.join("live.toml");
+    lab.write_rig(&live_rig).unwrap();
+    let TableHand::FakeLab { control } = lab.rig_file().table.clone() else {
+        panic!("no fake lab table")
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let thread = std::thread::spawn(move || lab.run(&flag, Some(Duration::from_secs(7200))));
+    let out = tmp.join("run");
+    let opts = LiveOptions {
+        rig: Some(live_rig),
+        run_seed,
+        episodes: None,
+        command: format!("brids live {} (test)", p.id()),
+        console: None,
+        placement: None,
+        interrupt: Arc::new(AtomicBool::new(false)),
+        stop: StopSignal::new(),
+        accept_changed_inputs: false,
+        camera: None,
+    };
+    let done = live_run::start(p, &out, opts);
+    table::request(
+        control.parse().unwrap(),
+        &TableRequest::Shutdown {},
+        Duration::from_secs(5),
+    )
+    .unwrap();
+    thread.join().unwrap().unwrap();
+    let episodes = record::read_episodes_csv(&out.join("episodes.csv")).unwrap_or_default();
+    let aborted = brids_lab::aborted::read(&out).unwrap();
+    QuickStart {
+        out,
+        done,
+        aborted,
+        episodes,
+    }
+}
+
+/// LIVE.md's quick start, two robots, B, at its time scale (20): issue 27's symptoms
+/// were an episode "ended" 4 ms in on the last episode's beetle pose
+/// (`restricted_zone`, 1 iteration, lap 0.021 s), a second `too_close_to_beetle` 11 ms
+/// into the retry of an aborted episode, and three aborts in a row ending the run. Now
+/// every episode is a real one (its first iteration whole), no abort is judged on a
+/// stale or earlier pose, and the run completes.
+#[test]
+fn the_two_robot_quick_start_completes_with_real_episodes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = load_preset("B", &["experiment.episodes=3"]);
+    let q = quick_start(tmp.path(), &p, 1, 20.0);
+    for a in &q.aborted {
+        println!(
+            "aborted: episode {} at {:.3} s: {:?} {}",
+            a.episode, a.time_s, a.reason, a.detail
+        );
+    }
+    for e in &q.episodes {
+        println!(
+            "episode {}: {:?} after {} iterations, lap {:.3} s",
+            e.episode, e.reason, e.iterations, e.lap_time_s
+        );
+    }
+    assert!(
+        matches!(q.done, Ok(LiveOutcome::Complete(_))),
+        "{:?}",
+        q.done
+    );
+    assert_eq!(q.episodes.len(), 3, "{:?}", q.out);
+    let spray_s = p.sim.validate(p.id()).unwrap().timing.spray_s;
+    for e in &q.episodes {
+        assert!(
+            e.lap_time_s >= spray_s,
+            "an episode shorter than one iteration: {e:?}"
+        );
+    }
+    for a in &q.aborted {
+        assert!(
+            a.time_s >= 1.0,
+            "an abort judged at the retry's start: {a:?}"
+        );
+        assert_ne!(
+            a.reason,
+            brids_live::abort::AbortKind::StaleTracking,
+            "{a:?}"
+        );
+    }
+}

@@ -49,6 +49,7 @@ fn setup(robots: [(f64, f64); 2], targets: [Vec2; 2], beetle: (f64, f64)) -> Loo
             quality: Quality::Good,
         },
         arrived: epoch,
+        captured: epoch,
     };
     let received = vec![
         at(1, robots[0], 0.3),

@@ -113,6 +113,22 @@ pub enum LiveError {
         /// The TOML parser's message.
         message: String,
     },
+    /// After a placement, no pose captured after it was confirmed came for everything
+    /// tracked within the reset's wait (docs/LIVE.md, "Pose freshness").
+    #[error(
+        "no pose captured after the placement was confirmed came within {waited_s} s for {}; \
+         {before} poses captured before it were set aside (is the tracker running and \
+         does it see every marker?)",
+        missing.join(", ")
+    )]
+    NoFreshPoses {
+        /// What had none ("robot 2 (marker 2)", "the beetle (marker 0)").
+        missing: Vec<String>,
+        /// How long the reset waited, s.
+        waited_s: f64,
+        /// Good poses from before the confirmation, set aside.
+        before: u64,
+    },
     /// A rig file parsed but failed validation; every problem is listed, each naming its field.
     #[error("{origin}: invalid rig:\n  - {}", problems.join("\n  - "))]
     InvalidRig {

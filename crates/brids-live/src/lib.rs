@@ -29,6 +29,7 @@
 #![forbid(unsafe_code)]
 
 pub mod abort;
+pub mod capture_clock;
 pub mod clock;
 pub mod driver;
 pub mod emergency_stop;

@@ -225,6 +225,7 @@ mod tests {
                 quality: Quality::Good,
             },
             arrived: now,
+            captured: now,
         };
         let mut r: Vec<_> = robots
             .iter()

@@ -2,24 +2,46 @@
 //! markers in arena centimetres. Two sources listen on UDP: TUIO 1.1 and JSON lines.
 //! A datagram that does not decode is counted and skipped, never fatal: one bad frame
 //! must not stop an experiment (the safety rules stop the robots if poses go stale).
+//!
+//! Every pose carries its capture time on the host's clock ([`Received::captured`]):
+//! from the tracker's own stamp where the protocol has one (JSON lines' `t`, through a
+//! [`CaptureClock`]), else the arrival of the frame that first carried it (TUIO 1.1 has
+//! only a frame number: the arrival of a new `fseq` stands in, docs/LIVE.md, "Pose
+//! freshness").
 
+use crate::capture_clock::{CaptureClock, Stamps};
 use crate::{Calibration, LiveError, Pose, Quality, pose_json, tuio};
 use std::io::ErrorKind;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
-/// A pose and when the host received it (the safety rules judge staleness by
-/// arrival, not by the tracker's own clock).
+/// A pose, when the host received it and when it was captured.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Received {
     /// The pose, calibrated.
     pub pose: Pose,
-    /// Arrival at the host.
+    /// Arrival at the host (when the source read it).
     pub arrived: Instant,
+    /// Its capture, on the host's clock, never after `arrived`: the tracker's stamp
+    /// mapped by a [`CaptureClock`], a camera frame's capture, or (TUIO, a source with
+    /// no stamp) the arrival of the frame that first carried it. The pose board judges
+    /// staleness, and whether a pose is from before a placement, by this.
+    pub captured: Instant,
+}
+
+impl Received {
+    /// A pose whose capture time is its arrival (a source with no stamp of its own).
+    pub fn at_arrival(pose: Pose, arrived: Instant) -> Self {
+        Self {
+            pose,
+            arrived,
+            captured: arrived,
+        }
+    }
 }
 
 /// Counts of what a source threw away.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct SourceStats {
     /// Datagrams decoded.
     pub datagrams: u64,
@@ -29,6 +51,9 @@ pub struct SourceStats {
     pub out_of_order: u64,
     /// The last decoding error, for the console and the log.
     pub last_error: Option<String>,
+    /// The tracker's clock against the host's, host s minus tracker s (sources with
+    /// stamps; measured from the source's opening, see [`CaptureClock`]).
+    pub clock_offset_s: Option<f64>,
 }
 
 /// Where poses come from.
@@ -109,12 +134,16 @@ impl Listener {
 
 /// TUIO 1.1 `/tuio/2Dobj` over UDP (reacTIVision's default port is 3333). Positions
 /// are normalized; the calibration turns them into centimetres. TUIO carries no time
-/// stamp per object, so `t_s` is seconds since the source was opened.
+/// stamp, so `t_s` is seconds since the source was opened and the capture time is the
+/// arrival of the frame's `fseq` (a redundant frame, `fseq` −1, repeats the last new
+/// frame and keeps its capture time).
 pub struct TuioUdpSource {
     listener: Listener,
     calibration: Calibration,
     opened: Instant,
     last_fseq: Option<i32>,
+    /// When the last new frame arrived: the capture time of redundant frames.
+    last_new: Option<Instant>,
     stats: SourceStats,
 }
 
@@ -130,6 +159,7 @@ impl TuioUdpSource {
             calibration,
             opened: Instant::now(),
             last_fseq: None,
+            last_new: None,
             stats: SourceStats::default(),
         })
     }
@@ -171,7 +201,11 @@ impl PoseSource for TuioUdpSource {
                 self.stats.out_of_order += 1;
                 continue;
             }
-            let t_s = arrived.duration_since(self.opened).as_secs_f64();
+            let captured = match frame.fseq {
+                Some(-1) => self.last_new.unwrap_or(arrived),
+                _ => *self.last_new.insert(arrived),
+            };
+            let t_s = captured.duration_since(self.opened).as_secs_f64();
             for o in frame.objects.iter().filter(|o| o.class_id >= 0) {
                 let (x_cm, y_cm, heading_rad) =
                     self.calibration
@@ -184,7 +218,11 @@ impl PoseSource for TuioUdpSource {
                     heading_rad,
                     quality: Quality::Good,
                 };
-                out.push(Received { pose, arrived });
+                out.push(Received {
+                    pose,
+                    arrived,
+                    captured,
+                });
             }
         }
         Ok(out)
@@ -200,6 +238,7 @@ impl PoseSource for TuioUdpSource {
 pub struct JsonUdpSource {
     listener: Listener,
     calibration: Calibration,
+    clock: CaptureClock,
     stats: SourceStats,
 }
 
@@ -213,8 +252,17 @@ impl JsonUdpSource {
         Ok(Self {
             listener: Listener::bind(addr, allow_remote)?,
             calibration,
+            clock: CaptureClock::new(1.0),
             stats: SourceStats::default(),
         })
+    }
+
+    /// What the tracker's `t` counts (the rig's `tracker.stamps`); its own clock runs
+    /// `rate` seconds per wall second (the rig's `time_scale`). Default: its own clock
+    /// at 1.
+    pub fn with_clock(mut self, rate: f64, stamps: Stamps) -> Self {
+        self.clock = CaptureClock::with_stamps(rate, stamps);
+        self
     }
 
     /// The address actually bound.
@@ -236,10 +284,15 @@ impl PoseSource for JsonUdpSource {
             match decoded {
                 Ok(poses) => {
                     self.stats.datagrams += 1;
-                    out.extend(poses.into_iter().map(|pose| Received {
-                        pose: self.calibration.apply_to(pose),
-                        arrived,
-                    }));
+                    for pose in poses {
+                        let captured = self.clock.captured(pose.t_s, arrived);
+                        out.push(Received {
+                            pose: self.calibration.apply_to(pose),
+                            arrived,
+                            captured,
+                        });
+                    }
+                    self.stats.clock_offset_s = self.clock.offset_s();
                 }
                 Err(e) => {
                     self.stats.malformed += 1;
@@ -335,6 +388,44 @@ mod tests {
         assert_eq!(got.len(), 1);
         assert!((got[0].pose.x_cm - 0.3).abs() < 1e-6);
         assert_eq!(source.stats().out_of_order, 1);
+    }
+
+    #[test]
+    fn a_tuio_pose_is_captured_when_its_frame_number_first_arrived() {
+        let mut source = TuioUdpSource::bind(loopback(), Calibration::IDENTITY, false).unwrap();
+        let to = source.local_addr().unwrap();
+        let tx = sender();
+        tx.send_to(&frame_bytes(&[(1, 7, 0.1, 0.1, 0.0)], 10), to)
+            .unwrap();
+        let first = collect(&mut source, 1)[0];
+        assert_eq!(first.captured, first.arrived);
+        std::thread::sleep(Duration::from_millis(30));
+        // A redundant frame (fseq −1) repeats frame 10: captured when 10 arrived.
+        tx.send_to(&frame_bytes(&[(1, 7, 0.1, 0.1, 0.0)], -1), to)
+            .unwrap();
+        let again = collect(&mut source, 1)[0];
+        assert_eq!(again.captured, first.captured);
+        assert!(again.arrived >= first.arrived + Duration::from_millis(30));
+    }
+
+    #[test]
+    fn json_unix_stamps_give_the_capture_time_on_the_hosts_clock() {
+        let mut source = JsonUdpSource::bind(loopback(), Calibration::IDENTITY, false)
+            .unwrap()
+            .with_clock(20.0, Stamps::Unix);
+        let to = source.local_addr().unwrap();
+        // Captured 0.4 s ago by the host's own wall clock.
+        let t = crate::frame_stream::unix_us_now() as f64 / 1e6 - 0.4;
+        let line = format!(
+            "{{\"t\":{t},\"id\":1,\"x_cm\":1,\"y_cm\":2,\"heading_rad\":0,\"quality\":\"good\"}}\n"
+        );
+        sender().send_to(line.as_bytes(), to).unwrap();
+        let got = collect(&mut source, 1)[0];
+        let age = got.arrived.duration_since(got.captured).as_secs_f64();
+        // 0.4 s plus the delivery (well under 0.1 s on loopback), never scaled by 20.
+        assert!((0.4..0.5).contains(&age), "{age}");
+        let delay = source.stats().clock_offset_s.unwrap();
+        assert!((0.4..0.5).contains(&delay), "{delay}");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! line. Several trackers may connect; a dropped connection is simply forgotten. A bad
 //! line is counted and skipped like a bad datagram.
 
+use crate::capture_clock::{CaptureClock, Stamps};
 use crate::pose_source::{PoseSource, Received, SourceStats, check_loopback};
 use crate::{Calibration, LiveError, pose_json};
 use std::io::{ErrorKind, Read};
@@ -50,6 +51,9 @@ pub struct JsonTcpSource {
     name: String,
     calibration: Calibration,
     connections: Vec<Connection>,
+    /// One clock for every connection: trackers connecting together must stamp by one
+    /// clock (docs/LIVE.md, "Pose freshness").
+    clock: CaptureClock,
     stats: SourceStats,
 }
 
@@ -70,8 +74,17 @@ impl JsonTcpSource {
             name,
             calibration,
             connections: Vec::new(),
+            clock: CaptureClock::new(1.0),
             stats: SourceStats::default(),
         })
+    }
+
+    /// What the tracker's `t` counts (the rig's `tracker.stamps`); its own clock runs
+    /// `rate` seconds per wall second (the rig's `time_scale`). Default: its own clock
+    /// at 1.
+    pub fn with_clock(mut self, rate: f64, stamps: Stamps) -> Self {
+        self.clock = CaptureClock::with_stamps(rate, stamps);
+        self
     }
 
     /// The address actually bound.
@@ -124,9 +137,12 @@ impl PoseSource for JsonTcpSource {
                 match pose_json::decode_line(&line) {
                     Ok(pose) => {
                         self.stats.datagrams += 1;
+                        let captured = self.clock.captured(pose.t_s, arrived);
+                        self.stats.clock_offset_s = self.clock.offset_s();
                         out.push(Received {
                             pose: self.calibration.apply_to(pose),
                             arrived,
+                            captured,
                         });
                     }
                     Err(e) => {

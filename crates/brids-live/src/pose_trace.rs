@@ -60,7 +60,8 @@ impl TraceSource {
         })
     }
 
-    /// The poses up to trace time `t_s` (measured from the first pose) not yet given.
+    /// The poses up to trace time `t_s` (measured from the first pose) not yet given,
+    /// each captured when it arrived (a replay has no other capture time).
     pub fn until(&mut self, t_s: f64, arrived: Instant) -> Vec<Received> {
         let t0 = self.poses.first().map_or(0.0, |p| p.t_s);
         let start = self.next;
@@ -70,7 +71,7 @@ impl TraceSource {
         self.stats.datagrams += (self.next - start) as u64;
         self.poses[start..self.next]
             .iter()
-            .map(|&pose| Received { pose, arrived })
+            .map(|&pose| Received::at_arrival(pose, arrived))
             .collect()
     }
 

@@ -2,6 +2,7 @@
 //! say. TOML, unknown fields refused, and every problem found is listed at once, each
 //! naming its field (docs/LIVE.md, "The rig file").
 
+use crate::capture_clock::Stamps;
 use crate::driver::WheelCalibration;
 use crate::pump::PumpCommand;
 use crate::rig_camera::{CameraConfig, CameraSetup};
@@ -89,6 +90,11 @@ pub struct TrackerConfig {
     pub allow_remote: bool,
     /// Tracker coordinates to arena centimetres.
     pub calibration: Calibration,
+    /// What a JSON tracker's `t` counts: `own` (its own clock, at `time_scale`; the
+    /// host estimates the offset, default) or `unix` (Unix time on a clock synchronised
+    /// with the host's: every delay is seen). docs/LIVE.md, "Pose freshness".
+    #[serde(default, skip_serializing_if = "Stamps::is_own")]
+    pub stamps: Stamps,
     /// The camera (`source = "camera"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub camera: Option<CameraConfig>,
@@ -381,6 +387,14 @@ impl RigFile {
                         .into(),
                 );
             }
+        }
+        if t.stamps == Stamps::Unix
+            && matches!(t.source, TrackerKind::TuioUdp | TrackerKind::Camera)
+        {
+            p.push(
+                "tracker.stamps = \"unix\": only JSON lines carry a time stamp (json_udp, json_tcp); leave it out"
+                    .into(),
+            );
         }
         match t.listen.parse::<SocketAddr>() {
             _ if t.source == TrackerKind::Camera => {}

@@ -40,10 +40,16 @@ pub fn open_pose_source_with(
 ) -> Result<Box<dyn PoseSource + Send>, LiveError> {
     let t = &rig.file.tracker;
     let (addr, cal, remote) = (rig.tracker_listen, t.calibration, t.allow_remote);
+    // A JSON tracker's own clock runs at the rig's time scale.
+    let (rate, stamps) = (rig.file.time_scale, t.stamps);
     Ok(match t.source {
         TrackerKind::TuioUdp => Box::new(TuioUdpSource::bind(addr, cal, remote)?),
-        TrackerKind::JsonUdp => Box::new(JsonUdpSource::bind(addr, cal, remote)?),
-        TrackerKind::JsonTcp => Box::new(JsonTcpSource::bind(addr, cal, remote)?),
+        TrackerKind::JsonUdp => {
+            Box::new(JsonUdpSource::bind(addr, cal, remote)?.with_clock(rate, stamps))
+        }
+        TrackerKind::JsonTcp => {
+            Box::new(JsonTcpSource::bind(addr, cal, remote)?.with_clock(rate, stamps))
+        }
         TrackerKind::Camera => match camera {
             Some(c) => c.open(rig)?,
             None => {

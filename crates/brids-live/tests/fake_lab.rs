@@ -70,6 +70,9 @@ struct Running {
     /// When the lab's loop started (wall) and its clock then (experiment s): with the
     /// time scale, the lab's clock at any wall instant.
     started: (Instant, f64),
+    /// The wall time then, Unix s: JSON lines carry Unix capture times
+    /// (`stamps = "unix"` in the derived rig).
+    started_unix_s: f64,
     _dir: tempfile::TempDir,
 }
 
@@ -86,17 +89,20 @@ impl Running {
         let mut lab = lab;
         let (tx, rx) = std::sync::mpsc::channel();
         let thread = std::thread::spawn(move || {
-            let _ = tx.send((Instant::now(), lab.lab().world().clock_s()));
+            let unix = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH);
+            let started = (Instant::now(), lab.lab().world().clock_s());
+            let _ = tx.send((started, unix.unwrap().as_secs_f64()));
             let s = lab.run(&flag, Some(Duration::from_secs(60))).unwrap();
             (lab, s.ended)
         });
-        let started = rx.recv_timeout(Duration::from_secs(10)).unwrap();
+        let (started, started_unix_s) = rx.recv_timeout(Duration::from_secs(10)).unwrap();
         Running {
             stop,
             thread: Some(thread),
             rig,
             source,
             started,
+            started_unix_s,
             _dir: dir,
         }
     }
@@ -113,6 +119,18 @@ impl Running {
     fn wall_at(&self, clock_s: f64) -> Instant {
         let (wall, clock) = self.started;
         wall + Duration::from_secs_f64((clock_s - clock).max(0.0) / self.rig.file.time_scale)
+    }
+
+    /// The lab's clock when a JSON pose stamped `t` (Unix s) was captured, experiment
+    /// s: a little late, never early (the lab stamps a frame after its clock reached
+    /// the frame's time).
+    fn stamp_clock(&self) -> impl Fn(f64) -> f64 + use<> {
+        let (c0, u0, scale) = (
+            self.started.1,
+            self.started_unix_s,
+            self.rig.file.time_scale,
+        );
+        move |t| c0 + (t - u0) * scale
     }
 
     fn control(&self) -> SocketAddr {
@@ -340,18 +358,23 @@ fn dropped_frames_and_a_missing_robot_are_seen_as_such() {
     let control = lab.control();
     table::place(control, 0, 5, Duration::from_secs(5)).unwrap();
     let mut poses = collect(source.as_mut(), Duration::from_millis(1000));
+    // The poses' stamps are Unix capture times: the lab's clock then.
+    let to_clock = lab.stamp_clock();
+    let mut clock: Vec<(u32, f64)> = poses
+        .iter()
+        .map(|p| (p.marker_id, to_clock(p.t_s)))
+        .collect();
     let stats = lab.finish_stats();
     // What was in flight when the lab stopped.
     poses.extend(collect(source.as_mut(), Duration::from_millis(100)));
+    clock.extend(
+        poses[clock.len()..]
+            .iter()
+            .map(|p| (p.marker_id, to_clock(p.t_s))),
+    );
     // Robot 2 (marker 2) is absent for 0.3 s ≤ t < 0.6 s of experiment time, and only
     // then; robot 1 is there throughout.
-    let times = |m: u32| -> Vec<f64> {
-        poses
-            .iter()
-            .filter(|p| p.marker_id == m)
-            .map(|p| p.t_s)
-            .collect()
-    };
+    let times = |m: u32| -> Vec<f64> { clock.iter().filter(|p| p.0 == m).map(|p| p.1).collect() };
     let (one, two) = (times(1), times(2));
     assert!(two.iter().all(|t| !(0.3..0.6).contains(t)), "{two:?}");
     assert!(two.iter().any(|&t| t < 0.3) && two.iter().any(|&t| t >= 0.6));
@@ -1089,4 +1112,156 @@ fn a_link_still_down_at_resume_aborts_the_episode_with_everything_off() {
         .expect("a stop record");
     assert_eq!(stop["reason"]["rule"], "link_failed");
     assert_eq!(stop["reason"]["robot"], 2);
+}
+
+/// Steps with the same actions until the episode ends: the last step's result.
+fn run_episode(world: &mut LiveWorld) -> Result<brids_env::Step, brids_live::LiveError> {
+    loop {
+        let step = world.step(&[0, 12])?;
+        if !step.status.is_running() {
+            return Ok(step);
+        }
+    }
+}
+
+/// Issue 27's first symptom, made certain: a tracker 0.4 experiment s late (JSON lines
+/// stamped with the capture's wall time, as the fake lab's rig says), so that for
+/// 20 ms wall after the next beetle is placed every frame that arrives shows the last
+/// episode's world. The episode after one that ended must start from its own placement
+/// (before, its first observation and first rules were the old beetle's: a 4 ms
+/// `restricted_zone` episode of one iteration).
+#[test]
+fn the_episode_after_one_that_ended_starts_from_its_own_placement() {
+    const SCALE: f64 = 20.0;
+    let options = FakeLabOptions {
+        time_scale: Some(SCALE),
+        tracker: TrackerSettings {
+            latency_s: 0.4,
+            ..TrackerSettings::default()
+        },
+        ..FakeLabOptions::default()
+    };
+    let mut lab = Running::start("json_udp", CM_CAL, options);
+    let mut c = SimConfig::default();
+    c.episode.max_iterations = 2;
+    let host = Host {
+        console: None,
+        log: None,
+        interrupt: Arc::new(AtomicBool::new(false)),
+    };
+    let mut world = live_world_with(&mut lab, host, c.validate("<test>").unwrap());
+    let last = run_episode(&mut world).unwrap();
+    assert!(!last.status.is_running());
+    let old = last.observation.now.beetles[0].pose.pos;
+    // Beetle 2 for episode seed 11: another start.
+    let first = world.reset(11, 1).unwrap();
+    let seen = first.now.beetles[0].pose.pos;
+    let step = world.step(&[0, 12]).unwrap();
+    let lab = lab.finish();
+    let placed = lab.placements()[1].beetle_pose.pos;
+    assert!(
+        placed.dist_plain(old) > 5.0,
+        "the test needs the new start away from the old beetle: {placed:?} {old:?}"
+    );
+    // Placed, then seen a frame or two later (the beetle explores at 1 cm/s).
+    assert!(
+        seen.dist_plain(placed) < 1.5,
+        "the episode began on {seen:?}, placed at {placed:?}, the old beetle at {old:?}"
+    );
+    // A whole iteration: travel and spray (the simulator's 3 s spray at least).
+    assert!(step.spray_s >= 2.9, "{step:?}");
+}
+
+/// Issue 27's second symptom, made certain: robot 1 is seen on the beetle from
+/// [`TRIGGER_S`] until the beetle is placed again, through a tracker 0.4 experiment s
+/// late (200 ms wall at 2 ×). The abort is followed by a retry judged on poses captured
+/// after its placement: no second `too_close_to_beetle` on the old frames still
+/// arriving (before, one real abort counted twice, 11 ms into the retry).
+#[test]
+fn a_retry_after_an_abort_is_judged_on_poses_captured_after_its_placement() {
+    const SCALE: f64 = 2.0;
+    let options = FakeLabOptions {
+        time_scale: Some(SCALE),
+        tracker: TrackerSettings {
+            latency_s: 0.4,
+            misplaced: Some(Misplaced {
+                robot: 0,
+                from_s: TRIGGER_S,
+                at: SeenAt::Beetle,
+            }),
+            ..TrackerSettings::default()
+        },
+        ..FakeLabOptions::default()
+    };
+    let mut lab = Running::start("json_udp", CM_CAL, options);
+    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
+    let a = abort_of(run_episode(&mut world));
+    assert_eq!(a.kind, AbortKind::TooCloseToBeetle, "{}", a.detail);
+    let retry_at = Instant::now();
+    // The retry: the same beetle and seed, placed again.
+    world.reset(3, 0).unwrap();
+    let waited = retry_at.elapsed();
+    let step = world.step(&[0, 12]);
+    let lab = lab.finish();
+    match step {
+        Ok(s) => assert!(s.spray_s >= 2.9, "{s:?}"),
+        Err(e) => panic!("the retry's first iteration: {e}"),
+    }
+    assert_eq!(lab.placements().len(), 2);
+    // The reset waited for a frame captured after the placement: at least the
+    // tracker's latency (200 ms wall) went by.
+    assert!(waited >= Duration::from_millis(190), "{waited:?}");
+}
+
+/// Median and 99th percentile of `v`, sorted in place.
+fn median_p99(v: &mut [f64]) -> (f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+    (at(0.5), at(0.99))
+}
+
+/// The capture ages the host sees, measured ("Pose freshness" in docs/LIVE.md): the
+/// fake lab at 20 × stamps JSON lines with the capture's Unix time, once without delay
+/// and once 1 experiment s late (50 ms wall). The first ages are the loopback's
+/// delivery, well under 20 ms; the late ones are seen 50 ms older (the estimate of an
+/// own-clock tracker would have hidden that constant delay).
+#[test]
+fn capture_ages_show_the_trackers_delay() {
+    let ages = |latency_s: f64| {
+        let options = FakeLabOptions {
+            time_scale: Some(20.0),
+            tracker: TrackerSettings {
+                latency_s,
+                ..TrackerSettings::default()
+            },
+            ..FakeLabOptions::default()
+        };
+        let mut lab = Running::start("json_udp", CM_CAL, options);
+        let mut source = lab.source.take().unwrap();
+        let end = Instant::now() + Duration::from_millis(600);
+        let mut ages = Vec::new();
+        while Instant::now() < end {
+            let got = source.poll(Duration::from_millis(20)).unwrap();
+            ages.extend(got.iter().map(|r| (r.arrived - r.captured).as_secs_f64()));
+        }
+        let delay = source.stats().clock_offset_s.unwrap();
+        drop(lab);
+        let (median, p99) = median_p99(&mut ages);
+        println!(
+            "latency {latency_s} s at 20 ×: {} poses, capture age at arrival median {:.2} ms, p99 {:.2} ms, smallest delay {:.3} ms",
+            ages.len(),
+            median * 1e3,
+            p99 * 1e3,
+            delay * 1e3
+        );
+        (median, delay)
+    };
+    let (prompt, delay) = ages(0.0);
+    assert!(
+        prompt < 0.02 && (0.0..0.02).contains(&delay),
+        "{prompt} {delay}"
+    );
+    let (late, delay) = ages(1.0);
+    assert!((0.05..0.07).contains(&late), "{late}");
+    assert!((0.05..0.07).contains(&delay), "{delay}");
 }

@@ -60,8 +60,10 @@ fn bench() -> Bench {
 }
 
 fn pose(marker_id: u32, x_cm: f64, y_cm: f64) -> String {
+    // The tracker's stamp: its capture time (the host judges staleness by it).
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH);
     let p = Pose {
-        t_s: 0.0,
+        t_s: now.unwrap().as_secs_f64(),
         marker_id,
         x_cm,
         y_cm,

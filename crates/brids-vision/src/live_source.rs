@@ -72,7 +72,7 @@ impl<S: FrameSource> PoseSource for CameraPoseSource<S> {
         let out = track
             .poses()
             .into_iter()
-            .map(|pose| Received { pose, arrived })
+            .map(|pose| Received::at_arrival(pose, arrived))
             .collect();
         self.last = Some(track);
         Ok(out)
@@ -89,8 +89,10 @@ impl<S: FrameSource> PoseSource for CameraPoseSource<S> {
 
 /// What the tracking thread sends.
 enum Message {
-    /// One frame's poses, or why the frame was skipped.
-    Frame(Result<Vec<brids_live::Pose>, String>),
+    /// One frame's poses, or why the frame was skipped, and when the frame was read:
+    /// its capture time on the host's clock (a frame queued while the host was busy
+    /// keeps it, so a frame read before a placement is never taken for one after).
+    Frame(Result<Vec<brids_live::Pose>, String>, Instant),
     /// The source has no more frames.
     Ended,
 }
@@ -182,11 +184,15 @@ impl ThreadedCameraSource {
 
     fn take(&mut self, m: Message, arrived: Instant, out: &mut Vec<Received>) {
         match m {
-            Message::Frame(Ok(poses)) => {
+            Message::Frame(Ok(poses), read) => {
                 self.stats.datagrams += 1;
-                out.extend(poses.into_iter().map(|pose| Received { pose, arrived }));
+                out.extend(poses.into_iter().map(|pose| Received {
+                    pose,
+                    arrived,
+                    captured: read.min(arrived),
+                }));
             }
-            Message::Frame(Err(e)) => {
+            Message::Frame(Err(e), _) => {
                 self.stats.malformed += 1;
                 self.stats.last_error = Some(e);
             }
@@ -204,6 +210,7 @@ fn track_loop<S: FrameSource>(
 ) {
     loop {
         let next = source.next_frame();
+        let read = Instant::now();
         // After the read, so a frame that arrives after `new_beetle` is tracked afresh.
         if new_beetle.swap(false, std::sync::atomic::Ordering::SeqCst) {
             tracker.reset_beetle();
@@ -214,12 +221,13 @@ fn track_loop<S: FrameSource>(
                     .track_frame(&f.image, f.t_s)
                     .map(|t| t.poses())
                     .map_err(|e| format!("{}: {e}", f.origin)),
+                read,
             ),
             Ok(None) => {
                 let _ = tx.send(Message::Ended);
                 return;
             }
-            Err(e) => Message::Frame(Err(e.to_string())),
+            Err(e) => Message::Frame(Err(e.to_string()), read),
         };
         if tx.send(msg).is_err() {
             return;

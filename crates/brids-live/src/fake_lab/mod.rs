@@ -24,6 +24,7 @@ pub mod links;
 pub mod tracker;
 
 use crate::LiveError;
+use crate::capture_clock::Stamps;
 use crate::pose_publish::PublishLink;
 use crate::rig::{DriverKind, MAX_TIME_SCALE, Rig, RigFile, TableHand, TrackerKind};
 use crate::rig_camera::{CameraConfig, STREAM_PREFIX};
@@ -340,6 +341,12 @@ impl FakeLab {
         let handled = self.table.serve_pending(|r| lab.table(r))?;
         let n = self.rig_file.robot.len();
         let clock_s = self.lab.world().clock_s();
+        if handled
+            .iter()
+            .any(|r| matches!(r, TableRequest::Place { .. }))
+        {
+            self.tracker.placed(clock_s);
+        }
         for frame in self.tracker.poll(self.lab.world()) {
             match &mut self.output {
                 Output::Poses {
@@ -347,6 +354,7 @@ impl FakeLab {
                     calibration,
                     out,
                 } => {
+                    let frame = stamped(frame, *kind, clock_s, self.time_scale);
                     let bytes = tracker::encode(&frame, *kind, calibration);
                     if !matches!(out.send(&bytes), Ok(true)) {
                         self.unsent += 1;
@@ -374,6 +382,9 @@ fn open_output(
             listen.set_port(free_port(kind)?);
         }
         rig_file.tracker.listen = listen.to_string();
+        if kind != TrackerKind::TuioUdp {
+            rig_file.tracker.stamps = Stamps::Unix;
+        }
         return Ok(Output::Poses {
             kind,
             calibration: rig.file.tracker.calibration,
@@ -399,6 +410,20 @@ fn open_output(
         height_px: cam.height_px,
     });
     Ok(Output::Camera(out))
+}
+
+/// `frame` as the tracker sends it in `kind`'s protocol: JSON lines carry the capture's
+/// wall time, Unix seconds (the written rig says `stamps = "unix"`), `frame`'s
+/// experiment age (now `clock_s`) back from now; TUIO carries no time.
+fn stamped(frame: tracker::Frame, kind: TrackerKind, clock_s: f64, scale: f64) -> tracker::Frame {
+    if kind == TrackerKind::TuioUdp {
+        return frame;
+    }
+    let now_s = crate::frame_stream::unix_us_now() as f64 / 1e6;
+    tracker::Frame {
+        t_s: now_s - (clock_s - frame.t_s).max(0.0) / scale,
+        ..frame
+    }
 }
 
 /// What the camera sees in `frame`: sightings with session ids 1..=n are the robots,

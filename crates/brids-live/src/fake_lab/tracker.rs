@@ -39,12 +39,13 @@ pub enum SeenAt {
 
 /// A robot the tracker sees somewhere else from some time on, in one jump at a known
 /// moment (a mistaken marker; for the safety tests, a robot off the platform or on the
-/// beetle, the moment the rule is broken known to the frame).
+/// beetle, the moment the rule is broken known to the frame), until the next beetle is
+/// placed (the table set up anew) or for the rest of the run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Misplaced {
     /// The robot (index in the rig's robot list, 0-based).
     pub robot: usize,
-    /// From this experiment time, s (for the rest of the run).
+    /// From this experiment time, s (until the next placement after it).
     pub from_s: f64,
     /// Where it is seen then.
     pub at: SeenAt,
@@ -174,6 +175,8 @@ pub struct TrackerSim {
     fseq: i32,
     queue: VecDeque<Frame>,
     stats: TrackerStats,
+    /// When the last beetle was placed, experiment s.
+    placed_s: Option<f64>,
 }
 
 impl TrackerSim {
@@ -195,7 +198,14 @@ impl TrackerSim {
             fseq: 0,
             queue: VecDeque::new(),
             stats: TrackerStats::default(),
+            placed_s: None,
         }
+    }
+
+    /// A beetle was placed at `clock_s` (experiment s): a misplaced robot is seen where
+    /// it is again.
+    pub fn placed(&mut self, clock_s: f64) {
+        self.placed_s = Some(clock_s);
     }
 
     /// What it has done.
@@ -244,6 +254,7 @@ impl TrackerSim {
                 && m.robot == k
                 && k < n
                 && now >= m.from_s
+                && self.placed_s.is_none_or(|p| p < m.from_s)
             {
                 pose.pos = match m.at {
                     SeenAt::Point { x_cm, y_cm } => brids_geom::Vec2::new(x_cm, y_cm),

@@ -3,7 +3,8 @@
 //! the simulator.
 //!
 //! `reset(seed, beetle)` waits for the beetle to be placed ([`Placement`]), waits for a
-//! good pose of every robot and the beetle, and builds the first observation by
+//! good pose of every robot and the beetle captured after the placement was confirmed
+//! (never the last episode's world), and builds the first observation by
 //! brids-env's rules ([`Observer`]). `step(actions)` runs one iteration as the simulator
 //! does (`crates/brids-sim/src/env.rs`) with the simulator's own timing values
 //! (`SimParams`: `timing.spray_s`, `robot.max_travel_s`, `episode.max_time_s`,
@@ -43,7 +44,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// How long a reset waits for a good pose of every robot and the beetle, wall s.
+/// How long a reset waits for a good pose of every robot and the beetle captured after
+/// the placement was confirmed, wall s.
 pub const FIRST_POSES_WAIT_S: f64 = 5.0;
 
 /// What a live world is built from, besides the rig and the experiment.
@@ -216,18 +218,40 @@ impl LiveWorld {
         self.started.elapsed().as_secs_f64()
     }
 
+    /// The placement is confirmed now: what the tracker delivered until now is set
+    /// aside (for a source without stamps, TUIO, a pose read after this instant is
+    /// one first seen after it). Returns the instant and how many poses were set aside.
+    fn confirm_placement(&mut self) -> Result<(Instant, u64), LiveError> {
+        let flushed = self.parts.source.poll(Duration::ZERO)?.len() as u64;
+        Ok((Instant::now(), flushed))
+    }
+
     /// Waits (at most [`FIRST_POSES_WAIT_S`]) for a good pose of every robot and the
-    /// beetle on a fresh board.
-    fn first_poses(&mut self) -> Result<PoseBoard, LiveError> {
+    /// beetle captured at or after `confirmed`, on a fresh board that takes no older
+    /// pose from then on ([`PoseBoard::require_after`]); `flushed` poses were set
+    /// aside at the confirmation. Nothing is judged before: the episode's first
+    /// observation, termination and safety rules all see the world as it is now.
+    fn fresh_poses(&mut self, confirmed: Instant, flushed: u64) -> Result<PoseBoard, LiveError> {
         let mut board = PoseBoard::new(self.markers.clone(), self.beetle_marker);
+        board.require_after(confirmed);
+        board.before_placement = flushed;
         let deadline = Instant::now() + Duration::from_secs_f64(FIRST_POSES_WAIT_S);
         loop {
+            if self.parts.interrupt.load(Ordering::SeqCst) {
+                return Err(self.abort(AbortKind::Signal, "Ctrl-C or SIGTERM".into()));
+            }
             let received = self.parts.source.poll(Duration::from_millis(20))?;
             board.update(&received);
-            match tracked_poses(&board, self.markers.len()) {
-                Ok(_) => return Ok(board),
-                Err(e) if Instant::now() >= deadline => return Err(e),
-                Err(_) => {}
+            let missing = board.missing();
+            if missing.is_empty() {
+                return Ok(board);
+            }
+            if Instant::now() >= deadline {
+                return Err(LiveError::NoFreshPoses {
+                    missing,
+                    waited_s: FIRST_POSES_WAIT_S,
+                    before: board.before_placement,
+                });
             }
         }
     }
@@ -628,7 +652,8 @@ impl Environment for LiveWorld {
         }
         self.reconnect_failed_links()?;
         self.place(beetle, seed)?;
-        let board = self.first_poses()?;
+        let (confirmed, flushed) = self.confirm_placement()?;
+        let board = self.fresh_poses(confirmed, flushed)?;
         let n = self.markers.len();
         let (_, b) = tracked_poses(&board, n)?;
         let field = self.observer.arena().start_field(b.pos);
