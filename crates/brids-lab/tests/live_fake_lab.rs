@@ -400,6 +400,12 @@ fn quick_start(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> QuickStart 
     thread.join().unwrap().unwrap();
     let episodes = record::read_episodes_csv(&out.join("episodes.csv")).unwrap_or_default();
     let aborted = brids_lab::aborted::read(&out).unwrap();
+    if let Ok(d) = std::env::var("BRIDS_DIAG_DIR") {
+        let _ = std::fs::create_dir_all(&d);
+        for f in ["live.jsonl", "episodes.csv", "aborted.csv"] {
+            let _ = std::fs::copy(out.join(f), Path::new(&d).join(f));
+        }
+    }
     QuickStart {
         out,
         done,

@@ -204,6 +204,53 @@ impl Travel {
         false
     }
 
+    /// The live world's last resort before the `min_beetle_distance_cm` rule (the
+    /// simulator has no such rule: its beetle walks into robots and is shocked): a
+    /// robot closer to the beetle than `spray_keep_distance_cm` that `speeds` (steps/s;
+    /// `None`: standing) would not take away from it backs off instead, in travel as
+    /// in spray. Facing the beetle it reverses along the line to it; facing away it
+    /// drives on (the approach speed is −cruise · cos² of the bearing); with a wall
+    /// behind it leaves 45° or 90° off that line, the first way that is free. A beetle following a
+    /// robot walks at 2 cm/s, into one that stands, turns or drives past it
+    /// (docs/LIVE.md, "Keeping clear of the beetle").
+    pub fn keep_clear(
+        &self,
+        pose: &Pose,
+        beetle: Vec2,
+        speeds: Option<(f64, f64)>,
+    ) -> Option<(f64, f64)> {
+        let cfg = &self.cfg;
+        let to_b = beetle - pose.pos;
+        if to_b.norm_plain() >= cfg.spray_keep_distance_cm {
+            return speeds;
+        }
+        let err = wrap_angle_near(to_b.angle() - pose.heading_rad);
+        let cos = trig::cos(err);
+        let v_steps = speeds.map_or(0.0, |(l, r)| (l + r) / 2.0);
+        if v_steps * cos < 0.0 {
+            return speeds; // already moving away
+        }
+        // Straight away from the beetle, or (a wall behind) the first free way that
+        // still does not lead toward it: 45°, then 90° off to either side.
+        let away = -to_b * (1.0 / to_b.norm_plain().max(1e-9));
+        let dir = [0.0, 45.0, -45.0, 90.0, -90.0]
+            .into_iter()
+            .map(|a: f64| away.rotated(deg(a)))
+            .find(|d| self.nav.free(&self.arena, pose.pos + *d * 3.0))
+            .unwrap_or(away);
+        // Turn the robot's nearer end to that way and move along it.
+        let e = wrap_angle_near(dir.angle() - pose.heading_rad);
+        let c = trig::cos(e);
+        let turn = if c >= 0.0 {
+            e
+        } else {
+            wrap_angle_near(e + std::f64::consts::PI)
+        };
+        let (l, r) = turn_toward(turn, cfg);
+        let v = cfg.cruise_speed_cm_s * c;
+        Some(((l + v) * EPUCK_STEPS_PER_CM, (r + v) * EPUCK_STEPS_PER_CM))
+    }
+
     /// Spraying, one period: wheel speeds (steps/s) that keep robot `pose` aimed at the
     /// beetle (backing off one that has come closer than `spray_keep_distance_cm`), or
     /// `None` when it is aimed and may stand still.
@@ -264,6 +311,48 @@ mod tests {
         assert_eq!(t.spray_period(&robots[0], beetle), None);
         let (l, r) = t.spray_period(&robots[0], Vec2::new(20.0, 39.0)).unwrap();
         assert!(l < 0.0 && r < 0.0, "{l} {r}");
+    }
+
+    #[test]
+    fn a_robot_near_the_beetle_never_moves_closer() {
+        let t = Travel::new(Arena::v1(), RobotConfig::default());
+        let beetle = Vec2::new(50.0, 50.0);
+        // 10 cm from the beetle (inside the 12 cm keep distance), facing it: standing
+        // or driving forward, it reverses; the wheels' mean is −8 cm/s × cos 0 =
+        // −8 cm/s, −621.1 steps/s (77.637 steps/cm).
+        let facing = at(40.0, 50.0, 0.0);
+        for speeds in [None, Some((600.0, 600.0))] {
+            let (l, r) = t.keep_clear(&facing, beetle, speeds).unwrap();
+            assert!(
+                ((l + r) / 2.0 + 8.0 * EPUCK_STEPS_PER_CM).abs() < 1e-9,
+                "{l} {r}"
+            );
+        }
+        // Already reversing: left as it is; facing away, it drives forward (away).
+        assert_eq!(
+            t.keep_clear(&facing, beetle, Some((-300.0, -300.0))),
+            Some((-300.0, -300.0))
+        );
+        let away = at(40.0, 50.0, std::f64::consts::PI);
+        let (l, r) = t.keep_clear(&away, beetle, None).unwrap();
+        assert!((l + r) / 2.0 > 0.0, "{l} {r}");
+        // Side-on (90°): it turns, the end nearer the beetle toward it, and stands.
+        let side = at(40.0, 50.0, std::f64::consts::FRAC_PI_2);
+        let (l, r) = t.keep_clear(&side, beetle, Some((500.0, 500.0))).unwrap();
+        assert!((l + r).abs() < 1e-6 && l != 0.0, "{l} {r}");
+        // Backed against the bottom wall (y = 0) by a beetle above it: not straight
+        // down into the wall but off to a side, along the wall or up and away.
+        let beetle_low = Vec2::new(50.0, 14.0);
+        let pinned = at(50.0, 4.5, std::f64::consts::FRAC_PI_2);
+        let (l, r) = t.keep_clear(&pinned, beetle_low, None).unwrap();
+        assert!((r - l).abs() > 1.0, "it turns off the line: {l} {r}");
+        // 12 cm or more away: whatever it was doing.
+        let far = at(38.0, 50.0, 0.0);
+        assert_eq!(
+            t.keep_clear(&far, beetle, Some((1.0, 2.0))),
+            Some((1.0, 2.0))
+        );
+        assert_eq!(t.keep_clear(&far, beetle, None), None);
     }
 
     #[test]
