@@ -22,6 +22,9 @@ pub struct ExperimentPlan {
     pub episodes: Vec<BTreeSet<u32>>,
 }
 
+/// The observed episode numbers of each (data set, replication) of one experiment.
+type Replications = BTreeMap<(usize, Option<u32>), BTreeSet<u32>>;
+
 /// Every experiment of the data, each with its preset (`preset_of(id)`), and the
 /// episodes to keep. Episodes without a replication count as one replication; an
 /// episode number twice in one replication, or beyond the preset's episodes, is an
@@ -30,8 +33,7 @@ pub fn plan(
     data: &[DataSet],
     preset_of: &mut dyn FnMut(&str) -> Result<Preset, LabError>,
 ) -> Result<Vec<ExperimentPlan>, LabError> {
-    let mut groups: BTreeMap<String, BTreeMap<(usize, Option<u32>), BTreeSet<u32>>> =
-        BTreeMap::new();
+    let mut groups: BTreeMap<String, Replications> = BTreeMap::new();
     for (k, d) in data.iter().enumerate() {
         for e in &d.episodes {
             let set = groups
