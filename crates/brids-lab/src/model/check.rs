@@ -50,6 +50,9 @@ struct CopyPlan {
     trajectories: BTreeSet<u32>,
 }
 
+/// Per (data set, replication), the episodes observed.
+type Replications = BTreeMap<(usize, Option<u32>), BTreeSet<u32>>;
+
 /// The plans of `data`: per experiment, the episodes observed in each replication
 /// (episodes without a replication are one), as the fit groups them (its
 /// `simulate::plan`; this local grouping stands in for it until the two meet), plus the
@@ -72,8 +75,7 @@ fn copy_plans(data: &[DataSet], opts: &CheckOptions) -> Result<Vec<CopyPlan>, La
             .insert(t.episode);
     }
     // Per experiment: per replication (in the data's order), the episodes observed.
-    let mut groups: BTreeMap<String, BTreeMap<(usize, Option<u32>), BTreeSet<u32>>> =
-        BTreeMap::new();
+    let mut groups: BTreeMap<String, Replications> = BTreeMap::new();
     for (k, d) in data.iter().enumerate() {
         for e in &d.episodes {
             groups

@@ -37,6 +37,9 @@ pub fn trajectory_obs(
     }
 }
 
+/// One replication's episodes and trajectories.
+type Replication = (Vec<EpisodeObs>, Vec<TrajectoryObs>);
+
 /// Replications `first..first + count` of `exp` under `run_seed` as one data set, with
 /// trajectories when `trajectories` (slower: every control step is kept). Replications
 /// run in parallel on the current rayon pool; the result is the same for any number of
@@ -48,7 +51,7 @@ pub fn simulate(
     count: u32,
     trajectories: bool,
 ) -> Result<DataSet, LabError> {
-    let reps: Vec<Result<(Vec<EpisodeObs>, Vec<TrajectoryObs>), LabError>> = (first..first + count)
+    let reps: Vec<Result<Replication, LabError>> = (first..first + count)
         .into_par_iter()
         .map(|r| {
             if trajectories {
