@@ -14,7 +14,8 @@ use std::path::PathBuf;
 pub struct CheckArgs {
     /// A data set (repeatable): an observation-format directory or its
     /// observations.toml, a run directory, a live run directory, an episodes.csv, or
-    /// EXPERIMENT=poses.csv for a `brids track` pose file (docs/OBSERVATIONS.md).
+    /// EXPERIMENT=FILE for a `brids track` pose file or a `brids episode --trace` CSV
+    /// (docs/OBSERVATIONS.md).
     #[arg(long = "data", required = true, value_name = "PATH")]
     data: Vec<String>,
     /// The beetle to check: a [beetle] file (as `brids model fit` writes; default: the

@@ -20,10 +20,26 @@ pub fn trajectory_obs(
     record: &crate::record::EpisodeRecord,
     trajectory: &brids_sim::Trajectory,
 ) -> TrajectoryObs {
+    frames_obs(
+        &record.experiment,
+        Some(record.beetle.to_string()),
+        record.episode,
+        trajectory,
+    )
+}
+
+/// As [`trajectory_obs`], for a trajectory without its record (a trace CSV): the
+/// episode of `experiment` numbered `episode`, its insect as given.
+pub fn frames_obs(
+    experiment: &str,
+    insect: Option<String>,
+    episode: u32,
+    trajectory: &brids_sim::Trajectory,
+) -> TrajectoryObs {
     TrajectoryObs {
-        experiment: record.experiment.clone(),
-        insect: Some(record.beetle.to_string()),
-        episode: record.episode,
+        experiment: experiment.to_string(),
+        insect,
+        episode,
         samples: trajectory
             .frames
             .iter()

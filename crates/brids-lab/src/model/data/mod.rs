@@ -9,6 +9,7 @@
 //! | a live run directory (also `live.json`, `live.jsonl`) | [`live`] | no |
 //! | a bare `episodes.csv` (brids' columns) | [`run_dir::read_episodes_file`] | yes |
 //! | a `brids track` pose file (`poses.csv`) | [`poses`] | no |
+//! | a trace CSV (`brids episode --trace`) | [`trace`] | no |
 //!
 //! None of them reads the beetle parameters a run recorded: the beetle is what the fit
 //! must find.
@@ -17,6 +18,7 @@ pub mod live;
 pub mod obs_file;
 pub mod poses;
 pub mod run_dir;
+pub mod trace;
 
 use super::obs::DataSet;
 use crate::LabError;
@@ -35,6 +37,8 @@ pub enum DataKind {
     EpisodesCsv,
     /// A `brids track` pose file.
     PoseCsv,
+    /// A simulated episode's trace (`brids episode --trace`).
+    TraceCsv,
 }
 
 impl DataKind {
@@ -72,10 +76,12 @@ impl DataKind {
             Ok(DataKind::EpisodesCsv)
         } else if poses::is_pose_header(first) {
             Ok(DataKind::PoseCsv)
+        } else if trace::is_trace_header(first) {
+            Ok(DataKind::TraceCsv)
         } else {
             Err(not(format!(
-                "line 1 `{first}` is neither an episodes.csv header nor a pose file's \
-                 (docs/OBSERVATIONS.md lists the formats)"
+                "line 1 `{first}` is not an episodes.csv header, a pose file's \
+                 nor a trace's (docs/OBSERVATIONS.md lists the formats)"
             )))
         }
     }
@@ -89,17 +95,8 @@ pub fn read_data(path: &Path, experiment: Option<&str>) -> Result<DataSet, LabEr
         DataKind::RunDir => run_dir::read_run_dir(path)?,
         DataKind::LiveRun => live::read_live_run(path)?,
         DataKind::EpisodesCsv => run_dir::read_episodes_file(path)?,
-        DataKind::PoseCsv => {
-            let exp = experiment.ok_or_else(|| LabError::Data {
-                path: path.to_path_buf(),
-                line: 0,
-                field: "experiment".into(),
-                message: "a pose file does not say which preset produced it: name it \
-                          (EXPERIMENT=PATH)"
-                    .into(),
-            })?;
-            return poses::read_pose_file(path, exp);
-        }
+        DataKind::PoseCsv => return poses::read_pose_file(path, named(path, experiment)?),
+        DataKind::TraceCsv => return trace::read_trace(path, named(path, experiment)?),
     };
     if let Some(exp) = experiment {
         let other = ds
@@ -117,6 +114,18 @@ pub fn read_data(path: &Path, experiment: Option<&str>) -> Result<DataSet, LabEr
         }
     }
     Ok(ds)
+}
+
+/// The experiment a file that does not say its own is named by (`EXPERIMENT=PATH`).
+fn named<'a>(path: &Path, experiment: Option<&'a str>) -> Result<&'a str, LabError> {
+    experiment.ok_or_else(|| LabError::Data {
+        path: path.to_path_buf(),
+        line: 0,
+        field: "experiment".into(),
+        message: "a pose file or trace does not say which preset produced it: name it \
+                  (EXPERIMENT=PATH)"
+            .into(),
+    })
 }
 
 /// The short name of a data set read from `path`: its file or directory name.

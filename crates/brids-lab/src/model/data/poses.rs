@@ -231,7 +231,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("p.csv: experiment: a pose file does not say"),
+            e.contains("p.csv: experiment: a pose file or trace does not say"),
             "{e}"
         );
     }
