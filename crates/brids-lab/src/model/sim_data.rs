@@ -20,10 +20,26 @@ pub fn trajectory_obs(
     record: &crate::record::EpisodeRecord,
     trajectory: &brids_sim::Trajectory,
 ) -> TrajectoryObs {
+    frames_obs(
+        &record.experiment,
+        Some(record.beetle.to_string()),
+        record.episode,
+        trajectory,
+    )
+}
+
+/// As [`trajectory_obs`], for a trajectory without its record (a trace CSV): the
+/// episode of `experiment` numbered `episode`, its insect as given.
+pub fn frames_obs(
+    experiment: &str,
+    insect: Option<String>,
+    episode: u32,
+    trajectory: &brids_sim::Trajectory,
+) -> TrajectoryObs {
     TrajectoryObs {
-        experiment: record.experiment.clone(),
-        insect: Some(record.beetle.to_string()),
-        episode: record.episode,
+        experiment: experiment.to_string(),
+        insect,
+        episode,
         samples: trajectory
             .frames
             .iter()
@@ -37,6 +53,9 @@ pub fn trajectory_obs(
     }
 }
 
+/// One replication's episodes and trajectories.
+type Replication = (Vec<EpisodeObs>, Vec<TrajectoryObs>);
+
 /// Replications `first..first + count` of `exp` under `run_seed` as one data set, with
 /// trajectories when `trajectories` (slower: every control step is kept). Replications
 /// run in parallel on the current rayon pool; the result is the same for any number of
@@ -48,7 +67,7 @@ pub fn simulate(
     count: u32,
     trajectories: bool,
 ) -> Result<DataSet, LabError> {
-    let reps: Vec<Result<(Vec<EpisodeObs>, Vec<TrajectoryObs>), LabError>> = (first..first + count)
+    let reps: Vec<Result<Replication, LabError>> = (first..first + count)
         .into_par_iter()
         .map(|r| {
             if trajectories {
