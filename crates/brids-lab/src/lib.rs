@@ -23,6 +23,7 @@ pub mod limits;
 pub mod live_learner;
 pub mod live_run;
 pub mod lock;
+pub mod out_file;
 pub mod overrides;
 pub mod paper;
 pub mod plot;

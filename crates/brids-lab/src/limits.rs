@@ -20,6 +20,10 @@ pub const MAX_BEETLES: usize = 1_000;
 pub const MAX_RUN_EPISODES: u64 = 20_000_000;
 /// Worker threads.
 pub const MAX_THREADS: usize = 1_024;
+/// Small frames in an episode picture's strip (`--frames`).
+pub const MAX_STRIP_FRAMES: usize = 1_000;
+/// Shards of a sweep (`--shards`, `--shard-offset`).
+pub const MAX_SHARDS: usize = 1_000_000;
 /// Size of a preset, arena, FIS, parameter file or run-directory record file.
 pub const MAX_FILE_BYTES: u64 = 64 << 20;
 /// Size of a learner state file (Q-tables of up to 2^26 values, about 25 bytes each) or

@@ -75,6 +75,72 @@ impl RunLock {
     }
 }
 
+/// A marker file, locked, that says "a live process owns what is named for me": the
+/// temporary directory of a run being created ([`crate::rundir::create`]) has one beside
+/// it from before its first byte, so that a kill at any moment leaves a marker whose lock
+/// the kernel has freed, and the next creation removes both.
+#[derive(Debug)]
+pub struct Marker {
+    file: File,
+    path: PathBuf,
+}
+
+impl Marker {
+    /// Creates `path` (which must not exist) and locks it: `Ok(None)` when it exists, or
+    /// was taken or removed by a sweeper before this process held it (choose another
+    /// name).
+    pub fn create(path: &Path) -> Result<Option<Marker>, LabError> {
+        let file = match OpenOptions::new().write(true).create_new(true).open(path) {
+            Ok(f) => f,
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => return Ok(None),
+            Err(e) => return Err(LabError::io(path, e)),
+        };
+        if !try_lock(&file).map_err(|e| LabError::io(path, e))? {
+            return Ok(None);
+        }
+        // A sweeper unlinks a marker only while it holds its lock: linked now, held by
+        // us, it stays ours.
+        Ok(still_linked(&file, path).then(|| Marker {
+            file,
+            path: path.to_path_buf(),
+        }))
+    }
+
+    /// Takes the marker at `path` when no process holds it (its owner died): `None`
+    /// when it is held, missing, or unreadable.
+    pub fn take_abandoned(path: &Path) -> Option<Marker> {
+        let file = OpenOptions::new().write(true).open(path).ok()?;
+        match try_lock(&file) {
+            Ok(true) if still_linked(&file, path) => Some(Marker {
+                file,
+                path: path.to_path_buf(),
+            }),
+            _ => None,
+        }
+    }
+
+    /// Removes the marker (still holding its lock while it does).
+    pub fn remove(self) {
+        let _ = std::fs::remove_file(&self.path);
+        drop(self.file);
+    }
+}
+
+/// Whether `path` still names the file `file` is open on.
+#[cfg(unix)]
+fn still_linked(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::symlink_metadata(path)) {
+        (Ok(a), Ok(b)) => (a.dev(), a.ino()) == (b.dev(), b.ino()),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn still_linked(_file: &File, path: &Path) -> bool {
+    path.exists()
+}
+
 /// Takes an exclusive advisory lock on `file` without waiting: `Ok(false)` when another
 /// open file description holds it. Released when the file is closed.
 #[cfg(unix)]

@@ -195,6 +195,11 @@ pub struct Manifest {
     /// FNV-1a 64 of `episodes.csv`, once the run is complete.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub episodes_csv_fnv1a64: Option<String>,
+    /// FNV-1a 64 of each report the run wrote when it completed (`summary.json`,
+    /// `report.md`, `seeds.csv`, the figures), by file name: `brids open` and the viewer
+    /// rebuild nothing from a report that does not match (docs/INTEGRITY.md).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub reports_fnv1a64: BTreeMap<String, String>,
     /// FNV-1a 64 of this manifest's compact JSON with `checksum` empty: a file changed by
     /// anything but brids is refused.
     pub checksum: String,
@@ -334,12 +339,17 @@ pub fn checkpoint_dir(dir: &Path, id: &str, r: u32) -> PathBuf {
     dir.join("checkpoints").join(id).join(format!("r{r:05}"))
 }
 
-fn write_json<T: Serialize>(path: &Path, v: &T) -> Result<(), LabError> {
+/// `v` as pretty JSON with a final newline (`path` names it in an error).
+fn json_bytes<T: Serialize>(path: &Path, v: &T) -> Result<Vec<u8>, LabError> {
     let text = serde_json::to_string_pretty(v).map_err(|e| LabError::Record {
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
-    write_atomic(path, format!("{text}\n").as_bytes())
+    Ok(format!("{text}\n").into_bytes())
+}
+
+fn write_json<T: Serialize>(path: &Path, v: &T) -> Result<(), LabError> {
+    write_atomic(path, &json_bytes(path, v)?)
 }
 
 /// Seals and writes `run.json`.
@@ -534,6 +544,7 @@ fn new_manifest(presets: &[Preset], opts: &RunOptions) -> Manifest {
         resolved_config_fnv1a64: String::new(),
         accepted_changes: Vec::new(),
         episodes_csv_fnv1a64: None,
+        reports_fnv1a64: BTreeMap::new(),
         checksum: String::new(),
     }
 }
@@ -829,6 +840,15 @@ fn expected<'a>(m: &'a Manifest, presets: &'a [Preset], i: usize, r: u32) -> Exp
     }
 }
 
+/// `checksums.csv` of `dir`, empty when there is none (a run from before it existed).
+fn checksums(dir: &Path) -> Result<BTreeMap<String, Checksum>, LabError> {
+    if dir.join(rundir::CHECKSUMS).exists() {
+        rundir::read_checksums(dir)
+    } else {
+        Ok(BTreeMap::new())
+    }
+}
+
 /// Reads and checks every replication file present: its checksum in `checksums.csv`,
 /// then its rows.
 fn read_finished(
@@ -836,49 +856,79 @@ fn read_finished(
     m: &Manifest,
     presets: &[Preset],
 ) -> Result<BTreeMap<(usize, u32), Vec<EpisodeRecord>>, LabError> {
-    let log = dir.join(rundir::CHECKSUMS);
-    let sums = if log.exists() {
-        rundir::read_checksums(dir)?
-    } else {
-        BTreeMap::new()
-    };
+    let sums = checksums(dir)?;
     let mut done = BTreeMap::new();
     for (i, e) in m.experiments.iter().enumerate() {
         for r in 0..e.seeds as u32 {
-            let path = rep_file(dir, &e.id, r);
-            if !path.exists() {
-                continue;
+            if let Some(recs) = read_replication(dir, &sums, m, presets, i, r)? {
+                done.insert((i, r), recs);
             }
-            let bytes = limits::read_regular(&path, MAX_FILE_BYTES)
-                .map_err(|err| refuse(path.clone(), format!("cannot read it ({err})")))?;
-            let again = "remove it to run that replication again";
-            match sums.get(&rep_rel(&e.id, r)) {
-                None => {
-                    return Err(refuse(
-                        path,
-                        format!(
-                            "it has no checksum in {}: brids did not write it in this run; {again}",
-                            rundir::CHECKSUMS
-                        ),
-                    ));
-                }
-                Some(c) if *c != Checksum::of(&bytes) => {
-                    return Err(refuse(
-                        path,
-                        format!(
-                            "it does not match its checksum in {}: it was changed after brids wrote it; {again}",
-                            rundir::CHECKSUMS
-                        ),
-                    ));
-                }
-                Some(_) => {}
-            }
-            let recs = record::parse_episodes_csv(&bytes, &path)?;
-            validate::check_records(&path, &recs, &expected(m, presets, i, r), true)?;
-            done.insert((i, r), recs);
         }
     }
     Ok(done)
+}
+
+/// The rows of replication `r` of experiment `i` when its file is there, checked against
+/// its line in `checksums.csv` (`sums`) and against the replication; `None` when absent.
+fn read_replication(
+    dir: &Path,
+    sums: &BTreeMap<String, Checksum>,
+    m: &Manifest,
+    presets: &[Preset],
+    i: usize,
+    r: u32,
+) -> Result<Option<Vec<EpisodeRecord>>, LabError> {
+    let id = &m.experiments[i].id;
+    let path = rep_file(dir, id, r);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let bytes = limits::read_regular(&path, MAX_FILE_BYTES)
+        .map_err(|err| refuse(path.clone(), format!("cannot read it ({err})")))?;
+    let again = "remove it to run that replication again";
+    match sums.get(&rep_rel(id, r)) {
+        None => {
+            return Err(refuse(
+                path,
+                format!(
+                    "it has no checksum in {}: brids did not write it in this run; {again}",
+                    rundir::CHECKSUMS
+                ),
+            ));
+        }
+        Some(c) if *c != Checksum::of(&bytes) => {
+            return Err(refuse(
+                path,
+                format!(
+                    "it does not match its checksum in {}: it was changed after brids wrote it; {again}",
+                    rundir::CHECKSUMS
+                ),
+            ));
+        }
+        Some(_) => {}
+    }
+    let recs = record::parse_episodes_csv(&bytes, &path)?;
+    validate::check_records(&path, &recs, &expected(m, presets, i, r), true)?;
+    Ok(Some(recs))
+}
+
+/// The checked rows of replication `r` of experiment `id` of the run in `dir` (loaded
+/// with [`load_run`]), `None` while it is unfinished: what the viewer compares its
+/// replay with.
+pub fn replication_records(
+    dir: &Path,
+    m: &Manifest,
+    presets: &[Preset],
+    id: &str,
+    r: u32,
+) -> Result<Option<Vec<EpisodeRecord>>, LabError> {
+    let Some(i) = m.experiments.iter().position(|e| e.id == id) else {
+        return Ok(None);
+    };
+    if r as usize >= m.experiments[i].seeds {
+        return Ok(None);
+    }
+    read_replication(dir, &checksums(dir)?, m, presets, i, r)
 }
 
 /// Checks the episode checkpoints of the unfinished replications (checkpoint mode
@@ -901,9 +951,8 @@ fn check_checkpoints(
             if !csv.exists() {
                 continue;
             }
-            let recs = record::read_episodes_csv(&csv)?;
             let exp = expected(m, presets, i, r);
-            validate::check_records(&csv, &recs, &exp, false)?;
+            let recs = crate::checkpoint::load_records(&cp, &exp)?;
             if !exp.learner {
                 saved.insert((i, r), recs.len());
                 continue;
@@ -912,8 +961,13 @@ fn check_checkpoints(
             if !state_path.exists() {
                 continue; // the replication starts again, as glue.rs does
             }
-            let text = limits::read_text(&state_path, limits::MAX_LARGE_FILE_BYTES)
-                .map_err(|err| refuse(state_path.clone(), format!("cannot read it ({err})")))?;
+            let bytes = crate::checkpoint::read_checked(
+                &cp,
+                crate::checkpoint::LEARNER_FILE,
+                limits::MAX_LARGE_FILE_BYTES,
+            )?;
+            let text = String::from_utf8(bytes)
+                .map_err(|_| refuse(state_path.clone(), "it is not UTF-8 text"))?;
             let p = &presets[i].learner;
             let state = brids_learn::LearnerState::from_json(&text, p, &state_path)
                 .map_err(|err| refuse(state_path.clone(), err.to_string()))?;
@@ -1002,9 +1056,10 @@ fn execute(
     }
     let _ = std::fs::remove_dir(dir.join("checkpoints"));
     let all: Vec<EpisodeRecord> = done.into_values().flatten().collect();
-    let (out, episodes_hash) = finalize(dir, &manifest, contexts, &all, started)?;
+    let (out, episodes_hash, reports) = finalize(dir, &manifest, contexts, &all, started)?;
     manifest.status = RunStatus::Complete;
     manifest.episodes_csv_fnv1a64 = Some(episodes_hash);
+    manifest.reports_fnv1a64 = reports;
     write_manifest(dir, &mut manifest)?;
     // The run's index.html and the replays it links to (docs/VIEWER.md).
     crate::viewer::index_html::write_index(dir)?;
@@ -1017,10 +1072,17 @@ fn finalize(
     contexts: &[Experiment],
     all: &[EpisodeRecord],
     started: Instant,
-) -> Result<(RunOutput, String), LabError> {
+) -> Result<(RunOutput, String, BTreeMap<String, String>), LabError> {
     let episodes = record::episodes_csv(all)?;
     write_atomic(&dir.join("episodes.csv"), &episodes)?;
-    write_atomic(&dir.join("seeds.csv"), seeds_csv(manifest).as_bytes())?;
+    // Each report is written and its hash kept for run.json.
+    let mut reports = BTreeMap::new();
+    let mut put = |name: &str, bytes: &[u8]| -> Result<(), LabError> {
+        write_atomic(&dir.join(name), bytes)?;
+        reports.insert(name.to_string(), inputs::hex(fnv1a64(bytes)));
+        Ok(())
+    };
+    put("seeds.csv", seeds_csv(manifest).as_bytes())?;
     let mut by_exp: BTreeMap<&str, Vec<&EpisodeRecord>> = BTreeMap::new();
     for r in all {
         by_exp.entry(r.experiment.as_str()).or_default().push(r);
@@ -1060,17 +1122,20 @@ fn finalize(
         aborted: &'a [crate::aborted::AbortRecord],
     }
     let aborted = crate::aborted::read(dir)?;
-    write_json(
-        &dir.join("summary.json"),
-        &SummaryFile {
-            brids_version: VERSION,
-            git_commit: GIT_COMMIT,
-            run_seed: manifest.run_seed,
-            experiments: summaries.iter().map(|s| (s.meta.id.as_str(), s)).collect(),
-            order: summaries.iter().map(|s| s.meta.id.as_str()).collect(),
-            comparisons: &comparisons,
-            aborted: &aborted,
-        },
+    put(
+        "summary.json",
+        &json_bytes(
+            &dir.join("summary.json"),
+            &SummaryFile {
+                brids_version: VERSION,
+                git_commit: GIT_COMMIT,
+                run_seed: manifest.run_seed,
+                experiments: summaries.iter().map(|s| (s.meta.id.as_str(), s)).collect(),
+                order: summaries.iter().map(|s| s.meta.id.as_str()).collect(),
+                comparisons: &comparisons,
+                aborted: &aborted,
+            },
+        )?,
     )?;
     let mut figures: Vec<Figure> = Vec::new();
     // The paper's Figs. 11 and 12 for the experiments it has per-episode detail of.
@@ -1088,7 +1153,7 @@ fn finalize(
     figures.push(report::learning_curves_figure(&summaries));
     figures.push(report::table2_figure(&summaries));
     for f in &figures {
-        write_atomic(&dir.join(&f.file), f.svg.as_bytes())?;
+        put(&f.file, f.svg.as_bytes())?;
     }
     let header = ReportHeader {
         command: manifest.command.clone(),
@@ -1100,14 +1165,14 @@ fn finalize(
     let mut report = report::report_markdown(&header, &summaries, &comparisons, &figures);
     // Aborted live episodes (none in a simulated run): listed, never counted above.
     report += &crate::aborted::markdown(&aborted);
-    write_atomic(&dir.join("report.md"), report.as_bytes())?;
+    put("report.md", report.as_bytes())?;
     let out = RunOutput {
         dir: dir.to_path_buf(),
         summaries,
         comparisons,
         wall_s: started.elapsed().as_secs_f64(),
     };
-    Ok((out, inputs::hex(fnv1a64(&episodes))))
+    Ok((out, inputs::hex(fnv1a64(&episodes)), reports))
 }
 
 /// Compares two finished runs (see `brids compare --help`).
@@ -1126,14 +1191,8 @@ pub fn compare_dirs(
             });
         }
         let path = dir.join("episodes.csv");
-        let bytes = limits::read_regular(&path, limits::MAX_LARGE_FILE_BYTES)
-            .map_err(|e| refuse(path.clone(), format!("cannot read it ({e})")))?;
-        if m.episodes_csv_fnv1a64 != Some(inputs::hex(fnv1a64(&bytes))) {
-            return Err(refuse(
-                path,
-                "it does not match its hash in run.json: it was changed after the run ended                  (`brids resume` writes it again)",
-            ));
-        }
+        let want = m.episodes_csv_fnv1a64.as_deref().unwrap_or("none");
+        let bytes = rundir::read_hashed(dir, "episodes.csv", want, limits::MAX_LARGE_FILE_BYTES)?;
         let mut map: BTreeMap<String, Vec<EpisodeRecord>> = BTreeMap::new();
         for r in record::parse_episodes_csv(&bytes, &path)? {
             map.entry(r.experiment.clone()).or_default().push(r);
@@ -1197,6 +1256,65 @@ pub fn episode_trace(
     let rec = crate::viewer::record_episode(preset, run_seed, 0, episode)?;
     crate::viewer::trace::write_trace_csv(trace, &rec.trajectory)?;
     Ok(rec.record)
+}
+
+/// A finished run's files as brids wrote them, each checked against its hash in
+/// `run.json`: what `brids open` rebuilds `index.html` from.
+#[derive(Debug)]
+pub struct FinishedRun {
+    /// `run.json`, checked.
+    pub manifest: Manifest,
+    /// The experiments, from `config.resolved.toml` (checked).
+    pub presets: Vec<Preset>,
+    /// `episodes.csv`, parsed.
+    pub records: Vec<EpisodeRecord>,
+    /// Every report `run.json` lists, by file name, as bytes.
+    pub reports: BTreeMap<String, Vec<u8>>,
+}
+
+/// Loads the finished run in `dir`: `run.json` (its own checksum, complete), the presets,
+/// `episodes.csv` and every report against their hashes in `run.json`. A run written by a
+/// brids that recorded no report hashes is refused (`resume` writes them again).
+pub fn load_finished(dir: &Path) -> Result<FinishedRun, LabError> {
+    let (manifest, presets) = load_run(dir)?;
+    let path = dir.join("run.json");
+    let again = format!("`brids resume {}` writes its reports again", dir.display());
+    if manifest.status != RunStatus::Complete {
+        return Err(refuse(
+            path,
+            format!("the run is not finished (status running); {again}"),
+        ));
+    }
+    let (Some(want), false) = (
+        &manifest.episodes_csv_fnv1a64,
+        manifest.reports_fnv1a64.is_empty(),
+    ) else {
+        return Err(refuse(
+            path,
+            format!(
+                "it records no hashes of episodes.csv and the reports (an older brids wrote it), so they cannot be checked; {again}"
+            ),
+        ));
+    };
+    let bytes = rundir::read_hashed(dir, "episodes.csv", want, limits::MAX_LARGE_FILE_BYTES)?;
+    let records = record::parse_episodes_csv(&bytes, &dir.join("episodes.csv"))?;
+    let mut reports = BTreeMap::new();
+    for (name, want) in &manifest.reports_fnv1a64 {
+        if name.contains(['/', '\\']) || name.starts_with('.') {
+            return Err(refuse(
+                path,
+                format!("report name `{name}` is not a file name"),
+            ));
+        }
+        let bytes = rundir::read_hashed(dir, name, want, MAX_FILE_BYTES)?;
+        reports.insert(name.clone(), bytes);
+    }
+    Ok(FinishedRun {
+        manifest,
+        presets,
+        records,
+        reports,
+    })
 }
 
 /// The manifest and presets of the run directory `dir` (as `resume` reads them).

@@ -9,8 +9,10 @@
 //!
 //! **Orphans.** A process killed mid-write leaves temporary files (`.NAME.tmp-PID-N`,
 //! from [`crate::record::write_atomic`]); the next process to lock the directory removes
-//! them. A creation killed before its rename leaves a temporary directory, removed by
-//! the next creation beside it once its lock is free.
+//! them. A creation locks a marker `.NAME.tmp-PID-N.lock` beside its temporary directory
+//! before it makes the directory and removes it after the rename ([`Marker`]): a creation
+//! killed at any moment leaves a marker whose lock the kernel freed, and the next
+//! creation beside it removes the marker and its directory.
 //!
 //! **Checksums.** `checksums.csv` (`file,fnv1a64,bytes`) gets one line per replication
 //! file, appended and synced before the file itself is written, so every replication file
@@ -18,7 +20,7 @@
 
 use crate::LabError;
 use crate::limits::{self, MAX_FILE_BYTES};
-use crate::lock::RunLock;
+use crate::lock::{Marker, RunLock};
 use crate::seeds::fnv1a64;
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -84,16 +86,24 @@ pub fn create(
         source,
     })?;
     sweep_abandoned_creations(&parent);
-    let tmp = parent.join(format!(
-        ".{name}.tmp-{}-{}",
-        std::process::id(),
-        DIR_COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    std::fs::create_dir(&tmp).map_err(|source| LabError::Write {
-        path: tmp.clone(),
-        action: "creating directory",
-        source,
-    })?;
+    let (tmp, marker) = loop {
+        let tmp = parent.join(format!(
+            ".{name}.tmp-{}-{}",
+            std::process::id(),
+            DIR_COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        if let Some(m) = Marker::create(&marker_of(&tmp))? {
+            break (tmp, m);
+        }
+    };
+    if let Err(source) = std::fs::create_dir(&tmp) {
+        marker.remove();
+        return Err(LabError::Write {
+            path: tmp.clone(),
+            action: "creating directory",
+            source,
+        });
+    }
     let result = (|| {
         let mut lock = RunLock::acquire(&tmp)?;
         write(&tmp)?;
@@ -117,7 +127,15 @@ pub fn create(
     if result.is_err() {
         let _ = std::fs::remove_dir_all(&tmp);
     }
+    marker.remove();
     result
+}
+
+/// The marker of the temporary directory `tmp`: `tmp` with `.lock` appended.
+fn marker_of(tmp: &Path) -> PathBuf {
+    let mut name = tmp.as_os_str().to_os_string();
+    name.push(".lock");
+    PathBuf::from(name)
 }
 
 fn sync_dir(dir: &Path) -> Result<(), LabError> {
@@ -132,19 +150,30 @@ fn sync_dir(dir: &Path) -> Result<(), LabError> {
     Ok(())
 }
 
-/// Removes temporary directories of creations that were killed before their rename
-/// (their lock is free). Best effort: a failure leaves the orphan for next time.
+/// Removes what killed creations left: a temporary directory whose marker no process
+/// holds (or, from a brids before markers, whose `run.lock` no process holds), and a
+/// marker left alone. Best effort: a failure leaves the orphan for next time.
 fn sweep_abandoned_creations(parent: &Path) {
     let Ok(entries) = std::fs::read_dir(parent) else {
         return;
     };
     for e in entries.flatten() {
         let path = e.path();
-        let is_orphan = is_temporary_name(&e.file_name().to_string_lossy())
+        let name = e.file_name().to_string_lossy().into_owned();
+        if let Some(dir) = name.strip_suffix(".lock").filter(|d| is_temporary_name(d)) {
+            // A marker: its directory goes with it (or is already gone).
+            if let Some(m) = Marker::take_abandoned(&path) {
+                let _ = std::fs::remove_dir_all(parent.join(dir));
+                m.remove();
+            }
+            continue;
+        }
+        let unmarked_orphan = is_temporary_name(&name)
             && e.file_type().is_ok_and(|t| t.is_dir())
+            && !marker_of(&path).exists()
             && path.join(crate::lock::LOCK_FILE).is_file()
             && !RunLock::is_held(&path);
-        if is_orphan {
+        if unmarked_orphan {
             let _ = std::fs::remove_dir_all(&path);
         }
     }
@@ -248,10 +277,55 @@ impl ChecksumLog {
     }
 }
 
+/// Reads the file `rel` of the run directory `dir` (at most `max_bytes`) and checks it
+/// against `want`, its FNV-1a 64 as `run.json` records it (16 hex digits). A mismatch is a
+/// [`LabError::RunDir`] naming the file and the check.
+pub fn read_hashed(dir: &Path, rel: &str, want: &str, max_bytes: u64) -> Result<Vec<u8>, LabError> {
+    let path = dir.join(rel);
+    let bytes = limits::read_regular(&path, max_bytes).map_err(|e| LabError::RunDir {
+        path: path.clone(),
+        message: format!("cannot read it ({e})"),
+    })?;
+    let got = crate::inputs::hex(fnv1a64(&bytes));
+    if got != want {
+        return Err(LabError::RunDir {
+            path,
+            message: format!(
+                "its FNV-1a 64 hash {got} is not the {want} run.json records: it was changed \
+                 after brids wrote it (`brids resume {}` writes it again)",
+                dir.display()
+            ),
+        });
+    }
+    Ok(bytes)
+}
+
+/// Whether the file `rel` of `dir` is as its last line in `checksums.csv` says (false when
+/// it is missing, has no line, or differs): for files brids writes again rather than
+/// refuse, such as `index.html`.
+pub fn matches_checksum(dir: &Path, rel: &str) -> bool {
+    let Ok(sums) = read_checksums(dir) else {
+        return false;
+    };
+    let Ok(bytes) = limits::read_regular(&dir.join(rel), limits::MAX_LARGE_FILE_BYTES) else {
+        return false;
+    };
+    sums.get(rel) == Some(&Checksum::of(&bytes))
+}
+
 /// Reads `checksums.csv` of `dir`: file → its last recorded checksum. A last line without
 /// its newline (an append cut short by a crash) is ignored; any other malformed line is
 /// an error naming the line.
 pub fn read_checksums(dir: &Path) -> Result<BTreeMap<String, Checksum>, LabError> {
+    Ok(read_checksum_history(dir)?
+        .into_iter()
+        .filter_map(|(f, mut v)| v.pop().map(|c| (f, c)))
+        .collect())
+}
+
+/// Reads `checksums.csv` of `dir`: file → every checksum recorded for it, oldest first
+/// (as [`read_checksums`]).
+pub fn read_checksum_history(dir: &Path) -> Result<BTreeMap<String, Vec<Checksum>>, LabError> {
     let path = dir.join(CHECKSUMS);
     let text = limits::read_text(&path, MAX_FILE_BYTES).map_err(|e| LabError::RunDir {
         path: path.clone(),
@@ -266,7 +340,7 @@ pub fn read_checksums(dir: &Path) -> Result<BTreeMap<String, Checksum>, LabError
         Some((_, h)) if h == CHECKSUMS_HEADER => {}
         _ => return Err(bad(1, "expected the header `file,fnv1a64,bytes`")),
     }
-    let mut map = BTreeMap::new();
+    let mut map: BTreeMap<String, Vec<Checksum>> = BTreeMap::new();
     for (i, line) in lines {
         let Some(line) = line.strip_suffix('\n') else {
             break; // torn last append
@@ -280,7 +354,7 @@ pub fn read_checksums(dir: &Path) -> Result<BTreeMap<String, Checksum>, LabError
             _ => None,
         };
         let (file, c) = parsed.ok_or_else(|| bad(i + 1, "expected `file,16 hex digits,length`"))?;
-        map.insert(file.to_string(), c);
+        map.entry(file.to_string()).or_default().push(c);
     }
     Ok(map)
 }
@@ -354,6 +428,35 @@ mod tests {
         std::fs::write(out.join("replications/B/r00001.csv"), "keep").unwrap();
         assert_eq!(sweep_temporary_files(&out).unwrap(), 2);
         assert!(out.join("replications/B/r00001.csv").is_file());
+    }
+
+    #[test]
+    fn a_creation_killed_before_its_first_byte_is_swept_by_its_marker() {
+        let tmp = tempfile::tempdir().unwrap();
+        // Killed right after making its directory (no run.lock yet): the marker is
+        // there, its lock freed by the kernel.
+        let dead = tmp.path().join(".x.tmp-99999-0");
+        std::fs::create_dir(&dead).unwrap();
+        std::fs::write(marker_of(&dead), "").unwrap();
+        // Killed after the rename, before removing its marker: a marker alone.
+        let lone = tmp.path().join(".z.tmp-99999-1.lock");
+        std::fs::write(&lone, "").unwrap();
+        // Being made now: its marker is held (by this process, through another open
+        // file description), its directory still empty.
+        let live = tmp.path().join(".y.tmp-1-0");
+        let held = Marker::create(&marker_of(&live)).unwrap().unwrap();
+        std::fs::create_dir(&live).unwrap();
+        let _lock = create(&tmp.path().join("x"), |_| Ok(())).unwrap();
+        assert!(!dead.exists() && !marker_of(&dead).exists() && !lone.exists());
+        assert!(live.is_dir() && marker_of(&live).exists());
+        held.remove();
+        let mut names: Vec<String> = std::fs::read_dir(tmp.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        // The finished run has no marker left beside it.
+        assert_eq!(names, [".y.tmp-1-0", "x"]);
     }
 
     #[test]

@@ -43,10 +43,24 @@ pub fn check_records(
     exp: &Expected,
     complete: bool,
 ) -> Result<(), LabError> {
+    records_problem(records, exp, complete).map_err(|(row, m)| match row {
+        // Line 1 is the header.
+        Some(i) => refuse(path, format!("line {}: {m}", i + 2)),
+        None => refuse(path, m),
+    })
+}
+
+/// What [`check_records`] checks, without a file: the first problem, with the 0-based
+/// index of the row at fault (`None` for the row count).
+pub fn records_problem(
+    records: &[EpisodeRecord],
+    exp: &Expected,
+    complete: bool,
+) -> Result<(), (Option<usize>, String)> {
     let n = exp.plan.beetle_of_episode.len();
     if records.len() > n || (complete && records.len() != n) {
-        return Err(refuse(
-            path,
+        return Err((
+            None,
             format!(
                 "{} episode rows, expected {}{n}",
                 records.len(),
@@ -55,10 +69,7 @@ pub fn check_records(
         ));
     }
     for (i, r) in records.iter().enumerate() {
-        check_row(r, i, exp).map_err(|m| {
-            // Line 1 is the header.
-            refuse(path, format!("line {}: {m}", i + 2))
-        })?;
+        check_row(r, i, exp).map_err(|m| (Some(i), m))?;
     }
     Ok(())
 }

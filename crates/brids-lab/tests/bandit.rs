@@ -148,7 +148,17 @@ fn a_corrupted_bandit_state_is_refused_on_resume() {
     run::run(&presets, &part, &o).unwrap_err();
     let cp = run::checkpoint_dir(&part, "B+", 0);
     let text = read(&cp, "bandit.json").replace("\"states\": 8", "\"states\": 9");
-    std::fs::write(cp.join("bandit.json"), text).unwrap();
+    std::fs::write(cp.join("bandit.json"), &text).unwrap();
+    let e = run::resume(&part, 1, None).unwrap_err().to_string();
+    assert!(
+        e.contains("bandit.json") && e.contains("does not match its checksum"),
+        "{e}"
+    );
+    // Resealed, as if brids had written it: the content check tells.
+    let c = brids_lab::rundir::Checksum::of(text.as_bytes());
+    let mut log = std::fs::read_to_string(cp.join("checksums.csv")).unwrap();
+    log.push_str(&format!("bandit.json,{:016x},{}\n", c.fnv1a64, c.bytes));
+    std::fs::write(cp.join("checksums.csv"), log).unwrap();
     let e = run::resume(&part, 1, None).unwrap_err();
     let msg = format!("{e}");
     assert!(

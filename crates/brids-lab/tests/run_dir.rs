@@ -62,11 +62,14 @@ fn checkpoint_files_of_another_replication_or_edited_are_refused() {
         copy_dir(&base, &d);
         d
     };
-    // Rows labelled with another replication.
+    // Rows labelled with another replication: the checksum tells; resealed (as if brids
+    // had written them), the rows do.
     let d = fresh("relabelled");
     edit(&cp(&d, 0).join("episodes.csv"), |t| {
         t.replace("\nB,0,", "\nB,1,")
     });
+    refused(&d, &["episodes.csv", "does not match its checksum"]);
+    reseal(&cp(&d, 0), "episodes.csv");
     refused(
         &d,
         &["episodes.csv", "line 2: replication is 1, expected 0"],
@@ -82,6 +85,7 @@ fn checkpoint_files_of_another_replication_or_edited_are_refused() {
             lines[3..].join("\n")
         )
     });
+    reseal(&cp(&d, 0), "episodes.csv");
     refused(&d, &["episodes.csv", "line 4: episode is 2, expected 3"]);
     // A result word that is not `success` or `failure`.
     let d = fresh("result");
@@ -89,6 +93,7 @@ fn checkpoint_files_of_another_replication_or_edited_are_refused() {
         t.replacen(",failure,", ",maybe,", 1)
             .replacen(",success,success,", ",maybe,success,", 1)
     });
+    reseal(&cp(&d, 0), "episodes.csv");
     refused(&d, &["episodes.csv", "maybe"]);
     // learner.json of replication 1 copied into replication 0's folder (same episode
     // count, so only its RNG seed tells).
@@ -98,13 +103,20 @@ fn checkpoint_files_of_another_replication_or_edited_are_refused() {
         cp(&d, 0).join("learner.json"),
     )
     .unwrap();
+    refused(&d, &["learner.json", "does not match its checksum"]);
+    reseal(&cp(&d, 0), "learner.json");
     refused(&d, &["learner.json", "another replication"]);
     // `episodes_completed` lowered by hand.
     let d = fresh("lowered");
     edit(&cp(&d, 0).join("learner.json"), |t| {
         t.replace("\"episodes_completed\": 4,", "\"episodes_completed\": 3,")
     });
+    reseal(&cp(&d, 0), "learner.json");
     refused(&d, &["learner.json", "episodes_completed = 3"]);
+    // A checkpoint without its checksum log (removed, or from an older brids).
+    let d = fresh("unsealed");
+    std::fs::remove_file(cp(&d, 0).join("checksums.csv")).unwrap();
+    refused(&d, &["episodes.csv", "has no checksum", "remove"]);
     // The untouched directory resumes.
     run::resume(&base, 1, None).unwrap();
 }

@@ -52,8 +52,8 @@ pub enum FisCommand {
         /// Value of another input, `NAME=VALUE` (default: the middle of its universe).
         #[arg(long = "fix", value_name = "NAME=VALUE")]
         fixed: Vec<String>,
-        /// Grid cells per axis.
-        #[arg(long, default_value_t = 100)]
+        /// Grid cells per axis, 2..=1000.
+        #[arg(long, default_value_t = 100, value_parser = crate::bounds::in_range::<2, 1000>)]
         cells: usize,
     },
     /// Evaluate a system (default: the shipped reward system of SPEC §6,
@@ -98,8 +98,12 @@ pub fn run(cmd: FisCommand) -> anyhow::Result<()> {
                 cells,
             };
             let svg = fis_surface::surface_svg(&system, &opts).map_err(lab)?;
-            brids_lab::record::write_atomic(&out, svg.as_bytes()).map_err(lab)?;
-            outln!("wrote {}", out.display())?;
+            let w = brids_lab::out_file::write_output(&out, svg.as_bytes()).map_err(lab)?;
+            if w == brids_lab::out_file::Written::Stdout {
+                crate::output::to_stderr("wrote standard output");
+            } else {
+                outln!("wrote {}", out.display())?;
+            }
         }
         FisCommand::Summary { file, timing } => summary(file.as_deref(), timing)?,
     }

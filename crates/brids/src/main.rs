@@ -5,6 +5,7 @@
 //! [`output`]: a closed pipe ends a command quietly (exit 0), a failed write is exit 1.
 #![forbid(unsafe_code)]
 
+mod bounds;
 mod fake_lab;
 mod fis;
 mod interrupt;
@@ -52,15 +53,15 @@ struct Cli {
 /// Options shared by `brids` (no command) and `brids run`.
 #[derive(Debug, clap::Args)]
 struct CommonRunArgs {
-    /// Replications (seeds) per experiment; default: each preset's `experiment.seeds`
-    /// (200 in the shipped presets).
+    /// Replications (seeds) per experiment, 1..=100000; default: each preset's
+    /// `experiment.seeds` (200 in the shipped presets).
     #[arg(long)]
     seeds: Option<usize>,
     /// Run seed: every replication's seed derives from it, the experiment id and the
     /// replication index only.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Worker threads (0 = one per core). Results do not depend on it.
+    /// Worker threads, 0..=1024 (0 = one per core). Results do not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Run directory to create (must not exist or be empty); default runs/<UTC time>.
@@ -219,8 +220,13 @@ fn usage(message: String) -> anyhow::Error {
     anyhow::Error::new(UsageError(anyhow::anyhow!(message)))
 }
 
+/// The command line as run.json records it (an argument that is not UTF-8, such as a
+/// path, is written with U+FFFD in place of its bad bytes; the path itself is used as given).
 fn command_line() -> String {
-    std::env::args().collect::<Vec<_>>().join(" ")
+    std::env::args_os()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The `--set KEY=VALUE` arguments, parsed.

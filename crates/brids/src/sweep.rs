@@ -15,8 +15,9 @@ pub enum SweepCommand {
         /// The sweep directory to create.
         #[arg(long)]
         out: PathBuf,
-        /// Shards (units of scheduling; aim for shards of minutes).
-        #[arg(long, default_value_t = 1)]
+        /// Shards (units of scheduling; aim for shards of minutes), 1..=1000000 and at
+        /// most the sweep's runs.
+        #[arg(long, default_value_t = 1, value_parser = crate::bounds::in_range::<1, { brids_lab::limits::MAX_SHARDS }>)]
         shards: usize,
     },
     /// Run one shard (`--shard i/N`, or `--shard env` in a Slurm or Kubernetes array
@@ -28,11 +29,13 @@ pub enum SweepCommand {
         /// JOB_COMPLETION_INDEX).
         #[arg(long)]
         shard: Option<String>,
-        /// Added to the index `--shard env` reads (arrays split above MaxArraySize).
-        #[arg(long, default_value_t = 0)]
+        /// Added to the index `--shard env` reads (arrays split above MaxArraySize),
+        /// 0..=1000000; the sum must be a shard of the plan.
+        #[arg(long, default_value_t = 0, value_parser = crate::bounds::in_range::<0, { brids_lab::limits::MAX_SHARDS }>)]
         shard_offset: usize,
-        /// Worker threads; default SLURM_CPUS_PER_TASK, else one per core.
-        #[arg(long)]
+        /// Worker threads, 0..=1024 (0: one per core); default SLURM_CPUS_PER_TASK, else one
+        /// per core.
+        #[arg(long, value_parser = crate::bounds::in_range::<0, { brids_lab::limits::MAX_THREADS }>)]
         threads: Option<usize>,
         /// Run shards that are already done again.
         #[arg(long)]
@@ -116,9 +119,11 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
         }
         SweepCommand::Status { dir } => {
             let plan = sweep::plan::read(&dir).map_err(lab)?;
-            for (k, v) in shard::states(&dir, &plan) {
+            let (states, damaged) = shard::states(&dir, &plan).map_err(lab)?;
+            for (k, v) in states {
                 println!("{k:8}{:6}  {}", v.len(), shard::array_list(&v));
             }
+            report_damaged(&dir, &damaged);
             Ok(())
         }
         SweepCommand::Missing { dir } => {
@@ -173,12 +178,24 @@ fn plan(sweep_file: &Path, out: &Path, shards: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Failed and missing shards, sorted.
+/// Says on stderr which shard files are damaged and why (they count as not done).
+fn report_damaged(dir: &Path, damaged: &[(usize, String)]) {
+    for (i, why) in damaged {
+        eprintln!(
+            "shard {i} is damaged ({}: {why}); it counts as not done and runs again",
+            shard::shard_path(dir, *i).display()
+        );
+    }
+}
+
+/// Damaged, failed and missing shards, sorted.
 fn todo_shards(dir: &Path) -> anyhow::Result<Vec<usize>> {
     let plan = sweep::plan::read(dir).map_err(lab)?;
-    let mut s = shard::states(dir, &plan);
+    let (mut s, damaged) = shard::states(dir, &plan).map_err(lab)?;
+    report_damaged(dir, &damaged);
     let mut v = s.remove("failed").unwrap_or_default();
     v.extend(s.remove("missing").unwrap_or_default());
+    v.extend(s.remove("damaged").unwrap_or_default());
     v.sort_unstable();
     Ok(v)
 }
@@ -199,7 +216,11 @@ fn shard_index(spec: &str, offset: usize, shards: usize) -> anyhow::Result<usize
             .trim()
             .parse()
             .map_err(|_| usage(format!("--shard env: {var}=`{value}` is not an index")))?;
-        return Ok(i + offset);
+        return i.checked_add(offset).filter(|s| *s < shards).ok_or_else(|| {
+            usage(format!(
+                "--shard env: {var}={i} plus --shard-offset {offset} is not a shard of the plan (0..{shards})"
+            ))
+        });
     }
     let (i, n) = spec
         .split_once('/')
@@ -240,6 +261,7 @@ fn run_shards(
         None => None,
     };
     let s = shard::run(dir, one.as_deref(), threads, force, abort).map_err(lab)?;
+    report_damaged(dir, &s.damaged);
     println!(
         "ran {} shards ({}), skipped {} done ({})",
         s.ran.len(),

@@ -4,8 +4,9 @@
 use crate::lab;
 use crate::output::{outln, to_stderr};
 use brids_env::Arena;
+use brids_lab::out_file;
 use brids_lab::preset;
-use brids_lab::record::{EpisodeRecord, write_atomic};
+use brids_lab::record::EpisodeRecord;
 use brids_lab::viewer::{self, EpisodeView, RecordedEpisode, episode_svg, policy_svg, replay_html};
 use std::path::{Path, PathBuf};
 
@@ -34,8 +35,10 @@ pub struct EpisodeArgs {
     /// SVG picture to write (arena, beetle path, action points, rewards, end).
     #[arg(long)]
     svg: Option<PathBuf>,
-    /// Small frames in the SVG's strip, as the paper's Figs. 13 and 14 (0: none).
-    #[arg(long, default_value_t = 0, requires = "svg")]
+    /// Small frames in the SVG's strip, as the paper's Figs. 13 and 14 (0: none), at most
+    /// 1000 (and at most one per iteration are drawn).
+    #[arg(long, default_value_t = 0, requires = "svg",
+          value_parser = crate::bounds::in_range::<0, { brids_lab::limits::MAX_STRIP_FRAMES }>)]
     frames: usize,
     /// Self-contained HTML replay to write.
     #[arg(long)]
@@ -58,8 +61,9 @@ pub struct ReplayArgs {
     /// SVG picture to write as well.
     #[arg(long)]
     svg: Option<PathBuf>,
-    /// Small frames in the SVG's strip.
-    #[arg(long, default_value_t = 0, requires = "svg")]
+    /// Small frames in the SVG's strip (0: none), at most 1000.
+    #[arg(long, default_value_t = 0, requires = "svg",
+          value_parser = crate::bounds::in_range::<0, { brids_lab::limits::MAX_STRIP_FRAMES }>)]
     frames: usize,
     /// Trace source: its iterations CSV (`brids episode --iterations`); without it the
     /// iterations are estimated from the trace (no actions, rewards, α, ε).
@@ -112,11 +116,24 @@ pub struct OpenArgs {
     no_browser: bool,
 }
 
+/// Writes a user-named output (`-`, a FIFO or device, a regular file: out_file).
 fn write(path: &Path, text: &str, written: &mut Vec<String>) -> anyhow::Result<()> {
-    write_atomic(path, text.as_bytes()).map_err(lab)?;
-    written.push(path.display().to_string());
+    let w = out_file::write_output(path, text.as_bytes()).map_err(lab)?;
+    written.push(w.name(path));
     Ok(())
 }
+
+/// The closing line: on stdout, or on stderr when an output went to stdout.
+fn say(line: &str, written: &[String]) -> anyhow::Result<()> {
+    if written.iter().any(|w| w == STDOUT) {
+        to_stderr(line);
+        Ok(())
+    } else {
+        Ok(outln!("{line}")?)
+    }
+}
+
+const STDOUT: &str = "standard output";
 
 /// Writes the picture and the replay of `view` where asked.
 fn write_view(
@@ -158,8 +175,8 @@ pub fn episode(a: EpisodeArgs) -> anyhow::Result<()> {
     let rec = viewer::record_episode(&p, a.seed, a.replication, a.episode).map_err(lab)?;
     let mut written = Vec::new();
     if let Some(t) = &a.trace {
-        viewer::trace::write_trace_csv(t, &rec.trajectory).map_err(lab)?;
-        written.push(t.display().to_string());
+        let w = viewer::trace::write_trace_csv(t, &rec.trajectory).map_err(lab)?;
+        written.push(w.name(t));
     }
     if let Some(t) = &a.iterations {
         write(t, &viewer::iterations_csv(&rec.iterations), &mut written)?;
@@ -171,8 +188,10 @@ pub fn episode(a: EpisodeArgs) -> anyhow::Result<()> {
         a.html.as_deref(),
         &mut written,
     )?;
-    outln!("{}; wrote {}", describe(&rec.record), written.join(", "))?;
-    Ok(())
+    say(
+        &format!("{}; wrote {}", describe(&rec.record), written.join(", ")),
+        &written,
+    )
 }
 
 /// Warns when this build replays a run's episode differently from what the run recorded.
@@ -242,8 +261,7 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
         a.html.as_deref(),
         &mut written,
     )?;
-    outln!("{what}; wrote {}", written.join(", "))?;
-    Ok(())
+    say(&format!("{what}; wrote {}", written.join(", ")), &written)
 }
 
 /// `brids policy`.
@@ -265,14 +283,22 @@ pub fn policy(a: PolicyArgs) -> anyhow::Result<()> {
     };
     let mut written = Vec::new();
     write(&a.svg, &policy_svg::policy_svg(&policy), &mut written)?;
-    outln!("policy of {}; wrote {}", policy.title, written.join(", "))?;
-    Ok(())
+    say(
+        &format!("policy of {}; wrote {}", policy.title, written.join(", ")),
+        &written,
+    )
 }
 
 /// `brids open`: prints the path of the run's index.html (writing it first if missing)
 /// and opens it in a browser where a desktop is present.
 pub fn open(a: OpenArgs) -> anyhow::Result<()> {
-    let path = viewer::index_html::ensure_index(&a.run_dir).map_err(lab)?;
+    let (path, written) = viewer::index_html::ensure_index(&a.run_dir).map_err(lab)?;
+    if written {
+        to_stderr(&format!(
+            "wrote {} from the run's files (checked against run.json)",
+            path.display()
+        ));
+    }
     outln!("{}", path.display())?;
     let desktop = std::env::var_os("DISPLAY").is_some()
         || std::env::var_os("WAYLAND_DISPLAY").is_some()

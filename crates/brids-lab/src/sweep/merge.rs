@@ -49,8 +49,9 @@ type RunMap = BTreeMap<(String, String, u32), Vec<EpisodeRecord>>;
 fn collect(dir: &Path, plan: &Plan) -> Result<RunMap, LabError> {
     let mut problems = Vec::new();
     let mut runs: RunMap = BTreeMap::new();
+    let mut checks = shard::PlanChecks::default();
     for i in 0..plan.shards {
-        match shard::read(dir, plan, i) {
+        match shard::read(dir, plan, i, &mut checks) {
             Ok(f) => {
                 for RunRecords {
                     config,
@@ -99,9 +100,16 @@ pub fn results(dir: &Path, plan: &Plan) -> Result<SweepResult, LabError> {
         let mut by_exp: BTreeMap<String, Vec<&EpisodeRecord>> = BTreeMap::new();
         let mut experiments = Vec::new();
         for (p, pp) in plan.presets.iter().enumerate() {
-            let recs: Vec<&EpisodeRecord> = (0..plan.seeds as u32)
-                .flat_map(|r| &runs[&(conf.id.clone(), pp.id.clone(), r)])
-                .collect();
+            let mut recs: Vec<&EpisodeRecord> = Vec::new();
+            for r in 0..plan.seeds as u32 {
+                let run = runs
+                    .get(&(conf.id.clone(), pp.id.clone(), r))
+                    .ok_or_else(|| LabError::Sweep {
+                        path: dir.to_path_buf(),
+                        problems: vec![format!("no shard holds run {}/{}/r{r}", conf.id, pp.id)],
+                    })?;
+                recs.extend(run);
+            }
             let meta = Experiment::new(&plan.load_preset(c, p)?)?.meta();
             experiments.push(summary::summarise(meta, &recs));
             by_exp.insert(pp.id.clone(), recs);
@@ -110,8 +118,8 @@ pub fn results(dir: &Path, plan: &Plan) -> Result<SweepResult, LabError> {
             .comparisons
             .iter()
             .filter_map(|s| {
-                let mut cmp =
-                    summary::compare_records(&s.a, &by_exp[&s.a], &s.b, &by_exp[&s.b], true)?;
+                let (a, b) = (by_exp.get(&s.a)?, by_exp.get(&s.b)?);
+                let mut cmp = summary::compare_records(&s.a, a, &s.b, b, true)?;
                 if !s.paired {
                     cmp.paired = None;
                 }

@@ -30,6 +30,8 @@ pub fn frame_iterations(iterations: usize, n: usize) -> Vec<usize> {
     if n == 1 || iterations == 1 {
         return vec![iterations - 1];
     }
+    // More frames than iterations would repeat some: the same picks, in bounded memory.
+    let n = n.min(iterations);
     let mut out: Vec<usize> = (0..n)
         .map(|j| ((j * (iterations - 1)) as f64 / (n - 1) as f64).round() as usize)
         .collect();

@@ -12,9 +12,10 @@ use super::{record_episode, replay_html};
 use crate::LabError;
 use crate::plot::escape;
 use crate::preset::Preset;
-use crate::record::{self, EpisodeRecord, write_atomic};
+use crate::record::{EpisodeRecord, write_atomic};
 use crate::report;
 use crate::run::{self, Manifest};
+use crate::rundir::{self, ChecksumLog};
 use crate::summary::{ExperimentComparison, ExperimentSummary};
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -93,6 +94,7 @@ fn describe(r: &EpisodeRecord) -> String {
 /// returns the table row linking them.
 fn replays_row(
     dir: &Path,
+    log: &ChecksumLog,
     preset: &Preset,
     run_seed: u64,
     rep0: &[&EpisodeRecord],
@@ -104,10 +106,9 @@ fn replays_row(
             Some(r) => {
                 let rec = record_episode(preset, run_seed, 0, r.episode as usize)?;
                 let file = replay_file(preset.id(), r.episode);
-                write_atomic(
-                    &dir.join(&file),
-                    replay_html::replay_html(&rec.view()).as_bytes(),
-                )?;
+                let page = replay_html::replay_html(&rec.view());
+                log.record(&file, page.as_bytes())?;
+                write_atomic(&dir.join(&file), page.as_bytes())?;
                 let _ = write!(
                     row,
                     "<td><a href=\"{file}\">{}</a></td>",
@@ -133,13 +134,6 @@ fn policy_section(preset: &Preset, run_seed: u64, open: bool) -> Result<String, 
         escape(&format!("Experiment {}", preset.id())),
         policy_svg(&policy)
     ))
-}
-
-fn read_text(path: &Path) -> Result<String, LabError> {
-    std::fs::read_to_string(path).map_err(|e| LabError::RunDir {
-        path: path.to_path_buf(),
-        message: format!("cannot read it ({e}); is the run finished? (`brids resume` it)"),
-    })
 }
 
 fn header_html(dir: &Path, m: &Manifest) -> String {
@@ -174,14 +168,17 @@ fn header_html(dir: &Path, m: &Manifest) -> String {
 
 /// Table 2, Table 1, the comparisons and the run's figures, in HTML.
 fn tables_and_figures(
-    dir: &Path,
+    reports: &BTreeMap<String, Vec<u8>>,
     summaries: &[ExperimentSummary],
     comparisons: &[ExperimentComparison],
 ) -> String {
     let mut html = String::new();
     html.push_str("<h2>Table 2: success rate per experiment</h2>\n<p>Our rate over all episodes of all seeds with its Wilson 95 % interval, beside the paper's single run on real beetles.</p>\n");
     html.push_str(&markdown_table_html(&report::table2_markdown(summaries)));
-    let figure = |file: &str| std::fs::read_to_string(dir.join(file)).ok();
+    let figure = |file: &str| {
+        let bytes = reports.get(file)?;
+        Some(String::from_utf8_lossy(bytes).into_owned())
+    };
     if let Some(svg) = figure("table2.svg") {
         html.push_str(&svg);
     }
@@ -211,13 +208,25 @@ fn tables_and_figures(
     html
 }
 
-/// Writes `index.html` (and the replays it links to) into the finished run in `dir`;
-/// returns its path.
+/// Writes `index.html` (and the replays it links to) into the finished run in `dir`,
+/// from its files checked against their hashes in `run.json` ([`run::load_finished`]);
+/// returns its path. Each page written gets its line in `checksums.csv`.
 pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
-    let (manifest, presets) = run::load_run(dir)?;
+    let run::FinishedRun {
+        manifest,
+        presets,
+        records,
+        reports,
+    } = run::load_finished(dir)?;
     let summary_path = dir.join("summary.json");
+    let summary_bytes = reports
+        .get("summary.json")
+        .ok_or_else(|| LabError::RunDir {
+            path: dir.join("run.json"),
+            message: "it records no hash of summary.json".into(),
+        })?;
     let summary: SummaryFile =
-        serde_json::from_str(&read_text(&summary_path)?).map_err(|e| LabError::RunDir {
+        serde_json::from_slice(summary_bytes).map_err(|e| LabError::RunDir {
             path: summary_path.clone(),
             message: e.to_string(),
         })?;
@@ -226,12 +235,16 @@ pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
         .iter()
         .filter_map(|id| summary.experiments.get(id).cloned())
         .collect();
-    let records = record::read_episodes_csv(&dir.join("episodes.csv"))?;
+    let log = ChecksumLog::open(dir)?;
     let mut html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>brids run</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
     );
     html.push_str(&header_html(dir, &manifest));
-    html.push_str(&tables_and_figures(dir, &summaries, &summary.comparisons));
+    html.push_str(&tables_and_figures(
+        &reports,
+        &summaries,
+        &summary.comparisons,
+    ));
     html.push_str("<h2>Episodes to watch (replication 0)</h2>\n<p>Replays in the browser, one self-contained file each: the best episode (the fastest success) and the worst (the slowest failure; without failures, the slowest success).</p>\n<table>\n<tr><th>experiment</th><th>best</th><th>worst</th></tr>\n");
     // Each experiment's replays and policy re-simulate its replication 0: in parallel.
     let sections: Vec<(String, String)> = presets
@@ -242,7 +255,7 @@ pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
                 .iter()
                 .filter(|r| r.experiment == p.id() && r.replication == 0)
                 .collect();
-            let row = replays_row(dir, p, manifest.run_seed, &rep0)?;
+            let row = replays_row(dir, &log, p, manifest.run_seed, &rep0)?;
             let policy = if p.file.experiment.actor.learns() {
                 let first = presets[..i]
                     .iter()
@@ -264,18 +277,36 @@ pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
         html.push_str(policy);
     }
     html.push_str("</body>\n</html>\n");
-    let path = dir.join("index.html");
+    let path = dir.join(INDEX);
+    log.record(INDEX, html.as_bytes())?;
     write_atomic(&path, html.as_bytes())?;
     Ok(path)
 }
 
-/// The path of `dir`'s `index.html`, written first when missing.
-pub fn ensure_index(dir: &Path) -> Result<PathBuf, LabError> {
-    let path = dir.join("index.html");
-    if path.is_file() {
-        Ok(path)
+const INDEX: &str = "index.html";
+
+/// The path of `dir`'s `index.html` after checking the run's files against `run.json`
+/// ([`run::load_finished`]; a mismatch is an error naming the file): the page as it is
+/// when it and its replays match their lines in `checksums.csv`, else written again.
+/// Returns whether it was written.
+pub fn ensure_index(dir: &Path) -> Result<(PathBuf, bool), LabError> {
+    run::load_finished(dir)?;
+    let replays = |html: &[u8]| -> Vec<String> {
+        let text = String::from_utf8_lossy(html);
+        text.match_indices("href=\"replays/")
+            .filter_map(|(i, m)| {
+                let rest = &text[i + m.len() - "replays/".len()..];
+                rest.split_once('"').map(|(f, _)| f.to_string())
+            })
+            .collect()
+    };
+    let intact = rundir::matches_checksum(dir, INDEX)
+        && std::fs::read(dir.join(INDEX))
+            .is_ok_and(|h| replays(&h).iter().all(|f| rundir::matches_checksum(dir, f)));
+    if intact {
+        Ok((dir.join(INDEX), false))
     } else {
-        write_index(dir)
+        Ok((write_index(dir)?, true))
     }
 }
 

@@ -24,7 +24,7 @@ pub use recorder::Recorder;
 
 use crate::Experiment;
 use crate::preset::Preset;
-use crate::record::{self, EpisodeRecord};
+use crate::record::EpisodeRecord;
 use crate::{LabError, run};
 use brids_env::{Arena, EndReason};
 use brids_geom::ActionSet;
@@ -125,18 +125,10 @@ pub fn run_dir_episode(
             preset.id()
         )));
     }
+    // The saved rows first: a damaged file is refused before anything is simulated.
+    let saved = run::replication_records(dir, &manifest, &presets, preset.id(), replication)?
+        .and_then(|rows| rows.into_iter().find(|r| r.episode as usize == episode));
     let rec = record_episode(preset, manifest.run_seed, replication, episode)?;
-    let file = dir
-        .join("replications")
-        .join(preset.id())
-        .join(format!("r{replication:05}.csv"));
-    let saved = if file.is_file() {
-        record::read_episodes_csv(&file)?
-            .into_iter()
-            .find(|r| r.episode as usize == episode)
-    } else {
-        None
-    };
     Ok((rec, saved))
 }
 

@@ -2,7 +2,6 @@
 //! `Trajectory::write_csv`, read back here with errors that name the line and column.
 
 use crate::LabError;
-use crate::record::write_atomic;
 use brids_geom::Pose;
 use brids_sim::Behaviour;
 use brids_sim::Trajectory;
@@ -30,12 +29,15 @@ pub fn behaviour_named(name: &str) -> Option<Behaviour> {
 }
 
 /// Writes `trajectory` as a trace CSV, atomically.
-pub fn write_trace_csv(path: &Path, trajectory: &Trajectory) -> Result<(), LabError> {
+pub fn write_trace_csv(
+    path: &Path,
+    trajectory: &Trajectory,
+) -> Result<crate::out_file::Written, LabError> {
     let mut buf = Vec::new();
     trajectory
         .write_csv(&mut buf)
         .map_err(|e| LabError::io(path, e))?;
-    write_atomic(path, &buf)
+    crate::out_file::write_output(path, &buf)
 }
 
 /// The header `Trajectory::write_csv` writes for these counts.
