@@ -40,12 +40,18 @@ fn main() -> std::process::ExitCode {
     let g = G.get_or_init(fuzz::Goldens::make);
     let start = Instant::now();
     let end = first.saturating_add(cases);
+    let mut shown = 0;
     let r = fuzz::fuzz(
         g,
         seed,
         first..end,
         Duration::from_secs(timeout_s),
         |i, r| {
+            // Each failure as soon as it is seen (a long run may be stopped).
+            for f in &r.failures[shown..] {
+                eprintln!("FAIL {f}");
+            }
+            shown = r.failures.len();
             if (i + 1 - first) % 100 == 0 {
                 eprintln!(
                     "{} cases, {} failures, {:.0} s",

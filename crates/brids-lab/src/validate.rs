@@ -105,15 +105,30 @@ fn check_row(r: &EpisodeRecord, i: usize, exp: &Expected) -> Result<(), String> 
     if !(r.lap_time_s.is_finite() && r.lap_time_s >= 0.0) {
         return Err(format!("lap_time_s {} is not a time", r.lap_time_s));
     }
+    // brids writes lap times on a 1 ms grid and α, ε on a 1e-9 grid (episode_loop).
+    if !on_grid(r.lap_time_s, 1e3) {
+        return Err(format!(
+            "lap_time_s {} is off the 1 ms grid brids writes",
+            r.lap_time_s
+        ));
+    }
     for (col, v) in [("alpha", r.alpha), ("epsilon", r.epsilon)] {
         match (exp.learner, v) {
-            (true, Some(x)) if (0.0..=1.0).contains(&x) => {}
+            (true, Some(x)) if (0.0..=1.0).contains(&x) && on_grid(x, 1e9) => {}
+            (true, Some(x)) if (0.0..=1.0).contains(&x) => {
+                return Err(format!("{col} {x} is off the 1e-9 grid brids writes"));
+            }
             (true, _) => return Err(format!("{col} must be a value in [0, 1] for a learner")),
             (false, None) => {}
             (false, Some(_)) => return Err(format!("{col} must be empty for a scripted actor")),
         }
     }
     Ok(())
+}
+
+/// Whether `x` is a whole number of `1/per_unit` (as `episode_loop` rounds it).
+fn on_grid(x: f64, per_unit: f64) -> bool {
+    (x * per_unit).round() / per_unit == x
 }
 
 /// Checks a learner state read from `path` for the replication whose learner RNG was
@@ -250,6 +265,20 @@ mod tests {
         let mut v = good();
         v[0].lap_time_s = f64::NAN;
         assert!(err(&v, true).contains("lap_time_s"));
+        // 200.0005 s is half a millisecond off the grid; 200.001 s is on it.
+        let mut v = good();
+        v[0].lap_time_s = 200.0005;
+        assert!(err(&v, true).contains("line 2: lap_time_s 200.0005 is off the 1 ms grid"));
+        v[0].lap_time_s = 200.001;
+        check_records(Path::new("x"), &v, &exp(), true).unwrap();
+        // ε 0.3 + 1e-12 is off the 1e-9 grid.
+        let mut v = good();
+        v[2].epsilon = Some(0.3 + 1e-12);
+        let m = err(&v, true);
+        assert!(
+            m.contains("line 4: epsilon 0.3") && m.contains("off the 1e-9 grid"),
+            "{m}"
+        );
     }
 
     #[test]

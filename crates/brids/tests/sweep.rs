@@ -231,6 +231,63 @@ fn merge_refuses_a_shard_of_another_plan() {
     assert!(!Path::new(&b).join("sweep.csv").exists());
 }
 
+#[test]
+fn a_damaged_shard_counts_as_not_done_is_never_merged_and_runs_again() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = plan(tmp.path(), "d", 2);
+    ok(brids(&["sweep", "run", &dir], tmp.path()));
+    let f0 = Path::new(&dir).join("shards/00000.json");
+    let f1 = Path::new(&dir).join("shards/00001.json");
+    // Shard 0 cut short (a full disk, a partial copy); shard 1 with a result flipped.
+    let whole = std::fs::read(&f0).unwrap();
+    std::fs::write(&f0, &whole[..whole.len() / 2]).unwrap();
+    let text = std::fs::read_to_string(&f1).unwrap();
+    let flipped = text.replacen("\"failure\"", "\"success\"", 1);
+    assert_ne!(text, flipped);
+    std::fs::write(&f1, flipped).unwrap();
+    let out = brids(&["sweep", "status", &dir], tmp.path());
+    let status = ok(out.clone());
+    assert!(status.contains("done         0"), "{status}");
+    assert!(status.contains("damaged      2  0-1"), "{status}");
+    let err = stderr(&out);
+    assert!(
+        err.contains("shard 0 is damaged") && err.contains("00000.json"),
+        "{err}"
+    );
+    assert!(
+        err.contains("shard 1 is damaged") && err.contains("checksum"),
+        "{err}"
+    );
+    assert_eq!(ok(brids(&["sweep", "missing", &dir], tmp.path())), "0-1\n");
+    let out = brids(&["sweep", "merge", &dir], tmp.path());
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(!Path::new(&dir).join("sweep.csv").exists());
+    // `run` without --force runs the damaged shards again; the merge is the clean one.
+    let ran = ok(brids(&["sweep", "run", &dir], tmp.path()));
+    assert!(ran.contains("ran 2 shards"), "{ran}");
+    ok(brids(&["sweep", "merge", &dir], tmp.path()));
+    let clean = plan(tmp.path(), "clean", 2);
+    ok(brids(&["sweep", "run", &clean], tmp.path()));
+    ok(brids(&["sweep", "merge", &clean], tmp.path()));
+    assert_eq!(merged(&clean), merged(&dir));
+    // An offset past the bound is a usage error, never a wrap to shard 0.
+    let out = brids_env(
+        &[
+            "sweep",
+            "run",
+            &dir,
+            "--shard",
+            "env",
+            "--shard-offset",
+            "18446744073709551615",
+        ],
+        tmp.path(),
+        &[("JOB_COMPLETION_INDEX", "1")],
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("0..=1000000"), "{}", stderr(&out));
+}
+
 fn plan_fails(text: &str) -> String {
     let tmp = tempfile::tempdir().unwrap();
     let file = tmp.path().join("bad.toml");

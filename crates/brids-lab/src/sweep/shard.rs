@@ -110,13 +110,14 @@ pub struct PlanChecks {
 
 impl PlanChecks {
     fn of(&mut self, plan: &Plan, c: usize, p: usize) -> Result<&(Vec<usize>, bool), LabError> {
-        if !self.loaded.contains_key(&(c, p)) {
-            let preset = plan.load_preset(c, p)?;
-            let learner = preset.file.experiment.actor == crate::preset::Actor::Learner;
-            self.loaded
-                .insert((c, p), (preset.beetle_of_episode.clone(), learner));
-        }
-        Ok(&self.loaded[&(c, p)])
+        Ok(match self.loaded.entry((c, p)) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(e) => {
+                let preset = plan.load_preset(c, p)?;
+                let learner = preset.file.experiment.actor == crate::preset::Actor::Learner;
+                e.insert((preset.beetle_of_episode.clone(), learner))
+            }
+        })
     }
 
     /// Checks shard file `f` (named shard `i`) against `plan`: `Ok(Err(problem))` when
