@@ -24,6 +24,7 @@ pub mod live_learner;
 pub mod live_run;
 pub mod lock;
 pub mod model;
+pub mod out_file;
 pub mod overrides;
 pub mod paper;
 pub mod plot;
