@@ -210,12 +210,14 @@ fn the_replay_plays_and_the_scrubber_moves_the_beetle_to_the_recorded_pose() {
     );
     assert_eq!(attr(&dom, "status", "data-playing").as_deref(), Some("1"));
     let at: usize = attr(&dom, "status", "data-frame").unwrap().parse().unwrap();
-    // 5 s × 5 = 25 s (seen: 25.2–25.3 s, under load too); the player shows the last
-    // step at or before its clock, and a timer may fire late, so 20–30 s.
+    // 5 s × 5 = 25 s (seen: 25.2–25.3 s idle, 30.3 s at load average 14: the browser's
+    // virtual clock runs on while a starved renderer catches up); the player shows the
+    // last step at or before its clock, and a timer may fire late. What is tested is that
+    // it plays at about 5× (1× would give 5 s, 10× 50 s), so 15–40 s.
     let played_s = frames[at].time_s - t;
     eprintln!("played {played_s:.2} s of the episode in the 5 s budget at 5×");
     assert!(
-        (20.0..=30.0).contains(&played_s),
+        (15.0..=40.0).contains(&played_s),
         "played {played_s:.2} s of the episode (step {j} to {at}) in a 5 s budget at 5×"
     );
     screenshot(&bin, &html, "replay.png", "1280,900", &format!("#t={t:.3}"));
