@@ -55,9 +55,9 @@ fn rows(path: &Path) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// The two-robot fake lab (sercom and Wi-Fi) at 25 × real time; every line it prints
-/// is kept in the returned list.
-fn fake_lab_two(rig: &Path) -> (Child, std::sync::Arc<std::sync::Mutex<Vec<String>>>) {
+/// The two-robot fake lab (sercom and Wi-Fi) at 25 × real time; the thread reading
+/// its output hands back every line it printed once it ended.
+fn fake_lab_two(rig: &Path) -> (Child, std::thread::JoinHandle<Vec<String>>) {
     let mut c = Command::new(env!("CARGO_BIN_EXE_brids"));
     c.args(["fake-lab", "--rig"])
         .arg(configs().join("rig/fake-lab.toml"))
@@ -71,13 +71,7 @@ fn fake_lab_two(rig: &Path) -> (Child, std::sync::Arc<std::sync::Mutex<Vec<Strin
             "--until-stdin-closes",
         ]);
     let (child, _, reader) = support::start_fake_lab(c);
-    let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-    let keep = lines.clone();
-    std::thread::spawn(move || {
-        for l in reader.lines().map_while(Result::ok) {
-            keep.lock().unwrap().push(l);
-        }
-    });
+    let lines = std::thread::spawn(move || reader.lines().map_while(Result::ok).collect());
     (child, lines)
 }
 
@@ -92,16 +86,30 @@ fn kill(signal: &str, pid: u32) {
     assert!(ok, "kill -{signal} {pid}");
 }
 
+/// What a signalled `brids live` left behind.
+struct Signalled {
+    /// Its exit code.
+    code: Option<i32>,
+    /// What the fake lab said each robot was last told ("robot 1: last commands: ...").
+    last: Vec<String>,
+    /// The live log.
+    log: String,
+    /// What it printed on stderr.
+    stderr: String,
+}
+
 /// `brids live B` on the two-robot fake lab; once the first decision is logged (the
-/// robots driving), `signals` are sent `gap` apart. Returns the exit code, what the
-/// fake lab said each robot was last told, and the live log.
-fn signalled(signals: &[&str], gap: Duration) -> (Option<i32>, Vec<String>, String) {
+/// robots driving), `signals` are sent `gap` apart.
+fn signalled(signals: &[&str], gap: Duration) -> Signalled {
     let dir = tempfile::tempdir().unwrap();
     let rig = dir.path().join("rig.toml");
     let (mut lab, said) = fake_lab_two(&rig);
     let out = dir.path().join("run");
     let (rig_s, out_s) = (rig.display().to_string(), out.display().to_string());
+    // Its stderr to a file: a pipe nobody reads would fill and block it.
+    let err_path = dir.path().join("stderr.txt");
     let mut host = live(&["B", "--rig", &rig_s, "--out", &out_s])
+        .stderr(std::fs::File::create(&err_path).unwrap())
         .spawn()
         .unwrap();
     let log = out.join("live.jsonl");
@@ -123,20 +131,15 @@ fn signalled(signals: &[&str], gap: Duration) -> (Option<i32>, Vec<String>, Stri
     wait_for(Duration::from_secs(10), || {
         lab.try_wait().unwrap().is_some()
     });
-    // The reader thread has the lab's last lines once its stdout closed.
-    std::thread::sleep(Duration::from_millis(100));
-    let last: Vec<String> = said
-        .lock()
-        .unwrap()
-        .iter()
+    let last = (said.join().unwrap().into_iter())
         .filter(|l| l.contains("last commands"))
-        .cloned()
         .collect();
-    (
+    Signalled {
         code,
         last,
-        std::fs::read_to_string(&log).unwrap_or_default(),
-    )
+        log: std::fs::read_to_string(&log).unwrap_or_default(),
+        stderr: std::fs::read_to_string(&err_path).unwrap_or_default(),
+    }
 }
 
 /// Both robots' last commands are stop and pump off (the Wi-Fi robot's packet sets
@@ -160,21 +163,31 @@ fn assert_halted(last: &[String], log: &str) {
 
 #[test]
 fn sigint_twice_20_ms_apart_halts_every_robot_and_quits() {
-    let (code, last, log) = signalled(&["INT", "INT"], Duration::from_millis(20));
-    // 130 from the second press; 1 if the run had ended on the first already.
-    assert!(matches!(code, Some(130) | Some(1)), "exit {code:?}");
-    assert_halted(&last, &log);
+    let r = signalled(&["INT", "INT"], Duration::from_millis(20));
+    // 130 from the second press (the run may end on the first already: then 1).
+    assert!(
+        matches!(r.code, Some(130) | Some(1)),
+        "exit {:?}: {}",
+        r.code,
+        r.stderr
+    );
+    assert_halted(&r.last, &r.log);
+    assert!(r.stderr.contains("every robot halted"), "{}", r.stderr);
 }
 
 #[test]
 fn sigterm_and_sighup_halt_every_robot_and_end_the_run() {
     for sig in ["TERM", "HUP"] {
-        let (code, last, log) = signalled(&[sig], Duration::ZERO);
-        assert_eq!(code, Some(1), "SIG{sig}: exit {code:?}");
-        assert_halted(&last, &log);
+        let r = signalled(&[sig], Duration::ZERO);
+        assert_eq!(r.code, Some(1), "SIG{sig}: {}", r.stderr);
+        assert_halted(&r.last, &r.log);
         assert!(
-            log.contains(r#""rule":"signal""#),
+            r.log.contains(r#""rule":"signal""#),
             "SIG{sig}: the stop is logged"
+        );
+        assert!(
+            r.log.contains(r#""kind":"halt""#),
+            "SIG{sig}: the halt is logged"
         );
     }
 }

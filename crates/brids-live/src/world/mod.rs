@@ -459,8 +459,17 @@ impl LiveWorld {
             return self.link_down(k, error);
         }
         let id = self.markers[k].0;
-        let reason = crate::safety::StopReason::LinkFailed { robot: id };
+        let reason = if self.parts.interrupt.load(Ordering::SeqCst) {
+            // A signal's latched halt refused the command: the stop is the signal's.
+            crate::safety::StopReason::Signal
+        } else {
+            crate::safety::StopReason::LinkFailed { robot: id }
+        };
         self.log(Record::Stop { t_s, reason })?;
+        if reason == crate::safety::StopReason::Signal {
+            let _ = self.tell(ConsoleEvent::Stopped(reason));
+            return Err(self.abort(AbortKind::Signal, describe(&reason)));
+        }
         // The driver's error names the robot already.
         Err(self.abort(AbortKind::LinkFailed, error))
     }
