@@ -9,6 +9,7 @@
 //! ([`crate::world::LiveParts::halt`]); a signal handler holds a clone.
 
 use crate::link::{HaltOutcome, LinkHandle, Liveness};
+use crate::log_writer::Progress;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -16,6 +17,8 @@ use std::time::{Duration, Instant};
 #[derive(Clone, Default)]
 pub struct HaltHandle {
     links: Arc<Mutex<Vec<LinkHandle>>>,
+    /// The live log's writer, once the world has a log.
+    log: Arc<Mutex<Option<Progress>>>,
 }
 
 /// One robot's part of a halt.
@@ -101,6 +104,19 @@ impl HaltHandle {
             robots,
             took: start.elapsed(),
         }
+    }
+
+    /// Makes `log` the live log [`HaltHandle::drain_log`] waits for.
+    pub(crate) fn register_log(&self, log: Progress) {
+        *self.log.lock().unwrap_or_else(|p| p.into_inner()) = Some(log);
+    }
+
+    /// Waits (at most `limit`) until the live log's writer thread has written every
+    /// record handed to it so far: what a process about to end without unwinding (the
+    /// second Ctrl-C) calls after its halt. Whether they all were (true without a log).
+    pub fn drain_log(&self, limit: Duration) -> bool {
+        let log = self.log.lock().unwrap_or_else(|p| p.into_inner()).clone();
+        log.is_none_or(|l| l.drain(limit))
     }
 
     /// Ends a latched halt on every link.

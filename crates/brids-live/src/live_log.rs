@@ -206,6 +206,11 @@ impl LiveLog {
         self.writer.drain(limit)
     }
 
+    /// How far its writer thread is, for [`crate::halt::HaltHandle::drain_log`].
+    pub(crate) fn progress(&self) -> crate::log_writer::Progress {
+        self.writer.progress()
+    }
+
     /// Waits (at most 2 s) for every line to be written; the underlying writer, if
     /// the thread gave it back.
     pub fn close(mut self) -> Option<Box<dyn Write + Send>> {

@@ -33,6 +33,29 @@ const CHECK_PATH_EVERY: Duration = Duration::from_millis(250);
 const QUEUE_WAIT: Duration = Duration::from_millis(50);
 const CLOSE_WAIT: Duration = Duration::from_secs(2);
 
+/// Lines handed over and lines written, from any thread.
+#[derive(Clone)]
+pub(crate) struct Progress {
+    sent: Arc<AtomicU64>,
+    written: Arc<AtomicU64>,
+}
+
+impl Progress {
+    /// Waits (at most `limit`) until every line handed over so far is written (or
+    /// dropped after the thread's failure); whether they all were.
+    pub fn drain(&self, limit: Duration) -> bool {
+        let end = Instant::now() + limit;
+        let target = self.sent.load(Ordering::SeqCst);
+        while self.written.load(Ordering::SeqCst) < target {
+            if Instant::now() >= end {
+                return false;
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        true
+    }
+}
+
 /// One line for the thread, and whether it must reach the disk now.
 struct Line {
     bytes: Vec<u8>,
@@ -50,7 +73,7 @@ pub(crate) struct Writer {
     tx: Option<SyncSender<Line>>,
     /// Lines handed over, and lines the thread has written and flushed (or dropped
     /// after its failure).
-    sent: u64,
+    sent: Arc<AtomicU64>,
     written: Arc<AtomicU64>,
     failed: Arc<Mutex<Option<String>>>,
     thread: Option<JoinHandle<Box<dyn Write + Send>>>,
@@ -80,7 +103,7 @@ impl Writer {
             .map_err(|e| LiveError::io(format!("{name}: its writer thread"), e))?;
         Ok(Self {
             tx: Some(tx),
-            sent: 0,
+            sent: Arc::new(AtomicU64::new(0)),
             written,
             failed,
             thread: Some(thread),
@@ -107,7 +130,7 @@ impl Writer {
         loop {
             match tx.try_send(line) {
                 Ok(()) => {
-                    self.sent += 1;
+                    self.sent.fetch_add(1, Ordering::SeqCst);
                     return Ok(());
                 }
                 Err(TrySendError::Disconnected(_)) => {
@@ -130,13 +153,21 @@ impl Writer {
     /// whether they all were.
     pub fn drain(&self, limit: Duration) -> bool {
         let end = Instant::now() + limit;
-        while self.written.load(Ordering::SeqCst) < self.sent {
+        while self.written.load(Ordering::SeqCst) < self.sent.load(Ordering::SeqCst) {
             if Instant::now() >= end || self.thread.as_ref().is_none_or(|t| t.is_finished()) {
                 return false;
             }
             std::thread::sleep(Duration::from_micros(200));
         }
         true
+    }
+
+    /// How far the thread is, readable from any thread (a signal handler's).
+    pub fn progress(&self) -> Progress {
+        Progress {
+            sent: self.sent.clone(),
+            written: self.written.clone(),
+        }
     }
 
     /// Closes the queue and waits (at most [`CLOSE_WAIT`]) for the thread to write

@@ -75,6 +75,8 @@ fn install_signals() -> (Arc<AtomicBool>, StopSignal, HaltHandle) {
             );
             return;
         }
+        // What the log's writer thread holds reaches the file before the process ends.
+        robots.drain_log(std::time::Duration::from_millis(500));
         restore_terminal();
         let failures = report.failures();
         let not = if failures.is_empty() {

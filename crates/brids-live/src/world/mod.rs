@@ -167,6 +167,9 @@ impl LiveWorld {
             parts.drivers.push(Box::new(link));
         }
         parts.halt.register(handles);
+        if let Some(log) = &parts.log {
+            parts.halt.register_log(log.progress());
+        }
         Ok(Self {
             observer: Observer::new(rig.arena.clone(), rules, actions),
             travel: Travel::new(rig.arena.clone(), params.robot.clone()),
@@ -226,6 +229,7 @@ impl LiveWorld {
 
     /// Writes the live log to `log` from now on.
     pub fn set_log(&mut self, log: LiveLog) {
+        self.parts.halt.register_log(log.progress());
         self.parts.log = Some(log);
     }
 
