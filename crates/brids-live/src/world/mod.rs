@@ -169,6 +169,9 @@ impl LiveWorld {
             parts.drivers.push(Box::new(link));
         }
         parts.halt.register(handles);
+        if let Some(log) = &parts.log {
+            parts.halt.register_log(log.progress());
+        }
         Ok(Self {
             observer: Observer::new(rig.arena.clone(), rules, actions),
             travel: Travel::new(rig.arena.clone(), params.robot.clone()),
@@ -228,6 +231,7 @@ impl LiveWorld {
 
     /// Writes the live log to `log` from now on.
     pub fn set_log(&mut self, log: LiveLog) {
+        self.parts.halt.register_log(log.progress());
         self.parts.log = Some(log);
     }
 
@@ -483,8 +487,17 @@ impl LiveWorld {
             return self.link_down(k, error);
         }
         let id = self.markers[k].0;
-        let reason = crate::safety::StopReason::LinkFailed { robot: id };
+        let reason = if self.parts.interrupt.load(Ordering::SeqCst) {
+            // A signal's latched halt refused the command: the stop is the signal's.
+            crate::safety::StopReason::Signal
+        } else {
+            crate::safety::StopReason::LinkFailed { robot: id }
+        };
         self.log(Record::Stop { t_s, reason })?;
+        if reason == crate::safety::StopReason::Signal {
+            let _ = self.tell(ConsoleEvent::Stopped(reason));
+            return Err(self.abort(AbortKind::Signal, describe(&reason)));
+        }
         // The driver's error names the robot already.
         Err(self.abort(AbortKind::LinkFailed, error))
     }
