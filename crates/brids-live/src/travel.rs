@@ -210,16 +210,20 @@ impl Travel {
     /// `None`: standing) would not take away from it backs off instead, in travel as
     /// in spray. Facing the beetle it reverses along the line to it; facing away it
     /// drives on (the approach speed is −cruise · cos² of the bearing); with a wall
-    /// behind it leaves 45° or 90° off that line, the first way that is free. A beetle following a
+    /// or another robot behind it leaves 45° or 90° off that line, the first way that
+    /// is free (1.5 cm on, a little more than one control step's travel); cornered,
+    /// it stands. A beetle following a
     /// robot walks at 2 cm/s, into one that stands, turns or drives past it
     /// (docs/LIVE.md, "Keeping clear of the beetle").
     pub fn keep_clear(
         &self,
-        pose: &Pose,
+        k: usize,
+        robots: &[Pose],
         beetle: Vec2,
         speeds: Option<(f64, f64)>,
     ) -> Option<(f64, f64)> {
         let cfg = &self.cfg;
+        let pose = &robots[k];
         let to_b = beetle - pose.pos;
         if to_b.norm_plain() >= cfg.spray_keep_distance_cm {
             return speeds;
@@ -230,14 +234,21 @@ impl Travel {
         if v_steps * cos < 0.0 {
             return speeds; // already moving away
         }
-        // Straight away from the beetle, or (a wall behind) the first free way that
-        // still does not lead toward it: 45°, then 90° off to either side.
+        // Straight away from the beetle, or (a wall or a robot behind) the first free
+        // way that still does not lead toward it: 45°, then 90° off to either side;
+        // none free (a corner): stand (a move into a wall is refused anyway).
         let away = -to_b * (1.0 / to_b.norm_plain().max(1e-9));
+        let body = 2.0 * cfg.body_radius_cm;
+        let free = |p: Vec2| {
+            self.nav.free(&self.arena, p)
+                && robots.iter().enumerate().all(|(j, o)| {
+                    j == k || o.pos.dist_sq(p) >= sq(body).min(o.pos.dist_sq(pose.pos))
+                })
+        };
         let dir = [0.0, 45.0, -45.0, 90.0, -90.0]
             .into_iter()
             .map(|a: f64| away.rotated(deg(a)))
-            .find(|d| self.nav.free(&self.arena, pose.pos + *d * 3.0))
-            .unwrap_or(away);
+            .find(|d| free(pose.pos + *d * 1.5))?;
         // Turn the robot's nearer end to that way and move along it.
         let e = wrap_angle_near(dir.angle() - pose.heading_rad);
         let c = trig::cos(e);
@@ -320,9 +331,9 @@ mod tests {
         // 10 cm from the beetle (inside the 12 cm keep distance), facing it: standing
         // or driving forward, it reverses; the wheels' mean is −8 cm/s × cos 0 =
         // −8 cm/s, −621.1 steps/s (77.637 steps/cm).
-        let facing = at(40.0, 50.0, 0.0);
+        let facing = [at(40.0, 50.0, 0.0)];
         for speeds in [None, Some((600.0, 600.0))] {
-            let (l, r) = t.keep_clear(&facing, beetle, speeds).unwrap();
+            let (l, r) = t.keep_clear(0, &facing, beetle, speeds).unwrap();
             assert!(
                 ((l + r) / 2.0 + 8.0 * EPUCK_STEPS_PER_CM).abs() < 1e-9,
                 "{l} {r}"
@@ -330,29 +341,35 @@ mod tests {
         }
         // Already reversing: left as it is; facing away, it drives forward (away).
         assert_eq!(
-            t.keep_clear(&facing, beetle, Some((-300.0, -300.0))),
+            t.keep_clear(0, &facing, beetle, Some((-300.0, -300.0))),
             Some((-300.0, -300.0))
         );
-        let away = at(40.0, 50.0, std::f64::consts::PI);
-        let (l, r) = t.keep_clear(&away, beetle, None).unwrap();
+        let away = [at(40.0, 50.0, std::f64::consts::PI)];
+        let (l, r) = t.keep_clear(0, &away, beetle, None).unwrap();
         assert!((l + r) / 2.0 > 0.0, "{l} {r}");
         // Side-on (90°): it turns, the end nearer the beetle toward it, and stands.
-        let side = at(40.0, 50.0, std::f64::consts::FRAC_PI_2);
-        let (l, r) = t.keep_clear(&side, beetle, Some((500.0, 500.0))).unwrap();
+        let side = [at(40.0, 50.0, std::f64::consts::FRAC_PI_2)];
+        let (l, r) = t
+            .keep_clear(0, &side, beetle, Some((500.0, 500.0)))
+            .unwrap();
         assert!((l + r).abs() < 1e-6 && l != 0.0, "{l} {r}");
         // Backed against the bottom wall (y = 0) by a beetle above it: not straight
         // down into the wall but off to a side, along the wall or up and away.
         let beetle_low = Vec2::new(50.0, 14.0);
-        let pinned = at(50.0, 4.5, std::f64::consts::FRAC_PI_2);
-        let (l, r) = t.keep_clear(&pinned, beetle_low, None).unwrap();
+        let pinned = [at(50.0, 4.5, std::f64::consts::FRAC_PI_2)];
+        let (l, r) = t.keep_clear(0, &pinned, beetle_low, None).unwrap();
+        assert!((r - l).abs() > 1.0, "it turns off the line: {l} {r}");
+        // Another robot touching it behind (7.4 cm, two body radii): off to a side.
+        let pair = [at(40.0, 50.0, 0.0), at(32.6, 50.0, 0.0)];
+        let (l, r) = t.keep_clear(0, &pair, beetle, None).unwrap();
         assert!((r - l).abs() > 1.0, "it turns off the line: {l} {r}");
         // 12 cm or more away: whatever it was doing.
-        let far = at(38.0, 50.0, 0.0);
+        let far = [at(38.0, 50.0, 0.0)];
         assert_eq!(
-            t.keep_clear(&far, beetle, Some((1.0, 2.0))),
+            t.keep_clear(0, &far, beetle, Some((1.0, 2.0))),
             Some((1.0, 2.0))
         );
-        assert_eq!(t.keep_clear(&far, beetle, None), None);
+        assert_eq!(t.keep_clear(0, &far, beetle, None), None);
     }
 
     #[test]

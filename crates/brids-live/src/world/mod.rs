@@ -487,7 +487,7 @@ impl LiveWorld {
                     self.travel
                         .travel_period(k, travel, &robots, beetle.pos, now)
                 };
-                let speeds = self.travel.keep_clear(&robots[k], beetle.pos, speeds);
+                let speeds = self.travel.keep_clear(k, &robots, beetle.pos, speeds);
                 self.drive(k, speeds)?;
             }
         }
@@ -512,7 +512,7 @@ impl LiveWorld {
             }
             for (k, r) in robots.iter().enumerate() {
                 let speeds = if holding[k] {
-                    self.travel.keep_clear(r, beetle.pos, None)
+                    self.travel.keep_clear(k, &robots, beetle.pos, None)
                 } else {
                     self.travel.spray_period(r, beetle.pos)
                 };
