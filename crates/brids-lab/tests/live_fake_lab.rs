@@ -457,6 +457,7 @@ fn quick_start(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> QuickStart 
         placement: None,
         interrupt: Arc::new(AtomicBool::new(false)),
         stop: StopSignal::new(),
+        halt: brids_live::halt::HaltHandle::new(),
         accept_changed_inputs: false,
         camera: None,
     };
