@@ -82,9 +82,13 @@ pub struct FitOptions {
 /// `brids model fit`.
 #[derive(Debug, clap::Args)]
 pub struct FitArgs {
-    /// A data set: a run directory or an episodes.csv (repeatable).
+    /// A data set (repeatable), in any form `brids model check` reads: an
+    /// observation-format directory or its observations.toml (data/paper/), a run
+    /// directory, a live run directory, an episodes.csv, or EXPERIMENT=FILE for a pose
+    /// file or an episode trace (docs/OBSERVATIONS.md). The fit uses the episodes'
+    /// outcomes.
     #[arg(long = "data", value_name = "PATH", required = true)]
-    data: Vec<PathBuf>,
+    data: Vec<String>,
     /// The preset of experiment ID when it is not configs/experiments/ID.toml.
     #[arg(long = "preset", value_name = "ID=FILE")]
     preset: Vec<String>,
@@ -212,11 +216,7 @@ fn fit_cmd(args: FitArgs) -> anyhow::Result<()> {
             .ok_or_else(|| usage(format!("--preset {spec}: expected ID=FILE")))?;
         files.insert(id.to_string(), file.to_string());
     }
-    let data = args
-        .data
-        .iter()
-        .map(|p| fit::read_episodes_data(p).map_err(lab))
-        .collect::<anyhow::Result<Vec<_>>>()?;
+    let data = brids_lab::model::check::read_all(&args.data).map_err(lab)?;
     let mut preset_of = |id: &str| -> Result<Preset, brids_lab::LabError> {
         let name = files.get(id).map_or(id, String::as_str);
         let root = preset::repo_root();

@@ -13,41 +13,12 @@ use crate::LabError;
 use crate::record::write_atomic;
 use std::path::{Path, PathBuf};
 
-/// Reads `--data PATH` where fitdata's readers do not (yet) apply: a run directory's
-/// `episodes.csv`, or an `episodes.csv` itself, through the run record reader. The
-/// beetle the run recorded is never read.
-pub fn read_episodes_data(path: &Path) -> Result<DataSet, LabError> {
-    let csv = if path.is_dir() {
-        path.join("episodes.csv")
-    } else {
-        path.to_path_buf()
-    };
-    let records = crate::record::read_episodes_csv(&csv)?;
-    if records.is_empty() {
-        return Err(LabError::Usage(format!(
-            "{}: holds no episodes",
-            csv.display()
-        )));
-    }
-    Ok(DataSet {
-        name: path.file_name().map_or_else(
-            || path.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        ),
-        source: path.to_path_buf(),
-        imported: false,
-        episodes: records.iter().map(EpisodeObs::from_record).collect(),
-        trajectories: Vec::new(),
-    })
-}
-
 /// The data's statistics: outcome statistics of every episode of every data set.
 ///
-/// Merge point with the data half: when the data hold trajectories, their statistics
-/// (`model::trajectory_stats`) are added here and, with the same function, in
-/// [`BeetleSim`]'s `simulate` (which then records trajectories,
-/// `Experiment::replicate_recorded`); and `--data` goes through `model::data::read_data`
-/// instead of [`read_episodes_data`].
+/// Data are read by `model::data::read_data` (every format `brids model check` reads);
+/// trajectory statistics (`model::trajectory_stats`) are not fitted yet: adding them
+/// here and, with the same function, in [`BeetleSim`]'s `simulate` (which would then
+/// record trajectories, `Experiment::replicate_recorded`) is the next step.
 pub fn observed_statistics(data: &[DataSet]) -> Summaries {
     let all: Vec<EpisodeObs> = data
         .iter()
