@@ -7,6 +7,9 @@ use std::process::Command;
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
+    if std::env::var_os("CARGO_FEATURE_APRILTAG").is_none() {
+        return; // no detector in this build, nothing to link
+    }
     let libdir = Command::new("pkg-config")
         .args(["--variable=libdir", "apriltag"])
         .output()

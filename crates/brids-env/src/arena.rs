@@ -699,10 +699,11 @@ impl Polygon {
 }
 
 impl Arena {
-    /// Reads and validates an arena TOML file; errors name the file and the fields.
+    /// Reads and validates an arena TOML file (or a built-in one, [`crate::shipped`]);
+    /// errors name the file and the fields.
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Arena, EnvError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| EnvError::Io {
+        let text = crate::shipped::read_to_string(path).map_err(|source| EnvError::Io {
             path: path.to_path_buf(),
             source,
         })?;

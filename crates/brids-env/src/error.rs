@@ -33,4 +33,21 @@ pub enum EnvError {
         /// One line per problem, each naming the field.
         problems: Vec<String>,
     },
+    /// A config file was not found by the lookup (`shipped::find`); every place looked
+    /// is listed, and the built-in names of its kind.
+    #[error(
+        "no {what} `{name}`; looked in:\n  - {}{}",
+        looked.join("\n  - "),
+        if known.is_empty() { String::new() } else { format!("\nbuilt in: {}", known.join(", ")) }
+    )]
+    NotFound {
+        /// What was looked for ("preset", "FIS file").
+        what: &'static str,
+        /// The name or path asked for.
+        name: String,
+        /// Every place looked, in order.
+        looked: Vec<String>,
+        /// The built-in names of that kind.
+        known: Vec<String>,
+    },
 }

@@ -23,6 +23,7 @@ mod park;
 mod rules;
 pub mod scripted;
 mod separation;
+pub mod shipped;
 
 pub use arena::{Arena, ArenaConfig};
 pub use choice::Choice;

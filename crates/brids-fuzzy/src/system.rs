@@ -99,7 +99,13 @@ impl FuzzySystem {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_fcl_str(&text).map_err(|e| e.in_file(path.to_path_buf()))
+        Self::from_fcl_text(&text, path)
+    }
+
+    /// Parses and validates FCL text read from `path` by any reader (a file, a copy
+    /// built into a program); errors name `path`.
+    pub fn from_fcl_text(text: &str, path: &Path) -> Result<Self, FuzzyError> {
+        Self::from_fcl_str(text).map_err(|e| e.in_file(path.to_path_buf()))
     }
 
     /// Validates a description built in code, reporting every problem at once.

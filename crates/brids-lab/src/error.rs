@@ -42,14 +42,10 @@ pub enum LabError {
         /// `field: problem`, one per problem.
         problems: Vec<String>,
     },
-    /// No preset of that name, and no such file.
-    #[error("no preset named `{name}` (known: {known}) and no file of that name")]
-    UnknownPreset {
-        /// What the user asked for.
-        name: String,
-        /// The presets that exist.
-        known: String,
-    },
+    /// A config file (a preset, FIS file, arena, sweep) is nowhere the file lookup
+    /// looked; the message lists the places.
+    #[error(transparent)]
+    NotFound(brids_env::EnvError),
     /// A `--set KEY=VALUE` override is malformed or clashes with the preset.
     #[error("--set {spec}: {message}")]
     Override {
@@ -226,7 +222,7 @@ impl LabError {
             self,
             LabError::PresetParse { .. }
                 | LabError::PresetInvalid { .. }
-                | LabError::UnknownPreset { .. }
+                | LabError::NotFound(_)
                 | LabError::Override { .. }
                 | LabError::RunDir { .. }
                 | LabError::Usage(_)

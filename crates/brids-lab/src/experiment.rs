@@ -68,7 +68,7 @@ pub struct Experiment {
 }
 
 fn load_fis(path: &Path) -> Result<FuzzySystem, LabError> {
-    FuzzySystem::from_fcl_file(path).map_err(|e| LabError::Fis {
+    brids_learn::read_fcl(path).map_err(|e| LabError::Fis {
         path: path.to_path_buf(),
         message: e.to_string(),
     })

@@ -38,6 +38,9 @@ pub fn check(what: &str, value: u64, limit: u64) -> Result<(), String> {
 /// Reads `path` whole when it is a regular file (after following symbolic links) of at
 /// most `max_bytes`; a directory, FIFO, socket or device is refused without reading it.
 pub fn read_regular(path: &Path, max_bytes: u64) -> std::io::Result<Vec<u8>> {
+    if let Some((_, text)) = brids_env::shipped::built_in(path) {
+        return Ok(text.as_bytes().to_vec());
+    }
     let meta = std::fs::metadata(path)?;
     if !meta.is_file() {
         return Err(std::io::Error::new(

@@ -98,10 +98,14 @@ pub fn start(preset: &Preset, out: &Path, mut opts: LiveOptions) -> Result<LiveO
         .rig
         .clone()
         .ok_or_else(|| LabError::Usage("brids live needs --rig RIG.toml".into()))?;
-    let rig_path = std::fs::canonicalize(&rig_path).map_err(|source| LabError::Io {
-        path: rig_path.clone(),
-        source,
-    })?;
+    // Recorded absolute, or as the built-in rig it is (`brids_env::shipped`).
+    let rig_path = match brids_env::shipped::built_in(&rig_path) {
+        Some(_) => rig_path,
+        None => std::fs::canonicalize(&rig_path).map_err(|source| LabError::Io {
+            path: rig_path.clone(),
+            source,
+        })?,
+    };
     let rig = Rig::from_file(&rig_path)?;
     let exp = Experiment::new(preset)?;
     let tracker = rig.file.tracker.source;

@@ -9,6 +9,7 @@
 use crate::LabError;
 use crate::limits::{self, MAX_BEETLES, MAX_EPISODES, MAX_FILE_BYTES, MAX_SEEDS};
 use crate::overrides::Override;
+use brids_env::shipped::{self, Kind};
 use brids_learn::{BanditConfig, BanditParams, LearnerConfig, LearnerParams};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -152,72 +153,37 @@ impl Preset {
     }
 }
 
-/// The repository root that holds `configs/`: `$BRIDS_ROOT` if set, else the nearest
-/// ancestor of the working directory with `configs/experiments/`, else the source tree
-/// this binary was built from.
+/// The directory whose `configs/` the file lookup tries after a path as given
+/// (`brids_env::shipped`: then the user's config directory, then the built-in copy):
+/// `$BRIDS_ROOT` if set, else the working directory. Not where runs go (`./runs`).
 pub fn repo_root() -> PathBuf {
     if let Some(r) = std::env::var_os("BRIDS_ROOT") {
         return PathBuf::from(r);
     }
-    if let Ok(cwd) = std::env::current_dir() {
-        for dir in cwd.ancestors() {
-            if dir.join("configs/experiments").is_dir() {
-                return dir.to_path_buf();
-            }
-        }
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    std::env::current_dir().unwrap_or_else(|_| PathBuf::from("."))
 }
 
-/// Names of the presets in `configs/experiments/`, sorted.
-pub fn known_presets(root: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(root.join("configs/experiments"))
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| {
-            let p = e.path();
-            if p.extension()? != "toml" {
-                return None;
-            }
-            Some(p.file_stem()?.to_string_lossy().into_owned())
-        })
-        .collect();
-    names.sort();
-    names
-}
-
-/// Finds a preset: an existing file path, or a name in `configs/experiments/`.
+/// Finds a preset by the file lookup: a file path, or a name (`B`, `B+-fields`) in
+/// `configs/experiments/` or `configs/ablations/` of `root`, of the user's config
+/// directory, or built in. The error lists every place looked.
 pub fn find_preset(name_or_file: &str, root: &Path) -> Result<PathBuf, LabError> {
-    let p = Path::new(name_or_file);
-    if p.is_file() {
+    shipped::find(Kind::Preset, name_or_file, root)
+        .map(|f| f.path)
+        .map_err(LabError::NotFound)
+}
+
+/// Resolves a relative path a preset names (`configs/fis/reward.fcl`) by the file
+/// lookup: as given (relative to the working directory), in `configs/` of `root`, of
+/// the user's config directory, or built in; absolute and built-in paths are kept.
+/// Not found anywhere, it is the list of places looked (a problem of the preset).
+pub fn resolve_path(p: &Path, root: &Path) -> Result<PathBuf, String> {
+    if p.is_absolute() || p.as_os_str().is_empty() || shipped::built_in(p).is_some() {
         return Ok(p.to_path_buf());
     }
-    let named = root
-        .join("configs/experiments")
-        .join(format!("{name_or_file}.toml"));
-    if named.is_file() {
-        return Ok(named);
-    }
-    Err(LabError::UnknownPreset {
-        name: name_or_file.to_string(),
-        known: known_presets(root).join(", "),
-    })
-}
-
-/// Makes a relative path absolute: relative to the working directory if it exists there,
-/// else relative to the repository root (where the shipped presets' paths point).
-pub fn resolve_path(p: &Path, root: &Path) -> PathBuf {
-    if p.is_absolute() || p.as_os_str().is_empty() {
-        return p.to_path_buf();
-    }
-    if p.exists() {
-        if let Ok(abs) = std::path::absolute(p) {
-            return abs;
-        }
-    }
-    let joined = root.join(p);
-    std::path::absolute(&joined).unwrap_or(joined)
+    let name = p.to_string_lossy();
+    shipped::find(Kind::File, &name, root)
+        .map(|f| std::path::absolute(&f.path).unwrap_or(f.path))
+        .map_err(|e| e.to_string())
 }
 
 /// When a preset does not parse because of its `[learner]` table, every problem of that
@@ -306,9 +272,19 @@ pub fn load_str(
             }
         };
     }
-    file.learner.reward.fis = resolve_path(&file.learner.reward.fis, root);
-    file.learner.expertise.fis = resolve_path(&file.learner.expertise.fis, root);
-    let params_file = file.sim.params.as_deref().map(|p| resolve_path(p, root));
+    let mut path_problems = Vec::new();
+    let mut resolve = |field: &str, p: &mut PathBuf| match resolve_path(p, root) {
+        Ok(r) => *p = r,
+        Err(e) => path_problems.push(format!("{field}: {e}")),
+    };
+    resolve("learner.reward.fis", &mut file.learner.reward.fis);
+    resolve("learner.expertise.fis", &mut file.learner.expertise.fis);
+    // A `sim.params` that is not found is a problem `SimSection::resolve` reports.
+    let params_file = file
+        .sim
+        .params
+        .as_deref()
+        .and_then(|p| resolve_path(p, root).ok());
     let sim = file.sim.resolve(root);
     let e = &mut file.experiment;
     if e.name.is_empty() {
@@ -338,6 +314,7 @@ pub fn load_str(
     if e.beetle_order.is_empty() {
         e.beetle_order = (1..=e.beetles).collect();
     }
+    problems.extend(path_problems);
     if e.id.trim().is_empty()
         || !e
             .id

@@ -297,7 +297,31 @@ pub fn comparisons_markdown(comparisons: &[ExperimentComparison]) -> String {
             c.seeds_a
         );
     }
+    out.push_str(&p_value_floor_note(comparisons));
     out
+}
+
+/// Below how few seeds the paired p-value cannot be small: a sign-flip test over n pairs
+/// has 2ⁿ sign patterns, of which the observed one and its mirror are always as extreme,
+/// so p ≥ 2/2ⁿ (5 seeds: 0.0625). Noted under the table up to 10 seeds (p ≥ 0.002).
+fn p_value_floor_note(comparisons: &[ExperimentComparison]) -> String {
+    let mut seeds: Vec<usize> = comparisons
+        .iter()
+        .filter(|c| c.paired.is_some() && c.seeds_a <= 10)
+        .map(|c| c.seeds_a)
+        .collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    seeds
+        .iter()
+        .map(|&n| {
+            let floor = 2.0 / 2f64.powi(n as i32);
+            format!(
+                "\nWith {n} seeds the paired p-value cannot go below {floor:.3} (2/2^{n}: the \
+                 sign-flip test has 2^{n} patterns); run more seeds to resolve a smaller p.\n"
+            )
+        })
+        .collect()
 }
 
 /// Everything `report.md` holds beyond its tables: the run's identity.

@@ -1180,7 +1180,16 @@ pub fn compare_dirs(
             }
             let va: Vec<&EpisodeRecord> = get(&ra, x, a)?.iter().collect();
             let vb: Vec<&EpisodeRecord> = get(&rb, y, b)?.iter().collect();
-            summary::compare_records(x, &va, y, &vb, same_beetles)
+            // Two runs: each side named by its run too (`B (runs/B-avg) vs B (runs/B)`).
+            let (na, nb) = if a == b {
+                (x.clone(), y.clone())
+            } else {
+                (
+                    format!("{x} ({})", a.display()),
+                    format!("{y} ({})", b.display()),
+                )
+            };
+            summary::compare_records(&na, &va, &nb, &vb, same_beetles)
                 .ok_or_else(|| LabError::Usage(format!("experiments {x} and {y} have no episodes")))
         })
         .collect()

@@ -18,8 +18,9 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimSection {
-    /// Arena TOML file; relative paths are taken from the working directory if the file
-    /// exists there, else from the repository root. Default `configs/arena_v1.toml`.
+    /// Arena TOML file; a relative path is found by the file lookup (the working
+    /// directory, its `configs/`, the user's config directory, the built-in copy:
+    /// docs/EXPERIMENTS.md). Default `configs/arena_v1.toml`.
     #[serde(default = "default_arena")]
     pub arena: PathBuf,
     /// Optional simulator TOML file (`[robot]`, `[timing]`, `[episode]`, `[beetle]`).
@@ -59,10 +60,10 @@ impl SimSection {
     /// `SimConfig`, and writes every value back inline (dropping `params`). Problems are
     /// returned as `sim.field: message` lines.
     pub fn resolve(&mut self, root: &Path) -> Result<SimConfig, Vec<String>> {
-        self.arena = resolve_path(&self.arena, root);
+        let arena = resolve_path(&self.arena, root).map(|a| self.arena = a);
         let mut tree = toml::Table::new();
         if let Some(p) = &self.params {
-            let p = resolve_path(p, root);
+            let p = resolve_path(p, root).map_err(|e| vec![format!("sim.params: {e}")])?;
             let text = crate::limits::read_text(&p, crate::limits::MAX_FILE_BYTES)
                 .map_err(|e| vec![format!("sim.params: cannot read {}: {e}", p.display())])?;
             tree = text
@@ -81,7 +82,11 @@ impl SimSection {
         }
         let cfg = SimConfig::deserialize(toml::Value::Table(tree))
             .map_err(|e| vec![format!("sim: {}", e.message())])?;
-        let mut problems = Vec::new();
+        let mut problems: Vec<String> = arena
+            .err()
+            .map(|e| format!("sim.arena: {e}"))
+            .into_iter()
+            .collect();
         if let Err(e) = cfg.clone().validate("[sim]") {
             match e {
                 brids_sim::SimError::Env(brids_env::EnvError::Invalid { problems: p, .. }) => {

@@ -35,7 +35,11 @@ fn load_preset(id: &str, sets: &[&str]) -> Preset {
 /// A rig with `p`'s number of robots (sercom, markers 1, 2, …) for the fake lab in
 /// `dir`, at `scale` × real time.
 fn rig(dir: &Path, p: &Preset, scale: f64) -> std::path::PathBuf {
-    let arena = preset::repo_root().join("configs/arena_v1.toml");
+    let arena = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/arena_v1.toml"
+    ))
+    .to_path_buf();
     let robots: String = (1..=p.file.learner.robots)
         .map(|k| {
             format!(

@@ -46,7 +46,11 @@ fn free_udp_port() -> u16 {
 fn table_and_rig(dir: &Path) -> (FakeTable, PathBuf) {
     let port = free_udp_port();
     let table = FakeTable::start(2, format!("127.0.0.1:{port}").parse().unwrap(), SCALE);
-    let arena = preset::repo_root().join("configs/arena_v1.toml");
+    let arena = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/arena_v1.toml"
+    ))
+    .to_path_buf();
     let mut text = format!(
         "arena = {:?}\ncontrol_rate_hz = 10.0\ntime_scale = {SCALE}\n",
         arena.display().to_string()

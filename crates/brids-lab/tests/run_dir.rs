@@ -222,7 +222,11 @@ fn rewrite_manifest(dir: &Path, f: impl FnOnce(&mut Manifest)) {
 fn changed_inputs_and_builds_are_refused_unless_accepted() {
     let tmp = tempfile::tempdir().unwrap();
     let fis = tmp.path().join("reward.fcl");
-    std::fs::copy(preset::repo_root().join("configs/fis/reward.fcl"), &fis).unwrap();
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/fis/reward.fcl"),
+        &fis,
+    )
+    .unwrap();
     let set = format!("learner.reward.fis=\"{}\"", fis.display());
     let presets = vec![load("B", &["experiment.episodes=6", &set])];
     let dir = tmp.path().join("run");

@@ -62,8 +62,18 @@ fn resolve<const N: usize>(
     Ok((idx, out))
 }
 
+/// Reads an FCL file, from disk or built in (`brids_env::shipped`); errors name the path.
+pub fn read_fcl(path: &Path) -> Result<FuzzySystem, brids_fuzzy::FuzzyError> {
+    let text =
+        brids_env::shipped::read_to_string(path).map_err(|source| brids_fuzzy::FuzzyError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    FuzzySystem::from_fcl_text(&text, path)
+}
+
 fn load_system(path: &Path) -> Result<FuzzySystem, LearnError> {
-    FuzzySystem::from_fcl_file(path).map_err(|e| LearnError::Fis {
+    read_fcl(path).map_err(|e| LearnError::Fis {
         origin: path.display().to_string(),
         message: e.to_string(),
     })

@@ -49,7 +49,7 @@ pub use error::{ConfigProblem, LearnError};
 pub use expertise::ExpertiseRecord;
 pub use fis::{
     EXPERTISE_INPUTS, EXPERTISE_OUTPUT, ExpertiseFis, FisModels, FuzzyExpertise, FuzzyReward,
-    REWARD_INPUTS, REWARD_OUTPUT,
+    REWARD_INPUTS, REWARD_OUTPUT, read_fcl,
 };
 pub use qtable::{QTable, Shape};
 pub use reward::{RewardModel, Rewarded, SimpleReward, goal_progress_cm, robot_approach_cm};

@@ -198,12 +198,15 @@ pub struct Rig {
 }
 
 impl Rig {
-    /// Reads and validates a rig file; the arena path is relative to its folder.
+    /// Reads and validates a rig file (or a built-in one, `brids_env::shipped`); the
+    /// arena path is relative to its folder, else the built-in arena it names from
+    /// `configs/rig/` (a copied rig keeps `../arena_v1.toml`).
     pub fn from_file(path: &Path) -> Result<Rig, LiveError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LiveError::ReadRig {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            brids_env::shipped::read_to_string(path).map_err(|source| LiveError::ReadRig {
+                path: path.to_path_buf(),
+                source,
+            })?;
         let base = path.parent().unwrap_or(Path::new("."));
         Rig::from_str(&text, &path.display().to_string(), base)
     }
@@ -216,7 +219,8 @@ impl Rig {
         })?;
         let mut problems = file.problems();
         let camera = file.camera_setup(base, &mut problems);
-        let arena = match Arena::from_toml_file(base.join(&file.arena)) {
+        let arena_path = brids_env::shipped::beside(base, &file.arena, "rig");
+        let arena = match Arena::from_toml_file(arena_path) {
             Ok(a) => Some(a),
             Err(e) => {
                 problems.push(format!("arena = {:?}: {e}", file.arena));

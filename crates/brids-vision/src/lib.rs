@@ -1,4 +1,6 @@
 //! brids-vision: poses from an overhead camera (docs/VISION.md).
+// Without the detector (feature `apriltag`, libapriltag) the crate is empty.
+#![cfg(feature = "apriltag")]
 #![deny(unsafe_code)]
 
 mod error;
@@ -55,7 +57,7 @@ pub mod offline;
 pub mod publish;
 #[cfg(feature = "v4l2")]
 pub mod v4l2;
-pub use offline::{TrackSummary, score, synth_to_dir, track_to_csv};
+pub use offline::{TrackSummary, score, synth_to_dir, synth_to_dir_counted, track_to_csv};
 pub use publish::published_poses;
 #[cfg(feature = "v4l2")]
 pub use v4l2::{PixelFormat, V4l2Settings, V4l2Source};

@@ -115,6 +115,19 @@ pub fn synth_to_dir(
     seed: u64,
     beetle_marker: u32,
 ) -> Result<(), VisionError> {
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    synth_to_dir_counted(dir, spec, frames, seed, beetle_marker, &done)
+}
+
+/// As [`synth_to_dir`], counting each frame written in `done` (for a progress bar).
+pub fn synth_to_dir_counted(
+    dir: &Path,
+    spec: SequenceSpec,
+    frames: usize,
+    seed: u64,
+    beetle_marker: u32,
+    done: &std::sync::atomic::AtomicUsize,
+) -> Result<(), VisionError> {
     mkdir(dir)?;
     let camera = CameraFile {
         arena_width_cm: spec.arena_width_cm,
@@ -146,6 +159,7 @@ pub fn synth_to_dir(
         let (img, t) = seq.next_frame()?;
         save(&img, &format!("frames/frame_{k:05}.png"))?;
         truth.truth(&t, beetle_marker)?;
+        done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     }
     truth.finish()
 }

@@ -1,6 +1,7 @@
 //! Frames that cannot be decoded — a PNG or JPEG cut short, a zero-byte file — give
 //! errors naming the file, from `read_frame` and from an image sequence, and a
 //! sequence goes on past them.
+#![cfg(feature = "apriltag")]
 
 use brids_vision::{FrameSource, ImageSequence, read_frame};
 use image::{GrayImage, ImageFormat, Luma};

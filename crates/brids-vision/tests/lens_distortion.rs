@@ -2,6 +2,7 @@
 //! `calibrate::from_grid` recovers k1 from a printed grid of tags, and the tracker with
 //! the fitted lens is back within the accuracy targets, where without it the
 //! robots are centimetres off.
+#![cfg(feature = "apriltag")]
 
 use brids_vision::calibrate::{self, from_grid, grid_scene};
 use brids_vision::{

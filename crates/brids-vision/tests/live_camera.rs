@@ -1,5 +1,6 @@
 //! The camera in the live loop: a rig's `camera` tracker opened by [`RigCamera`], and
 //! the fake lab's camera ([`fake_camera`]) drawing views that track back to their poses.
+#![cfg(feature = "apriltag")]
 
 use brids_geom::Pose;
 use brids_live::Quality;

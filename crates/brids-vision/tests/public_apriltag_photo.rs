@@ -4,6 +4,7 @@
 //! (`ground_truth_detection.txt`). Neither file is copied into brids (GPL-2 data):
 //! both are read where the package installs them (.ci/run installs it), or from
 //! `BRIDS_VISP_IMAGES`.
+#![cfg(feature = "apriltag")]
 
 use brids_vision::{TagDetector, TagSettings, annotate_tags, read_frame};
 use std::path::PathBuf;

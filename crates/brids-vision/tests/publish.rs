@@ -1,6 +1,7 @@
 //! `brids track --publish`'s seam: a synthetic sequence tracked and published to
 //! loopback, received by brids-live's own pose sources (JSON lines in arena cm, TUIO
 //! normalized through a calibration) and compared with the synthetic camera's truth.
+#![cfg(feature = "apriltag")]
 
 use brids_live::pose_publish::PosePublisher;
 use brids_live::pose_source::{JsonUdpSource, PoseSource, TuioUdpSource};

@@ -1,5 +1,6 @@
 //! Frame files, the tracker as a PoseSource, calibration into a rig file, tag art,
 //! and the errors a person sees for bad input.
+#![cfg(feature = "apriltag")]
 
 use brids_geom::Pose;
 use brids_live::pose_source::PoseSource;

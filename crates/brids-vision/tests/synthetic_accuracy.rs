@@ -1,6 +1,7 @@
 //! The tracker against the synthetic camera's exact truth, from clean to noisy
 //! pictures, several seeds each. Bounds are the targets (robots ≤ 0.5 cm and
 //! ≤ 3°, beetle ≤ 1 cm and ≤ 15° in ≥ 95 % of the frames where it is visible).
+#![cfg(feature = "apriltag")]
 
 use brids_live::Quality;
 use brids_vision::{

@@ -1,7 +1,9 @@
 //! Video files through ffmpeg: a synthetic sequence encoded losslessly tracks exactly
 //! as its PNG frames do, a lossy H.264 encoding stays within the accuracy targets, and
 //! a missing decoder, a missing, foreign or truncated file each give a clear error.
-//! Skipped, with the reason printed, only where ffmpeg is not installed (CI has it).
+//! Skipped, with the reason printed, only where ffmpeg is not installed outside CI; under
+//! CI (`CI` set, as .ci/run does) a missing ffmpeg fails.
+#![cfg(feature = "apriltag")]
 
 use brids_vision::{
     Accuracy, Background, Conditions, FrameSource, ImageSequence, Sequence, SequenceSpec, Tracker,
@@ -18,6 +20,11 @@ fn have_ffmpeg() -> bool {
             .is_ok_and(|o| o.status.success())
     };
     let found = ok("ffmpeg") && ok("ffprobe");
+    let ci = std::env::var_os("CI").is_some();
+    assert!(
+        found || !ci,
+        "ffmpeg/ffprobe not installed, and CI needs them (apt-get install ffmpeg)"
+    );
     if !found {
         eprintln!("skipped: ffmpeg/ffprobe not installed (apt-get install ffmpeg)");
     }

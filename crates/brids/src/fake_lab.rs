@@ -144,7 +144,7 @@ fn camera(a: &FakeLabArgs) -> anyhow::Result<Option<FakeCamera>> {
         };
         usage(format!("{option}: {e}"))
     })?;
-    let rig = brids_live::rig::Rig::from_file(&a.rig).map_err(|e| usage(e.to_string()))?;
+    let (_, rig) = crate::configs::open_rig(&a.rig)?;
     let background = a
         .write_rig
         .as_ref()
@@ -252,7 +252,8 @@ fn options(a: &FakeLabArgs) -> anyhow::Result<FakeLabOptions> {
 }
 
 /// Runs the fake lab until its duration, a signal, stdin closing or a shutdown request.
-pub fn run(a: FakeLabArgs) -> anyhow::Result<()> {
+pub fn run(mut a: FakeLabArgs) -> anyhow::Result<()> {
+    a.rig = crate::configs::find(brids_env::shipped::Kind::Rig, &a.rig)?;
     if !(a.duration_s.is_finite() && a.duration_s > 0.0) {
         return Err(usage(format!(
             "--duration-s {}: must be above 0",

@@ -4,9 +4,10 @@
 use crate::output::{out, outln};
 use crate::{UsageError, lab};
 use anyhow::Context as _;
+use brids_env::shipped::Kind;
 use brids_fuzzy::FuzzySystem;
 use brids_lab::fis_surface::SurfaceOptions;
-use brids_lab::{fis_eval, fis_report, fis_surface, preset};
+use brids_lab::{fis_eval, fis_report, fis_surface};
 use clap::Subcommand;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -16,14 +17,14 @@ use std::time::Instant;
 pub enum FisCommand {
     /// Validate an FCL file and summarise it (or list every problem).
     Check {
-        /// The FCL file.
+        /// The FCL file: a path, or a name of the built-in ones (`reward`, `expertise`).
         file: PathBuf,
     },
     /// Evaluate a system: once with `--input NAME=VALUE ...`, or, without `--input`,
     /// for every row of a CSV on stdin (header: the input names, in any order), writing
     /// the rows with one column per output appended (empty where no rule fired).
     Eval {
-        /// The FCL file.
+        /// The FCL file (a path or a name: `reward`).
         file: PathBuf,
         /// An input value, `NAME=VALUE`; give every input once.
         #[arg(long = "input", value_name = "NAME=VALUE")]
@@ -35,7 +36,7 @@ pub enum FisCommand {
     },
     /// Plot one output over a grid of two inputs as an SVG heat map.
     Surface {
-        /// The FCL file.
+        /// The FCL file (a path or a name: `reward`).
         file: PathBuf,
         /// Where to write the SVG.
         #[arg(long)]
@@ -60,7 +61,8 @@ pub enum FisCommand {
     /// configs/fis/reward.fcl) over a grid of its first two inputs and print a readable
     /// table.
     Summary {
-        /// The FCL file (default: configs/fis/reward.fcl of the repository).
+        /// The FCL file (a path or a name; default: configs/fis/reward.fcl, found as any
+        /// config file is: ./configs, the user's config directory, built in).
         file: Option<PathBuf>,
         /// Also time evaluations on a dense 201 × 201 grid and print the cost of one to
         /// stderr.
@@ -72,6 +74,7 @@ pub enum FisCommand {
 pub fn run(cmd: FisCommand) -> anyhow::Result<()> {
     match cmd {
         FisCommand::Check { file } => {
+            let file = crate::configs::find(Kind::Fis, &file)?;
             let system = load(&file)?;
             out!("{}", fis_report::check_text(&file, &system))?;
         }
@@ -79,7 +82,11 @@ pub fn run(cmd: FisCommand) -> anyhow::Result<()> {
             file,
             inputs,
             timing,
-        } => eval(&load(&file)?, &inputs, timing)?,
+        } => eval(
+            &load(&crate::configs::find(Kind::Fis, &file)?)?,
+            &inputs,
+            timing,
+        )?,
         FisCommand::Surface {
             file,
             out,
@@ -89,7 +96,7 @@ pub fn run(cmd: FisCommand) -> anyhow::Result<()> {
             fixed,
             cells,
         } => {
-            let system = load(&file)?;
+            let system = load(&crate::configs::find(Kind::Fis, &file)?)?;
             let opts = SurfaceOptions {
                 x,
                 y,
@@ -132,13 +139,10 @@ fn eval(system: &FuzzySystem, inputs: &[String], timing: bool) -> anyhow::Result
 /// `brids fis summary`: the grid table of `file`, or of the shipped reward system.
 fn summary(file: Option<&Path>, timing: bool) -> anyhow::Result<()> {
     let system = match file {
-        Some(f) => load(f)?,
+        Some(f) => load(&crate::configs::find(Kind::Fis, f)?)?,
         None => {
-            let path = preset::repo_root().join(fis_report::SHIPPED_REWARD_FCL);
-            let system = load(&path).context(
-                "the shipped reward system (give an FCL file, or set BRIDS_ROOT to the \
-                 directory holding configs/)",
-            )?;
+            let path = crate::configs::find(Kind::Fis, Path::new(fis_report::SHIPPED_REWARD_FCL))?;
+            let system = load(&path).context("the shipped reward system")?;
             let name = fis_report::SHIPPED_REWARD_FCL;
             outln!("Reward FIS of SPEC §6 ({name}), exact centroid.")?;
             system
@@ -163,5 +167,5 @@ fn note(args: std::fmt::Arguments<'_>) {
 }
 
 fn load(file: &Path) -> anyhow::Result<FuzzySystem> {
-    FuzzySystem::from_fcl_file(file).map_err(|e| anyhow::Error::new(UsageError(e.into())))
+    brids_learn::read_fcl(file).map_err(|e| anyhow::Error::new(UsageError(e.into())))
 }

@@ -7,7 +7,6 @@ use crate::{command_line, lab, parse_overrides, print_result, usage};
 use anyhow::Context as _;
 use brids_lab::live_run::{self, LiveOptions, LiveOutcome};
 use brids_lab::preset;
-use brids_lab::run;
 use brids_lab::stop::StopSignal;
 use brids_live::operator::{Console, PlainConsole, TuiConsole};
 use std::io::IsTerminal as _;
@@ -99,7 +98,10 @@ fn camera_opener() -> Option<Box<dyn brids_live::rig_open::CameraOpener>> {
 }
 
 /// `brids live`.
-pub fn run(args: LiveArgs) -> anyhow::Result<()> {
+pub fn run(mut args: LiveArgs) -> anyhow::Result<()> {
+    args.rig = (args.rig.as_deref())
+        .map(|r| crate::configs::find(brids_env::shipped::Kind::Rig, r))
+        .transpose()?;
     let (interrupt, stop) = install_signals();
     let console = console(args.plain, args.rig.as_ref())?;
     let opts = LiveOptions {
@@ -124,9 +126,10 @@ pub fn run(args: LiveArgs) -> anyhow::Result<()> {
             let overrides = parse_overrides(&args.set)?;
             let path = preset::find_preset(name, &root).map_err(lab)?;
             let p = preset::load(&path, &overrides, &root).map_err(lab)?;
+            crate::configs::note_inputs(std::slice::from_ref(&p))?;
             let out = match args.out {
                 Some(o) => o,
-                None => run::new_run_dir(&root.join("runs")).map_err(lab)?,
+                None => crate::configs::new_run_dir()?,
             };
             let r = live_run::start(&p, &out, opts);
             (out, r)

@@ -5,6 +5,7 @@
 //! [`output`]: a closed pipe ends a command quietly (exit 0), a failed write is exit 1.
 #![forbid(unsafe_code)]
 
+mod configs;
 mod fake_lab;
 mod fis;
 mod interrupt;
@@ -63,7 +64,8 @@ struct CommonRunArgs {
     /// Worker threads (0 = one per core). Results do not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Run directory to create (must not exist or be empty); default runs/<UTC time>.
+    /// Run directory to create (must not exist or be empty); default
+    /// runs/<UTC time> of the working directory.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Override any preset field: `--set learner.epsilon.start=0.2` (repeatable; TOML
@@ -98,8 +100,9 @@ enum CheckpointArg {
 enum Command {
     /// Run one or more experiment presets over many seeds and write a run directory.
     ///
-    /// PRESET is a name from configs/experiments/ (I, II, III, IV, A, B, random, operator)
-    /// or a path to a preset file. Several presets run side by side; A and B, and II and
+    /// PRESET is a preset's name (I, II, III, IV, A, B, random, operator, an ablation
+    /// such as B+-fields) or a path to a preset file; names are found in ./configs, the
+    /// user's config directory, then the built-in copy (`brids init` writes it out). Several presets run side by side; A and B, and II and
     /// III, are compared when both are present, or the comparisons given with --compare.
     Run {
         /// Preset names or files.
@@ -182,6 +185,9 @@ enum Command {
     /// The simulator behind the real robot and tracker protocols (pseudo-terminals,
     /// loopback sockets), so that `brids live` runs with no hardware (docs/LIVE.md).
     FakeLab(fake_lab::FakeLabArgs),
+    /// Write the built-in presets, FIS files, arenas, rigs, sweeps and default configs
+    /// into a directory for editing (default ./configs, which brids reads first).
+    Init(configs::InitArgs),
     /// Run an experiment preset on the live platform (real e-pucks and a tracker, or
     /// the fake lab), with the records, checkpoints and reports of a simulated run;
     /// `--resume DIR` continues from the last completed episode (docs/LIVE.md).
@@ -239,9 +245,10 @@ fn run_presets(names: &[String], args: CommonRunArgs, default_run: bool) -> anyh
         let path = preset::find_preset(name, &root).map_err(lab)?;
         presets.push(preset::load(&path, &overrides, &root).map_err(lab)?);
     }
+    configs::note_inputs(&presets)?;
     let out = match args.out {
         Some(o) => o,
-        None => run::new_run_dir(&root.join("runs")).map_err(lab)?,
+        None => configs::new_run_dir()?,
     };
     let total: usize = presets
         .iter()
@@ -330,7 +337,14 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
             let pending = run::open_resume(&run_dir, &opts)
                 .map_err(lab)
                 .with_context(|| format!("resuming {}", run_dir.display()))?;
-            let bar = (!quiet).then(|| progress::Bar::start(pending.pending_episodes()));
+            let done = pending.pending_episodes() == 0;
+            if done {
+                output::to_stderr(&format!(
+                    "{} is already complete: nothing to resume (its results follow)",
+                    run_dir.display()
+                ));
+            }
+            let bar = (!quiet && !done).then(|| progress::Bar::start(pending.pending_episodes()));
             let result = pending.run(bar.as_ref().map(|b| b.counter()));
             if let Some(b) = bar {
                 b.finish();
@@ -348,6 +362,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Camera(cmd)) => track::camera(cmd),
         Some(Command::FakeLab(args)) => fake_lab::run(args),
         Some(Command::Live(args)) => live::run(args),
+        Some(Command::Init(args)) => configs::init(args),
     }
 }
 

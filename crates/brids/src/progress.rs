@@ -14,7 +14,7 @@ pub struct Bar {
     handle: Option<JoinHandle<()>>,
 }
 
-fn draw(done: usize, total: usize, started: Instant, tty: bool) {
+fn draw(done: usize, total: usize, unit: &str, started: Instant, tty: bool) {
     let frac = if total == 0 {
         1.0
     } else {
@@ -23,7 +23,7 @@ fn draw(done: usize, total: usize, started: Instant, tty: bool) {
     let width = 30;
     let filled = (frac * width as f64).round() as usize;
     let line = format!(
-        "[{}{}] {done}/{total} episodes, {:.1} s",
+        "[{}{}] {done}/{total} {unit}, {:.1} s",
         "#".repeat(filled),
         "-".repeat(width - filled),
         started.elapsed().as_secs_f64()
@@ -41,6 +41,11 @@ impl Bar {
     /// Starts drawing a bar for `total` episodes (redrawn every 100 ms on a terminal,
     /// every 10 % otherwise).
     pub fn start(total: usize) -> Self {
+        Self::start_counting(total, "episodes")
+    }
+
+    /// As [`Bar::start`], for `total` things called `unit` (`frames`).
+    pub fn start_counting(total: usize, unit: &'static str) -> Self {
         let done = Arc::new(AtomicUsize::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let (d, s) = (done.clone(), stop.clone());
@@ -52,12 +57,12 @@ impl Bar {
                 let n = d.load(Ordering::Relaxed);
                 let decile = (n * 10).checked_div(total).unwrap_or(10);
                 if tty || decile > last_decile {
-                    draw(n, total, started, tty);
+                    draw(n, total, unit, started, tty);
                     last_decile = decile;
                 }
                 std::thread::sleep(Duration::from_millis(100));
             }
-            draw(d.load(Ordering::Relaxed), total, started, tty);
+            draw(d.load(Ordering::Relaxed), total, unit, started, tty);
             if tty {
                 // not eprintln!, which panics when stderr is gone
                 let _ = writeln!(std::io::stderr());

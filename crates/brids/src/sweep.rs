@@ -159,7 +159,8 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
 }
 
 fn plan(sweep_file: &Path, out: &Path, shards: usize) -> anyhow::Result<()> {
-    let p = sweep::plan_into(sweep_file, out, shards).map_err(lab)?;
+    let sweep_file = crate::configs::find(brids_env::shipped::Kind::Sweep, sweep_file)?;
+    let p = sweep::plan_into(&sweep_file, out, shards).map_err(lab)?;
     println!(
         "{} configurations × {} presets × {} seeds = {} runs in {} shards; plan {}",
         p.configurations.len(),

@@ -219,6 +219,22 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
                 .map_or_else(String::new, |v| v.get_name().to_string())
         )?;
     }
+    if sum.beetle_good == 0 && sum.frames > 0 {
+        // The poses are saved; but a run with no beetle is almost always a background
+        // that holds the beetle (the median of frames where it sat still).
+        anyhow::bail!(
+            "the beetle was not found in any of the {} frames ({} written anyway): give \
+             --background EMPTY.png, a frame of the empty platform{}",
+            sum.frames,
+            a.out.display(),
+            if a.background.is_none() {
+                " (without it the background is the median of 15 frames spread over the \
+                 source, which keeps a beetle that stays put)"
+            } else {
+                ""
+            }
+        );
+    }
     Ok(())
 }
 
@@ -328,7 +344,8 @@ fn config_from_camera(path: &Path) -> anyhow::Result<TrackerConfig> {
 
 /// The tracker's settings from a rig, and the rig's tracker calibration (for TUIO).
 fn config_from_rig(path: &Path) -> anyhow::Result<(TrackerConfig, Option<Calibration>)> {
-    let rig = brids_live::rig::Rig::from_file(path)?;
+    let (path, rig) = crate::configs::open_rig(path)?;
+    let path = path.as_path();
     let config = brids_vision::live_camera::tracker_config(&rig).map_err(|e| {
         crate::usage(format!(
             "{}: {e}; run `brids camera calibrate --rig {}` first",
@@ -351,7 +368,14 @@ pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
             corners,
             dry_run,
         } => {
-            let r = brids_live::rig::Rig::from_file(&rig)?;
+            let (rig, r) = crate::configs::open_rig(&rig)?;
+            if !dry_run && brids_env::shipped::built_in(&rig).is_some() {
+                return Err(crate::usage(format!(
+                    "{} is built into brids and cannot be written: `brids init` writes it \
+                     to configs/rig/, then calibrate that copy (or give --dry-run)",
+                    rig.display()
+                )));
+            }
             let cal = match (grid, tags, corners, frame) {
                 (Some(g), _, _, Some(f)) => {
                     let refs = calibrate::read_references(&g)?;
@@ -407,7 +431,11 @@ pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
                 let (k1, k2) = crate::picture::parse_k("--distortion", &text)?;
                 spec.camera = spec.camera.with_distortion(k1, k2)?;
             }
-            brids_vision::synth_to_dir(&out, spec, frames, seed, 0)?;
+            let bar = crate::progress::Bar::start_counting(frames, "frames");
+            let done = bar.counter();
+            let result = brids_vision::synth_to_dir_counted(&out, spec, frames, seed, 0, &done);
+            bar.finish();
+            result?;
             outln!(
                 "{frames} frames in frames/, background.png, truth.csv, camera.toml → {}",
                 out.display()

@@ -205,9 +205,15 @@ fn must_exist<'p>(paths: impl IntoIterator<Item = &'p PathBuf>) -> anyhow::Resul
     }
 }
 
+/// An arena named on the command line (a path or a name: `arena_v1`), by the file lookup.
+fn find_arena(p: &Path) -> anyhow::Result<PathBuf> {
+    crate::configs::find(brids_env::shipped::Kind::Arena, p)
+}
+
 /// `brids replay`.
-pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
-    must_exist([&a.source].into_iter().chain(&a.iterations).chain(&a.arena))?;
+pub fn replay(mut a: ReplayArgs) -> anyhow::Result<()> {
+    must_exist([&a.source].into_iter().chain(&a.iterations))?;
+    a.arena = a.arena.map(|p| find_arena(&p)).transpose()?;
     let mut written = Vec::new();
     let (view, what) = if a.source.is_dir() {
         let episode = a.pick.episode.ok_or_else(|| {
@@ -247,8 +253,9 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
 }
 
 /// `brids policy`.
-pub fn policy(a: PolicyArgs) -> anyhow::Result<()> {
-    must_exist([&a.source].into_iter().chain(&a.arena))?;
+pub fn policy(mut a: PolicyArgs) -> anyhow::Result<()> {
+    must_exist([&a.source])?;
+    a.arena = a.arena.map(|p| find_arena(&p)).transpose()?;
     let policy = if a.source.is_dir() {
         let p = &a.pick;
         viewer::run_dir_policy(&a.source, p.experiment.as_deref(), p.replication, p.episode)

@@ -319,6 +319,11 @@ fn a_lens_is_synthesised_calibrated_from_a_grid_into_a_rig_and_a_video_is_tracke
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     if Command::new("ffmpeg").arg("-version").output().is_err() {
+        let ci = std::env::var_os("CI").is_some();
+        assert!(
+            !ci,
+            "ffmpeg not installed, and CI needs it (apt-get install ffmpeg)"
+        );
         eprintln!("video part skipped: ffmpeg not installed");
         return;
     }

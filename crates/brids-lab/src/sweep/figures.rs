@@ -92,8 +92,18 @@ pub fn svg(res: &SweepResult) -> Option<String> {
     (!p.is_empty()).then(|| render_panels(&p))
 }
 
+/// A value as the tables print it: a difference in percentage points, a rate in %.
+fn as_table(v: f64, difference: bool) -> String {
+    if difference {
+        format!("{:+.1} pp", 100.0 * v)
+    } else {
+        format!("{:.1} %", 100.0 * v)
+    }
+}
+
 /// `sweep-heatmap.svg` for a sweep over exactly two paths: the shown value (as in
-/// [`panels`]) of each cell, blue above zero and orange below, stronger further from it.
+/// [`panels`]) of each cell, in pp (differences) or % (rates) as the tables print them,
+/// blue above zero and orange below, stronger further from it, with the colour scale.
 pub fn heatmap(res: &SweepResult) -> Option<String> {
     use crate::plot::{Svg, fixed};
     let [px, py] = &res.parameters[..] else {
@@ -120,11 +130,13 @@ pub fn heatmap(res: &SweepResult) -> Option<String> {
         })
         .collect();
     let label = res.configurations.first().and_then(shown)?.3;
+    let difference = res.configurations.first()?.comparisons.first().is_some();
     let scale = cells.iter().map(|c| c.2.abs()).fold(1e-9, f64::max);
     let (cw, ch, left, top) = (90.0, 40.0, 120.0, 50.0);
     let title = format!("{label}: {px} across, {py} down");
+    let legend_x = left + cw * xs.len() as f64 + 30.0;
     // About 7 px per character of 12 px text.
-    let w = (left + cw * xs.len() as f64 + 20.0).max(20.0 + 7.0 * title.chars().count() as f64);
+    let w = (legend_x + 110.0).max(20.0 + 7.0 * title.chars().count() as f64);
     let h = top + ch * ys.len() as f64 + 40.0;
     let mut svg = Svg::new(w, h, 12);
     svg.rect(0, 0, w, h).attr("fill", "white").end();
@@ -139,8 +151,16 @@ pub fn heatmap(res: &SweepResult) -> Option<String> {
             .end();
         svg.text(fixed(x + cw / 2.0, 1), fixed(y + ch / 2.0 + 4.0, 1))
             .attr("text-anchor", "middle")
-            .content(format!("{v:+.3}"));
+            .content(as_table(v, difference));
     }
+    colour_scale(
+        &mut svg,
+        legend_x,
+        top,
+        ch * ys.len() as f64,
+        scale,
+        difference,
+    );
     for (i, x) in xs.iter().enumerate() {
         let cx = left + cw * (i as f64 + 0.5);
         let ty = top + ch * ys.len() as f64 + 18.0;
@@ -155,4 +175,43 @@ pub fn heatmap(res: &SweepResult) -> Option<String> {
             .content(y);
     }
     Some(svg.finish())
+}
+
+/// The heat map's colour scale: a column from +`scale` (top) through 0 to −`scale`
+/// (bottom; rates: from `scale` down to 0), `height` px tall at (`x`, `top`), labelled at
+/// both ends and at zero.
+fn colour_scale(
+    svg: &mut crate::plot::Svg,
+    x: f64,
+    top: f64,
+    height: f64,
+    scale: f64,
+    difference: bool,
+) {
+    use crate::plot::fixed;
+    const STEPS: usize = 11;
+    let step_h = height / STEPS as f64;
+    let low = if difference { -scale } else { 0.0 };
+    for k in 0..STEPS {
+        // k = 0 is `scale`, the last `low`.
+        let v = scale - (scale - low) * k as f64 / (STEPS - 1) as f64;
+        let colour = if v >= 0.0 { "#0072B2" } else { "#D55E00" };
+        svg.rect(
+            fixed(x, 1),
+            fixed(top + step_h * k as f64, 1),
+            20.0,
+            fixed(step_h, 2),
+        )
+        .attr("fill", colour)
+        .attr("fill-opacity", fixed(0.1 + 0.8 * v.abs() / scale, 3))
+        .end();
+    }
+    let mut labels = vec![(scale, top + 8.0), (low, top + height)];
+    if difference {
+        labels.push((0.0, top + height / 2.0 + 4.0));
+    }
+    for (v, y) in labels {
+        svg.text(fixed(x + 26.0, 1), fixed(y, 1))
+            .content(as_table(v, difference));
+    }
 }

@@ -81,6 +81,20 @@ fn collect(dir: &Path, plan: &Plan) -> Result<RunMap, LabError> {
             runs.len()
         ));
     }
+    let states = shard::states(dir, plan);
+    let todo: Vec<usize> = ["missing", "failed"]
+        .iter()
+        .flat_map(|k| states.get(k).cloned().unwrap_or_default())
+        .collect();
+    if !todo.is_empty() {
+        problems.push(format!(
+            "{} of {} shards are not done: run `brids sweep run {}` (or `brids sweep \
+             submit` on a Slurm cluster), then merge again",
+            todo.len(),
+            plan.shards,
+            dir.display()
+        ));
+    }
     if problems.is_empty() {
         Ok(runs)
     } else {

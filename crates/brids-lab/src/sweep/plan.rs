@@ -338,7 +338,11 @@ fn planned_presets(sweep: &Sweep) -> (Vec<PlannedPreset>, Vec<String>) {
             let loaded = preset::load(&p, &sweep.set, &root)?;
             Ok(PlannedPreset {
                 name: name.clone(),
-                path: std::path::absolute(&p).unwrap_or(p),
+                // absolute, or a built-in path (`brids_env::shipped`)
+                path: match brids_env::shipped::built_in(&p) {
+                    Some(_) => p,
+                    None => std::path::absolute(&p).unwrap_or(p),
+                },
                 id: loaded.id().to_string(),
                 fnv1a64: format!("{:016x}", fnv1a64(&bytes)),
             })

@@ -209,9 +209,13 @@ impl FakeLab {
         lab.silence(options.silent);
         let mut rig_file = rig.file.clone();
         let base = rig_path.parent().unwrap_or(Path::new("."));
-        let arena = base.join(&rig.file.arena);
-        rig_file.arena = std::fs::canonicalize(&arena)
-            .map_err(|e| LiveError::io(arena.display().to_string(), e))?;
+        // The arena the rig loaded (beside it, else built in), absolute or built-in.
+        let arena = brids_env::shipped::beside(base, &rig.file.arena, "rig");
+        rig_file.arena = match brids_env::shipped::built_in(&arena) {
+            Some(_) => arena,
+            None => std::fs::canonicalize(&arena)
+                .map_err(|e| LiveError::io(arena.display().to_string(), e))?,
+        };
         rig_file.time_scale = time_scale;
         let (mut ptys, mut wifi) = (Vec::new(), Vec::new());
         for (k, r) in rig_file.robot.iter_mut().enumerate() {

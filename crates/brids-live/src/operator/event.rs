@@ -14,7 +14,7 @@ pub enum ConsoleEvent {
         episode: u32,
         /// Of how many.
         of: u32,
-        /// With which beetle.
+        /// With which beetle (0-based; consoles show it 1-based, as the records do).
         beetle: usize,
     },
     /// An episode ended and was recorded.
@@ -28,7 +28,7 @@ pub enum ConsoleEvent {
     },
     /// The person at the table must place this beetle and confirm (`n`).
     PlaceBeetle {
-        /// The beetle.
+        /// The beetle (0-based; shown 1-based).
         beetle: usize,
     },
     /// Everything stopped.

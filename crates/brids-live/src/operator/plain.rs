@@ -261,7 +261,7 @@ fn status_fields(v: &ConsoleView) -> Vec<(String, String)> {
     let mut f = vec![
         ("experiment", v.experiment.clone()),
         ("episode", format!("{}/{}", v.episode.index, v.episode.of)),
-        ("beetle", v.beetle.to_string()),
+        ("beetle", (v.beetle + 1).to_string()),
         ("iteration", iteration),
         ("phase", v.phase.name().to_string()),
         ("safety", safety_name(v.safety).to_string()),
@@ -301,7 +301,7 @@ fn event_fields(event: &ConsoleEvent) -> (&'static str, Vec<(&'static str, Strin
             vec![
                 ("episode", episode.to_string()),
                 ("of", of.to_string()),
-                ("beetle", beetle.to_string()),
+                ("beetle", (beetle + 1).to_string()),
             ],
         ),
         ConsoleEvent::EpisodeEnded {
@@ -317,8 +317,8 @@ fn event_fields(event: &ConsoleEvent) -> (&'static str, Vec<(&'static str, Strin
         ConsoleEvent::PlaceBeetle { beetle } => (
             "place_beetle",
             vec![
-                ("beetle", beetle.to_string()),
-                ("hint", format!("place beetle {beetle}, then type n")),
+                ("beetle", (beetle + 1).to_string()),
+                ("hint", format!("place beetle {}, then type n", beetle + 1)),
             ],
         ),
         ConsoleEvent::Stopped(r) => ("stopped", stop_fields(r)),

@@ -137,7 +137,7 @@ pub(crate) fn event_text(event: &ConsoleEvent) -> (Level, String) {
             beetle,
         } => (
             Level::Info,
-            format!("episode {episode}/{of} started with beetle {beetle}"),
+            format!("episode {episode}/{of} started with beetle {}", beetle + 1),
         ),
         E::EpisodeEnded {
             episode,
@@ -159,7 +159,7 @@ pub(crate) fn event_text(event: &ConsoleEvent) -> (Level, String) {
         }
         E::PlaceBeetle { beetle } => (
             Level::Alarm,
-            format!("place beetle {beetle} on the table, then press n"),
+            format!("place beetle {} on the table, then press n", beetle + 1),
         ),
         E::Stopped(r) => (Level::Alarm, format!("STOP: {}", stop_text(r))),
         E::Rearmed => (Level::Info, "safety re-armed".to_string()),

@@ -103,7 +103,12 @@ fn title_line(view: Option<&ConsoleView>) -> Paragraph<'static> {
     };
     let text = format!(
         " brids live · {} · episode {}/{} · beetle {} · iteration {} · t {:.1} s",
-        v.experiment, v.episode.index, v.episode.of, v.beetle, iteration, v.t_s
+        v.experiment,
+        v.episode.index,
+        v.episode.of,
+        v.beetle + 1,
+        iteration,
+        v.t_s
     );
     let style = match v.safety.stop_reason() {
         Some(_) => Style::default().bg(Color::Red).fg(Color::White),
@@ -135,7 +140,7 @@ fn age_text(s: Option<&Seen>) -> String {
 fn status_pane(v: &ConsoleView) -> Paragraph<'static> {
     let phase = match v.phase {
         Phase::WaitingForPlacement { beetle } => {
-            format!("waiting: place beetle {beetle}, then n")
+            format!("waiting: place beetle {}, then n", beetle + 1)
         }
         p => p.name().to_string(),
     };

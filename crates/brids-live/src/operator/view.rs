@@ -19,7 +19,8 @@ pub struct ConsoleView {
     pub experiment: String,
     /// Which episode of how many.
     pub episode: EpisodeProgress,
-    /// The target beetle's id (`0..beetles`), as the lab's records number it.
+    /// The target beetle's index (`0..beetles`); every console shows it 1-based, as the
+    /// preset's `beetle_order`, episodes.csv and aborted.csv number beetles.
     pub beetle: usize,
     /// The iteration within the episode (0 before the first decision).
     pub iteration: u32,
@@ -81,7 +82,7 @@ pub enum Phase {
     Observe,
     /// Between episodes: the person at the table places this beetle, then confirms.
     WaitingForPlacement {
-        /// The beetle to place.
+        /// The beetle to place (0-based; shown 1-based).
         beetle: usize,
     },
     /// The operator paused: robots stopped, pumps off, the iteration resumes on Resume.
