@@ -182,7 +182,11 @@ pub fn resolve_path(p: &Path, root: &Path) -> Result<PathBuf, String> {
     }
     let name = p.to_string_lossy();
     shipped::find(Kind::File, &name, root)
-        .map(|f| std::path::absolute(&f.path).unwrap_or(f.path))
+        .map(|f| match f.origin {
+            // recorded absolute, so that a resume elsewhere reads the same file
+            shipped::Origin::Given => std::path::absolute(&f.path).unwrap_or(f.path),
+            _ => f.path,
+        })
         .map_err(|e| e.to_string())
 }
 
