@@ -14,7 +14,7 @@
 //!   must fail; any other must succeed.
 //!
 //! Processes a doc starts in the background (`brids fake-lab ... &`) are ended when the
-//! doc is done. `BRIDS_DOCS=NAME.md` tests only the documents of that file name.
+//! doc is done. `BRIDS_DOCS=NAME.md[,NAME.md]` tests only the documents of those file names.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -307,7 +307,7 @@ impl Runner {
     }
 }
 
-/// README.md and every `docs/*.md`, sorted; `BRIDS_DOCS` picks one by file name.
+/// README.md and every `docs/*.md`, sorted; `BRIDS_DOCS` picks some by file name.
 fn documents() -> Vec<PathBuf> {
     let root = Path::new(ROOT);
     let mut docs: Vec<PathBuf> = std::fs::read_dir(root.join("docs"))
@@ -319,7 +319,11 @@ fn documents() -> Vec<PathBuf> {
     docs.sort();
     docs.insert(0, root.join("README.md"));
     if let Ok(only) = std::env::var("BRIDS_DOCS") {
-        docs.retain(|d| d.file_name().is_some_and(|n| n.to_string_lossy() == only));
+        let only: Vec<&str> = only.split(',').collect();
+        docs.retain(|d| {
+            d.file_name()
+                .is_some_and(|n| only.contains(&&*n.to_string_lossy()))
+        });
     }
     docs
 }

@@ -46,10 +46,14 @@ pub fn plan_into(sweep_file: &Path, dir: &Path, shards: usize) -> Result<plan::P
             dir.display()
         )));
     }
-    let text = std::fs::read(sweep_file).map_err(|e| LabError::Io {
-        path: sweep_file.to_path_buf(),
-        source: e,
-    })?;
+    // a file, or the built-in sweep it names (`brids_env::shipped`)
+    let text =
+        crate::limits::read_regular(sweep_file, crate::limits::MAX_FILE_BYTES).map_err(|e| {
+            LabError::Io {
+                path: sweep_file.to_path_buf(),
+                source: e,
+            }
+        })?;
     write_atomic(&dir.join("sweep.toml"), &text)?;
     std::fs::create_dir_all(dir.join("shards")).map_err(|e| LabError::Io {
         path: dir.join("shards"),
