@@ -10,8 +10,9 @@ use brids_fuzzy::{Compact, Defuzzified, Defuzzifier, Evaluator, FuzzySystem, Ter
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The shipped reward system of SPEC §6, relative to the repository root
-/// ([`crate::preset::repo_root`]); `brids fis summary` reads it when given no file.
+/// The shipped reward system of SPEC §6, found by the file lookup (`brids_env::shipped`:
+/// `./configs`, the user's config directory, built in); `brids fis summary` reads it when
+/// given no file.
 pub const SHIPPED_REWARD_FCL: &str = "configs/fis/reward.fcl";
 
 /// `min + width · num / den` of a universe, for grid points: as written where `width ·
