@@ -161,7 +161,8 @@ fn a_corrupted_bandit_state_is_refused_on_resume() {
 fn every_ablation_preset_differs_from_its_base_in_its_bandit_fields() {
     let root = brids_lab::preset::repo_root();
     let mut seen = 0;
-    for entry in std::fs::read_dir(root.join("configs/ablations")).unwrap() {
+    let repo = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
+    for entry in std::fs::read_dir(repo.join("configs/ablations")).unwrap() {
         let path = entry.unwrap().path();
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         // B+model-X removes one ingredient of B+model: one field, or two where the
