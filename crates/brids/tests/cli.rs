@@ -53,7 +53,15 @@ fn usage_errors_exit_2() {
     let tmp = tempfile::tempdir().unwrap();
     let out = brids(&["run", "nosuchpreset"], tmp.path());
     assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("no preset named `nosuchpreset`"));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("no preset `nosuchpreset`; looked in:"),
+        "{err}"
+    );
+    assert!(
+        err.contains("built-in:configs/experiments/nosuchpreset.toml"),
+        "{err}"
+    );
     let out = brids(&["run", "B", "--set", "novalue"], tmp.path());
     assert_eq!(out.status.code(), Some(2));
     let out = brids(
@@ -137,7 +145,11 @@ fn run_compare_episode_resume() {
     );
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     let table = text(&out.stdout);
-    assert!(table.contains("random vs random"), "{table}");
+    // Two runs of one preset: each side named by its run too.
+    let names = format!("random ({}) vs random ({})", b.display(), a.display());
+    assert!(table.contains(&names), "{table}");
+    // 3 seeds: p ≥ 2/2³ = 0.25 for the sign-flip test, and the table says so.
+    assert!(table.contains("cannot go below 0.250"), "{table}");
     // One run seed: replication r faced the same beetles in both runs, so the paired test
     // is reported too.
     assert!(!table.contains("| – | – |"), "{table}");

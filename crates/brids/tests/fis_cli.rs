@@ -357,14 +357,15 @@ fn summary_is_deterministic_and_times_only_when_asked() {
 
 #[test]
 fn summary_finds_the_shipped_reward_system_from_any_directory() {
-    // no include_str! of a file outside the crate: the binary reads
-    // configs/fis/reward.fcl of the repository (BRIDS_ROOT, the working directory's
-    // ancestors, or the source tree it was built from)
+    // the binary carries configs/ built in (brids_env::shipped): an empty directory
+    // works; a local configs/fis/reward.fcl is used instead, and named
     let dir = tempfile::tempdir().unwrap();
     let run = |envs: &[(&str, &std::ffi::OsStr)]| {
         let mut c = Command::new(env!("CARGO_BIN_EXE_brids"));
         c.args(["fis", "summary"])
             .current_dir(dir.path())
+            .env("HOME", dir.path())
+            .env_remove("XDG_CONFIG_HOME")
             .env_remove("BRIDS_ROOT");
         for (k, v) in envs {
             c.env(k, v);
@@ -374,13 +375,16 @@ fn summary_finds_the_shipped_reward_system_from_any_directory() {
     let out = run(&[]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(text(&out.stdout).starts_with("Reward FIS of SPEC §6 (configs/fis/reward.fcl)"));
-    // a root without it: exit 2, naming the file and what to do
-    let out = run(&[("BRIDS_ROOT", dir.path().as_os_str())]);
+    // a broken local copy: exit 2, naming the file and that it shadows the built-in one
+    let local = dir.path().join("root/configs/fis");
+    std::fs::create_dir_all(&local).unwrap();
+    std::fs::write(local.join("reward.fcl"), "FUNCTION_BLOCK x").unwrap();
+    let out = run(&[("BRIDS_ROOT", dir.path().join("root").as_os_str())]);
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(
-        err.contains("the shipped reward system (give an FCL file, or set BRIDS_ROOT")
-            && err.contains("configs/fis/reward.fcl: No such file"),
+        err.contains("is used instead of the built-in configs/fis/reward.fcl (edited)")
+            && err.contains("root/configs/fis/reward.fcl"),
         "{err}"
     );
 }
