@@ -16,7 +16,13 @@ fn reward() -> String {
 
 fn command(args: &[&str], cwd: &Path) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_brids"));
-    c.args(args).current_dir(cwd).env("BRIDS_ROOT", root());
+    // presets and FIS files named by the repository's paths; the working directory has
+    // no configs/, so none of them is a local copy shadowing a built-in one (a note)
+    c.args(args)
+        .current_dir(cwd)
+        .env("HOME", cwd)
+        .env_remove("XDG_CONFIG_HOME")
+        .env_remove("BRIDS_ROOT");
     c
 }
 
@@ -203,7 +209,7 @@ fn each_cause_of_an_error_is_printed_once() {
         failure(&["fis", "check", &m.to_string()], dir),
         (
             Some(2),
-            format!("error: cannot read {m}: No such file or directory (os error 2)\n")
+            format!("error: no FIS file `{m}`; looked in:\n  - {m}\nbuilt in: expertise, reward\n")
         )
     );
     // a malformed FCL file: one message, with its line and column
@@ -238,7 +244,11 @@ fn each_cause_of_an_error_is_printed_once() {
     );
     // a missing input file is the user's mistake: exit 2 (issue 10, item 9)
     assert_eq!(code, Some(2), "{err}");
-    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
-    assert!(err.matches("cannot read").count() <= 1, "{err}");
-    assert!(err.contains("no_arena.toml"), "{err}");
+    // once, with every place the lookup tried
+    assert_eq!(
+        err.matches("no config file `no_arena.toml`").count(),
+        1,
+        "{err}"
+    );
+    assert!(err.contains("built-in:configs/no_arena.toml"), "{err}");
 }
