@@ -130,7 +130,7 @@ pub fn heatmap(res: &SweepResult) -> Option<String> {
         })
         .collect();
     let label = res.configurations.first().and_then(shown)?.3;
-    let difference = res.configurations.first()?.comparisons.first().is_some();
+    let difference = !res.configurations.first()?.comparisons.is_empty();
     let scale = cells.iter().map(|c| c.2.abs()).fold(1e-9, f64::max);
     let (cw, ch, left, top) = (90.0, 40.0, 120.0, 50.0);
     let title = format!("{label}: {px} across, {py} down");
