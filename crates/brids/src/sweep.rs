@@ -169,8 +169,9 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
 }
 
 fn plan(sweep_file: &Path, out: &Path, shards: usize, beetle: Option<&Path>) -> anyhow::Result<()> {
+    let sweep_file = crate::configs::find(brids_env::shipped::Kind::Sweep, sweep_file)?;
     let beetle = crate::beetle_overrides(beetle)?;
-    let p = sweep::plan_into_with(sweep_file, out, shards, &beetle).map_err(lab)?;
+    let p = sweep::plan_into_with(&sweep_file, out, shards, &beetle).map_err(lab)?;
     println!(
         "{} configurations × {} presets × {} seeds = {} runs in {} shards; plan {}",
         p.configurations.len(),
