@@ -374,7 +374,9 @@ fn summary_finds_the_shipped_reward_system_from_any_directory() {
     };
     let out = run(&[]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    assert!(text(&out.stdout).starts_with("Reward FIS of docs/PAPER.md §6 (configs/fis/reward.fcl)"));
+    assert!(
+        text(&out.stdout).starts_with("Reward FIS of docs/PAPER.md §6 (configs/fis/reward.fcl)")
+    );
     // a broken local copy: exit 2, naming the file and that it shadows the built-in one
     let local = dir.path().join("root/configs/fis");
     std::fs::create_dir_all(&local).unwrap();

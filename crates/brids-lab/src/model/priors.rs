@@ -143,7 +143,7 @@ pub const PLAUSIBLE: &[Plausible] = &[
         10.0,
         Log,
         false,
-        "at full drive a beetle starts to follow within 0.1 s to 10 s (SPEC 0.6, tuned 2.5)",
+        "at full drive a beetle starts to follow within 0.1 s to 10 s (PAPER.md 0.6, tuned 2.5)",
     ),
     p(
         "explore_rate_per_s",
@@ -167,7 +167,7 @@ pub const PLAUSIBLE: &[Plausible] = &[
         0.0333,
         Log,
         false,
-        "without odor a beetle withdraws once an hour to every 30 s (SPEC 1/150, tuned 1/400)",
+        "without odor a beetle withdraws once an hour to every 30 s (PAPER.md 1/150, tuned 1/400)",
     ),
     p(
         "wake_odor_gain",
@@ -279,7 +279,7 @@ pub const PLAUSIBLE: &[Plausible] = &[
         10.0,
         Log,
         false,
-        "one touch cuts the drive by a quarter (e^−0.3) to nearly all of it (e^−10) (SPEC 1, tuned 3)",
+        "one touch cuts the drive by a quarter (e^−0.3) to nearly all of it (e^−10) (PAPER.md 1, tuned 3)",
     ),
     p(
         "fear_tau_s",
@@ -343,7 +343,7 @@ pub const PLAUSIBLE: &[Plausible] = &[
         20.0,
         Log,
         true,
-        "Beta shape of responsiveness: from U-shaped to tightly concentrated (SPEC 6)",
+        "Beta shape of responsiveness: from U-shaped to tightly concentrated (PAPER.md 6)",
     ),
     p(
         "rho_beta_b",
@@ -351,7 +351,7 @@ pub const PLAUSIBLE: &[Plausible] = &[
         20.0,
         Log,
         true,
-        "as rho_beta_a (SPEC 2: a mean of 0.75)",
+        "as rho_beta_a (PAPER.md 2: a mean of 0.75)",
     ),
     p(
         "rho_unmotivated_max",
@@ -367,7 +367,7 @@ pub const PLAUSIBLE: &[Plausible] = &[
         120.0,
         Log,
         true,
-        "a hidden beetle wakes within seconds to two minutes (SPEC 45, tuned 10)",
+        "a hidden beetle wakes within seconds to two minutes (PAPER.md 45, tuned 10)",
     ),
     p(
         "tau_wake_log_sd",
@@ -383,7 +383,7 @@ pub const PLAUSIBLE: &[Plausible] = &[
         5.0,
         Log,
         true,
-        "from steering by any odor ahead or aside to only by odor straight ahead (SPEC 2.3, tuned 1.2)",
+        "from steering by any odor ahead or aside to only by odor straight ahead (PAPER.md 2.3, tuned 1.2)",
     ),
     p(
         "kappa_log_sd",
@@ -407,7 +407,7 @@ pub const PLAUSIBLE: &[Plausible] = &[
         6.0,
         Log,
         true,
-        "from identical beetles to ones that differ by more than the action distances span (SPEC 2.5, tuned 1.0)",
+        "from identical beetles to ones that differ by more than the action distances span (PAPER.md 2.5, tuned 1.0)",
     ),
     p("start_hidden_prob", 0.0, 1.0, Lin, true, "a probability"),
 ];
