@@ -82,8 +82,8 @@ fn collect(dir: &Path, plan: &Plan) -> Result<RunMap, LabError> {
             runs.len()
         ));
     }
-    let states = shard::states(dir, plan);
-    let todo: Vec<usize> = ["missing", "failed"]
+    let (states, _) = shard::states(dir, plan)?;
+    let todo: Vec<usize> = ["missing", "failed", "damaged"]
         .iter()
         .flat_map(|k| states.get(k).cloned().unwrap_or_default())
         .collect();
