@@ -442,12 +442,26 @@ fn beetle_seed(run_seed: u64, replication: u32) -> u64 {
     seeds::beetle_seed(run_seed, replication)
 }
 
-/// The presets in `root`'s configs/experiments/ (default: brids-lab's lookup).
+/// The preset names brids knows: the built-in ones (experiments and ablations), and
+/// with `root` also those in `root`'s configs/experiments/; sorted, each once.
 #[pyfunction]
 #[pyo3(signature = (root=None))]
 fn preset_names(root: Option<std::path::PathBuf>) -> Vec<String> {
-    let root = root.unwrap_or_else(brids_lab::preset::repo_root);
-    brids_lab::preset::known_presets(&root)
+    let mut names = brids_env::shipped::Kind::Preset.built_in_names();
+    if let Some(root) = root {
+        let dir = std::fs::read_dir(root.join("configs/experiments"));
+        for entry in dir.into_iter().flatten().flatten() {
+            let p = entry.path();
+            if p.extension().is_some_and(|e| e == "toml")
+                && let Some(stem) = p.file_stem()
+            {
+                names.push(stem.to_string_lossy().into_owned());
+            }
+        }
+    }
+    names.sort();
+    names.dedup();
+    names
 }
 
 /// The repository root brids-lab finds configs/ in.
