@@ -441,7 +441,7 @@ fn quick_start(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> QuickStart 
         sim: p.sim.validate(p.id()).unwrap(),
         ..FakeLabOptions::default()
     };
-    let rig = preset::repo_root().join("configs/rig/fake-lab.toml");
+    let rig = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/rig/fake-lab.toml");
     let mut lab = FakeLab::open(&rig, options).unwrap();
     let live_rig = tmp.join("live.toml");
     lab.write_rig(&live_rig).unwrap();

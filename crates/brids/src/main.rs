@@ -250,7 +250,8 @@ fn command_line() -> String {
 /// the user's mistake too (exit code 2).
 fn beetle_overrides(beetle: Option<&std::path::Path>) -> anyhow::Result<Vec<Override>> {
     beetle.map_or(Ok(Vec::new()), |f| {
-        brids_lab::model::beetle_file::beetle_overrides(f)
+        let f = configs::find(brids_env::shipped::Kind::File, f)?;
+        brids_lab::model::beetle_file::beetle_overrides(&f)
             .map_err(|e| anyhow::Error::new(UsageError(anyhow::Error::new(e))))
     })
 }

@@ -51,7 +51,9 @@ pub fn run(args: CheckArgs) -> anyhow::Result<()> {
     let opts = CheckOptions {
         sims: args.sims,
         seed: args.seed,
-        beetle: args.beetle,
+        beetle: (args.beetle.as_deref())
+            .map(|b| crate::configs::find(brids_env::shipped::Kind::File, b))
+            .transpose()?,
         set: parse_overrides(&args.set)?,
         root: brids_lab::preset::repo_root(),
         threads: args.threads,

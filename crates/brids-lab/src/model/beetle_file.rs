@@ -11,7 +11,7 @@ use std::path::Path;
 /// table), checked against the beetle model (unknown fields, types and invalid values are
 /// errors naming the file), one `sim.beetle.FIELD` override per field, in name order.
 pub fn beetle_overrides(path: &Path) -> Result<Vec<Override>, LabError> {
-    let text = std::fs::read_to_string(path).map_err(|e| LabError::Io {
+    let text = brids_env::shipped::read_to_string(path).map_err(|e| LabError::Io {
         path: path.to_path_buf(),
         source: e,
     })?;
@@ -97,8 +97,11 @@ mod tests {
 
     #[test]
     fn the_shipped_beetle_file_is_a_beetle_file() {
-        let root = crate::preset::repo_root();
+        // On disk (the source tree's) and built in, by the path the file lookup gives.
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
         let o = beetle_overrides(&root.join("configs/beetle.toml")).unwrap();
         assert_eq!(o.len(), 44);
+        let built_in = Path::new("built-in:configs/beetle.toml");
+        assert_eq!(beetle_overrides(built_in).unwrap(), o);
     }
 }

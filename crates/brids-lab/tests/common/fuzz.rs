@@ -20,6 +20,7 @@
 use brids_lab::overrides::Override;
 use brids_lab::preset::{self, Preset};
 use brids_lab::run::{self, CheckpointMode, RunOptions};
+use brids_lab::summary;
 use brids_lab::sweep::{self, shard};
 use brids_lab::viewer::index_html;
 use rand::{Rng, SeedableRng};
@@ -331,9 +332,18 @@ fn check_finished(g: &Goldens, dir: &Path, victim: &str) -> Vec<Check> {
         Ok(_) => same_files(&g.finished, dir, &["index.html"]),
         Err(e) => refused(&e, victim),
     });
-    let clean = run::compare_dirs(&g.finished, &g.finished, None, None).unwrap();
+    // Two directories' comparisons name each side by its run; the numbers are what must
+    // match the clean run's.
+    let numbers = |mut c: Vec<summary::ExperimentComparison>| {
+        for x in &mut c {
+            x.a.clear();
+            x.b.clear();
+        }
+        c
+    };
+    let clean = numbers(run::compare_dirs(&g.finished, &g.finished, None, None).unwrap());
     out.push(match run::compare_dirs(dir, &g.finished, None, None) {
-        Ok(c) if c == clean => Ok(true),
+        Ok(c) if numbers(c) == clean => Ok(true),
         Ok(_) => Err("compare succeeded with other numbers".into()),
         Err(e) => refused(&e, victim),
     });

@@ -787,7 +787,7 @@ mod tests {
     /// iterations, lap times and insects.
     #[test]
     fn the_papers_data_are_the_papers_tables() {
-        let dir = crate::preset::repo_root().join("data/paper");
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/paper");
         let ds = read(&dir).unwrap();
         let s = crate::model::Summaries::outcomes(&ds.episodes);
         for row in crate::paper::TABLE2 {
