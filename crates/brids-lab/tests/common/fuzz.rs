@@ -343,7 +343,7 @@ fn check_finished(g: &Goldens, dir: &Path, victim: &str) -> Vec<Check> {
     };
     let clean = numbers(run::compare_dirs(&g.finished, &g.finished, None, None).unwrap());
     out.push(match run::compare_dirs(dir, &g.finished, None, None) {
-        Ok(c) if numbers(c) == clean => Ok(true),
+        Ok(c) if numbers(c.clone()) == clean => Ok(true),
         Ok(_) => Err("compare succeeded with other numbers".into()),
         Err(e) => refused(&e, victim),
     });
