@@ -89,6 +89,16 @@ pub struct FitArgs {
     /// outcomes.
     #[arg(long = "data", value_name = "PATH", required = true)]
     data: Vec<String>,
+    /// Fit only this experiment of the data (repeatable; default: all): `--experiment A
+    /// --experiment B` fits the paper's bench without Table 2's other setups.
+    #[arg(long = "experiment", value_name = "ID")]
+    experiment: Vec<String>,
+    /// Fit only the statistics of this kind (repeatable; default: all the data have):
+    /// success, insect_success, end, iterations, duration_s. `--statistics success
+    /// --statistics insect_success` leaves out lap times, which the robots' travel sets
+    /// as much as the beetle.
+    #[arg(long = "statistics", value_name = "KIND")]
+    statistics: Vec<String>,
     /// The preset of experiment ID when it is not configs/experiments/ID.toml.
     #[arg(long = "preset", value_name = "ID=FILE")]
     preset: Vec<String>,
@@ -217,6 +227,7 @@ fn fit_cmd(args: FitArgs) -> anyhow::Result<()> {
         files.insert(id.to_string(), file.to_string());
     }
     let data = brids_lab::model::check::read_all(&args.data).map_err(lab)?;
+    let data = brids_lab::model::obs::only_experiments(data, &args.experiment).map_err(lab)?;
     let mut preset_of = |id: &str| -> Result<Preset, brids_lab::LabError> {
         let name = files.get(id).map_or(id, String::as_str);
         let root = preset::repo_root();
@@ -232,6 +243,7 @@ fn fit_cmd(args: FitArgs) -> anyhow::Result<()> {
             &data,
             plans,
             priors.clone(),
+            &args.statistics,
             settings,
             &args.out,
             &mut progress,

@@ -18,6 +18,9 @@ pub struct CheckArgs {
     /// (docs/OBSERVATIONS.md).
     #[arg(long = "data", required = true, value_name = "PATH")]
     data: Vec<String>,
+    /// Check only this experiment of the data (repeatable; default: all).
+    #[arg(long = "experiment", value_name = "ID")]
+    experiment: Vec<String>,
     /// The beetle to check: a [beetle] file (as `brids model fit` writes; default: the
     /// presets' own beetle).
     #[arg(long, value_name = "FILE")]
@@ -48,6 +51,7 @@ pub struct CheckArgs {
 /// Runs `brids model check`.
 pub fn run(args: CheckArgs) -> anyhow::Result<()> {
     let data = check::read_all(&args.data).map_err(lab)?;
+    let data = brids_lab::model::obs::only_experiments(data, &args.experiment).map_err(lab)?;
     let opts = CheckOptions {
         sims: args.sims,
         seed: args.seed,

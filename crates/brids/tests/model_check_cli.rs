@@ -169,3 +169,51 @@ fn bad_data_exit_2_naming_file_line_and_field() {
         text(&o.stderr)
     );
 }
+
+#[test]
+fn experiment_keeps_only_the_named_experiments_of_the_data() {
+    let paper = format!("{ROOT}/data/paper");
+    let o = brids(&[
+        "model",
+        "check",
+        "--data",
+        &paper,
+        "--experiment",
+        "A",
+        "--experiment",
+        "B",
+        "--sims",
+        "2",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let table = text(&o.stdout);
+    // 30 per-episode rows of A and 30 of B; Table 2's I–IV (10 + 32 + 32 + 30) are left out.
+    assert!(
+        table.contains("data paper: 60 episodes, 0 trajectories, imported"),
+        "{table}"
+    );
+    assert!(
+        table.contains("success/A ") && table.contains("success/B "),
+        "{table}"
+    );
+    assert!(
+        !table.contains("success/I") && !table.contains("/IV"),
+        "{table}"
+    );
+    let o = brids(&[
+        "model",
+        "check",
+        "--data",
+        &paper,
+        "--experiment",
+        "V",
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("--experiment V: not in the data, which hold A, B, I, II, III, IV"),
+        "{err}"
+    );
+}

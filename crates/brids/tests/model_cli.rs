@@ -186,6 +186,33 @@ fn fit_usage_errors_name_what_is_wrong() {
     assert!(err.contains("name the parameters to fit"), "{err}");
     let err = e(&["run", "operator", "--beetle", &d]);
     assert!(err.contains("missing"), "{err}");
+    // The paper's data have success, insect_success, iterations and duration_s
+    // statistics (no end reasons): a kind they lack is named, with those they have.
+    let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/paper");
+    let err = e(&[
+        "model",
+        "fit",
+        "--data",
+        paper,
+        "--experiment",
+        "A",
+        "--statistics",
+        "success",
+        "--statistics",
+        "end",
+        "--fit",
+        FIT,
+        "--out",
+        "x",
+    ]);
+    assert!(
+        err.contains("--statistics end: not in the data, which hold duration_s, insect_success, iterations, success"),
+        "{err}"
+    );
+    assert!(
+        !tmp.path().join("x").exists(),
+        "nothing written for a refused fit"
+    );
 }
 
 #[test]

@@ -40,18 +40,20 @@ pub struct FitResult {
     pub summary: serde_json::Value,
 }
 
-/// Fits `priors` to `data` (whose experiments `plans` simulate) and writes `out`.
-/// Resumes from `out` when it holds the same fit.
+/// Fits `priors` to `data` (whose experiments `plans` simulate) and writes `out`, on
+/// the statistics of the given kinds (`success`, `iterations`, ...; empty: all, see
+/// [`Summaries::only_kinds`]). Resumes from `out` when it holds the same fit.
 pub fn fit(
     data: &[DataSet],
     plans: Vec<ExperimentPlan>,
     priors: Vec<Prior>,
+    statistics: &[String],
     settings: Settings,
     out: &Path,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<FitResult, LabError> {
     super::priors::check_set(&priors)?;
-    let observed = observed_statistics(data);
+    let observed = observed_statistics(data).only_kinds(statistics)?;
     let distance = Distance::new(observed.clone());
     let fingerprint = fingerprint(data, &plans, &priors, &settings, &observed);
     let store = Store::open(out, &fingerprint)?;

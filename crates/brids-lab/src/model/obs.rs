@@ -87,3 +87,126 @@ pub struct DataSet {
     /// The trajectories, where the data have poses.
     pub trajectories: Vec<TrajectoryObs>,
 }
+
+/// Keeps only the episodes and trajectories of the experiments `ids` (`--experiment`:
+/// fit A and B of the paper's data without I–IV, say). Data sets left with nothing are
+/// dropped. Every id must name an experiment of the data; the error lists the unknown
+/// ids and the experiments there are.
+pub fn only_experiments(
+    data: Vec<DataSet>,
+    ids: &[String],
+) -> Result<Vec<DataSet>, crate::LabError> {
+    if ids.is_empty() {
+        return Ok(data);
+    }
+    let present: std::collections::BTreeSet<&str> = data
+        .iter()
+        .flat_map(|d| d.episodes.iter().map(|e| e.experiment.as_str()))
+        .chain(
+            data.iter()
+                .flat_map(|d| d.trajectories.iter().map(|t| t.experiment.as_str())),
+        )
+        .collect();
+    all_present("--experiment", ids, present)?;
+    let keep = |e: &str| ids.iter().any(|id| id == e);
+    Ok(data
+        .into_iter()
+        .map(|mut d| {
+            d.episodes.retain(|e| keep(&e.experiment));
+            d.trajectories.retain(|t| keep(&t.experiment));
+            d
+        })
+        .filter(|d| !d.episodes.is_empty() || !d.trajectories.is_empty())
+        .collect())
+}
+
+/// Fails, naming `flag`, the asked names not `present` and those that are, unless every
+/// one of `asked` is present (`--experiment`, `--statistics`).
+pub(crate) fn all_present(
+    flag: &str,
+    asked: &[String],
+    present: std::collections::BTreeSet<&str>,
+) -> Result<(), crate::LabError> {
+    let unknown: Vec<&str> = asked
+        .iter()
+        .map(String::as_str)
+        .filter(|a| !present.contains(a))
+        .collect();
+    if unknown.is_empty() {
+        return Ok(());
+    }
+    Err(crate::LabError::Usage(format!(
+        "{flag} {}: not in the data, which hold {}",
+        unknown.join(", "),
+        present.into_iter().collect::<Vec<_>>().join(", ")
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn episode(experiment: &str, n: u32) -> EpisodeObs {
+        EpisodeObs {
+            experiment: experiment.into(),
+            insect: None,
+            replication: None,
+            episode: n,
+            success: n % 2 == 0,
+            end_reason: None,
+            iterations: None,
+            duration_s: None,
+        }
+    }
+
+    fn set(name: &str, eps: Vec<EpisodeObs>) -> DataSet {
+        DataSet {
+            name: name.into(),
+            source: PathBuf::from(name),
+            imported: true,
+            episodes: eps,
+            trajectories: vec![],
+        }
+    }
+
+    #[test]
+    fn only_experiments_keeps_the_named_ones_and_drops_emptied_sets() {
+        let data = vec![
+            set(
+                "paper",
+                vec![
+                    episode("I", 1),
+                    episode("A", 1),
+                    episode("B", 1),
+                    episode("A", 2),
+                ],
+            ),
+            set("other", vec![episode("IV", 1)]),
+        ];
+        let kept = only_experiments(data.clone(), &["A".into(), "B".into()]).unwrap();
+        assert_eq!(kept.len(), 1, "the set holding only IV is dropped");
+        let ids: Vec<(&str, u32)> = kept[0]
+            .episodes
+            .iter()
+            .map(|e| (e.experiment.as_str(), e.episode))
+            .collect();
+        assert_eq!(ids, [("A", 1), ("B", 1), ("A", 2)], "file order kept");
+        assert_eq!(
+            only_experiments(data.clone(), &[]).unwrap(),
+            data,
+            "no ids: all"
+        );
+    }
+
+    #[test]
+    fn only_experiments_names_unknown_ids_and_what_there_is() {
+        let data = vec![set("paper", vec![episode("A", 1), episode("B", 1)])];
+        let err = only_experiments(data, &["B".into(), "C".into(), "V".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("--experiment C, V: not in the data, which hold A, B"),
+            "{err}"
+        );
+    }
+}

@@ -128,7 +128,15 @@ pub fn summary_json(
     extra: serde_json::Map<String, serde_json::Value>,
 ) -> serde_json::Value {
     let g = outcome.last();
-    let params: BTreeMap<String, ParamSummary> = summarize(priors, g).into_iter().collect();
+    let in_prior_order = summarize(priors, g);
+    // Whether each is identified, from its own row: `params` below is sorted by name,
+    // the priors are in the order they were given.
+    let identified: BTreeMap<String, bool> = in_prior_order
+        .iter()
+        .zip(priors)
+        .map(|((n, s), p)| (n.clone(), p.fraction(s.q05, s.q95) <= 0.5))
+        .collect();
+    let params: BTreeMap<String, ParamSummary> = in_prior_order.into_iter().collect();
     let best = &values(priors, g)[hpd_index(priors, g)];
     let mut out = serde_json::json!({
         "params": params,
@@ -148,9 +156,7 @@ pub fn summary_json(
         "priors": priors.iter().map(|p| (p.name(), serde_json::json!({
             "low": p.low, "high": p.high, "scale": p.scale.name(),
         }))).collect::<BTreeMap<_, _>>(),
-        "identified": params.iter().zip(priors).map(|((n, s), p)| {
-            (n.clone(), p.fraction(s.q05, s.q95) <= 0.5)
-        }).collect::<BTreeMap<_, _>>(),
+        "identified": identified,
     });
     if let serde_json::Value::Object(o) = &mut out {
         o.extend(extra);
@@ -181,4 +187,55 @@ pub fn beetle_toml(
     }
     s.push_str(&body);
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::abc::{Exact, Finished, StopReason};
+    use crate::model::priors::Scale;
+
+    fn prior(field: &str, low: f64, high: f64) -> Prior {
+        Prior {
+            field: field.into(),
+            low,
+            high,
+            scale: Scale::Linear,
+        }
+    }
+
+    /// "identified" belongs to each parameter's own interval, whatever order the priors
+    /// came in (a regression: it was zipped with the name-sorted summaries).
+    #[test]
+    fn identified_follows_each_parameters_own_interval() {
+        // Given out of alphabetical order: z_wide first, a_narrow second.
+        let priors = vec![prior("z_wide", 0.0, 10.0), prior("a_narrow", 0.0, 10.0)];
+        // 20 equally weighted particles: z_wide spread over 0..9.5 (a 90 % interval of
+        // about 0.5..9 = 85 % of the prior: not identified), a_narrow over 5.0..5.95
+        // (about 9 % of the prior: identified).
+        let particles: Vec<Vec<Exact>> = (0..20)
+            .map(|i| vec![Exact(0.5 * i as f64), Exact(5.0 + 0.05 * i as f64)])
+            .collect();
+        let g = Generation {
+            t: 0,
+            epsilon: None,
+            particles,
+            weights: vec![Exact(1.0 / 20.0); 20],
+            distances: vec![Exact(0.0); 20],
+            scales: vec![Exact(1.0)],
+            proposed: 20,
+            simulations: 20,
+        };
+        let outcome = Outcome {
+            generations: vec![g],
+            finished: Finished {
+                reason: StopReason::Budget,
+                simulations: 20,
+            },
+        };
+        let s = summary_json(&priors, &outcome, 1, serde_json::Map::new());
+        let id = &s["identified"];
+        assert_eq!(id["sim.beetle.a_narrow"], serde_json::json!(true), "{s}");
+        assert_eq!(id["sim.beetle.z_wide"], serde_json::json!(false), "{s}");
+    }
 }

@@ -54,6 +54,28 @@ impl Summaries {
             .map(|(_, v)| v.as_slice())
     }
 
+    /// The kind of a statistic's name: what comes before its first `/` (`success` of
+    /// `success/A`, `end` of `end/B/exhausted`).
+    pub fn kind(name: &str) -> &str {
+        name.split('/').next().unwrap_or(name)
+    }
+
+    /// Only the statistics of the given kinds (`--statistics success --statistics
+    /// insect_success`: fit success without lap times, say); none given: all. A kind
+    /// the data have no statistic of is an error listing the kinds there are.
+    pub fn only_kinds(self, kinds: &[String]) -> Result<Summaries, crate::LabError> {
+        if kinds.is_empty() {
+            return Ok(self);
+        }
+        let present: std::collections::BTreeSet<&str> = self.names().map(Self::kind).collect();
+        super::obs::all_present("--statistics", kinds, present)?;
+        let keep = |n: &String| kinds.iter().any(|k| k == Self::kind(n));
+        Ok(Summaries {
+            scalars: self.scalars.into_iter().filter(|(n, _)| keep(n)).collect(),
+            samples: self.samples.into_iter().filter(|(n, _)| keep(n)).collect(),
+        })
+    }
+
     /// Every statistic's name, scalars first.
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.scalars
@@ -190,6 +212,34 @@ mod tests {
         assert_eq!(wasserstein1(&[1.0, 2.0], &[2.0, 1.0]), Some(0.0));
         assert_eq!(wasserstein1(&[], &[1.0]), None);
         assert_eq!(wasserstein1(&[f64::NAN], &[1.0]), None);
+    }
+
+    #[test]
+    fn only_kinds_keeps_named_kinds_and_lists_what_there_is() {
+        let eps = vec![ep("A", "1", true, 10), ep("A", "2", false, 30)];
+        let all = Summaries::outcomes(&eps);
+        let kinds: Vec<&str> = all.names().map(Summaries::kind).collect();
+        assert!(
+            kinds.contains(&"end") && kinds.contains(&"iterations"),
+            "{kinds:?}"
+        );
+        let kept = all
+            .clone()
+            .only_kinds(&["success".into(), "iterations".into()])
+            .unwrap();
+        let names: Vec<&str> = kept.names().collect();
+        // success/A = 1/2 is the only scalar left (end/A/... go); iterations/A the only sample.
+        assert_eq!(names, ["success/A", "iterations/A"]);
+        assert_eq!(kept.scalar("success/A"), Some(0.5));
+        assert_eq!(all.clone().only_kinds(&[]).unwrap(), all);
+        let err = all
+            .only_kinds(&["duration_s".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("--statistics duration_s: not in the data, which hold end, insect_success, iterations, success"),
+            "{err}"
+        );
     }
 
     #[test]
