@@ -182,6 +182,9 @@ fn experiment_keeps_only_the_named_experiments_of_the_data() {
         "A",
         "--experiment",
         "B",
+        // The shipped fit of A and B (built in: found by its configs/ path from anywhere).
+        "--beetle",
+        "configs/beetles/paper-ab-outcomes.toml",
         "--sims",
         "2",
         "--quiet",
