@@ -164,9 +164,47 @@ impl CameraFile {
         };
         let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
         let file: CameraFile = toml::from_str(&text).map_err(|e| fail(e.to_string()))?;
-        crate::PixelMap::new(Homography(file.homography), file.distortion)
-            .map_err(|e| fail(e.to_string()))?;
+        let problems = file.problems();
+        if !problems.is_empty() {
+            return Err(fail(problems.join("; ")));
+        }
         Ok(file)
+    }
+
+    /// Every problem of the file's content at once, each naming its field: platform
+    /// sides finite and > 0; each marker id once (a robot's id twice, or the beetle's
+    /// among the robots', would make two objects one); an invertible homography.
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (name, v) in [
+            ("arena_width_cm", self.arena_width_cm),
+            ("arena_height_cm", self.arena_height_cm),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                out.push(format!("{name} = {v}: must be a length > 0"));
+            }
+        }
+        for (k, id) in self.robot_markers.iter().enumerate() {
+            if let Some(first) = self.robot_markers[..k].iter().position(|o| o == id) {
+                out.push(format!(
+                    "robot_markers[{k}] = {id}: already robot_markers[{first}] (each robot needs its own tag)"
+                ));
+            }
+        }
+        if let Some(k) = self
+            .robot_markers
+            .iter()
+            .position(|&id| id == self.beetle_marker)
+        {
+            out.push(format!(
+                "beetle_marker = {}: also robot_markers[{k}]",
+                self.beetle_marker
+            ));
+        }
+        if let Err(e) = crate::PixelMap::new(Homography(self.homography), self.distortion) {
+            out.push(format!("homography: {e}"));
+        }
+        out
     }
 
     /// The homography.
@@ -177,5 +215,46 @@ impl CameraFile {
     /// The file's text.
     pub fn to_toml(&self) -> Result<String, VisionError> {
         toml::to_string(self).map_err(|e| VisionError::Homography(e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod camera_file_tests {
+    use super::*;
+
+    fn write(dir: &Path, markers: &str, beetle: u32, width: f64) -> std::path::PathBuf {
+        let p = dir.join("camera.toml");
+        std::fs::write(
+            &p,
+            format!(
+                "arena_width_cm = {width}\narena_height_cm = 60.0\nrobot_markers = {markers}\n\
+                 beetle_marker = {beetle}\nhomography = [[0.1, 0.0, 0.0], [0.0, -0.1, 60.0], [0.0, 0.0, 1.0]]\n"
+            ),
+        )
+        .unwrap();
+        p
+    }
+
+    #[test]
+    fn a_good_file_reads() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = CameraFile::read(&write(dir.path(), "[1, 2]", 99, 80.0)).unwrap();
+        assert_eq!(f.robot_markers, [1, 2]);
+    }
+
+    #[test]
+    fn every_problem_is_named_at_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(dir.path(), "[0, 0, 0]", 0, -5.0);
+        let err = CameraFile::read(&p).unwrap_err().to_string();
+        for want in [
+            "arena_width_cm = -5: must be a length > 0",
+            "robot_markers[1] = 0: already robot_markers[0]",
+            "robot_markers[2] = 0: already robot_markers[0]",
+            "beetle_marker = 0: also robot_markers[0]",
+        ] {
+            assert!(err.contains(want), "missing `{want}` in: {err}");
+        }
+        assert!(err.contains("camera.toml"), "names the file: {err}");
     }
 }
