@@ -255,3 +255,61 @@ fn pyabc_agrees_on_the_toy_model() {
         "sd {sd} vs {their_sd}"
     );
 }
+
+/// The fit reads trajectories when the data hold poses: an operator replication
+/// (20 episodes) simulated at `follow_speed_cm_s` = 4 (the default beetle follows at 2), kept as poses
+/// only (as a `brids track` file gives them: no episode rows), fitted with the walking
+/// speed over its plausible range 0.5–6. The beetle's speed distribution
+/// (`speed_cm_s/operator`) shows the follow speed directly, so the 90 % interval must
+/// cover 4 and be at most half the prior's width (identified).
+#[test]
+fn the_fit_recovers_a_walking_speed_from_poses_alone() {
+    use brids_lab::model::{fit, sim_data, simulate};
+    use brids_lab::{overrides::Override, preset};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let load = |sets: &[&str]| {
+        let o: Vec<Override> = sets.iter().map(|s| Override::parse(s).unwrap()).collect();
+        preset::load(&preset::find_preset("operator", &root).unwrap(), &o, &root).unwrap()
+    };
+    let truth = load(&["sim.beetle.follow_speed_cm_s=4", "experiment.episodes=20"]);
+    let mut data = sim_data::simulate_preset(&truth, 11, 0, 1, true).unwrap();
+    data.episodes.clear();
+    assert_eq!(data.trajectories.len(), 20);
+    let observed = fit::observed_statistics(std::slice::from_ref(&data));
+    assert!(
+        observed.sample("speed_cm_s/operator").is_some(),
+        "{observed:?}"
+    );
+    assert!(
+        observed.scalar("success/operator").is_none(),
+        "no episode rows, no outcomes"
+    );
+    let data = vec![data];
+    let base = load(&["experiment.episodes=20"]);
+    let plans = simulate::plan(&data, &mut |_| Ok(base.clone())).unwrap();
+    assert_eq!(
+        plans[0].episodes,
+        vec![(1..=20).collect()],
+        "the poses' episodes"
+    );
+    let prior = brids_lab::model::priors::parse_fit_arg("sim.beetle.follow_speed_cm_s").unwrap();
+    let mut s = Settings::new(80, 800, 5);
+    s.max_generations = 6;
+    let dir = tempfile::tempdir().unwrap();
+    let result = brids_lab::model::in_pool(2, || {
+        fit::fit(&data, plans, vec![prior], &[], s, dir.path(), &mut |_| {})
+    })
+    .unwrap()
+    .unwrap();
+    let p = &result.summary["params"]["sim.beetle.follow_speed_cm_s"];
+    let (q05, q95) = (p["q05"].as_f64().unwrap(), p["q95"].as_f64().unwrap());
+    eprintln!("follow_speed_cm_s: 90 % interval {q05:.3}..{q95:.3}");
+    assert!(
+        q05 <= 4.0 && 4.0 <= q95,
+        "90 % interval {q05}..{q95} misses 4"
+    );
+    assert!(
+        q95 - q05 <= 0.5 * (6.0 - 0.5),
+        "not identified: {q05}..{q95}"
+    );
+}

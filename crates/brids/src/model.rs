@@ -86,7 +86,7 @@ pub struct FitArgs {
     /// observation-format directory or its observations.toml (data/paper/), a run
     /// directory, a live run directory, an episodes.csv, or EXPERIMENT=FILE for a pose
     /// file or an episode trace (docs/OBSERVATIONS.md). The fit uses the episodes'
-    /// outcomes.
+    /// outcomes and, where the data hold poses, the trajectory statistics.
     #[arg(long = "data", value_name = "PATH", required = true)]
     data: Vec<String>,
     /// Fit only this experiment of the data (repeatable; default: all): `--experiment A
@@ -330,6 +330,7 @@ fn validate_cmd(args: ValidateArgs) -> anyhow::Result<()> {
     let sim_for = |episodes: usize| simulate::BeetleSim {
         plans: vec![validate::synthetic_plan(&preset, episodes)],
         priors: priors.clone(),
+        trajectories: false,
     };
     let mut report = serde_json::Map::new();
     brids_lab::model::in_pool(args.opts.threads, || -> anyhow::Result<()> {

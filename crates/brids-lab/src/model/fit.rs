@@ -3,28 +3,36 @@
 //! beetle.toml; generations/ and fit.json to resume from).
 
 use super::abc::{Abc, Distance, Outcome, Progress, Settings, Store};
-use super::obs::{DataSet, EpisodeObs};
+use super::obs::{DataSet, EpisodeObs, TrajectoryObs};
 use super::pairplot::pair_plot;
 use super::posterior::{beetle_toml, hpd_index, posterior_csv, summary_json};
 use super::priors::Prior;
 use super::simulate::{BeetleSim, ExperimentPlan};
 use super::stats::Summaries;
+use super::trajectory_stats::trajectory_summaries;
 use crate::LabError;
 use crate::record::write_atomic;
 use std::path::{Path, PathBuf};
 
-/// The data's statistics: outcome statistics of every episode of every data set.
-///
-/// Data are read by `model::data::read_data` (every format `brids model check` reads);
-/// trajectory statistics (`model::trajectory_stats`) are not fitted yet: adding them
-/// here and, with the same function, in [`BeetleSim`]'s `simulate` (which would then
-/// record trajectories, `Experiment::replicate_recorded`) is the next step.
+/// The data's statistics: outcome statistics of every episode of every data set and,
+/// where the data hold poses, the trajectory statistics of `model::trajectory_stats`
+/// (the simulated copies then record trajectories too). `untracked/` is left out: how
+/// often a camera lost the beetle says nothing about the beetle, and a simulator never
+/// loses it.
 pub fn observed_statistics(data: &[DataSet]) -> Summaries {
     let all: Vec<EpisodeObs> = data
         .iter()
         .flat_map(|d| d.episodes.iter().cloned())
         .collect();
-    Summaries::outcomes(&all)
+    let paths: Vec<TrajectoryObs> = data
+        .iter()
+        .flat_map(|d| d.trajectories.iter().cloned())
+        .collect();
+    let mut s = Summaries::outcomes(&all);
+    let mut t = trajectory_summaries(&paths);
+    t.scalars.retain(|(n, _)| Summaries::kind(n) != "untracked");
+    s.extend(t);
+    s
 }
 
 /// What the fit writes, and where.
@@ -61,7 +69,11 @@ pub fn fit(
         .first()
         .map(|p| p.preset.sim.beetle.clone())
         .ok_or_else(|| LabError::Usage("the data hold no episodes".into()))?;
-    let sim = BeetleSim { plans, priors };
+    let sim = BeetleSim {
+        plans,
+        priors,
+        trajectories: data.iter().any(|d| !d.trajectories.is_empty()),
+    };
     let abc = Abc {
         priors: &sim.priors,
         simulator: &sim,

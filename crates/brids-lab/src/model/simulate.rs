@@ -3,13 +3,13 @@
 //! with the fitted `[beetle]` values set, masked to the episodes the data observed.
 
 use super::abc::Simulator;
-use super::obs::{DataSet, EpisodeObs};
+use super::obs::{DataSet, EpisodeObs, TrajectoryObs};
 use super::priors::{Prior, with_values};
 use super::stats::Summaries;
+use super::trajectory_stats::trajectory_summaries;
 use crate::LabError;
 use crate::experiment::Experiment;
 use crate::preset::Preset;
-use crate::record::EpisodeRecord;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// One experiment of the data: its preset and the episodes observed per replication.
@@ -26,7 +26,8 @@ pub struct ExperimentPlan {
 type Replications = BTreeMap<(usize, Option<u32>), BTreeSet<u32>>;
 
 /// Every experiment of the data, each with its preset (`preset_of(id)`), and the
-/// episodes to keep. Episodes without a replication count as one replication; an
+/// episodes to keep (those of its episode rows, or of its trajectories where a data set
+/// has no rows for the experiment). Episodes without a replication count as one replication; an
 /// episode number twice in one replication, or beyond the preset's episodes, is an
 /// error naming the data set.
 pub fn plan(
@@ -51,6 +52,16 @@ pub fn plan(
                 )));
             }
         }
+        // Poses without episode rows (a pose file, a trace): their episodes are
+        // simulated too, one replication per data set and experiment.
+        for t in &d.trajectories {
+            if !d.episodes.iter().any(|e| e.experiment == t.experiment) {
+                (groups.entry(t.experiment.clone()).or_default())
+                    .entry((k, None))
+                    .or_default()
+                    .insert(t.episode);
+            }
+        }
     }
     let mut out = Vec::new();
     for (id, reps) in groups {
@@ -70,16 +81,6 @@ pub fn plan(
     Ok(out)
 }
 
-/// Runs replication `r` of `experiment` under run seed `seed`: the one place the fit
-/// calls the simulator (a batch API can replace it here).
-fn simulate_replication(
-    experiment: &Experiment,
-    seed: u64,
-    r: u32,
-) -> Result<Vec<EpisodeRecord>, LabError> {
-    experiment.replicate(seed, r)
-}
-
 /// The beetle model fitted to data through `[beetle]` parameters.
 #[derive(Debug, Clone)]
 pub struct BeetleSim {
@@ -87,6 +88,9 @@ pub struct BeetleSim {
     pub plans: Vec<ExperimentPlan>,
     /// The fitted parameters, in the order of the values the fit passes.
     pub priors: Vec<Prior>,
+    /// Whether the copies record what a camera would see, for the trajectory statistics
+    /// (true when the data hold trajectories; slower: every control step is kept).
+    pub trajectories: bool,
 }
 
 impl BeetleSim {
@@ -94,34 +98,57 @@ impl BeetleSim {
     /// (every experiment under the same seed: A's and B's replication r face the same
     /// beetles, as the paper's A and B faced the same insects).
     pub fn episodes(&self, values: &[f64], seed: u64) -> Result<Vec<EpisodeObs>, LabError> {
+        Ok(self.copy(values, seed, false)?.0)
+    }
+
+    /// One copy of the data at `values`: its episodes and, when `trajectories`, the
+    /// trajectories of the same (observed) episodes.
+    pub fn copy(
+        &self,
+        values: &[f64],
+        seed: u64,
+        trajectories: bool,
+    ) -> Result<(Vec<EpisodeObs>, Vec<TrajectoryObs>), LabError> {
         let fields: Vec<(&str, f64)> = self
             .priors
             .iter()
             .zip(values)
             .map(|(p, v)| (p.field.as_str(), *v))
             .collect();
-        let mut out = Vec::new();
+        let (mut episodes, mut paths) = (Vec::new(), Vec::new());
         for plan in &self.plans {
             let mut preset = plan.preset.clone();
             preset.sim.beetle = with_values(&preset.sim.beetle, &fields)
                 .map_err(|m| LabError::Usage(format!("setting the fitted [beetle] values: {m}")))?;
             let experiment = Experiment::new(&preset)?;
             for (r, keep) in plan.episodes.iter().enumerate() {
-                let records = simulate_replication(&experiment, seed, r as u32)?;
-                out.extend(
-                    records
-                        .iter()
-                        .filter(|rec| keep.contains(&rec.episode))
-                        .map(EpisodeObs::from_record),
-                );
+                if trajectories {
+                    for (rec, t) in experiment.replicate_recorded(seed, r as u32)? {
+                        if keep.contains(&rec.episode) {
+                            paths.push(super::sim_data::trajectory_obs(&rec, &t));
+                            episodes.push(EpisodeObs::from_record(&rec));
+                        }
+                    }
+                } else {
+                    let records = experiment.replicate(seed, r as u32)?;
+                    episodes.extend(
+                        records
+                            .iter()
+                            .filter(|rec| keep.contains(&rec.episode))
+                            .map(EpisodeObs::from_record),
+                    );
+                }
             }
         }
-        Ok(out)
+        Ok((episodes, paths))
     }
 }
 
 impl Simulator for BeetleSim {
     fn simulate(&self, values: &[f64], seed: u64) -> Result<Summaries, LabError> {
-        Ok(Summaries::outcomes(&self.episodes(values, seed)?))
+        let (episodes, paths) = self.copy(values, seed, self.trajectories)?;
+        let mut s = Summaries::outcomes(&episodes);
+        s.extend(trajectory_summaries(&paths));
+        Ok(s)
     }
 }
