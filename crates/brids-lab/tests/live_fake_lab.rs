@@ -420,6 +420,39 @@ fn a_live_run_against_the_fake_lab_is_data_for_the_model() {
         assert_ne!(c.verdict, Verdict::NotSimulated, "{name}");
     }
     println!("{}", check::table(&report));
+    // And a fit of the hidden follow speed from the same log, end to end (issue 20 item
+    // 6; a few generations: that it runs on a live log's outcomes and poses and writes a
+    // beetle that `--beetle` takes, not what it recovers from three short episodes).
+    use brids_lab::model::{beetle_file, fit, priors, simulate};
+    let data = vec![ds];
+    let plans = simulate::plan(&data, &mut |_| Ok(operator_preset(&sets))).unwrap();
+    let prior = priors::parse_fit_arg("sim.beetle.follow_speed_cm_s").unwrap();
+    let mut settings = brids_lab::model::abc::Settings::new(20, 80, 3);
+    settings.max_generations = 3;
+    let dir = tmp.path().join("fit");
+    let result = brids_lab::model::in_pool(1, || {
+        fit::fit(&data, plans, vec![prior], &[], settings, &dir, &mut |_| {})
+    })
+    .unwrap()
+    .unwrap();
+    let fitted = &result.summary["statistics"];
+    for name in [
+        "success/operator",
+        "speed_cm_s/operator",
+        "odor_distance_cm/operator",
+    ] {
+        assert!(fitted.get(name).is_some(), "{name} not fitted: {fitted}");
+    }
+    let beetle = beetle_file::beetle_overrides(&dir.join("beetle.toml")).unwrap();
+    let speed = beetle
+        .iter()
+        .find(|o| o.key == "sim.beetle.follow_speed_cm_s")
+        .map(|o| o.value.parse::<f64>().unwrap());
+    assert_eq!(
+        speed,
+        Some(result.best[0]),
+        "beetle.toml holds the best draw: {beetle:?}"
+    );
 }
 
 /// What `brids live` of `p` did against a fake lab of LIVE.md's quick start
