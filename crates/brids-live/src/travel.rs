@@ -48,6 +48,14 @@ pub struct RobotTravel {
     replans: u32,
 }
 
+/// The speed at which a beetle is assumed to close in on a robot unless told
+/// otherwise, cm/s: the beetle model's `follow_speed_cm_s` default.
+pub const BEETLE_SPEED_CM_S: f64 = 2.0;
+
+/// The safety rules' minimum robot–beetle distance unless told otherwise, cm (the
+/// rigs' `min_beetle_distance_cm`).
+pub const MIN_DISTANCE_CM: f64 = 8.0;
+
 /// The planner and controller of one arena and robot model.
 #[derive(Debug, Clone)]
 pub struct Travel {
@@ -55,6 +63,8 @@ pub struct Travel {
     cfg: RobotConfig,
     nav: Nav,
     discs: Vec<Disc>,
+    beetle_speed_cm_s: f64,
+    min_distance_cm: f64,
 }
 
 fn sq(x: f64) -> f64 {
@@ -70,7 +80,24 @@ impl Travel {
             cfg,
             nav,
             discs: Vec::new(),
+            beetle_speed_cm_s: BEETLE_SPEED_CM_S,
+            min_distance_cm: MIN_DISTANCE_CM,
         }
+    }
+
+    /// The distance below which the safety rules stop everything, cm (default
+    /// [`MIN_DISTANCE_CM`]; the live world sets the rig's `min_beetle_distance_cm`):
+    /// [`Travel::keep_clear`] leaves early when its best escape would come within
+    /// [`EARLY_MARGIN_CM`] of it.
+    pub fn set_min_distance(&mut self, cm: f64) {
+        self.min_distance_cm = cm;
+    }
+
+    /// The speed at which [`Travel::keep_clear`] assumes a beetle closes in, cm/s
+    /// (default [`BEETLE_SPEED_CM_S`]; the live world sets the model's
+    /// `follow_speed_cm_s`).
+    pub fn set_beetle_speed(&mut self, cm_s: f64) {
+        self.beetle_speed_cm_s = cm_s;
     }
 
     /// The robot parameters.
@@ -206,15 +233,18 @@ impl Travel {
 
     /// The live world's last resort before the `min_beetle_distance_cm` rule (the
     /// simulator has no such rule: its beetle walks into robots and is shocked): a
-    /// robot closer to the beetle than `spray_keep_distance_cm` that `speeds` (steps/s;
-    /// `None`: standing) would not take away from it backs off instead, in travel as
-    /// in spray. Facing the beetle it reverses along the line to it; facing away it
-    /// drives on (the approach speed is −cruise · cos² of the bearing); with a wall
-    /// or another robot behind it leaves 45° or 90° off that line, the first way that
-    /// is free (1.5 cm on, a little more than one control step's travel); cornered,
-    /// it stands. A beetle following a
-    /// robot walks at 2 cm/s, into one that stands, turns or drives past it
-    /// (docs/LIVE.md, "Keeping clear of the beetle").
+    /// robot closer to the beetle than `spray_keep_distance_cm`, or up to
+    /// [`EARLY_WITHIN_CM`] farther when even its best escape would let a beetle
+    /// walking straight at it come within [`EARLY_MARGIN_CM`] of the minimum distance
+    /// (a robot in a corner or against the other robot, which must leave before the
+    /// beetle cuts its way off), leaves it, in travel as in spray. It keeps `speeds`
+    /// (steps/s; `None`: standing) only when they take it away from the beetle and
+    /// their way, as far as the simulator would let it go (a wall, a restricted zone
+    /// or another robot refuses the move and the robot stands while the beetle walks
+    /// on into it), keeps it as clear as it is now or about as clear as the best
+    /// escape ([`Travel::escape`]); otherwise it turns its nearer end to the best
+    /// escape and drives along it at `cruise_speed_cm_s` × cos of the turn still to
+    /// make (docs/LIVE.md, "Keeping clear of the beetle").
     pub fn keep_clear(
         &self,
         k: usize,
@@ -225,32 +255,31 @@ impl Travel {
         let cfg = &self.cfg;
         let pose = &robots[k];
         let to_b = beetle - pose.pos;
-        if to_b.norm_plain() >= cfg.spray_keep_distance_cm {
+        let d = to_b.norm_plain();
+        let keep = cfg.spray_keep_distance_cm;
+        if d >= keep + EARLY_WITHIN_CM {
             return speeds;
         }
-        let err = wrap_angle_near(to_b.angle() - pose.heading_rad);
-        let cos = trig::cos(err);
-        let v_steps = speeds.map_or(0.0, |(l, r)| (l + r) / 2.0);
-        if v_steps * cos < 0.0 {
-            return speeds; // already moving away
+        let escape = self.escape(k, robots, beetle);
+        if d >= keep && escape.clearance_cm >= self.min_distance_cm + EARLY_MARGIN_CM {
+            return speeds;
         }
-        // Straight away from the beetle, or (a wall or a robot behind) the first free
-        // way that still does not lead toward it: 45°, then 90° off to either side;
-        // none free (a corner): stand (a move into a wall is refused anyway).
-        let away = -to_b * (1.0 / to_b.norm_plain().max(1e-9));
-        let body = 2.0 * cfg.body_radius_cm;
-        let free = |p: Vec2| {
-            self.nav.free(&self.arena, p)
-                && robots.iter().enumerate().all(|(j, o)| {
-                    j == k || o.pos.dist_sq(p) >= sq(body).min(o.pos.dist_sq(pose.pos))
-                })
-        };
-        let dir = [0.0, 45.0, -45.0, 90.0, -90.0]
-            .into_iter()
-            .map(|a: f64| away.rotated(deg(a)))
-            .find(|d| free(pose.pos + *d * 1.5))?;
-        // Turn the robot's nearer end to that way and move along it.
-        let e = wrap_angle_near(dir.angle() - pose.heading_rad);
+        if let Some((l, r)) = speeds {
+            let v = (l + r) / 2.0 / EPUCK_STEPS_PER_CM;
+            let way = pose.forward() * v.signum();
+            if v * pose.forward().dot(to_b) < 0.0 {
+                let reach = self.reach(k, robots, way);
+                let kept = self.clearance(pose.pos, way, v.abs(), 0.0, reach, beetle);
+                let enough = (escape.clearance_cm - KEEP_SLACK_CM).min(d);
+                if kept >= enough {
+                    // Already leaving: it outruns even a beetle walking straight at
+                    // it, or leaves about as well as it could.
+                    return speeds;
+                }
+            }
+        }
+        // Turn the robot's nearer end to the escape and move along it.
+        let e = wrap_angle_near(escape.dir.angle() - pose.heading_rad);
         let c = trig::cos(e);
         let turn = if c >= 0.0 {
             e
@@ -259,28 +288,150 @@ impl Travel {
         };
         let (l, r) = turn_toward(turn, cfg);
         let v = cfg.cruise_speed_cm_s * c;
-        Some(((l + v) * EPUCK_STEPS_PER_CM, (r + v) * EPUCK_STEPS_PER_CM))
+        let (mut l, mut r) = (l + v, r + v);
+        let m = l.abs().max(r.abs());
+        if m > cfg.max_wheel_speed_cm_s {
+            let s = cfg.max_wheel_speed_cm_s / m;
+            l *= s;
+            r *= s;
+        }
+        Some((l * EPUCK_STEPS_PER_CM, r * EPUCK_STEPS_PER_CM))
     }
 
-    /// Spraying, one period: wheel speeds (steps/s) that keep robot `pose` aimed at the
-    /// beetle (backing off one that has come closer than `spray_keep_distance_cm`), or
-    /// `None` when it is aimed and may stand still.
-    pub fn spray_period(&self, pose: &Pose, beetle: Vec2) -> Option<(f64, f64)> {
+    /// Robot `k`'s best way away from the beetle: of the straight line away and the 24
+    /// headings 15° apart, the one whose [`clearance`](Self::clearance) is largest (the
+    /// first in that order on a tie). Each way is followed as far as the simulator's
+    /// motion rules let the robot go ([`reach`](Self::reach)) after the time the robot
+    /// needs to turn its nearer end to it (at the controller's top turn rate,
+    /// `cruise_speed_cm_s` ÷ half the wheel base).
+    pub fn escape(&self, k: usize, robots: &[Pose], beetle: Vec2) -> Escape {
         let cfg = &self.cfg;
-        let to_b = beetle - pose.pos;
-        let err = wrap_angle_near(to_b.angle() - pose.heading_rad);
-        if to_b.norm_plain() < cfg.spray_keep_distance_cm {
-            // Back away along the jet axis, steering to stay aimed.
-            let (l, r) = turn_toward(err, cfg);
-            let v = -cfg.cruise_speed_cm_s * trig::cos(err).max(0.0);
-            return Some(((l + v) * EPUCK_STEPS_PER_CM, (r + v) * EPUCK_STEPS_PER_CM));
+        let pose = &robots[k];
+        let away = pose.pos - beetle;
+        let away = if away.norm_plain() > 1e-9 {
+            away * (1.0 / away.norm_plain())
+        } else {
+            pose.forward() * -1.0
+        };
+        let omega_max = cfg.cruise_speed_cm_s / (cfg.wheel_base_cm / 2.0);
+        let mut best: Option<Escape> = None;
+        let ways = std::iter::once(away)
+            .chain((0..24).map(|i| Vec2::new(1.0, 0.0).rotated(deg(15.0 * f64::from(i)))));
+        for dir in ways {
+            let e = wrap_angle_near(dir.angle() - pose.heading_rad).abs();
+            let turn_s = e.min(std::f64::consts::PI - e) / omega_max;
+            let reach = self.reach(k, robots, dir);
+            let c = self.clearance(pose.pos, dir, cfg.cruise_speed_cm_s, turn_s, reach, beetle);
+            if best.is_none_or(|b| c > b.clearance_cm) {
+                best = Some(Escape {
+                    dir,
+                    clearance_cm: c,
+                });
+            }
         }
+        best.expect("at least one way")
+    }
+
+    /// How far robot `k` can go along the unit vector `dir`, cm (at most what
+    /// [`ESCAPE_HORIZON_S`] at `cruise_speed_cm_s` covers), in steps of
+    /// [`REACH_STEP_CM`], each checked by the simulator's rules for a move: into the
+    /// planner's free space (or anywhere from outside it), and not deeper into
+    /// another robot's body than it already is (two body radii).
+    pub fn reach(&self, k: usize, robots: &[Pose], dir: Vec2) -> f64 {
+        let cfg = &self.cfg;
+        let body = 2.0 * cfg.body_radius_cm;
+        let max = cfg.cruise_speed_cm_s * ESCAPE_HORIZON_S;
+        let mut at = robots[k].pos;
+        let mut s = 0.0;
+        while s + REACH_STEP_CM <= max + 1e-9 {
+            let next = at + dir * REACH_STEP_CM;
+            let free = (self.nav.free(&self.arena, next) || !self.nav.free(&self.arena, at))
+                && robots
+                    .iter()
+                    .enumerate()
+                    .all(|(j, o)| j == k || o.pos.dist_sq(next) >= sq(body).min(o.pos.dist_sq(at)));
+            if !free {
+                break;
+            }
+            at = next;
+            s += REACH_STEP_CM;
+        }
+        s
+    }
+
+    /// The worst distance to the beetle, cm, of a robot at `from` that stands for
+    /// `turn_s`, then goes along `dir` at `speed_cm_s` for at most `reach_cm`, against a
+    /// beetle that closes in at `beetle_speed_cm_s` (walking straight at the robot,
+    /// the worst a follower can do): over the samples every [`ESCAPE_STEP_S`] up to
+    /// [`ESCAPE_HORIZON_S`], the least of (distance to where the beetle is now) −
+    /// `beetle_speed_cm_s` × t.
+    pub fn clearance(
+        &self,
+        from: Vec2,
+        dir: Vec2,
+        speed_cm_s: f64,
+        turn_s: f64,
+        reach_cm: f64,
+        beetle: Vec2,
+    ) -> f64 {
+        let n = (ESCAPE_HORIZON_S / ESCAPE_STEP_S).round() as u32;
+        (1..=n)
+            .map(|i| {
+                let t = f64::from(i) * ESCAPE_STEP_S;
+                let s = (speed_cm_s * (t - turn_s).max(0.0)).min(reach_cm);
+                (from + dir * s).dist_plain(beetle) - self.beetle_speed_cm_s * t
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Spraying, one period: wheel speeds (steps/s) that keep robot `k` aimed at the
+    /// beetle, or `None` when it is aimed and may stand still; one closer than
+    /// `spray_keep_distance_cm` leaves instead ([`Travel::keep_clear`]: backing away
+    /// along the jet axis when that way is open, which keeps it aimed).
+    pub fn spray_period(&self, k: usize, robots: &[Pose], beetle: Vec2) -> Option<(f64, f64)> {
+        let cfg = &self.cfg;
+        let pose = &robots[k];
+        let to_b = beetle - pose.pos;
+        if to_b.norm_plain() < cfg.spray_keep_distance_cm {
+            return self.keep_clear(k, robots, beetle, None);
+        }
+        let err = wrap_angle_near(to_b.angle() - pose.heading_rad);
         if !cfg.track_during_spray || err.abs() <= deg(cfg.aim_tolerance_deg) {
             return None;
         }
         Some(aim_steps_s(pose, beetle, cfg))
     }
 }
+
+/// A robot's best way away from the beetle ([`Travel::escape`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Escape {
+    /// Unit vector, arena frame.
+    pub dir: Vec2,
+    /// Its [`Travel::clearance`], cm.
+    pub clearance_cm: f64,
+}
+
+/// How far ahead an escape is judged, s: twice the time a beetle at 2 cm/s needs to
+/// cover the 4 cm between `spray_keep_distance_cm` (12) and `min_beetle_distance_cm`
+/// (8), so that a way into a corner (which holds the beetle off only until it gets
+/// there) scores below a way along the wall past it (at 2 s the two came within
+/// 0.1 cm of each other in the corner of the unit test).
+pub const ESCAPE_HORIZON_S: f64 = 4.0;
+/// The escape's time step, s (the simulator's control period).
+pub const ESCAPE_STEP_S: f64 = 0.125;
+/// The step in which [`Travel::reach`] walks a way, cm.
+pub const REACH_STEP_CM: f64 = 0.5;
+/// How much farther than `spray_keep_distance_cm` a robot may leave early, cm (the
+/// 4 cm a beetle at 2 cm/s covers in 2 s).
+pub const EARLY_WITHIN_CM: f64 = 4.0;
+/// A robot within [`EARLY_WITHIN_CM`] of the keep distance leaves early when its best
+/// escape's clearance is below the minimum distance plus this, cm (half of the 4 cm
+/// between the keep distance and the minimum distance).
+pub const EARLY_MARGIN_CM: f64 = 2.0;
+/// A robot already leaving keeps its own way when it is at most this much worse than
+/// the best escape, cm (so that travel goes on while it leaves well enough).
+pub const KEEP_SLACK_CM: f64 = 0.5;
 
 #[cfg(test)]
 mod tests {
@@ -318,9 +469,9 @@ mod tests {
         assert_eq!(t.travel_period(0, &mut tr, &robots, beetle, 0.3), None);
         assert_eq!(tr[0].phase, Phase::Ready);
         // Spraying aimed: stand still; with the beetle 5 cm ahead (closer than the
-        // 10 cm keep distance): back off, both wheels backwards.
-        assert_eq!(t.spray_period(&robots[0], beetle), None);
-        let (l, r) = t.spray_period(&robots[0], Vec2::new(20.0, 39.0)).unwrap();
+        // 12 cm keep distance): back off, both wheels backwards.
+        assert_eq!(t.spray_period(0, &robots, beetle), None);
+        let (l, r) = t.spray_period(0, &robots, Vec2::new(20.0, 39.0)).unwrap();
         assert!(l < 0.0 && r < 0.0, "{l} {r}");
     }
 
@@ -347,12 +498,22 @@ mod tests {
         let away = [at(40.0, 50.0, std::f64::consts::PI)];
         let (l, r) = t.keep_clear(0, &away, beetle, None).unwrap();
         assert!((l + r) / 2.0 > 0.0, "{l} {r}");
-        // Side-on (90°): it turns, the end nearer the beetle toward it, and stands.
+        // Side-on (facing +y, the beetle on its right), driving ahead (the way is
+        // square to the line, so not away): it leaves at 105°, 15° left of ahead
+        // (clearance 9.834 cm: turning 15° takes 0.2618 / 3.0189 rad/s = 0.0867 s, so
+        // at the first sample, 0.125 s, it has gone 8 · 0.0383 = 0.306 cm to
+        // (39.921, 50.296), 10.0836 cm from the beetle, − 2 cm/s · 0.125 s = 9.8336,
+        // its worst; tied with 255° behind, listed later; straight away,
+        // 90° of turning, scores 9.0 at most: it stands 0.52 s while the beetle
+        // comes 1.04 cm on), so it turns left and drives forward.
         let side = [at(40.0, 50.0, std::f64::consts::FRAC_PI_2)];
+        let e = t.escape(0, &side, beetle);
+        assert!(e.dir.dist_plain(Vec2::new(1.0, 0.0).rotated(deg(105.0))) < 1e-12);
+        assert!((e.clearance_cm - 9.8336).abs() < 1e-4, "{e:?}");
         let (l, r) = t
             .keep_clear(0, &side, beetle, Some((500.0, 500.0)))
             .unwrap();
-        assert!((l + r).abs() < 1e-6 && l != 0.0, "{l} {r}");
+        assert!(r > l && l + r > 0.0, "{l} {r}");
         // Backed against the bottom wall (y = 0) by a beetle above it: not straight
         // down into the wall but off to a side, along the wall or up and away.
         let beetle_low = Vec2::new(50.0, 14.0);
@@ -370,6 +531,71 @@ mod tests {
             Some((1.0, 2.0))
         );
         assert_eq!(t.keep_clear(0, &far, beetle, None), None);
+    }
+
+    /// Robot 0's best escape is straight down (−y), keeping `clearance_cm`.
+    fn escapes_down(t: &Travel, robots: &[Pose], beetle: Vec2, clearance_cm: f64) {
+        let e = t.escape(0, robots, beetle);
+        assert!(e.dir.dist_plain(Vec2::new(0.0, -1.0)) < 1e-12, "{e:?}");
+        assert!((e.clearance_cm - clearance_cm).abs() < 1e-9, "{e:?}");
+    }
+
+    #[test]
+    fn a_cornered_robot_leaves_along_the_wall_that_does_not_pass_the_beetle() {
+        let t = Travel::new(Arena::v1(), RobotConfig::default());
+        // The top-right corner of the 120 × 90 cm platform: a robot centre may stand
+        // up to 3.7 + 0.5 = 4.2 cm from a wall, x ≤ 115.8 and y ≤ 85.8. The robot at
+        // (115, 85) faces up (+y); the beetle at (107, 80) came up behind it toward
+        // the corner, √(8² + 5²) = 9.43 cm off (inside the 12 cm keep distance).
+        // Straight away (32°, into the corner) is open for 1 cm only, up (90°) for
+        // 0.5 cm, right (0°) for 0.5 cm. Left along the top wall (180°) passes 5 cm
+        // above the beetle. Down along the right wall (270°) is open for the whole
+        // 4 s at 8 cm/s (32 cm), in reverse with no turn: at t its distance is
+        // √(8² + (5 − 8t)²) − 2t (a beetle closing in at 2 cm/s), whose least over
+        // the samples every 0.125 s is at t = 0.875 (y = 78): √(64 + 4) − 1.75 =
+        // 8.2462 − 1.75 = 6.4962 cm. Into the corner (45°, 1 cm open) it would stand
+        // at √(9² + 6²) − 8 = 10.82 − 8 = 2.82 cm or less by t = 4 s.
+        let robots = [at(115.0, 85.0, std::f64::consts::FRAC_PI_2)];
+        let beetle = Vec2::new(107.0, 80.0);
+        escapes_down(&t, &robots, beetle, 68f64.sqrt() - 1.75);
+        let into_corner = Vec2::new(1.0, 1.0) * std::f64::consts::FRAC_1_SQRT_2;
+        assert_eq!(t.reach(0, &robots, into_corner), 1.0);
+        assert_eq!(t.reach(0, &robots, Vec2::new(0.0, -1.0)), 32.0);
+        // Standing (as in spray), it reverses down at cruise: both wheels −8 cm/s =
+        // −621.09 steps/s.
+        let (l, r) = t.keep_clear(0, &robots, beetle, None).unwrap();
+        let w = 8.0 * EPUCK_STEPS_PER_CM;
+        assert!((l + w).abs() < 1e-6 && (r + w).abs() < 1e-6, "{l} {r}");
+        // Driving up into the wall (a move the simulator refuses): the same.
+        assert_eq!(
+            t.keep_clear(0, &robots, beetle, Some((600.0, 600.0))),
+            Some((l, r))
+        );
+        // A robot that blocks the way down (just below, touching): it now leaves up
+        // the top wall's other way or stands its ground no worse than the corner;
+        // never the blocked way down.
+        let pair = [robots[0], at(115.0, 77.6, 0.0)];
+        assert_eq!(t.reach(0, &pair, Vec2::new(0.0, -1.0)), 0.0);
+        let e2 = t.escape(0, &pair, beetle);
+        assert!(e2.dir.y > -0.5, "{e2:?}");
+        // Already reversing down at cruise: its own way is kept.
+        assert_eq!(
+            t.keep_clear(0, &robots, beetle, Some((-w, -w))),
+            Some((-w, -w))
+        );
+        // Early: the beetle at (103, 78), √(12² + 7²) = 13.89 cm off (outside the
+        // 12 cm keep distance, inside 12 + 4). The best way is still down, where it
+        // passes 12 cm from the beetle: least of √(12² + (7 − 8t)²) − 2t at t = 1.25
+        // (y = 75), √153 − 2.5 = 9.8694 cm, below 8 + 2: it leaves now.
+        let beetle = Vec2::new(103.0, 78.0);
+        escapes_down(&t, &robots, beetle, 153f64.sqrt() - 2.5);
+        assert_eq!(t.keep_clear(0, &robots, beetle, None), Some((l, r)));
+        // The same 14 cm in the open (robot at (60, 70) facing +x, the beetle below
+        // it): the best escape, 15° off ahead, keeps 13.83 cm, so it stays.
+        let open = [at(60.0, 70.0, 0.0)];
+        let below = Vec2::new(60.0, 56.0);
+        assert!(t.escape(0, &open, below).clearance_cm > 13.8);
+        assert_eq!(t.keep_clear(0, &open, below, None), None);
     }
 
     #[test]

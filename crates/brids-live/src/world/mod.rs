@@ -172,9 +172,12 @@ impl LiveWorld {
         if let Some(log) = &parts.log {
             parts.halt.register_log(log.progress());
         }
+        let mut travel = Travel::new(rig.arena.clone(), params.robot.clone());
+        travel.set_beetle_speed(params.beetle().follow_speed_cm_s);
+        travel.set_min_distance(rig.file.safety.min_beetle_distance_cm);
         Ok(Self {
             observer: Observer::new(rig.arena.clone(), rules, actions),
-            travel: Travel::new(rig.arena.clone(), params.robot.clone()),
+            travel,
             params,
             parts,
             limits: Limits::from_rig(rig),
@@ -563,11 +566,11 @@ impl LiveWorld {
             if !self.check_end(beetle.pos)? || self.episode()?.clock.now_s() >= end_s - 1e-9 {
                 break;
             }
-            for (k, r) in robots.iter().enumerate() {
-                let speeds = if holding[k] {
+            for (k, &held) in holding.iter().enumerate() {
+                let speeds = if held {
                     self.travel.keep_clear(k, &robots, beetle.pos, None)
                 } else {
-                    self.travel.spray_period(r, beetle.pos)
+                    self.travel.spray_period(k, &robots, beetle.pos)
                 };
                 self.drive(k, speeds)?;
             }
