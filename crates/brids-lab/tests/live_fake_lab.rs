@@ -492,14 +492,14 @@ fn quick_start(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> QuickStart 
 /// LIVE.md's quick start, two robots, B, at its time scale (20): issue 27's symptoms
 /// were an episode "ended" 4 ms in on the last episode's beetle pose
 /// (`restricted_zone`, 1 iteration, lap 0.021 s), a second `too_close_to_beetle` 11 ms
-/// into the retry of an aborted episode, and three aborts in a row ending the run. Now
-/// every episode recorded is a real one (its first iteration whole), and no abort is
-/// judged on a stale or an earlier pose. Whether the run completes is printed, not
-/// asserted: a beetle following a robot into a corner can still bring it within 8 cm
-/// (docs/LIVE.md, "Keeping clear of the beetle"). `BRIDS_DIAG_DIR=DIR` keeps the run's
-/// live log there.
+/// into the retry of an aborted episode, and three aborts in a row ending the run;
+/// then robots whose move the simulator refused (into the other robot, into a corner)
+/// while a following beetle walked into them. Now the run completes its three
+/// episodes, every one a real one (its first iteration whole), with no robot ever
+/// within 8 cm of the beetle (`travel::Travel::keep_clear`, docs/LIVE.md, "Keeping
+/// clear of the beetle"). `BRIDS_DIAG_DIR=DIR` keeps the run's live log there.
 #[test]
-fn the_two_robot_quick_start_records_only_real_episodes_and_aborts() {
+fn the_two_robot_quick_start_completes_with_no_robot_too_close_to_the_beetle() {
     let tmp = tempfile::tempdir().unwrap();
     let p = load_preset("B", &["experiment.episodes=3"]);
     let q = quick_start(tmp.path(), &p, 1, 20.0);
@@ -515,12 +515,16 @@ fn the_two_robot_quick_start_records_only_real_episodes_and_aborts() {
             e.episode, e.reason, e.iterations, e.lap_time_s
         );
     }
+    assert!(
+        q.aborted
+            .iter()
+            .all(|a| a.reason != brids_live::abort::AbortKind::TooCloseToBeetle),
+        "{:?}",
+        q.aborted
+    );
     match &q.done {
         Ok(LiveOutcome::Complete(_)) => assert_eq!(q.episodes.len(), 3, "{:?}", q.out),
         Ok(other) => panic!("{other:?}"),
-        Err(brids_lab::LabError::TooManyAborts { .. }) => {
-            println!("the run ended after three aborts in a row: {:?}", q.done);
-        }
         Err(e) => panic!("{e}"),
     }
     let spray_s = p.sim.validate(p.id()).unwrap().timing.spray_s;

@@ -244,7 +244,9 @@ impl Travel {
     /// on into it), keeps it as clear as it is now or about as clear as the best
     /// escape ([`Travel::escape`]); otherwise it turns its nearer end to the best
     /// escape and drives along it at `cruise_speed_cm_s` × cos of the turn still to
-    /// make (docs/LIVE.md, "Keeping clear of the beetle").
+    /// make. Within [`EARLY_WITHIN_CM`] of the keep distance, not leaving, it stands
+    /// rather than close in faster than [`APPROACH_LOOKAHEAD_S`] allows (docs/LIVE.md,
+    /// "Keeping clear of the beetle").
     pub fn keep_clear(
         &self,
         k: usize,
@@ -262,6 +264,16 @@ impl Travel {
         }
         let escape = self.escape(k, robots, beetle);
         if d >= keep && escape.clearance_cm >= self.min_distance_cm + EARLY_MARGIN_CM {
+            // Not yet: it goes on, but not toward the beetle faster than would bring
+            // it inside the keep distance within APPROACH_LOOKAHEAD_S (a loop that
+            // lags a few periods must not find it there; the travel planner would
+            // drive a robot it backed off straight back in).
+            let closing = speeds.map_or(0.0, |(l, r)| {
+                (l + r) / 2.0 / EPUCK_STEPS_PER_CM * pose.forward().dot(to_b) / d
+            });
+            if d - closing * APPROACH_LOOKAHEAD_S < keep {
+                return None;
+            }
             return speeds;
         }
         if let Some((l, r)) = speeds {
@@ -429,6 +441,10 @@ pub const EARLY_WITHIN_CM: f64 = 4.0;
 /// escape's clearance is below the minimum distance plus this, cm (half of the 4 cm
 /// between the keep distance and the minimum distance).
 pub const EARLY_MARGIN_CM: f64 = 2.0;
+/// Within [`EARLY_WITHIN_CM`] of the keep distance a robot stands rather than close
+/// in on the beetle so fast that it would be inside the keep distance this much
+/// later, s (five of the rigs' 0.1 s control periods).
+pub const APPROACH_LOOKAHEAD_S: f64 = 0.5;
 /// A robot already leaving keeps its own way when it is at most this much worse than
 /// the best escape, cm (so that travel goes on while it leaves well enough).
 pub const KEEP_SLACK_CM: f64 = 0.5;
@@ -524,12 +540,20 @@ mod tests {
         let pair = [at(40.0, 50.0, 0.0), at(32.6, 50.0, 0.0)];
         let (l, r) = t.keep_clear(0, &pair, beetle, None).unwrap();
         assert!((r - l).abs() > 1.0, "it turns off the line: {l} {r}");
-        // 12 cm or more away: whatever it was doing.
-        let far = [at(38.0, 50.0, 0.0)];
+        // 16 cm (12 + 4) or more away: whatever it was doing, even driving at it.
+        let far = [at(34.0, 50.0, 0.0)];
         assert_eq!(
-            t.keep_clear(0, &far, beetle, Some((1.0, 2.0))),
-            Some((1.0, 2.0))
+            t.keep_clear(0, &far, beetle, Some((600.0, 600.0))),
+            Some((600.0, 600.0))
         );
+        // 12 cm away in the open: turning on the spot goes on (its escape keeps
+        // more than 10 cm), creeping at it does not (12 − 0.02 · 0.5 < 12).
+        let near = [at(38.0, 50.0, 0.0)];
+        assert_eq!(
+            t.keep_clear(0, &near, beetle, Some((1.0, -1.0))),
+            Some((1.0, -1.0))
+        );
+        assert_eq!(t.keep_clear(0, &near, beetle, Some((1.0, 2.0))), None);
         assert_eq!(t.keep_clear(0, &far, beetle, None), None);
     }
 
@@ -596,6 +620,17 @@ mod tests {
         let below = Vec2::new(60.0, 56.0);
         assert!(t.escape(0, &open, below).clearance_cm > 13.8);
         assert_eq!(t.keep_clear(0, &open, below, None), None);
+        // Driving on there: across (+x) it goes on; toward the beetle (facing it)
+        // at cruise it would close 8 cm/s × 0.5 s = 4 cm, to 10 cm, inside 12: it
+        // stands; at 2 cm/s (155.3 steps/s) only 1 cm, to 13 cm: it goes on.
+        let w2 = 2.0 * EPUCK_STEPS_PER_CM;
+        assert_eq!(t.keep_clear(0, &open, below, Some((w, w))), Some((w, w)));
+        let facing = [at(60.0, 70.0, -std::f64::consts::FRAC_PI_2)];
+        assert_eq!(t.keep_clear(0, &facing, below, Some((w, w))), None);
+        assert_eq!(
+            t.keep_clear(0, &facing, below, Some((w2, w2))),
+            Some((w2, w2))
+        );
     }
 
     #[test]
