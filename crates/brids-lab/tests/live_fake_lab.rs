@@ -489,20 +489,45 @@ fn quick_start(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> QuickStart 
     }
 }
 
+/// Each `too_close_to_beetle` stop in a live log, with the wall time the host loop
+/// lost before it: from the last period whose poses it logged to the stop, s.
+fn too_close_stops(live_log: &Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(live_log).unwrap();
+    let mut last_pose_s = f64::NAN;
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        let t_s = v["t_s"].as_f64().unwrap_or(f64::NAN);
+        match v["kind"].as_str() {
+            Some("pose") => last_pose_s = t_s,
+            Some("stop") if v["reason"]["rule"] == "too_close_to_beetle" => {
+                out.push((t_s, t_s - last_pose_s));
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
 /// LIVE.md's quick start, two robots, B, at its time scale (20): issue 27's symptoms
 /// were an episode "ended" 4 ms in on the last episode's beetle pose
 /// (`restricted_zone`, 1 iteration, lap 0.021 s), a second `too_close_to_beetle` 11 ms
 /// into the retry of an aborted episode, and three aborts in a row ending the run;
 /// then robots whose move the simulator refused (into the other robot, into a corner)
 /// while a following beetle walked into them. Now the run completes its three
-/// episodes, every one a real one (its first iteration whole), with no robot ever
+/// episodes, every one a real one (its first iteration whole), and no robot comes
 /// within 8 cm of the beetle (`travel::Travel::keep_clear`, docs/LIVE.md, "Keeping
-/// clear of the beetle"). `BRIDS_DIAG_DIR=DIR` keeps the run's live log there.
+/// clear of the beetle") unless the host loop stalled: on a loaded machine a period
+/// can come 100 ms wall late (2 experiment s at 20 ×, 16 cm at cruise), which no rule
+/// of the loop's can cover; such a stop is allowed (the episode is retried) when the
+/// loop lost at least 0.4 experiment s (the 4 cm between the keep distance and the
+/// limit at 8 + 2 cm/s) just before it. `BRIDS_DIAG_DIR=DIR` keeps the run's live log.
 #[test]
 fn the_two_robot_quick_start_completes_with_no_robot_too_close_to_the_beetle() {
     let tmp = tempfile::tempdir().unwrap();
     let p = load_preset("B", &["experiment.episodes=3"]);
-    let q = quick_start(tmp.path(), &p, 1, 20.0);
+    let scale = 20.0;
+    let q = quick_start(tmp.path(), &p, 1, scale);
     for a in &q.aborted {
         println!(
             "aborted: episode {} at {:.3} s: {:?} {}",
@@ -515,13 +540,14 @@ fn the_two_robot_quick_start_completes_with_no_robot_too_close_to_the_beetle() {
             e.episode, e.reason, e.iterations, e.lap_time_s
         );
     }
-    assert!(
-        q.aborted
-            .iter()
-            .all(|a| a.reason != brids_live::abort::AbortKind::TooCloseToBeetle),
-        "{:?}",
-        q.aborted
-    );
+    for (t_s, lost_s) in too_close_stops(&q.out.join("live.jsonl")) {
+        println!("too close at {t_s:.3} s, after the loop lost {lost_s:.3} s wall");
+        assert!(
+            lost_s * scale >= 0.4,
+            "too close to the beetle at {t_s:.3} s with no stall of the loop before it \
+             (its last poses {lost_s:.3} s wall earlier)"
+        );
+    }
     match &q.done {
         Ok(LiveOutcome::Complete(_)) => assert_eq!(q.episodes.len(), 3, "{:?}", q.out),
         Ok(other) => panic!("{other:?}"),

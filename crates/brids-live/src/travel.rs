@@ -397,21 +397,20 @@ impl Travel {
     }
 
     /// Spraying, one period: wheel speeds (steps/s) that keep robot `k` aimed at the
-    /// beetle, or `None` when it is aimed and may stand still; one closer than
-    /// `spray_keep_distance_cm` leaves instead ([`Travel::keep_clear`]: backing away
-    /// along the jet axis when that way is open, which keeps it aimed).
+    /// beetle, or `None` when it is aimed and may stand still, through
+    /// [`Travel::keep_clear`]: one closer than `spray_keep_distance_cm`, or cornered a
+    /// little farther, leaves instead (backing away along the jet axis when that way is
+    /// open, which keeps it aimed).
     pub fn spray_period(&self, k: usize, robots: &[Pose], beetle: Vec2) -> Option<(f64, f64)> {
         let cfg = &self.cfg;
         let pose = &robots[k];
-        let to_b = beetle - pose.pos;
-        if to_b.norm_plain() < cfg.spray_keep_distance_cm {
-            return self.keep_clear(k, robots, beetle, None);
-        }
-        let err = wrap_angle_near(to_b.angle() - pose.heading_rad);
-        if !cfg.track_during_spray || err.abs() <= deg(cfg.aim_tolerance_deg) {
-            return None;
-        }
-        Some(aim_steps_s(pose, beetle, cfg))
+        let err = wrap_angle_near((beetle - pose.pos).angle() - pose.heading_rad);
+        let aim = if !cfg.track_during_spray || err.abs() <= deg(cfg.aim_tolerance_deg) {
+            None
+        } else {
+            Some(aim_steps_s(pose, beetle, cfg))
+        };
+        self.keep_clear(k, robots, beetle, aim)
     }
 }
 
@@ -424,12 +423,13 @@ pub struct Escape {
     pub clearance_cm: f64,
 }
 
-/// How far ahead an escape is judged, s: twice the time a beetle at 2 cm/s needs to
-/// cover the 4 cm between `spray_keep_distance_cm` (12) and `min_beetle_distance_cm`
-/// (8), so that a way into a corner (which holds the beetle off only until it gets
-/// there) scores below a way along the wall past it (at 2 s the two came within
-/// 0.1 cm of each other in the corner of the unit test).
-pub const ESCAPE_HORIZON_S: f64 = 4.0;
+/// How far ahead an escape is judged, s: long enough that a dead end scores below a
+/// way along a wall past the beetle. A way into a corner holds the beetle off only
+/// until it gets there; at 4 s a robot by the divider took the way down into the
+/// pocket between the bottom wall and the restricted zone (open for 12.5 cm) and was
+/// caught there 7.6 cm from the beetle (issue 27's CI test, 2026-12-25); at 8 s it
+/// leaves up.
+pub const ESCAPE_HORIZON_S: f64 = 8.0;
 /// The escape's time step, s (the simulator's control period).
 pub const ESCAPE_STEP_S: f64 = 0.125;
 /// The step in which [`Travel::reach`] walks a way, cm.
@@ -574,17 +574,17 @@ mod tests {
         // Straight away (32°, into the corner) is open for 1 cm only, up (90°) for
         // 0.5 cm, right (0°) for 0.5 cm. Left along the top wall (180°) passes 5 cm
         // above the beetle. Down along the right wall (270°) is open for the whole
-        // 4 s at 8 cm/s (32 cm), in reverse with no turn: at t its distance is
+        // 8 s at 8 cm/s (64 cm), in reverse with no turn: at t its distance is
         // √(8² + (5 − 8t)²) − 2t (a beetle closing in at 2 cm/s), whose least over
         // the samples every 0.125 s is at t = 0.875 (y = 78): √(64 + 4) − 1.75 =
         // 8.2462 − 1.75 = 6.4962 cm. Into the corner (45°, 1 cm open) it would stand
-        // at √(9² + 6²) − 8 = 10.82 − 8 = 2.82 cm or less by t = 4 s.
+        // at √(9² + 6²) − 8 = 10.82 − 8 = 2.82 cm or less by t = 4 s, and below 0 by 8 s.
         let robots = [at(115.0, 85.0, std::f64::consts::FRAC_PI_2)];
         let beetle = Vec2::new(107.0, 80.0);
         escapes_down(&t, &robots, beetle, 68f64.sqrt() - 1.75);
         let into_corner = Vec2::new(1.0, 1.0) * std::f64::consts::FRAC_1_SQRT_2;
         assert_eq!(t.reach(0, &robots, into_corner), 1.0);
-        assert_eq!(t.reach(0, &robots, Vec2::new(0.0, -1.0)), 32.0);
+        assert_eq!(t.reach(0, &robots, Vec2::new(0.0, -1.0)), 64.0);
         // Standing (as in spray), it reverses down at cruise: both wheels −8 cm/s =
         // −621.09 steps/s.
         let (l, r) = t.keep_clear(0, &robots, beetle, None).unwrap();
@@ -614,12 +614,18 @@ mod tests {
         let beetle = Vec2::new(103.0, 78.0);
         escapes_down(&t, &robots, beetle, 153f64.sqrt() - 2.5);
         assert_eq!(t.keep_clear(0, &robots, beetle, None), Some((l, r)));
+        // Spraying there, aimed at the beetle or not, it leaves the same way (the
+        // spray stage goes through the same rule).
+        assert_eq!(t.spray_period(0, &robots, beetle), Some((l, r)));
         // The same 14 cm in the open (robot at (60, 70) facing +x, the beetle below
         // it): the best escape, 15° off ahead, keeps 13.83 cm, so it stays.
         let open = [at(60.0, 70.0, 0.0)];
         let below = Vec2::new(60.0, 56.0);
         assert!(t.escape(0, &open, below).clearance_cm > 13.8);
         assert_eq!(t.keep_clear(0, &open, below, None), None);
+        // Spraying there it only turns to aim (the beetle is 90° to its right).
+        let (al, ar) = t.spray_period(0, &open, below).unwrap();
+        assert!(al > 0.0 && ar < 0.0 && (al + ar).abs() < 1e-9, "{al} {ar}");
         // Driving on there: across (+x) it goes on; toward the beetle (facing it)
         // at cruise it would close 8 cm/s × 0.5 s = 4 cm, to 10 cm, inside 12: it
         // stands; at 2 cm/s (155.3 steps/s) only 1 cm, to 13 cm: it goes on.
@@ -631,6 +637,29 @@ mod tests {
             t.keep_clear(0, &facing, below, Some((w2, w2))),
             Some((w2, w2))
         );
+    }
+
+    #[test]
+    fn a_robot_by_the_divider_does_not_escape_into_the_dead_end_below() {
+        // From issue 27's CI test (robot 2, 2026-12-25): robot at (53.1, 16.8) facing
+        // up, left of the restricted zone (x > 56 − 0.5 is not free), the beetle at
+        // (42.8, 22.6), 11.8 cm off, the other robot far off. Down is open to the
+        // bottom wall's margin only (16.8 − 4.2 = 12.6 cm: 25 steps of 0.5 cm), a dead
+        // end with the zone on one side; up is open the whole 64 cm. The robot that
+        // took the way down was caught there; it leaves up, in the direction it faces.
+        let t = Travel::new(Arena::v1(), RobotConfig::default());
+        let robots = [
+            at(53.1, 16.8, std::f64::consts::FRAC_PI_2),
+            at(29.0, 37.7, 0.0),
+        ];
+        let beetle = Vec2::new(42.8, 22.6);
+        assert_eq!(t.reach(0, &robots, Vec2::new(0.0, -1.0)), 12.5);
+        assert_eq!(t.reach(0, &robots, Vec2::new(0.0, 1.0)), 64.0);
+        let e = t.escape(0, &robots, beetle);
+        assert!(e.dir.dist_plain(Vec2::new(0.0, 1.0)) < 1e-12, "{e:?}");
+        let (l, r) = t.keep_clear(0, &robots, beetle, None).unwrap();
+        let w = 8.0 * EPUCK_STEPS_PER_CM;
+        assert!((l - w).abs() < 1e-6 && (r - w).abs() < 1e-6, "{l} {r}");
     }
 
     #[test]
