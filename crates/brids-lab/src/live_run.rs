@@ -358,6 +358,12 @@ impl LiveReplicate {
                     dir: self.dir.clone(),
                 });
             }
+            // In a row: an episode completed between two aborts starts the count again
+            // (before, every abort of the replication counted, so three aborts among
+            // 30 completed episodes ended the run as "in a row").
+            if completed(hooks)? > done {
+                in_a_row = 0;
+            }
             in_a_row += 1;
             if in_a_row >= MAX_ABORTS_IN_A_ROW {
                 return Err(LabError::TooManyAborts {
