@@ -122,22 +122,10 @@ impl BeetleSim {
                 .map_err(|m| LabError::Usage(format!("setting the fitted [beetle] values: {m}")))?;
             let experiment = Experiment::new(&preset)?;
             for (r, keep) in plan.episodes.iter().enumerate() {
-                if trajectories {
-                    for (rec, t) in experiment.replicate_recorded(seed, r as u32)? {
-                        if keep.contains(&rec.episode) {
-                            paths.push(super::sim_data::trajectory_obs(&rec, &t));
-                            episodes.push(EpisodeObs::from_record(&rec));
-                        }
-                    }
-                } else {
-                    let records = experiment.replicate(seed, r as u32)?;
-                    episodes.extend(
-                        records
-                            .iter()
-                            .filter(|rec| keep.contains(&rec.episode))
-                            .map(EpisodeObs::from_record),
-                    );
-                }
+                let ds = super::sim_data::simulate(&experiment, seed, r as u32, 1, trajectories)?;
+                let kept = |n: &u32| keep.contains(n);
+                episodes.extend(ds.episodes.into_iter().filter(|e| kept(&e.episode)));
+                paths.extend(ds.trajectories.into_iter().filter(|t| kept(&t.episode)));
             }
         }
         Ok((episodes, paths))
