@@ -401,80 +401,13 @@ impl ArenaConfig {
             }
         }
 
-        let shape = |field: &str,
-                     rect: &Option<RectConfig>,
-                     poly: &Option<Vec<[f64; 2]>>,
-                     problems: &mut Vec<String>|
-         -> Option<Polygon> {
-            match (rect, poly) {
-                (Some(_), Some(_)) | (None, None) => {
-                    problems.push(format!(
-                        "{field}: give exactly one of rect_cm and polygon_cm"
-                    ));
-                    None
-                }
-                (Some(r), None) => {
-                    let ok = [r.x_min, r.x_max, r.y_min, r.y_max]
-                        .iter()
-                        .all(|v| v.is_finite())
-                        && r.x_min < r.x_max
-                        && r.y_min < r.y_max;
-                    if !ok {
-                        problems.push(format!(
-                            "{field}.rect_cm: needs finite x_min < x_max and y_min < y_max"
-                        ));
-                        return None;
-                    }
-                    let poly = Polygon::rect(r);
-                    if !poly.vertices.iter().all(|&v| on_platform(v)) {
-                        problems.push(format!("{field}.rect_cm: reaches off the platform"));
-                    }
-                    Some(poly)
-                }
-                (None, Some(pts)) => {
-                    if pts.len() < 3 || !pts.iter().all(|q| finite2(*q)) {
-                        problems.push(format!(
-                            "{field}.polygon_cm: needs at least 3 finite vertices"
-                        ));
-                        return None;
-                    }
-                    let poly = Polygon::from_points(pts);
-                    if poly.signed_area().abs() < 1e-9 {
-                        problems.push(format!("{field}.polygon_cm: has zero area"));
-                        return None;
-                    }
-                    let n = poly.vertices.len();
-                    let edges: Vec<_> = poly.edges().collect();
-                    let mut simple = true;
-                    for i in 0..n {
-                        for j in i + 1..n {
-                            let adjacent = j == i + 1 || (i == 0 && j == n - 1);
-                            if !adjacent
-                                && segments_intersect(
-                                    edges[i].0, edges[i].1, edges[j].0, edges[j].1,
-                                )
-                            {
-                                simple = false;
-                            }
-                        }
-                    }
-                    if !simple {
-                        problems.push(format!("{field}.polygon_cm: edges cross (not simple)"));
-                    }
-                    if !poly.vertices.iter().all(|&v| on_platform(v)) {
-                        problems.push(format!("{field}.polygon_cm: reaches off the platform"));
-                    }
-                    Some(poly)
-                }
-            }
-        };
-
         let mut restricted = Vec::new();
         for (i, z) in self.restricted.iter().enumerate() {
-            if let Some(s) = shape(
+            if let Some(s) = polygon_of(
                 &format!("restricted[{i}] ({})", z.name),
                 &z.rect_cm,
                 &z.polygon_cm,
+                &on_platform,
                 &mut problems,
             ) {
                 restricted.push(Zone {
@@ -496,7 +429,13 @@ impl ArenaConfig {
             if self.areas[..i].iter().any(|b| b.name == a.name) {
                 problems.push(format!("{field}: name used twice"));
             }
-            let s = shape(&field, &a.rect_cm, &a.polygon_cm, &mut problems);
+            let s = polygon_of(
+                &field,
+                &a.rect_cm,
+                &a.polygon_cm,
+                &on_platform,
+                &mut problems,
+            );
             if !finite2(a.subgoal_cm) {
                 problems.push(format!("{field}.subgoal_cm: must be finite"));
                 continue;
@@ -534,41 +473,8 @@ impl ArenaConfig {
                 ));
             }
         }
-        // Overlaps: sampled on a 0.5 cm grid of cell centres, plus each area's vertex
-        // centroid (catches identical areas).
         if platform_ok && areas.len() > 1 {
-            let step = 0.5;
-            let nx = (w / step).ceil() as usize;
-            let ny = (h / step).ceil() as usize;
-            let mut overlap = vec![false; areas.len() * areas.len()];
-            for ix in 0..nx {
-                for iy in 0..ny {
-                    let q = Vec2::new((ix as f64 + 0.5) * step, (iy as f64 + 0.5) * step);
-                    let mut first = None;
-                    for (k, a) in areas.iter().enumerate() {
-                        if a.shape.strictly_contains_or_rect(q) {
-                            if let Some(f) = first {
-                                overlap[f * areas.len() + k] = true;
-                            } else {
-                                first = Some(k);
-                            }
-                        }
-                    }
-                }
-            }
-            for i in 0..areas.len() {
-                for j in i + 1..areas.len() {
-                    let c = areas[i].shape.centroid();
-                    let centroid_shared = areas[j].shape.strictly_contains_or_rect(c)
-                        && areas[i].shape.strictly_contains_or_rect(c);
-                    if overlap[i * areas.len() + j] || centroid_shared {
-                        problems.push(format!(
-                            "areas[{}] ({}) and areas[{}] ({}) overlap",
-                            area_index[i], areas[i].name, area_index[j], areas[j].name
-                        ));
-                    }
-                }
-            }
+            problems.extend(area_overlaps(&areas, &area_index, w, h));
         }
 
         let g = &self.goal;
@@ -584,69 +490,14 @@ impl ArenaConfig {
             }
         }
 
-        let b = &self.start.beetle;
-        if !(finite2(b.center_cm) && b.jitter_cm.is_finite() && b.jitter_cm >= 0.0) {
-            problems.push("start.beetle: center_cm must be finite and jitter_cm ≥ 0".into());
-        } else {
-            let c = v2(b.center_cm);
-            let j = b.jitter_cm;
-            let corners = [
-                c + Vec2::new(-j, -j),
-                c + Vec2::new(j, -j),
-                c + Vec2::new(j, j),
-                c + Vec2::new(-j, j),
-            ];
-            if !corners.iter().all(|&q| on_platform(q)) {
-                problems.push("start.beetle: the start square reaches off the platform".into());
-            }
-            let square_wall_dist = walls
-                .iter()
-                .map(|wall| {
-                    let mut d = f64::INFINITY;
-                    for i in 0..4 {
-                        d = d.min(segment_segment_distance(
-                            wall.a,
-                            wall.b,
-                            corners[i],
-                            corners[(i + 1) % 4],
-                        ));
-                    }
-                    if (wall.a.x - c.x).abs() <= j && (wall.a.y - c.y).abs() <= j {
-                        d = 0.0;
-                    }
-                    d
-                })
-                .fold(f64::INFINITY, f64::min);
-            if square_wall_dist < START_WALL_CLEARANCE_CM {
-                problems.push(format!(
-                    "start.beetle: the start square comes within {START_WALL_CLEARANCE_CM} cm of a wall (start inside a wall)"
-                ));
-            }
-            if restricted.iter().any(|z| {
-                corners.iter().any(|&q| z.shape.contains(q))
-                    || (0..4).any(|i| z.shape.intersects_segment(corners[i], corners[(i + 1) % 4]))
-            }) {
-                problems.push("start.beetle: the start square touches a restricted zone".into());
-            }
-            if finite2(g.center_cm)
-                && corners
-                    .iter()
-                    .any(|&q| q.dist_plain(v2(g.center_cm)) <= g.radius_cm)
-            {
-                problems.push("start.beetle: the start square touches the goal zone".into());
-            }
-            if !corners
-                .iter()
-                .all(|&q| areas.iter().any(|a| a.shape.contains(q)))
-            {
-                problems.push("start.beetle: the start square is not covered by the areas".into());
-            }
-            if let Some(hd) = b.heading_deg {
-                if !hd.is_finite() {
-                    problems.push("start.beetle.heading_deg: must be finite".into());
-                }
-            }
-        }
+        problems.extend(beetle_start_problems(
+            &self.start.beetle,
+            &self.goal,
+            &walls,
+            &restricted,
+            &areas,
+            &on_platform,
+        ));
         let r = &self.start.robots;
         let robot_start_area = areas.iter().position(|a| a.name == r.area);
         if robot_start_area.is_none() {
@@ -832,6 +683,195 @@ impl Arena {
                 && segments_intersect(a, b, w.a, w.b)
         })
     }
+}
+
+/// The polygon of an area or zone given as exactly one of `rect` and `poly` (`field`
+/// names it in messages): a rectangle with finite, ordered sides, or a simple polygon of
+/// at least 3 finite vertices with non-zero area, on the platform. `None` (with the
+/// problem pushed) when it cannot be built.
+fn polygon_of(
+    field: &str,
+    rect: &Option<RectConfig>,
+    poly: &Option<Vec<[f64; 2]>>,
+    on_platform: &dyn Fn(Vec2) -> bool,
+    problems: &mut Vec<String>,
+) -> Option<Polygon> {
+    match (rect, poly) {
+        (Some(_), Some(_)) | (None, None) => {
+            problems.push(format!(
+                "{field}: give exactly one of rect_cm and polygon_cm"
+            ));
+            None
+        }
+        (Some(r), None) => {
+            let ok = [r.x_min, r.x_max, r.y_min, r.y_max]
+                .iter()
+                .all(|v| v.is_finite())
+                && r.x_min < r.x_max
+                && r.y_min < r.y_max;
+            if !ok {
+                problems.push(format!(
+                    "{field}.rect_cm: needs finite x_min < x_max and y_min < y_max"
+                ));
+                return None;
+            }
+            let poly = Polygon::rect(r);
+            if !poly.vertices.iter().all(|&v| on_platform(v)) {
+                problems.push(format!("{field}.rect_cm: reaches off the platform"));
+            }
+            Some(poly)
+        }
+        (None, Some(pts)) => {
+            if pts.len() < 3 || !pts.iter().all(|q| finite2(*q)) {
+                problems.push(format!(
+                    "{field}.polygon_cm: needs at least 3 finite vertices"
+                ));
+                return None;
+            }
+            let poly = Polygon::from_points(pts);
+            if poly.signed_area().abs() < 1e-9 {
+                problems.push(format!("{field}.polygon_cm: has zero area"));
+                return None;
+            }
+            let n = poly.vertices.len();
+            let edges: Vec<_> = poly.edges().collect();
+            let mut simple = true;
+            for i in 0..n {
+                for j in i + 1..n {
+                    let adjacent = j == i + 1 || (i == 0 && j == n - 1);
+                    if !adjacent
+                        && segments_intersect(edges[i].0, edges[i].1, edges[j].0, edges[j].1)
+                    {
+                        simple = false;
+                    }
+                }
+            }
+            if !simple {
+                problems.push(format!("{field}.polygon_cm: edges cross (not simple)"));
+            }
+            if !poly.vertices.iter().all(|&v| on_platform(v)) {
+                problems.push(format!("{field}.polygon_cm: reaches off the platform"));
+            }
+            Some(poly)
+        }
+    }
+}
+
+/// Pairs of areas that overlap, sampled on a 0.5 cm grid of cell centres over the
+/// `w` × `h` cm platform, plus each area's vertex centroid (catches identical areas);
+/// `area_index` is each area's index in the config, for the messages.
+fn area_overlaps(areas: &[Area], area_index: &[usize], w: f64, h: f64) -> Vec<String> {
+    let mut problems = Vec::new();
+    let step = 0.5;
+    let nx = (w / step).ceil() as usize;
+    let ny = (h / step).ceil() as usize;
+    let mut overlap = vec![false; areas.len() * areas.len()];
+    for ix in 0..nx {
+        for iy in 0..ny {
+            let q = Vec2::new((ix as f64 + 0.5) * step, (iy as f64 + 0.5) * step);
+            let mut first = None;
+            for (k, a) in areas.iter().enumerate() {
+                if a.shape.strictly_contains_or_rect(q) {
+                    if let Some(f) = first {
+                        overlap[f * areas.len() + k] = true;
+                    } else {
+                        first = Some(k);
+                    }
+                }
+            }
+        }
+    }
+    for i in 0..areas.len() {
+        for j in i + 1..areas.len() {
+            let c = areas[i].shape.centroid();
+            let centroid_shared = areas[j].shape.strictly_contains_or_rect(c)
+                && areas[i].shape.strictly_contains_or_rect(c);
+            if overlap[i * areas.len() + j] || centroid_shared {
+                problems.push(format!(
+                    "areas[{}] ({}) and areas[{}] ({}) overlap",
+                    area_index[i], areas[i].name, area_index[j], areas[j].name
+                ));
+            }
+        }
+    }
+    problems
+}
+
+/// What is wrong with the beetle's start square (`center_cm` ± `jitter_cm`): off the
+/// platform, within START_WALL_CLEARANCE_CM of a wall, touching a restricted zone or the
+/// goal, not covered by the areas, a non-finite heading.
+fn beetle_start_problems(
+    b: &BeetleStartConfig,
+    g: &GoalConfig,
+    walls: &[Segment],
+    restricted: &[Zone],
+    areas: &[Area],
+    on_platform: &dyn Fn(Vec2) -> bool,
+) -> Vec<String> {
+    let mut problems = Vec::new();
+    if !(finite2(b.center_cm) && b.jitter_cm.is_finite() && b.jitter_cm >= 0.0) {
+        problems.push("start.beetle: center_cm must be finite and jitter_cm ≥ 0".into());
+        return problems;
+    }
+    let c = v2(b.center_cm);
+    let j = b.jitter_cm;
+    let corners = [
+        c + Vec2::new(-j, -j),
+        c + Vec2::new(j, -j),
+        c + Vec2::new(j, j),
+        c + Vec2::new(-j, j),
+    ];
+    if !corners.iter().all(|&q| on_platform(q)) {
+        problems.push("start.beetle: the start square reaches off the platform".into());
+    }
+    let square_wall_dist = walls
+        .iter()
+        .map(|wall| {
+            let mut d = f64::INFINITY;
+            for i in 0..4 {
+                d = d.min(segment_segment_distance(
+                    wall.a,
+                    wall.b,
+                    corners[i],
+                    corners[(i + 1) % 4],
+                ));
+            }
+            if (wall.a.x - c.x).abs() <= j && (wall.a.y - c.y).abs() <= j {
+                d = 0.0;
+            }
+            d
+        })
+        .fold(f64::INFINITY, f64::min);
+    if square_wall_dist < START_WALL_CLEARANCE_CM {
+        problems.push(format!(
+            "start.beetle: the start square comes within {START_WALL_CLEARANCE_CM} cm of a wall (start inside a wall)"
+        ));
+    }
+    if restricted.iter().any(|z| {
+        corners.iter().any(|&q| z.shape.contains(q))
+            || (0..4).any(|i| z.shape.intersects_segment(corners[i], corners[(i + 1) % 4]))
+    }) {
+        problems.push("start.beetle: the start square touches a restricted zone".into());
+    }
+    if finite2(g.center_cm)
+        && corners
+            .iter()
+            .any(|&q| q.dist_plain(v2(g.center_cm)) <= g.radius_cm)
+    {
+        problems.push("start.beetle: the start square touches the goal zone".into());
+    }
+    if !corners
+        .iter()
+        .all(|&q| areas.iter().any(|a| a.shape.contains(q)))
+    {
+        problems.push("start.beetle: the start square is not covered by the areas".into());
+    }
+    if let Some(hd) = b.heading_deg {
+        if !hd.is_finite() {
+            problems.push("start.beetle.heading_deg: must be finite".into());
+        }
+    }
+    problems
 }
 
 #[cfg(test)]
