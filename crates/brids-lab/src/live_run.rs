@@ -82,6 +82,11 @@ pub struct LiveOptions {
     /// Opens a `camera` tracker (brids-vision's, given by the binary built with its
     /// `camera` feature); `None`: a camera rig is refused with a message saying so.
     pub camera: Option<Box<dyn CameraOpener>>,
+    /// Run the motion check before this invocation's first episode (each robot driven
+    /// a few cm and turned a little, what the tracker saw compared with what was
+    /// commanded; docs/LIVE.md, "The motion check"). `true` unless the robots cannot
+    /// move freely (`brids live --no-motion-check`).
+    pub motion_check: bool,
 }
 
 /// How an invocation ended.
@@ -133,7 +138,7 @@ pub fn start(preset: &Preset, out: &Path, mut opts: LiveOptions) -> Result<LiveO
         path: LIVE_JSON.into(),
         message: e.to_string(),
     })?;
-    let replicate = LiveReplicate::new(out, world);
+    let replicate = LiveReplicate::new(out, world, opts.motion_check);
     let result = run::run_with(
         std::slice::from_ref(preset),
         out,
@@ -169,7 +174,7 @@ pub fn resume(dir: &Path, mut opts: LiveOptions) -> Result<LiveOutcome, LabError
     let rig = Rig::from_file(&rig_path)?;
     let world = open_world(&rig, &exp, &mut opts)?;
     pending.stop_after(opts.episodes);
-    let replicate = LiveReplicate::new(dir, world);
+    let replicate = LiveReplicate::new(dir, world, opts.motion_check);
     let result = pending.run_with(None, &|e: &Experiment, s: u64, r: u32, h: &Hooks| {
         replicate.run(e, s, r, h)
     });
@@ -276,13 +281,15 @@ fn open_world(rig: &Rig, exp: &Experiment, opts: &mut LiveOptions) -> Result<Liv
 struct LiveReplicate {
     dir: PathBuf,
     world: Mutex<LiveWorld>,
+    motion_check: bool,
 }
 
 impl LiveReplicate {
-    fn new(dir: &Path, world: LiveWorld) -> Self {
+    fn new(dir: &Path, world: LiveWorld, motion_check: bool) -> Self {
         Self {
             dir: dir.to_path_buf(),
             world: Mutex::new(world),
+            motion_check,
         }
     }
 
@@ -311,7 +318,9 @@ impl LiveReplicate {
             LabError::World(Box::new(e))
         })?;
         world.set_log(log);
-        let result = self.episodes(&mut world, exp, run_seed, r, hooks);
+        let result = self
+            .check_motion(&mut world)
+            .and_then(|()| self.episodes(&mut world, exp, run_seed, r, hooks));
         if let Err(e) = &result
             && !matches!(
                 e,
@@ -324,6 +333,22 @@ impl LiveReplicate {
             world.halt(&format!("the live run failed: {e}"));
         }
         result
+    }
+
+    /// The motion check, when asked for: a rig that fails it ends the invocation
+    /// before any episode (the findings name what to fix); a signal during it ends
+    /// the invocation as interrupted. Every robot is stopped either way.
+    fn check_motion(&self, world: &mut LiveWorld) -> Result<(), LabError> {
+        if !self.motion_check {
+            return Ok(());
+        }
+        match world.check_motion() {
+            Ok(_) => Ok(()),
+            Err(LiveError::Aborted(_)) => Err(LabError::Interrupted {
+                dir: self.dir.clone(),
+            }),
+            Err(e) => Err(LabError::World(Box::new(e))),
+        }
     }
 
     /// The replication's episodes, an aborted one recorded and run again.

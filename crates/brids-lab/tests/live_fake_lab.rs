@@ -126,6 +126,7 @@ fn live_against_fake_lab_for(
         halt: brids_live::halt::HaltHandle::new(),
         accept_changed_inputs: false,
         camera: None,
+        motion_check: true,
     };
     let done = live_run::start(p, &out, opts);
     table::request(
@@ -497,6 +498,7 @@ fn quick_start(tmp: &Path, p: &Preset, run_seed: u64, scale: f64) -> QuickStart 
         halt: brids_live::halt::HaltHandle::new(),
         accept_changed_inputs: false,
         camera: None,
+        motion_check: true,
     };
     let done = live_run::start(p, &out, opts);
     table::request(
@@ -606,4 +608,13 @@ fn the_two_robot_quick_start_completes_with_no_robot_too_close_to_the_beetle() {
             "{a:?}"
         );
     }
+    // The motion check ran before the first episode, once, and passed.
+    let log = std::fs::read_to_string(q.out.join("live.jsonl")).unwrap();
+    let checks: Vec<&str> = (log.lines())
+        .filter(|l| l.contains(r#""kind":"motion_check""#))
+        .collect();
+    assert_eq!(checks.len(), 1, "{checks:?}");
+    assert!(checks[0].contains(r#""findings":[]"#), "{}", checks[0]);
+    let first_decision = log.find(r#""kind":"decision""#).unwrap();
+    assert!(log.find(r#""kind":"motion_check""#).unwrap() < first_decision);
 }

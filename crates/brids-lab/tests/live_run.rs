@@ -134,6 +134,7 @@ fn options(
         halt: brids_live::halt::HaltHandle::new(),
         accept_changed_inputs: false,
         camera: None,
+        motion_check: true,
     }
 }
 

@@ -122,6 +122,13 @@ pub enum LiveError {
         /// The TOML parser's message.
         message: String,
     },
+    /// The motion check before the first episode found the rig unable to work
+    /// (docs/LIVE.md, "The motion check"): each finding names what to fix.
+    #[error("the motion check refused the rig:\n  - {}", findings.join("\n  - "))]
+    MotionCheck {
+        /// What is wrong, every finding, each naming the rig field or part to fix.
+        findings: Vec<String>,
+    },
     /// After a placement, no pose captured after it was confirmed came for everything
     /// tracked within the reset's wait (docs/LIVE.md, "Pose freshness").
     #[error(

@@ -45,6 +45,7 @@ pub mod link;
 pub mod live_log;
 mod log_writer;
 pub mod motion;
+pub mod motion_check;
 pub mod observe;
 pub mod operator;
 pub mod placement;

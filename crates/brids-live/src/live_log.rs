@@ -116,6 +116,16 @@ pub enum Record {
         /// Each robot's outcome.
         robots: Vec<RobotHaltRecord>,
     },
+    /// The motion check before the first episode (docs/LIVE.md, "The motion check"):
+    /// every robot's figures and what was found wrong (empty: passed).
+    MotionCheck {
+        /// When it ended, s.
+        t_s: f64,
+        /// Per robot, rig order.
+        robots: Vec<crate::motion_check::RobotMotion>,
+        /// What is wrong, in words.
+        findings: Vec<String>,
+    },
     /// Everything stopped.
     Stop {
         /// When, s.

@@ -28,6 +28,9 @@ use std::time::{Duration, Instant};
 mod support;
 use support::shared_log::SharedLog;
 
+#[path = "fake_lab/motion_check.rs"]
+mod motion_check;
+
 fn configs() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
 }

@@ -7,7 +7,8 @@ use crate::usage;
 use anyhow::Context as _;
 use brids_live::LiveError;
 use brids_live::fake_lab::camera::FakeCamera;
-use brids_live::fake_lab::tracker::{Missing, TrackerSettings};
+use brids_live::fake_lab::lab::{MotorFault, MotorFaultKind};
+use brids_live::fake_lab::tracker::{Missing, TrackerSettings, TurnedMarker};
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
 use brids_sim::SimParams;
 use brids_sim::physical::RobotsAtPlacement;
@@ -64,6 +65,15 @@ pub struct FakeLabArgs {
     /// seconds), e.g. `1,30,2`.
     #[arg(long)]
     missing: Option<String>,
+    /// A robot whose motors are wrong, for trying `brids live`'s motion check:
+    /// `INDEX,swapped` (left and right motors exchanged) or `INDEX,dead` (wheels never
+    /// turn), rig order from 0, e.g. `1,swapped`.
+    #[arg(long, value_name = "INDEX,KIND")]
+    motor_fault: Option<String>,
+    /// A robot whose marker is mounted turned: `INDEX,DEGREES` (the tracker sees its
+    /// heading that far counter-clockwise of its forward), e.g. `0,90`.
+    #[arg(long, value_name = "INDEX,DEGREES")]
+    turned_marker: Option<String>,
     /// Stop after this many wall seconds (default one hour).
     #[arg(long, default_value_t = 3600.0)]
     duration_s: f64,
@@ -223,6 +233,33 @@ fn parse_missing(text: &str) -> anyhow::Result<Missing> {
     })
 }
 
+fn parse_motor_fault(text: &str) -> anyhow::Result<MotorFault> {
+    let bad = || {
+        usage(format!(
+            "--motor-fault {text:?}: expected INDEX,swapped or INDEX,dead"
+        ))
+    };
+    let (k, kind) = text.split_once(',').ok_or_else(bad)?;
+    Ok(MotorFault {
+        robot: k.trim().parse().map_err(|_| bad())?,
+        kind: match kind.trim() {
+            "swapped" => MotorFaultKind::Swapped,
+            "dead" => MotorFaultKind::Dead,
+            _ => return Err(bad()),
+        },
+    })
+}
+
+fn parse_turned_marker(text: &str) -> anyhow::Result<TurnedMarker> {
+    let bad = || usage(format!("--turned-marker {text:?}: expected INDEX,DEGREES"));
+    let (k, deg) = text.split_once(',').ok_or_else(bad)?;
+    let deg: f64 = deg.trim().parse().map_err(|_| bad())?;
+    Ok(TurnedMarker {
+        robot: k.trim().parse().map_err(|_| bad())?,
+        by_rad: deg.to_radians(),
+    })
+}
+
 fn options(a: &FakeLabArgs) -> anyhow::Result<FakeLabOptions> {
     let sim = match &a.sim {
         Some(p) => SimParams::from_toml_file(p).map_err(|e| usage(e.to_string()))?,
@@ -241,6 +278,9 @@ fn options(a: &FakeLabArgs) -> anyhow::Result<FakeLabOptions> {
             drop_prob: a.drop_prob,
             missing: a.missing.as_deref().map(parse_missing).transpose()?,
             misplaced: None,
+            turned_marker: (a.turned_marker.as_deref())
+                .map(parse_turned_marker)
+                .transpose()?,
         },
         robots_at_placement: if a.keep_robots {
             RobotsAtPlacement::Stay
@@ -248,6 +288,11 @@ fn options(a: &FakeLabArgs) -> anyhow::Result<FakeLabOptions> {
             RobotsAtPlacement::ToStart
         },
         silent: None,
+        motor_fault: a
+            .motor_fault
+            .as_deref()
+            .map(parse_motor_fault)
+            .transpose()?,
     })
 }
 

@@ -50,6 +50,12 @@ pub struct LiveArgs {
     /// Resume although an input file or the brids build changed.
     #[arg(long)]
     accept_changed_inputs: bool,
+    /// Skip the motion check before the first episode (each robot driven 5 cm and
+    /// turned 30°, the tracker's view compared with the command, so that a mirrored
+    /// tracker frame, swapped wheels or marker ids, or a robot that does not move are
+    /// refused naming what to fix). Only for robots that cannot move freely.
+    #[arg(long)]
+    no_motion_check: bool,
 }
 
 /// Exit code of the second Ctrl-C (128 + SIGINT, as shells report a process it killed).
@@ -143,6 +149,7 @@ pub fn run(mut args: LiveArgs) -> anyhow::Result<()> {
         halt,
         accept_changed_inputs: args.accept_changed_inputs,
         camera: camera_opener(),
+        motion_check: !args.no_motion_check,
     };
     let (dir, result) = match (&args.resume, &args.preset) {
         (Some(dir), _) => (dir.clone(), live_run::resume(dir, opts)),

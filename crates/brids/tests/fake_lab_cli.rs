@@ -141,6 +141,36 @@ fn bad_options_are_usage_errors() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("INDEX,FROM_S,FOR_S"));
+    // The motion check's faults: a kind it does not know, a robot the rig lacks.
+    for (option, value, said) in [
+        (
+            "--motor-fault",
+            "1,sideways",
+            "expected INDEX,swapped or INDEX,dead",
+        ),
+        (
+            "--motor-fault",
+            "5,dead",
+            "motor fault of robot 5: the rig has 2 robots",
+        ),
+        ("--turned-marker", "0,ninety", "expected INDEX,DEGREES"),
+        (
+            "--turned-marker",
+            "2,90",
+            "turned marker of robot 2: the rig has 2 robots",
+        ),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_brids"))
+            .args(["fake-lab", "--rig"])
+            .arg(rig())
+            .args([option, value, "--duration-s", "1"])
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{option} {value}: {err}");
+        assert!(err.contains(said), "{option} {value}: {err}");
+    }
 }
 
 /// A build without the `camera` feature says how to get one, for the fake lab's camera

@@ -58,6 +58,11 @@ fn rows(path: &Path) -> Vec<String> {
 /// The two-robot fake lab (sercom and Wi-Fi) at 25 × real time; the thread reading
 /// its output hands back every line it printed once it ended.
 fn fake_lab_two(rig: &Path) -> (Child, std::thread::JoinHandle<Vec<String>>) {
+    fake_lab_two_with(rig, &[])
+}
+
+/// [`fake_lab_two`] with more of `brids fake-lab`'s options.
+fn fake_lab_two_with(rig: &Path, more: &[&str]) -> (Child, std::thread::JoinHandle<Vec<String>>) {
     let mut c = Command::new(env!("CARGO_BIN_EXE_brids"));
     c.args(["fake-lab", "--rig"])
         .arg(configs().join("rig/fake-lab.toml"))
@@ -69,7 +74,8 @@ fn fake_lab_two(rig: &Path) -> (Child, std::thread::JoinHandle<Vec<String>>) {
             "--duration-s",
             "120",
             "--until-stdin-closes",
-        ]);
+        ])
+        .args(more);
     let (child, _, reader) = support::start_fake_lab(c);
     let lines = std::thread::spawn(move || reader.lines().map_while(Result::ok).collect());
     (child, lines)
@@ -256,4 +262,39 @@ fn a_live_run_killed_mid_episode_resumes_with_nothing_saved_lost() {
     wait_for(Duration::from_secs(10), || {
         lab.try_wait().unwrap().is_some()
     });
+}
+
+#[test]
+fn a_robot_with_swapped_wheels_is_refused_before_any_episode_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let rig = dir.path().join("rig.toml");
+    let (mut lab, said) = fake_lab_two_with(&rig, &["--motor-fault", "1,swapped"]);
+    let out = dir.path().join("run");
+    let (rig_s, out_s) = (rig.display().to_string(), out.display().to_string());
+    let host = live(&["B", "--rig", &rig_s, "--out", &out_s])
+        .output()
+        .unwrap();
+    drop(lab.stdin.take());
+    wait_for(Duration::from_secs(10), || {
+        lab.try_wait().unwrap().is_some()
+    });
+    let stderr = String::from_utf8_lossy(&host.stderr);
+    assert_eq!(host.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("the motion check refused the rig"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("robot 2 turned"), "{stderr}");
+    assert!(stderr.contains("wheels are swapped"), "{stderr}");
+    assert!(!stderr.contains("robot 1 turned"), "{stderr}");
+    // No episode ran; the check's figures are in the live log, and every robot was
+    // left with its wheels stopped and its pump off.
+    assert!(rows(&out.join("episodes.csv")).is_empty());
+    let log = std::fs::read_to_string(out.join("live.jsonl")).unwrap();
+    assert!(log.contains(r#""kind":"motion_check""#), "{log}");
+    assert!(!log.contains(r#""kind":"decision""#), "{log}");
+    let last: Vec<String> = (said.join().unwrap().into_iter())
+        .filter(|l| l.contains("last commands"))
+        .collect();
+    assert_halted(&last, &log);
 }

@@ -61,6 +61,25 @@ pub struct Silent {
     pub until_s: Option<f64>,
 }
 
+/// A robot whose motors do not do what the host commands (for the motion check,
+/// docs/LIVE.md): its link answers as usual.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MotorFault {
+    /// The robot (index in the rig's robot list, 0-based).
+    pub robot: usize,
+    /// What is wrong.
+    pub kind: MotorFaultKind,
+}
+
+/// What is wrong with a robot's motors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MotorFaultKind {
+    /// The left and right motors are swapped (the left command drives the right wheel).
+    Swapped,
+    /// The motors are unpowered: the wheels never turn.
+    Dead,
+}
+
 /// The lab.
 #[derive(Debug, Clone)]
 pub struct Lab {
@@ -73,6 +92,7 @@ pub struct Lab {
     events: VecDeque<Event>,
     placements: Vec<Placement>,
     silent: Option<Silent>,
+    motor_fault: Option<MotorFault>,
 }
 
 impl Lab {
@@ -92,7 +112,13 @@ impl Lab {
             events: VecDeque::new(),
             placements: Vec::new(),
             silent: None,
+            motor_fault: None,
         })
+    }
+
+    /// Gives a robot faulty motors (see [`MotorFault`]); `None`: every robot's work.
+    pub fn set_motor_fault(&mut self, fault: Option<MotorFault>) {
+        self.motor_fault = fault;
     }
 
     /// Makes a robot stop answering (see [`Silent`]); `None`: every robot answers.
@@ -178,6 +204,16 @@ impl Lab {
     fn apply(&mut self, k: usize, action: Action) {
         let Some(pose) = self.world.robot_pose(k) else {
             return;
+        };
+        let action = match (action, self.motor_fault) {
+            (Action::Speeds { left, right }, Some(f)) if f.robot == k => match f.kind {
+                MotorFaultKind::Swapped => Action::Speeds {
+                    left: right,
+                    right: left,
+                },
+                MotorFaultKind::Dead => Action::Speeds { left: 0, right: 0 },
+            },
+            (a, _) => a,
         };
         let w = &mut self.world;
         let applied = match action {

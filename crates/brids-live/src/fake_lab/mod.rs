@@ -63,6 +63,8 @@ pub struct FakeLabOptions {
     pub robots_at_placement: RobotsAtPlacement,
     /// A robot that stops answering at some time (default none; see [`lab::Silent`]).
     pub silent: Option<lab::Silent>,
+    /// A robot whose motors are swapped or dead (default none; see [`lab::MotorFault`]).
+    pub motor_fault: Option<lab::MotorFault>,
 }
 
 impl Default for FakeLabOptions {
@@ -75,6 +77,7 @@ impl Default for FakeLabOptions {
             tracker: TrackerSettings::default(),
             robots_at_placement: RobotsAtPlacement::ToStart,
             silent: None,
+            motor_fault: None,
         }
     }
 }
@@ -181,14 +184,20 @@ impl FakeLab {
                     .into(),
             );
         }
-        if let Some(s) = options.silent
-            && s.robot >= rig.file.robot.len()
-        {
-            problems.push(format!(
-                "silent robot {}: the rig has {} robots",
-                s.robot,
-                rig.file.robot.len()
-            ));
+        let n = rig.file.robot.len();
+        for (what, robot) in [
+            ("silent robot", options.silent.map(|s| s.robot)),
+            ("motor fault of robot", options.motor_fault.map(|f| f.robot)),
+            (
+                "turned marker of robot",
+                options.tracker.turned_marker.map(|t| t.robot),
+            ),
+        ] {
+            if let Some(k) = robot
+                && k >= n
+            {
+                problems.push(format!("{what} {k}: the rig has {n} robots"));
+            }
         }
         if let Some(s) = options.silent
             && let Some(until_s) = s.until_s
@@ -208,6 +217,7 @@ impl FakeLab {
         let world = world(&rig.arena, rig.file.robot.len(), &options)?;
         let mut lab = Lab::new(world, &rig.file.pump, options.robots_at_placement)?;
         lab.silence(options.silent);
+        lab.set_motor_fault(options.motor_fault);
         let mut rig_file = rig.file.clone();
         let base = rig_path.parent().unwrap_or(Path::new("."));
         // The arena the rig loaded (beside it, else built in), absolute or built-in.

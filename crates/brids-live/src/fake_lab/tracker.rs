@@ -23,6 +23,17 @@ pub struct Missing {
     pub for_s: f64,
 }
 
+/// A robot whose marker is mounted turned on it: the tracker sees its heading
+/// `by_rad` counter-clockwise of the robot's forward (a marker glued on sideways,
+/// or a tracker that measures heading from another axis). Its position is true.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TurnedMarker {
+    /// The robot (index in the rig's robot list, 0-based).
+    pub robot: usize,
+    /// How far the marker is turned, rad.
+    pub by_rad: f64,
+}
+
 /// Where a misplaced robot is seen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SeenAt {
@@ -68,6 +79,8 @@ pub struct TrackerSettings {
     pub missing: Option<Missing>,
     /// A robot seen elsewhere (default none).
     pub misplaced: Option<Misplaced>,
+    /// A robot whose marker is mounted turned (default none).
+    pub turned_marker: Option<TurnedMarker>,
 }
 
 impl Default for TrackerSettings {
@@ -80,6 +93,7 @@ impl Default for TrackerSettings {
             drop_prob: 0.0,
             missing: None,
             misplaced: None,
+            turned_marker: None,
         }
     }
 }
@@ -122,6 +136,9 @@ impl TrackerSettings {
             if !(m.from_s.is_finite() && m.from_s >= 0.0 && point_ok) {
                 p.push("misplaced robot: the start must be 0 s or more, the point finite".into());
             }
+        }
+        if self.turned_marker.is_some_and(|t| !t.by_rad.is_finite()) {
+            p.push("turned marker: the angle must be finite".into());
         }
         p
     }
@@ -260,6 +277,12 @@ impl TrackerSim {
                     SeenAt::Point { x_cm, y_cm } => brids_geom::Vec2::new(x_cm, y_cm),
                     SeenAt::Beetle => beetle_at.unwrap_or(pose.pos),
                 };
+            }
+            if let Some(t) = s.turned_marker
+                && t.robot == k
+                && k < n
+            {
+                pose.heading_rad += t.by_rad;
             }
             let (zx, zy) = standard_normal_pair(&mut self.rng);
             let (zh, _) = standard_normal_pair(&mut self.rng);

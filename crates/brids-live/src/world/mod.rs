@@ -60,6 +60,19 @@ const LOG_DRAIN: Duration = Duration::from_millis(500);
 /// the placement was confirmed, wall s.
 pub const FIRST_POSES_WAIT_S: f64 = 5.0;
 
+/// A robot commanded to move that moved less than [`NOT_MOVING_CM`] and turned less
+/// than [`NOT_MOVING_DEG`] for this long, experiment s, aborts the episode
+/// (`not_moving`): its motors, its battery, or something holding it. Far above the
+/// travel watchdog's replans (`travel::STALL_S`, 2 s), so a robot they free is not
+/// stopped.
+pub const NOT_MOVING_S: f64 = 10.0;
+/// See [`NOT_MOVING_S`], cm.
+pub const NOT_MOVING_CM: f64 = 1.0;
+/// See [`NOT_MOVING_S`], degrees.
+pub const NOT_MOVING_DEG: f64 = 10.0;
+/// Wheel speeds below this, steps/s (about 0.5 cm/s), are not a command to move.
+const MOVING_STEPS_S: f64 = 40.0;
+
 /// What a live world is built from, besides the rig and the experiment.
 pub struct LiveParts {
     /// One driver per robot, in rig order.
@@ -100,6 +113,9 @@ struct Episode {
     /// The operator paused the episode: a failed link marks it down rather than
     /// aborting (every robot is stopped); it is reconnected at resume.
     paused: bool,
+    /// Per robot, while it is commanded to move: since when (episode s) and from
+    /// which pose it has not moved ([`NOT_MOVING_S`]).
+    motionless: Vec<Option<(f64, Pose)>>,
 }
 
 /// Robots, tracker and beetle as an [`Environment`].
@@ -462,6 +478,45 @@ impl LiveWorld {
         self.command_done(k, command, result)
     }
 
+    /// The no-progress rule ([`NOT_MOVING_S`]): robot `k`, at `pose`, is about to be
+    /// sent `speeds` (steps/s); one driven that long without moving aborts the episode.
+    fn watch_motion(
+        &mut self,
+        k: usize,
+        pose: Pose,
+        speeds: Option<(f64, f64)>,
+    ) -> Result<(), LiveError> {
+        let ep = self.episode()?;
+        let now = ep.clock.now_s();
+        let driven = speeds.is_some_and(|(l, r)| l.abs().max(r.abs()) >= MOVING_STEPS_S);
+        let (since, at) = match ep.motionless[k] {
+            Some(m) if driven => m,
+            _ => {
+                ep.motionless[k] = driven.then_some((now, pose));
+                return Ok(());
+            }
+        };
+        let moved_cm = pose.pos.dist_plain(at.pos);
+        let turned_deg = brids_geom::wrap_angle(pose.heading_rad - at.heading_rad)
+            .abs()
+            .to_degrees();
+        if moved_cm >= NOT_MOVING_CM || turned_deg >= NOT_MOVING_DEG {
+            ep.motionless[k] = Some((now, pose));
+            return Ok(());
+        }
+        if now - since < NOT_MOVING_S {
+            return Ok(());
+        }
+        let detail = format!(
+            "robot {} was driven for {:.1} s and moved {moved_cm:.1} cm, turned {turned_deg:.0}°: \
+             are its motors powered and its battery charged, or is something holding it?",
+            self.markers[k].0,
+            now - since
+        );
+        // The halt record (cause "abort (NotMoving): ...") logs it.
+        Err(self.abort(AbortKind::NotMoving, detail))
+    }
+
     /// Turns robot `k`'s pump on or off.
     fn pump(&mut self, k: usize, on: bool) -> Result<(), LiveError> {
         self.stopped &= !on;
@@ -544,6 +599,7 @@ impl LiveWorld {
                         .travel_period(k, travel, &robots, beetle.pos, now)
                 };
                 let speeds = self.travel.keep_clear(k, &robots, beetle.pos, speeds);
+                self.watch_motion(k, robots[k], speeds)?;
                 self.drive(k, speeds)?;
             }
         }
@@ -572,6 +628,7 @@ impl LiveWorld {
                 } else {
                     self.travel.spray_period(k, &robots, beetle.pos)
                 };
+                self.watch_motion(k, robots[k], speeds)?;
                 self.drive(k, speeds)?;
             }
         }
@@ -818,6 +875,7 @@ impl LiveWorld {
             holding: vec![false; n],
             beetle,
             paused: false,
+            motionless: vec![None; n],
         });
         self.tell(ConsoleEvent::EpisodeStarted {
             episode: self.progress.index,
@@ -869,6 +927,7 @@ impl Drop for LiveWorld {
     }
 }
 
+mod motion_probe;
 mod operator;
 mod relink;
 
