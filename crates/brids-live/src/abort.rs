@@ -19,9 +19,6 @@ pub enum AbortKind {
     SilentLink,
     /// A command to a robot failed.
     LinkFailed,
-    /// A robot driven for [`crate::world::NOT_MOVING_S`] did not move (its motors, its
-    /// battery, or something holding it).
-    NotMoving,
     /// The operator's stop key.
     OperatorStop,
     /// Ctrl-C or SIGTERM.

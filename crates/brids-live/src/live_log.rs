@@ -126,6 +126,21 @@ pub enum Record {
         /// What is wrong, in words.
         findings: Vec<String>,
     },
+    /// A travelling robot driven for `driven_s` that did not move
+    /// (`world::NOT_MOVING_S`): stopped where it is for the rest of the iteration's
+    /// travel.
+    Stuck {
+        /// When, s.
+        t_s: f64,
+        /// The robot's index.
+        robot: usize,
+        /// How long it was driven without moving, experiment s.
+        driven_s: f64,
+        /// How far it moved meanwhile, cm.
+        moved_cm: f64,
+        /// How far it turned meanwhile, degrees.
+        turned_deg: f64,
+    },
     /// Everything stopped.
     Stop {
         /// When, s.

@@ -8,170 +8,27 @@ use brids_live::abort::AbortKind;
 use brids_live::fake_lab::firmware::Action;
 use brids_live::fake_lab::lab::Silent;
 use brids_live::fake_lab::lab::{Event, Lab};
-use brids_live::fake_lab::tracker::{Misplaced, Missing, SeenAt, TrackerSettings, TrackerStats};
+use brids_live::fake_lab::tracker::{Misplaced, Missing, SeenAt, TrackerSettings};
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
 use brids_live::live_log::LiveLog;
 use brids_live::motion::EPUCK_STEPS_PER_CM;
 use brids_live::operator::{Console, ConsoleEvent, ConsoleView, OperatorCommand, Phase};
 use brids_live::pose_source::PoseSource;
-use brids_live::rig::{Rig, TableHand};
+use brids_live::rig::Rig;
 use brids_live::world::{LiveParts, LiveWorld};
 use brids_live::{rig_open, table};
 use brids_sim::{Env, SimConfig, SimParams, SimWorld};
-use std::net::SocketAddr;
-use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 mod support;
+use support::fake_lab_rig::*;
+use support::halt_faults::{self, Fault};
 use support::shared_log::SharedLog;
 
 #[path = "fake_lab/motion_check.rs"]
 mod motion_check;
-
-fn configs() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
-}
-
-/// A two-robot rig (robot 1 sercom, robot 2 e-puck2) with the tracker `source` and
-/// the pump on the body LED, written into `dir`.
-fn write_rig(dir: &Path, source: &str, calibration: &str) -> PathBuf {
-    let text = std::fs::read_to_string(configs().join("rig/fake-lab.toml"))
-        .unwrap()
-        .replace(
-            "arena = \"../arena_v1.toml\"",
-            &format!("arena = {:?}", configs().join("arena_v1.toml")),
-        )
-        .replace("source = \"tuio_udp\"", &format!("source = {source:?}"))
-        .replace(
-            "calibration = { scale_x = 120.0, scale_y = 90.0, flip_y = true }",
-            calibration,
-        );
-    let path = dir.join("rig.toml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
-/// How late after its trigger a stop may come in these tests, wall s: generous, so
-/// that a loaded machine does not fail them; the latency itself (median, p99, goal
-/// 100 ms) is measured by the `halt_latency` bench (docs/LIVE.md).
-const LATE_BOUND_S: f64 = 1.0;
-
-const TUIO_CAL: &str = "calibration = { scale_x = 120.0, scale_y = 90.0, flip_y = true }";
-const CM_CAL: &str = "calibration = { scale_x = 1.0, scale_y = 1.0 }";
-
-fn quiet_sim() -> SimParams {
-    let mut c = SimConfig::default();
-    c.robot.wheel_noise_frac = 0.0;
-    c.validate("<test>").unwrap()
-}
-
-/// A fake lab running on a thread, and the rig `brids live` would use.
-struct Running {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<(FakeLab, Ended)>>,
-    rig: Rig,
-    /// The host's tracker source, listening before the lab's first frame.
-    source: Option<Box<dyn PoseSource + Send>>,
-    /// When the lab's loop started (wall) and its clock then (experiment s): with the
-    /// time scale, the lab's clock at any wall instant.
-    started: (Instant, f64),
-    /// The wall time then, Unix s: JSON lines carry Unix capture times
-    /// (`stamps = "unix"` in the derived rig).
-    started_unix_s: f64,
-    _dir: tempfile::TempDir,
-}
-
-impl Running {
-    fn start(source: &str, cal: &str, options: FakeLabOptions) -> Running {
-        let dir = tempfile::tempdir().unwrap();
-        let lab = FakeLab::open(&write_rig(dir.path(), source, cal), options).unwrap();
-        let derived = dir.path().join("derived.toml");
-        lab.write_rig(&derived).unwrap();
-        let rig = Rig::from_file(&derived).unwrap();
-        let source = Some(rig_open::open_pose_source(&rig).unwrap());
-        let stop = Arc::new(AtomicBool::new(false));
-        let flag = stop.clone();
-        let mut lab = lab;
-        let (tx, rx) = std::sync::mpsc::channel();
-        let thread = std::thread::spawn(move || {
-            let unix = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH);
-            let started = (Instant::now(), lab.lab().world().clock_s());
-            let _ = tx.send((started, unix.unwrap().as_secs_f64()));
-            let s = lab.run(&flag, Some(Duration::from_secs(60))).unwrap();
-            (lab, s.ended)
-        });
-        let (started, started_unix_s) = rx.recv_timeout(Duration::from_secs(10)).unwrap();
-        Running {
-            stop,
-            thread: Some(thread),
-            rig,
-            source,
-            started,
-            started_unix_s,
-            _dir: dir,
-        }
-    }
-
-    /// The lab's clock at wall instant `t`, experiment s (its loop advances the clock
-    /// by the wall time passed, times the scale).
-    fn clock_at(&self, t: Instant) -> f64 {
-        let (wall, clock) = self.started;
-        clock + t.saturating_duration_since(wall).as_secs_f64() * self.rig.file.time_scale
-    }
-
-    /// The wall instant the lab's clock reaches `clock_s` (experiment s), by the same
-    /// rule as [`Running::clock_at`].
-    fn wall_at(&self, clock_s: f64) -> Instant {
-        let (wall, clock) = self.started;
-        wall + Duration::from_secs_f64((clock_s - clock).max(0.0) / self.rig.file.time_scale)
-    }
-
-    /// The lab's clock when a JSON pose stamped `t` (Unix s) was captured, experiment
-    /// s: a little late, never early (the lab stamps a frame after its clock reached
-    /// the frame's time).
-    fn stamp_clock(&self) -> impl Fn(f64) -> f64 + use<> {
-        let (c0, u0, scale) = (
-            self.started.1,
-            self.started_unix_s,
-            self.rig.file.time_scale,
-        );
-        move |t| c0 + (t - u0) * scale
-    }
-
-    fn control(&self) -> SocketAddr {
-        match &self.rig.file.table {
-            TableHand::FakeLab { control } => control.parse().unwrap(),
-            TableHand::Person => panic!("the derived rig names no fake lab"),
-        }
-    }
-
-    fn finish(self) -> Lab {
-        self.finish_lab().lab().clone()
-    }
-
-    fn finish_stats(self) -> TrackerStats {
-        self.finish_lab().tracker_stats()
-    }
-
-    fn finish_lab(mut self) -> FakeLab {
-        self.stop.store(true, Ordering::SeqCst);
-        let (lab, ended) = self.thread.take().unwrap().join().unwrap();
-        assert_eq!(ended, Ended::Stopped);
-        lab
-    }
-}
-
-impl Drop for Running {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
 
 /// The first `action` robot `robot` received after the first `skip` events, and its
 /// position among the events.
@@ -424,370 +281,85 @@ fn json_lines_over_tcp_reach_a_host_that_listens() {
     );
 }
 
-/// The live world over a running fake lab's drivers and tracker, reset into episode 0
-/// (beetle 3) ready for its first step.
-fn live_world(
-    lab: &mut Running,
-    console: Option<Box<dyn Console + Send>>,
-    interrupt: Arc<AtomicBool>,
-) -> LiveWorld {
-    let host = Host {
-        console,
-        log: None,
-        interrupt,
-    };
-    live_world_with(lab, host, SimParams::default())
-}
+/// The faults at 2 × real time: robot 1 vanishes, is seen on the beetle or off the
+/// platform, or falls silent 6 experiment s after the lab starts (3 s wall, in the
+/// first iteration); the stop key and the interrupt flag come 1 s (wall) after the
+/// reset.
+const FAULT_TIMING: halt_faults::Timing = halt_faults::Timing {
+    scale: 2.0,
+    lab_s: 6.0,
+    after_reset: Duration::from_secs(1),
+};
 
-/// What the host side of a live world gets besides the lab's drivers and tracker.
-struct Host {
-    console: Option<Box<dyn Console + Send>>,
-    log: Option<LiveLog>,
-    interrupt: Arc<AtomicBool>,
-}
-
-/// [`live_world`] with a live log and simulator parameters of the test's own.
-fn live_world_with(lab: &mut Running, host: Host, params: SimParams) -> LiveWorld {
-    let Host {
-        console,
-        log,
-        interrupt,
-    } = host;
-    let rig = lab.rig.clone();
-    let parts = LiveParts {
-        drivers: rig_open::open_drivers(&rig).unwrap(),
-        source: lab.source.take().unwrap(),
-        placement: brids_live::placement::from_rig(&rig.file.table).unwrap(),
-        console,
-        log,
-        interrupt,
-        halt: brids_live::halt::HaltHandle::new(),
-    };
-    let mut world = LiveWorld::new(&rig, params, ActionSet::paper24(), 4, parts).unwrap();
-    world.reset(3, 0).unwrap();
-    world
-}
-
-/// The abort a step ended with.
-fn abort_of(r: Result<brids_env::Step, brids_live::LiveError>) -> brids_live::abort::Aborted {
-    match r {
-        Err(brids_live::LiveError::Aborted(a)) => *a,
-        other => panic!("expected an abort, got {other:?}"),
-    }
-}
-
-/// How long after `from_s` (the lab's clock, experiment s) each robot had received a
-/// wheel stop and its pump off, wall s (the lab's clock over `scale`): `[stop, pump]`
-/// per robot, the first of each among the lab's events from index `first` on (a
-/// delay may be below zero when `first` comes before `from_s`). Robot 1 speaks sercom
-/// (`S`), robot 2 the e-puck2's packets (zero speeds; every packet sets the pump too).
-/// After its stop and pump off nothing moves a robot's wheel or turns its pump on, and
-/// both pumps are off at the end.
-fn stop_delays_s(lab: &Lab, first: usize, from_s: f64, scale: f64) -> Vec<[f64; 2]> {
-    let after: Vec<&Event> = lab.events().iter().skip(first).collect();
-    let mut delays = Vec::new();
-    for (k, stop) in [(0, Action::Stop), (1, Action::Speeds { left: 0, right: 0 })] {
-        let first = |a: Action| {
-            after
-                .iter()
-                .find(|e| e.robot == k && e.action == a)
-                .unwrap_or_else(|| panic!("robot {k}: no {a:?} from event {first} on: {after:?}"))
-                .clock_s
-        };
-        let (halt, off) = (first(stop), first(Action::Pump(false)));
-        let moved = after.iter().find(|e| {
-            e.robot == k
-                && e.clock_s > halt.max(off)
-                && matches!(e.action, Action::Pump(true) | Action::Speeds { .. })
-                && e.action != stop
-        });
-        assert!(moved.is_none(), "robot {k} moved after its stop: {moved:?}");
-        delays.push([(halt - from_s) / scale, (off - from_s) / scale]);
-    }
-    assert!(!lab.world().pump_on(0) && !lab.world().pump_on(1));
-    delays
-}
-
-/// When every robot had its wheels stopped and its pump off, wall s after `from_s`.
-fn stop_latency_s(lab: &Lab, from_s: f64, scale: f64) -> f64 {
-    let first = lab.events().partition_point(|e| e.clock_s < from_s);
-    stop_delays_s(lab, first, from_s, scale)
-        .iter()
-        .flatten()
-        .fold(0.0, |a, &b| a.max(b))
-}
-
-/// Robot 1 vanishes from the tracker 5 experiment s after the lab starts (2.5 s wall
-/// at 2 × real time), in the first iteration of an episode of the live world. The
-/// rig's stale limit is 500 ms wall; the stop must reach the robot within 200 ms of
-/// it, measured on the fake lab's clock (the robot's last `S`, after which nothing
-/// more is sent).
-#[test]
-fn a_robot_lost_by_the_tracker_is_stopped_within_200_ms_of_the_stale_limit() {
-    const SCALE: f64 = 2.0;
-    const FROM_S: f64 = 5.0;
-    let options = FakeLabOptions {
-        time_scale: Some(SCALE),
-        tracker: TrackerSettings {
-            missing: Some(Missing {
-                robot: 0,
-                from_s: FROM_S,
-                for_s: 100.0,
-            }),
-            ..TrackerSettings::default()
-        },
-        ..FakeLabOptions::default()
-    };
-    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let stale_s = lab.rig.file.timeouts.tracking_stale_ms as f64 / 1000.0;
-    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
-    let a = abort_of(world.step(&[0, 12]));
-    let lab = lab.finish();
-    assert_eq!(a.kind, AbortKind::StaleTracking, "{}", a.detail);
-    let stops: Vec<_> = lab
-        .events()
-        .iter()
-        .filter(|e| e.robot == 0 && e.action == Action::Stop)
-        .collect();
-    let last = stops.last().unwrap();
-    // Experiment time to wall time, less the limit: the stop's delay past the limit.
-    let late_s = (last.clock_s - FROM_S) / SCALE - stale_s;
-    assert!(
-        last.clock_s > FROM_S,
-        "stopped at {} s, before the robot vanished",
-        last.clock_s
-    );
+/// Runs `fault` at [`FAULT_TIMING`]: it ends the episode as it must, and every robot's
+/// wheel stop and pump off (after which nothing moves it, both pumps off at the end)
+/// come within [`LATE_BOUND_S`] of the moment the fault could first be detected.
+fn assert_stops(fault: Fault) -> halt_faults::FaultRun {
+    let run = halt_faults::run(fault, FAULT_TIMING);
+    assert_eq!(run.abort.kind, fault.kind(), "{}", run.abort.detail);
     println!(
-        "stopped {:.0} ms (wall) after the stale limit",
-        late_s * 1e3
+        "{}: ms (wall) after detection, robot 1 stop {:.0}, pump off {:.0}; robot 2 stop \
+         {:.0}, pump off {:.0}",
+        fault.name(),
+        run.delays[0][0] * 1e3,
+        run.delays[0][1] * 1e3,
+        run.delays[1][0] * 1e3,
+        run.delays[1][1] * 1e3
     );
+    let late_s = run.latency_s();
     assert!(
         late_s <= LATE_BOUND_S,
-        "the stop came {late_s:.3} s after the limit"
+        "{}: the last stop came {late_s:.3} s after",
+        fault.name()
     );
-    // Robot 2 (Wi-Fi: a stop is a packet of zero speeds) was stopped too, and neither
-    // pump is on.
-    assert!(lab.events().iter().any(|e| e.robot == 1
-        && e.action == Action::Speeds { left: 0, right: 0 }
-        && e.clock_s >= last.clock_s - 0.2));
-    assert!(!lab.world().pump_on(0) && !lab.world().pump_on(1));
+    run
 }
 
-/// An operator console whose stop key is pressed at a wall instant: the host reads it
-/// at its next poll, as it would read a real key.
-struct KeyAt {
-    at: Instant,
-    pressed: bool,
-}
-
-impl Console for KeyAt {
-    fn show(&mut self, _: &ConsoleView) -> Result<(), brids_live::LiveError> {
-        Ok(())
-    }
-    fn event(&mut self, _: f64, _: &ConsoleEvent) -> Result<(), brids_live::LiveError> {
-        Ok(())
-    }
-    fn poll(
-        &mut self,
-        timeout: Duration,
-    ) -> Result<Option<OperatorCommand>, brids_live::LiveError> {
-        if !self.pressed && Instant::now() >= self.at {
-            self.pressed = true;
-            return Ok(Some(OperatorCommand::Stop));
-        }
-        std::thread::sleep(timeout);
-        Ok(None)
-    }
-}
-
-/// The wall instant a trigger fires: 1 s after now (the robots are travelling by then).
-fn in_one_second() -> Instant {
-    Instant::now() + Duration::from_secs(1)
-}
-
-/// The operator's stop key, pressed 1 s (wall) into the first iteration, at 2 × real
-/// time: every robot's wheels stop and its pump is off within 200 ms of the press, on
-/// the fake lab's clock.
+/// Robot 1 vanishes from the tracker; the rig's stale limit is 500 ms wall.
 #[test]
-fn the_operators_stop_key_stops_every_robot_and_pump_within_200_ms() {
-    const SCALE: f64 = 2.0;
-    let options = FakeLabOptions {
-        time_scale: Some(SCALE),
-        ..FakeLabOptions::default()
-    };
-    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let at = in_one_second();
-    let key = KeyAt { at, pressed: false };
-    let mut world = live_world(
-        &mut lab,
-        Some(Box::new(key)),
-        Arc::new(AtomicBool::new(false)),
-    );
-    let a = abort_of(world.step(&[0, 12]));
-    let from_s = lab.clock_at(at);
-    let lab = lab.finish();
-    assert_eq!(a.kind, AbortKind::OperatorStop, "{}", a.detail);
-    let late_s = stop_latency_s(&lab, from_s, SCALE);
-    println!(
-        "operator stop: everything stopped {:.0} ms (wall) after the key",
-        late_s * 1e3
-    );
+fn a_robot_lost_by_the_tracker_is_stopped_soon_after_the_stale_limit() {
+    let run = assert_stops(Fault::TrackerLosesRobot);
+    // Stopped after the robot vanished, not before.
+    assert!(run.delays[0][0] > 0.0, "{:?}", run.delays);
+}
+
+/// The operator's stop key.
+#[test]
+fn the_operators_stop_key_stops_every_robot_and_pump() {
+    assert_stops(Fault::OperatorStop);
+}
+
+/// Ctrl-C or SIGTERM: the interrupt flag the world watches, raised from another thread.
+#[test]
+fn an_interrupt_stops_every_robot_and_pump() {
+    assert_stops(Fault::Interrupt);
+}
+
+/// Robot 1 (sercom) stops answering (it still obeys what reaches it): the first
+/// command it leaves unanswered times out after the rig's `reply_ms` (200 ms wall),
+/// and every robot is stopped with its pump off, the silent one too: its pump off
+/// leaves in the same write as its stop (`RobotDriver::halt`), not a reply timeout
+/// later.
+#[test]
+fn a_silent_link_stops_every_robot_and_pump_soon_after_the_reply_limit() {
+    let run = assert_stops(Fault::SilentLink);
     assert!(
-        late_s <= LATE_BOUND_S,
-        "the stop came {late_s:.3} s after the key"
+        run.abort.detail.starts_with("robot 1"),
+        "{}",
+        run.abort.detail
     );
 }
 
-/// Ctrl-C or SIGTERM: the interrupt flag the world watches, raised from another thread
-/// 1 s (wall) into the first iteration: everything stopped within 200 ms of it.
+/// Robot 1 seen on the beetle's centre (0 cm; the rig's limit is 8 cm).
 #[test]
-fn an_interrupt_stops_every_robot_and_pump_within_200_ms() {
-    const SCALE: f64 = 2.0;
-    let options = FakeLabOptions {
-        time_scale: Some(SCALE),
-        ..FakeLabOptions::default()
-    };
-    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let interrupt = Arc::new(AtomicBool::new(false));
-    let mut world = live_world(&mut lab, None, interrupt.clone());
-    let at = in_one_second();
-    let raiser = std::thread::spawn(move || {
-        std::thread::sleep(at.saturating_duration_since(Instant::now()));
-        let now = Instant::now();
-        interrupt.store(true, Ordering::SeqCst);
-        now
-    });
-    let a = abort_of(world.step(&[0, 12]));
-    let raised = raiser.join().unwrap();
-    let from_s = lab.clock_at(raised);
-    let lab = lab.finish();
-    assert_eq!(a.kind, AbortKind::Signal, "{}", a.detail);
-    let late_s = stop_latency_s(&lab, from_s, SCALE);
-    println!(
-        "interrupt: everything stopped {:.0} ms (wall) after the flag",
-        late_s * 1e3
-    );
-    assert!(
-        late_s <= LATE_BOUND_S,
-        "the stop came {late_s:.3} s after the flag"
-    );
+fn a_robot_too_close_to_the_beetle_stops_every_robot_and_pump() {
+    assert_stops(Fault::TooClose);
 }
 
-/// When a trigger the fake lab sets off fires: 6 experiment s after the lab starts
-/// (3 s wall at 2 × real time), in the first iteration of the episode.
-const TRIGGER_S: f64 = 6.0;
-
-/// Robot 1 (sercom) stops answering at [`TRIGGER_S`] (it still obeys what reaches it).
-/// The first command it leaves unanswered times out after the rig's `reply_ms`
-/// (200 ms wall): the link failed, and within 200 ms of that limit every robot is
-/// stopped and its pump off, robot 2 first (answering links go first) and robot 1 too.
+/// Robot 1 seen 20 cm left of the platform (its margin is 2 cm).
 #[test]
-fn a_silent_link_stops_every_robot_and_pump_within_200_ms_of_the_reply_limit() {
-    const SCALE: f64 = 2.0;
-    let options = FakeLabOptions {
-        time_scale: Some(SCALE),
-        silent: Some(Silent {
-            robot: 0,
-            from_s: TRIGGER_S,
-            until_s: None,
-        }),
-        ..FakeLabOptions::default()
-    };
-    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let reply_s = lab.rig.file.timeouts.reply_ms as f64 / 1000.0;
-    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
-    let a = abort_of(world.step(&[0, 12]));
-    let lab = lab.finish();
-    assert_eq!(a.kind, AbortKind::LinkFailed, "{}", a.detail);
-    assert!(a.detail.starts_with("robot 1"), "{}", a.detail);
-    // The first command robot 1 got and did not answer, and the limit on the lab's
-    // clock: `reply_ms` wall after it.
-    let unanswered = lab
-        .events()
-        .iter()
-        .position(|e| e.robot == 0 && e.clock_s >= TRIGGER_S)
-        .expect("a command after the robot fell silent");
-    let limit_s = lab.events()[unanswered].clock_s + reply_s * SCALE;
-    // The stops are looked for among the commands after the unanswered one, not from
-    // the limit on: the lab stamps a command when it gets to it, so under load the
-    // unanswered command (and the limit with it) can be stamped later than the host
-    // wrote it, and a stop sent right at the host's limit can carry a stamp a few ms
-    // before ours (CI saw robot 2's stop land before it, and the test found none).
-    // Nothing reaches robot 2 between the two: the host waits on robot 1's reply.
-    let d = stop_delays_s(&lab, unanswered + 1, limit_s, SCALE);
-    println!(
-        "silent link, ms (wall) after the reply limit: robot 2 stop {:.0}, pump off {:.0}; \
-         robot 1 (silent) stop {:.0}, pump off {:.0}",
-        d[1][0] * 1e3,
-        d[1][1] * 1e3,
-        d[0][0] * 1e3,
-        d[0][1] * 1e3
-    );
-    // Every robot's wheels and pump within the bound: the silent robot's pump off leaves
-    // in the same write as its stop (`RobotDriver::halt`), not a reply timeout later.
-    for (what, late_s) in [
-        ("robot 2's stop", d[1][0]),
-        ("robot 2's pump off", d[1][1]),
-        ("robot 1's stop", d[0][0]),
-        ("robot 1's pump off", d[0][1]),
-    ] {
-        assert!(
-            late_s <= LATE_BOUND_S,
-            "{what} came {late_s:.3} s after the limit"
-        );
-    }
-}
-
-/// The tracker sees robot 1 at `at` from [`TRIGGER_S`] on; the abort's kind and the
-/// stop's delay after that moment, wall s.
-fn misplaced_stop(at: SeenAt) -> (AbortKind, f64) {
-    const SCALE: f64 = 2.0;
-    let options = FakeLabOptions {
-        time_scale: Some(SCALE),
-        tracker: TrackerSettings {
-            misplaced: Some(Misplaced {
-                robot: 0,
-                from_s: TRIGGER_S,
-                at,
-            }),
-            ..TrackerSettings::default()
-        },
-        ..FakeLabOptions::default()
-    };
-    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
-    let a = abort_of(world.step(&[0, 12]));
-    let lab = lab.finish();
-    (a.kind, stop_latency_s(&lab, TRIGGER_S, SCALE))
-}
-
-/// Robot 1 seen on the beetle's centre (0 cm, the rig's limit is 8 cm) from
-/// [`TRIGGER_S`]: everything stopped within 200 ms of that moment.
-#[test]
-fn a_robot_too_close_to_the_beetle_stops_every_robot_and_pump_within_200_ms() {
-    let (kind, late_s) = misplaced_stop(SeenAt::Beetle);
-    assert_eq!(kind, AbortKind::TooCloseToBeetle);
-    println!(
-        "too close: everything stopped {:.0} ms (wall) after the robot came too close",
-        late_s * 1e3
-    );
-    assert!(late_s <= LATE_BOUND_S, "the stop came {late_s:.3} s after");
-}
-
-/// Robot 1 seen 20 cm left of the platform (its margin is 2 cm) from [`TRIGGER_S`]:
-/// everything stopped within 200 ms of that moment.
-#[test]
-fn a_robot_off_the_platform_stops_every_robot_and_pump_within_200_ms() {
-    let (kind, late_s) = misplaced_stop(SeenAt::Point {
-        x_cm: -20.0,
-        y_cm: 45.0,
-    });
-    assert_eq!(kind, AbortKind::OffPlatform);
-    println!(
-        "off the platform: everything stopped {:.0} ms (wall) after the robot left it",
-        late_s * 1e3
-    );
-    assert!(late_s <= LATE_BOUND_S, "the stop came {late_s:.3} s after");
+fn a_robot_off_the_platform_stops_every_robot_and_pump() {
+    assert_stops(Fault::OffPlatform);
 }
 
 /// Draws every robot seen as one bright pixel per robot in the top row.
@@ -1209,7 +781,7 @@ fn a_retry_after_an_abort_is_judged_on_poses_captured_after_its_placement() {
             latency_s: 0.4,
             misplaced: Some(Misplaced {
                 robot: 0,
-                from_s: TRIGGER_S,
+                from_s: FAULT_TIMING.lab_s,
                 at: SeenAt::Beetle,
             }),
             ..TrackerSettings::default()

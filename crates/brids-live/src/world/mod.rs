@@ -56,16 +56,22 @@ use std::time::{Duration, Instant};
 /// have written every record (a slow disk delays the next step by at most this).
 const LOG_DRAIN: Duration = Duration::from_millis(500);
 
+/// How often the safety rules are checked between control periods, wall: a rule
+/// broken just after a period's check stops everything within this, not a period
+/// later (100 ms at the rigs' 10 Hz).
+pub const GUARD_EVERY: Duration = Duration::from_millis(10);
+
 /// How long a reset waits for a good pose of every robot and the beetle captured after
 /// the placement was confirmed, wall s.
 pub const FIRST_POSES_WAIT_S: f64 = 5.0;
 
-/// A robot commanded to move that moved less than [`NOT_MOVING_CM`] and turned less
-/// than [`NOT_MOVING_DEG`] for this long, experiment s, aborts the episode
-/// (`not_moving`): its motors, its battery, or something holding it. Far above the
-/// travel watchdog's replans (`travel::STALL_S`, 2 s), so a robot they free is not
-/// stopped.
-pub const NOT_MOVING_S: f64 = 10.0;
+/// A travelling robot commanded to move that moved less than [`NOT_MOVING_CM`] and
+/// turned less than [`NOT_MOVING_DEG`] for this long, experiment s, is stopped where it
+/// is for the rest of the iteration's travel (it gives its point up and stands) and
+/// reported: a `stuck` log record and a console warning (its motors, its battery, or
+/// something holding it: a wall, the other robot). Above the travel watchdog's first
+/// replan (`travel::STALL_S`, 2 s), so a robot a new route frees is not stopped.
+pub const NOT_MOVING_S: f64 = 5.0;
 /// See [`NOT_MOVING_S`], cm.
 pub const NOT_MOVING_CM: f64 = 1.0;
 /// See [`NOT_MOVING_S`], degrees.
@@ -360,14 +366,24 @@ impl LiveWorld {
         }))
     }
 
-    /// Sleeps until the next control period's tick.
+    /// Waits for the next control period's tick, reading the tracker and checking the
+    /// safety rules every [`GUARD_EVERY`] meanwhile ([`LiveWorld::guard_tick`]): a
+    /// stale pose, a robot too close or off the platform, a signal is stopped within
+    /// that time (plus the tracker's frame), not a whole period later.
     fn wait_tick(&mut self) -> Result<(), LiveError> {
         let wall_period = Duration::from_secs_f64(self.period_s / self.time_scale);
-        let ep = self.episode()?;
-        let now = Instant::now();
-        if ep.next_tick > now {
-            std::thread::sleep(ep.next_tick - now);
+        loop {
+            let next = self.episode()?.next_tick;
+            let now = Instant::now();
+            if next <= now {
+                break;
+            }
+            std::thread::sleep((next - now).min(GUARD_EVERY));
+            if Instant::now() < next {
+                self.guard_tick()?;
+            }
         }
+        let ep = self.episode()?;
         ep.next_tick = (ep.next_tick + wall_period).max(Instant::now());
         Ok(())
     }
@@ -478,14 +494,15 @@ impl LiveWorld {
         self.command_done(k, command, result)
     }
 
-    /// The no-progress rule ([`NOT_MOVING_S`]): robot `k`, at `pose`, is about to be
-    /// sent `speeds` (steps/s); one driven that long without moving aborts the episode.
+    /// The no-progress rule ([`NOT_MOVING_S`]) for travelling robot `k`, at `pose`,
+    /// about to be sent `speeds` (steps/s): `None` (stop it, it gives its point up)
+    /// when it has been driven that long without moving, else `speeds`.
     fn watch_motion(
         &mut self,
         k: usize,
         pose: Pose,
         speeds: Option<(f64, f64)>,
-    ) -> Result<(), LiveError> {
+    ) -> Result<Option<(f64, f64)>, LiveError> {
         let ep = self.episode()?;
         let now = ep.clock.now_s();
         let driven = speeds.is_some_and(|(l, r)| l.abs().max(r.abs()) >= MOVING_STEPS_S);
@@ -493,7 +510,7 @@ impl LiveWorld {
             Some(m) if driven => m,
             _ => {
                 ep.motionless[k] = driven.then_some((now, pose));
-                return Ok(());
+                return Ok(speeds);
             }
         };
         let moved_cm = pose.pos.dist_plain(at.pos);
@@ -502,19 +519,31 @@ impl LiveWorld {
             .to_degrees();
         if moved_cm >= NOT_MOVING_CM || turned_deg >= NOT_MOVING_DEG {
             ep.motionless[k] = Some((now, pose));
-            return Ok(());
+            return Ok(speeds);
         }
-        if now - since < NOT_MOVING_S {
-            return Ok(());
+        let driven_s = now - since;
+        if driven_s < NOT_MOVING_S {
+            return Ok(speeds);
         }
-        let detail = format!(
-            "robot {} was driven for {:.1} s and moved {moved_cm:.1} cm, turned {turned_deg:.0}°: \
-             are its motors powered and its battery charged, or is something holding it?",
-            self.markers[k].0,
-            now - since
-        );
-        // The halt record (cause "abort (NotMoving): ...") logs it.
-        Err(self.abort(AbortKind::NotMoving, detail))
+        ep.motionless[k] = None;
+        let t_s = self.host_s();
+        self.log(Record::Stuck {
+            t_s,
+            robot: k,
+            driven_s,
+            moved_cm,
+            turned_deg,
+        })?;
+        self.tell(ConsoleEvent::Note {
+            level: crate::operator::Level::Warning,
+            text: format!(
+                "robot {} was driven for {driven_s:.1} s and moved {moved_cm:.1} cm, turned \
+                 {turned_deg:.0}°: stopped where it is for this iteration (its motors, its \
+                 battery, or something holding it?)",
+                self.markers[k].0
+            ),
+        })?;
+        Ok(None)
     }
 
     /// Turns robot `k`'s pump on or off.
@@ -599,7 +628,11 @@ impl LiveWorld {
                         .travel_period(k, travel, &robots, beetle.pos, now)
                 };
                 let speeds = self.travel.keep_clear(k, &robots, beetle.pos, speeds);
-                self.watch_motion(k, robots[k], speeds)?;
+                let speeds = self.watch_motion(k, robots[k], speeds)?;
+                if speeds.is_none() && travel[k].phase == Phase::Moving {
+                    // Stuck: it gives its point up (as the travel watchdog does).
+                    travel[k].phase = Phase::Ready;
+                }
                 self.drive(k, speeds)?;
             }
         }
@@ -628,7 +661,6 @@ impl LiveWorld {
                 } else {
                     self.travel.spray_period(k, &robots, beetle.pos)
                 };
-                self.watch_motion(k, robots[k], speeds)?;
                 self.drive(k, speeds)?;
             }
         }

@@ -163,23 +163,45 @@ fn a_robot_that_does_not_move_or_a_turned_marker_is_refused() {
 }
 
 #[test]
-fn a_robot_that_stops_moving_mid_episode_aborts_it_as_not_moving() {
+fn a_robot_that_does_not_move_while_driven_is_stopped_and_reported() {
     // Robot 1's motors are dead from the start (no motion check here: the world is
-    // reset straight away), at 20 × so that the 10 s rule takes half a second.
+    // reset straight away), at 20 × so that the 5 s rule takes a quarter second.
     let options = FakeLabOptions {
         time_scale: Some(20.0),
         ..motors(0, MotorFaultKind::Dead)
     };
     let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
-    let a = abort_of(run_episode(&mut world));
-    assert_eq!(a.kind, AbortKind::NotMoving, "{a:?}");
-    assert!(
-        a.detail.starts_with("robot 1 was driven for 10."),
-        "{}",
-        a.detail
+    let log = SharedLog::default();
+    let host = Host {
+        console: None,
+        log: Some(LiveLog::new(
+            Box::new(log.clone()) as Box<dyn std::io::Write + Send>,
+            "live",
+        )),
+        interrupt: Arc::new(AtomicBool::new(false)),
+    };
+    let mut world = live_world_with(&mut lab, host, SimParams::default());
+    // The iteration goes on (robot 2 travels, aims and sprays): no abort.
+    let step = world.step(&[0, 12]).unwrap();
+    drop(world);
+    let _ = lab.finish();
+    let records = log.records();
+    let stuck: Vec<_> = records.iter().filter(|r| r["kind"] == "stuck").collect();
+    assert_eq!(stuck.len(), 1, "{stuck:?}");
+    assert_eq!(stuck[0]["robot"], 0);
+    let driven_s = stuck[0]["driven_s"].as_f64().unwrap();
+    assert!((5.0..6.0).contains(&driven_s), "{driven_s}");
+    assert!(stuck[0]["moved_cm"].as_f64().unwrap() < 1.0);
+    // After it was reported, robot 1 was sent a stop and no wheel speeds in travel.
+    let t = stuck[0]["t_s"].as_f64().unwrap();
+    let after: Vec<_> = (records.iter())
+        .filter(|r| r["kind"] == "command" && r["robot"] == 0)
+        .filter(|r| r["t_s"].as_f64().unwrap() >= t)
+        .collect();
+    assert_eq!(
+        after.first().map(|r| &r["command"]),
+        Some(&"stop".into()),
+        "{after:?}"
     );
-    // Its travel (20 s at most) was cut short in the first iteration.
-    assert_eq!(a.iteration, 0);
-    assert!((10.0..20.0).contains(&a.time_s), "{a:?}");
+    assert_eq!(step.observation.iteration, 1);
 }

@@ -98,5 +98,7 @@ pub fn next(robot: &FakeRobot) -> String {
 
 /// A fake table (robots on ptys, a UDP tracker, a placement) for live-world tests.
 #[allow(dead_code)]
+pub mod fake_lab_rig;
+pub mod halt_faults;
 pub mod shared_log;
 pub mod table;

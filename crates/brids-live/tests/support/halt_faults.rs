@@ -1,0 +1,282 @@
+//! The faults that must stop every robot, each run once through the fake lab's real
+//! protocols (sercom on a pty, e-puck2 packets over TCP, TUIO over UDP) in the first
+//! iteration of a live episode: what the fake lab's tests assert (a generous bound)
+//! and the `halt_latency` bench times (median and p99 over many trials).
+//!
+//! Each latency is wall time from the moment the fault can first be detected (a key
+//! pressed, a flag raised, a robot seen where it must not be, a rule's limit reached)
+//! to every robot's wheel stop and pump off as the fake lab received them, on the
+//! lab's clock divided by the time scale.
+#![allow(dead_code)] // each user takes part of it
+
+use super::fake_lab_rig::*;
+use brids_env::Environment;
+use brids_live::abort::{AbortKind, Aborted};
+use brids_live::fake_lab::FakeLabOptions;
+use brids_live::fake_lab::lab::{Lab, Silent};
+use brids_live::fake_lab::tracker::{Misplaced, Missing, SeenAt, TrackerSettings};
+use brids_live::operator::{Console, ConsoleEvent, ConsoleView, OperatorCommand};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// A fault that must stop every robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fault {
+    /// Robot 1 vanishes from the tracker: `stale_tracking` after `tracking_stale_ms`.
+    TrackerLosesRobot,
+    /// The operator's stop key.
+    OperatorStop,
+    /// Ctrl-C or SIGTERM (the flag their handler raises).
+    Interrupt,
+    /// Robot 1 stops answering: its reply times out after `reply_ms`.
+    SilentLink,
+    /// Robot 1 seen on the beetle's centre (closer than `min_beetle_distance_cm`).
+    TooClose,
+    /// Robot 1 seen 20 cm left of the platform.
+    OffPlatform,
+}
+
+impl Fault {
+    /// Every fault, in the order the bench reports them.
+    pub const ALL: [Fault; 6] = [
+        Fault::TrackerLosesRobot,
+        Fault::OperatorStop,
+        Fault::Interrupt,
+        Fault::SilentLink,
+        Fault::TooClose,
+        Fault::OffPlatform,
+    ];
+
+    /// Its name in the bench's table and on its command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Fault::TrackerLosesRobot => "tracker_loses_robot",
+            Fault::OperatorStop => "operator_stop",
+            Fault::Interrupt => "interrupt",
+            Fault::SilentLink => "silent_link",
+            Fault::TooClose => "too_close",
+            Fault::OffPlatform => "off_platform",
+        }
+    }
+
+    /// The abort it must end in.
+    pub fn kind(self) -> AbortKind {
+        match self {
+            Fault::TrackerLosesRobot => AbortKind::StaleTracking,
+            Fault::OperatorStop => AbortKind::OperatorStop,
+            Fault::Interrupt => AbortKind::Signal,
+            Fault::SilentLink => AbortKind::LinkFailed,
+            Fault::TooClose => AbortKind::TooCloseToBeetle,
+            Fault::OffPlatform => AbortKind::OffPlatform,
+        }
+    }
+}
+
+/// When a fault strikes: the fake lab's clock for the faults it sets off, experiment s
+/// (the lab's loop starts at 0; the episode's reset is over well before), and the wall
+/// time after the reset for a key or a flag.
+#[derive(Debug, Clone, Copy)]
+pub struct Timing {
+    /// Experiment seconds per wall second.
+    pub scale: f64,
+    /// When the lab sets its fault off, experiment s.
+    pub lab_s: f64,
+    /// How long after the reset a key is pressed or a flag raised, wall.
+    pub after_reset: Duration,
+}
+
+/// One fault's run.
+pub struct FaultRun {
+    /// How the episode ended.
+    pub abort: Aborted,
+    /// Per robot `[stop, pump off]`, wall s after the fault could first be detected.
+    pub delays: Vec<[f64; 2]>,
+    /// What the lab saw.
+    pub lab: Lab,
+}
+
+impl FaultRun {
+    /// The last of every robot's stop and pump off, wall s after detection.
+    pub fn latency_s(&self) -> f64 {
+        self.delays.iter().flatten().fold(0.0, |a, &b| a.max(b))
+    }
+}
+
+/// Runs `fault` once.
+pub fn run(fault: Fault, t: Timing) -> FaultRun {
+    match fault {
+        Fault::TrackerLosesRobot => tracker_loses_robot(t),
+        Fault::OperatorStop | Fault::Interrupt => host_side(fault, t),
+        Fault::SilentLink => silent_link(t),
+        Fault::TooClose => misplaced(t, SeenAt::Beetle),
+        Fault::OffPlatform => misplaced(
+            t,
+            SeenAt::Point {
+                x_cm: -20.0,
+                y_cm: 45.0,
+            },
+        ),
+    }
+}
+
+fn options(t: Timing) -> FakeLabOptions {
+    FakeLabOptions {
+        time_scale: Some(t.scale),
+        ..FakeLabOptions::default()
+    }
+}
+
+fn tracker_loses_robot(t: Timing) -> FaultRun {
+    let mut options = options(t);
+    options.tracker = TrackerSettings {
+        missing: Some(Missing {
+            robot: 0,
+            from_s: t.lab_s,
+            for_s: 1e6,
+        }),
+        ..TrackerSettings::default()
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let stale_s = lab.rig.file.timeouts.tracking_stale_ms as f64 / 1000.0;
+    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
+    let abort = abort_of(world.step(&[0, 12]));
+    let lab = lab.finish();
+    drop(world);
+    // The limit on the lab's clock: the robot's last frame was captured within one
+    // frame period before `lab_s` (the earliest such instant: a latency measured from
+    // it is never too short; TUIO's poses are aged from their arrival, later still).
+    let frame_s = 1.0 / TrackerSettings::default().rate_hz;
+    let limit_s = t.lab_s - frame_s + stale_s * t.scale;
+    let first = lab.events().partition_point(|e| e.clock_s < limit_s);
+    let delays = stop_delays_s(&lab, first, limit_s, t.scale);
+    FaultRun { abort, delays, lab }
+}
+
+/// The stop key or the interrupt flag, `after_reset` into the episode (wall).
+fn host_side(fault: Fault, t: Timing) -> FaultRun {
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options(t));
+    let interrupt = Arc::new(AtomicBool::new(false));
+    // The reset takes its time; the trigger counts from its end.
+    let key = Arc::new(std::sync::Mutex::new(None::<Instant>));
+    let console: Option<Box<dyn Console + Send>> = match fault {
+        Fault::OperatorStop => Some(Box::new(KeyAt {
+            at: key.clone(),
+            pressed: false,
+        })),
+        _ => None,
+    };
+    let mut world = live_world(&mut lab, console, interrupt.clone());
+    let raised = match fault {
+        Fault::OperatorStop => {
+            *key.lock().unwrap() = Some(Instant::now() + t.after_reset);
+            None
+        }
+        _ => {
+            // What `brids live`'s handler does: raise the flag, then halt every robot
+            // from its own thread, latched (crates/brids/src/live.rs).
+            let at = Instant::now() + t.after_reset;
+            let halt = world.halt_handle();
+            Some(std::thread::spawn(move || {
+                std::thread::sleep(at.saturating_duration_since(Instant::now()));
+                let now = Instant::now();
+                interrupt.store(true, Ordering::SeqCst);
+                halt.halt(true);
+                now
+            }))
+        }
+    };
+    let abort = abort_of(world.step(&[0, 12]));
+    let at = match raised {
+        Some(thread) => thread.join().unwrap(),
+        None => key.lock().unwrap().expect("the key's instant"),
+    };
+    let from_s = lab.clock_at(at);
+    let lab = lab.finish();
+    drop(world);
+    let first = lab.events().partition_point(|e| e.clock_s < from_s);
+    let delays = stop_delays_s(&lab, first, from_s, t.scale);
+    FaultRun { abort, delays, lab }
+}
+
+/// An operator console whose stop key is pressed at a wall instant, set once the world
+/// is reset: the host reads it at its next poll, as it would read a real key.
+struct KeyAt {
+    at: Arc<std::sync::Mutex<Option<Instant>>>,
+    pressed: bool,
+}
+
+impl Console for KeyAt {
+    fn show(&mut self, _: &ConsoleView) -> Result<(), brids_live::LiveError> {
+        Ok(())
+    }
+    fn event(&mut self, _: f64, _: &ConsoleEvent) -> Result<(), brids_live::LiveError> {
+        Ok(())
+    }
+    fn poll(
+        &mut self,
+        timeout: Duration,
+    ) -> Result<Option<OperatorCommand>, brids_live::LiveError> {
+        let at = *self.at.lock().unwrap();
+        if !self.pressed && at.is_some_and(|at| Instant::now() >= at) {
+            self.pressed = true;
+            return Ok(Some(OperatorCommand::Stop));
+        }
+        std::thread::sleep(timeout);
+        Ok(None)
+    }
+}
+
+/// Robot 1 (sercom) stops answering at `lab_s` (it still obeys what reaches it). The
+/// first command it leaves unanswered times out after the rig's `reply_ms`: the limit.
+fn silent_link(t: Timing) -> FaultRun {
+    let options = FakeLabOptions {
+        silent: Some(Silent {
+            robot: 0,
+            from_s: t.lab_s,
+            until_s: None,
+        }),
+        ..options(t)
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let reply_s = lab.rig.file.timeouts.reply_ms as f64 / 1000.0;
+    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
+    let abort = abort_of(world.step(&[0, 12]));
+    let lab = lab.finish();
+    drop(world);
+    let unanswered = lab
+        .events()
+        .iter()
+        .position(|e| e.robot == 0 && e.clock_s >= t.lab_s)
+        .expect("a command after the robot fell silent");
+    let limit_s = lab.events()[unanswered].clock_s + reply_s * t.scale;
+    // The stops are looked for among the commands after the unanswered one, not from
+    // the limit on: the lab stamps a command when it gets to it, so under load the
+    // unanswered command (and the limit with it) can be stamped later than the host
+    // wrote it, and a stop sent right at the host's limit can carry a stamp a few ms
+    // before ours. Nothing reaches robot 2 between the two: the host waits on robot
+    // 1's reply.
+    let delays = stop_delays_s(&lab, unanswered + 1, limit_s, t.scale);
+    FaultRun { abort, delays, lab }
+}
+
+/// The tracker sees robot 1 at `at` from `lab_s` on.
+fn misplaced(t: Timing, at: SeenAt) -> FaultRun {
+    let mut options = options(t);
+    options.tracker = TrackerSettings {
+        misplaced: Some(Misplaced {
+            robot: 0,
+            from_s: t.lab_s,
+            at,
+        }),
+        ..TrackerSettings::default()
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
+    let abort = abort_of(world.step(&[0, 12]));
+    let lab = lab.finish();
+    drop(world);
+    let first = lab.events().partition_point(|e| e.clock_s < t.lab_s);
+    let delays = stop_delays_s(&lab, first, t.lab_s, t.scale);
+    FaultRun { abort, delays, lab }
+}
