@@ -65,6 +65,9 @@ pub struct Travel {
     discs: Vec<Disc>,
     beetle_speed_cm_s: f64,
     min_distance_cm: f64,
+    /// Per robot (by index), the way out it has taken and holds
+    /// ([`Travel::keep_clear`]); `None` while it is clear of the beetle.
+    held: Vec<Option<Escape>>,
 }
 
 fn sq(x: f64) -> f64 {
@@ -82,6 +85,7 @@ impl Travel {
             discs: Vec::new(),
             beetle_speed_cm_s: BEETLE_SPEED_CM_S,
             min_distance_cm: MIN_DISTANCE_CM,
+            held: Vec::new(),
         }
     }
 
@@ -98,6 +102,24 @@ impl Travel {
     /// `follow_speed_cm_s`).
     pub fn set_beetle_speed(&mut self, cm_s: f64) {
         self.beetle_speed_cm_s = cm_s;
+    }
+
+    /// Forgets every robot's held way out (a new episode: the robots and the beetle
+    /// are placed anew).
+    pub fn forget_ways(&mut self) {
+        self.held.clear();
+    }
+
+    /// The way out robot `k` holds ([`Travel::keep_clear`]), if any.
+    pub fn held_way(&self, k: usize) -> Option<Escape> {
+        self.held.get(k).copied().flatten()
+    }
+
+    fn set_held(&mut self, k: usize, way: Option<Escape>) {
+        if self.held.len() <= k {
+            self.held.resize(k + 1, None);
+        }
+        self.held[k] = way;
     }
 
     /// The robot parameters.
@@ -247,8 +269,13 @@ impl Travel {
     /// make. Within [`EARLY_WITHIN_CM`] of the keep distance, not leaving, it stands
     /// rather than close in faster than [`APPROACH_LOOKAHEAD_S`] allows (docs/LIVE.md,
     /// "Keeping clear of the beetle").
+    ///
+    /// The way out holds ([`Travel::way_out`]): once robot `k` has taken one, with
+    /// one end leading, it keeps that way and that end while the way is open and no
+    /// other scores more than [`HOLD_MARGIN_CM`] better; it forgets it when it is
+    /// clear (the rule lets it go on as it was).
     pub fn keep_clear(
-        &self,
+        &mut self,
         k: usize,
         robots: &[Pose],
         beetle: Vec2,
@@ -260,10 +287,12 @@ impl Travel {
         let d = to_b.norm_plain();
         let keep = cfg.spray_keep_distance_cm;
         if d >= keep + EARLY_WITHIN_CM {
+            self.set_held(k, None);
             return speeds;
         }
-        let escape = self.escape(k, robots, beetle);
+        let escape = self.way_out(k, robots, beetle);
         if d >= keep && escape.clearance_cm >= self.min_distance_cm + EARLY_MARGIN_CM {
+            self.set_held(k, None);
             // Not yet: it goes on, but not toward the beetle faster than would bring
             // it inside the keep distance within APPROACH_LOOKAHEAD_S (a loop that
             // lags a few periods must not find it there; the travel planner would
@@ -290,16 +319,19 @@ impl Travel {
                 }
             }
         }
-        // Turn the robot's nearer end to the escape and move along it.
+        self.set_held(k, Some(escape));
+        let cfg = &self.cfg;
+        // Turn the way's leading end to it and move along it (standing while that end
+        // is more than 90° off the way: a held end may be the farther one for a while).
         let e = wrap_angle_near(escape.dir.angle() - pose.heading_rad);
         let c = trig::cos(e);
-        let turn = if c >= 0.0 {
-            e
+        let (turn, sign) = if escape.reverse {
+            (wrap_angle_near(e + std::f64::consts::PI), -1.0)
         } else {
-            wrap_angle_near(e + std::f64::consts::PI)
+            (e, 1.0)
         };
         let (l, r) = turn_toward(turn, cfg);
-        let v = cfg.cruise_speed_cm_s * c;
+        let v = sign * cfg.cruise_speed_cm_s * (sign * c).max(0.0);
         let (mut l, mut r) = (l + v, r + v);
         let m = l.abs().max(r.abs());
         if m > cfg.max_wheel_speed_cm_s {
@@ -317,7 +349,6 @@ impl Travel {
     /// needs to turn its nearer end to it (at the controller's top turn rate,
     /// `cruise_speed_cm_s` ÷ half the wheel base).
     pub fn escape(&self, k: usize, robots: &[Pose], beetle: Vec2) -> Escape {
-        let cfg = &self.cfg;
         let pose = &robots[k];
         let away = pose.pos - beetle;
         let away = if away.norm_plain() > 1e-9 {
@@ -325,23 +356,69 @@ impl Travel {
         } else {
             pose.forward() * -1.0
         };
-        let omega_max = cfg.cruise_speed_cm_s / (cfg.wheel_base_cm / 2.0);
         let mut best: Option<Escape> = None;
         let ways = std::iter::once(away)
             .chain((0..24).map(|i| Vec2::new(1.0, 0.0).rotated(deg(15.0 * f64::from(i)))));
         for dir in ways {
             let e = wrap_angle_near(dir.angle() - pose.heading_rad).abs();
-            let turn_s = e.min(std::f64::consts::PI - e) / omega_max;
-            let reach = self.reach(k, robots, dir);
-            let c = self.clearance(pose.pos, dir, cfg.cruise_speed_cm_s, turn_s, reach, beetle);
+            let reverse = e > std::f64::consts::FRAC_PI_2;
+            let c = self.score(k, robots, beetle, dir, reverse);
             if best.is_none_or(|b| c > b.clearance_cm) {
                 best = Some(Escape {
                     dir,
+                    reverse,
                     clearance_cm: c,
                 });
             }
         }
         best.expect("at least one way")
+    }
+
+    /// The [`clearance`](Self::clearance) of robot `k` leaving along `dir` with its
+    /// front end leading (`reverse`: its back end): it turns that end to the way at the
+    /// controller's top turn rate, then goes at `cruise_speed_cm_s` as far as
+    /// [`reach`](Self::reach) lets it.
+    pub fn score(&self, k: usize, robots: &[Pose], beetle: Vec2, dir: Vec2, reverse: bool) -> f64 {
+        let cfg = &self.cfg;
+        let pose = &robots[k];
+        let omega_max = cfg.cruise_speed_cm_s / (cfg.wheel_base_cm / 2.0);
+        let e = wrap_angle_near(dir.angle() - pose.heading_rad).abs();
+        let turn = if reverse { std::f64::consts::PI - e } else { e };
+        let reach = self.reach(k, robots, dir);
+        self.clearance(
+            pose.pos,
+            dir,
+            cfg.cruise_speed_cm_s,
+            turn / omega_max,
+            reach,
+            beetle,
+        )
+    }
+
+    /// The way out robot `k` takes now: the way it holds, scored from where it is with
+    /// the same end leading, while that way is open (at least one [`REACH_STEP_CM`])
+    /// and the best [`escape`](Self::escape) does not beat it by more than
+    /// [`HOLD_MARGIN_CM`]; otherwise the best escape. Without it a robot whose two
+    /// best ways score alike (or whose best way lies about 90° off its heading, so
+    /// that which end is nearer flips) turned one way, then the other, period after
+    /// period, and the beetle reached it.
+    pub fn way_out(&self, k: usize, robots: &[Pose], beetle: Vec2) -> Escape {
+        let best = self.escape(k, robots, beetle);
+        let Some(held) = self.held_way(k) else {
+            return best;
+        };
+        if self.reach(k, robots, held.dir) < REACH_STEP_CM {
+            return best;
+        }
+        let kept = self.score(k, robots, beetle, held.dir, held.reverse);
+        if best.clearance_cm > kept + HOLD_MARGIN_CM {
+            best
+        } else {
+            Escape {
+                clearance_cm: kept,
+                ..held
+            }
+        }
     }
 
     /// How far robot `k` can go along the unit vector `dir`, cm (at most what
@@ -401,7 +478,7 @@ impl Travel {
     /// [`Travel::keep_clear`]: one closer than `spray_keep_distance_cm`, or cornered a
     /// little farther, leaves instead (backing away along the jet axis when that way is
     /// open, which keeps it aimed).
-    pub fn spray_period(&self, k: usize, robots: &[Pose], beetle: Vec2) -> Option<(f64, f64)> {
+    pub fn spray_period(&mut self, k: usize, robots: &[Pose], beetle: Vec2) -> Option<(f64, f64)> {
         let cfg = &self.cfg;
         let pose = &robots[k];
         let err = wrap_angle_near((beetle - pose.pos).angle() - pose.heading_rad);
@@ -419,6 +496,8 @@ impl Travel {
 pub struct Escape {
     /// Unit vector, arena frame.
     pub dir: Vec2,
+    /// The robot's back end leads along it (it reverses); else its front end.
+    pub reverse: bool,
     /// Its [`Travel::clearance`], cm.
     pub clearance_cm: f64,
 }
@@ -445,6 +524,16 @@ pub const EARLY_MARGIN_CM: f64 = 2.0;
 /// in on the beetle so fast that it would be inside the keep distance this much
 /// later, s (five of the rigs' 0.1 s control periods).
 pub const APPROACH_LOOKAHEAD_S: f64 = 0.5;
+/// A robot keeps the way out it has taken unless another scores more than this much
+/// better, cm ([`Travel::way_out`]): the 1 cm a beetle at 2 cm/s walks in 0.5 s, five
+/// of the rigs' 0.1 s control periods. Between two periods a way's score moves by
+/// about what the beetle walks in one (0.2 cm) plus the robot's own turn (a 2° change
+/// of heading moves a 15°-off way's score by under 0.1 cm): far less than 1 cm, so two
+/// ways that score alike no longer trade places; a way that loses 1 cm or more (the
+/// beetle cuts it off, a wall or the other robot closes it) is given up. Below the
+/// 2 cm of [`EARLY_MARGIN_CM`], so a held way never costs the early leave more than
+/// half its margin.
+pub const HOLD_MARGIN_CM: f64 = 1.0;
 /// A robot already leaving keeps its own way when it is at most this much worse than
 /// the best escape, cm (so that travel goes on while it leaves well enough).
 pub const KEEP_SLACK_CM: f64 = 0.5;
@@ -493,7 +582,7 @@ mod tests {
 
     #[test]
     fn a_robot_near_the_beetle_never_moves_closer() {
-        let t = Travel::new(Arena::v1(), RobotConfig::default());
+        let mut t = Travel::new(Arena::v1(), RobotConfig::default());
         let beetle = Vec2::new(50.0, 50.0);
         // 10 cm from the beetle (inside the 12 cm keep distance), facing it: standing
         // or driving forward, it reverses; the wheels' mean is −8 cm/s × cos 0 =
@@ -566,7 +655,7 @@ mod tests {
 
     #[test]
     fn a_cornered_robot_leaves_along_the_wall_that_does_not_pass_the_beetle() {
-        let t = Travel::new(Arena::v1(), RobotConfig::default());
+        let mut t = Travel::new(Arena::v1(), RobotConfig::default());
         // The top-right corner of the 120 × 90 cm platform: a robot centre may stand
         // up to 3.7 + 0.5 = 4.2 cm from a wall, x ≤ 115.8 and y ≤ 85.8. The robot at
         // (115, 85) faces up (+y); the beetle at (107, 80) came up behind it toward
@@ -640,6 +729,89 @@ mod tests {
     }
 
     #[test]
+    fn a_robot_keeps_the_way_out_it_took_between_two_that_score_alike() {
+        let mut t = Travel::new(Arena::v1(), RobotConfig::default());
+        // A robot side-on to the beetle, 10 cm off (inside the 12 cm keep distance),
+        // at (30, 45), halfway between the bottom and top walls' margins (4.2 and
+        // 85.8), the divider (x = 60) and the zone (x ≥ 56) beyond the beetle: the
+        // platform is mirror-symmetric about y = 45 wherever its ways lead (left,
+        // away from the beetle). Facing up (90°) its two best ways are 105° (front end,
+        // 15° left) and 255° (back end, 15° right), mirror images: at 90° they tie
+        // (the side-on case above). The heading the tracker reports jitters by a
+        // degree: at 91° the front end's 105° is 14° off and 255° 16°, at 89° the
+        // other way round, and the mirror makes the two cases' scores swap exactly.
+        let beetle = Vec2::new(40.0, 45.0);
+        let up = |h_deg: f64| [at(30.0, 45.0, deg(h_deg))];
+        let (w105, w255) = (
+            Vec2::new(1.0, 0.0).rotated(deg(105.0)),
+            Vec2::new(1.0, 0.0).rotated(deg(255.0)),
+        );
+        let front_91 = t.score(0, &up(91.0), beetle, w105, false);
+        let back_91 = t.score(0, &up(91.0), beetle, w255, true);
+        let front_89 = t.score(0, &up(89.0), beetle, w105, false);
+        let back_89 = t.score(0, &up(89.0), beetle, w255, true);
+        assert!((front_91 - back_89).abs() < 1e-9 && (back_91 - front_89).abs() < 1e-9);
+        // Turning 2° less is worth a little (the beetle walks 2 cm/s × 2° ÷ 3.02 rad/s
+        // ≈ 0.023 cm less before the robot moves; the scores are 9.847 and 9.820 cm)
+        // and far less than the 1 cm margin.
+        let gap = front_91 - back_91;
+        assert!(gap > 0.0 && gap < HOLD_MARGIN_CM, "{gap}");
+        // Each on its own, the best escape alternates with the jitter: the old rule
+        // (no held way) turned left and drove forward at 91°, right and reversed at
+        // 89°, period after period.
+        let e91 = t.escape(0, &up(91.0), beetle);
+        let e89 = t.escape(0, &up(89.0), beetle);
+        assert!(e91.dir.dist_plain(w105) < 1e-12 && !e91.reverse, "{e91:?}");
+        assert!(e89.dir.dist_plain(w255) < 1e-12 && e89.reverse, "{e89:?}");
+        // Held: it takes 105° forward at 91° and keeps it through 89°, 91°, 89°: left
+        // wheel slower than the right (turning left), their mean forward. (With
+        // `way_out` returning the best escape, as the old rule did, this fails at the
+        // first 89°: wheels −402, −804 steps/s, turning right, reversing.)
+        for h in [91.0, 89.0, 91.0, 89.0] {
+            let (l, r) = t.keep_clear(0, &up(h), beetle, None).unwrap();
+            assert!(r > l && l + r > 0.0, "at {h}°: {l} {r}");
+            assert!(t.held_way(0).is_some_and(|w| w.dir == w105 && !w.reverse));
+        }
+        // The other robot touching it ahead-left, 7.4 cm (two body radii) along 105°:
+        // that way is closed (no 0.5 cm step that does not go deeper into its body),
+        // so it is given up for the best open one, behind (turning right, reversing).
+        let blocked = [
+            up(89.0)[0],
+            at(30.0 + 7.4 * w105.x, 45.0 + 7.4 * w105.y, 0.0),
+        ];
+        assert_eq!(t.reach(0, &blocked, w105), 0.0);
+        let (l, r) = t.keep_clear(0, &blocked, beetle, None).unwrap();
+        assert!(l > r && l + r < 0.0, "{l} {r}");
+        assert!(t.held_way(0).is_some_and(|w| w.reverse));
+        // Clear (16 cm or more off): the held way is forgotten, and the next time it
+        // is near the beetle it chooses afresh: at 89° 255° behind, the mirror of the
+        // 91° case, and holds that through 91°.
+        let far = [at(30.0, 70.0, deg(89.0))];
+        assert_eq!(t.keep_clear(0, &far, beetle, None), None);
+        assert_eq!(t.held_way(0), None);
+        for h in [89.0, 91.0] {
+            let (l, r) = t.keep_clear(0, &up(h), beetle, None).unwrap();
+            assert!(l > r && l + r < 0.0, "at {h}°: {l} {r}");
+            assert!(t.held_way(0).is_some_and(|w| w.dir == w255 && w.reverse));
+        }
+        // A held way is given up only when beaten by more than the margin: with the
+        // beetle at (26, 52), up-left, straight down (270°, reversing, 8.653 cm)
+        // scores 0.654 cm better than the held 255° (7.999 cm): under 1 cm, it keeps
+        // 255°.
+        let ahead_left = Vec2::new(26.0, 52.0);
+        t.keep_clear(0, &up(91.0), ahead_left, None).unwrap();
+        assert!(t.held_way(0).is_some_and(|w| w.dir == w255));
+        // The beetle comes round below-left instead, onto the 255° way (at (26, 38)):
+        // 255° now leads at it and some other way beats it by more than 1 cm.
+        let below_left = Vec2::new(26.0, 38.0);
+        let best = t.escape(0, &up(91.0), below_left);
+        let kept = t.score(0, &up(91.0), below_left, w255, true);
+        assert!(best.clearance_cm > kept + HOLD_MARGIN_CM, "{best:?} {kept}");
+        t.keep_clear(0, &up(91.0), below_left, None).unwrap();
+        assert_eq!(t.held_way(0), Some(best));
+    }
+
+    #[test]
     fn a_robot_by_the_divider_does_not_escape_into_the_dead_end_below() {
         // From issue 27's CI test (robot 2, 2026-12-25): robot at (53.1, 16.8) facing
         // up, left of the restricted zone (x > 56 − 0.5 is not free), the beetle at
@@ -647,7 +819,7 @@ mod tests {
         // bottom wall's margin only (16.8 − 4.2 = 12.6 cm: 25 steps of 0.5 cm), a dead
         // end with the zone on one side; up is open the whole 64 cm. The robot that
         // took the way down was caught there; it leaves up, in the direction it faces.
-        let t = Travel::new(Arena::v1(), RobotConfig::default());
+        let mut t = Travel::new(Arena::v1(), RobotConfig::default());
         let robots = [
             at(53.1, 16.8, std::f64::consts::FRAC_PI_2),
             at(29.0, 37.7, 0.0),

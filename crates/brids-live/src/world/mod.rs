@@ -802,6 +802,7 @@ impl LiveWorld {
         let field = self.observer.arena().start_field(b.pos);
         let now = self.snapshot(&board, 0.0, field)?;
         self.limiter = RateLimiter::new(n, self.max_commands_per_s);
+        self.travel.forget_ways();
         let clock = Clock::start(self.time_scale);
         self.ep = Some(Episode {
             guard: Guard::start(self.limits, board),
