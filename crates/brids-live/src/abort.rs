@@ -23,6 +23,9 @@ pub enum AbortKind {
     OperatorStop,
     /// Ctrl-C or SIGTERM.
     Signal,
+    /// The host loop persistently could not hold the rig's time scale and control
+    /// rate ([`crate::lateness`]): robots drove on unwatched between periods.
+    HostTooSlow,
     /// The operator aborted the episode: the beetle is exhausted.
     BeetleExhausted,
     /// The operator aborted the episode: the beetle hid.

@@ -41,6 +41,7 @@ pub mod frame_stream;
 pub mod guard;
 pub mod halt;
 pub mod host_view;
+pub mod lateness;
 pub mod link;
 pub mod live_log;
 mod log_writer;

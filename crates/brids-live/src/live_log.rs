@@ -116,6 +116,16 @@ pub enum Record {
         /// Each robot's outcome.
         robots: Vec<RobotHaltRecord>,
     },
+    /// A control period that came more than one period after its tick
+    /// ([`crate::lateness`]): the robots drove on unwatched meanwhile.
+    Late {
+        /// When, s.
+        t_s: f64,
+        /// How long after its tick, experiment s.
+        late_s: f64,
+        /// The control period, experiment s.
+        period_s: f64,
+    },
     /// Everything stopped.
     Stop {
         /// When, s.

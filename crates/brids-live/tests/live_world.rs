@@ -64,12 +64,23 @@ struct Lab {
     interrupt: Arc<AtomicBool>,
     /// How often the world told its pose source a new beetle was placed.
     new_beetles: Arc<std::sync::atomic::AtomicUsize>,
+    /// The tracker's reads are made slow: see [`Slow`].
+    slow: Arc<std::sync::Mutex<Slow>>,
 }
 
-/// The tracker, counting the world's `new_beetle` calls.
+/// An injected slow tracker read: the next `reads` polls (`u32::MAX`: every one from
+/// now) each take `ms` wall milliseconds more (the host loop stalls in its period).
+#[derive(Debug, Default, Clone, Copy)]
+struct Slow {
+    reads: u32,
+    ms: u64,
+}
+
+/// The tracker, counting the world's `new_beetle` calls; its reads may be made slow.
 struct Counting<S> {
     inner: S,
     new_beetles: Arc<std::sync::atomic::AtomicUsize>,
+    slow: Arc<std::sync::Mutex<Slow>>,
 }
 
 impl<S: PoseSource> PoseSource for Counting<S> {
@@ -77,6 +88,18 @@ impl<S: PoseSource> PoseSource for Counting<S> {
         &mut self,
         wait: std::time::Duration,
     ) -> Result<Vec<brids_live::pose_source::Received>, LiveError> {
+        let ms = {
+            let mut slow = self.slow.lock().unwrap();
+            if slow.reads == 0 {
+                0
+            } else {
+                if slow.reads != u32::MAX {
+                    slow.reads -= 1;
+                }
+                slow.ms
+            }
+        };
+        std::thread::sleep(std::time::Duration::from_millis(ms));
         self.inner.poll(wait)
     }
     fn stats(&self) -> &brids_live::pose_source::SourceStats {
@@ -104,9 +127,11 @@ fn lab_with(
     let log = SharedLog::default();
     let interrupt = Arc::new(AtomicBool::new(false));
     let new_beetles = Arc::default();
+    let slow = Arc::default();
     let source = Counting {
         inner: source,
         new_beetles: Arc::clone(&new_beetles),
+        slow: Arc::clone(&slow),
     };
     let parts = LiveParts {
         drivers: rig_open::open_drivers(&rig).unwrap(),
@@ -127,6 +152,7 @@ fn lab_with(
         log,
         interrupt,
         new_beetles,
+        slow,
     }
 }
 
@@ -199,6 +225,21 @@ fn iterations_travel_spray_and_end_by_the_simulators_rules() {
     ));
 }
 
+/// Stop and pump off were among the last four lines robot 1 was sent.
+fn stopped_last(lab: &Lab) {
+    let s = lab.table.state.lock().unwrap();
+    let tail: Vec<&str> = s.lines[0]
+        .iter()
+        .rev()
+        .take(4)
+        .map(|l| l.as_str())
+        .collect();
+    assert!(
+        tail.contains(&"S") && tail.contains(&"W,160,0,0"),
+        "{tail:?}"
+    );
+}
+
 fn aborted(r: Result<brids_env::Step, LiveError>) -> brids_live::abort::Aborted {
     match r {
         Err(LiveError::Aborted(a)) => *a,
@@ -214,20 +255,7 @@ fn a_lost_beetle_or_a_signal_aborts_the_episode_with_everything_stopped() {
     let a = aborted(lab.world.step(&[0]));
     assert_eq!(a.kind, AbortKind::StaleTracking);
     assert!(a.detail.contains("Beetle"), "{}", a.detail);
-    {
-        let s = lab.table.state.lock().unwrap();
-        let tail: Vec<&str> = s.lines[0]
-            .iter()
-            .rev()
-            .take(4)
-            .map(|l| l.as_str())
-            .collect();
-        // Stop and pump off were the last things sent.
-        assert!(
-            tail.contains(&"S") && tail.contains(&"W,160,0,0"),
-            "{tail:?}"
-        );
-    }
+    stopped_last(&lab);
     assert!(matches!(lab.world.step(&[0]), Err(LiveError::BadCall(_))));
     // Another episode; then Ctrl-C.
     lab.table.state.lock().unwrap().hide_beetle = false;
@@ -238,6 +266,64 @@ fn a_lost_beetle_or_a_signal_aborts_the_episode_with_everything_stopped() {
     assert!(a.kind.stops_the_run());
     let log = lab.log.text();
     assert!(log.contains(r#""rule":"stale_tracking""#) && log.contains(r#""rule":"signal""#));
+}
+
+/// The `late` records of the live log: how late each period came, experiment s.
+fn late_records(log: &SharedLog) -> Vec<f64> {
+    log.records()
+        .iter()
+        .filter(|r| r["kind"] == "late")
+        .map(|r| r["late_s"].as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn a_stalled_period_is_logged_and_a_loop_too_slow_for_the_time_scale_is_refused() {
+    let mut lab = lab(1, 5);
+    lab.world.reset(1, 0).unwrap();
+    // One tracker read in the step's first period takes 150 ms more: the next period
+    // comes at least 150 − 5 = 145 ms wall (the 0.1 s period is 5 ms at 20 ×) after
+    // its tick, 2.9 experiment s, more than one period: logged as late, and one late
+    // period of the last 100 is not 50: the step goes on.
+    *lab.slow.lock().unwrap() = Slow { reads: 1, ms: 150 };
+    let step = lab.world.step(&[0]);
+    let late = late_records(&lab.log);
+    assert!(late.iter().any(|&l| l >= 2.9), "{late:?}");
+    if let Err(LiveError::Aborted(a)) = &step {
+        assert_ne!(a.kind, AbortKind::HostTooSlow, "{}", a.detail);
+    }
+    // Every read from now on takes 30 ms more: every period but a stage's first comes
+    // at least 25 ms wall (0.5 experiment s) late, so the 50th late one refuses the
+    // time scale, with everything stopped. The last 100 periods hold every one since
+    // the reset: a step lasts at most 20 s of travel and 8 of spray, at 0.6 experiment
+    // s (30 ms wall) or more a period at most 48 periods, two of them (each stage's
+    // first) on time, so the 50th late one comes in the second or third step.
+    lab.world.reset(2, 0).unwrap();
+    let before = late_records(&lab.log).len();
+    *lab.slow.lock().unwrap() = Slow {
+        reads: u32::MAX,
+        ms: 30,
+    };
+    let mut result = lab.world.step(&[0]);
+    for _ in 0..5 {
+        match &result {
+            Ok(s) if s.status.is_running() => result = lab.world.step(&[0]),
+            _ => break,
+        }
+    }
+    let a = aborted(result);
+    *lab.slow.lock().unwrap() = Slow::default();
+    assert_eq!(a.kind, AbortKind::HostTooSlow, "{}", a.detail);
+    assert!(!a.kind.stops_the_run());
+    assert!(
+        a.detail.contains("cannot hold time scale 20") && a.detail.contains("--time-scale"),
+        "{}",
+        a.detail
+    );
+    let late = &late_records(&lab.log)[before..];
+    assert_eq!(late.len(), 50, "{late:?}");
+    assert!(late.iter().all(|&l| l >= 0.5), "{late:?}");
+    stopped_last(&lab);
 }
 
 #[test]

@@ -30,6 +30,7 @@ use crate::driver::RobotDriver;
 use crate::guard::Guard;
 use crate::halt::{HaltHandle, HaltReport};
 use crate::host_view::Rate;
+use crate::lateness::{Lateness, Verdict};
 use crate::link::LinkDriver;
 use crate::live_log::{LiveLog, Record};
 use crate::observe::Target;
@@ -86,6 +87,8 @@ struct Episode {
     guard: Guard,
     clock: Clock,
     next_tick: Instant,
+    /// The last periods' lateness.
+    lateness: Lateness,
     iteration: u32,
     field: usize,
     still_iterations: u32,
@@ -344,15 +347,65 @@ impl LiveWorld {
         }))
     }
 
-    /// Sleeps until the next control period's tick.
+    /// Sleeps until the next control period's tick. A period the loop reaches more
+    /// than one control period after its tick is logged (`late`), the first of a
+    /// burst told to the console; persistently late ones abort the episode
+    /// ([`crate::lateness`]). Not while paused (nothing moves).
     fn wait_tick(&mut self) -> Result<(), LiveError> {
         let wall_period = Duration::from_secs_f64(self.period_s / self.time_scale);
+        let scale = self.time_scale;
         let ep = self.episode()?;
         let now = Instant::now();
+        let late_s = now.saturating_duration_since(ep.next_tick).as_secs_f64() * scale;
         if ep.next_tick > now {
             std::thread::sleep(ep.next_tick - now);
         }
         ep.next_tick = (ep.next_tick + wall_period).max(Instant::now());
+        if ep.paused {
+            return Ok(());
+        }
+        let verdict = ep.lateness.record(late_s);
+        self.late(verdict)
+    }
+
+    /// The next period is due now: the robots stood still since the last one (the
+    /// gap between two steps, the pumps turned on, a pause), so the wait is not
+    /// counted as the loop's lateness.
+    fn tick_now(&mut self) -> Result<(), LiveError> {
+        self.episode()?.next_tick = Instant::now();
+        Ok(())
+    }
+
+    /// Logs a late period, warns of the first of a burst, refuses a time scale the
+    /// loop persistently cannot hold.
+    fn late(&mut self, verdict: Verdict) -> Result<(), LiveError> {
+        let period_s = self.period_s;
+        let late_s = match verdict {
+            Verdict::OnTime => return Ok(()),
+            Verdict::Late { late_s, .. } | Verdict::TooSlow { late_s, .. } => late_s,
+        };
+        let t_s = self.host_s();
+        self.log(Record::Late {
+            t_s,
+            late_s,
+            period_s,
+        })?;
+        if let Verdict::TooSlow { mean_late_s, .. } = verdict {
+            let detail = crate::lateness::refusal(self.time_scale, period_s, late_s, mean_late_s);
+            return Err(self.abort(AbortKind::HostTooSlow, detail));
+        }
+        if matches!(verdict, Verdict::Late { warn: true, .. }) {
+            let text = format!(
+                "the host loop is late: a control period came {late_s:.2} experiment s \
+                 after its tick (the period is {period_s} s; time scale {}); robots drove \
+                 on unwatched meanwhile",
+                self.time_scale
+            );
+            self.tell(ConsoleEvent::Note {
+                level: crate::operator::Level::Warning,
+                text,
+            })?;
+        }
         Ok(())
     }
 
@@ -525,6 +578,7 @@ impl LiveWorld {
     /// the episode's end.
     fn travel_stage(&mut self, travel: &mut [RobotTravel], start_s: f64) -> Result<(), LiveError> {
         let max_travel_s = self.params.robot.max_travel_s;
+        self.tick_now()?;
         loop {
             let (robots, beetle) = self.period()?;
             let now = self.episode()?.clock.now_s();
@@ -561,6 +615,7 @@ impl LiveWorld {
         ep.stage = Shown::Spray;
         ep.pumping = true;
         let end_s = ep.clock.now_s() + self.params.timing.spray_s;
+        self.tick_now()?;
         loop {
             let (robots, beetle) = self.period()?;
             if !self.check_end(beetle.pos)? || self.episode()?.clock.now_s() >= end_s - 1e-9 {
@@ -807,6 +862,7 @@ impl LiveWorld {
         self.ep = Some(Episode {
             guard: Guard::start(self.limits, board),
             next_tick: Instant::now(),
+            lateness: Lateness::new(self.period_s),
             clock,
             iteration: 0,
             field,

@@ -162,6 +162,7 @@ impl LiveWorld {
                 .filter(|&k| !holding[k])
                 .try_for_each(|k| self.pump(k, true))?;
         }
+        self.tick_now()?;
         self.tell(ConsoleEvent::Accepted(OperatorCommand::Resume))
     }
 
