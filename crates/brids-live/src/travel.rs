@@ -272,8 +272,9 @@ impl Travel {
     ///
     /// The way out holds ([`Travel::way_out`]): once robot `k` has taken one, with
     /// one end leading, it keeps that way and that end while the way is open and no
-    /// other scores more than [`HOLD_MARGIN_CM`] better; it forgets it when it is
-    /// clear (the rule lets it go on as it was).
+    /// other scores more than [`HOLD_MARGIN_CM`] better, and its own speeds go on
+    /// only while they drive it within [`ALONG_DEG`] of that way; it forgets the way
+    /// when it is clear (the rule lets it go on as it was).
     pub fn keep_clear(
         &mut self,
         k: usize,
@@ -305,10 +306,23 @@ impl Travel {
             }
             return speeds;
         }
+        let held = self.held_way(k);
         if let Some((l, r)) = speeds {
             let v = (l + r) / 2.0 / EPUCK_STEPS_PER_CM;
             let way = pose.forward() * v.signum();
-            if v * pose.forward().dot(to_b) < 0.0 {
+            // Once it has taken a way out, its own speeds go on only along that way,
+            // now and after ESCAPE_STEP_S of their turn: a planner that turns it
+            // elsewhere would take it back off the way period after period (the
+            // escape turning it one way, the planner the other; issue 27's quick
+            // start, 2026-12-25: a robot by the top wall swung between −102° and
+            // −146° and walked into the beetle's path).
+            let omega = (r - l) / EPUCK_STEPS_PER_CM / cfg.wheel_base_cm;
+            let later =
+                Vec2::new(1.0, 0.0).rotated(pose.heading_rad + omega * ESCAPE_STEP_S) * v.signum();
+            let cos_along = trig::cos(deg(ALONG_DEG));
+            let along = held.is_none()
+                || (way.dot(escape.dir) >= cos_along && later.dot(escape.dir) >= cos_along);
+            if along && v * pose.forward().dot(to_b) < 0.0 {
                 let reach = self.reach(k, robots, way);
                 let kept = self.clearance(pose.pos, way, v.abs(), 0.0, reach, beetle);
                 let enough = (escape.clearance_cm - KEEP_SLACK_CM).min(d);
@@ -534,6 +548,10 @@ pub const APPROACH_LOOKAHEAD_S: f64 = 0.5;
 /// 2 cm of [`EARLY_MARGIN_CM`], so a held way never costs the early leave more than
 /// half its margin.
 pub const HOLD_MARGIN_CM: f64 = 1.0;
+/// A robot that holds a way out keeps its own wheel speeds only when they drive it
+/// within this of that way, now and after [`ESCAPE_STEP_S`] of their turn, degrees
+/// (one of [`Travel::escape`]'s 15° steps).
+pub const ALONG_DEG: f64 = 15.0;
 /// A robot already leaving keeps its own way when it is at most this much worse than
 /// the best escape, cm (so that travel goes on while it leaves well enough).
 pub const KEEP_SLACK_CM: f64 = 0.5;
@@ -809,6 +827,46 @@ mod tests {
         assert!(best.clearance_cm > kept + HOLD_MARGIN_CM, "{best:?} {kept}");
         t.keep_clear(0, &up(91.0), below_left, None).unwrap();
         assert_eq!(t.held_way(0), Some(best));
+    }
+
+    #[test]
+    fn a_robot_that_took_a_way_out_is_not_turned_off_it_by_its_own_speeds() {
+        // From issue 27's quick start (robot 1, 2026-12-25): at (87.6, 78.5) by the
+        // top wall (its margin at y = 85.8), facing −116°, the beetle at (95.4, 71.0),
+        // 10.8 cm off, coming up from the lower right; the other robot far below.
+        // Its best way is 210° (−150°, front end, 34° to turn), along the wall and
+        // away; it takes it.
+        let mut t = Travel::new(Arena::v1(), RobotConfig::default());
+        let beetle = Vec2::new(95.4, 71.0);
+        let other = at(84.1, 36.0, 0.0);
+        let w210 = Vec2::new(1.0, 0.0).rotated(deg(210.0));
+        let first = [at(87.6, 78.5, deg(-116.0)), other];
+        let (l, r) = t.keep_clear(0, &first, beetle, None).unwrap();
+        assert!(l > r, "it turns right, toward −150°: {l} {r}");
+        assert!(t.held_way(0).is_some_and(|w| w.dir == w210 && !w.reverse));
+        // Turned to −145° (5° short), the planner's speeds from the log, −243 and
+        // 994 steps/s, drive forward (away from the beetle) at (994 − 243) / 2 /
+        // 77.637 = 4.837 cm/s but turn left at (994 + 243) / 77.637 / 5.3 =
+        // 3.006 rad/s: 21.5° in 0.125 s, to −123.5°, 26.5° off the way. It keeps the
+        // way out (turning right) instead.
+        let turned = [at(87.6, 78.5, deg(-145.0)), other];
+        let (l, r) = t
+            .keep_clear(0, &turned, beetle, Some((-243.0, 994.0)))
+            .unwrap();
+        assert!(l > r, "{l} {r}");
+        assert!(t.held_way(0).is_some_and(|w| w.dir == w210));
+        // The old rule kept them (and the next period, turned to −120°, took the way
+        // out again): their straight way keeps 10.53 cm, at least the best way's
+        // 10.81 cm less 0.5.
+        let f = turned[0].forward();
+        let reach = t.reach(0, &turned, f);
+        let kept = t.clearance(turned[0].pos, f, 4.837, 0.0, reach, beetle);
+        let best = t.escape(0, &turned, beetle).clearance_cm;
+        assert!(kept >= best - KEEP_SLACK_CM, "{kept} {best}");
+        // Speeds that drive it on along the way, turning right at 400 / 77.637 / 5.3
+        // = 0.972 rad/s (7° in 0.125 s, to −152°, 2° past it), go on as they are.
+        let onto = Some((800.0, 400.0));
+        assert_eq!(t.keep_clear(0, &turned, beetle, onto), onto);
     }
 
     #[test]
