@@ -141,6 +141,16 @@ pub enum Record {
         /// How far it turned meanwhile, degrees.
         turned_deg: f64,
     },
+    /// A control period that came more than one period after its tick
+    /// ([`crate::lateness`]): the robots drove on unwatched meanwhile.
+    Late {
+        /// When, s.
+        t_s: f64,
+        /// How long after its tick, experiment s.
+        late_s: f64,
+        /// The control period, experiment s.
+        period_s: f64,
+    },
     /// Everything stopped.
     Stop {
         /// When, s.
