@@ -553,9 +553,9 @@ fn too_close_stops(live_log: &Path) -> Vec<(f64, f64)> {
 /// episodes, every one a real one (its first iteration whole), and robots keep clear
 /// of the beetle (`travel::Travel::keep_clear`, docs/LIVE.md, "Keeping clear of the
 /// beetle"): at most one `too_close_to_beetle` stop (retried), not counting those
-/// after the host loop stalled. Measured over 30 episodes one such stop remains
-/// (a robot turning back and forth between two escapes next to the other robot),
-/// about 1 in 30 episodes, so one in three episodes is allowed and two are not. On a
+/// after the host loop stalled. With the way out held (hysteresis) 30 of 30
+/// episodes ran without one, but a CI-test run later had one at 7.4 cm: about 1 in 36
+/// episodes (docs/LIVE.md), so one in three episodes is allowed and two are not. On a
 /// loaded machine a period can come 100 ms wall late (2 experiment s at 20 ×, 16 cm
 /// at cruise), which no rule of the loop's can cover: a stop counts as after a stall
 /// when the loop lost at least 0.4 experiment s (the 4 cm between the keep distance

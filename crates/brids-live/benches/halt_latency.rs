@@ -12,8 +12,11 @@
 //! Trials run one at a time (each starts its own fake lab), about 4 s each. Output: a
 //! Markdown table on stdout, one line per trial on stderr as it ends.
 
+// The fake-lab tests' own harness and faults (each takes part of them).
+#[allow(dead_code)]
 #[path = "../tests/support/fake_lab_rig.rs"]
 mod fake_lab_rig;
+#[allow(dead_code)]
 #[path = "../tests/support/halt_faults.rs"]
 mod halt_faults;
 

@@ -9,7 +9,7 @@ use brids_lab::live_run::{self, LiveOptions, LiveOutcome};
 use brids_lab::preset;
 use brids_lab::stop::StopSignal;
 use brids_live::halt::HaltHandle;
-use brids_live::operator::{Console, PlainConsole, TuiConsole, restore_terminal};
+use brids_live::operator::{Console, PlainConsole, ThreadedConsole, TuiConsole, restore_terminal};
 use std::io::IsTerminal as _;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -105,17 +105,21 @@ fn install_signals() -> (Arc<AtomicBool>, StopSignal, HaltHandle) {
     (interrupt, stop, halt)
 }
 
-/// The plain console when asked or off a terminal, the terminal one otherwise.
+/// The plain console when asked or off a terminal, the terminal one otherwise; either
+/// drawn on its own thread, off the control path (`ThreadedConsole`: a slow terminal
+/// never delays a control period or a stop).
 fn console(plain: bool, rig: Option<&PathBuf>) -> anyhow::Result<Box<dyn Console + Send>> {
     let terminal = std::io::stdin().is_terminal() && std::io::stdout().is_terminal();
-    if plain || !terminal {
+    let inner: Box<dyn Console + Send> = if plain || !terminal {
         let input = std::io::BufReader::new(std::io::stdin());
-        return Ok(Box::new(PlainConsole::new(input, std::io::stdout())?));
-    }
-    let arena = rig
-        .and_then(|r| brids_live::rig::Rig::from_file(r).ok())
-        .map(|r| r.arena);
-    Ok(Box::new(TuiConsole::open(arena)?))
+        Box::new(PlainConsole::new(input, std::io::stdout())?)
+    } else {
+        let arena = rig
+            .and_then(|r| brids_live::rig::Rig::from_file(r).ok())
+            .map(|r| r.arena);
+        Box::new(TuiConsole::open(arena)?)
+    };
+    Ok(Box::new(ThreadedConsole::spawn(inner)?))
 }
 
 /// brids-vision's camera tracker, in a build with the `camera` feature.

@@ -22,6 +22,7 @@ mod plain;
 pub mod sample;
 mod scripted;
 mod text;
+mod threaded;
 mod tui;
 mod tui_draw;
 mod tui_keys;
@@ -32,6 +33,7 @@ pub use command::{AbortReason, HELP, Input, OperatorCommand, parse_line};
 pub use event::{ConsoleEvent, EpisodeOutcome, Level};
 pub use plain::PlainConsole;
 pub use scripted::{ScriptedConsole, When};
+pub use threaded::ThreadedConsole;
 pub use tui::{CrosstermKeys, KeySource, NoKeys, TuiConsole, buffer_text, restore_terminal};
 pub use tui_keys::{KeyMode, LEGEND, on_key, prompt};
 pub use view::{

@@ -1,7 +1,6 @@
 //! A fake lab on a thread, and a live world on its drivers and tracker: what the fake
 //! lab's tests (tests/fake_lab.rs) and the `halt_latency` bench share. All traffic on
 //! pseudo-terminals and 127.0.0.1.
-#![allow(dead_code)] // each user takes part of it
 
 use brids_env::Environment;
 use brids_geom::ActionSet;

@@ -7,7 +7,6 @@
 //! pressed, a flag raised, a robot seen where it must not be, a rule's limit reached)
 //! to every robot's wheel stop and pump off as the fake lab received them, on the
 //! lab's clock divided by the time scale.
-#![allow(dead_code)] // each user takes part of it
 
 use super::fake_lab_rig::*;
 use brids_env::Environment;
