@@ -69,6 +69,21 @@ impl HaltReport {
     }
 }
 
+/// Makes every panic in the process halt `handle`'s robots (latched) before the panic
+/// hook installed until now runs: that hook prints the message and, with
+/// `RUST_BACKTRACE` set, resolves a backtrace, which took 150 ms on the first panic
+/// measured (the `halt_latency` bench's `panic` fault), and a panic's halt must not wait
+/// for it. The control path's own halt (`LiveWorld::guarded`) follows as the panic
+/// unwinds. For a process that runs robots (`brids live`); it replaces the process's
+/// panic hook.
+pub fn halt_on_panic(handle: HaltHandle) {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        handle.halt(true);
+        previous(info);
+    }));
+}
+
 impl HaltHandle {
     /// A handle with no links yet (the world registers its own).
     pub fn new() -> Self {

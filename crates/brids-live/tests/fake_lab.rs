@@ -362,6 +362,26 @@ fn a_robot_off_the_platform_stops_every_robot_and_pump() {
     assert_stops(Fault::OffPlatform);
 }
 
+/// The console cannot be written any more (a closed terminal): the step fails with
+/// its error, every robot halted.
+#[test]
+fn a_console_that_fails_stops_every_robot_and_pump() {
+    let run = assert_stops(Fault::ConsoleFails);
+    assert!(
+        run.abort.detail.contains("the terminal went away"),
+        "{}",
+        run.abort.detail
+    );
+}
+
+/// A panic on the control path (in the console's `show`): every robot halted before it
+/// goes on unwinding.
+#[test]
+fn a_panic_on_the_control_path_stops_every_robot_and_pump() {
+    let run = assert_stops(Fault::Panic);
+    assert_eq!(run.abort.detail, "a panic on the control path");
+}
+
 /// Draws every robot seen as one bright pixel per robot in the top row.
 struct Dots;
 impl brids_live::fake_lab::camera::FrameRenderer for Dots {

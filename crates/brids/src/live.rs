@@ -140,6 +140,8 @@ pub fn run(mut args: LiveArgs) -> anyhow::Result<()> {
         .map(|r| crate::configs::find(brids_env::shipped::Kind::Rig, r))
         .transpose()?;
     let (interrupt, stop, halt) = install_signals();
+    // A panic anywhere halts every robot before its message and backtrace are printed.
+    brids_live::halt::halt_on_panic(halt.clone());
     let console = console(args.plain, args.rig.as_ref())?;
     let opts = LiveOptions {
         rig: args.rig.clone(),

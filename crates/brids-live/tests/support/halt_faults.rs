@@ -34,17 +34,24 @@ pub enum Fault {
     TooClose,
     /// Robot 1 seen 20 cm left of the platform.
     OffPlatform,
+    /// The console cannot be written any more (a closed terminal): its next `show`
+    /// fails.
+    ConsoleFails,
+    /// A panic on the control path (the console's next `show` panics).
+    Panic,
 }
 
 impl Fault {
     /// Every fault, in the order the bench reports them.
-    pub const ALL: [Fault; 6] = [
+    pub const ALL: [Fault; 8] = [
         Fault::TrackerLosesRobot,
         Fault::OperatorStop,
         Fault::Interrupt,
         Fault::SilentLink,
         Fault::TooClose,
         Fault::OffPlatform,
+        Fault::ConsoleFails,
+        Fault::Panic,
     ];
 
     /// Its name in the bench's table and on its command line.
@@ -56,10 +63,13 @@ impl Fault {
             Fault::SilentLink => "silent_link",
             Fault::TooClose => "too_close",
             Fault::OffPlatform => "off_platform",
+            Fault::ConsoleFails => "console_fails",
+            Fault::Panic => "panic",
         }
     }
 
-    /// The abort it must end in.
+    /// The abort it must end in (`Other` for an error or a panic, which are not
+    /// aborts: [`FaultRun::abort`] then carries its text).
     pub fn kind(self) -> AbortKind {
         match self {
             Fault::TrackerLosesRobot => AbortKind::StaleTracking,
@@ -68,6 +78,7 @@ impl Fault {
             Fault::SilentLink => AbortKind::LinkFailed,
             Fault::TooClose => AbortKind::TooCloseToBeetle,
             Fault::OffPlatform => AbortKind::OffPlatform,
+            Fault::ConsoleFails | Fault::Panic => AbortKind::Other,
         }
     }
 }
@@ -106,7 +117,9 @@ impl FaultRun {
 pub fn run(fault: Fault, t: Timing) -> FaultRun {
     match fault {
         Fault::TrackerLosesRobot => tracker_loses_robot(t),
-        Fault::OperatorStop | Fault::Interrupt => host_side(fault, t),
+        Fault::OperatorStop | Fault::Interrupt | Fault::ConsoleFails | Fault::Panic => {
+            host_side(fault, t)
+        }
         Fault::SilentLink => silent_link(t),
         Fault::TooClose => misplaced(t, SeenAt::Beetle),
         Fault::OffPlatform => misplaced(
@@ -158,20 +171,18 @@ fn host_side(fault: Fault, t: Timing) -> FaultRun {
     let interrupt = Arc::new(AtomicBool::new(false));
     // The reset takes its time; the trigger counts from its end.
     let key = Arc::new(std::sync::Mutex::new(None::<Instant>));
+    let hit = Arc::new(std::sync::Mutex::new(None::<Instant>));
     let console: Option<Box<dyn Console + Send>> = match fault {
-        Fault::OperatorStop => Some(Box::new(KeyAt {
+        Fault::Interrupt => None,
+        _ => Some(Box::new(Trouble {
+            fault,
             at: key.clone(),
-            pressed: false,
+            hit: hit.clone(),
         })),
-        _ => None,
     };
     let mut world = live_world(&mut lab, console, interrupt.clone());
     let raised = match fault {
-        Fault::OperatorStop => {
-            *key.lock().unwrap() = Some(Instant::now() + t.after_reset);
-            None
-        }
-        _ => {
+        Fault::Interrupt => {
             // What `brids live`'s handler does: raise the flag, then halt every robot
             // from its own thread, latched (crates/brids/src/live.rs).
             let at = Instant::now() + t.after_reset;
@@ -184,11 +195,31 @@ fn host_side(fault: Fault, t: Timing) -> FaultRun {
                 now
             }))
         }
+        _ => {
+            *key.lock().unwrap() = Some(Instant::now() + t.after_reset);
+            None
+        }
     };
-    let abort = abort_of(world.step(&[0, 12]));
+    if fault == Fault::Panic {
+        // As `brids live` does: a panic halts every robot before the hook prints.
+        brids_live::halt::halt_on_panic(world.halt_handle());
+    }
+    let step = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| world.step(&[0, 12])));
+    if fault == Fault::Panic {
+        // Back to the default hook (the test binary's and the bench's own).
+        let _ = std::panic::take_hook();
+    }
+    let abort = match step {
+        Ok(Err(brids_live::LiveError::Aborted(a))) => *a,
+        Ok(Err(e)) => other(format!("error: {e}")),
+        Ok(Ok(s)) => panic!("the step went on: {:?}", s.status),
+        Err(_) => other("a panic on the control path".into()),
+    };
+    // Detected: the key pressed or the flag raised then; the console's failing call.
     let at = match raised {
         Some(thread) => thread.join().unwrap(),
-        None => key.lock().unwrap().expect("the key's instant"),
+        None if fault == Fault::OperatorStop => key.lock().unwrap().expect("the key's instant"),
+        None => hit.lock().unwrap().expect("the console's failing call"),
     };
     let from_s = lab.clock_at(at);
     let lab = lab.finish();
@@ -198,16 +229,46 @@ fn host_side(fault: Fault, t: Timing) -> FaultRun {
     FaultRun { abort, delays, lab }
 }
 
-/// An operator console whose stop key is pressed at a wall instant, set once the world
-/// is reset: the host reads it at its next poll, as it would read a real key.
-struct KeyAt {
-    at: Arc<std::sync::Mutex<Option<Instant>>>,
-    pressed: bool,
+/// Not an abort: an error or a panic, as [`Fault::kind`] says (`Other`).
+fn other(detail: String) -> Aborted {
+    Aborted {
+        kind: AbortKind::Other,
+        detail,
+        iteration: 0,
+        time_s: 0.0,
+    }
 }
 
-impl Console for KeyAt {
+/// An operator console in trouble from a wall instant set once the world is reset:
+/// its stop key pressed then (read at the next poll, as a real key), or its next
+/// `show` failing (a closed terminal) or panicking; `hit` is when that call came.
+struct Trouble {
+    fault: Fault,
+    at: Arc<std::sync::Mutex<Option<Instant>>>,
+    hit: Arc<std::sync::Mutex<Option<Instant>>>,
+}
+
+impl Trouble {
+    /// Whether the trouble is due now (and not yet struck).
+    fn due(&self) -> bool {
+        let at = *self.at.lock().unwrap();
+        self.hit.lock().unwrap().is_none() && at.is_some_and(|at| Instant::now() >= at)
+    }
+}
+
+impl Console for Trouble {
     fn show(&mut self, _: &ConsoleView) -> Result<(), brids_live::LiveError> {
-        Ok(())
+        if self.fault == Fault::OperatorStop || !self.due() {
+            return Ok(());
+        }
+        *self.hit.lock().unwrap() = Some(Instant::now());
+        if self.fault == Fault::Panic {
+            panic!("an injected panic on the control path");
+        }
+        Err(brids_live::LiveError::Io {
+            what: "console".into(),
+            source: std::io::Error::other("the terminal went away"),
+        })
     }
     fn event(&mut self, _: f64, _: &ConsoleEvent) -> Result<(), brids_live::LiveError> {
         Ok(())
@@ -216,9 +277,8 @@ impl Console for KeyAt {
         &mut self,
         timeout: Duration,
     ) -> Result<Option<OperatorCommand>, brids_live::LiveError> {
-        let at = *self.at.lock().unwrap();
-        if !self.pressed && at.is_some_and(|at| Instant::now() >= at) {
-            self.pressed = true;
+        if self.fault == Fault::OperatorStop && self.due() {
+            *self.hit.lock().unwrap() = Some(Instant::now());
             return Ok(Some(OperatorCommand::Stop));
         }
         std::thread::sleep(timeout);
