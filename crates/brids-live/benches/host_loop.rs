@@ -4,37 +4,21 @@
 //! I/O is not included (a pty write is a system call; see docs/BENCHMARKS.md for the
 //! whole loop's CPU use against the fake lab).
 
-use brids_env::Arena;
-use brids_geom::{Pose as GeomPose, Vec2};
-use brids_live::driver::WheelCalibration;
-use brids_live::observe::tracked_poses;
-use brids_live::pose_board::PoseBoard;
+#[path = "common/period.rs"]
+mod period;
+
+use brids_geom::Vec2;
 use brids_live::pose_source::Received;
-use brids_live::safety::{Limits, Safety};
-use brids_live::sercom::Command;
-use brids_live::travel::{RobotTravel, Travel};
 use brids_live::{Pose, Quality};
-use brids_sim::RobotConfig;
 use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use period::Period;
 use std::time::Instant;
 
-const LIMITS: Limits = Limits {
-    tracking_stale_s: 0.3,
-    link_silent_s: 0.4,
-    min_beetle_distance_cm: 8.0,
-    platform_margin_cm: 2.0,
-    platform_width_cm: 120.0,
-    platform_height_cm: 90.0,
-};
-
+/// The period's state, the poses it reads every period, and its clock's start.
 struct Loop {
-    board: PoseBoard,
-    safety: Safety,
-    travel: Travel,
-    tr: Vec<RobotTravel>,
+    period: Period,
     received: Vec<Received>,
     epoch: Instant,
-    calibration: WheelCalibration,
 }
 
 fn setup(robots: [(f64, f64); 2], targets: [Vec2; 2], beetle: (f64, f64)) -> Loop {
@@ -56,48 +40,18 @@ fn setup(robots: [(f64, f64); 2], targets: [Vec2; 2], beetle: (f64, f64)) -> Loo
         at(2, robots[1], 2.0),
         at(0, beetle, 0.0),
     ];
-    let mut travel = Travel::new(Arena::v1(), RobotConfig::default());
-    let start: Vec<GeomPose> = robots
-        .iter()
-        .map(|&(x, y)| GeomPose::new(x, y, 0.0))
-        .collect();
-    let tr = travel.start(&start, &targets, 0.0);
-    let mut safety = Safety::new(LIMITS);
-    safety.start(0.0);
     Loop {
-        board: PoseBoard::new(vec![(1, 1), (2, 2)], 0),
-        safety,
-        travel,
-        tr,
+        period: Period::new(robots, targets, epoch),
         received,
         epoch,
-        calibration: WheelCalibration::default(),
     }
 }
 
 impl Loop {
     /// One control period; the bytes that would go to the robots.
     fn period(&mut self, bytes: &mut Vec<u8>) {
-        bytes.clear();
-        self.board.update(&self.received);
-        let now = Some(self.epoch);
-        let (robots_v, beetle_v) = self.board.views(self.epoch, &[now, now]);
-        let state = self.safety.check(0.05, &robots_v, &beetle_v);
-        assert!(state.stop_reason().is_none());
-        let (robots, beetle) = tracked_poses(&self.board, 2).unwrap();
-        for k in 0..2 {
-            let cmd = match self
-                .travel
-                .travel_period(k, &mut self.tr, &robots, beetle.pos, 0.5)
-            {
-                Some((l, r)) => {
-                    let (left, right) = self.calibration.apply(l, r, 1000);
-                    Command::SetSpeed { left, right }
-                }
-                None => Command::Stop,
-            };
-            bytes.extend_from_slice(&cmd.encode());
-        }
+        let driving = self.period.run(&self.received, self.epoch, bytes);
+        assert!(driving, "a safety stop in the bench's scene");
     }
 }
 

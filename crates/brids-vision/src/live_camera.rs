@@ -51,7 +51,11 @@ fn open(rig: &Rig) -> Result<Box<dyn PoseSource + Send>, VisionError> {
         message: "source = \"camera\" needs a [tracker.camera] table",
     })?;
     let mut config = tracker_config(rig)?;
-    config.tags.decimate = setup.config.decimate;
+    // The live settings (TagSettings::live: a stronger blur), at the rig's decimation.
+    config.tags = crate::TagSettings {
+        decimate: setup.config.decimate,
+        ..crate::TagSettings::live()
+    };
     let saved = match &setup.background {
         Some(p) => Some(Background::from_image(&read_frame(p)?)),
         None => None,

@@ -112,8 +112,12 @@ pub struct ThreadedCameraSource {
     thread: Option<std::thread::JoinHandle<()>>,
 }
 
-/// Frames the tracking thread may run ahead of the polls.
-const QUEUE: usize = 2;
+/// Frames the tracking thread may run ahead of the polls: enough for half a second of a
+/// 30 frames/s camera, so that a host polling at its 10 Hz control rate (three frames a
+/// period) never holds the tracker back. With 2, the thread waited on every third frame
+/// and frames backed up in the camera's stream, each read (and stamped captured) later
+/// than the last (docs/BENCHMARKS.md, "Camera to command").
+const QUEUE: usize = 16;
 
 impl ThreadedCameraSource {
     /// Starts the thread: it builds a [`Tracker`] from `config` (with `background`, if

@@ -20,6 +20,9 @@ pub struct TagSettings {
     /// Bit errors the decoder may correct (default 1; tag36h11 allows up to 3, but
     /// each more raises the false-positive rate).
     pub bits_corrected: usize,
+    /// Worker threads the library may use within one frame (default 1; 0 is taken as
+    /// 1).
+    pub threads: usize,
 }
 
 impl Default for TagSettings {
@@ -29,6 +32,7 @@ impl Default for TagSettings {
             sigma: 0.8,
             refine_edges: true,
             bits_corrected: 1,
+            threads: 1,
         }
     }
 }
@@ -50,6 +54,25 @@ pub struct TagDetection {
     pub corners_px: [(f64, f64); 4],
 }
 
+impl TagSettings {
+    /// Blur before quad detection for the live camera, pixels (docs/BENCHMARKS.md,
+    /// "Camera to command").
+    pub const LIVE_SIGMA: f32 = 1.2;
+
+    /// The live camera's settings: the defaults with a 1.2 px blur before quad
+    /// detection instead of 0.8, so that a 1280 × 960 frame's whole tracking fits in one
+    /// frame period at 30 fps on two cores shared with the host loop (on mild frames the
+    /// library finds fewer tiny segments and takes about half the time) while every
+    /// robot is still found; 1.6 px would lose half the robots. Offline tracking keeps
+    /// 0.8 px, which has margin on noisier frames.
+    pub fn live() -> Self {
+        TagSettings {
+            sigma: Self::LIVE_SIGMA,
+            ..TagSettings::default()
+        }
+    }
+}
+
 /// The library's detector with a reusable image buffer.
 pub struct TagDetector {
     detector: apriltag::Detector,
@@ -66,7 +89,7 @@ impl std::fmt::Debug for TagDetector {
 }
 
 impl TagDetector {
-    /// A tag36h11 detector, single-threaded.
+    /// A tag36h11 detector on `settings.threads` threads.
     pub fn new(settings: TagSettings) -> Result<TagDetector, VisionError> {
         if !(settings.decimate >= 1.0 && settings.decimate <= 8.0) {
             return Err(VisionError::Setting {
@@ -87,7 +110,7 @@ impl TagDetector {
             .add_family_bits(family, settings.bits_corrected)
             .build()
             .map_err(|e| VisionError::Detector(e.to_string()))?;
-        detector.set_thread_number(1);
+        detector.set_thread_number(settings.threads.clamp(1, 64) as _);
         detector.set_decimation(settings.decimate);
         detector.set_sigma(settings.sigma);
         detector.set_refine_edges(settings.refine_edges);

@@ -238,6 +238,47 @@ fn the_threaded_source_is_send_delivers_every_frame_and_stops_when_dropped() {
     assert!(e.contains("decimate"), "{e}");
 }
 
+/// A frame source that counts its reads.
+struct Counted<S>(S, std::sync::Arc<std::sync::atomic::AtomicUsize>);
+
+impl<S: brids_vision::FrameSource> brids_vision::FrameSource for Counted<S> {
+    fn next_frame(&mut self) -> Result<Option<brids_vision::Frame>, brids_vision::VisionError> {
+        self.1.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        self.0.next_frame()
+    }
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+}
+
+#[test]
+fn the_threaded_source_tracks_ahead_of_a_host_that_polls_once_a_period() {
+    // A 10 Hz host takes three frames a period from a 30 frames/s camera: the tracking
+    // thread must not wait for its polls before then, or frames back up in the camera.
+    // Five frames, no poll at all: the thread reads all five and the end (six reads);
+    // a queue of two would stop it at three (two queued, one held).
+    let dir = tempfile::tempdir().unwrap();
+    let cam = small_sequence(dir.path(), 5);
+    let frames = dir.path().join("frames");
+    let cfg = TrackerConfig::new(cam.px_to_cm(), 120.0, 90.0, cam.robot_markers.clone(), 0);
+    let reads = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let seq = ImageSequence::open(frames.to_str().unwrap(), 30.0).unwrap();
+    let bg = Background::from_image(&read_frame(&dir.path().join("background.png")).unwrap());
+    let counted = Counted(seq, reads.clone());
+    let mut source = brids_vision::ThreadedCameraSource::spawn(counted, cfg, Some(bg)).unwrap();
+    let read = || reads.load(std::sync::atomic::Ordering::SeqCst);
+    for _ in 0..600 {
+        if read() == 6 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(read(), 6);
+    // Then one poll hands over every frame's poses: 5 frames × (two robots + the
+    // beetle).
+    assert_eq!(source.poll(Duration::from_secs(5)).unwrap().len(), 15);
+}
+
 /// Frames handed over one at a time through a channel, so a test decides when each
 /// reaches the tracker.
 struct Handed(std::sync::mpsc::Receiver<brids_vision::Frame>);
