@@ -51,11 +51,9 @@ fn open(rig: &Rig) -> Result<Box<dyn PoseSource + Send>, VisionError> {
         message: "source = \"camera\" needs a [tracker.camera] table",
     })?;
     let mut config = tracker_config(rig)?;
-    // The live settings (TagSettings::live: a stronger blur), at the rig's decimation.
-    config.tags = crate::TagSettings {
-        decimate: setup.config.decimate,
-        ..crate::TagSettings::live()
-    };
+    // The live settings (a stronger blur where quads are decimated), at the rig's
+    // decimation.
+    config.tags = crate::TagSettings::live_at(setup.config.decimate);
     let saved = match &setup.background {
         Some(p) => Some(Background::from_image(&read_frame(p)?)),
         None => None,

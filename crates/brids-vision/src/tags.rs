@@ -71,6 +71,20 @@ impl TagSettings {
             ..TagSettings::default()
         }
     }
+
+    /// The live settings at a rig's quad decimation: [`TagSettings::live`] where quads
+    /// are searched on a decimated image (decimation 2 or more: tag cells of about
+    /// 4.5 px and more, as measured); at decimation 1 (small cells, e.g. 2.4 px at
+    /// 640 × 480) the default 0.8 px blur, since a stronger one was not measured there
+    /// and 1.6 px already merges 4.9 px cells.
+    pub fn live_at(decimate: f32) -> Self {
+        let base = if decimate >= 2.0 {
+            Self::live()
+        } else {
+            Self::default()
+        };
+        TagSettings { decimate, ..base }
+    }
 }
 
 /// The library's detector with a reusable image buffer.
@@ -171,5 +185,28 @@ impl TagDetector {
                 .then(b.decision_margin.total_cmp(&a.decision_margin))
         });
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_live_blur_applies_only_where_quads_are_decimated() {
+        let d2 = TagSettings::live_at(2.0);
+        assert_eq!((d2.decimate, d2.sigma), (2.0, 1.2));
+        let d3 = TagSettings::live_at(3.0);
+        assert_eq!((d3.decimate, d3.sigma), (3.0, 1.2));
+        // Decimation 1: small tag cells keep the default 0.8 px.
+        let d1 = TagSettings::live_at(1.0);
+        assert_eq!((d1.decimate, d1.sigma), (1.0, 0.8));
+        // Everything else is the default.
+        let rest = TagSettings {
+            decimate: 2.0,
+            sigma: 1.2,
+            ..TagSettings::default()
+        };
+        assert_eq!(d2, rest);
     }
 }

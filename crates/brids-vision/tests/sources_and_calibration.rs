@@ -368,3 +368,28 @@ fn a_new_beetle_is_tracked_afresh_by_both_camera_sources() {
     same.new_beetle();
     assert_eq!(beetle(&mut same), None);
 }
+
+#[test]
+fn the_live_settings_find_both_robots_and_the_beetle_in_mild_1280x960_frames() {
+    // TagSettings::live (1.2 px blur before the quad search): 10 mild frames, two
+    // robots and a beetle, a saved background; every robot within 0.1 cm of the truth
+    // (the measured p95 is 0.012 cm: docs/BENCHMARKS.md, "Camera to command").
+    let spec = SequenceSpec::new(1280, 960, Conditions::MILD).unwrap();
+    let mut cfg = TrackerConfig::new(
+        spec.camera.px_to_cm().unwrap(),
+        120.0,
+        90.0,
+        spec.robot_markers.clone(),
+        0,
+    );
+    cfg.tags = TagSettings::live();
+    let mut tracker = Tracker::new(cfg).unwrap();
+    let acc = brids_vision::score(spec, 7, 10, &mut tracker, true).unwrap();
+    assert_eq!((acc.robot_frames, acc.robot_detected), (20, 20));
+    assert!(
+        acc.robot_pos_cm.iter().all(|&e| e < 0.1),
+        "{:?}",
+        acc.robot_pos_cm
+    );
+    assert_eq!((acc.beetle_visible, acc.beetle_good), (10, 10));
+}
