@@ -20,6 +20,9 @@ pub struct TagSettings {
     /// Bit errors the decoder may correct (default 1; tag36h11 allows up to 3, but
     /// each more raises the false-positive rate).
     pub bits_corrected: usize,
+    /// Worker threads the library may use within one frame (default 1; 0 is taken as
+    /// 1).
+    pub threads: usize,
 }
 
 impl Default for TagSettings {
@@ -29,6 +32,7 @@ impl Default for TagSettings {
             sigma: 0.8,
             refine_edges: true,
             bits_corrected: 1,
+            threads: 1,
         }
     }
 }
@@ -50,6 +54,39 @@ pub struct TagDetection {
     pub corners_px: [(f64, f64); 4],
 }
 
+impl TagSettings {
+    /// Blur before quad detection for the live camera, pixels (docs/BENCHMARKS.md,
+    /// "Camera to command").
+    pub const LIVE_SIGMA: f32 = 1.2;
+
+    /// The live camera's settings: the defaults with a 1.2 px blur before quad
+    /// detection instead of 0.8, so that a 1280 × 960 frame's whole tracking fits in one
+    /// frame period at 30 fps on two cores shared with the host loop (on mild frames the
+    /// library finds fewer tiny segments and takes about half the time) while every
+    /// robot is still found; 1.6 px would lose half the robots. Offline tracking keeps
+    /// 0.8 px, which has margin on noisier frames.
+    pub fn live() -> Self {
+        TagSettings {
+            sigma: Self::LIVE_SIGMA,
+            ..TagSettings::default()
+        }
+    }
+
+    /// The live settings at a rig's quad decimation: [`TagSettings::live`] where quads
+    /// are searched on a decimated image (decimation 2 or more: tag cells of about
+    /// 4.5 px and more, as measured); at decimation 1 (small cells, e.g. 2.4 px at
+    /// 640 × 480) the default 0.8 px blur, since a stronger one was not measured there
+    /// and 1.6 px already merges 4.9 px cells.
+    pub fn live_at(decimate: f32) -> Self {
+        let base = if decimate >= 2.0 {
+            Self::live()
+        } else {
+            Self::default()
+        };
+        TagSettings { decimate, ..base }
+    }
+}
+
 /// The library's detector with a reusable image buffer.
 pub struct TagDetector {
     detector: apriltag::Detector,
@@ -66,7 +103,7 @@ impl std::fmt::Debug for TagDetector {
 }
 
 impl TagDetector {
-    /// A tag36h11 detector, single-threaded.
+    /// A tag36h11 detector on `settings.threads` threads.
     pub fn new(settings: TagSettings) -> Result<TagDetector, VisionError> {
         if !(settings.decimate >= 1.0 && settings.decimate <= 8.0) {
             return Err(VisionError::Setting {
@@ -87,7 +124,7 @@ impl TagDetector {
             .add_family_bits(family, settings.bits_corrected)
             .build()
             .map_err(|e| VisionError::Detector(e.to_string()))?;
-        detector.set_thread_number(1);
+        detector.set_thread_number(settings.threads.clamp(1, 64) as _);
         detector.set_decimation(settings.decimate);
         detector.set_sigma(settings.sigma);
         detector.set_refine_edges(settings.refine_edges);
@@ -148,5 +185,28 @@ impl TagDetector {
                 .then(b.decision_margin.total_cmp(&a.decision_margin))
         });
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_live_blur_applies_only_where_quads_are_decimated() {
+        let d2 = TagSettings::live_at(2.0);
+        assert_eq!((d2.decimate, d2.sigma), (2.0, 1.2));
+        let d3 = TagSettings::live_at(3.0);
+        assert_eq!((d3.decimate, d3.sigma), (3.0, 1.2));
+        // Decimation 1: small tag cells keep the default 0.8 px.
+        let d1 = TagSettings::live_at(1.0);
+        assert_eq!((d1.decimate, d1.sigma), (1.0, 0.8));
+        // Everything else is the default.
+        let rest = TagSettings {
+            decimate: 2.0,
+            sigma: 1.2,
+            ..TagSettings::default()
+        };
+        assert_eq!(d2, rest);
     }
 }
