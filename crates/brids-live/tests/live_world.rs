@@ -292,17 +292,20 @@ fn a_stalled_period_is_logged_and_a_loop_too_slow_for_the_time_scale_is_refused(
     if let Err(LiveError::Aborted(a)) = &step {
         assert_ne!(a.kind, AbortKind::HostTooSlow, "{}", a.detail);
     }
-    // Every read from now on takes 30 ms more: every period but a stage's first comes
-    // at least 25 ms wall (0.5 experiment s) late, so the 50th late one refuses the
+    // Every read from now on takes 20 ms more: every period but a stage's first comes
+    // at least 15 ms wall (0.3 experiment s) late, so the 50th late one refuses the
     // time scale, with everything stopped. The last 100 periods hold every one since
-    // the reset: a step lasts at most 20 s of travel and 8 of spray, at 0.6 experiment
-    // s (30 ms wall) or more a period at most 48 periods, two of them (each stage's
-    // first) on time, so the 50th late one comes in the second or third step.
+    // the reset: a step lasts at most 20 s of travel and 8 of spray, at 0.4 experiment
+    // s (20 ms wall) or more a period at most 70 periods, two of them (each stage's
+    // first) on time, so the 50th late one comes in the first or second step, about
+    // 20 experiment s in: well before this table's beetle walks off the platform
+    // (about 32 s; with 30 ms reads, 50 late periods took 30 s or more and the beetle
+    // sometimes left first).
     lab.world.reset(2, 0).unwrap();
     let before = late_records(&lab.log).len();
     *lab.slow.lock().unwrap() = Slow {
         reads: u32::MAX,
-        ms: 30,
+        ms: 20,
     };
     let mut result = lab.world.step(&[0]);
     for _ in 0..5 {
@@ -322,7 +325,7 @@ fn a_stalled_period_is_logged_and_a_loop_too_slow_for_the_time_scale_is_refused(
     );
     let late = &late_records(&lab.log)[before..];
     assert_eq!(late.len(), 50, "{late:?}");
-    assert!(late.iter().all(|&l| l >= 0.5), "{late:?}");
+    assert!(late.iter().all(|&l| l >= 0.3), "{late:?}");
     stopped_last(&lab);
 }
 
