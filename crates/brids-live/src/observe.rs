@@ -12,10 +12,7 @@ use brids_geom::{ActionSet, Pose, Vec2};
 /// The latest good poses of the first `robots` robots (rig order) and of the beetle,
 /// in arena terms; a robot or beetle without one is an error naming it.
 pub fn tracked_poses(board: &PoseBoard, robots: usize) -> Result<(Vec<Pose>, Pose), LiveError> {
-    let pose = |p: crate::Pose| Pose {
-        pos: Vec2::new(p.x_cm, p.y_cm),
-        heading_rad: p.heading_rad,
-    };
+    let pose = |p: crate::Pose| p.arena_pose();
     let not_seen = |what: String| LiveError::NotTracked { what };
     let beetle = board
         .beetle()

@@ -31,6 +31,21 @@ pub struct Pose {
     pub quality: Quality,
 }
 
+impl Pose {
+    /// Its position, arena cm.
+    pub fn position(&self) -> brids_geom::Vec2 {
+        brids_geom::Vec2::new(self.x_cm, self.y_cm)
+    }
+
+    /// Position and heading as the planner, controller and observations take them.
+    pub fn arena_pose(&self) -> brids_geom::Pose {
+        brids_geom::Pose {
+            pos: self.position(),
+            heading_rad: self.heading_rad,
+        }
+    }
+}
+
 /// Maps a tracker's coordinates to arena centimetres: `x_cm = x * scale_x + offset_x`,
 /// likewise for y; `flip_y` first turns image rows (y down) into the arena's y up.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

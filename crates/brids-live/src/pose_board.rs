@@ -13,7 +13,6 @@
 use crate::pose_source::Received;
 use crate::safety::{BeetleView, RobotView};
 use crate::{Pose, Quality};
-use brids_geom::Vec2;
 use std::time::Instant;
 
 /// One tracked body's latest good pose and when it was captured.
@@ -138,7 +137,7 @@ impl PoseBoard {
         last_reply: &[Option<Instant>],
     ) -> (Vec<RobotView>, BeetleView) {
         let secs = |t: Option<Instant>| t.map(|t| t.saturating_duration_since(epoch).as_secs_f64());
-        let at = |p: Option<Pose>| p.map(|p| Vec2::new(p.x_cm, p.y_cm));
+        let at = |p: Option<Pose>| p.map(|p| p.position());
         let robots = self
             .robots
             .iter()
@@ -162,6 +161,7 @@ impl PoseBoard {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use brids_geom::Vec2;
     use std::time::Duration;
 
     fn received(marker_id: u32, x_cm: f64, quality: Quality, arrived: Instant) -> Received {

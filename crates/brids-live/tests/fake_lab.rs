@@ -10,12 +10,11 @@ use brids_live::fake_lab::lab::Silent;
 use brids_live::fake_lab::lab::{Event, Lab};
 use brids_live::fake_lab::tracker::{Misplaced, Missing, SeenAt, TrackerSettings};
 use brids_live::fake_lab::{Ended, FakeLab, FakeLabOptions};
-use brids_live::live_log::LiveLog;
 use brids_live::motion::EPUCK_STEPS_PER_CM;
 use brids_live::operator::{Console, ConsoleEvent, ConsoleView, OperatorCommand, Phase};
 use brids_live::pose_source::PoseSource;
 use brids_live::rig::Rig;
-use brids_live::world::{LiveParts, LiveWorld};
+use brids_live::world::LiveWorld;
 use brids_live::{rig_open, table};
 use brids_sim::{Env, SimConfig, SimParams, SimWorld};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -539,10 +538,7 @@ fn paused_lab(
         phase: None,
     };
     let log = SharedLog::default();
-    let live_log = LiveLog::new(
-        Box::new(log.clone()) as Box<dyn std::io::Write + Send>,
-        "live",
-    );
+    let live_log = log.live_log();
     let mut config = SimConfig::default();
     config.episode.max_iterations = 1;
     let params = config.validate("<test>").unwrap();

@@ -168,46 +168,8 @@ impl FakeLab {
         camera: Option<FakeCamera>,
     ) -> Result<Self, LiveError> {
         let rig = Rig::from_file(rig_path)?;
-        let mut problems = options.tracker.problems();
         let time_scale = options.time_scale.unwrap_or(rig.file.time_scale);
-        if !(time_scale.is_finite() && time_scale > 0.0 && time_scale <= MAX_TIME_SCALE) {
-            problems.push(format!(
-                "time scale {time_scale}: must be above 0 and at most {MAX_TIME_SCALE}"
-            ));
-        }
-        if options.beetles == 0 {
-            problems.push("beetles: at least one".into());
-        }
-        if camera.is_none() && rig.file.tracker.source == TrackerKind::Camera {
-            problems.push(
-                "tracker.source = \"camera\": the fake lab draws camera frames only with --camera (the binary's `camera` feature)"
-                    .into(),
-            );
-        }
-        let n = rig.file.robot.len();
-        for (what, robot) in [
-            ("silent robot", options.silent.map(|s| s.robot)),
-            ("motor fault of robot", options.motor_fault.map(|f| f.robot)),
-            (
-                "turned marker of robot",
-                options.tracker.turned_marker.map(|t| t.robot),
-            ),
-        ] {
-            if let Some(k) = robot
-                && k >= n
-            {
-                problems.push(format!("{what} {k}: the rig has {n} robots"));
-            }
-        }
-        if let Some(s) = options.silent
-            && let Some(until_s) = s.until_s
-            && until_s.partial_cmp(&s.from_s) != Some(std::cmp::Ordering::Greater)
-        {
-            problems.push(format!(
-                "silent robot {}: until {until_s} s must come after from {} s",
-                s.robot, s.from_s
-            ));
-        }
+        let problems = option_problems(&rig, &options, time_scale, camera.is_some());
         if !problems.is_empty() {
             return Err(LiveError::InvalidRig {
                 origin: "fake lab options".into(),
@@ -464,6 +426,56 @@ fn view(frame: &tracker::Frame, n: usize, clock_s: f64, time_scale: f64) -> View
             .find(|s| s.session_id as usize == n + 1)
             .map(pose),
     }
+}
+
+/// Every problem with the fake lab's `options` for `rig` (its time scale resolved to
+/// `time_scale`; `camera`: frames are drawn), each naming its option.
+fn option_problems(
+    rig: &Rig,
+    options: &FakeLabOptions,
+    time_scale: f64,
+    camera: bool,
+) -> Vec<String> {
+    let mut problems = options.tracker.problems();
+    if !(time_scale.is_finite() && time_scale > 0.0 && time_scale <= MAX_TIME_SCALE) {
+        problems.push(format!(
+            "time scale {time_scale}: must be above 0 and at most {MAX_TIME_SCALE}"
+        ));
+    }
+    if options.beetles == 0 {
+        problems.push("beetles: at least one".into());
+    }
+    if !camera && rig.file.tracker.source == TrackerKind::Camera {
+        problems.push(
+            "tracker.source = \"camera\": the fake lab draws camera frames only with --camera (the binary's `camera` feature)"
+                .into(),
+        );
+    }
+    let n = rig.file.robot.len();
+    for (what, robot) in [
+        ("silent robot", options.silent.map(|s| s.robot)),
+        ("motor fault of robot", options.motor_fault.map(|f| f.robot)),
+        (
+            "turned marker of robot",
+            options.tracker.turned_marker.map(|t| t.robot),
+        ),
+    ] {
+        if let Some(k) = robot
+            && k >= n
+        {
+            problems.push(format!("{what} {k}: the rig has {n} robots"));
+        }
+    }
+    if let Some(s) = options.silent
+        && let Some(until_s) = s.until_s
+        && until_s.partial_cmp(&s.from_s) != Some(std::cmp::Ordering::Greater)
+    {
+        problems.push(format!(
+            "silent robot {}: until {until_s} s must come after from {} s",
+            s.robot, s.from_s
+        ));
+    }
+    problems
 }
 
 fn world(arena: &Arena, n_robots: usize, o: &FakeLabOptions) -> Result<PhysicalWorld, LiveError> {

@@ -184,15 +184,10 @@ impl LiveWorld {
             let received = self.parts.source.poll(Duration::from_millis(10))?;
             board.update(&received);
             let poses: Option<Vec<Pose>> = (0..n)
-                .map(|k| {
-                    board.robot(k).map(|p| Pose {
-                        pos: Vec2::new(p.x_cm, p.y_cm),
-                        heading_rad: p.heading_rad,
-                    })
-                })
+                .map(|k| board.robot(k).map(|p| p.arena_pose()))
                 .collect();
             if let Some(poses) = poses {
-                let beetle = board.beetle().map(|b| Vec2::new(b.x_cm, b.y_cm));
+                let beetle = board.beetle().map(|b| b.position());
                 return Ok((poses, beetle));
             }
             if Instant::now() >= deadline {

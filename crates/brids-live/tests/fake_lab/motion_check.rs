@@ -45,21 +45,14 @@ fn motion_check(
             rig.file.robot[1].marker_id = a;
         }
     }
+    lab.rig = rig;
     let log = SharedLog::default();
-    let parts = LiveParts {
-        drivers: rig_open::open_drivers(&rig).unwrap(),
-        source: lab.source.take().unwrap(),
-        placement: brids_live::placement::from_rig(&rig.file.table).unwrap(),
+    let host = Host {
         console: None,
-        log: Some(LiveLog::new(
-            Box::new(log.clone()) as Box<dyn std::io::Write + Send>,
-            "live",
-        )),
+        log: Some(log.live_log()),
         interrupt: Arc::new(AtomicBool::new(false)),
-        halt: brids_live::halt::HaltHandle::new(),
     };
-    let mut world =
-        LiveWorld::new(&rig, SimParams::default(), ActionSet::paper24(), 4, parts).unwrap();
+    let mut world = live_world_unreset(&mut lab, host, SimParams::default());
     let result = world.check_motion();
     drop(world);
     let _ = lab.finish();
@@ -174,10 +167,7 @@ fn a_robot_that_does_not_move_while_driven_is_stopped_and_reported() {
     let log = SharedLog::default();
     let host = Host {
         console: None,
-        log: Some(LiveLog::new(
-            Box::new(log.clone()) as Box<dyn std::io::Write + Send>,
-            "live",
-        )),
+        log: Some(log.live_log()),
         interrupt: Arc::new(AtomicBool::new(false)),
     };
     let mut world = live_world_with(&mut lab, host, SimParams::default());

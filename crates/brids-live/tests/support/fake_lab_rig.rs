@@ -188,6 +188,13 @@ pub struct Host {
 
 /// [`live_world`] with a live log and simulator parameters of the test's own.
 pub fn live_world_with(lab: &mut Running, host: Host, params: SimParams) -> LiveWorld {
+    let mut world = live_world_unreset(lab, host, params);
+    world.reset(3, 0).unwrap();
+    world
+}
+
+/// [`live_world_with`] before its first reset (on the lab's rig as the test left it).
+pub fn live_world_unreset(lab: &mut Running, host: Host, params: SimParams) -> LiveWorld {
     let Host {
         console,
         log,
@@ -203,9 +210,7 @@ pub fn live_world_with(lab: &mut Running, host: Host, params: SimParams) -> Live
         interrupt,
         halt: brids_live::halt::HaltHandle::new(),
     };
-    let mut world = LiveWorld::new(&rig, params, ActionSet::paper24(), 4, parts).unwrap();
-    world.reset(3, 0).unwrap();
-    world
+    LiveWorld::new(&rig, params, ActionSet::paper24(), 4, parts).unwrap()
 }
 
 /// The abort a step ended with.

@@ -15,6 +15,7 @@ use brids_live::fake_lab::FakeLabOptions;
 use brids_live::fake_lab::lab::{Lab, Silent};
 use brids_live::fake_lab::tracker::{Misplaced, Missing, SeenAt, TrackerSettings};
 use brids_live::operator::{Console, ConsoleEvent, ConsoleView, OperatorCommand};
+use brids_live::rig::TimeoutConfig;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -139,6 +140,20 @@ fn options(t: Timing) -> FakeLabOptions {
     }
 }
 
+/// Starts a lab with the fault in `options`, resets a live world on it and runs the
+/// first iteration, which the fault ends; the abort, what the lab saw, and the rig's
+/// timeouts (`reply_ms`, `tracking_stale_ms`) in s. The world ends (and halts once
+/// more) after the lab stopped recording.
+fn lab_fault(options: FakeLabOptions) -> (Aborted, Lab, TimeoutConfig) {
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    let timeouts = lab.rig.file.timeouts.clone();
+    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
+    let abort = abort_of(world.step(&[0, 12]));
+    let lab = lab.finish();
+    drop(world);
+    (abort, lab, timeouts)
+}
+
 fn tracker_loses_robot(t: Timing) -> FaultRun {
     let mut options = options(t);
     options.tracker = TrackerSettings {
@@ -149,12 +164,8 @@ fn tracker_loses_robot(t: Timing) -> FaultRun {
         }),
         ..TrackerSettings::default()
     };
-    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let stale_s = lab.rig.file.timeouts.tracking_stale_ms as f64 / 1000.0;
-    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
-    let abort = abort_of(world.step(&[0, 12]));
-    let lab = lab.finish();
-    drop(world);
+    let (abort, lab, timeouts) = lab_fault(options);
+    let stale_s = timeouts.tracking_stale_ms as f64 / 1000.0;
     // The limit on the lab's clock: the robot's last frame was captured within one
     // frame period before `lab_s` (the earliest such instant: a latency measured from
     // it is never too short; TUIO's poses are aged from their arrival, later still).
@@ -297,12 +308,8 @@ fn silent_link(t: Timing) -> FaultRun {
         }),
         ..options(t)
     };
-    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let reply_s = lab.rig.file.timeouts.reply_ms as f64 / 1000.0;
-    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
-    let abort = abort_of(world.step(&[0, 12]));
-    let lab = lab.finish();
-    drop(world);
+    let (abort, lab, timeouts) = lab_fault(options);
+    let reply_s = timeouts.reply_ms as f64 / 1000.0;
     let unanswered = lab
         .events()
         .iter()
@@ -330,11 +337,7 @@ fn misplaced(t: Timing, at: SeenAt) -> FaultRun {
         }),
         ..TrackerSettings::default()
     };
-    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
-    let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
-    let abort = abort_of(world.step(&[0, 12]));
-    let lab = lab.finish();
-    drop(world);
+    let (abort, lab, _) = lab_fault(options);
     let first = lab.events().partition_point(|e| e.clock_s < t.lab_s);
     let delays = stop_delays_s(&lab, first, t.lab_s, t.scale);
     FaultRun { abort, delays, lab }

@@ -17,6 +17,14 @@ impl std::io::Write for SharedLog {
 }
 
 impl SharedLog {
+    /// A live log writing here (its records readable by the test meanwhile).
+    pub fn live_log(&self) -> brids_live::live_log::LiveLog {
+        brids_live::live_log::LiveLog::new(
+            Box::new(self.clone()) as Box<dyn std::io::Write + Send>,
+            "live",
+        )
+    }
+
     /// Everything written so far.
     pub fn text(&self) -> String {
         String::from_utf8(self.0.lock().unwrap().clone()).unwrap()
