@@ -371,35 +371,12 @@ impl ArenaConfig {
         let (w, h) = (p.width_cm, p.height_cm);
         let on_platform = |q: Vec2| platform_ok && q.x >= 0.0 && q.x <= w && q.y >= 0.0 && q.y <= h;
 
-        let mut walls = Vec::new();
-        for (i, wall) in self.walls.iter().enumerate() {
-            if !finite2(wall.from_cm) || !finite2(wall.to_cm) {
-                problems.push(format!("walls[{i}]: ends must be finite"));
-                continue;
-            }
-            let (a, b) = (v2(wall.from_cm), v2(wall.to_cm));
-            if a.dist_plain(b) < 1e-9 {
-                problems.push(format!("walls[{i}]: from_cm and to_cm are the same point"));
-            }
-            if !on_platform(a) || !on_platform(b) {
-                problems.push(format!("walls[{i}]: an end lies off the platform"));
-            }
-            walls.push(Segment { a, b });
-        }
-        if p.outer_walls && platform_ok {
-            let c = [
-                Vec2::new(0.0, 0.0),
-                Vec2::new(w, 0.0),
-                Vec2::new(w, h),
-                Vec2::new(0.0, h),
-            ];
-            for i in 0..4 {
-                walls.push(Segment {
-                    a: c[i],
-                    b: c[(i + 1) % 4],
-                });
-            }
-        }
+        let walls = walls_of(
+            &self.walls,
+            (p.outer_walls && platform_ok).then_some((w, h)),
+            &on_platform,
+            &mut problems,
+        );
 
         let mut restricted = Vec::new();
         for (i, z) in self.restricted.iter().enumerate() {
@@ -421,74 +398,18 @@ impl ArenaConfig {
         if self.areas.is_empty() {
             problems.push("areas: at least one area is needed".to_string());
         }
-        let mut areas = Vec::new();
-        // The config index of each validated area, for messages.
-        let mut area_index = Vec::new();
-        for (i, a) in self.areas.iter().enumerate() {
-            let field = format!("areas[{i}] ({})", a.name);
-            if self.areas[..i].iter().any(|b| b.name == a.name) {
-                problems.push(format!("{field}: name used twice"));
-            }
-            let s = polygon_of(
-                &field,
-                &a.rect_cm,
-                &a.polygon_cm,
-                &on_platform,
-                &mut problems,
-            );
-            if !finite2(a.subgoal_cm) {
-                problems.push(format!("{field}.subgoal_cm: must be finite"));
-                continue;
-            }
-            let sg = v2(a.subgoal_cm);
-            if !on_platform(sg) {
-                problems.push(format!("{field}.subgoal_cm: {sg:?} lies off the platform"));
-            }
-            if in_restricted(sg) {
-                problems.push(format!("{field}.subgoal_cm: lies in a restricted zone"));
-            }
-            if walls
-                .iter()
-                .any(|wall| wall.distance(sg) < START_WALL_CLEARANCE_CM)
-            {
-                problems.push(format!(
-                    "{field}.subgoal_cm: lies within {START_WALL_CLEARANCE_CM} cm of a wall"
-                ));
-            }
-            if let Some(s) = s {
-                area_index.push(i);
-                areas.push(Area {
-                    name: a.name.clone(),
-                    shape: s,
-                    subgoal: sg,
-                });
-            }
-        }
-        // Every sub-goal must lie in some area, or the beetle could never be recognised there.
-        for (i, a) in areas.iter().enumerate() {
-            if !areas.iter().any(|b| b.shape.contains(a.subgoal)) {
-                problems.push(format!(
-                    "areas[{}] ({}).subgoal_cm: lies outside every area",
-                    area_index[i], a.name
-                ));
-            }
-        }
+        let (areas, area_index) = areas_of(
+            &self.areas,
+            &walls,
+            &on_platform,
+            &in_restricted,
+            &mut problems,
+        );
         if platform_ok && areas.len() > 1 {
             problems.extend(area_overlaps(&areas, &area_index, w, h));
         }
 
-        let g = &self.goal;
-        if !(finite2(g.center_cm) && g.radius_cm.is_finite() && g.radius_cm > 0.0) {
-            problems.push("goal: center_cm must be finite and radius_cm finite and > 0".into());
-        } else {
-            let c = v2(g.center_cm);
-            if !on_platform(c) {
-                problems.push("goal.center_cm: lies off the platform".into());
-            }
-            if in_restricted(c) {
-                problems.push("goal.center_cm: lies in a restricted zone".into());
-            }
-        }
+        problems.extend(goal_problems(&self.goal, &on_platform, &in_restricted));
 
         problems.extend(beetle_start_problems(
             &self.start.beetle,
@@ -498,22 +419,8 @@ impl ArenaConfig {
             &areas,
             &on_platform,
         ));
-        let r = &self.start.robots;
-        let robot_start_area = areas.iter().position(|a| a.name == r.area);
-        if robot_start_area.is_none() {
-            problems.push(format!("start.robots.area: no area is named {:?}", r.area));
-        }
-        for (name, v) in [
-            ("min_beetle_distance_cm", r.min_beetle_distance_cm),
-            ("min_robot_distance_cm", r.min_robot_distance_cm),
-            ("wall_clearance_cm", r.wall_clearance_cm),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                problems.push(format!(
-                    "start.robots.{name}: must be finite and ≥ 0 (got {v})"
-                ));
-            }
-        }
+        let robot_start_area = areas.iter().position(|a| a.name == self.start.robots.area);
+        problems.extend(robot_start_problems(&self.start.robots, robot_start_area));
 
         if !problems.is_empty() {
             return Err(EnvError::Invalid {
@@ -683,6 +590,147 @@ impl Arena {
                 && segments_intersect(a, b, w.a, w.b)
         })
     }
+}
+
+/// The goal's problems: its numbers, and its centre on the platform and outside every
+/// restricted zone.
+fn goal_problems(
+    g: &GoalConfig,
+    on_platform: &dyn Fn(Vec2) -> bool,
+    in_restricted: &dyn Fn(Vec2) -> bool,
+) -> Vec<String> {
+    let mut problems = Vec::new();
+    if !(finite2(g.center_cm) && g.radius_cm.is_finite() && g.radius_cm > 0.0) {
+        problems.push("goal: center_cm must be finite and radius_cm finite and > 0".into());
+    } else {
+        let c = v2(g.center_cm);
+        if !on_platform(c) {
+            problems.push("goal.center_cm: lies off the platform".into());
+        }
+        if in_restricted(c) {
+            problems.push("goal.center_cm: lies in a restricted zone".into());
+        }
+    }
+    problems
+}
+
+/// The robots' start's problems: its area (`area`: the index of the area it names,
+/// if one does) and its distances.
+fn robot_start_problems(r: &RobotStartConfig, area: Option<usize>) -> Vec<String> {
+    let mut problems = Vec::new();
+    if area.is_none() {
+        problems.push(format!("start.robots.area: no area is named {:?}", r.area));
+    }
+    for (name, v) in [
+        ("min_beetle_distance_cm", r.min_beetle_distance_cm),
+        ("min_robot_distance_cm", r.min_robot_distance_cm),
+        ("wall_clearance_cm", r.wall_clearance_cm),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            problems.push(format!(
+                "start.robots.{name}: must be finite and ≥ 0 (got {v})"
+            ));
+        }
+    }
+    problems
+}
+
+/// The walls of `config` (each problem into `problems`) and, with `outer` (the
+/// platform's width and height, cm), the platform's four edges.
+fn walls_of(
+    config: &[WallConfig],
+    outer: Option<(f64, f64)>,
+    on_platform: &dyn Fn(Vec2) -> bool,
+    problems: &mut Vec<String>,
+) -> Vec<Segment> {
+    let mut walls = Vec::new();
+    for (i, wall) in config.iter().enumerate() {
+        if !finite2(wall.from_cm) || !finite2(wall.to_cm) {
+            problems.push(format!("walls[{i}]: ends must be finite"));
+            continue;
+        }
+        let (a, b) = (v2(wall.from_cm), v2(wall.to_cm));
+        if a.dist_plain(b) < 1e-9 {
+            problems.push(format!("walls[{i}]: from_cm and to_cm are the same point"));
+        }
+        if !on_platform(a) || !on_platform(b) {
+            problems.push(format!("walls[{i}]: an end lies off the platform"));
+        }
+        walls.push(Segment { a, b });
+    }
+    if let Some((w, h)) = outer {
+        let c = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(w, 0.0),
+            Vec2::new(w, h),
+            Vec2::new(0.0, h),
+        ];
+        for i in 0..4 {
+            walls.push(Segment {
+                a: c[i],
+                b: c[(i + 1) % 4],
+            });
+        }
+    }
+    walls
+}
+
+/// The areas of `config` that are whole, with the config index of each (for
+/// messages); each problem into `problems`, a sub-goal outside every area among them.
+fn areas_of(
+    config: &[AreaConfig],
+    walls: &[Segment],
+    on_platform: &dyn Fn(Vec2) -> bool,
+    in_restricted: &dyn Fn(Vec2) -> bool,
+    problems: &mut Vec<String>,
+) -> (Vec<Area>, Vec<usize>) {
+    let mut areas = Vec::new();
+    // The config index of each validated area, for messages.
+    let mut area_index = Vec::new();
+    for (i, a) in config.iter().enumerate() {
+        let field = format!("areas[{i}] ({})", a.name);
+        if config[..i].iter().any(|b| b.name == a.name) {
+            problems.push(format!("{field}: name used twice"));
+        }
+        let s = polygon_of(&field, &a.rect_cm, &a.polygon_cm, on_platform, problems);
+        if !finite2(a.subgoal_cm) {
+            problems.push(format!("{field}.subgoal_cm: must be finite"));
+            continue;
+        }
+        let sg = v2(a.subgoal_cm);
+        if !on_platform(sg) {
+            problems.push(format!("{field}.subgoal_cm: {sg:?} lies off the platform"));
+        }
+        if in_restricted(sg) {
+            problems.push(format!("{field}.subgoal_cm: lies in a restricted zone"));
+        }
+        if walls
+            .iter()
+            .any(|wall| wall.distance(sg) < START_WALL_CLEARANCE_CM)
+        {
+            problems.push(format!(
+                "{field}.subgoal_cm: lies within {START_WALL_CLEARANCE_CM} cm of a wall"
+            ));
+        }
+        if let Some(s) = s {
+            area_index.push(i);
+            areas.push(Area {
+                name: a.name.clone(),
+                shape: s,
+                subgoal: sg,
+            });
+        }
+    }
+    // Every sub-goal must lie in some area, or the beetle could never be recognised there.
+    for (i, a) in areas.iter().enumerate() {
+        if !areas.iter().any(|b| b.shape.contains(a.subgoal)) {
+            problems.push(format!(
+                "areas[{}] ({}).subgoal_cm: lies outside every area",
+                area_index[i], a.name
+            ));
+        }
+    }
+    (areas, area_index)
 }
 
 /// The polygon of an area or zone given as exactly one of `rect` and `poly` (`field`
