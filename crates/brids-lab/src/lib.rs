@@ -36,6 +36,7 @@ pub mod run;
 pub mod rundir;
 pub mod sections;
 pub mod seeds;
+pub mod slurm;
 pub mod stats;
 pub mod stop;
 pub mod summary;

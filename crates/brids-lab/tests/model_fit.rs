@@ -12,7 +12,7 @@ use brids_env::draw::standard_normal;
 use brids_lab::LabError;
 use brids_lab::model::Summaries;
 use brids_lab::model::abc::{
-    Abc, Distance, Outcome, Settings, Simulator, Store, weighted_quantile,
+    Abc, Batches, Distance, Outcome, Run, Settings, Simulator, Store, weighted_quantile,
 };
 use brids_lab::model::priors::{Prior, Scale};
 use rand::SeedableRng;
@@ -185,6 +185,92 @@ fn a_fit_cut_short_resumes_to_the_uninterrupted_result() {
     let other = serde_json::json!({"toy": "something else"});
     let e = Store::open(dir.path(), &other).unwrap_err().to_string();
     assert!(e.contains("holds another fit"), "{e}");
+}
+
+/// The toy fit with its batches simulated "elsewhere": the run stops at each missing
+/// batch, the batches it asks for are simulated one by one (as a Slurm array's tasks
+/// would, on one thread), and the run goes on from the directory.
+#[test]
+fn a_fit_whose_batches_run_elsewhere_ends_where_a_fit_run_here_does() {
+    // Budget 2600 with population 200: at most 13 batches in all.
+    let mut s = settings(200, 5);
+    s.budget = 2600;
+    let here = run(s.clone(), None);
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(dir.path(), &fingerprint()).unwrap();
+    let (priors, distance) = (prior(), observed());
+    let abc = Abc {
+        priors: &priors,
+        simulator: &NormalMean,
+        distance: &distance,
+        settings: s,
+    };
+    let mut rounds = Vec::new();
+    let elsewhere = loop {
+        match abc
+            .run_with(Some(&store), Batches::Elsewhere, &mut |_| {})
+            .unwrap()
+        {
+            Run::Finished(o) => break o,
+            Run::Needs(n) => {
+                // Generation 0 keeps every finite draw: one batch is enough.
+                if n.t == 0 {
+                    assert_eq!((n.first, n.likely), (0, 1));
+                }
+                let want = n.likely.min(n.allowed);
+                let todo = store.missing_batches(n.t, n.first..n.first + want);
+                assert_eq!(todo.first(), Some(&n.first), "{n:?}");
+                for b in &todo {
+                    let ran = brids_lab::model::in_pool(1, || abc.simulate_batch(&store, n.t, *b));
+                    assert!(ran.unwrap().unwrap());
+                    // Run twice (a requeued task), it does nothing.
+                    assert!(!abc.simulate_batch(&store, n.t, *b).unwrap());
+                }
+                rounds.push((n.t, todo));
+            }
+        }
+    };
+    assert_eq!(elsewhere, here, "rounds {rounds:?}");
+    assert!(
+        rounds.len() >= 5,
+        "one round per generation at least: {rounds:?}"
+    );
+    // Each generation's batch files are gone once it is saved.
+    let left = std::fs::read_dir(dir.path().join("batches"))
+        .unwrap()
+        .count();
+    assert_eq!(left, 0);
+    // A batch of a generation that cannot start yet is refused.
+    let early = tempfile::tempdir().unwrap();
+    let fresh = Store::open(early.path(), &fingerprint()).unwrap();
+    let e = abc.simulate_batch(&fresh, 2, 0).unwrap_err().to_string();
+    assert!(e.contains("cannot start yet"), "{e}");
+}
+
+/// A batch file that does not belong to the fit is reported, naming the file.
+#[test]
+fn a_batch_of_another_fit_is_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(dir.path(), &fingerprint()).unwrap();
+    let (priors, distance) = (prior(), observed());
+    let small = Abc {
+        priors: &priors,
+        simulator: &NormalMean,
+        distance: &distance,
+        settings: settings(100, 3),
+    };
+    assert!(small.simulate_batch(&store, 0, 0).unwrap());
+    // The same directory read by a fit of population 200: the batch holds 100.
+    let large = Abc {
+        settings: settings(200, 3),
+        ..small
+    };
+    let e = large
+        .run(Some(&store), &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("batch-00000.json"), "{e}");
+    assert!(e.contains("the fit's population is 200"), "{e}");
 }
 
 fn run_with_progress(settings: Settings, store: &Store, resumed: &mut Vec<bool>) -> Outcome {

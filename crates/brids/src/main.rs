@@ -6,6 +6,7 @@
 #![forbid(unsafe_code)]
 
 mod bounds;
+mod cluster;
 mod configs;
 mod fake_lab;
 mod fis;
@@ -13,6 +14,7 @@ mod interrupt;
 mod live;
 mod model;
 mod model_check;
+mod model_slurm;
 mod output;
 mod picture;
 mod progress;

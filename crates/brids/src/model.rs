@@ -2,8 +2,9 @@
 //! (docs/MODEL.md, "Fitting"), check a beetle against data (`model_check`,
 //! docs/OBSERVATIONS.md).
 
+use crate::model_slurm::Mode;
 use crate::{beetle_and_set, lab, usage};
-use brids_lab::model::abc::{Progress, Settings};
+use brids_lab::model::abc::{Batches, Progress, Settings};
 use brids_lab::model::{fit, priors, simulate, validate};
 use brids_lab::overrides::Override;
 use brids_lab::preset::{self, Preset};
@@ -107,6 +108,8 @@ pub struct FitArgs {
     out: PathBuf,
     #[command(flatten)]
     opts: FitOptions,
+    #[command(flatten)]
+    cluster: crate::model_slurm::FitSlurmArgs,
 }
 
 /// `brids model validate`.
@@ -235,22 +238,51 @@ fn fit_cmd(args: FitArgs) -> anyhow::Result<()> {
         preset::load(&path, &base, &root)
     };
     let plans = simulate::plan(&data, &mut preset_of).map_err(lab)?;
-    let settings = args.opts.settings();
+    let mode = args.cluster.mode()?;
+    let f = fit::Fit::open(
+        &data,
+        plans,
+        priors.clone(),
+        &args.statistics,
+        args.opts.settings(),
+        &args.out,
+    )
+    .map_err(lab)?;
     let mut progress = args.opts.progress();
     let start = Instant::now();
-    let result = brids_lab::model::in_pool(args.opts.threads, || {
-        fit::fit(
-            &data,
-            plans,
-            priors.clone(),
-            &args.statistics,
-            settings,
-            &args.out,
-            &mut progress,
-        )
-    })
-    .map_err(lab)?
-    .map_err(lab)?;
+    let result = match mode {
+        Mode::Task { t, batch } => {
+            let threads =
+                crate::cluster::threads_of((args.opts.threads > 0).then_some(args.opts.threads));
+            let ran = brids_lab::model::in_pool(threads, || f.simulate_batch(t, batch))
+                .map_err(lab)?
+                .map_err(lab)?;
+            println!(
+                "batch {batch} of generation {t}: {} ({:.0} s)",
+                if ran {
+                    "simulated"
+                } else {
+                    "saved already, nothing to do"
+                },
+                start.elapsed().as_secs_f64()
+            );
+            return Ok(());
+        }
+        Mode::Submit => match crate::model_slurm::submit(&f, &args.cluster, &mut progress)? {
+            Some(result) => result,
+            None => return Ok(()),
+        },
+        Mode::Here => {
+            let run = || f.run(Batches::Here, &mut progress);
+            match brids_lab::model::in_pool(args.opts.threads, run)
+                .map_err(lab)?
+                .map_err(lab)?
+            {
+                fit::FitStep::Finished(result) => result,
+                fit::FitStep::Needs(n) => anyhow::bail!("a fit run here needs no batches: {n:?}"),
+            }
+        }
+    };
     println!(
         "{} simulations, {} generations, stopped by {:?} ({:.0} s)",
         result.outcome.finished.simulations,

@@ -70,24 +70,8 @@ pub enum SweepCommand {
         /// Submit to Slurm (the only scheduler supported).
         #[arg(long, required = true)]
         slurm: bool,
-        /// Slurm partition.
-        #[arg(long)]
-        partition: Option<String>,
-        /// Time limit per shard (Slurm syntax, e.g. 1:00:00).
-        #[arg(long)]
-        time: Option<String>,
-        /// CPUs per shard (its threads).
-        #[arg(long)]
-        cpus_per_task: Option<usize>,
-        /// At most this many shards at once.
-        #[arg(long)]
-        array_limit: Option<usize>,
-        /// The cluster's MaxArraySize; default: asked of `scontrol show config`, else 1001.
-        #[arg(long)]
-        max_array_size: Option<usize>,
-        /// A line to run before brids in each task (`module load ...`); repeatable.
-        #[arg(long = "setup", value_name = "LINE")]
-        setup: Vec<String>,
+        #[command(flatten)]
+        cluster: crate::cluster::SlurmFlags,
         /// Print the scripts; submit nothing.
         #[arg(long)]
         dry_run: bool,
@@ -117,7 +101,7 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
                 &dir,
                 shard,
                 shard_offset,
-                threads_of(threads),
+                crate::cluster::threads_of(threads),
                 force,
                 &abort,
             )
@@ -147,22 +131,10 @@ pub fn run(cmd: SweepCommand) -> anyhow::Result<()> {
         SweepCommand::Submit {
             dir,
             slurm: _,
-            partition,
-            time,
-            cpus_per_task,
-            array_limit,
-            max_array_size,
-            setup,
+            cluster,
             dry_run,
         } => {
-            let o = slurm::SlurmOptions {
-                partition,
-                time,
-                cpus_per_task,
-                array_limit,
-                max_array_size: max_array_size.unwrap_or_else(cluster_max_array_size),
-                setup,
-            };
+            let o = cluster.options();
             submit(&dir, &o, dry_run)
         }
     }
@@ -241,19 +213,6 @@ fn shard_index(spec: &str, offset: usize, shards: usize) -> anyhow::Result<usize
     Ok(i)
 }
 
-/// Threads: `--threads`, else SLURM_CPUS_PER_TASK, else 0 (one per core).
-fn threads_of(threads: Option<usize>) -> usize {
-    threads
-        .or_else(|| {
-            std::env::var("SLURM_CPUS_PER_TASK")
-                .ok()?
-                .trim()
-                .parse()
-                .ok()
-        })
-        .unwrap_or(0)
-}
-
 fn run_shards(
     dir: &Path,
     shard: Option<&str>,
@@ -286,21 +245,6 @@ fn run_shards(
     anyhow::bail!("shards {} failed", shard::array_list(&failed))
 }
 
-/// `MaxArraySize` from `scontrol show config`, else Slurm's default 1001.
-fn cluster_max_array_size() -> usize {
-    std::process::Command::new("scontrol")
-        .args(["show", "config"])
-        .output()
-        .ok()
-        .and_then(|o| {
-            String::from_utf8_lossy(&o.stdout).lines().find_map(|l| {
-                let (k, v) = l.split_once('=')?;
-                (k.trim() == "MaxArraySize").then(|| v.trim().parse().ok())?
-            })
-        })
-        .unwrap_or(1001)
-}
-
 fn submit(dir: &Path, o: &slurm::SlurmOptions, dry_run: bool) -> anyhow::Result<()> {
     let plan = sweep::plan::read(dir).map_err(lab)?;
     let todo = todo_shards(dir)?;
@@ -319,21 +263,9 @@ fn submit(dir: &Path, o: &slurm::SlurmOptions, dry_run: bool) -> anyhow::Result<
             println!("# {}\n{}", path.display(), s.text);
             continue;
         }
-        let out = std::process::Command::new("sbatch")
-            .arg("--parsable")
-            .arg(&path)
-            .output()
-            .map_err(|e| anyhow::anyhow!("running sbatch: {e} (is Slurm installed here?)"))?;
-        if !out.status.success() {
-            anyhow::bail!(
-                "sbatch {} failed: {}",
-                path.display(),
-                String::from_utf8_lossy(&out.stderr).trim()
-            );
-        }
+        let id = crate::cluster::sbatch(&path)?;
         println!(
-            "submitted job {} (shards {})",
-            String::from_utf8_lossy(&out.stdout).trim(),
+            "submitted job {id} (shards {})",
             shard::array_list(&s.shards)
         );
     }

@@ -215,6 +215,53 @@ fn fit_usage_errors_name_what_is_wrong() {
     );
 }
 
+/// `--slurm --dry-run` writes and prints generation 0's array (one batch: every prior
+/// draw is kept) and its driver, each running this very command less `--dry-run`; a
+/// task outside a Slurm array is a usage error; neither simulates anything.
+#[test]
+fn a_fit_on_slurm_prints_its_first_array_and_driver() {
+    let tmp = tempfile::tempdir().unwrap();
+    let paper = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/paper");
+    let fit = [
+        "model",
+        "fit",
+        "--data",
+        paper,
+        "--experiment",
+        "A",
+        "--fit",
+        FIT,
+        "--population",
+        "10",
+        "--out",
+        "f",
+        "--slurm",
+    ];
+    let out = brids(
+        &[&fit[..], &["--dry-run", "--cpus-per-task", "2"]].concat(),
+        tmp.path(),
+    );
+    ok(&out);
+    let s = text(&out.stdout);
+    assert!(s.contains("#SBATCH --array=0\n"), "{s}");
+    assert!(s.contains("#SBATCH --cpus-per-task=2\n"), "{s}");
+    assert!(
+        s.contains("#SBATCH --dependency=afterok:ARRAY_JOB_ID\n"),
+        "{s}"
+    );
+    assert!(
+        s.contains("'--slurm' '--cpus-per-task' '2' --slurm-task 0:0\n"),
+        "{s}"
+    );
+    assert!(!s.contains("--dry-run"), "{s}");
+    let array = std::fs::read_to_string(tmp.path().join("f/slurm/gen-000.sbatch")).unwrap();
+    assert!(s.contains(&array), "the printed script is the one written");
+    assert!(!tmp.path().join("f/batches").exists(), "nothing simulated");
+    let task = brids(&[&fit[..], &["--slurm-task", "0:0"]].concat(), tmp.path());
+    assert_eq!(task.status.code(), Some(2), "{}", text(&task.stderr));
+    assert!(text(&task.stderr).contains("SLURM_ARRAY_TASK_ID is not set"));
+}
+
 #[test]
 fn priors_lists_every_parameter() {
     let tmp = tempfile::tempdir().unwrap();

@@ -329,6 +329,11 @@ impl Store {
         })
     }
 
+    /// The fit's directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     fn gen_path(&self, t: usize) -> PathBuf {
         self.dir
             .join("generations")
@@ -340,7 +345,9 @@ impl Store {
         write_atomic(&self.gen_path(g.t), format!("{text}\n").as_bytes())
     }
 
-    fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>, LabError> {
+    pub(super) fn read_json<T: serde::de::DeserializeOwned>(
+        path: &Path,
+    ) -> Result<Option<T>, LabError> {
         match std::fs::read_to_string(path) {
             Ok(text) => serde_json::from_str(&text)
                 .map(Some)
@@ -394,9 +401,58 @@ pub struct Progress {
 }
 
 /// One proposal's outcome.
-struct Proposal {
-    internal: Vec<f64>,
-    discrepancies: Vec<f64>,
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Proposal {
+    /// The proposal in the priors' internal coordinates.
+    pub(super) internal: Vec<f64>,
+    /// Its discrepancy to the data, one per statistic.
+    pub(super) discrepancies: Vec<f64>,
+}
+
+/// Where the batches of proposals of a generation are simulated (each batch is the
+/// population's size; a batch saved in the fit's directory is read, wherever it ran).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Batches {
+    /// Here, on the current rayon pool (and saved, when the fit has a directory, so a
+    /// killed fit loses at most the batch it was running).
+    Here,
+    /// Elsewhere (a Slurm job array, `brids model fit --slurm`): the run stops at the
+    /// first batch not saved yet and says which it needs.
+    Elsewhere,
+}
+
+/// How [`Abc::run_with`] ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Run {
+    /// The fit finished.
+    Finished(Outcome),
+    /// The fit needs batches simulated elsewhere ([`Abc::simulate_batch`]) before it
+    /// can go on.
+    Needs(Needed),
+}
+
+/// The batches a fit waits for.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Needed {
+    /// The generation.
+    pub t: usize,
+    /// Its first batch not saved yet: the fit cannot go on without it.
+    pub first: u64,
+    /// How many batches from `first` on the generation likely needs (from the last
+    /// generation's acceptance, with a margin), at least 1.
+    pub likely: u64,
+    /// How many batches from `first` on the budget allows, at least 1.
+    pub allowed: u64,
+}
+
+/// How one generation's run ended.
+enum Step {
+    /// It has its population.
+    Done(Generation),
+    /// The budget ran out first, after this many simulations.
+    Budget(u64),
+    /// Batch `batch` is not saved and runs elsewhere; `accepted` proposals so far.
+    Missing { batch: u64, accepted: usize },
 }
 
 /// An ABC-SMC fit of `priors` by `simulator` against `distance`.
@@ -418,7 +474,28 @@ impl<S: Simulator> Abc<'_, S> {
         store: Option<&Store>,
         progress: &mut dyn FnMut(Progress),
     ) -> Result<Outcome, LabError> {
+        match self.run_with(store, Batches::Here, progress)? {
+            Run::Finished(outcome) => Ok(outcome),
+            Run::Needs(n) => unreachable!("a fit run here needs no batch elsewhere: {n:?}"),
+        }
+    }
+
+    /// As [`Abc::run`], with the batches of proposals simulated where `batches` says:
+    /// with [`Batches::Elsewhere`] the run stops at the first batch not yet saved in
+    /// `store` and says which it needs ([`Run::Needs`]); run again once they are saved,
+    /// it goes on where it stopped and ends where a fit run here would.
+    pub fn run_with(
+        &self,
+        store: Option<&Store>,
+        batches: Batches,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<Run, LabError> {
         self.settings.check()?;
+        if batches == Batches::Elsewhere && store.is_none() {
+            return Err(LabError::Usage(
+                "a fit whose batches run elsewhere needs a directory to meet them in".into(),
+            ));
+        }
         let mut gens = match store {
             Some(s) => s.load()?,
             None => Vec::new(),
@@ -428,10 +505,10 @@ impl<S: Simulator> Abc<'_, S> {
         }
         if let Some(finished) = store.map(Store::finished).transpose()?.flatten() {
             if !gens.is_empty() {
-                return Ok(Outcome {
+                return Ok(Run::Finished(Outcome {
                     generations: gens,
                     finished,
-                });
+                }));
             }
         }
         let mut simulations = gens.last().map_or(0, |g| g.simulations);
@@ -439,13 +516,25 @@ impl<S: Simulator> Abc<'_, S> {
             if let Some(reason) = gens.last().and_then(|g| self.stop_after(g, gens.len())) {
                 break reason;
             }
-            let (next, used) = self.generation(gens.last(), simulations)?;
-            simulations += used;
-            let Some(next) = next else {
-                break StopReason::Budget;
+            let next = match self.generation(gens.last(), simulations, store, batches)? {
+                Step::Done(next) => next,
+                Step::Budget(used) => {
+                    simulations += used;
+                    break StopReason::Budget;
+                }
+                Step::Missing { batch, accepted } => {
+                    return Ok(Run::Needs(self.needed(
+                        gens.last(),
+                        simulations,
+                        batch,
+                        accepted,
+                    )));
+                }
             };
+            simulations = next.simulations;
             if let Some(s) = store {
                 s.save(&next)?;
+                s.forget_batches(next.t)?;
             }
             progress(report(&next, false));
             gens.push(next);
@@ -456,11 +545,13 @@ impl<S: Simulator> Abc<'_, S> {
         };
         if let Some(s) = store {
             s.finish(&finished)?;
+            // A generation the budget cut short leaves batches nothing will read.
+            s.forget_batches(gens.len())?;
         }
-        Ok(Outcome {
+        Ok(Run::Finished(Outcome {
             generations: gens,
             finished,
-        })
+        }))
     }
 
     fn stop_after(&self, g: &Generation, count: usize) -> Option<StopReason> {
@@ -476,13 +567,15 @@ impl<S: Simulator> Abc<'_, S> {
         }
     }
 
-    /// Runs the generation after `prev` (generation 0 with none); `None` when the budget
-    /// ran out first. Also returns the simulations it ran.
+    /// Runs the generation after `prev` (generation 0 with none), `done` simulations
+    /// into the fit, its batches from `store` where saved there, else as `batches` says.
     fn generation(
         &self,
         prev: Option<&Generation>,
         done: u64,
-    ) -> Result<(Option<Generation>, u64), LabError> {
+        store: Option<&Store>,
+        batches: Batches,
+    ) -> Result<Step, LabError> {
         let n = self.settings.population;
         let t = prev.map_or(0, |g| g.t + 1);
         let proposer = Proposer::new(self, prev);
@@ -499,12 +592,28 @@ impl<S: Simulator> Abc<'_, S> {
         let mut batch = 0u64;
         while accepted.len() < n {
             if done + used + n as u64 > self.settings.budget {
-                return Ok((None, used));
+                return Ok(Step::Budget(used));
             }
-            let props: Vec<Proposal> = (0..n as u64)
-                .into_par_iter()
-                .map(|k| proposer.propose(t, batch * n as u64 + k))
-                .collect::<Result<_, _>>()?;
+            let saved = match store {
+                Some(s) => s.load_batch(t, batch, n, self.priors.len())?,
+                None => None,
+            };
+            let props = match (saved, batches) {
+                (Some(props), _) => props,
+                (None, Batches::Here) => {
+                    let props = proposer.batch(t, batch)?;
+                    if let Some(s) = store {
+                        s.save_batch(t, batch, &props)?;
+                    }
+                    props
+                }
+                (None, Batches::Elsewhere) => {
+                    return Ok(Step::Missing {
+                        batch,
+                        accepted: accepted.len(),
+                    });
+                }
+            };
             used += n as u64;
             batch += 1;
             for p in props {
@@ -517,7 +626,28 @@ impl<S: Simulator> Abc<'_, S> {
                 }
             }
         }
-        let scales = scales.unwrap_or_else(|| {
+        Ok(Step::Done(self.population(
+            t,
+            prev,
+            &proposer,
+            accepted,
+            epsilon,
+            done + used,
+        )))
+    }
+
+    /// Generation `t` from its `accepted` proposals (scales set by generation 0).
+    fn population(
+        &self,
+        t: usize,
+        prev: Option<&Generation>,
+        proposer: &Proposer<'_, S>,
+        accepted: Vec<Proposal>,
+        epsilon: Option<f64>,
+        simulations: u64,
+    ) -> Generation {
+        let n = accepted.len();
+        let scales = prev.map(|g| plain(&g.scales)).unwrap_or_else(|| {
             self::scales(
                 &accepted
                     .iter()
@@ -534,17 +664,17 @@ impl<S: Simulator> Abc<'_, S> {
             .iter()
             .map(|p| scaled(&p.discrepancies, &scales))
             .collect();
-        let g = Generation {
+        let before = prev.map_or(0, |g| g.simulations);
+        Generation {
             t,
             epsilon: epsilon.map(Exact),
             particles: points.iter().map(|p| exact(p)).collect(),
             weights: exact(&weights),
             distances: exact(&distances),
             scales: exact(&scales),
-            proposed: used,
-            simulations: done + used,
-        };
-        Ok((Some(g), used))
+            proposed: simulations - before,
+            simulations,
+        }
     }
 }
 
@@ -584,7 +714,7 @@ fn importance_weights(points: &[Vec<f64>], prev: &Generation, kernel: &Kernel) -
 }
 
 /// Draws proposals for one generation.
-struct Proposer<'a, S: Simulator> {
+pub(super) struct Proposer<'a, S: Simulator> {
     abc: &'a Abc<'a, S>,
     ancestors: Vec<Vec<f64>>,
     cumulative: Vec<f64>,
@@ -593,7 +723,7 @@ struct Proposer<'a, S: Simulator> {
 }
 
 impl<'a, S: Simulator> Proposer<'a, S> {
-    fn new(abc: &'a Abc<'a, S>, prev: Option<&Generation>) -> Self {
+    pub(super) fn new(abc: &'a Abc<'a, S>, prev: Option<&Generation>) -> Self {
         let ranges: Vec<(f64, f64)> = abc.priors.iter().map(Prior::internal_range).collect();
         let floor: Vec<f64> = ranges.iter().map(|(lo, hi)| (hi - lo) * 1e-6).collect();
         let (ancestors, weights) = prev.map_or((Vec::new(), Vec::new()), |g| {
@@ -622,6 +752,15 @@ impl<'a, S: Simulator> Proposer<'a, S> {
         x.iter()
             .zip(&self.ranges)
             .all(|(v, (lo, hi))| lo <= v && v <= hi)
+    }
+
+    /// Batch `b` of generation `t`: proposals b·n .. (b + 1)·n, simulated in parallel.
+    pub(super) fn batch(&self, t: usize, b: u64) -> Result<Vec<Proposal>, LabError> {
+        let n = self.abc.settings.population as u64;
+        (0..n)
+            .into_par_iter()
+            .map(|k| self.propose(t, b * n + k))
+            .collect()
     }
 
     /// Proposal `i` of generation `t`: a prior draw in generation 0, else an ancestor

@@ -2,7 +2,7 @@
 //! parameters → the fit's directory (posterior.csv, summary.json, pairplot.svg,
 //! beetle.toml; generations/ and fit.json to resume from).
 
-use super::abc::{Abc, Distance, Outcome, Progress, Settings, Store};
+use super::abc::{Abc, Batches, Distance, Needed, Outcome, Progress, Run, Settings, Store};
 use super::obs::{DataSet, EpisodeObs, TrajectoryObs};
 use super::pairplot::pair_plot;
 use super::posterior::{beetle_toml, hpd_index, posterior_csv, summary_json};
@@ -60,68 +60,149 @@ pub fn fit(
     out: &Path,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<FitResult, LabError> {
-    super::priors::check_set(&priors)?;
-    let observed = observed_statistics(data).only_kinds(statistics)?;
-    let distance = Distance::new(observed.clone());
-    let fingerprint = fingerprint(data, &plans, &priors, &settings, &observed);
-    let store = Store::open(out, &fingerprint)?;
-    let base = plans
-        .first()
-        .map(|p| p.preset.sim.beetle.clone())
-        .ok_or_else(|| LabError::Usage("the data hold no episodes".into()))?;
-    let sim = BeetleSim {
-        plans,
-        priors,
-        trajectories: data.iter().any(|d| !d.trajectories.is_empty()),
-    };
-    let abc = Abc {
-        priors: &sim.priors,
-        simulator: &sim,
-        distance: &distance,
-        settings: settings.clone(),
-    };
-    let outcome = abc.run(Some(&store), progress)?;
-    let g = outcome.last();
-    let priors = &sim.priors;
-    let best_i = hpd_index(priors, g);
-    let best: Vec<f64> = super::posterior::values(priors, g)[best_i].clone();
-    let mut extra = serde_json::Map::new();
-    extra.insert("data".into(), fingerprint["data"].clone());
-    extra.insert("statistics".into(), statistics_json(&observed));
-    let summary = summary_json(priors, &outcome, settings.seed, extra);
-    write_atomic(
-        &out.join("posterior.csv"),
-        posterior_csv(priors, g).as_bytes(),
-    )?;
-    let text = serde_json::to_string_pretty(&summary).expect("JSON serializes");
-    write_atomic(&out.join("summary.json"), format!("{text}\n").as_bytes())?;
-    write_atomic(
-        &out.join("pairplot.svg"),
-        pair_plot(priors, g, best_i, None).as_bytes(),
-    )?;
-    let header = format!(
-        "Beetle fitted by `brids model fit` (seed {}, {} simulations, generation {}):\n\
-         the joint posterior draw of highest density for {}; every other field is the\n\
-         data's preset's. Use with --beetle FILE.",
-        settings.seed,
-        outcome.finished.simulations,
-        g.t,
-        priors
-            .iter()
-            .map(|p| p.name())
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    write_atomic(
-        &out.join("beetle.toml"),
-        beetle_toml(priors, g, &base, &header)?.as_bytes(),
-    )?;
-    Ok(FitResult {
-        outcome,
-        dir: out.to_path_buf(),
-        best,
-        summary,
-    })
+    let f = Fit::open(data, plans, priors, statistics, settings, out)?;
+    match f.run(Batches::Here, progress)? {
+        FitStep::Finished(result) => Ok(result),
+        FitStep::Needs(n) => unreachable!("a fit run here needs no batch elsewhere: {n:?}"),
+    }
+}
+
+/// A fit opened in its directory: run it here, or step by step with its batches
+/// simulated elsewhere (`brids model fit --slurm`; [`super::batches`]).
+pub struct Fit {
+    sim: BeetleSim,
+    distance: Distance,
+    store: Store,
+    settings: Settings,
+    statistics: serde_json::Value,
+    data: serde_json::Value,
+    base: brids_sim::beetle::BeetleConfig,
+}
+
+/// How [`Fit::run`] ended.
+#[derive(Debug)]
+pub enum FitStep {
+    /// The fit finished and wrote its files.
+    Finished(FitResult),
+    /// The fit waits for these batches.
+    Needs(Needed),
+}
+
+impl Fit {
+    /// Opens (or resumes) the fit of `priors` to `data` in `out`; see [`fit`].
+    pub fn open(
+        data: &[DataSet],
+        plans: Vec<ExperimentPlan>,
+        priors: Vec<Prior>,
+        statistics: &[String],
+        settings: Settings,
+        out: &Path,
+    ) -> Result<Fit, LabError> {
+        super::priors::check_set(&priors)?;
+        let observed = observed_statistics(data).only_kinds(statistics)?;
+        let fingerprint = fingerprint(data, &plans, &priors, &settings, &observed);
+        let base = plans
+            .first()
+            .map(|p| p.preset.sim.beetle.clone())
+            .ok_or_else(|| LabError::Usage("the data hold no episodes".into()))?;
+        let store = Store::open(out, &fingerprint)?;
+        Ok(Fit {
+            sim: BeetleSim {
+                plans,
+                priors,
+                trajectories: data.iter().any(|d| !d.trajectories.is_empty()),
+            },
+            statistics: statistics_json(&observed),
+            distance: Distance::new(observed),
+            store,
+            settings,
+            data: fingerprint["data"].clone(),
+            base,
+        })
+    }
+
+    /// Particles per generation, also the simulations in one batch.
+    pub fn population(&self) -> usize {
+        self.settings.population
+    }
+
+    /// The fit's directory.
+    pub fn store(&self) -> &Store {
+        &self.store
+    }
+
+    fn abc(&self) -> Abc<'_, BeetleSim> {
+        Abc {
+            priors: &self.sim.priors,
+            simulator: &self.sim,
+            distance: &self.distance,
+            settings: self.settings.clone(),
+        }
+    }
+
+    /// Simulates batch `b` of generation `t` into the fit's directory
+    /// ([`Abc::simulate_batch`]).
+    pub fn simulate_batch(&self, t: usize, b: u64) -> Result<bool, LabError> {
+        self.abc().simulate_batch(&self.store, t, b)
+    }
+
+    /// Runs the fit as far as it can with its batches simulated where `batches` says;
+    /// when it finishes, writes its files.
+    pub fn run(
+        &self,
+        batches: Batches,
+        progress: &mut dyn FnMut(Progress),
+    ) -> Result<FitStep, LabError> {
+        match self.abc().run_with(Some(&self.store), batches, progress)? {
+            Run::Needs(n) => Ok(FitStep::Needs(n)),
+            Run::Finished(outcome) => self.write(outcome).map(FitStep::Finished),
+        }
+    }
+
+    fn write(&self, outcome: Outcome) -> Result<FitResult, LabError> {
+        let out = self.store.dir();
+        let g = outcome.last();
+        let priors = &self.sim.priors;
+        let best_i = hpd_index(priors, g);
+        let best: Vec<f64> = super::posterior::values(priors, g)[best_i].clone();
+        let mut extra = serde_json::Map::new();
+        extra.insert("data".into(), self.data.clone());
+        extra.insert("statistics".into(), self.statistics.clone());
+        let summary = summary_json(priors, &outcome, self.settings.seed, extra);
+        write_atomic(
+            &out.join("posterior.csv"),
+            posterior_csv(priors, g).as_bytes(),
+        )?;
+        let text = serde_json::to_string_pretty(&summary).expect("JSON serializes");
+        write_atomic(&out.join("summary.json"), format!("{text}\n").as_bytes())?;
+        write_atomic(
+            &out.join("pairplot.svg"),
+            pair_plot(priors, g, best_i, None).as_bytes(),
+        )?;
+        let header = format!(
+            "Beetle fitted by `brids model fit` (seed {}, {} simulations, generation {}):\n\
+             the joint posterior draw of highest density for {}; every other field is the\n\
+             data's preset's. Use with --beetle FILE.",
+            self.settings.seed,
+            outcome.finished.simulations,
+            g.t,
+            priors
+                .iter()
+                .map(|p| p.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        write_atomic(
+            &out.join("beetle.toml"),
+            beetle_toml(priors, g, &self.base, &header)?.as_bytes(),
+        )?;
+        Ok(FitResult {
+            outcome,
+            dir: out.to_path_buf(),
+            best,
+            summary,
+        })
+    }
 }
 
 fn statistics_json(s: &Summaries) -> serde_json::Value {

@@ -8,7 +8,9 @@
 //! The fit's half: [`priors`] (the plausible ranges), [`simulate`] (the beetle model as
 //! the fit's simulator), [`abc`] and [`kernel`] (ABC-SMC), [`posterior`] and
 //! [`pairplot`] (what a fit writes), [`fit`] (`brids model fit`), [`validate`]
-//! (`brids model validate`), [`beetle_file`] (`--beetle FILE`).
+//! (`brids model validate`), [`beetle_file`] (`--beetle FILE`), [`batches`] (a
+//! generation's batches of proposals as files) and [`fit_slurm`] (a fit as Slurm job
+//! arrays).
 //!
 //! The data half: [`data`] (readers of observation files, run directories, live runs and
 //! pose files, checked by schema and range), [`trajectory_stats`] and [`sim_data`]
@@ -16,10 +18,12 @@
 //! check`, the posterior predictive check).
 
 pub mod abc;
+pub mod batches;
 pub mod beetle_file;
 pub mod check;
 pub mod data;
 pub mod fit;
+pub mod fit_slurm;
 pub mod kernel;
 pub mod obs;
 pub mod pairplot;

@@ -7,22 +7,8 @@
 
 use std::path::Path;
 
-/// What the scripts ask Slurm for.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct SlurmOptions {
-    /// `--partition`.
-    pub partition: Option<String>,
-    /// `--time` (Slurm syntax, `1:00:00`).
-    pub time: Option<String>,
-    /// `--cpus-per-task`: also the shard's threads (through `SLURM_CPUS_PER_TASK`).
-    pub cpus_per_task: Option<usize>,
-    /// At most this many tasks of an array at once (`--array=...%K`).
-    pub array_limit: Option<usize>,
-    /// The cluster's `MaxArraySize`: array indices must stay below it.
-    pub max_array_size: usize,
-    /// Lines put before the command (`module load ...`).
-    pub setup: Vec<String>,
-}
+pub use crate::slurm::SlurmOptions;
+use crate::slurm::{Header, quote};
 
 /// One sbatch script: its shards and its text.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -59,10 +45,6 @@ pub fn scripts(
         .collect()
 }
 
-fn quote(s: &str) -> String {
-    format!("'{}'", s.replace('\'', r"'\''"))
-}
-
 fn script(
     dir: &Path,
     exe: &Path,
@@ -75,31 +57,14 @@ fn script(
     if let Some(k) = o.array_limit {
         array.push_str(&format!("%{k}"));
     }
-    let logs = dir.join("slurm");
-    let mut s = String::from("#!/bin/bash\n");
-    s.push_str(&format!(
-        "#SBATCH --job-name=brids-sweep-{}\n",
-        &plan_hash[..8]
-    ));
-    s.push_str(&format!("#SBATCH --array={array}\n"));
-    // A node failure puts the task back in the queue; the shard's atomic file makes a
-    // re-run safe.
-    s.push_str("#SBATCH --requeue\n");
-    s.push_str(&format!("#SBATCH --output={}/%A_%a.log\n", logs.display()));
-    if let Some(p) = &o.partition {
-        s.push_str(&format!("#SBATCH --partition={p}\n"));
+    let mut s = Header {
+        job_name: format!("brids-sweep-{}", &plan_hash[..8]),
+        array: Some(array),
+        dependency: None,
+        output: dir.join("slurm").join("%A_%a.log"),
+        chdir: None,
     }
-    if let Some(t) = &o.time {
-        s.push_str(&format!("#SBATCH --time={t}\n"));
-    }
-    if let Some(c) = o.cpus_per_task {
-        s.push_str(&format!("#SBATCH --cpus-per-task={c}\n"));
-    }
-    s.push_str("set -euo pipefail\n");
-    for l in &o.setup {
-        s.push_str(l);
-        s.push('\n');
-    }
+    .text(o);
     s.push_str(&format!(
         "exec {} sweep run {} --shard env --shard-offset {offset}\n",
         quote(&exe.display().to_string()),

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# CI: a real single-node Slurm cluster on loopback, and a sweep run on it as a job array.
+# CI: a real single-node Slurm cluster on loopback; a sweep run on it as a job array, and
+# a model fit run on it as a chain of job arrays (one per generation) and driver jobs.
 #
-#   .ci/slurm-sweep.sh [path/to/brids]
+#   .ci/slurm.sh [path/to/brids]
 #
 # As root, without systemd: installs Debian's slurm-wlm and munge if absent, writes a
 # slurm.conf under $BRIDS_SLURM_DIR (default: a new temporary directory; /etc/slurm is not
@@ -10,7 +11,11 @@
 # small sweep in 4 shards, makes shard 2 fail (a directory stands where its file goes),
 # submits the array, finds shard 2 failed from the sweep's own files, resubmits only it,
 # merges, and checks the merged files are byte-identical to a local run of the same sweep
-# in 1 shard. docs/SWEEPS.md; the recipe followed is ../shared/slurm (single-node Slurm).
+# in 1 shard (docs/SWEEPS.md). Then submits a small `brids model fit --slurm`, checks
+# that a second submission is refused while its jobs are queued, waits for the chain of
+# arrays and drivers to write the fit's files, and checks them byte-identical to the same
+# fit run here (docs/MODEL.md, "A fit on Slurm"). The recipe followed is ../shared/slurm
+# (single-node Slurm).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BRIDS=$(realpath "${1:-target/release/brids}")
@@ -177,3 +182,27 @@ for f in sweep.csv sweep.json report.md sweep.svg sweep-heatmap.svg; do
   cmp "$S/$f" "$L/$f" || { echo "FAIL: $f differs between Slurm and local"; exit 1; }
 done
 echo "PASS: Slurm job array (shard 2 failed, resubmitted alone) merges byte-identical to a local run"
+
+# A fit on Slurm: each generation's batches a job array, a driver job after each.
+FIT=(model fit --data data/paper --experiment A --fit sim.beetle.follow_gain_per_s
+     --fit sim.beetle.motivated_prob --population 12 --budget 120 --generations 4 --seed 5 --quiet)
+F=$D/fit-on-slurm
+"$BRIDS" "${FIT[@]}" --out "$F" --slurm --cpus-per-task 1
+if "$BRIDS" "${FIT[@]}" --out "$F" --slurm --cpus-per-task 1 2> "$D/again.err"; then
+  echo "FAIL: a second submission of a running fit was not refused"; exit 1
+fi
+grep -q "running on Slurm already" "$D/again.err" || { cat "$D/again.err"; exit 1; }
+end=$(( $(date +%s) + 600 )); idle=0
+until [ -f "$F/summary.json" ]; do
+  [ "$(date +%s)" -lt "$end" ] || { echo "FAIL: the fit on Slurm did not finish"; exit 1; }
+  # Nothing queued three polls running and no summary: the chain broke.
+  if squeue -h | grep -q .; then idle=0; else idle=$((idle + 1)); fi
+  [ "$idle" -lt 3 ] || { echo "FAIL: the fit's jobs ended without its files"; tail -n 20 "$F"/slurm/*.log; exit 1; }
+  sleep 1
+done
+ls "$F/slurm"
+"$BRIDS" "${FIT[@]}" --out "$D/fit-local" > /dev/null
+for f in posterior.csv summary.json beetle.toml pairplot.svg; do
+  cmp "$F/$f" "$D/fit-local/$f" || { echo "FAIL: $f differs between Slurm and local"; exit 1; }
+done
+echo "PASS: a fit on Slurm ($(ls "$F"/slurm/driver-*.log | wc -l) driver jobs) writes byte-identical files to a local fit"
