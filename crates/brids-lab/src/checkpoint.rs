@@ -179,12 +179,14 @@ pub fn load_records(dir: &Path, exp: &Expected) -> Result<Vec<EpisodeRecord>, La
 /// A learner's checkpoint: its state and the records of the episodes it has completed,
 /// or `None` when there is no complete checkpoint (start the replication afresh). The
 /// state must be this replication's (its generator seeded with `learner_seed`), with α
-/// and ε where the schedules put them, and as many episodes as the rows or one fewer.
+/// and ε where the schedules put them, as many episodes as the rows or one fewer, and
+/// every Q value within r_max / (1 − γ) for the reward model's largest |ρ| `r_max`.
 pub fn load_learner(
     dir: &Path,
     params: &LearnerParams,
     exp: &Expected,
     learner_seed: u64,
+    r_max: f64,
 ) -> Result<Option<(LearnerState, Vec<EpisodeRecord>)>, LabError> {
     let mut records = load_records(dir, exp)?;
     let state_path = dir.join(LEARNER_FILE);
@@ -198,6 +200,7 @@ pub fn load_learner(
             message: e.to_string(),
         })?;
     validate::check_learner_state(&state_path, &state, params, learner_seed, records.len())?;
+    validate::check_q_bound(&state_path, &state, params, r_max)?;
     records.truncate(state.episodes_completed() as usize);
     Ok(Some((state, records)))
 }

@@ -341,7 +341,8 @@ impl Experiment {
         let lp = &self.preset.learner;
         let resumed = match self.preset.file.experiment.actor {
             ActorKind::Learner => {
-                checkpoint::load_learner(dir, lp, &expected, seeds::learner_seed(plan.seed))?
+                let r_max = self.models.reward_model(lp)?.max_abs_reward();
+                checkpoint::load_learner(dir, lp, &expected, seeds::learner_seed(plan.seed), r_max)?
                     .map(|(state, done)| -> Result<_, LabError> {
                         let team = Team::resume(lp.clone(), &self.models, state)?;
                         Ok((PresetActor::Team(team), done))

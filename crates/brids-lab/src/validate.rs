@@ -179,6 +179,28 @@ pub fn check_learner_state(
     Ok(())
 }
 
+/// Refuses a learner state with a Q value beyond r_max / (1 − γ)
+/// ([`LearnerState::q_beyond_bound`]): no run of the learner can have written it.
+pub fn check_q_bound(
+    path: &Path,
+    state: &LearnerState,
+    params: &LearnerParams,
+    r_max: f64,
+) -> Result<(), LabError> {
+    match state.q_beyond_bound(r_max, params.gamma()) {
+        None => Ok(()),
+        Some(((k, l, s, a), v)) => Err(refuse(
+            path,
+            format!(
+                "q[{k}][{l}][{s}][{a}] = {v:e} lies beyond r_max / (1 − γ) = {r_max} / (1 − {}) \
+                 = {:.3}, the most any Q value can reach",
+                params.gamma(),
+                r_max / (1.0 - params.gamma())
+            ),
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -291,6 +313,28 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(msg.contains("alpha must be empty"), "{msg}");
+    }
+
+    #[test]
+    fn a_q_value_no_learner_can_reach_is_refused() {
+        let params = brids_learn::LearnerParams::paper();
+        let mut text = LearnerState::new(&params, 1234).to_json();
+        // The first Q value, 0, edited to 1e308 (as the corruption fuzzer does).
+        let at = text.find("\"q\"").unwrap();
+        let zero = at + text[at..].find("0.0").unwrap();
+        text.replace_range(zero..zero + 3, "1e308");
+        let p = Path::new("learner.json");
+        let st = LearnerState::from_json(&text, &params, p).unwrap();
+        // The paper's reward lies in [−1, 1] and γ is 0.95: the bound is 1 / 0.05 = 20.
+        let e = check_q_bound(p, &st, &params, 1.0).unwrap_err().to_string();
+        assert!(e.contains("learner.json"), "{e}");
+        assert!(
+            e.contains(
+                "q[0][0][0][0] = 1e308 lies beyond r_max / (1 − γ) = 1 / (1 − 0.95) = 20.000"
+            ),
+            "{e}"
+        );
+        check_q_bound(p, &LearnerState::new(&params, 1234), &params, 1.0).unwrap();
     }
 
     #[test]

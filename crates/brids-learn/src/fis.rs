@@ -90,6 +90,8 @@ pub struct FuzzyReward {
     e: usize,
     out: usize,
     inputs: [f64; 2],
+    /// The largest |ρ|: results lie in the output's universe, or are its DEFAULT.
+    max_abs: f64,
 }
 
 impl FuzzyReward {
@@ -103,6 +105,10 @@ impl FuzzyReward {
             REWARD_OUTPUT,
             "reward model",
         )?;
+        let o = &system.outputs()[out];
+        let max_abs = [o.universe.min, o.universe.max, o.default.unwrap_or(0.0)]
+            .iter()
+            .fold(0.0_f64, |m, v| m.max(v.abs()));
         Ok(Self {
             eval: Evaluator::new(system),
             origin: origin.to_string(),
@@ -110,6 +116,7 @@ impl FuzzyReward {
             e,
             out,
             inputs: [0.0; 2],
+            max_abs,
         })
     }
 
@@ -153,6 +160,9 @@ impl RewardModel for FuzzyReward {
                 fired: false,
             },
         })
+    }
+    fn max_abs_reward(&self) -> f64 {
+        self.max_abs
     }
 }
 

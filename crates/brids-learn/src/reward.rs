@@ -41,6 +41,12 @@ pub trait RewardModel: Send {
     /// ρ for beetle progress `d_cm` (eq. 2) and approach to this robot `e_cm` (eq. 3).
     /// Both are finite. The result must be finite.
     fn reward(&mut self, d_cm: f64, e_cm: f64) -> Result<Rewarded, LearnError>;
+    /// The largest |ρ| the model can give, r_max: with it every Q value stays within
+    /// r_max / (1 − γ), which a resumed learner state is checked against. Infinite
+    /// (no bound, only finiteness checked) unless the model says.
+    fn max_abs_reward(&self) -> f64 {
+        f64::INFINITY
+    }
 }
 
 /// Experiment III's "simple regular reward": ρ = +1 if d > threshold, −1 if
@@ -79,6 +85,9 @@ impl RewardModel for SimpleReward {
             reward,
             fired: true,
         })
+    }
+    fn max_abs_reward(&self) -> f64 {
+        1.0
     }
 }
 

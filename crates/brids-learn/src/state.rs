@@ -86,6 +86,29 @@ impl LearnerState {
         }
     }
 
+    /// The first Q value (robot, field, state, action, value) beyond `r_max / (1 − γ)`,
+    /// the most any Q value can reach from zero tables with rewards |ρ| ≤ `r_max`, each
+    /// update and each sharing round being a convex combination; a relative slack of
+    /// 1e-9 allows for rounding. `None` when every value is within it, or when γ = 1 or
+    /// `r_max` is infinite (no bound).
+    pub fn q_beyond_bound(
+        &self,
+        r_max: f64,
+        gamma: f64,
+    ) -> Option<((usize, usize, usize, usize), f64)> {
+        let bound = r_max / (1.0 - gamma);
+        if !bound.is_finite() || bound < 0.0 {
+            return None;
+        }
+        let limit = bound * (1.0 + 1e-9);
+        let shape = self.q.shape();
+        let i = self.q.as_slice().iter().position(|v| v.abs() > limit)?;
+        let (a, rest) = (i % shape.actions, i / shape.actions);
+        let (s, rest) = (rest % shape.states, rest / shape.states);
+        let (l, k) = (rest % shape.fields, rest / shape.fields);
+        Some(((k, l, s, a), self.q.as_slice()[i]))
+    }
+
     /// The Q-tables.
     pub fn q(&self) -> &QTable {
         &self.q
@@ -526,6 +549,36 @@ impl RngFile {
 mod tests {
     use super::*;
     use rand::Rng;
+
+    #[test]
+    fn q_values_are_bounded_by_r_max_over_one_minus_gamma() {
+        let params = crate::LearnerParams::paper();
+        let mut st = LearnerState::new(&params, 42);
+        // r_max 1, γ 0.95: the bound is 1 / 0.05 = 20; zero tables are within it.
+        assert_eq!(st.q_beyond_bound(1.0, 0.95), None);
+        let shape = st.q.shape();
+        st.q.set(1, 0, 5, 3, -20.0);
+        assert_eq!(
+            st.q_beyond_bound(1.0, 0.95),
+            None,
+            "exactly the bound is allowed"
+        );
+        st.q.set(1, 0, 5, 3, -20.001);
+        assert_eq!(st.q_beyond_bound(1.0, 0.95), Some(((1, 0, 5, 3), -20.001)));
+        // The last entry of the last table is found at its own indices too.
+        st.q.set(1, 0, 5, 3, 0.0);
+        let last = (
+            shape.robots - 1,
+            shape.fields - 1,
+            shape.states - 1,
+            shape.actions - 1,
+        );
+        st.q.set(last.0, last.1, last.2, last.3, 1e308);
+        assert_eq!(st.q_beyond_bound(1.0, 0.95), Some((last, 1e308)));
+        // γ = 1 or an unbounded reward: no bound.
+        assert_eq!(st.q_beyond_bound(1.0, 1.0), None);
+        assert_eq!(st.q_beyond_bound(f64::INFINITY, 0.95), None);
+    }
 
     #[test]
     fn every_f64_round_trips_exactly() {

@@ -313,6 +313,36 @@ fn missing_variables_are_named_with_the_file() {
 }
 
 proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+    /// Whatever the beetle does, a team's Q values stay within r_max / (1 − γ): the
+    /// paper's reward lies in [−1, 1] (r_max 1) and γ is 0.95, so |Q| ≤ 20, which is
+    /// what a resumed checkpoint is held to.
+    #[test]
+    fn q_values_stay_within_r_max_over_one_minus_gamma(
+        moves in proptest::collection::vec((-12.0f64..12.0, 0usize..24, 0usize..24), 1..120),
+        episodes in 1usize..4,
+    ) {
+        let mut team = Team::new(LearnerParams::paper(), &models(), 7).unwrap();
+        let r_max = reward().max_abs_reward();
+        prop_assert_eq!(r_max, 1.0);
+        let goal = Vec2::new(100.0, 40.0);
+        let view = |x: f64| BeetleObs { pose: Pose::new(x, 40.0, 0.0), field: 0, subgoal: goal };
+        let robots = vec![Pose::new(73.0, 40.0, 0.0), Pose::new(24.0, 40.0, 0.0)];
+        let snap = |x: f64| Snapshot { time_s: 0.0, beetles: vec![view(x)], robots: robots.clone() };
+        for _ in 0..episodes {
+            for (dx, a0, a1) in &moves {
+                let (ts, te) = (snap(50.0), snap(50.0 + dx));
+                team.learn(&ts, &ts, &te, &[*a0, *a1], false).unwrap();
+            }
+            team.end_episode().unwrap();
+        }
+        prop_assert_eq!(team.state().q_beyond_bound(r_max, 0.95), None);
+        // And the bound is near-tight in kind: some value moved off zero.
+        prop_assert!(team.q().as_slice().iter().any(|v| *v != 0.0));
+    }
+}
+
+proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     #[test]
     fn fuzzy_scores_are_zero_exactly_without_experience_and_weights_sum_to_one(
