@@ -98,6 +98,17 @@ pub fn annotate(frame: &GrayImage, track: &FrameTrack, map: &PixelMap) -> RgbIma
             Rgb([40, 120, 255]),
         );
     }
+    // A tracked marker's other detections (its id seen twice), in red.
+    for t in &track.duplicates {
+        arrow(
+            &mut img,
+            to_px,
+            (t.x_cm, t.y_cm),
+            t.heading_rad,
+            7.0,
+            Rgb([230, 30, 30]),
+        );
+    }
     for o in &track.objects {
         let len = match o.object {
             Object::Robot(_) => 7.0,

@@ -27,6 +27,8 @@ pub struct TrackSummary {
     /// Frames a listening program took, when publishing (UDP: every frame sent to a
     /// port that did not refuse it; TCP: frames written to a connection).
     pub published: u64,
+    /// Markers seen more than once in a frame: marker id → (frames, the first frame).
+    pub seen_twice: std::collections::BTreeMap<u32, (u64, u64)>,
 }
 
 fn create(path: &Path) -> Result<BufWriter<File>, VisionError> {
@@ -78,6 +80,13 @@ pub fn track_to_csv(
         sum.frames += 1;
         sum.rows += track.objects.len() as u64;
         for o in &track.objects {
+            if let crate::Measured::Tag { seen: 2.., .. } = o.measured {
+                let e = sum
+                    .seen_twice
+                    .entry(o.pose.marker_id)
+                    .or_insert((0, frame.index));
+                e.0 += 1;
+            }
             match (o.object, o.measured, o.pose.quality) {
                 (crate::Object::Beetle, _, brids_live::Quality::Good) => sum.beetle_good += 1,
                 (crate::Object::Robot(_), crate::Measured::Tag { .. }, _) => sum.robot_tags += 1,

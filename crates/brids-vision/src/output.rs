@@ -78,7 +78,10 @@ impl<W: Write> CsvOut<W> {
     pub fn track(&mut self, frame: u64, track: &FrameTrack) -> Result<(), VisionError> {
         for o in &track.objects {
             let (measured, detail) = match o.measured {
-                Measured::Tag { margin } => ("tag", format!("{margin:.1}")),
+                Measured::Tag { margin, seen: 1 } => ("tag", format!("{margin:.1}")),
+                // A marker seen more than once: the margin of the detection used, and
+                // how many there were.
+                Measured::Tag { margin, seen } => ("tag", format!("{margin:.1} seen {seen}")),
                 Measured::Blob { area_cm2 } => ("blob", format!("{area_cm2:.2}")),
                 Measured::Held => ("held", String::new()),
             };

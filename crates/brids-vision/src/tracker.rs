@@ -88,8 +88,12 @@ pub enum Object {
 pub enum Measured {
     /// From a tag, with its decision margin.
     Tag {
-        /// The decoder's decision margin.
+        /// The decoder's decision margin (of the best detection).
         margin: f32,
+        /// Detections of this marker in the frame: 1, or more when the id was seen
+        /// twice (a second tag printed with it, a reflection); the pose then comes from
+        /// the best-supported detection and is `Poor`, never used to move a robot.
+        seen: u32,
     },
     /// From the foreground blob, with its area.
     Blob {
@@ -121,8 +125,28 @@ pub struct FrameTrack {
     pub objects: Vec<Tracked>,
     /// Tags seen that are neither a robot's nor the beetle's (reference tags).
     pub other_tags: Vec<TagPose>,
+    /// Detections of a robot's or the beetle's marker other than the one its pose came
+    /// from (the marker was seen more than once: [`Measured::Tag`]'s `seen`).
+    pub duplicates: Vec<TagPose>,
     /// The beetle's blob in this frame, if any (for drawing).
     pub beetle_blob: Option<Blob>,
+}
+
+/// The best-supported detection of marker `id` among `tags` (sorted by id, then
+/// margin, best first) and how many detections of it there are.
+fn best_tag(tags: &[TagPose], id: u32) -> Option<(&TagPose, u32)> {
+    let first = tags.iter().position(|t| t.id == id)?;
+    let seen = tags[first..].iter().take_while(|t| t.id == id).count();
+    Some((&tags[first], seen as u32))
+}
+
+/// A marker seen more than once in a frame is ambiguous: its pose is shown, not used.
+fn flagged(quality: Quality, seen: u32) -> Quality {
+    if seen > 1 && quality == Quality::Good {
+        Quality::Poor
+    } else {
+        quality
+    }
 }
 
 impl FrameTrack {
@@ -208,13 +232,14 @@ impl Tracker {
             .filter_map(|d| tag_pose(d, &self.map, self.config.good_margin))
             .collect();
         let mut objects = self.robots(&tags, t_s);
-        let beetle_tag = self.config.beetle_tag.and_then(|id| {
-            tags.iter()
-                .find(|t| t.id == id && t.quality == Quality::Good)
-        });
+        let beetle_tag = self
+            .config
+            .beetle_tag
+            .and_then(|id| best_tag(&tags, id))
+            .filter(|(t, _)| t.quality == Quality::Good);
         let blob = self.beetle_blob(frame, &tags);
         let beetle = match beetle_tag {
-            Some(t) => Some(Tracked {
+            Some((t, seen)) => Some(Tracked {
                 object: Object::Beetle,
                 pose: self.pose(
                     self.config.beetle_marker,
@@ -222,10 +247,11 @@ impl Tracker {
                     t.x_cm,
                     t.y_cm,
                     t.heading_rad,
-                    t.quality,
+                    flagged(t.quality, seen),
                 ),
                 measured: Measured::Tag {
                     margin: t.decision_margin,
+                    seen,
                 },
             }),
             None => self.beetle_pose(blob.as_ref(), t_s),
@@ -233,10 +259,19 @@ impl Tracker {
         objects.extend(beetle);
         let known =
             |id: u32| self.config.robot_markers.contains(&id) || self.config.beetle_tag == Some(id);
+        // Tags are sorted by id then margin: every known tag after its id's first lost
+        // to that one.
+        let duplicates = tags
+            .iter()
+            .enumerate()
+            .filter(|(i, t)| known(t.id) && *i > 0 && tags[i - 1].id == t.id)
+            .map(|(_, t)| *t)
+            .collect();
         Ok(FrameTrack {
             t_s,
             objects,
             other_tags: tags.into_iter().filter(|t| !known(t.id)).collect(),
+            duplicates,
             beetle_blob: blob,
         })
     }
@@ -260,20 +295,22 @@ impl Tracker {
         }
     }
 
-    /// Each robot's best tag this frame, or its last pose held as `Lost`.
+    /// Each robot's best tag this frame (`Poor` when its marker was seen more than
+    /// once), or its last pose held as `Lost`.
     fn robots(&mut self, tags: &[TagPose], t_s: f64) -> Vec<Tracked> {
         let mut out = Vec::new();
         for (k, &id) in self.config.robot_markers.iter().enumerate() {
-            // Tags are sorted by id then margin: the first match is the best.
-            match tags.iter().find(|t| t.id == id) {
-                Some(t) => {
-                    let pose = self.pose(id, t_s, t.x_cm, t.y_cm, t.heading_rad, t.quality);
+            match best_tag(tags, id) {
+                Some((t, seen)) => {
+                    let quality = flagged(t.quality, seen);
+                    let pose = self.pose(id, t_s, t.x_cm, t.y_cm, t.heading_rad, quality);
                     self.last_robots[k] = Some(pose);
                     out.push(Tracked {
                         object: Object::Robot(id),
                         pose,
                         measured: Measured::Tag {
                             margin: t.decision_margin,
+                            seen,
                         },
                     });
                 }

@@ -203,3 +203,64 @@ fn a_beetle_touching_a_robot_is_poor_and_a_beetle_tag_overrides_the_blob() {
     );
     assert!((b.pose.heading_rad - 2.0).abs() < 0.05, "{b:?}");
 }
+
+/// A robot's marker printed twice (two robots carrying id 1): the pose comes from the
+/// best-supported detection, is `Poor` (shown, never used to move), says it was seen
+/// twice, and the other detection is kept in `duplicates`; poses.csv's detail says so.
+#[test]
+fn a_marker_seen_twice_is_flagged_not_silently_picked() {
+    use brids_geom::Pose;
+    let (a, b) = (Pose::new(30.0, 30.0, 0.0), Pose::new(90.0, 60.0, 1.0));
+    let scene = brids_vision::Scene::from_poses(120.0, 90.0, &[a, b], &[1, 1], None);
+    let track = track_one(&scene, None);
+    let robots: Vec<_> = track
+        .objects
+        .iter()
+        .filter(|o| o.object == Object::Robot(1))
+        .collect();
+    assert_eq!(robots.len(), 1, "one pose per marker");
+    let r = robots[0];
+    assert_eq!(r.pose.quality, Quality::Poor, "{r:?}");
+    assert!(
+        matches!(r.measured, brids_vision::Measured::Tag { seen: 2, .. }),
+        "{r:?}"
+    );
+    assert_eq!(track.duplicates.len(), 1);
+    // The pose is one of the two tags, the duplicate the other.
+    let near = |x: f64, y: f64, p: Pose| (x - p.pos.x).hypot(y - p.pos.y) < 0.5;
+    let d = track.duplicates[0];
+    assert!(
+        (near(r.pose.x_cm, r.pose.y_cm, a) && near(d.x_cm, d.y_cm, b))
+            || (near(r.pose.x_cm, r.pose.y_cm, b) && near(d.x_cm, d.y_cm, a)),
+        "{r:?} {d:?}"
+    );
+    let mut buf = Vec::new();
+    let mut csv = brids_vision::CsvOut::new(
+        &mut buf,
+        std::path::Path::new("poses.csv"),
+        &brids_vision::output::POSES_HEADER,
+    )
+    .unwrap();
+    csv.track(0, &track).unwrap();
+    csv.finish().unwrap();
+    let text = String::from_utf8(buf).unwrap();
+    assert!(
+        text.contains(",robot,1,") && text.contains(",poor,tag,"),
+        "{text}"
+    );
+    assert!(text.lines().nth(1).unwrap().ends_with(" seen 2"), "{text}");
+    // One tag of id 1 and another robot's id 7 (not a tracked marker): Good, seen once.
+    let scene = brids_vision::Scene::from_poses(120.0, 90.0, &[a, b], &[1, 7], None);
+    let track = track_one(&scene, None);
+    let r = track
+        .objects
+        .iter()
+        .find(|o| o.object == Object::Robot(1))
+        .unwrap();
+    assert_eq!(r.pose.quality, Quality::Good);
+    assert!(matches!(
+        r.measured,
+        brids_vision::Measured::Tag { seen: 1, .. }
+    ));
+    assert!(track.duplicates.is_empty());
+}

@@ -199,6 +199,13 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
         publisher.as_mut(),
     )
     .with_context(|| format!("tracking {}", a.source))?;
+    for (marker, (frames, first)) in &sum.seen_twice {
+        eprintln!(
+            "warning: marker {marker} was seen more than once in {frames} frame(s), first in \
+             frame {first}: its pose there comes from the best-supported tag and is `poor` \
+             (detail `seen N`); is a second tag printed with its id?"
+        );
+    }
     outln!(
         "{} frames, {} rows → {}; robots seen by tag {} times, beetle good in {} frames",
         sum.frames,
