@@ -50,6 +50,7 @@ pub mod calibrate;
 pub mod lens_fit;
 pub use calibrate::{Calibrated, Reference};
 pub mod annotate;
+pub mod detections;
 pub mod output;
 pub use annotate::{annotate, annotate_tags};
 pub use output::{CameraFile, CsvOut};

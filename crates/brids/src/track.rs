@@ -41,9 +41,8 @@ pub struct TrackArgs {
     /// stream's own rate for a video].
     #[arg(long)]
     fps: Option<f64>,
-    /// Quad detection on the image shrunk by this factor (1 for small tags).
-    #[arg(long, default_value_t = 2.0)]
-    decimate: f32,
+    #[command(flatten)]
+    tags: TagFlags,
     /// A tag on the beetle (tag36h11 id): when seen it overrides the blob.
     #[arg(long)]
     beetle_tag: Option<u32>,
@@ -64,6 +63,84 @@ pub struct TrackArgs {
     #[cfg(feature = "v4l2")]
     #[command(flatten)]
     device: DeviceArgs,
+}
+
+/// The detector's settings (the library's own knobs), on `brids track` and `brids
+/// camera detect`; unset ones keep the command's defaults.
+#[derive(Debug, Clone, Args)]
+pub struct TagFlags {
+    /// Quad detection on the image shrunk by this factor, 1..=8 (1 for small tags)
+    /// [default: 2].
+    #[arg(long)]
+    decimate: Option<f32>,
+    /// Gaussian blur before quad detection, pixels, 0 for none [track: 0.8; detect: 0,
+    /// the reference binding's default].
+    #[arg(long)]
+    blur_sigma: Option<f32>,
+    /// Do not snap quad edges to strong gradients (on by default; improves corners).
+    #[arg(long)]
+    no_refine_edges: bool,
+    /// Bit errors the decoder may correct, 0..=3 [default: 1].
+    #[arg(long)]
+    max_hamming: Option<usize>,
+    /// The library's threads within one frame [default: 1].
+    #[arg(long)]
+    tag_threads: Option<usize>,
+    /// The tag family (tag36h11 is the one the synthetic camera draws and the rig uses).
+    #[arg(long, value_enum, default_value_t = Family::Tag36h11)]
+    family: Family,
+}
+
+/// A tag family `brids` detects.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Family {
+    /// AprilTag 36h11.
+    Tag36h11,
+}
+
+impl TagFlags {
+    /// `base` with the flags given.
+    fn apply(&self, base: brids_vision::TagSettings) -> brids_vision::TagSettings {
+        brids_vision::TagSettings {
+            decimate: self.decimate.unwrap_or(base.decimate),
+            sigma: self.blur_sigma.unwrap_or(base.sigma),
+            refine_edges: base.refine_edges && !self.no_refine_edges,
+            bits_corrected: self.max_hamming.unwrap_or(base.bits_corrected),
+            threads: self.tag_threads.unwrap_or(base.threads),
+        }
+    }
+}
+
+/// `brids camera detect`.
+#[derive(Debug, Args)]
+pub struct DetectArgs {
+    /// Frames: a folder of PNG/JPEG files, one file, a glob ("rec/*.png") or a video
+    /// file (decoded by ffmpeg).
+    source: String,
+    /// Where to write the detections; `-` (the default) is standard output.
+    #[arg(long, default_value = "-")]
+    out: PathBuf,
+    /// `csv` (header frame,family,id,u_px,v_px,c0_u_px,...,c3_v_px,margin,hamming) or
+    /// `json` (one object per detection and line).
+    #[arg(long, value_enum, default_value_t = DetectFormatArg::Csv)]
+    format: DetectFormatArg,
+    /// Also write every frame with its detections drawn into this folder.
+    #[arg(long)]
+    annotate: Option<PathBuf>,
+    /// Frames per second of an image sequence (frame numbers only; default 30).
+    #[arg(long)]
+    fps: Option<f64>,
+    #[command(flatten)]
+    tags: TagFlags,
+}
+
+/// `brids camera detect --format`.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DetectFormatArg {
+    /// CSV with a header.
+    Csv,
+    /// JSON lines.
+    Json,
 }
 
 /// `brids track /dev/videoN`'s camera settings.
@@ -110,6 +187,10 @@ pub enum Publish {
 /// `brids camera ...`.
 #[derive(Debug, Subcommand)]
 pub enum CameraCommand {
+    /// Every tag the detector finds, in pixels, with no calibration: one row per
+    /// detection (frame, family, id, centre, the four corners in the library's order,
+    /// decision margin, corrected bits), to check the detector and its settings first.
+    Detect(DetectArgs),
     /// Fit the pixel → cm homography and write it into a rig file's
     /// tracker.calibration (everything else in the file is kept as written).
     Calibrate {
@@ -177,7 +258,7 @@ pub fn track(a: TrackArgs) -> anyhow::Result<()> {
             ));
         }
     };
-    config.tags.decimate = a.decimate;
+    config.tags = a.tags.apply(config.tags);
     config.beetle_tag = a.beetle_tag;
     let mut tracker = Tracker::new(config)?;
     let mut source = open_source(&a, &mut tracker)?;
@@ -366,6 +447,7 @@ fn config_from_rig(path: &Path) -> anyhow::Result<(TrackerConfig, Option<Calibra
 /// Runs `brids camera ...`.
 pub fn camera(cmd: CameraCommand) -> anyhow::Result<()> {
     match cmd {
+        CameraCommand::Detect(a) => detect(a),
         CameraCommand::Calibrate {
             rig,
             frame,
@@ -471,5 +553,57 @@ fn print_calibration(cal: &Calibrated) -> anyhow::Result<()> {
     if !cal.used.is_empty() {
         outln!("reference tags used: {:?}", cal.used)?;
     }
+    Ok(())
+}
+
+/// Runs `brids camera detect`.
+pub fn detect(a: DetectArgs) -> anyhow::Result<()> {
+    use brids_vision::detections::{DetectFormat, detect_frames};
+    let offline = brids_vision::TagSettings {
+        sigma: 0.0,
+        ..brids_vision::TagSettings::default()
+    };
+    let mut detector = brids_vision::TagDetector::new(a.tags.apply(offline))?;
+    let mut source: Box<dyn FrameSource> = match video_path(&a.source) {
+        Some(path) => {
+            let settings = VideoSettings {
+                fps: a.fps,
+                ..VideoSettings::default()
+            };
+            Box::new(VideoSource::open(path, &settings)?)
+        }
+        None => Box::new(ImageSequence::open(&a.source, a.fps.unwrap_or(30.0))?),
+    };
+    let format = match a.format {
+        DetectFormatArg::Csv => DetectFormat::Csv,
+        DetectFormatArg::Json => DetectFormat::Json,
+    };
+    let to_stdout = a.out.as_os_str() == "-";
+    let mut out: Box<dyn std::io::Write> = if to_stdout {
+        Box::new(std::io::stdout().lock())
+    } else {
+        let f = std::fs::File::create(&a.out)
+            .with_context(|| format!("creating {}", a.out.display()))?;
+        Box::new(std::io::BufWriter::new(f))
+    };
+    let sum = detect_frames(
+        source.as_mut(),
+        &mut detector,
+        &mut out,
+        &a.out,
+        format,
+        a.annotate.as_deref(),
+    )?;
+    drop(out);
+    eprintln!(
+        "{} detections in {} frames{}",
+        sum.detections,
+        sum.frames,
+        if to_stdout {
+            String::new()
+        } else {
+            format!(" → {}", a.out.display())
+        }
+    );
     Ok(())
 }

@@ -378,3 +378,79 @@ fn a_lens_is_synthesised_calibrated_from_a_grid_into_a_rig_and_a_video_is_tracke
         text(&o)
     );
 }
+
+/// `brids camera detect` needs no calibration: on synthetic frames of two robots
+/// (markers 1 and 2) every frame gives rows for both tags, in the library's pixels,
+/// the header exactly as documented; JSON lines carry the same detections; detector
+/// settings out of range are refused naming the field.
+#[test]
+fn detect_lists_every_tag_in_pixels_without_a_calibration() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |p: &str| dir.path().join(p).display().to_string();
+    let o = brids(&[
+        "camera",
+        "synth",
+        "--out",
+        &d("syn"),
+        "--frames",
+        "3",
+        "--seed",
+        "5",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = brids(&[
+        "camera",
+        "detect",
+        &d("syn/frames"),
+        "--annotate",
+        &d("ann"),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let csv = String::from_utf8(o.stdout.clone()).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "frame,family,id,u_px,v_px,c0_u_px,c0_v_px,c1_u_px,c1_v_px,c2_u_px,c2_v_px,\
+         c3_u_px,c3_v_px,margin,hamming"
+    );
+    let rows: Vec<Vec<&str>> = lines[1..].iter().map(|l| l.split(',').collect()).collect();
+    for f in ["frame_00000.png", "frame_00001.png", "frame_00002.png"] {
+        let ids: Vec<&str> = rows.iter().filter(|r| r[0] == f).map(|r| r[2]).collect();
+        assert_eq!(ids, ["1", "2"], "{f}: {csv}");
+    }
+    for r in &rows {
+        assert_eq!(r.len(), 15);
+        assert_eq!(r[1], "tag36h11");
+        // The centre lies inside the corners' box.
+        let v: Vec<f64> = r[3..13].iter().map(|x| x.parse().unwrap()).collect();
+        let us = [v[2], v[4], v[6], v[8]];
+        assert!(us.iter().cloned().fold(f64::MAX, f64::min) < v[0]);
+        assert!(us.iter().cloned().fold(f64::MIN, f64::max) > v[0]);
+    }
+    assert!(
+        text(&o).contains("6 detections in 3 frames"),
+        "{}",
+        text(&o)
+    );
+    assert!(dir.path().join("ann/frame_00002.png").is_file());
+    let o = brids(&[
+        "camera",
+        "detect",
+        &d("syn/frames"),
+        "--format",
+        "json",
+        "--out",
+        &d("d.jsonl"),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let json = std::fs::read_to_string(dir.path().join("d.jsonl")).unwrap();
+    assert_eq!(json.lines().count(), 6);
+    assert!(
+        json.lines()
+            .all(|l| l.starts_with("{\"frame\":\"frame_0000")),
+        "{json}"
+    );
+    let o = brids(&["camera", "detect", &d("syn/frames"), "--max-hamming", "4"]);
+    assert!(!o.status.success());
+    assert!(text(&o).contains("bits_corrected"), "{}", text(&o));
+}
