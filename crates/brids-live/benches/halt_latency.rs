@@ -19,6 +19,8 @@ mod fake_lab_rig;
 #[allow(dead_code)]
 #[path = "../tests/support/halt_faults.rs"]
 mod halt_faults;
+#[path = "../tests/support/small_disk.rs"]
+mod small_disk;
 
 use halt_faults::{Fault, Timing};
 use std::time::Duration;

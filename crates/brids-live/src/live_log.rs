@@ -241,6 +241,24 @@ impl LiveLog {
         self.writer.drain(limit)
     }
 
+    /// The writer thread's first error (a write failed: a full disk; the file or its
+    /// directory removed) and the instant the thread found it, if any: the next
+    /// [`LiveLog::record`] fails with it, and the live world checks it every
+    /// `world::GUARD_EVERY` (a failed log halts the robots then, not at the next
+    /// record).
+    pub fn failure(&self) -> Option<(String, std::time::Instant)> {
+        self.writer.failed_at()
+    }
+
+    /// The error the next [`LiveLog::record`] would fail with, if the writer thread
+    /// has failed.
+    pub fn check(&self) -> Result<(), LiveError> {
+        match self.writer.failure() {
+            Some(e) => Err(LiveError::io(self.name.clone(), std::io::Error::other(e))),
+            None => Ok(()),
+        }
+    }
+
     /// How far its writer thread is, for [`crate::halt::HaltHandle::drain_log`].
     pub(crate) fn progress(&self) -> crate::log_writer::Progress {
         self.writer.progress()

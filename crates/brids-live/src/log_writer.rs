@@ -68,6 +68,10 @@ pub(crate) struct FileTarget {
     pub path: PathBuf,
 }
 
+/// The thread's first error and when it came (a write failed, the path was found
+/// gone), shared with the log's handle.
+type Flag = Arc<Mutex<Option<(String, Instant)>>>;
+
 /// The handle the log holds.
 pub(crate) struct Writer {
     tx: Option<SyncSender<Line>>,
@@ -75,7 +79,7 @@ pub(crate) struct Writer {
     /// after its failure).
     sent: Arc<AtomicU64>,
     written: Arc<AtomicU64>,
-    failed: Arc<Mutex<Option<String>>>,
+    failed: Flag,
     thread: Option<JoinHandle<Box<dyn Write + Send>>>,
     done: Option<Receiver<()>>,
 }
@@ -113,6 +117,11 @@ impl Writer {
 
     /// The thread's first error, if any.
     pub fn failure(&self) -> Option<String> {
+        self.failed_at().map(|(e, _)| e)
+    }
+
+    /// The thread's first error and the instant it found it, if any.
+    pub fn failed_at(&self) -> Option<(String, Instant)> {
         self.failed
             .lock()
             .unwrap_or_else(|p| p.into_inner())
@@ -186,9 +195,9 @@ impl Drop for Writer {
     }
 }
 
-fn fail(flag: &Mutex<Option<String>>, e: String) {
+fn fail(flag: &Mutex<Option<(String, Instant)>>, e: String) {
     let mut f = flag.lock().unwrap_or_else(|p| p.into_inner());
-    f.get_or_insert(e);
+    f.get_or_insert((e, Instant::now()));
 }
 
 /// Where the thread writes, and how far its file holds whole lines.
@@ -251,7 +260,7 @@ fn write_lines(
     rx: Receiver<Line>,
     out: Box<dyn Write + Send>,
     file: Option<FileTarget>,
-    flag: &Mutex<Option<String>>,
+    flag: &Mutex<Option<(String, Instant)>>,
     written: &AtomicU64,
 ) -> Box<dyn Write + Send> {
     let whole_len = file

@@ -103,6 +103,14 @@ impl PoseBoard {
         }
     }
 
+    /// The capture time of the newest good pose the board holds, of any robot or the
+    /// beetle (`None` before the first): a later value means a new frame came.
+    pub fn newest_capture(&self) -> Option<Instant> {
+        (self.robots.iter().chain(std::iter::once(&self.beetle)))
+            .filter_map(|s| s.captured)
+            .max()
+    }
+
     /// The latest good pose of robot `index` (rig order).
     pub fn robot(&self, index: usize) -> Option<Pose> {
         self.robots.get(index).and_then(|s| s.pose)
@@ -249,5 +257,26 @@ mod tests {
         let (robots, beetle) = b.views(epoch, &[None]);
         assert!((robots[0].last_pose_s.unwrap() - 0.25).abs() < 1e-9);
         assert!((beetle.last_pose_s.unwrap() - 0.31).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_newest_capture_moves_only_with_a_newer_good_pose() {
+        let epoch = Instant::now();
+        let ms = |m: u64| epoch + Duration::from_millis(m);
+        let mut b = PoseBoard::new(vec![(1, 11), (2, 12)], 0);
+        assert_eq!(b.newest_capture(), None);
+        b.update(&[captured_at(11, 10.0, ms(100), ms(90))]);
+        b.update(&[captured_at(0, 50.0, ms(110), ms(120))]);
+        // The newest of robot 1's 90 ms and the beetle's 120 ms.
+        assert_eq!(b.newest_capture(), Some(ms(120)));
+        // An older capture (robot 2 at 100 ms) and a poor pose do not move it.
+        b.update(&[captured_at(12, 20.0, ms(130), ms(100))]);
+        b.update(&[Received {
+            captured: ms(200),
+            ..received(11, 30.0, Quality::Poor, ms(200))
+        }]);
+        assert_eq!(b.newest_capture(), Some(ms(120)));
+        b.update(&[captured_at(12, 21.0, ms(140), ms(133))]);
+        assert_eq!(b.newest_capture(), Some(ms(133)));
     }
 }

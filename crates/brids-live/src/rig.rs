@@ -25,6 +25,30 @@ pub enum DriverKind {
     Epuck2Wifi,
 }
 
+/// When the host loop's control period starts (the rig's `control_pace`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pace {
+    /// Every `1 / control_rate_hz` experiment seconds, whatever the tracker does (the
+    /// default): the newest pose waits up to one period for its command.
+    #[default]
+    Tick,
+    /// As soon as the tracker delivers a pose captured after the newest one the last
+    /// period read (a new camera frame), but no sooner than `1.2 /
+    /// safety.max_commands_per_s` after the last period's start, so that the rate
+    /// limiter does not hold a period's commands back (`world::FRAME_FLOOR_MARGIN`); `1 / control_rate_hz` after the
+    /// last start at the latest (a tracker that stops still gets its periods, and its
+    /// stale rule). At most one period per frame.
+    Frames,
+}
+
+impl Pace {
+    /// Whether this is the default, [`Pace::Tick`].
+    pub fn is_tick(&self) -> bool {
+        *self == Pace::Tick
+    }
+}
+
 /// One `[[robot]]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -166,8 +190,12 @@ pub enum TableHand {
 pub struct RigFile {
     /// The arena file, relative to the rig file's folder.
     pub arena: PathBuf,
-    /// Host control loop rate, Hz.
+    /// Host control loop rate, Hz: with [`Pace::Frames`] the longest a period waits
+    /// for a new pose.
     pub control_rate_hz: f64,
+    /// When a control period starts (default [`Pace::Tick`]).
+    #[serde(default, skip_serializing_if = "Pace::is_tick")]
+    pub control_pace: Pace,
     /// Experiment seconds per wall-clock second (default 1: a real table). Only the fake
     /// lab can run faster than real time; it and the host loop both honour this value.
     #[serde(default = "default_time_scale")]

@@ -381,6 +381,49 @@ fn a_panic_on_the_control_path_stops_every_robot_and_pump() {
     assert_eq!(run.abort.detail, "a panic on the control path");
 }
 
+/// The live log's file system fills up (a tmpfs as root, else `/dev/full`): the step
+/// fails with the disk's error, every robot halted.
+#[test]
+fn a_full_log_disk_stops_every_robot_and_pump() {
+    let run = assert_stops(Fault::LogFull);
+    assert!(
+        run.abort.detail.contains("No space left on device"),
+        "{}",
+        run.abort.detail
+    );
+}
+
+/// The live log's directory is removed mid-episode: the writer finds its path gone.
+#[test]
+fn a_removed_log_directory_stops_every_robot_and_pump() {
+    let run = assert_stops(Fault::LogRemoved);
+    assert!(
+        run.abort.detail.contains("was removed"),
+        "{}",
+        run.abort.detail
+    );
+}
+
+/// Robot 1 (sercom) answers garbage: a failed link.
+#[test]
+fn a_robot_answering_garbage_stops_every_robot_and_pump() {
+    let run = assert_stops(Fault::Garbage);
+    assert!(
+        run.abort.detail.starts_with("robot 1"),
+        "{}",
+        run.abort.detail
+    );
+}
+
+/// The tracker's frames come 1 s late with their old capture times: stale by capture
+/// age (the rig's limit 500 ms), although frames keep arriving.
+#[test]
+fn frames_a_second_late_stop_every_robot_and_pump_by_their_capture_age() {
+    let run = assert_stops(Fault::LateFrames);
+    // Stopped after the frames fell behind, not before.
+    assert!(run.delays[0][0] > 0.0, "{:?}", run.delays);
+}
+
 /// Draws every robot seen as one bright pixel per robot in the top row.
 struct Dots;
 impl brids_live::fake_lab::camera::FrameRenderer for Dots {

@@ -18,6 +18,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 #[path = "live_world/faults.rs"]
 mod faults;
+#[path = "live_world/pacing.rs"]
+mod pacing;
 mod support;
 use support::shared_log::SharedLog;
 use support::table::FakeTable;
@@ -25,6 +27,11 @@ use support::table::FakeTable;
 const SCALE: f64 = 20.0;
 
 fn rig(ports: &[String]) -> Rig {
+    Rig::from_str(&rig_text(ports), "test rig", Path::new(".")).unwrap()
+}
+
+/// The test rig's text: `ports`' robots on sercom, a JSON tracker, at [`SCALE`].
+fn rig_text(ports: &[String]) -> String {
     let arena = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/arena_v1.toml");
     let mut text = format!(
         "arena = {:?}\ncontrol_rate_hz = 10.0\ntime_scale = {SCALE}\n",
@@ -54,7 +61,7 @@ min_beetle_distance_cm = 5.0
 platform_margin_cm = 5.0
 max_commands_per_s = 20.0
 "#;
-    Rig::from_str(&text, "test rig", Path::new(".")).unwrap()
+    text
 }
 
 struct Lab {

@@ -281,6 +281,7 @@ fn options(a: &FakeLabArgs) -> anyhow::Result<FakeLabOptions> {
             turned_marker: (a.turned_marker.as_deref())
                 .map(parse_turned_marker)
                 .transpose()?,
+            late: None,
         },
         robots_at_placement: if a.keep_robots {
             RobotsAtPlacement::Stay
@@ -288,6 +289,7 @@ fn options(a: &FakeLabArgs) -> anyhow::Result<FakeLabOptions> {
             RobotsAtPlacement::ToStart
         },
         silent: None,
+        garbled: None,
         motor_fault: a
             .motor_fault
             .as_deref()

@@ -61,6 +61,21 @@ pub struct Silent {
     pub until_s: Option<f64>,
 }
 
+/// A sercom robot whose link answers garbage from `from_s` (experiment s) on: every
+/// line still takes effect, and is answered with bytes that are no sercom reply (a
+/// corrupted link, a firmware gone wrong). The host's driver refuses the reply and the
+/// guard stops everything.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Garbled {
+    /// The robot (index in the rig's robot list, 0-based; a sercom robot).
+    pub robot: usize,
+    /// From this experiment time, s.
+    pub from_s: f64,
+}
+
+/// What a garbled robot answers to every line.
+pub const GARBAGE: &str = "#\x07garbage~\r\n";
+
 /// A robot whose motors do not do what the host commands (for the motion check,
 /// docs/LIVE.md): its link answers as usual.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -92,6 +107,7 @@ pub struct Lab {
     events: VecDeque<Event>,
     placements: Vec<Placement>,
     silent: Option<Silent>,
+    garbled: Option<Garbled>,
     motor_fault: Option<MotorFault>,
 }
 
@@ -112,6 +128,7 @@ impl Lab {
             events: VecDeque::new(),
             placements: Vec::new(),
             silent: None,
+            garbled: None,
             motor_fault: None,
         })
     }
@@ -124,6 +141,11 @@ impl Lab {
     /// Makes a robot stop answering (see [`Silent`]); `None`: every robot answers.
     pub fn silence(&mut self, silent: Option<Silent>) {
         self.silent = silent;
+    }
+
+    /// Makes a sercom robot answer garbage (see [`Garbled`]); `None`: none does.
+    pub fn garble(&mut self, garbled: Option<Garbled>) {
+        self.garbled = garbled;
     }
 
     /// Whether robot `k` is silent now.
@@ -171,6 +193,13 @@ impl Lab {
         self.apply(k, action);
         if self.is_silent(k) {
             return String::new();
+        }
+        let now_s = self.world.clock_s();
+        if self
+            .garbled
+            .is_some_and(|g| g.robot == k && now_s >= g.from_s)
+        {
+            return GARBAGE.to_string();
         }
         reply
     }
@@ -280,6 +309,24 @@ mod tests {
         let traits = vec![brids_sim::BeetleTraits::typical(params.beetle()); 2];
         let world = PhysicalWorld::new(Arena::v1(), params, 2, traits, 1).unwrap();
         Lab::new(world, &pump, RobotsAtPlacement::ToStart).unwrap()
+    }
+
+    #[test]
+    fn a_garbled_robot_answers_garbage_from_its_time_on_and_still_obeys() {
+        let mut lab = lab(0.0, PumpCommand::default());
+        lab.garble(Some(Garbled {
+            robot: 0,
+            from_s: 1.0,
+        }));
+        assert_eq!(lab.sercom_line(0, "D,500,500"), "d\r\n");
+        lab.advance(1.0);
+        assert_eq!(lab.sercom_line(0, "S"), GARBAGE);
+        // The other robot answers as ever; the garbled one's stop took effect.
+        assert_eq!(lab.sercom_line(1, "S"), "s\r\n");
+        let last = lab.events().iter().rfind(|e| e.robot == 0).unwrap();
+        assert_eq!((last.t_s, last.action), (1.0, Action::Stop));
+        // No sercom reply: it starts with no letter.
+        assert!(crate::sercom::parse_reply(GARBAGE.trim_end()).is_err());
     }
 
     #[test]

@@ -63,6 +63,9 @@ pub struct FakeLabOptions {
     pub robots_at_placement: RobotsAtPlacement,
     /// A robot that stops answering at some time (default none; see [`lab::Silent`]).
     pub silent: Option<lab::Silent>,
+    /// A sercom robot that answers garbage from some time on (default none; see
+    /// [`lab::Garbled`]).
+    pub garbled: Option<lab::Garbled>,
     /// A robot whose motors are swapped or dead (default none; see [`lab::MotorFault`]).
     pub motor_fault: Option<lab::MotorFault>,
 }
@@ -77,6 +80,7 @@ impl Default for FakeLabOptions {
             tracker: TrackerSettings::default(),
             robots_at_placement: RobotsAtPlacement::ToStart,
             silent: None,
+            garbled: None,
             motor_fault: None,
         }
     }
@@ -179,6 +183,7 @@ impl FakeLab {
         let world = world(&rig.arena, rig.file.robot.len(), &options)?;
         let mut lab = Lab::new(world, &rig.file.pump, options.robots_at_placement)?;
         lab.silence(options.silent);
+        lab.garble(options.garbled);
         lab.set_motor_fault(options.motor_fault);
         let mut rig_file = rig.file.clone();
         let base = rig_path.parent().unwrap_or(Path::new("."));
@@ -454,6 +459,7 @@ fn option_problems(
     let n = rig.file.robot.len();
     for (what, robot) in [
         ("silent robot", options.silent.map(|s| s.robot)),
+        ("garbled robot", options.garbled.map(|g| g.robot)),
         ("motor fault of robot", options.motor_fault.map(|f| f.robot)),
         (
             "turned marker of robot",
@@ -465,6 +471,18 @@ fn option_problems(
         {
             problems.push(format!("{what} {k}: the rig has {n} robots"));
         }
+    }
+    if let Some(g) = options.garbled
+        && rig
+            .file
+            .robot
+            .get(g.robot)
+            .is_some_and(|r| r.driver != DriverKind::Sercom)
+    {
+        problems.push(format!(
+            "garbled robot {}: only a sercom robot answers garbage",
+            g.robot
+        ));
     }
     if let Some(s) = options.silent
         && let Some(until_s) = s.until_s

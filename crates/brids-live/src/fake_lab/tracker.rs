@@ -23,6 +23,17 @@ pub struct Missing {
     pub for_s: f64,
 }
 
+/// A tracker that falls behind: every frame captured from `from_s` (experiment s) on
+/// is sent `by_s` later than the others (on top of the latency), carrying its capture
+/// time (JSON lines' `t`; TUIO has none, and its late frames look fresh).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Late {
+    /// From this experiment time, s.
+    pub from_s: f64,
+    /// How much later, s.
+    pub by_s: f64,
+}
+
 /// A robot whose marker is mounted turned on it: the tracker sees its heading
 /// `by_rad` counter-clockwise of the robot's forward (a marker glued on sideways,
 /// or a tracker that measures heading from another axis). Its position is true.
@@ -81,6 +92,8 @@ pub struct TrackerSettings {
     pub misplaced: Option<Misplaced>,
     /// A robot whose marker is mounted turned (default none).
     pub turned_marker: Option<TurnedMarker>,
+    /// Frames sent late from some time on (default none).
+    pub late: Option<Late>,
 }
 
 impl Default for TrackerSettings {
@@ -94,6 +107,7 @@ impl Default for TrackerSettings {
             missing: None,
             misplaced: None,
             turned_marker: None,
+            late: None,
         }
     }
 }
@@ -112,6 +126,11 @@ impl TrackerSettings {
             ("position noise (cm)", self.position_noise_cm),
             ("heading noise (rad)", self.heading_noise_rad),
             ("latency (s)", self.latency_s),
+            (
+                "late frames' start (s)",
+                self.late.map_or(0.0, |l| l.from_s),
+            ),
+            ("late frames' delay (s)", self.late.map_or(0.0, |l| l.by_s)),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 p.push(format!("{name} {v}: must be 0 or more"));
@@ -243,10 +262,13 @@ impl TrackerSim {
             self.capture(world, now);
         }
         let mut out = Vec::new();
+        let s = &self.settings;
+        let delay =
+            |t_s: f64| s.latency_s + s.late.filter(|l| t_s >= l.from_s).map_or(0.0, |l| l.by_s);
         while self
             .queue
             .front()
-            .is_some_and(|f| f.t_s + self.settings.latency_s <= now + 1e-9)
+            .is_some_and(|f| f.t_s + delay(f.t_s) <= now + 1e-9)
         {
             out.extend(self.queue.pop_front());
         }
@@ -386,6 +408,32 @@ mod tests {
         );
         w.advance(0.25);
         assert_eq!(t.poll(&w)[0].fseq, 2);
+    }
+
+    #[test]
+    fn frames_from_the_late_start_on_come_late_with_their_capture_times() {
+        let mut w = world();
+        let settings = TrackerSettings {
+            rate_hz: 4.0,
+            late: Some(Late {
+                from_s: 0.5,
+                by_s: 1.0,
+            }),
+            ..TrackerSettings::default()
+        };
+        let mut t = TrackerSim::new(settings, vec![10, 11], 7, 1);
+        let mut got = Vec::new();
+        // Every 0.25 s a frame is captured; those of 0 and 0.25 s come at once, those
+        // of 0.5 s and later 1 s after their capture: (arrival, capture) pairs.
+        for k in 0..8 {
+            got.extend(t.poll(&w).iter().map(|f| (f64::from(k) * 0.25, f.t_s)));
+            w.advance(0.25);
+        }
+        assert_eq!(
+            got,
+            [(0.0, 0.0), (0.25, 0.25), (1.5, 0.5), (1.75, 0.75)],
+            "the frame of 1 s comes at 2 s, after the last poll"
+        );
     }
 
     #[test]

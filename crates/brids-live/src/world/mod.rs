@@ -41,7 +41,7 @@ use crate::operator::{
 use crate::placement::Placement;
 use crate::pose_board::PoseBoard;
 use crate::pose_source::PoseSource;
-use crate::rig::Rig;
+use crate::rig::{Pace, Rig};
 use crate::safety::{Event, Limits, RateLimiter, Urgency};
 use crate::travel::{Phase, RobotTravel, Travel};
 use brids_env::{
@@ -61,6 +61,13 @@ const LOG_DRAIN: Duration = Duration::from_millis(500);
 /// broken just after a period's check stops everything within this, not a period
 /// later (100 ms at the rigs' 10 Hz).
 pub const GUARD_EVERY: Duration = Duration::from_millis(10);
+
+/// With [`Pace::Frames`], a period starts no sooner than this many
+/// `1 / safety.max_commands_per_s` after the last one began: the rate limiter stamps a
+/// command when it is sent, a little after its period began, and a period whose work
+/// before its commands is shorter than the last one's would otherwise have them held
+/// back.
+pub const FRAME_FLOOR_MARGIN: f64 = 1.2;
 
 /// How long a reset waits for a good pose of every robot and the beetle captured after
 /// the placement was confirmed, wall s.
@@ -105,7 +112,12 @@ pub struct LiveParts {
 struct Episode {
     guard: Guard,
     clock: Clock,
+    /// When the next period is due at the latest.
     next_tick: Instant,
+    /// When the last period started, and the newest capture on the board then
+    /// ([`Pace::Frames`]: a period starts for a pose captured after it).
+    last_start: Instant,
+    seen: Option<Instant>,
     /// The last periods' lateness.
     lateness: Lateness,
     iteration: u32,
@@ -137,6 +149,8 @@ pub struct LiveWorld {
     markers: Vec<(u32, u32)>,
     beetle_marker: u32,
     period_s: f64,
+    /// When a period starts: on its tick, or as new poses come.
+    pace: Pace,
     time_scale: f64,
     max_commands_per_s: f64,
     limiter: RateLimiter,
@@ -209,6 +223,7 @@ impl LiveWorld {
             markers: f.robot.iter().map(|r| (r.id, r.marker_id)).collect(),
             beetle_marker: f.beetle.marker_id,
             period_s: 1.0 / f.control_rate_hz,
+            pace: f.control_pace,
             time_scale: f.time_scale,
             max_commands_per_s: f.safety.max_commands_per_s,
             limiter: RateLimiter::new(n, f.safety.max_commands_per_s),
@@ -369,37 +384,73 @@ impl LiveWorld {
         }))
     }
 
-    /// Waits for the next control period's tick, reading the tracker and checking the
-    /// safety rules every [`GUARD_EVERY`] meanwhile ([`LiveWorld::guard_tick`]): a
-    /// stale pose, a robot too close or off the platform, a signal is stopped within
-    /// that time (plus the tracker's frame), not a whole period later. A period the
-    /// loop reaches more than one control period after its tick is logged (`late`),
-    /// the first of a burst told to the console; persistently late ones abort the
-    /// episode ([`crate::lateness`]). Not while paused (nothing moves).
+    /// Waits for the next control period ([`LiveWorld::wait_period`]), reading the
+    /// tracker and checking the safety rules every [`GUARD_EVERY`] meanwhile
+    /// ([`LiveWorld::guard_tick`]): a stale pose, a robot too close or off the
+    /// platform, a signal is stopped within that time (plus the tracker's frame), not a
+    /// whole period later. A period the loop reaches more than one control period after
+    /// its tick (the latest it was due) is logged (`late`), the first of a burst told
+    /// to the console; persistently late ones abort the episode ([`crate::lateness`]).
+    /// Not while paused (nothing moves).
     fn wait_tick(&mut self) -> Result<(), LiveError> {
         let wall_period = Duration::from_secs_f64(self.period_s / self.time_scale);
         let scale = self.time_scale;
         let arrived = Instant::now();
         let late_s =
             (arrived.saturating_duration_since(self.episode()?.next_tick)).as_secs_f64() * scale;
-        loop {
-            let next = self.episode()?.next_tick;
-            let now = Instant::now();
-            if next <= now {
-                break;
-            }
-            std::thread::sleep((next - now).min(GUARD_EVERY));
-            if Instant::now() < next {
-                self.guard_tick()?;
-            }
-        }
+        let with_frame = self.wait_period()?;
+        let now = Instant::now();
         let ep = self.episode()?;
-        ep.next_tick = (ep.next_tick + wall_period).max(Instant::now());
+        ep.next_tick = if with_frame {
+            now + wall_period
+        } else {
+            (ep.next_tick + wall_period).max(now)
+        };
+        ep.last_start = now;
+        ep.seen = ep.guard.board().newest_capture();
         if ep.paused {
             return Ok(());
         }
         let verdict = ep.lateness.record(late_s);
         self.late(verdict)
+    }
+
+    /// Waits until the next period is due, checking the guard meanwhile: its tick; or,
+    /// with [`Pace::Frames`], before it, a pose captured after the newest the last
+    /// period saw, once `1 / max_commands_per_s` has passed since that period began
+    /// (× [`FRAME_FLOOR_MARGIN`]; the tracker is then polled with a wait, so a frame
+    /// starts its period as it comes). Returns whether a new pose started it before its tick.
+    fn wait_period(&mut self) -> Result<bool, LiveError> {
+        let frames = self.pace == Pace::Frames;
+        let floor =
+            Duration::from_secs_f64(FRAME_FLOOR_MARGIN / self.max_commands_per_s / self.time_scale);
+        loop {
+            let ep = self.episode()?;
+            let (next, now) = (ep.next_tick, Instant::now());
+            if next <= now {
+                return Ok(false);
+            }
+            let wait = (next - now).min(GUARD_EVERY);
+            if !frames {
+                std::thread::sleep(wait);
+                if Instant::now() < next {
+                    self.guard_tick()?;
+                }
+                continue;
+            }
+            let earliest = ep.last_start + floor;
+            let fresh = ep.guard.board().newest_capture() > ep.seen;
+            if fresh && now >= earliest {
+                return Ok(true);
+            }
+            // A new pose before the earliest start: wait for that instant only.
+            let wait = if fresh {
+                wait.min(earliest - now)
+            } else {
+                wait
+            };
+            self.guard_tick_waiting(wait)?;
+        }
     }
 
     /// The next period is due now: the robots stood still since the last one (the
@@ -447,22 +498,30 @@ impl LiveWorld {
     /// everything and aborts the episode. While paused a silent link is marked down
     /// instead ([`Guard::tick_paused`]).
     fn guard_tick(&mut self) -> Result<(), LiveError> {
+        self.guard_tick_waiting(Duration::ZERO)
+    }
+
+    /// [`LiveWorld::guard_tick`], the tracker polled with a wait of up to `wait` for
+    /// its first pose.
+    fn guard_tick_waiting(&mut self, wait: Duration) -> Result<(), LiveError> {
         self.episode()?;
         let ep = self.ep.as_mut().expect("checked above");
         let mut refs = driver_refs(&mut self.parts.drivers);
         let source = self.parts.source.as_mut();
         let (mut tick, silent) = if ep.paused {
-            ep.guard.tick_paused(source, &mut refs, Duration::ZERO)?
+            ep.guard.tick_paused(source, &mut refs, wait)?
         } else {
-            (
-                ep.guard.tick(source, &mut refs, Duration::ZERO)?,
-                Vec::new(),
-            )
+            (ep.guard.tick(source, &mut refs, wait)?, Vec::new())
         };
         if self.parts.interrupt.load(Ordering::SeqCst) {
             tick = ep.guard.event(Event::Signal, &mut refs);
         }
         drop(refs);
+        if let Some(log) = &self.parts.log {
+            // A log that can no longer be written (a full disk, its directory gone)
+            // halts now, not at the next record.
+            log.check()?;
+        }
         if let Some((k, how)) = self.parts.halt.unwell().into_iter().next() {
             // A link thread that died or hangs: nothing may move on a rig with it.
             let t_s = self.host_s();
@@ -850,6 +909,12 @@ fn halt_records(report: &HaltReport) -> Vec<crate::live_log::RobotHaltRecord> {
 }
 
 impl LiveWorld {
+    /// The live log's writer thread's first error and the instant it found it, if
+    /// any ([`LiveLog::failure`]).
+    pub fn log_failure(&self) -> Option<(String, Instant)> {
+        self.parts.log.as_ref().and_then(LiveLog::failure)
+    }
+
     /// A handle that halts this world's robots from any thread (a signal handler).
     pub fn halt_handle(&self) -> HaltHandle {
         self.parts.halt.clone()
@@ -950,9 +1015,12 @@ impl LiveWorld {
         self.limiter = RateLimiter::new(n, self.max_commands_per_s);
         self.travel.forget_ways();
         let clock = Clock::start(self.time_scale);
+        let seen = board.newest_capture();
         self.ep = Some(Episode {
             guard: Guard::start(self.limits, board),
             next_tick: Instant::now(),
+            last_start: Instant::now(),
+            seen,
             lateness: Lateness::new(self.period_s),
             clock,
             iteration: 0,

@@ -5,6 +5,7 @@
 //! are in crates/brids/tests/live_cli.rs; the latencies over 20 trials each are the
 //! `halt_latency` bench.
 
+use super::support::small_disk::SmallDisk;
 use super::*;
 use brids_live::live_log::LiveLog;
 use brids_live::operator::{Console, ConsoleEvent, ConsoleView, OperatorCommand, PlainConsole};
@@ -74,34 +75,6 @@ fn whole_records(text: &str) -> Vec<serde_json::Value> {
     text.lines()
         .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("torn line {l:?}: {e}")))
         .collect()
-}
-
-/// A 64 KiB tmpfs mounted on a fresh directory (root only), unmounted when dropped.
-struct SmallDisk {
-    dir: tempfile::TempDir,
-    mounted: bool,
-}
-
-impl SmallDisk {
-    fn mount() -> SmallDisk {
-        let dir = tempfile::tempdir().unwrap();
-        let mounted = std::process::Command::new("mount")
-            .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
-            .arg(dir.path())
-            .status()
-            .is_ok_and(|s| s.success());
-        SmallDisk { dir, mounted }
-    }
-}
-
-impl Drop for SmallDisk {
-    fn drop(&mut self) {
-        if self.mounted {
-            let _ = std::process::Command::new("umount")
-                .arg(self.dir.path())
-                .status();
-        }
-    }
 }
 
 #[test]

@@ -9,11 +9,13 @@
 //! lab's clock divided by the time scale.
 
 use super::fake_lab_rig::*;
+use super::small_disk::SmallDisk;
 use brids_env::Environment;
 use brids_live::abort::{AbortKind, Aborted};
 use brids_live::fake_lab::FakeLabOptions;
-use brids_live::fake_lab::lab::{Lab, Silent};
-use brids_live::fake_lab::tracker::{Misplaced, Missing, SeenAt, TrackerSettings};
+use brids_live::fake_lab::lab::{Garbled, Lab, Silent};
+use brids_live::fake_lab::tracker::{Late, Misplaced, Missing, SeenAt, TrackerSettings};
+use brids_live::live_log::LiveLog;
 use brids_live::operator::{Console, ConsoleEvent, ConsoleView, OperatorCommand};
 use brids_live::rig::TimeoutConfig;
 use std::sync::Arc;
@@ -40,11 +42,23 @@ pub enum Fault {
     ConsoleFails,
     /// A panic on the control path (the console's next `show` panics).
     Panic,
+    /// The live log's file system fills up (a 64 KiB tmpfs, mostly taken; as root,
+    /// else the log is `/dev/full`): the writer thread's first failed write.
+    LogFull,
+    /// The live log's directory is removed 1 s into the episode: the writer thread
+    /// finds its path gone (it looks every 250 ms).
+    LogRemoved,
+    /// Robot 1 (sercom) answers garbage from `lab_s` on: the first command answered
+    /// so times out after `reply_ms` (the driver skips lines that are no reply).
+    Garbage,
+    /// The tracker (JSON lines, with capture times) sends every frame captured from
+    /// `lab_s` on 1 s late: the stale limit by capture age.
+    LateFrames,
 }
 
 impl Fault {
     /// Every fault, in the order the bench reports them.
-    pub const ALL: [Fault; 8] = [
+    pub const ALL: [Fault; 12] = [
         Fault::TrackerLosesRobot,
         Fault::OperatorStop,
         Fault::Interrupt,
@@ -53,6 +67,10 @@ impl Fault {
         Fault::OffPlatform,
         Fault::ConsoleFails,
         Fault::Panic,
+        Fault::LogFull,
+        Fault::LogRemoved,
+        Fault::Garbage,
+        Fault::LateFrames,
     ];
 
     /// Its name in the bench's table and on its command line.
@@ -66,6 +84,10 @@ impl Fault {
             Fault::OffPlatform => "off_platform",
             Fault::ConsoleFails => "console_fails",
             Fault::Panic => "panic",
+            Fault::LogFull => "log_full",
+            Fault::LogRemoved => "log_removed",
+            Fault::Garbage => "garbage",
+            Fault::LateFrames => "late_frames",
         }
     }
 
@@ -73,13 +95,15 @@ impl Fault {
     /// aborts: [`FaultRun::abort`] then carries its text).
     pub fn kind(self) -> AbortKind {
         match self {
-            Fault::TrackerLosesRobot => AbortKind::StaleTracking,
+            Fault::TrackerLosesRobot | Fault::LateFrames => AbortKind::StaleTracking,
             Fault::OperatorStop => AbortKind::OperatorStop,
             Fault::Interrupt => AbortKind::Signal,
-            Fault::SilentLink => AbortKind::LinkFailed,
+            Fault::SilentLink | Fault::Garbage => AbortKind::LinkFailed,
             Fault::TooClose => AbortKind::TooCloseToBeetle,
             Fault::OffPlatform => AbortKind::OffPlatform,
-            Fault::ConsoleFails | Fault::Panic => AbortKind::Other,
+            Fault::ConsoleFails | Fault::Panic | Fault::LogFull | Fault::LogRemoved => {
+                AbortKind::Other
+            }
         }
     }
 }
@@ -122,6 +146,9 @@ pub fn run(fault: Fault, t: Timing) -> FaultRun {
             host_side(fault, t)
         }
         Fault::SilentLink => silent_link(t),
+        Fault::LogFull | Fault::LogRemoved => log_fault(fault, t),
+        Fault::Garbage => garbage(t),
+        Fault::LateFrames => late_frames(t),
         Fault::TooClose => misplaced(t, SeenAt::Beetle),
         Fault::OffPlatform => misplaced(
             t,
@@ -145,7 +172,12 @@ fn options(t: Timing) -> FakeLabOptions {
 /// timeouts (`reply_ms`, `tracking_stale_ms`) in s. The world ends (and halts once
 /// more) after the lab stopped recording.
 fn lab_fault(options: FakeLabOptions) -> (Aborted, Lab, TimeoutConfig) {
-    let mut lab = Running::start("tuio_udp", TUIO_CAL, options);
+    lab_fault_on("tuio_udp", TUIO_CAL, options)
+}
+
+/// [`lab_fault`] with the tracker `source` and its calibration `cal`.
+fn lab_fault_on(source: &str, cal: &str, options: FakeLabOptions) -> (Aborted, Lab, TimeoutConfig) {
+    let mut lab = Running::start(source, cal, options);
     let timeouts = lab.rig.file.timeouts.clone();
     let mut world = live_world(&mut lab, None, Arc::new(AtomicBool::new(false)));
     let abort = abort_of(world.step(&[0, 12]));
@@ -165,10 +197,16 @@ fn tracker_loses_robot(t: Timing) -> FaultRun {
         ..TrackerSettings::default()
     };
     let (abort, lab, timeouts) = lab_fault(options);
+    stale_after(abort, lab, &timeouts, t)
+}
+
+/// The delays of a run whose tracker stopped delivering fresh frames of robot 1 at
+/// `lab_s`, from the stale limit on the lab's clock: the last fresh frame was captured
+/// within one frame period before `lab_s` (the earliest such instant: a latency
+/// measured from it is never too short; TUIO's poses are aged from their arrival,
+/// later still), plus `tracking_stale_ms`.
+fn stale_after(abort: Aborted, lab: Lab, timeouts: &TimeoutConfig, t: Timing) -> FaultRun {
     let stale_s = timeouts.tracking_stale_ms as f64 / 1000.0;
-    // The limit on the lab's clock: the robot's last frame was captured within one
-    // frame period before `lab_s` (the earliest such instant: a latency measured from
-    // it is never too short; TUIO's poses are aged from their arrival, later still).
     let frame_s = 1.0 / TrackerSettings::default().rate_hz;
     let limit_s = t.lab_s - frame_s + stale_s * t.scale;
     let first = lab.events().partition_point(|e| e.clock_s < limit_s);
@@ -308,13 +346,20 @@ fn silent_link(t: Timing) -> FaultRun {
         }),
         ..options(t)
     };
+    unanswered(options, t)
+}
+
+/// A lab whose robot 1 leaves its commands from `lab_s` on unanswered (no reply, or
+/// none the driver takes): the first such command times out after `reply_ms`, the
+/// limit.
+fn unanswered(options: FakeLabOptions, t: Timing) -> FaultRun {
     let (abort, lab, timeouts) = lab_fault(options);
     let reply_s = timeouts.reply_ms as f64 / 1000.0;
     let unanswered = lab
         .events()
         .iter()
         .position(|e| e.robot == 0 && e.clock_s >= t.lab_s)
-        .expect("a command after the robot fell silent");
+        .expect("a command to robot 1 after its fault began");
     let limit_s = lab.events()[unanswered].clock_s + reply_s * t.scale;
     // The stops are looked for among the commands after the unanswered one, not from
     // the limit on: the lab stamps a command when it gets to it, so under load the
@@ -341,4 +386,87 @@ fn misplaced(t: Timing, at: SeenAt) -> FaultRun {
     let first = lab.events().partition_point(|e| e.clock_s < t.lab_s);
     let delays = stop_delays_s(&lab, first, t.lab_s, t.scale);
     FaultRun { abort, delays, lab }
+}
+
+/// The live log fills its file system, or its directory is removed `after_reset` into
+/// the episode; the delay counts from the instant the log's writer thread found it
+/// ([`brids_live::world::LiveWorld::log_failure`]).
+fn log_fault(fault: Fault, t: Timing) -> FaultRun {
+    let disk = SmallDisk::mount();
+    let run_dir = disk.dir.path().join("run");
+    std::fs::create_dir(&run_dir).unwrap();
+    let path = match fault {
+        Fault::LogFull if disk.mounted => {
+            // 56 of the 64 KiB taken: the reset's records fit, the episode's first
+            // second or two of poses and commands (about 6 KB/s at 1 ×) fill the rest.
+            std::fs::write(disk.dir.path().join("filler"), vec![0u8; 56 * 1024]).unwrap();
+            run_dir.join("live.jsonl")
+        }
+        // Not root (mount refused): every write to /dev/full fails with ENOSPC.
+        Fault::LogFull => std::path::PathBuf::from("/dev/full"),
+        _ => run_dir.join("live.jsonl"),
+    };
+    let mut lab = Running::start("tuio_udp", TUIO_CAL, options(t));
+    let host = Host {
+        console: None,
+        log: None,
+        interrupt: Arc::new(AtomicBool::new(false)),
+    };
+    let mut world = live_world_with(&mut lab, host, brids_sim::SimParams::default());
+    // Logged from the episode on: the reset stays clear of the fault.
+    world.set_log(LiveLog::append_to(&path, "live.jsonl").unwrap());
+    let remover = (fault == Fault::LogRemoved).then(|| {
+        let after = t.after_reset;
+        std::thread::spawn(move || {
+            std::thread::sleep(after);
+            std::fs::remove_dir_all(&run_dir).unwrap();
+        })
+    });
+    let abort = match world.step(&[0, 12]) {
+        Err(brids_live::LiveError::Aborted(a)) => *a,
+        Err(e) => other(format!("error: {e}")),
+        Ok(s) => panic!("the step went on: {:?}", s.status),
+    };
+    if let Some(r) = remover {
+        r.join().unwrap();
+    }
+    let (_, found) = world.log_failure().expect("the log's failure");
+    let from_s = lab.clock_at(found);
+    let lab = lab.finish();
+    drop(world);
+    drop(disk);
+    let first = lab.events().partition_point(|e| e.clock_s < from_s);
+    let delays = stop_delays_s(&lab, first, from_s, t.scale);
+    FaultRun { abort, delays, lab }
+}
+
+/// Robot 1 (sercom) answers garbage from `lab_s` on. The host's driver skips a line
+/// that is no reply (as it skips a late answer to a timed-out command) and waits on
+/// for the reply, so the first command answered with garbage times out after the
+/// rig's `reply_ms`: the limit, as for a silent link.
+fn garbage(t: Timing) -> FaultRun {
+    let options = FakeLabOptions {
+        garbled: Some(Garbled {
+            robot: 0,
+            from_s: t.lab_s,
+        }),
+        ..options(t)
+    };
+    unanswered(options, t)
+}
+
+/// The JSON tracker sends every frame captured from `lab_s` on 1 s late, with its
+/// capture time: the last frame on time was captured within a frame period before
+/// `lab_s`, and the stale limit counts from it, as for a robot lost.
+fn late_frames(t: Timing) -> FaultRun {
+    let mut options = options(t);
+    options.tracker = TrackerSettings {
+        late: Some(Late {
+            from_s: t.lab_s,
+            by_s: 1.0 * t.scale,
+        }),
+        ..TrackerSettings::default()
+    };
+    let (abort, lab, timeouts) = lab_fault_on("json_udp", CM_CAL, options);
+    stale_after(abort, lab, &timeouts, t)
 }

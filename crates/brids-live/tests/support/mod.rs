@@ -101,4 +101,5 @@ pub fn next(robot: &FakeRobot) -> String {
 pub mod fake_lab_rig;
 pub mod halt_faults;
 pub mod shared_log;
+pub mod small_disk;
 pub mod table;

@@ -53,6 +53,10 @@ pub struct State {
     pub garble_robot0: bool,
     /// When set, the tracker publishes nothing at all (a tracker that stopped).
     pub tracker_off: bool,
+    /// Wall ms between two frames of poses (0: every 2 ms, the table's step).
+    pub frame_ms: u64,
+    /// Frames of poses sent.
+    pub frames_sent: u64,
 }
 
 pub struct FakeTable {
@@ -204,6 +208,7 @@ fn world_thread(
         let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
         let start = Instant::now();
         let mut last = start;
+        let mut last_frame = start;
         while !stop.load(Ordering::SeqCst) {
             std::thread::sleep(Duration::from_millis(2));
             let now = Instant::now();
@@ -212,7 +217,13 @@ fn world_thread(
             let text = {
                 let mut s = state.lock().unwrap();
                 advance(&mut s, dt);
-                (!s.tracker_off).then(|| poses(&s, (now - start).as_secs_f64() * scale))
+                let due = now - last_frame >= Duration::from_millis(s.frame_ms);
+                let send = !s.tracker_off && due;
+                if send {
+                    last_frame = now;
+                    s.frames_sent += 1;
+                }
+                send.then(|| poses(&s, (now - start).as_secs_f64() * scale))
             };
             if let Some(text) = text {
                 let _ = socket.send_to(text.as_bytes(), tracker);
