@@ -18,6 +18,8 @@
 //!   period that first reads its poses has its command bytes. Printed per tracker
 //!   setting (the live one, [`TagSettings::live`], and the offline default) and pacing.
 
+#[path = "common/frames.rs"]
+mod frames;
 #[path = "../../brids-live/benches/common/period.rs"]
 mod period;
 
@@ -54,16 +56,7 @@ fn rig(w: u32, h: u32, tags: TagSettings) -> Rig {
     cfg.tags = tags;
     let mut seq = Sequence::new(spec, 42).unwrap();
     let bg = Background::from_image(&seq.background().unwrap());
-    let frames = (0..30)
-        .map(|_| {
-            let img = seq.next_frame().unwrap().0;
-            GrayFrame {
-                width_px: img.width(),
-                height_px: img.height(),
-                pixels: img.into_raw(),
-            }
-        })
-        .collect();
+    let frames = frames::gray_frames(&mut seq, 30);
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = listener.local_addr().unwrap();
     let source =

@@ -7,6 +7,13 @@
 //! period on its tick (`control_pace = "tick"`, 10 Hz) and once paced by the frames
 //! (`"frames"`).
 //!
+//! Two pictures: the fake lab's own (`drawn`: each frame drawn from the lab's world as
+//! it is, closed loop; its frame rate is what the drawing allows, 85 ms a frame on an
+//! idle core of this machine), and `pre-drawn`: 30 mild frames of a synthetic
+//! sequence drawn before the run and served by the fake camera in turn at its 30
+//! frames/s, whatever the lab's world does (open loop: the robots seen do not follow
+//! the commands; the path from frame to command is the same).
+//!
 //! Latency: from a frame's capture, the instant the fake camera has drawn it and its
 //! bytes go into the stream (the stream's own stamp is the view's instant before the
 //! drawing, which a real camera does not have), to each wheel command that acts on it:
@@ -16,8 +23,11 @@
 //!
 //! ```text
 //! cargo bench -p brids-vision --features apriltag --bench live_camera            # 40 s a pacing
-//! cargo bench -p brids-vision --features apriltag --bench live_camera -- --secs 20
+//! cargo bench -p brids-vision --features apriltag --bench live_camera -- --secs 20 --picture pre-drawn
 //! ```
+
+#[path = "common/frames.rs"]
+mod frames;
 
 use brids_env::Environment;
 use brids_geom::ActionSet;
@@ -31,7 +41,7 @@ use brids_live::rig::{Pace, Rig};
 use brids_live::rig_open;
 use brids_live::sercom::Battery;
 use brids_live::world::{LiveParts, LiveWorld};
-use brids_vision::{Conditions, FakeCameraSpec, RigCamera, fake_camera};
+use brids_vision::{Conditions, FakeCameraSpec, RigCamera, Sequence, SequenceSpec, fake_camera};
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -57,6 +67,38 @@ struct Taps {
 }
 
 type Shared = Arc<Mutex<Taps>>;
+
+/// Pictures drawn before the run, served in turn whatever the view.
+struct Replay {
+    frames: Vec<GrayFrame>,
+    next: usize,
+}
+
+impl FrameRenderer for Replay {
+    fn render(&mut self, _: &View) -> Result<GrayFrame, String> {
+        self.next += 1;
+        Ok(self.frames[self.next % self.frames.len()].clone())
+    }
+}
+
+/// 30 mild 1280 × 960 frames of a synthetic sequence (robots 1 and 2, the beetle),
+/// its background saved at `background`: a fake camera serving them.
+fn pre_drawn(background: &Path) -> FakeCamera {
+    let spec = SequenceSpec::new(1280, 960, Conditions::MILD).unwrap();
+    let px_to_cm = spec.camera.px_to_cm().unwrap().0;
+    let mut seq = Sequence::new(spec, 42).unwrap();
+    seq.background().unwrap().save(background).unwrap();
+    let frames = frames::gray_frames(&mut seq, 30);
+    FakeCamera {
+        renderer: Box::new(Replay { frames, next: 0 }),
+        px_to_cm,
+        distortion: None,
+        background: Some(background.to_path_buf()),
+        decimate: 2.0,
+        width_px: 1280,
+        height_px: 960,
+    }
+}
 
 /// The fake camera's renderer, noting when each frame is drawn.
 struct Drawn(Box<dyn FrameRenderer>, Shared);
@@ -149,12 +191,13 @@ struct Run {
     render_ms: (f64, f64),
     episodes: u32,
     aborts: Vec<String>,
+    /// How long the lab ran, wall s (the last step runs to its end past `secs`).
     secs: f64,
 }
 
-/// The fake lab with its camera on a thread, a live world paced by `pace` on it, run
-/// for `secs` wall s of episodes.
-fn run(pace: Pace, secs: f64) -> Run {
+/// The fake lab with its camera (`drawn`: its own pictures, else pre-drawn ones) on a
+/// thread, a live world paced by `pace` on it, run for `secs` wall s of episodes.
+fn run(pace: Pace, drawn: bool, secs: f64) -> Run {
     let dir = tempfile::tempdir().unwrap();
     let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
     let text = std::fs::read_to_string(configs.join("rig/fake-lab.toml"))
@@ -166,9 +209,13 @@ fn run(pace: Pace, secs: f64) -> Run {
     let rig_path = dir.path().join("rig.toml");
     std::fs::write(&rig_path, text).unwrap();
     let background = dir.path().join("background.png");
-    let mut spec = FakeCameraSpec::overhead((120.0, 90.0), (1280, 960), Conditions::MILD, 7);
-    spec.background = Some(&background);
-    let (cam, _) = fake_camera(&spec).unwrap();
+    let cam = if drawn {
+        let mut spec = FakeCameraSpec::overhead((120.0, 90.0), (1280, 960), Conditions::MILD, 7);
+        spec.background = Some(&background);
+        fake_camera(&spec).unwrap().0
+    } else {
+        pre_drawn(&background)
+    };
     let taps = Shared::default();
     let cam = FakeCamera {
         renderer: Box::new(Drawn(cam.renderer, taps.clone())),
@@ -188,6 +235,7 @@ fn run(pace: Pace, secs: f64) -> Run {
     rig.file.safety.max_commands_per_s = 40.0;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
+    let started = Instant::now();
     let lab_thread = std::thread::spawn(move || {
         lab.run(&flag, Some(Duration::from_secs_f64(secs + 60.0)))
             .unwrap();
@@ -212,6 +260,7 @@ fn run(pace: Pace, secs: f64) -> Run {
     drop(world);
     stop.store(true, Ordering::SeqCst);
     let lab = lab_thread.join().unwrap();
+    let secs = started.elapsed().as_secs_f64();
     let camera = lab.camera_stats().unwrap_or_default();
     let taps = taps.lock().unwrap();
     let (mut acted_on_ms, mut from_stamp_ms) = (Vec::new(), Vec::new());
@@ -235,7 +284,8 @@ fn run(pace: Pace, secs: f64) -> Run {
 }
 
 /// Episodes (actions 0 and 12 of paper24, opposite sides of the beetle) until `secs`
-/// have passed; how many started, and how each abort ended.
+/// have passed (the step under way then runs to its end); how many started, and how
+/// each abort ended.
 fn episodes(world: &mut LiveWorld, secs: f64) -> (u32, Vec<String>) {
     let end = Instant::now() + Duration::from_secs_f64(secs);
     let (mut started, mut aborts) = (0, Vec::new());
@@ -270,24 +320,35 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 
 fn main() {
     let mut secs = 40.0;
+    let mut picture = String::from("both");
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--secs" => secs = args.next().and_then(|s| s.parse().ok()).expect("--secs S"),
+            "--picture" => picture = args.next().expect("--picture drawn|pre-drawn|both"),
             "--bench" => {}
             other => panic!("unknown argument {other:?}"),
         }
     }
     println!(
-        "| control period | commands | acted on: median / p99 / max ms | from the stamp: median / p99 ms | frames drawn / read | fake camera's draw: median / p99 ms | episodes | aborts |"
+        "| picture | control period | commands | acted on: median / p99 / max ms | from the stamp: median / p99 ms | frames drawn / read | fake camera's draw: median / p99 ms | episodes | aborts |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
-    for (name, pace) in [("frames", Pace::Frames), ("tick 10 Hz", Pace::Tick)] {
-        let mut r = run(pace, secs);
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let runs = [
+        ("pre-drawn", false, "frames", Pace::Frames),
+        ("pre-drawn", false, "tick 10 Hz", Pace::Tick),
+        ("drawn", true, "frames", Pace::Frames),
+        ("drawn", true, "tick 10 Hz", Pace::Tick),
+    ];
+    let runs = runs
+        .into_iter()
+        .filter(|r| picture == "both" || picture == r.0);
+    for (picture, drawn, name, pace) in runs {
+        let mut r = run(pace, drawn, secs);
         assert!(!r.acted_on_ms.is_empty(), "{name}: no wheel command");
         let n = r.acted_on_ms.len();
         println!(
-            "| {name} | {n} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {} / {} ({:.1} frames/s) | {:.1} / {:.1} | {} | {} |",
+            "| {picture} | {name} | {n} | {:.1} / {:.1} / {:.1} | {:.1} / {:.1} | {} / {} ({:.1} frames/s) | {:.1} / {:.1} | {} | {} |",
             quantile(&mut r.acted_on_ms, 0.5),
             quantile(&mut r.acted_on_ms, 0.99),
             quantile(&mut r.acted_on_ms, 1.0),
