@@ -298,6 +298,30 @@ fn options(a: &FakeLabArgs) -> anyhow::Result<FakeLabOptions> {
     })
 }
 
+/// When robot `k` was stopped for good, Unix s: the first of its last commands that
+/// all stop it (wheel stops, zero speeds, pump off), on the lab's clock put on the
+/// wall's by `(clock_s, unix_s, time_scale)` at the lab's start; `None` when its last
+/// command moves it (or it had none).
+fn stopped_for_good(
+    lab: &brids_live::fake_lab::lab::Lab,
+    k: usize,
+    at: (f64, f64, f64),
+) -> Option<f64> {
+    use brids_live::fake_lab::firmware::Action;
+    let stops = |a: &Action| {
+        matches!(
+            a,
+            Action::Stop | Action::Speeds { left: 0, right: 0 } | Action::Pump(false)
+        )
+    };
+    let first = (lab.events().iter().rev())
+        .filter(|e| e.robot == k)
+        .take_while(|e| stops(&e.action))
+        .last()?;
+    let (clock_s, unix_s, scale) = at;
+    Some(unix_s + (first.clock_s - clock_s) / scale)
+}
+
 /// Runs the fake lab until its duration, a signal, stdin closing or a shutdown request.
 pub fn run(mut a: FakeLabArgs) -> anyhow::Result<()> {
     a.rig = crate::configs::find(brids_env::shipped::Kind::Rig, &a.rig)?;
@@ -355,6 +379,12 @@ pub fn run(mut a: FakeLabArgs) -> anyhow::Result<()> {
         outln!("rig written to {}", out.display())?;
     }
     crate::output::flush()?;
+    // The lab's clock against the wall's, for the robots' stop times below.
+    let started = (
+        lab.lab().world().clock_s(),
+        brids_live::frame_stream::unix_us_now() as f64 / 1e6,
+        lab.rig_file().time_scale,
+    );
     let s = lab.run(&stop, Some(Duration::from_secs_f64(a.duration_s)))?;
     let why = match s.ended {
         Ended::Duration => "duration reached",
@@ -381,6 +411,9 @@ pub fn run(mut a: FakeLabArgs) -> anyhow::Result<()> {
             .collect();
         last.reverse();
         outln!("robot {}: last commands: {}", r.id, last.join(", "))?;
+        if let Some(at) = stopped_for_good(lab.lab(), k, started) {
+            outln!("robot {}: stopped for good at Unix s {at:.6}", r.id)?;
+        }
     }
     if let Some(c) = s.camera {
         outln!(
