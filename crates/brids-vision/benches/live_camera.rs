@@ -199,36 +199,8 @@ struct Run {
 /// thread, a live world paced by `pace` on it, run for `secs` wall s of episodes.
 fn run(pace: Pace, drawn: bool, secs: f64) -> Run {
     let dir = tempfile::tempdir().unwrap();
-    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-    let text = std::fs::read_to_string(configs.join("rig/fake-lab.toml"))
-        .unwrap()
-        .replace(
-            "arena = \"../arena_v1.toml\"",
-            &format!("arena = {:?}", configs.join("arena_v1.toml")),
-        );
-    let rig_path = dir.path().join("rig.toml");
-    std::fs::write(&rig_path, text).unwrap();
-    let background = dir.path().join("background.png");
-    let cam = if drawn {
-        let mut spec = FakeCameraSpec::overhead((120.0, 90.0), (1280, 960), Conditions::MILD, 7);
-        spec.background = Some(&background);
-        fake_camera(&spec).unwrap().0
-    } else {
-        pre_drawn(&background)
-    };
     let taps = Shared::default();
-    let cam = FakeCamera {
-        renderer: Box::new(Drawn(cam.renderer, taps.clone())),
-        ..cam
-    };
-    let options = FakeLabOptions {
-        time_scale: Some(1.0),
-        ..FakeLabOptions::default()
-    };
-    let mut lab = FakeLab::open_with_camera(&rig_path, options, Some(cam)).unwrap();
-    let derived = dir.path().join("derived.toml");
-    lab.write_rig(&derived).unwrap();
-    let mut rig = Rig::from_file(&derived).unwrap();
+    let (mut lab, mut rig) = lab_with_camera(dir.path(), drawn, &taps);
     rig.file.control_pace = pace;
     // At or above the camera's 30 frames/s, so that the rate limiter lets a command
     // go for every frame (the frames' floor: 1.2 / 40 s = 30 ms).
@@ -241,26 +213,11 @@ fn run(pace: Pace, drawn: bool, secs: f64) -> Run {
             .unwrap();
         lab
     });
-    let source = rig_open::open_pose_source_with(&rig, Some(&RigCamera)).unwrap();
-    let drivers = rig_open::open_drivers(&rig).unwrap();
-    let parts = LiveParts {
-        drivers: (drivers.into_iter())
-            .map(|d| Box::new(Commanded(d, taps.clone())) as Box<dyn RobotDriver + Send>)
-            .collect(),
-        source: Box::new(Read(source, taps.clone())),
-        placement: brids_live::placement::from_rig(&rig.file.table).unwrap(),
-        console: None,
-        log: None,
-        interrupt: Arc::new(AtomicBool::new(false)),
-        halt: brids_live::halt::HaltHandle::new(),
-    };
-    let params = brids_sim::SimParams::default();
-    let mut world = LiveWorld::new(&rig, params, ActionSet::paper24(), 4, parts).unwrap();
+    let mut world = world_on(&rig, &taps);
     let (episodes, aborts) = episodes(&mut world, secs);
     drop(world);
     stop.store(true, Ordering::SeqCst);
     let lab = lab_thread.join().unwrap();
-    let secs = started.elapsed().as_secs_f64();
     let camera = lab.camera_stats().unwrap_or_default();
     let taps = taps.lock().unwrap();
     let (mut acted_on_ms, mut from_stamp_ms) = (Vec::new(), Vec::new());
@@ -279,8 +236,63 @@ fn run(pace: Pace, drawn: bool, secs: f64) -> Run {
         render_ms: (camera.render_ms_median, camera.render_ms_p99),
         episodes,
         aborts,
-        secs,
+        secs: started.elapsed().as_secs_f64(),
     }
+}
+
+/// The fake lab on configs/rig/fake-lab.toml at time scale 1 with its camera (its own
+/// pictures when `drawn`, else pre-drawn ones), every frame's drawing noted in `taps`;
+/// the rig it writes for the host (files in `dir`).
+fn lab_with_camera(dir: &Path, drawn: bool, taps: &Shared) -> (FakeLab, Rig) {
+    let configs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let text = std::fs::read_to_string(configs.join("rig/fake-lab.toml"))
+        .unwrap()
+        .replace(
+            "arena = \"../arena_v1.toml\"",
+            &format!("arena = {:?}", configs.join("arena_v1.toml")),
+        );
+    let rig_path = dir.join("rig.toml");
+    std::fs::write(&rig_path, text).unwrap();
+    let background = dir.join("background.png");
+    let cam = if drawn {
+        let mut spec = FakeCameraSpec::overhead((120.0, 90.0), (1280, 960), Conditions::MILD, 7);
+        spec.background = Some(&background);
+        fake_camera(&spec).unwrap().0
+    } else {
+        pre_drawn(&background)
+    };
+    let cam = FakeCamera {
+        renderer: Box::new(Drawn(cam.renderer, taps.clone())),
+        ..cam
+    };
+    let options = FakeLabOptions {
+        time_scale: Some(1.0),
+        ..FakeLabOptions::default()
+    };
+    let lab = FakeLab::open_with_camera(&rig_path, options, Some(cam)).unwrap();
+    let derived = dir.join("derived.toml");
+    lab.write_rig(&derived).unwrap();
+    (lab, Rig::from_file(&derived).unwrap())
+}
+
+/// A live world on `rig` as `brids live` opens it (the camera through `RigCamera`),
+/// its tracker and drivers tapped.
+fn world_on(rig: &Rig, taps: &Shared) -> LiveWorld {
+    let source = rig_open::open_pose_source_with(rig, Some(&RigCamera)).unwrap();
+    let drivers = rig_open::open_drivers(rig).unwrap();
+    let parts = LiveParts {
+        drivers: (drivers.into_iter())
+            .map(|d| Box::new(Commanded(d, taps.clone())) as Box<dyn RobotDriver + Send>)
+            .collect(),
+        source: Box::new(Read(source, taps.clone())),
+        placement: brids_live::placement::from_rig(&rig.file.table).unwrap(),
+        console: None,
+        log: None,
+        interrupt: Arc::new(AtomicBool::new(false)),
+        halt: brids_live::halt::HaltHandle::new(),
+    };
+    let params = brids_sim::SimParams::default();
+    LiveWorld::new(rig, params, ActionSet::paper24(), 4, parts).unwrap()
 }
 
 /// Episodes (actions 0 and 12 of paper24, opposite sides of the beetle) until `secs`

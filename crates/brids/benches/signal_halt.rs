@@ -97,6 +97,12 @@ fn trial(signals: &[&str], gap: Duration) -> Result<(Vec<f64>, Option<i32>), Str
     if !driving {
         return Err("no decision logged within 60 s".into());
     }
+    Ok((stops_after(&lines, sent)?, code))
+}
+
+/// From what the fake lab printed, each robot's stop for good, ms after `sent` (Unix
+/// s); an error unless both robots' last commands were stop and pump off.
+fn stops_after(lines: &[String], sent: f64) -> Result<Vec<f64>, String> {
     let stopped: Vec<f64> = (lines.iter())
         .filter_map(|l| l.split_once("stopped for good at Unix s "))
         .filter_map(|(_, t)| t.trim().parse::<f64>().ok())
@@ -112,7 +118,7 @@ fn trial(signals: &[&str], gap: Duration) -> Result<(Vec<f64>, Option<i32>), Str
     if stopped.len() != 2 || !halted {
         return Err(format!("not every robot was stopped: {lines:?}"));
     }
-    Ok((stopped, code))
+    Ok(stopped)
 }
 
 /// The p-th quantile (0 to 1) of sorted `v`, by the nearest rank.
@@ -124,9 +130,9 @@ fn quantile(sorted: &[f64], p: f64) -> f64 {
 /// How early a stop's stamp may read and still count as the halt's, ms.
 const EARLY_MS: f64 = 5.0;
 
-fn main() {
-    let mut trials = 20;
-    let mut only: Option<String> = None;
+/// `--trials N` and `--only NAME`.
+fn args() -> (usize, Option<String>) {
+    let (mut trials, mut only) = (20, None);
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -141,6 +147,11 @@ fn main() {
             other => panic!("unknown argument {other:?}"),
         }
     }
+    (trials, only)
+}
+
+fn main() {
+    let (trials, only) = args();
     let cases: [(&str, &[&str]); 3] = [
         ("INT,INT", &["INT", "INT"]),
         ("TERM", &["TERM"]),
@@ -149,55 +160,59 @@ fn main() {
     println!("| signals | trials | median ms | p99 ms | max ms | exit codes | left out |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     for (name, signals) in cases {
-        if only.as_deref().is_some_and(|o| o != name) {
-            continue;
+        if only.as_deref().is_none_or(|o| o == name) {
+            case(name, signals, trials);
         }
-        let (mut ms, mut codes, mut left_out) = (Vec::new(), Vec::new(), Vec::new());
-        for k in 0..trials {
-            match trial(signals, Duration::from_millis(20)) {
-                // The last robot stopped times the halt (one that stood still already,
-                // arrived, has its stops before the signal). Both still before it: no
-                // halt to time (a stamp may read a little early: `EARLY_MS`).
-                Ok((stops, code)) if stops.iter().any(|&s| s >= -EARLY_MS) => {
-                    let last = stops.iter().fold(f64::MIN, |a, &b| a.max(b));
-                    eprintln!(
-                        "{name} trial {}: {last:.1} ms ({stops:?}), exit {code:?}",
-                        k + 1
-                    );
-                    ms.push(last);
-                    codes.push(code);
-                }
-                Ok((stops, _)) => {
-                    eprintln!(
-                        "{name} trial {}: both robots stood still already ({stops:?})",
-                        k + 1
-                    );
-                    left_out.push("stood still");
-                }
-                Err(e) => {
-                    eprintln!("{name} trial {}: {e}", k + 1);
-                    left_out.push("failed");
-                }
+    }
+}
+
+/// `trials` trials of `signals` (20 ms apart), and their row of the table.
+fn case(name: &str, signals: &[&str], trials: usize) {
+    let (mut ms, mut codes, mut left_out) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..trials {
+        match trial(signals, Duration::from_millis(20)) {
+            // The last robot stopped times the halt (one that stood still already,
+            // arrived, has its stops before the signal). Both still before it: no
+            // halt to time (a stamp may read a little early: `EARLY_MS`).
+            Ok((stops, code)) if stops.iter().any(|&s| s >= -EARLY_MS) => {
+                let last = stops.iter().fold(f64::MIN, |a, &b| a.max(b));
+                eprintln!(
+                    "{name} trial {}: {last:.1} ms ({stops:?}), exit {code:?}",
+                    k + 1
+                );
+                ms.push(last);
+                codes.push(code);
+            }
+            Ok((stops, _)) => {
+                eprintln!(
+                    "{name} trial {}: both robots stood still already ({stops:?})",
+                    k + 1
+                );
+                left_out.push("stood still");
+            }
+            Err(e) => {
+                eprintln!("{name} trial {}: {e}", k + 1);
+                left_out.push("failed");
             }
         }
-        if ms.is_empty() {
-            println!("| {name} | 0 | – | – | – | – | {} |", left_out.join(", "));
-            continue;
-        }
-        ms.sort_by(f64::total_cmp);
-        codes.sort();
-        codes.dedup();
-        println!(
-            "| {name} | {} | {:.1} | {:.1} | {:.1} | {codes:?} | {} |",
-            ms.len(),
-            quantile(&ms, 0.5),
-            quantile(&ms, 0.99),
-            ms[ms.len() - 1],
-            if left_out.is_empty() {
-                "–".to_string()
-            } else {
-                left_out.join(", ")
-            },
-        );
     }
+    if ms.is_empty() {
+        println!("| {name} | 0 | – | – | – | – | {} |", left_out.join(", "));
+        return;
+    }
+    ms.sort_by(f64::total_cmp);
+    codes.sort();
+    codes.dedup();
+    let left_out = if left_out.is_empty() {
+        "–".to_string()
+    } else {
+        left_out.join(", ")
+    };
+    println!(
+        "| {name} | {} | {:.1} | {:.1} | {:.1} | {codes:?} | {left_out} |",
+        ms.len(),
+        quantile(&ms, 0.5),
+        quantile(&ms, 0.99),
+        ms[ms.len() - 1],
+    );
 }
