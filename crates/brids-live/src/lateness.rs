@@ -31,8 +31,9 @@ pub enum Verdict {
     /// Within one control period of its tick.
     OnTime,
     /// Late (more than one control period), `late_s` experiment seconds; `warn`: the
-    /// first late period after [`TOO_SLOW_WINDOW`] on time (the console is told once
-    /// a burst, the log every time).
+    /// episode's first late period (the console is told once an episode, the log
+    /// every time: a loaded machine's bursts made hundreds of console warnings in 30
+    /// episodes).
     Late {
         /// Experiment seconds after its tick.
         late_s: f64,
@@ -55,8 +56,8 @@ pub struct Lateness {
     period_s: f64,
     /// The last periods' lateness, experiment s, oldest first.
     window: VecDeque<f64>,
-    /// Periods since the last late one.
-    since_late: usize,
+    /// Whether this episode's first late period was warned of.
+    warned: bool,
 }
 
 impl Lateness {
@@ -65,7 +66,7 @@ impl Lateness {
         Self {
             period_s,
             window: VecDeque::with_capacity(TOO_SLOW_WINDOW),
-            since_late: TOO_SLOW_WINDOW,
+            warned: false,
         }
     }
 
@@ -82,7 +83,6 @@ impl Lateness {
         }
         self.window.push_back(late_s.max(0.0));
         if late_s <= self.period_s {
-            self.since_late += 1;
             return Verdict::OnTime;
         }
         let late = self.window.iter().filter(|&&l| l > self.period_s).count();
@@ -93,15 +93,15 @@ impl Lateness {
                 mean_late_s,
             };
         }
-        let warn = self.since_late >= TOO_SLOW_WINDOW;
-        self.since_late = 0;
+        let warn = !self.warned;
+        self.warned = true;
         Verdict::Late { late_s, warn }
     }
 
-    /// Starts afresh.
+    /// Starts afresh (a new episode).
     pub fn clear(&mut self) {
         self.window.clear();
-        self.since_late = TOO_SLOW_WINDOW;
+        self.warned = false;
     }
 }
 
@@ -131,10 +131,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_late_period_warns_once_a_burst_and_half_a_window_late_refuses() {
+    fn a_late_period_warns_once_an_episode_and_half_a_window_late_refuses() {
         let mut l = Lateness::new(0.1);
         // Exactly one period late is on time; a little more is late, and the first
-        // late one of a burst warns.
+        // late one warns.
         assert_eq!(l.record(0.1), Verdict::OnTime);
         assert_eq!(l.record(-0.3), Verdict::OnTime);
         assert_eq!(
@@ -169,21 +169,24 @@ mod tests {
         for i in 0..1000 {
             let v = l.record(if i % 3 == 0 { 0.5 } else { 0.0 });
             assert!(!matches!(v, Verdict::TooSlow { .. }), "period {i}: {v:?}");
-            // A warning only for the very first: never 100 on time in a row after it.
+            // A warning only for the very first late period of the episode.
             if let Verdict::Late { warn, .. } = v {
                 assert_eq!(warn, i == 0, "period {i}");
             }
         }
-        // After a clear the count starts again: 49 late, none refuses.
+        // After a clear (a new episode) the count starts again, and so does the
+        // warning: 49 late, the first warns, none refuses.
         l.clear();
-        for _ in 0..49 {
-            assert!(matches!(l.record(1.0), Verdict::Late { .. }));
+        assert!(matches!(l.record(1.0), Verdict::Late { warn: true, .. }));
+        for _ in 0..48 {
+            assert!(matches!(l.record(1.0), Verdict::Late { warn: false, .. }));
         }
-        // A hundred on time push them out; the next late one warns again.
+        // A hundred on time push them out; a late one after them is not warned of
+        // again within the episode.
         for _ in 0..100 {
             assert_eq!(l.record(0.0), Verdict::OnTime);
         }
-        assert!(matches!(l.record(1.0), Verdict::Late { warn: true, .. }));
+        assert!(matches!(l.record(1.0), Verdict::Late { warn: false, .. }));
     }
 
     #[test]

@@ -389,7 +389,7 @@ impl LiveWorld {
     /// ([`LiveWorld::guard_tick`]): a stale pose, a robot too close or off the
     /// platform, a signal is stopped within that time (plus the tracker's frame), not a
     /// whole period later. A period the loop reaches more than one control period after
-    /// its tick (the latest it was due) is logged (`late`), the first of a burst told
+    /// its tick (the latest it was due) is logged (`late`), the episode's first told
     /// to the console; persistently late ones abort the episode ([`crate::lateness`]).
     /// Not while paused (nothing moves).
     fn wait_tick(&mut self) -> Result<(), LiveError> {
@@ -461,7 +461,7 @@ impl LiveWorld {
         Ok(())
     }
 
-    /// Logs a late period, warns of the first of a burst, refuses a time scale the
+    /// Logs a late period, warns of the episode's first, refuses a time scale the
     /// loop persistently cannot hold.
     fn late(&mut self, verdict: Verdict) -> Result<(), LiveError> {
         let period_s = self.period_s;
@@ -483,7 +483,8 @@ impl LiveWorld {
             let text = format!(
                 "the host loop is late: a control period came {late_s:.2} experiment s \
                  after its tick (the period is {period_s} s; time scale {}); robots drove \
-                 on unwatched meanwhile",
+                 on unwatched meanwhile (later late periods of this episode: the log's \
+                 `late` records)",
                 self.time_scale
             );
             self.tell(ConsoleEvent::Note {
