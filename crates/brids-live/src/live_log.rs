@@ -158,6 +158,48 @@ pub enum Record {
         /// Why.
         reason: StopReason,
     },
+    /// The log's last line was torn when this invocation opened it (a crash in the
+    /// middle of a write) and was cut: the first record of the invocation that found
+    /// it. Nothing of the torn line is used.
+    TornTail {
+        /// When, s (0: before the first period).
+        t_s: f64,
+        /// Bytes cut from the end of the file.
+        cut_bytes: u64,
+    },
+}
+
+/// Cuts the file at `path` after its last newline when it does not end in one (a torn
+/// last line); the bytes cut, or `None` when there was nothing to cut (no file, an
+/// empty one, or one ending in a newline). Reads backwards in blocks, so a long log
+/// is not read whole.
+pub fn cut_torn_tail(path: &Path) -> std::io::Result<Option<u64>> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = match OpenOptions::new().read(true).write(true).open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(e),
+    };
+    let len = f.metadata()?.len();
+    let mut end = len;
+    let mut block = vec![0u8; 64 * 1024];
+    while end > 0 {
+        let start = end.saturating_sub(block.len() as u64);
+        let part = &mut block[..(end - start) as usize];
+        f.seek(SeekFrom::Start(start))?;
+        f.read_exact(part)?;
+        if let Some(i) = part.iter().rposition(|b| *b == b'\n') {
+            end = start + i as u64 + 1;
+            break;
+        }
+        end = start;
+    }
+    if end == len {
+        return Ok(None);
+    }
+    f.set_len(end)?;
+    f.sync_all()?;
+    Ok(Some(len - end))
 }
 
 /// One robot's part of a `halt` record.
@@ -208,9 +250,12 @@ impl LiveLog {
     /// A log appending to the file at `path` (created if missing), synced to the disk
     /// every second and after every `stop` and `halt` record, its path checked to
     /// still lead to it; `name` names it in errors.
+    /// A torn last line (a crash in the middle of a write) is cut first and recorded
+    /// as the new invocation's first record ([`Record::TornTail`]).
     pub fn append_to(path: &Path, name: impl Into<String>) -> Result<Self, LiveError> {
         let name = name.into();
         let io = |e| LiveError::io(path.display().to_string(), e);
+        let cut = cut_torn_tail(path).map_err(io)?;
         let file = OpenOptions::new()
             .create(true)
             .append(true)
@@ -221,7 +266,14 @@ impl LiveLog {
             path: path.to_path_buf(),
         };
         let writer = Writer::spawn(&name, Box::new(file), Some(target))?;
-        Ok(Self { writer, name })
+        let mut log = Self { writer, name };
+        if let Some(cut_bytes) = cut {
+            log.record(&Record::TornTail {
+                t_s: 0.0,
+                cut_bytes,
+            })?;
+        }
+        Ok(log)
     }
 
     /// Hands one line to the writer thread; the thread's error if it failed.
@@ -395,6 +447,36 @@ mod tests {
             }
         };
         assert_eq!(err.to_string(), "live.jsonl: disk full");
+    }
+
+    #[test]
+    fn a_torn_last_line_is_cut_and_recorded_when_the_log_is_opened_again() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("live.jsonl");
+        // Two whole records, then a crash 17 bytes into the third.
+        let whole = "{\"kind\":\"stop\",\"t_s\":1.0}\n{\"kind\":\"stop\",\"t_s\":2.0}\n";
+        std::fs::write(&path, format!("{whole}{{\"kind\":\"pose\",\"t")).unwrap();
+        let log = LiveLog::append_to(&path, "live.jsonl").unwrap();
+        assert!(log.drain(std::time::Duration::from_secs(5)));
+        drop(log.close());
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.starts_with(whole), "{text}");
+        assert_eq!(
+            &text[whole.len()..],
+            "{\"kind\":\"torn_tail\",\"t_s\":0.0,\"cut_bytes\":17}\n"
+        );
+        // Whole lines: nothing to cut. No newline at all (`{"kind"`, 7 bytes): all of
+        // it is torn.
+        assert_eq!(cut_torn_tail(&path).unwrap(), None);
+        assert_eq!(cut_torn_tail(&dir.path().join("none")).unwrap(), None);
+        std::fs::write(&path, "{\"kind\"").unwrap();
+        assert_eq!(cut_torn_tail(&path).unwrap(), Some(7));
+        assert_eq!(std::fs::read(&path).unwrap(), b"");
+        // A newline further back than one block is found.
+        let long = format!("{{}}\n{}", "x".repeat(70_000));
+        std::fs::write(&path, &long).unwrap();
+        assert_eq!(cut_torn_tail(&path).unwrap(), Some(70_000));
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "{}\n");
     }
 
     #[test]

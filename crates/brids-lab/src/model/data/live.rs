@@ -139,16 +139,26 @@ fn number(v: &Value, name: &str, path: &Path, line: usize) -> Result<f64, LabErr
 
 fn parse_log(text: &str, path: &Path, markers: &Markers) -> Result<Vec<Segment>, LabError> {
     let mut segments: Vec<Segment> = Vec::new();
+    let count = text.lines().count();
     for (k, raw) in text.lines().enumerate() {
         let line = k + 1;
         if raw.trim().is_empty() {
             continue;
         }
+        // A last line without its newline is torn (a crash in the middle of a write):
+        // never read, and said so.
+        let torn = line == count && !text.ends_with('\n');
         let v: Value = serde_json::from_str(raw).map_err(|e| LabError::Data {
             path: path.to_path_buf(),
             line,
             field: "json".into(),
-            message: e.to_string(),
+            message: match torn {
+                true => format!(
+                    "{e}: the last line is torn (no newline: the run crashed while writing \
+                     it); resuming the run cuts it, or delete the line"
+                ),
+                false => e.to_string(),
+            },
         })?;
         let t_s = number(&v, "t_s", path, line)?;
         let kind = field(&v, "kind", path, line)?.as_str().unwrap_or_default();
@@ -394,7 +404,12 @@ mod tests {
             e.starts_with("run/live.jsonl:2: robot: 3 is not a robot of the rig"),
             "{e}"
         );
+        // Torn: the last line without its newline (a crash mid-write) is named so;
+        // the same bad line with its newline is plain bad JSON.
         let e = err("{not json");
         assert!(e.starts_with("run/live.jsonl:2: json: "), "{e}");
+        assert!(e.contains("the last line is torn"), "{e}");
+        let e = err("{not json\n");
+        assert!(!e.contains("torn"), "{e}");
     }
 }
