@@ -50,84 +50,76 @@ fn err(loc: Location, message: impl Into<String>) -> FuzzyError {
     }
 }
 
-fn lex(text: &str) -> Result<Vec<(Tok, Location)>, FuzzyError> {
-    let chars: Vec<char> = text.chars().collect();
-    let mut out = Vec::new();
-    let (mut i, mut line, mut col) = (0usize, 1usize, 1usize);
-    let advance = |i: &mut usize, line: &mut usize, col: &mut usize, n: usize| {
+/// A position in the source being lexed, counting lines and columns as it moves.
+struct Cursor {
+    chars: Vec<char>,
+    i: usize,
+    line: usize,
+    col: usize,
+}
+
+impl Cursor {
+    fn at(&self, i: usize) -> Option<char> {
+        self.chars.get(i).copied()
+    }
+    fn loc(&self) -> Location {
+        Location {
+            line: self.line,
+            column: self.col,
+        }
+    }
+    /// Moves `n` characters on (never past the end).
+    fn advance(&mut self, n: usize) {
         for _ in 0..n {
-            if *i < chars.len() {
-                if chars[*i] == '\n' {
-                    *line += 1;
-                    *col = 1;
+            if self.i < self.chars.len() {
+                if self.chars[self.i] == '\n' {
+                    self.line += 1;
+                    self.col = 1;
                 } else {
-                    *col += 1;
+                    self.col += 1;
                 }
-                *i += 1;
+                self.i += 1;
             }
         }
+    }
+}
+
+fn lex(text: &str) -> Result<Vec<(Tok, Location)>, FuzzyError> {
+    let mut cur = Cursor {
+        chars: text.chars().collect(),
+        i: 0,
+        line: 1,
+        col: 1,
     };
-    while i < chars.len() {
-        let c = chars[i];
-        let next = chars.get(i + 1).copied();
-        let loc = Location { line, column: col };
+    let mut out = Vec::new();
+    while cur.i < cur.chars.len() {
+        let c = cur.chars[cur.i];
+        let next = cur.at(cur.i + 1);
+        let loc = cur.loc();
         if c.is_whitespace() {
-            advance(&mut i, &mut line, &mut col, 1);
+            cur.advance(1);
         } else if (c == '(' && next == Some('*')) || (c == '/' && next == Some('*')) {
-            let close = if c == '(' { ')' } else { '/' };
-            advance(&mut i, &mut line, &mut col, 2);
-            loop {
-                if i >= chars.len() {
-                    return Err(err(loc, "comment is not closed"));
-                }
-                if chars[i] == '*' && chars.get(i + 1) == Some(&close) {
-                    advance(&mut i, &mut line, &mut col, 2);
-                    break;
-                }
-                advance(&mut i, &mut line, &mut col, 1);
-            }
+            skip_block_comment(&mut cur, if c == '(' { ')' } else { '/' }, loc)?;
         } else if c == '/' && next == Some('/') {
-            while i < chars.len() && chars[i] != '\n' {
-                advance(&mut i, &mut line, &mut col, 1);
+            while cur.i < cur.chars.len() && cur.chars[cur.i] != '\n' {
+                cur.advance(1);
             }
         } else if c.is_ascii_alphabetic() || c == '_' {
-            let start = i;
-            while i < chars.len() && (chars[i].is_ascii_alphanumeric() || chars[i] == '_') {
-                advance(&mut i, &mut line, &mut col, 1);
+            let start = cur.i;
+            while cur.i < cur.chars.len()
+                && (cur.chars[cur.i].is_ascii_alphanumeric() || cur.chars[cur.i] == '_')
+            {
+                cur.advance(1);
             }
-            out.push((Tok::Ident(chars[start..i].iter().collect()), loc));
+            out.push((Tok::Ident(cur.chars[start..cur.i].iter().collect()), loc));
         } else if c.is_ascii_digit()
             || ((c == '-' || c == '+' || c == '.')
                 && next.is_some_and(|n| n.is_ascii_digit() || (n == '.' && c != '.')))
         {
-            let start = i;
-            let mut j = i;
-            if chars[j] == '-' || chars[j] == '+' {
-                j += 1;
-            }
-            while j < chars.len() && chars[j].is_ascii_digit() {
-                j += 1;
-            }
-            if j < chars.len() && chars[j] == '.' && chars.get(j + 1) != Some(&'.') {
-                j += 1;
-                while j < chars.len() && chars[j].is_ascii_digit() {
-                    j += 1;
-                }
-            }
-            if j < chars.len() && (chars[j] == 'e' || chars[j] == 'E') {
-                let mut k = j + 1;
-                if k < chars.len() && (chars[k] == '-' || chars[k] == '+') {
-                    k += 1;
-                }
-                if k < chars.len() && chars[k].is_ascii_digit() {
-                    while k < chars.len() && chars[k].is_ascii_digit() {
-                        k += 1;
-                    }
-                    j = k;
-                }
-            }
-            let raw: String = chars[start..j].iter().collect();
-            advance(&mut i, &mut line, &mut col, j - start);
+            let start = cur.i;
+            let end = number_end(&cur.chars, start);
+            let raw: String = cur.chars[start..end].iter().collect();
+            cur.advance(end - start);
             match raw.parse::<f64>() {
                 Ok(v) if v.is_finite() => out.push((Tok::Num(v, raw), loc)),
                 _ => return Err(err(loc, format!("`{raw}` is not a finite number"))),
@@ -143,12 +135,59 @@ fn lex(text: &str) -> Result<Vec<(Tok, Location)>, FuzzyError> {
                 ('.', Some('.')) => (Tok::DotDot, 2),
                 _ => return Err(err(loc, format!("unexpected character `{c}`"))),
             };
-            advance(&mut i, &mut line, &mut col, n);
+            cur.advance(n);
             out.push((tok, loc));
         }
     }
-    out.push((Tok::Eof, Location { line, column: col }));
+    out.push((Tok::Eof, cur.loc()));
     Ok(out)
+}
+
+/// Skips a `(* ... *)` or `/* ... */` comment (`close` is its last character), which
+/// must be closed; `loc` is where it opens.
+fn skip_block_comment(cur: &mut Cursor, close: char, loc: Location) -> Result<(), FuzzyError> {
+    cur.advance(2);
+    loop {
+        if cur.i >= cur.chars.len() {
+            return Err(err(loc, "comment is not closed"));
+        }
+        if cur.chars[cur.i] == '*' && cur.at(cur.i + 1) == Some(close) {
+            cur.advance(2);
+            return Ok(());
+        }
+        cur.advance(1);
+    }
+}
+
+/// Where the number that starts at `start` ends: sign, digits, a fraction (a `.` not
+/// followed by another, which would be `..`), and an exponent only if it has digits.
+fn number_end(chars: &[char], start: usize) -> usize {
+    let mut j = start;
+    if chars[j] == '-' || chars[j] == '+' {
+        j += 1;
+    }
+    while j < chars.len() && chars[j].is_ascii_digit() {
+        j += 1;
+    }
+    if j < chars.len() && chars[j] == '.' && chars.get(j + 1) != Some(&'.') {
+        j += 1;
+        while j < chars.len() && chars[j].is_ascii_digit() {
+            j += 1;
+        }
+    }
+    if j < chars.len() && (chars[j] == 'e' || chars[j] == 'E') {
+        let mut k = j + 1;
+        if k < chars.len() && (chars[k] == '-' || chars[k] == '+') {
+            k += 1;
+        }
+        if k < chars.len() && chars[k].is_ascii_digit() {
+            while k < chars.len() && chars[k].is_ascii_digit() {
+                k += 1;
+            }
+            j = k;
+        }
+    }
+    j
 }
 
 struct Parser {
@@ -248,6 +287,74 @@ struct RawVar {
     default: Option<Option<f64>>,
 }
 
+impl RawVar {
+    /// Takes the RANGE at `iloc`; a second one is a problem (the last one counts).
+    fn set_range(&mut self, range: Universe, iloc: Location, problems: &mut Vec<Problem>) {
+        if self.range.is_some() {
+            let message = format!("`{}` has more than one RANGE", self.name);
+            problem(problems, iloc, message);
+        } else {
+            self.range_loc = Some(iloc);
+        }
+        self.range = Some(range);
+    }
+
+    /// Takes the METHOD at `iloc`; a second one is a problem (the last one counts).
+    fn set_method(&mut self, method: Defuzzifier, iloc: Location, problems: &mut Vec<Problem>) {
+        if self.method.is_some() {
+            let message = format!("`{}` has more than one METHOD", self.name);
+            problem(problems, iloc, message);
+        }
+        self.method = Some(method);
+    }
+
+    /// Takes the DEFAULT at `iloc`; a second one is a problem (the last one counts).
+    fn set_default(&mut self, d: Option<f64>, iloc: Location, problems: &mut Vec<Problem>) {
+        if self.default.is_some() {
+            let message = format!("`{}` has more than one DEFAULT", self.name);
+            problem(problems, iloc, message);
+        }
+        self.default = Some(d);
+    }
+}
+
+/// What the sections of a function block declare, in source order, before assembly.
+#[derive(Default)]
+struct Sections {
+    declared_in: Vec<(String, Location)>,
+    declared_out: Vec<(String, Location)>,
+    fuzzify: Vec<RawVar>,
+    defuzzify: Vec<RawVar>,
+    blocks: Vec<(RuleBlock, Location, Vec<Location>)>,
+}
+
+/// The words that name one side, inputs or outputs, in messages.
+struct Side {
+    var: &'static str,
+    block: &'static str,
+    section: &'static str,
+}
+
+const INPUTS: Side = Side {
+    var: "input",
+    block: "FUZZIFY",
+    section: "VAR_INPUT",
+};
+
+const OUTPUTS: Side = Side {
+    var: "output",
+    block: "DEFUZZIFY",
+    section: "VAR_OUTPUT",
+};
+
+/// Records a structural problem; parsing goes on, so that all are reported together.
+fn problem(problems: &mut Vec<Problem>, loc: Location, message: String) {
+    problems.push(Problem {
+        location: Some(loc),
+        message,
+    });
+}
+
 /// Parses FCL into a description, the locations of its parts, and the structural
 /// problems found while assembling it (validation adds the rest).
 pub(crate) fn parse(text: &str) -> Result<(SystemSpec, SourceMap, Vec<Problem>), FuzzyError> {
@@ -256,13 +363,24 @@ pub(crate) fn parse(text: &str) -> Result<(SystemSpec, SourceMap, Vec<Problem>),
         pos: 0,
     };
     let mut problems = Vec::new();
-    let mut problem = |loc: Location, message: String| {
-        problems.push(Problem {
-            location: Some(loc),
-            message,
-        })
-    };
     p.expect_kw("FUNCTION_BLOCK")?;
+    let name = function_block_name(&mut p)?;
+    let sections = function_block_body(&mut p, &mut problems)?;
+    if *p.peek() != Tok::Eof {
+        return Err(err(
+            p.loc(),
+            format!(
+                "unexpected {} after END_FUNCTION_BLOCK",
+                p.peek().describe()
+            ),
+        ));
+    }
+    let (spec, map) = assemble(name, sections, &mut problems);
+    Ok((spec, map, problems))
+}
+
+/// The name after FUNCTION_BLOCK, which may be left out (then empty).
+fn function_block_name(p: &mut Parser) -> Result<String, FuzzyError> {
     let name = if let Tok::Ident(s) = p.peek().clone() {
         if s.eq_ignore_ascii_case("VAR_INPUT")
             || s.eq_ignore_ascii_case("VAR_OUTPUT")
@@ -275,255 +393,36 @@ pub(crate) fn parse(text: &str) -> Result<(SystemSpec, SourceMap, Vec<Problem>),
     } else {
         String::new()
     };
-    let mut declared_in: Vec<(String, Location)> = Vec::new();
-    let mut declared_out: Vec<(String, Location)> = Vec::new();
-    let mut fuzzify: Vec<RawVar> = Vec::new();
-    let mut defuzzify: Vec<RawVar> = Vec::new();
-    let mut blocks: Vec<(RuleBlock, Location, Vec<Location>)> = Vec::new();
+    Ok(name)
+}
+
+/// The sections of a function block, through END_FUNCTION_BLOCK.
+fn function_block_body(
+    p: &mut Parser,
+    problems: &mut Vec<Problem>,
+) -> Result<Sections, FuzzyError> {
+    let mut s = Sections::default();
     loop {
         let loc = p.loc();
         if p.is_kw("END_FUNCTION_BLOCK") {
             p.bump();
-            break;
-        } else if p.is_kw("VAR_INPUT") || p.is_kw("VAR_OUTPUT") {
-            let input = p.is_kw("VAR_INPUT");
+            return Ok(s);
+        } else if p.is_kw("VAR_INPUT") {
             p.bump();
-            while !p.is_kw("END_VAR") {
-                let (n, l) = p.name("a variable name or `END_VAR`")?;
-                p.expect(Tok::Colon)?;
-                p.expect_kw("REAL")?;
-                p.expect(Tok::Semi)?;
-                if input {
-                    declared_in.push((n, l));
-                } else {
-                    declared_out.push((n, l));
-                }
-            }
+            var_section(p, &mut s.declared_in)?;
+        } else if p.is_kw("VAR_OUTPUT") {
             p.bump();
-        } else if p.is_kw("FUZZIFY") || p.is_kw("DEFUZZIFY") {
-            let input = p.is_kw("FUZZIFY");
-            let end = if input {
-                "END_FUZZIFY"
-            } else {
-                "END_DEFUZZIFY"
-            };
+            var_section(p, &mut s.declared_out)?;
+        } else if p.is_kw("FUZZIFY") {
             p.bump();
-            let (n, l) = p.name("a variable name")?;
-            let mut v = RawVar {
-                name: n,
-                loc: l,
-                range: None,
-                range_loc: None,
-                terms: Vec::new(),
-                method: None,
-                default: None,
-            };
-            while !p.is_kw(end) {
-                let iloc = p.loc();
-                if p.is_kw("TERM") {
-                    p.bump();
-                    let (tn, _) = p.name("a term name")?;
-                    p.expect(Tok::Assign)?;
-                    let term = parse_term(&mut p)?;
-                    p.expect(Tok::Semi)?;
-                    v.terms.push((NamedTerm::new(tn, term), iloc));
-                } else if p.is_kw("RANGE") {
-                    p.bump();
-                    p.expect(Tok::Assign)?;
-                    p.expect(Tok::LParen)?;
-                    let lo = p.number()?;
-                    p.expect(Tok::DotDot)?;
-                    let hi = p.number()?;
-                    p.expect(Tok::RParen)?;
-                    p.expect(Tok::Semi)?;
-                    if v.range.is_some() {
-                        problem(iloc, format!("`{}` has more than one RANGE", v.name));
-                    } else {
-                        v.range_loc = Some(iloc);
-                    }
-                    v.range = Some(Universe::new(lo, hi));
-                } else if !input && p.is_kw("METHOD") {
-                    p.bump();
-                    p.expect(Tok::Colon)?;
-                    let (m, ml) = p.word("a defuzzification method")?;
-                    let method = match m.as_str() {
-                        "COG" => Defuzzifier::Centroid,
-                        "COGS" => Defuzzifier::CentroidOfSingletons,
-                        "COA" => Defuzzifier::Bisector,
-                        "MM" => Defuzzifier::MeanOfMaximum,
-                        "LM" => Defuzzifier::SmallestOfMaximum,
-                        "RM" => Defuzzifier::LargestOfMaximum,
-                        _ => {
-                            return Err(err(
-                                ml,
-                                format!("unknown METHOD `{m}` (COG, COGS, COA, MM, LM or RM)"),
-                            ));
-                        }
-                    };
-                    p.expect(Tok::Semi)?;
-                    if v.method.is_some() {
-                        problem(iloc, format!("`{}` has more than one METHOD", v.name));
-                    }
-                    v.method = Some(method);
-                } else if !input && p.is_kw("DEFAULT") {
-                    p.bump();
-                    p.expect(Tok::Assign)?;
-                    let d = if p.is_kw("NC") {
-                        p.bump();
-                        None
-                    } else {
-                        Some(p.number()?)
-                    };
-                    p.expect(Tok::Semi)?;
-                    if v.default.is_some() {
-                        problem(iloc, format!("`{}` has more than one DEFAULT", v.name));
-                    }
-                    v.default = Some(d);
-                } else {
-                    let allowed = if input {
-                        "`TERM`, `RANGE` or `END_FUZZIFY`"
-                    } else {
-                        "`TERM`, `RANGE`, `METHOD`, `DEFAULT` or `END_DEFUZZIFY`"
-                    };
-                    return Err(err(
-                        iloc,
-                        format!("expected {allowed}, found {}", p.peek().describe()),
-                    ));
-                }
-            }
+            s.fuzzify.push(variable_block(p, true, problems)?);
+        } else if p.is_kw("DEFUZZIFY") {
             p.bump();
-            if input {
-                fuzzify.push(v);
-            } else {
-                defuzzify.push(v);
-            }
+            s.defuzzify.push(variable_block(p, false, problems)?);
         } else if p.is_kw("RULEBLOCK") {
             p.bump();
-            let (bn, _) = p.name("a rule block name")?;
-            let mut block = RuleBlock::new(bn);
-            let (mut and_set, mut or_set) = (false, false);
-            let mut rule_locs = Vec::new();
-            while !p.is_kw("END_RULEBLOCK") {
-                let iloc = p.loc();
-                let (kw, _) = p.word("`AND`, `OR`, `ACT`, `ACCU`, `RULE` or `END_RULEBLOCK`")?;
-                match kw.as_str() {
-                    "AND" | "OR" | "ACT" | "ACCU" => {
-                        p.expect(Tok::Colon)?;
-                        let (op, ol) = p.word("an operator")?;
-                        let bad = |what: &str, ok: &str| {
-                            err(ol, format!("unknown {what} operator `{op}` ({ok})"))
-                        };
-                        match kw.as_str() {
-                            "AND" => {
-                                block.and = match op.as_str() {
-                                    "MIN" => AndOp::Min,
-                                    "PROD" => AndOp::Product,
-                                    "BDIF" => AndOp::BoundedDifference,
-                                    _ => return Err(bad("AND", "MIN, PROD or BDIF")),
-                                };
-                                and_set = true;
-                            }
-                            "OR" => {
-                                block.or = match op.as_str() {
-                                    "MAX" => OrOp::Max,
-                                    "ASUM" => OrOp::ProbabilisticSum,
-                                    "BSUM" => OrOp::BoundedSum,
-                                    _ => return Err(bad("OR", "MAX, ASUM or BSUM")),
-                                };
-                                or_set = true;
-                            }
-                            "ACT" => {
-                                block.implication = match op.as_str() {
-                                    "MIN" => Implication::Min,
-                                    "PROD" => Implication::Product,
-                                    _ => return Err(bad("ACT", "MIN or PROD")),
-                                };
-                            }
-                            _ => {
-                                block.aggregation = match op.as_str() {
-                                    "MAX" => Aggregation::Max,
-                                    "BSUM" => Aggregation::BoundedSum,
-                                    "NSUM" => Aggregation::NormalizedSum,
-                                    _ => return Err(bad("ACCU", "MAX, BSUM or NSUM")),
-                                };
-                            }
-                        }
-                        p.expect(Tok::Semi)?;
-                    }
-                    "RULE" => {
-                        let rname = match p.bump() {
-                            Tok::Num(_, raw) => raw,
-                            Tok::Ident(s) => s,
-                            t => {
-                                return Err(err(
-                                    p.toks[p.pos - 1].1,
-                                    format!(
-                                        "expected a rule name or number, found {}",
-                                        t.describe()
-                                    ),
-                                ));
-                            }
-                        };
-                        p.expect(Tok::Colon)?;
-                        p.expect_kw("IF")?;
-                        let antecedent = parse_or(&mut p, 0)?;
-                        p.expect_kw("THEN")?;
-                        let mut consequents = Vec::new();
-                        loop {
-                            let (variable, _) = p.name("an output variable")?;
-                            p.expect_kw("IS")?;
-                            let (term, _) = p.name("an output term")?;
-                            let weight = if p.is_kw("WITH") {
-                                p.bump();
-                                p.number()?
-                            } else {
-                                1.0
-                            };
-                            consequents.push(Consequent {
-                                variable,
-                                term,
-                                weight,
-                            });
-                            if *p.peek() == Tok::Comma || p.is_kw("AND") {
-                                p.bump();
-                            } else {
-                                break;
-                            }
-                        }
-                        p.expect(Tok::Semi)?;
-                        block.rules.push(Rule {
-                            name: rname,
-                            antecedent,
-                            consequents,
-                        });
-                        rule_locs.push(iloc);
-                    }
-                    _ => {
-                        return Err(err(
-                            iloc,
-                            format!(
-                                "expected `AND`, `OR`, `ACT`, `ACCU`, `RULE` or `END_RULEBLOCK`, found `{kw}`"
-                            ),
-                        ));
-                    }
-                }
-            }
-            p.bump();
-            // an operator named alone brings its dual (MIN/MAX, PROD/ASUM, BDIF/BSUM)
-            if and_set && !or_set {
-                block.or = match block.and {
-                    AndOp::Min => OrOp::Max,
-                    AndOp::Product => OrOp::ProbabilisticSum,
-                    AndOp::BoundedDifference => OrOp::BoundedSum,
-                };
-            } else if or_set && !and_set {
-                block.and = match block.or {
-                    OrOp::Max => AndOp::Min,
-                    OrOp::ProbabilisticSum => AndOp::Product,
-                    OrOp::BoundedSum => AndOp::BoundedDifference,
-                };
-            }
-            blocks.push((block, loc, rule_locs));
+            let (block, rule_locs) = rule_block(p)?;
+            s.blocks.push((block, loc, rule_locs));
         } else {
             return Err(err(
                 loc,
@@ -535,17 +434,279 @@ pub(crate) fn parse(text: &str) -> Result<(SystemSpec, SourceMap, Vec<Problem>),
             ));
         }
     }
-    if *p.peek() != Tok::Eof {
-        return Err(err(
-            p.loc(),
-            format!(
-                "unexpected {} after END_FUNCTION_BLOCK",
-                p.peek().describe()
-            ),
-        ));
-    }
+}
 
-    // assemble
+/// A VAR_INPUT or VAR_OUTPUT section after its keyword: `name : REAL;` lines through END_VAR.
+fn var_section(p: &mut Parser, declared: &mut Vec<(String, Location)>) -> Result<(), FuzzyError> {
+    while !p.is_kw("END_VAR") {
+        let (n, l) = p.name("a variable name or `END_VAR`")?;
+        p.expect(Tok::Colon)?;
+        p.expect_kw("REAL")?;
+        p.expect(Tok::Semi)?;
+        declared.push((n, l));
+    }
+    p.bump();
+    Ok(())
+}
+
+/// A FUZZIFY (`input`) or DEFUZZIFY block after its keyword, through its END keyword.
+/// Both take TERM and RANGE; only DEFUZZIFY takes METHOD and DEFAULT.
+fn variable_block(
+    p: &mut Parser,
+    input: bool,
+    problems: &mut Vec<Problem>,
+) -> Result<RawVar, FuzzyError> {
+    let end = if input {
+        "END_FUZZIFY"
+    } else {
+        "END_DEFUZZIFY"
+    };
+    let (n, l) = p.name("a variable name")?;
+    let mut v = RawVar {
+        name: n,
+        loc: l,
+        range: None,
+        range_loc: None,
+        terms: Vec::new(),
+        method: None,
+        default: None,
+    };
+    while !p.is_kw(end) {
+        let iloc = p.loc();
+        if p.is_kw("TERM") {
+            p.bump();
+            v.terms.push((term_line(p)?, iloc));
+        } else if p.is_kw("RANGE") {
+            p.bump();
+            let range = range_line(p)?;
+            v.set_range(range, iloc, problems);
+        } else if !input && p.is_kw("METHOD") {
+            p.bump();
+            let method = method_line(p)?;
+            v.set_method(method, iloc, problems);
+        } else if !input && p.is_kw("DEFAULT") {
+            p.bump();
+            let default = default_line(p)?;
+            v.set_default(default, iloc, problems);
+        } else {
+            let allowed = if input {
+                "`TERM`, `RANGE` or `END_FUZZIFY`"
+            } else {
+                "`TERM`, `RANGE`, `METHOD`, `DEFAULT` or `END_DEFUZZIFY`"
+            };
+            return Err(err(
+                iloc,
+                format!("expected {allowed}, found {}", p.peek().describe()),
+            ));
+        }
+    }
+    p.bump();
+    Ok(v)
+}
+
+/// `name := membership function;` after TERM.
+fn term_line(p: &mut Parser) -> Result<NamedTerm, FuzzyError> {
+    let (tn, _) = p.name("a term name")?;
+    p.expect(Tok::Assign)?;
+    let term = parse_term(p)?;
+    p.expect(Tok::Semi)?;
+    Ok(NamedTerm::new(tn, term))
+}
+
+/// `:= (lo .. hi);` after RANGE.
+fn range_line(p: &mut Parser) -> Result<Universe, FuzzyError> {
+    p.expect(Tok::Assign)?;
+    p.expect(Tok::LParen)?;
+    let lo = p.number()?;
+    p.expect(Tok::DotDot)?;
+    let hi = p.number()?;
+    p.expect(Tok::RParen)?;
+    p.expect(Tok::Semi)?;
+    Ok(Universe::new(lo, hi))
+}
+
+/// `: COG;` (or another method's FCL name) after METHOD.
+fn method_line(p: &mut Parser) -> Result<Defuzzifier, FuzzyError> {
+    p.expect(Tok::Colon)?;
+    let (m, ml) = p.word("a defuzzification method")?;
+    let method = match m.as_str() {
+        "COG" => Defuzzifier::Centroid,
+        "COGS" => Defuzzifier::CentroidOfSingletons,
+        "COA" => Defuzzifier::Bisector,
+        "MM" => Defuzzifier::MeanOfMaximum,
+        "LM" => Defuzzifier::SmallestOfMaximum,
+        "RM" => Defuzzifier::LargestOfMaximum,
+        _ => {
+            return Err(err(
+                ml,
+                format!("unknown METHOD `{m}` (COG, COGS, COA, MM, LM or RM)"),
+            ));
+        }
+    };
+    p.expect(Tok::Semi)?;
+    Ok(method)
+}
+
+/// `:= number;` or `:= NC;` (no change: `None`) after DEFAULT.
+fn default_line(p: &mut Parser) -> Result<Option<f64>, FuzzyError> {
+    p.expect(Tok::Assign)?;
+    let d = if p.is_kw("NC") {
+        p.bump();
+        None
+    } else {
+        Some(p.number()?)
+    };
+    p.expect(Tok::Semi)?;
+    Ok(d)
+}
+
+/// A RULEBLOCK after its keyword, through END_RULEBLOCK: the block and where each rule is.
+fn rule_block(p: &mut Parser) -> Result<(RuleBlock, Vec<Location>), FuzzyError> {
+    let (bn, _) = p.name("a rule block name")?;
+    let mut block = RuleBlock::new(bn);
+    let (mut and_set, mut or_set) = (false, false);
+    let mut rule_locs = Vec::new();
+    while !p.is_kw("END_RULEBLOCK") {
+        let iloc = p.loc();
+        let (kw, _) = p.word("`AND`, `OR`, `ACT`, `ACCU`, `RULE` or `END_RULEBLOCK`")?;
+        match kw.as_str() {
+            "AND" | "OR" | "ACT" | "ACCU" => {
+                p.expect(Tok::Colon)?;
+                let (op, ol) = p.word("an operator")?;
+                set_operator(&mut block, &kw, &op, ol)?;
+                and_set |= kw == "AND";
+                or_set |= kw == "OR";
+                p.expect(Tok::Semi)?;
+            }
+            "RULE" => {
+                block.rules.push(rule_line(p)?);
+                rule_locs.push(iloc);
+            }
+            _ => {
+                return Err(err(
+                    iloc,
+                    format!(
+                        "expected `AND`, `OR`, `ACT`, `ACCU`, `RULE` or `END_RULEBLOCK`, found `{kw}`"
+                    ),
+                ));
+            }
+        }
+    }
+    p.bump();
+    pair_duals(&mut block, and_set, or_set);
+    Ok((block, rule_locs))
+}
+
+/// Sets the block's AND, OR, ACT or ACCU operator (`kw`) from its FCL name `op`.
+fn set_operator(block: &mut RuleBlock, kw: &str, op: &str, ol: Location) -> Result<(), FuzzyError> {
+    let bad = |what: &str, ok: &str| err(ol, format!("unknown {what} operator `{op}` ({ok})"));
+    match kw {
+        "AND" => {
+            block.and = match op {
+                "MIN" => AndOp::Min,
+                "PROD" => AndOp::Product,
+                "BDIF" => AndOp::BoundedDifference,
+                _ => return Err(bad("AND", "MIN, PROD or BDIF")),
+            };
+        }
+        "OR" => {
+            block.or = match op {
+                "MAX" => OrOp::Max,
+                "ASUM" => OrOp::ProbabilisticSum,
+                "BSUM" => OrOp::BoundedSum,
+                _ => return Err(bad("OR", "MAX, ASUM or BSUM")),
+            };
+        }
+        "ACT" => {
+            block.implication = match op {
+                "MIN" => Implication::Min,
+                "PROD" => Implication::Product,
+                _ => return Err(bad("ACT", "MIN or PROD")),
+            };
+        }
+        _ => {
+            block.aggregation = match op {
+                "MAX" => Aggregation::Max,
+                "BSUM" => Aggregation::BoundedSum,
+                "NSUM" => Aggregation::NormalizedSum,
+                _ => return Err(bad("ACCU", "MAX, BSUM or NSUM")),
+            };
+        }
+    }
+    Ok(())
+}
+
+/// An operator named alone brings its dual (MIN/MAX, PROD/ASUM, BDIF/BSUM).
+fn pair_duals(block: &mut RuleBlock, and_set: bool, or_set: bool) {
+    if and_set && !or_set {
+        block.or = match block.and {
+            AndOp::Min => OrOp::Max,
+            AndOp::Product => OrOp::ProbabilisticSum,
+            AndOp::BoundedDifference => OrOp::BoundedSum,
+        };
+    } else if or_set && !and_set {
+        block.and = match block.or {
+            OrOp::Max => AndOp::Min,
+            OrOp::ProbabilisticSum => AndOp::Product,
+            OrOp::BoundedSum => AndOp::BoundedDifference,
+        };
+    }
+}
+
+/// `name : IF condition THEN output IS term [WITH w], ...;` after RULE.
+fn rule_line(p: &mut Parser) -> Result<Rule, FuzzyError> {
+    let rname = match p.bump() {
+        Tok::Num(_, raw) => raw,
+        Tok::Ident(s) => s,
+        t => {
+            return Err(err(
+                p.toks[p.pos - 1].1,
+                format!("expected a rule name or number, found {}", t.describe()),
+            ));
+        }
+    };
+    p.expect(Tok::Colon)?;
+    p.expect_kw("IF")?;
+    let antecedent = parse_or(p, 0)?;
+    p.expect_kw("THEN")?;
+    let consequents = consequents(p)?;
+    p.expect(Tok::Semi)?;
+    Ok(Rule {
+        name: rname,
+        antecedent,
+        consequents,
+    })
+}
+
+/// `output IS term [WITH w]`, joined by `,` or AND, after THEN.
+fn consequents(p: &mut Parser) -> Result<Vec<Consequent>, FuzzyError> {
+    let mut consequents = Vec::new();
+    loop {
+        let (variable, _) = p.name("an output variable")?;
+        p.expect_kw("IS")?;
+        let (term, _) = p.name("an output term")?;
+        let weight = if p.is_kw("WITH") {
+            p.bump();
+            p.number()?
+        } else {
+            1.0
+        };
+        consequents.push(Consequent {
+            variable,
+            term,
+            weight,
+        });
+        if *p.peek() == Tok::Comma || p.is_kw("AND") {
+            p.bump();
+        } else {
+            return Ok(consequents);
+        }
+    }
+}
+
+/// Builds the description and where its parts are from the sections; a declared variable
+/// without its block, or a block for no declared variable, is a problem.
+fn assemble(name: String, s: Sections, problems: &mut Vec<Problem>) -> (SystemSpec, SourceMap) {
     let mut map = SourceMap::default();
     let mut spec = SystemSpec {
         name,
@@ -554,111 +715,127 @@ pub(crate) fn parse(text: &str) -> Result<(SystemSpec, SourceMap, Vec<Problem>),
         rule_blocks: Vec::new(),
     };
     let nan = Universe::new(f64::NAN, f64::NAN);
-    for (n, l) in &declared_in {
-        let found: Vec<&RawVar> = fuzzify.iter().filter(|v| &v.name == n).collect();
-        if found.is_empty() {
-            problem(*l, format!("input `{n}` has no FUZZIFY block"));
-        }
-        if found.len() > 1 {
-            problem(
-                found[1].loc,
-                format!("input `{n}` has more than one FUZZIFY block"),
-            );
-        }
-        let v = found.first();
-        if let Some(v) = v
-            && v.range.is_none()
-        {
-            problem(v.loc, format!("FUZZIFY `{n}` has no RANGE"));
-        }
+    for (n, l) in &s.declared_in {
+        let v = block_of(&s.fuzzify, n, *l, &INPUTS, problems);
         spec.inputs.push(InputVariable {
             name: n.clone(),
             universe: v.and_then(|v| v.range).unwrap_or(nan),
-            terms: v
-                .map(|v| v.terms.iter().map(|t| t.0.clone()).collect())
-                .unwrap_or_default(),
+            terms: named_terms(v),
         });
         map.inputs.push(Some(*l));
         map.input_ranges.push(v.and_then(|v| v.range_loc));
-        map.input_terms.push(
-            v.map(|v| v.terms.iter().map(|t| Some(t.1)).collect())
-                .unwrap_or_default(),
-        );
+        map.input_terms.push(term_locations(v));
     }
-    for (n, l) in &declared_out {
-        let found: Vec<&RawVar> = defuzzify.iter().filter(|v| &v.name == n).collect();
-        if found.is_empty() {
-            problem(*l, format!("output `{n}` has no DEFUZZIFY block"));
-        }
-        if found.len() > 1 {
-            problem(
-                found[1].loc,
-                format!("output `{n}` has more than one DEFUZZIFY block"),
-            );
-        }
-        let v = found.first();
-        if let Some(v) = v
-            && v.range.is_none()
-        {
-            problem(v.loc, format!("DEFUZZIFY `{n}` has no RANGE"));
-        }
+    for (n, l) in &s.declared_out {
+        let v = block_of(&s.defuzzify, n, *l, &OUTPUTS, problems);
         spec.outputs.push(OutputVariable {
             name: n.clone(),
             universe: v.and_then(|v| v.range).unwrap_or(nan),
-            terms: v
-                .map(|v| v.terms.iter().map(|t| t.0.clone()).collect())
-                .unwrap_or_default(),
+            terms: named_terms(v),
             method: v.and_then(|v| v.method).unwrap_or(Defuzzifier::Centroid),
             default: v.and_then(|v| v.default).flatten(),
         });
         map.outputs.push(Some(*l));
         map.output_ranges.push(v.and_then(|v| v.range_loc));
-        map.output_terms.push(
-            v.map(|v| v.terms.iter().map(|t| Some(t.1)).collect())
-                .unwrap_or_default(),
-        );
+        map.output_terms.push(term_locations(v));
     }
-    for v in &fuzzify {
-        if declared_out.iter().any(|d| d.0 == v.name) {
-            problem(
-                v.loc,
-                format!(
-                    "FUZZIFY `{}` names an output; outputs use DEFUZZIFY",
-                    v.name
-                ),
-            );
-        } else if !declared_in.iter().any(|d| d.0 == v.name) {
-            problem(
-                v.loc,
-                format!(
-                    "FUZZIFY `{}` names no variable declared in VAR_INPUT",
-                    v.name
-                ),
-            );
-        }
-    }
-    for v in &defuzzify {
-        if declared_in.iter().any(|d| d.0 == v.name) {
-            problem(
-                v.loc,
-                format!("DEFUZZIFY `{}` names an input; inputs use FUZZIFY", v.name),
-            );
-        } else if !declared_out.iter().any(|d| d.0 == v.name) {
-            problem(
-                v.loc,
-                format!(
-                    "DEFUZZIFY `{}` names no variable declared in VAR_OUTPUT",
-                    v.name
-                ),
-            );
-        }
-    }
-    for (b, l, rl) in blocks {
+    undeclared_blocks(
+        &s.fuzzify,
+        &INPUTS,
+        &s.declared_in,
+        &OUTPUTS,
+        &s.declared_out,
+        problems,
+    );
+    undeclared_blocks(
+        &s.defuzzify,
+        &OUTPUTS,
+        &s.declared_out,
+        &INPUTS,
+        &s.declared_in,
+        problems,
+    );
+    for (b, l, rl) in s.blocks {
         spec.rule_blocks.push(b);
         map.blocks.push(Some(l));
         map.rules.push(rl.into_iter().map(Some).collect());
     }
-    Ok((spec, map, problems))
+    (spec, map)
+}
+
+/// The (first) block of declared variable `n`; a missing block, a second one or a
+/// missing RANGE is a problem.
+fn block_of<'a>(
+    blocks: &'a [RawVar],
+    n: &str,
+    l: Location,
+    side: &Side,
+    problems: &mut Vec<Problem>,
+) -> Option<&'a RawVar> {
+    let found: Vec<&RawVar> = blocks.iter().filter(|v| v.name == n).collect();
+    let (var, block) = (side.var, side.block);
+    if found.is_empty() {
+        problem(problems, l, format!("{var} `{n}` has no {block} block"));
+    }
+    if found.len() > 1 {
+        problem(
+            problems,
+            found[1].loc,
+            format!("{var} `{n}` has more than one {block} block"),
+        );
+    }
+    let v = found.first().copied();
+    if let Some(v) = v
+        && v.range.is_none()
+    {
+        problem(problems, v.loc, format!("{block} `{n}` has no RANGE"));
+    }
+    v
+}
+
+/// The terms of a variable's block (none without one).
+fn named_terms(v: Option<&RawVar>) -> Vec<NamedTerm> {
+    v.map(|v| v.terms.iter().map(|t| t.0.clone()).collect())
+        .unwrap_or_default()
+}
+
+/// Where the terms of a variable's block are (none without one).
+fn term_locations(v: Option<&RawVar>) -> Vec<Option<Location>> {
+    v.map(|v| v.terms.iter().map(|t| Some(t.1)).collect())
+        .unwrap_or_default()
+}
+
+/// A FUZZIFY or DEFUZZIFY block (of `side`) must name a variable declared on its own side.
+fn undeclared_blocks(
+    blocks: &[RawVar],
+    side: &Side,
+    own: &[(String, Location)],
+    other: &Side,
+    others: &[(String, Location)],
+    problems: &mut Vec<Problem>,
+) {
+    for v in blocks {
+        if others.iter().any(|d| d.0 == v.name) {
+            let o = other.var;
+            problem(
+                problems,
+                v.loc,
+                format!(
+                    "{} `{}` names an {o}; {o}s use {}",
+                    side.block, v.name, other.block
+                ),
+            );
+        } else if !own.iter().any(|d| d.0 == v.name) {
+            problem(
+                problems,
+                v.loc,
+                format!(
+                    "{} `{}` names no variable declared in {}",
+                    side.block, v.name, side.section
+                ),
+            );
+        }
+    }
 }
 
 /// Rule conditions nest at most this deep (a guard against stack exhaustion).
@@ -891,91 +1068,98 @@ pub(crate) fn write(spec: &SystemSpec) -> String {
     s.push_str("END_VAR\n");
     for v in &spec.inputs {
         let _ = writeln!(s, "\nFUZZIFY {}", v.name);
-        let _ = writeln!(
-            s,
-            "    RANGE := ({} .. {});",
-            v.universe.min, v.universe.max
-        );
-        for t in &v.terms {
-            let _ = writeln!(s, "    TERM {} := {};", t.name, term_text(&t.term));
-        }
+        write_range_and_terms(&mut s, &v.universe, &v.terms);
         s.push_str("END_FUZZIFY\n");
     }
     for v in &spec.outputs {
-        let _ = writeln!(s, "\nDEFUZZIFY {}", v.name);
-        let _ = writeln!(
-            s,
-            "    RANGE := ({} .. {});",
-            v.universe.min, v.universe.max
-        );
-        for t in &v.terms {
-            let _ = writeln!(s, "    TERM {} := {};", t.name, term_text(&t.term));
-        }
-        let method = match v.method {
-            Defuzzifier::Centroid => "COG",
-            Defuzzifier::CentroidOfSingletons => "COGS",
-            Defuzzifier::Bisector => "COA",
-            Defuzzifier::MeanOfMaximum => "MM",
-            Defuzzifier::SmallestOfMaximum => "LM",
-            Defuzzifier::LargestOfMaximum => "RM",
-        };
-        let _ = writeln!(s, "    METHOD : {method};");
-        match v.default {
-            Some(d) => {
-                let _ = writeln!(s, "    DEFAULT := {d};");
-            }
-            None => s.push_str("    DEFAULT := NC;\n"),
-        }
-        s.push_str("END_DEFUZZIFY\n");
+        write_defuzzify(&mut s, v);
     }
     for b in &spec.rule_blocks {
-        let _ = writeln!(s, "\nRULEBLOCK {}", b.name);
-        let and = match b.and {
-            AndOp::Min => "MIN",
-            AndOp::Product => "PROD",
-            AndOp::BoundedDifference => "BDIF",
-        };
-        let or = match b.or {
-            OrOp::Max => "MAX",
-            OrOp::ProbabilisticSum => "ASUM",
-            OrOp::BoundedSum => "BSUM",
-        };
-        let act = match b.implication {
-            Implication::Min => "MIN",
-            Implication::Product => "PROD",
-        };
-        let accu = match b.aggregation {
-            Aggregation::Max => "MAX",
-            Aggregation::BoundedSum => "BSUM",
-            Aggregation::NormalizedSum => "NSUM",
-        };
-        let _ = writeln!(
-            s,
-            "    AND : {and};\n    OR : {or};\n    ACT : {act};\n    ACCU : {accu};"
-        );
-        for r in &b.rules {
-            let cons = r
-                .consequents
-                .iter()
-                .map(|c| {
-                    if c.weight == 1.0 {
-                        format!("{} IS {}", c.variable, c.term)
-                    } else {
-                        format!("{} IS {} WITH {}", c.variable, c.term, c.weight)
-                    }
-                })
-                .collect::<Vec<_>>()
-                .join(", ");
-            let _ = writeln!(
-                s,
-                "    RULE {} : IF {} THEN {};",
-                r.name,
-                expr_text(&r.antecedent),
-                cons
-            );
-        }
-        s.push_str("END_RULEBLOCK\n");
+        write_rule_block(&mut s, b);
     }
     s.push_str("\nEND_FUNCTION_BLOCK\n");
     s
+}
+
+/// The RANGE and TERM lines that FUZZIFY and DEFUZZIFY blocks share.
+fn write_range_and_terms(s: &mut String, universe: &Universe, terms: &[NamedTerm]) {
+    let _ = writeln!(s, "    RANGE := ({} .. {});", universe.min, universe.max);
+    for t in terms {
+        let _ = writeln!(s, "    TERM {} := {};", t.name, term_text(&t.term));
+    }
+}
+
+/// An output's DEFUZZIFY block, METHOD and DEFAULT always written out.
+fn write_defuzzify(s: &mut String, v: &OutputVariable) {
+    let _ = writeln!(s, "\nDEFUZZIFY {}", v.name);
+    write_range_and_terms(s, &v.universe, &v.terms);
+    let method = match v.method {
+        Defuzzifier::Centroid => "COG",
+        Defuzzifier::CentroidOfSingletons => "COGS",
+        Defuzzifier::Bisector => "COA",
+        Defuzzifier::MeanOfMaximum => "MM",
+        Defuzzifier::SmallestOfMaximum => "LM",
+        Defuzzifier::LargestOfMaximum => "RM",
+    };
+    let _ = writeln!(s, "    METHOD : {method};");
+    match v.default {
+        Some(d) => {
+            let _ = writeln!(s, "    DEFAULT := {d};");
+        }
+        None => s.push_str("    DEFAULT := NC;\n"),
+    }
+    s.push_str("END_DEFUZZIFY\n");
+}
+
+/// A RULEBLOCK with all four operators written out, then its rules.
+fn write_rule_block(s: &mut String, b: &RuleBlock) {
+    let _ = writeln!(s, "\nRULEBLOCK {}", b.name);
+    let and = match b.and {
+        AndOp::Min => "MIN",
+        AndOp::Product => "PROD",
+        AndOp::BoundedDifference => "BDIF",
+    };
+    let or = match b.or {
+        OrOp::Max => "MAX",
+        OrOp::ProbabilisticSum => "ASUM",
+        OrOp::BoundedSum => "BSUM",
+    };
+    let act = match b.implication {
+        Implication::Min => "MIN",
+        Implication::Product => "PROD",
+    };
+    let accu = match b.aggregation {
+        Aggregation::Max => "MAX",
+        Aggregation::BoundedSum => "BSUM",
+        Aggregation::NormalizedSum => "NSUM",
+    };
+    let _ = writeln!(
+        s,
+        "    AND : {and};\n    OR : {or};\n    ACT : {act};\n    ACCU : {accu};"
+    );
+    for r in &b.rules {
+        let _ = writeln!(
+            s,
+            "    RULE {} : IF {} THEN {};",
+            r.name,
+            expr_text(&r.antecedent),
+            consequents_text(&r.consequents)
+        );
+    }
+    s.push_str("END_RULEBLOCK\n");
+}
+
+/// `output IS term`, with `WITH w` unless the weight is 1, joined by commas.
+fn consequents_text(consequents: &[Consequent]) -> String {
+    consequents
+        .iter()
+        .map(|c| {
+            if c.weight == 1.0 {
+                format!("{} IS {}", c.variable, c.term)
+            } else {
+                format!("{} IS {} WITH {}", c.variable, c.term, c.weight)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
