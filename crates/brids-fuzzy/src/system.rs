@@ -206,6 +206,19 @@ impl<'a> Names<'a> {
 fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
     let mut push =
         |location: Option<Location>, message: String| out.push(Problem { location, message });
+    check_system(spec, &mut push);
+    check_variable_names(spec, map, &mut push);
+    for (i, v) in spec.inputs.iter().enumerate() {
+        check_input(v, i, map, &mut push);
+    }
+    for (i, v) in spec.outputs.iter().enumerate() {
+        check_output(v, i, map, &mut push);
+    }
+    check_rules(spec, map, &mut push);
+}
+
+/// The function block's name and that it has inputs and outputs at all.
+fn check_system(spec: &SystemSpec, push: &mut impl FnMut(Option<Location>, String)) {
     if !spec.name.is_empty() && !is_identifier(&spec.name) {
         push(
             None,
@@ -221,7 +234,14 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
     if spec.outputs.is_empty() {
         push(None, "the system has no output variable".into());
     }
-    // names
+}
+
+/// Every variable's name is an identifier, unique over inputs and outputs, and it has terms.
+fn check_variable_names(
+    spec: &SystemSpec,
+    map: &SourceMap,
+    push: &mut impl FnMut(Option<Location>, String),
+) {
     // sets, not vectors: a file may hold hundreds of thousands of names, and a scan per
     // name would make the check quadratic (problems are still reported in source order)
     let mut seen: HashSet<&str> = HashSet::new();
@@ -250,95 +270,136 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
             push(loc, format!("{kind} `{name}` has no terms"));
         }
     }
-    for (i, v) in spec.inputs.iter().enumerate() {
-        let loc = at(&map.inputs, i).flatten();
-        let range_loc = at(&map.input_ranges, i).flatten().or(loc);
-        check_universe(&v.name, v.universe, range_loc, &mut push);
-        check_terms(&v.name, &v.terms, i, &map.input_terms, &mut push);
-        if universe_ok(v.universe)
-            && check_extent(&v.name, v.universe, &v.terms, range_loc, &mut push)
-        {
-            for (j, t) in v.terms.iter().enumerate() {
-                if t.term.check().is_empty() && !term_reaches(&t.term, v.universe) {
-                    push(
-                        at2(&map.input_terms, i, j),
-                        format!(
-                            "term `{}` of `{}` lies outside its universe [{}, {}]",
-                            t.name,
-                            v.name,
-                            Compact(v.universe.min),
-                            Compact(v.universe.max)
-                        ),
-                    );
-                }
+}
+
+/// Input `i`: its universe and terms, and that each term reaches into the universe.
+fn check_input(
+    v: &InputVariable,
+    i: usize,
+    map: &SourceMap,
+    push: &mut impl FnMut(Option<Location>, String),
+) {
+    let loc = at(&map.inputs, i).flatten();
+    let range_loc = at(&map.input_ranges, i).flatten().or(loc);
+    check_universe(&v.name, v.universe, range_loc, push);
+    check_terms(&v.name, &v.terms, i, &map.input_terms, push);
+    if universe_ok(v.universe) && check_extent(&v.name, v.universe, &v.terms, range_loc, push) {
+        for (j, t) in v.terms.iter().enumerate() {
+            if t.term.check().is_empty() && !term_reaches(&t.term, v.universe) {
+                push(
+                    at2(&map.input_terms, i, j),
+                    format!(
+                        "term `{}` of `{}` lies outside its universe [{}, {}]",
+                        t.name,
+                        v.name,
+                        Compact(v.universe.min),
+                        Compact(v.universe.max)
+                    ),
+                );
             }
         }
     }
-    for (i, v) in spec.outputs.iter().enumerate() {
-        let loc = at(&map.outputs, i).flatten();
-        let range_loc = at(&map.output_ranges, i).flatten().or(loc);
-        check_universe(&v.name, v.universe, range_loc, &mut push);
-        check_terms(&v.name, &v.terms, i, &map.output_terms, &mut push);
-        let singles = v.terms.iter().filter(|t| t.term.is_singleton()).count();
-        if singles > 0 && singles < v.terms.len() {
+}
+
+/// Output `i`: its universe and terms, the kinds of its terms against its method, its
+/// DEFAULT, and that each term has area inside the universe.
+fn check_output(
+    v: &OutputVariable,
+    i: usize,
+    map: &SourceMap,
+    push: &mut impl FnMut(Option<Location>, String),
+) {
+    let loc = at(&map.outputs, i).flatten();
+    let range_loc = at(&map.output_ranges, i).flatten().or(loc);
+    check_universe(&v.name, v.universe, range_loc, push);
+    check_terms(&v.name, &v.terms, i, &map.output_terms, push);
+    let singles = v.terms.iter().filter(|t| t.term.is_singleton()).count();
+    if singles > 0 && singles < v.terms.len() {
+        push(
+            loc,
+            format!(
+                "output `{}` mixes singleton and non-singleton terms; a singleton has no \
+                 area, so its weight in a centroid would be undefined",
+                v.name
+            ),
+        );
+    }
+    if v.method == Defuzzifier::CentroidOfSingletons && singles < v.terms.len() {
+        push(
+            loc,
+            format!(
+                "output `{}` uses COGS but not all its terms are singletons",
+                v.name
+            ),
+        );
+    }
+    if let Some(d) = v.default
+        && !d.is_finite()
+    {
+        push(loc, format!("output `{}` has a non-finite DEFAULT", v.name));
+    }
+    if universe_ok(v.universe) && check_extent(&v.name, v.universe, &v.terms, range_loc, push) {
+        check_output_areas(v, i, map, push);
+    }
+}
+
+/// Each valid term of output `i` has area inside its universe (a singleton: lies in it).
+fn check_output_areas(
+    v: &OutputVariable,
+    i: usize,
+    map: &SourceMap,
+    push: &mut impl FnMut(Option<Location>, String),
+) {
+    for (j, t) in v.terms.iter().enumerate() {
+        if !t.term.check().is_empty() {
+            continue;
+        }
+        let ok = match &t.term {
+            Term::Singleton(x) => *x >= v.universe.min && *x <= v.universe.max,
+            term => match term.points() {
+                Some(p) => area_within(&p, v.universe) > 0.0,
+                None => true,
+            },
+        };
+        if !ok {
             push(
-                loc,
+                at2(&map.output_terms, i, j),
                 format!(
-                    "output `{}` mixes singleton and non-singleton terms; a singleton has no \
-                     area, so its weight in a centroid would be undefined",
-                    v.name
+                    "term `{}` of output `{}` has no area inside its universe [{}, {}]",
+                    t.name,
+                    v.name,
+                    Compact(v.universe.min),
+                    Compact(v.universe.max)
                 ),
             );
-        }
-        if v.method == Defuzzifier::CentroidOfSingletons && singles < v.terms.len() {
-            push(
-                loc,
-                format!(
-                    "output `{}` uses COGS but not all its terms are singletons",
-                    v.name
-                ),
-            );
-        }
-        if let Some(d) = v.default
-            && !d.is_finite()
-        {
-            push(loc, format!("output `{}` has a non-finite DEFAULT", v.name));
-        }
-        if universe_ok(v.universe)
-            && check_extent(&v.name, v.universe, &v.terms, range_loc, &mut push)
-        {
-            for (j, t) in v.terms.iter().enumerate() {
-                if !t.term.check().is_empty() {
-                    continue;
-                }
-                let ok = match &t.term {
-                    Term::Singleton(x) => *x >= v.universe.min && *x <= v.universe.max,
-                    term => match term.points() {
-                        Some(p) => area_within(&p, v.universe) > 0.0,
-                        None => true,
-                    },
-                };
-                if !ok {
-                    push(
-                        at2(&map.output_terms, i, j),
-                        format!(
-                            "term `{}` of output `{}` has no area inside its universe [{}, {}]",
-                            t.name,
-                            v.name,
-                            Compact(v.universe.min),
-                            Compact(v.universe.max)
-                        ),
-                    );
-                }
-            }
         }
     }
-    // rules
-    let names = Names::new(spec);
+}
+
+/// What checking the rules keeps from block to block.
+struct RuleCheck<'a> {
+    names: Names<'a>,
+    /// Per output: the aggregation of the first block that concludes about it, and that
+    /// block's name (all blocks must agree).
+    aggregation: Vec<Option<(Aggregation, &'a str)>>,
+    /// Per output: whether some rule concludes about it.
+    used: Vec<bool>,
+}
+
+/// The rule blocks and their rules; that there are rules, and that every output is
+/// concluded about.
+fn check_rules(
+    spec: &SystemSpec,
+    map: &SourceMap,
+    push: &mut impl FnMut(Option<Location>, String),
+) {
+    let mut check = RuleCheck {
+        names: Names::new(spec),
+        aggregation: vec![None; spec.outputs.len()],
+        used: vec![false; spec.outputs.len()],
+    };
     let mut total_rules = 0;
     let mut block_names: HashSet<&str> = HashSet::new();
-    let mut aggregation: Vec<Option<(Aggregation, &str)>> = vec![None; spec.outputs.len()];
-    let mut used = vec![false; spec.outputs.len()];
     for (bi, b) in spec.rule_blocks.iter().enumerate() {
         let bloc = at(&map.blocks, bi).flatten();
         if !is_identifier(&b.name) {
@@ -360,67 +421,95 @@ fn validate(spec: &SystemSpec, map: &SourceMap, out: &mut Vec<Problem>) {
         for (ri, r) in b.rules.iter().enumerate() {
             total_rules += 1;
             let loc = at2(&map.rules, bi, ri).or(bloc);
-            let who = format!("rule `{}` of block `{}`", r.name, b.name);
-            let numeric = !r.name.is_empty() && r.name.chars().all(|c| c.is_ascii_digit());
-            if !numeric && !is_identifier(&r.name) {
-                push(
-                    loc,
-                    format!("{who}: a rule name must be a number or an identifier"),
-                );
-            }
-            if !rule_names.insert(r.name.as_str()) {
-                push(loc, format!("{who} is declared more than once"));
-            }
-            check_expr(&names, &r.antecedent, &who, loc, &mut push);
-            if r.consequents.is_empty() {
-                push(loc, format!("{who} has no consequent"));
-            }
-            for c in &r.consequents {
-                if !(c.weight.is_finite() && (0.0..=1.0).contains(&c.weight)) {
-                    push(loc, format!("{who}: weight {} is not in [0, 1]", c.weight));
-                }
-                match names.outputs.var(&c.variable) {
-                    Some(oi) => {
-                        used[oi] = true;
-                        if names.outputs.term(oi, &c.term).is_none() {
-                            push(
-                                loc,
-                                format!("{who}: output `{}` has no term `{}`", c.variable, c.term),
-                            );
-                        }
-                        match aggregation[oi] {
-                            None => aggregation[oi] = Some((b.aggregation, &b.name)),
-                            Some((a, other)) if a != b.aggregation => push(
-                                bloc,
-                                format!(
-                                    "blocks `{other}` and `{}` aggregate output `{}` differently",
-                                    b.name, c.variable
-                                ),
-                            ),
-                            _ => {}
-                        }
-                    }
-                    None if names.inputs.var(&c.variable).is_some() => push(
-                        loc,
-                        format!("{who} concludes about `{}`, which is an input", c.variable),
-                    ),
-                    None => push(
-                        loc,
-                        format!("{who}: unknown output variable `{}`", c.variable),
-                    ),
-                }
-            }
+            check.rule(b, r, &mut rule_names, (loc, bloc), push);
         }
     }
     if total_rules == 0 {
         push(None, "the system has no rules".into());
     }
     for (oi, o) in spec.outputs.iter().enumerate() {
-        if !used[oi] {
+        if !check.used[oi] {
             push(
                 at(&map.outputs, oi).flatten(),
                 format!("output `{}` is the consequent of no rule", o.name),
             );
+        }
+    }
+}
+
+impl<'a> RuleCheck<'a> {
+    /// Rule `r` of block `b`: its name (unique in the block), condition and consequents;
+    /// `(loc, bloc)` is where the rule and its block are.
+    fn rule(
+        &mut self,
+        b: &'a RuleBlock,
+        r: &'a Rule,
+        rule_names: &mut HashSet<&'a str>,
+        (loc, bloc): (Option<Location>, Option<Location>),
+        push: &mut impl FnMut(Option<Location>, String),
+    ) {
+        let who = format!("rule `{}` of block `{}`", r.name, b.name);
+        let numeric = !r.name.is_empty() && r.name.chars().all(|c| c.is_ascii_digit());
+        if !numeric && !is_identifier(&r.name) {
+            push(
+                loc,
+                format!("{who}: a rule name must be a number or an identifier"),
+            );
+        }
+        if !rule_names.insert(r.name.as_str()) {
+            push(loc, format!("{who} is declared more than once"));
+        }
+        check_expr(&self.names, &r.antecedent, &who, loc, push);
+        if r.consequents.is_empty() {
+            push(loc, format!("{who} has no consequent"));
+        }
+        for c in &r.consequents {
+            self.consequent(b, c, &who, (loc, bloc), push);
+        }
+    }
+
+    /// One consequent: its weight, its output and term, and that its block aggregates
+    /// the output as the other blocks concluding about it do.
+    fn consequent(
+        &mut self,
+        b: &'a RuleBlock,
+        c: &Consequent,
+        who: &str,
+        (loc, bloc): (Option<Location>, Option<Location>),
+        push: &mut impl FnMut(Option<Location>, String),
+    ) {
+        if !(c.weight.is_finite() && (0.0..=1.0).contains(&c.weight)) {
+            push(loc, format!("{who}: weight {} is not in [0, 1]", c.weight));
+        }
+        match self.names.outputs.var(&c.variable) {
+            Some(oi) => {
+                self.used[oi] = true;
+                if self.names.outputs.term(oi, &c.term).is_none() {
+                    push(
+                        loc,
+                        format!("{who}: output `{}` has no term `{}`", c.variable, c.term),
+                    );
+                }
+                match self.aggregation[oi] {
+                    None => self.aggregation[oi] = Some((b.aggregation, &b.name)),
+                    Some((a, other)) if a != b.aggregation => push(
+                        bloc,
+                        format!(
+                            "blocks `{other}` and `{}` aggregate output `{}` differently",
+                            b.name, c.variable
+                        ),
+                    ),
+                    _ => {}
+                }
+            }
+            None if self.names.inputs.var(&c.variable).is_some() => push(
+                loc,
+                format!("{who} concludes about `{}`, which is an input", c.variable),
+            ),
+            None => push(
+                loc,
+                format!("{who}: unknown output variable `{}`", c.variable),
+            ),
         }
     }
 }
@@ -770,6 +859,64 @@ pub(crate) struct Compiled {
 }
 
 fn compile(spec: &SystemSpec) -> Compiled {
+    let (input_terms, term_starts) = fast_input_terms(spec);
+    let n_terms = input_terms.len();
+    let names = Names::new(spec);
+    let term_index = |var: &str, term: &str, negated: bool| -> u32 {
+        let vi = names.inputs.var(var).unwrap_or(0);
+        let ti = names.inputs.term(vi, term).unwrap_or(0);
+        (term_starts[vi] + ti + if negated { n_terms } else { 0 }) as u32
+    };
+    let aggregation = output_aggregations(spec, &names);
+    let mut code = RuleCode::new(spec.outputs.len());
+    for b in &spec.rule_blocks {
+        for r in &b.rules {
+            code.rule(b, r, &names, &aggregation, &term_index);
+        }
+    }
+    let (outputs, total_slots) = compile_outputs(spec, &mut code.slots, &aggregation);
+    let consequents: Vec<CCons> = code
+        .consequents
+        .into_iter()
+        .map(|(oi, slot, weight)| CCons {
+            slot: (outputs[oi].slot_offset as u32) + slot,
+            weight,
+            by_max: outputs[oi].aggregation == Aggregation::Max,
+        })
+        .collect();
+    let blocks = compile_blocks(spec, &code.rules, &code.atoms, &consequents);
+    let complements = code.atoms.iter().any(|&a| a as usize >= n_terms)
+        || code
+            .ops
+            .iter()
+            .any(|o| matches!(o, Op::Atom(a) if *a as usize >= n_terms));
+    let trapezoids = input_terms
+        .iter()
+        .map(|t| match *t {
+            FastTerm::Trapezoid { a, b, c, d } => Some([a, b, c, d]),
+            FastTerm::Other(_) => None,
+        })
+        .collect();
+    Compiled {
+        trapezoids,
+        complements,
+        blocks,
+        input_universes: spec.inputs.iter().map(|v| v.universe).collect(),
+        input_terms,
+        term_starts,
+        rules: code.rules,
+        atoms: code.atoms,
+        ops: code.ops,
+        consequents,
+        outputs,
+        total_slots,
+        max_stack: code.max_stack,
+    }
+}
+
+/// All inputs' terms in one list (triangles as trapezoids), and where each input's
+/// terms start in it (with the end as the last entry).
+fn fast_input_terms(spec: &SystemSpec) -> (Vec<FastTerm>, Vec<usize>) {
     let mut input_terms = Vec::new();
     let mut term_starts = vec![0];
     for v in &spec.inputs {
@@ -782,18 +929,12 @@ fn compile(spec: &SystemSpec) -> Compiled {
         }
         term_starts.push(input_terms.len());
     }
-    let n_terms = input_terms.len();
-    let names = Names::new(spec);
-    let term_index = |var: &str, term: &str, negated: bool| -> u32 {
-        let vi = names.inputs.var(var).unwrap_or(0);
-        let ti = names.inputs.term(vi, term).unwrap_or(0);
-        (term_starts[vi] + ti + if negated { n_terms } else { 0 }) as u32
-    };
+    (input_terms, term_starts)
+}
 
-    // slots per output
-    let mut slots: Vec<Vec<Slot>> = vec![Vec::new(); spec.outputs.len()];
-    // the shared slot of each (term, product implication), per output
-    let mut shared: Vec<HashMap<(u32, bool), usize>> = vec![HashMap::new(); spec.outputs.len()];
+/// Each output's aggregation: that of the blocks concluding about it (validation made
+/// them agree), MAX for an output no rule names.
+fn output_aggregations(spec: &SystemSpec, names: &Names) -> Vec<Aggregation> {
     let mut aggregation = vec![Aggregation::Max; spec.outputs.len()];
     for b in &spec.rule_blocks {
         for r in &b.rules {
@@ -804,70 +945,129 @@ fn compile(spec: &SystemSpec) -> Compiled {
             }
         }
     }
-    let mut rules = Vec::new();
-    let mut atoms = Vec::new();
-    let mut ops = Vec::new();
-    let mut consequents_local: Vec<(usize, u32, f64)> = Vec::new();
-    let mut max_stack = 1;
-    for b in &spec.rule_blocks {
-        for r in &b.rules {
-            let antecedent = match conjunction_atoms(&r.antecedent) {
-                Some(list) => {
-                    let start = atoms.len() as u32;
-                    for (var, term, negated) in list {
-                        atoms.push(term_index(var, term, negated));
-                    }
-                    Antecedent::Atoms {
-                        start,
-                        end: atoms.len() as u32,
-                    }
-                }
-                None => {
-                    let start = ops.len() as u32;
-                    let depth = emit(&r.antecedent, &mut ops, &term_index);
-                    max_stack = max_stack.max(depth);
-                    Antecedent::Program {
-                        start,
-                        end: ops.len() as u32,
-                    }
-                }
-            };
-            let cons_start = consequents_local.len() as u32;
-            for c in &r.consequents {
-                let oi = names.outputs.var(&c.variable).unwrap_or(0);
-                let term = names.outputs.term(oi, &c.term).unwrap_or(0) as u32;
-                let share =
-                    aggregation[oi] == Aggregation::Max || b.implication == Implication::Product;
-                let key = (term, b.implication == Implication::Product);
-                let found = if share {
-                    shared[oi].get(&key).copied()
-                } else {
-                    None
-                };
-                let slot = match found {
-                    Some(s) => s,
-                    None => {
-                        slots[oi].push(Slot {
-                            term,
-                            implication: b.implication,
-                        });
-                        if share {
-                            shared[oi].insert(key, slots[oi].len() - 1);
-                        }
-                        slots[oi].len() - 1
-                    }
-                };
-                consequents_local.push((oi, slot as u32, c.weight));
-            }
-            rules.push(CRule {
-                antecedent,
-                and: b.and,
-                or: b.or,
-                cons_start,
-                cons_end: consequents_local.len() as u32,
-            });
+    aggregation
+}
+
+/// The rules in evaluation form, before the outputs' slots are laid out in one buffer.
+struct RuleCode {
+    rules: Vec<CRule>,
+    atoms: Vec<u32>,
+    ops: Vec<Op>,
+    /// Per consequent: its output, its slot local to the output, its weight.
+    consequents: Vec<(usize, u32, f64)>,
+    max_stack: usize,
+    /// Per output: its slots.
+    slots: Vec<Vec<Slot>>,
+    /// Per output: the shared slot of each (term, product implication).
+    shared: Vec<HashMap<(u32, bool), usize>>,
+}
+
+impl RuleCode {
+    fn new(n_outputs: usize) -> Self {
+        RuleCode {
+            rules: Vec::new(),
+            atoms: Vec::new(),
+            ops: Vec::new(),
+            consequents: Vec::new(),
+            max_stack: 1,
+            slots: vec![Vec::new(); n_outputs],
+            shared: vec![HashMap::new(); n_outputs],
         }
     }
+
+    /// Compiles rule `r` of block `b`.
+    fn rule(
+        &mut self,
+        b: &RuleBlock,
+        r: &Rule,
+        names: &Names,
+        aggregation: &[Aggregation],
+        term_index: &impl Fn(&str, &str, bool) -> u32,
+    ) {
+        let antecedent = self.antecedent(&r.antecedent, term_index);
+        let cons_start = self.consequents.len() as u32;
+        for c in &r.consequents {
+            let oi = names.outputs.var(&c.variable).unwrap_or(0);
+            let term = names.outputs.term(oi, &c.term).unwrap_or(0) as u32;
+            let slot = self.slot(oi, term, b.implication, aggregation[oi]);
+            self.consequents.push((oi, slot as u32, c.weight));
+        }
+        self.rules.push(CRule {
+            antecedent,
+            and: b.and,
+            or: b.or,
+            cons_start,
+            cons_end: self.consequents.len() as u32,
+        });
+    }
+
+    /// A condition as a list of atoms when it is a plain conjunction, else as a program.
+    fn antecedent(
+        &mut self,
+        e: &Expr,
+        term_index: &impl Fn(&str, &str, bool) -> u32,
+    ) -> Antecedent {
+        match conjunction_atoms(e) {
+            Some(list) => {
+                let start = self.atoms.len() as u32;
+                for (var, term, negated) in list {
+                    self.atoms.push(term_index(var, term, negated));
+                }
+                Antecedent::Atoms {
+                    start,
+                    end: self.atoms.len() as u32,
+                }
+            }
+            None => {
+                let start = self.ops.len() as u32;
+                let depth = emit(e, &mut self.ops, term_index);
+                self.max_stack = self.max_stack.max(depth);
+                Antecedent::Program {
+                    start,
+                    end: self.ops.len() as u32,
+                }
+            }
+        }
+    }
+
+    /// The slot of output `oi` that `term` under `implication` feeds. Consequents of one
+    /// term share a slot where their sets combine into one anyway: under MAX
+    /// aggregation, or under PROD implication (sets scaled by strengths add up to one
+    /// scaled by their sum).
+    fn slot(
+        &mut self,
+        oi: usize,
+        term: u32,
+        implication: Implication,
+        aggregation: Aggregation,
+    ) -> usize {
+        let share = aggregation == Aggregation::Max || implication == Implication::Product;
+        let key = (term, implication == Implication::Product);
+        let found = if share {
+            self.shared[oi].get(&key).copied()
+        } else {
+            None
+        };
+        match found {
+            Some(s) => s,
+            None => {
+                self.slots[oi].push(Slot { term, implication });
+                if share {
+                    self.shared[oi].insert(key, self.slots[oi].len() - 1);
+                }
+                self.slots[oi].len() - 1
+            }
+        }
+    }
+}
+
+/// The outputs with their slots laid out one after another in one buffer, and the
+/// buffer's length.
+fn compile_outputs(
+    spec: &SystemSpec,
+    slots: &mut [Vec<Slot>],
+    aggregation: &[Aggregation],
+) -> (Vec<COutput>, usize) {
     let mut outputs = Vec::new();
     let mut offset = 0;
     for (oi, o) in spec.outputs.iter().enumerate() {
@@ -888,103 +1088,95 @@ fn compile(spec: &SystemSpec) -> Compiled {
         });
         offset += outputs[oi].slots.len();
     }
-    let consequents: Vec<CCons> = consequents_local
-        .into_iter()
-        .map(|(oi, slot, weight)| CCons {
-            slot: (outputs[oi].slot_offset as u32) + slot,
-            weight,
-            by_max: outputs[oi].aggregation == Aggregation::Max,
-        })
-        .collect();
-    // blocks of plain conjunctions with one consequent each take the fast path
+    (outputs, offset)
+}
+
+/// The rule blocks: blocks of plain conjunctions with one consequent each take the
+/// fast path, the others are evaluated rule by rule.
+fn compile_blocks(
+    spec: &SystemSpec,
+    rules: &[CRule],
+    atoms: &[u32],
+    consequents: &[CCons],
+) -> Vec<CBlock> {
     let mut blocks = Vec::new();
     let mut first = 0usize;
     for b in &spec.rule_blocks {
         let range = first..first + b.rules.len();
         first = range.end;
-        let simple = b.rules.iter().all(|r| r.consequents.len() == 1)
-            && range
-                .clone()
-                .all(|k| matches!(rules[k].antecedent, Antecedent::Atoms { .. }));
-        let arity = |k: usize| match rules[k].antecedent {
-            Antecedent::Atoms { start, end } => (end - start) as usize,
-            Antecedent::Program { .. } => 0,
-        };
-        let a0 = range.clone().next().map(arity).unwrap_or(0);
-        let by_max = |k: usize| consequents[rules[k].cons_start as usize].by_max;
-        let m0 = range.clone().next().map(by_max).unwrap_or(true);
-        if simple
-            && !range.is_empty()
-            && a0 <= SIMPLE_ATOMS
-            && range.clone().all(|k| arity(k) == a0 && by_max(k) == m0)
-        {
-            let mut simple_rules = Vec::new();
-            let mut order: Vec<usize> = range.collect();
-            let first_atom = |k: usize| match rules[k].antecedent {
-                Antecedent::Atoms { start, .. } => atoms[start as usize],
-                Antecedent::Program { .. } => 0,
-            };
-            order.sort_by_key(|&k| (first_atom(k), k));
-            let mut groups: Vec<(u32, u32, u32)> = Vec::new();
-            for (pos, &k) in order.iter().enumerate() {
-                let f = first_atom(k);
-                match groups.last_mut() {
-                    Some(g) if g.0 == f => g.2 = pos as u32 + 1,
-                    _ => groups.push((f, pos as u32, pos as u32 + 1)),
-                }
-            }
-            for k in order {
-                let mut a = [0u32; SIMPLE_ATOMS];
-                if let Antecedent::Atoms { start, end } = rules[k].antecedent {
-                    a[..a0].copy_from_slice(&atoms[start as usize..end as usize]);
-                }
-                let c = consequents[rules[k].cons_start as usize];
-                simple_rules.push(SimpleRule {
-                    atoms: a,
-                    slot: c.slot,
-                    weight: c.weight,
-                });
-            }
-            blocks.push(CBlock::Simple {
-                arity: a0,
-                groups,
-                and: b.and,
-                by_max: m0,
-                rules: simple_rules,
-            });
-        } else {
-            blocks.push(CBlock::General {
+        match simple_block(b, range.clone(), rules, atoms, consequents) {
+            Some(block) => blocks.push(block),
+            None => blocks.push(CBlock::General {
                 start: range.start as u32,
                 end: range.end as u32,
-            });
+            }),
         }
     }
-    let complements = atoms.iter().any(|&a| a as usize >= n_terms)
-        || ops
-            .iter()
-            .any(|o| matches!(o, Op::Atom(a) if *a as usize >= n_terms));
-    let trapezoids = input_terms
-        .iter()
-        .map(|t| match *t {
-            FastTerm::Trapezoid { a, b, c, d } => Some([a, b, c, d]),
-            FastTerm::Other(_) => None,
-        })
-        .collect();
-    Compiled {
-        trapezoids,
-        complements,
-        blocks,
-        input_universes: spec.inputs.iter().map(|v| v.universe).collect(),
-        input_terms,
-        term_starts,
-        rules,
-        atoms,
-        ops,
-        consequents,
-        outputs,
-        total_slots: offset,
-        max_stack,
+    blocks
+}
+
+/// Block `b` (rules `range`) on the fast path, if every rule is a conjunction of the
+/// same number of atoms (at most [`SIMPLE_ATOMS`]) with one consequent, all combined
+/// the same way; its rules sorted and grouped by their first atom.
+fn simple_block(
+    b: &RuleBlock,
+    range: std::ops::Range<usize>,
+    rules: &[CRule],
+    atoms: &[u32],
+    consequents: &[CCons],
+) -> Option<CBlock> {
+    let simple = b.rules.iter().all(|r| r.consequents.len() == 1)
+        && range
+            .clone()
+            .all(|k| matches!(rules[k].antecedent, Antecedent::Atoms { .. }));
+    let arity = |k: usize| match rules[k].antecedent {
+        Antecedent::Atoms { start, end } => (end - start) as usize,
+        Antecedent::Program { .. } => 0,
+    };
+    let a0 = range.clone().next().map(arity).unwrap_or(0);
+    let by_max = |k: usize| consequents[rules[k].cons_start as usize].by_max;
+    let m0 = range.clone().next().map(by_max).unwrap_or(true);
+    if !(simple
+        && !range.is_empty()
+        && a0 <= SIMPLE_ATOMS
+        && range.clone().all(|k| arity(k) == a0 && by_max(k) == m0))
+    {
+        return None;
     }
+    let mut order: Vec<usize> = range.collect();
+    let first_atom = |k: usize| match rules[k].antecedent {
+        Antecedent::Atoms { start, .. } => atoms[start as usize],
+        Antecedent::Program { .. } => 0,
+    };
+    order.sort_by_key(|&k| (first_atom(k), k));
+    let mut groups: Vec<(u32, u32, u32)> = Vec::new();
+    for (pos, &k) in order.iter().enumerate() {
+        let f = first_atom(k);
+        match groups.last_mut() {
+            Some(g) if g.0 == f => g.2 = pos as u32 + 1,
+            _ => groups.push((f, pos as u32, pos as u32 + 1)),
+        }
+    }
+    let mut simple_rules = Vec::new();
+    for k in order {
+        let mut a = [0u32; SIMPLE_ATOMS];
+        if let Antecedent::Atoms { start, end } = rules[k].antecedent {
+            a[..a0].copy_from_slice(&atoms[start as usize..end as usize]);
+        }
+        let c = consequents[rules[k].cons_start as usize];
+        simple_rules.push(SimpleRule {
+            atoms: a,
+            slot: c.slot,
+            weight: c.weight,
+        });
+    }
+    Some(CBlock::Simple {
+        arity: a0,
+        groups,
+        and: b.and,
+        by_max: m0,
+        rules: simple_rules,
+    })
 }
 
 /// The atoms of a condition that is one atom or a conjunction of atoms.
@@ -1041,112 +1233,121 @@ fn emit(e: &Expr, ops: &mut Vec<Op>, idx: &impl Fn(&str, &str, bool) -> u32) -> 
     }
 }
 
+/// How output `o`'s aggregated set is computed from the strengths of its `slots`, and
+/// how many sets at most are active on one elementary interval.
 fn output_shape(o: &OutputVariable, slots: &[Slot]) -> (Shape, usize) {
-    let u = o.universe;
     if o.terms.iter().all(|t| t.term.is_singleton()) {
-        let mut positions: Vec<f64> = o
-            .terms
-            .iter()
-            .map(|t| match t.term {
-                Term::Singleton(x) => x,
-                _ => 0.0,
-            })
-            .collect();
-        positions.sort_by(f64::total_cmp);
-        positions.dedup();
-        let slot_position = slots
-            .iter()
-            .map(|s| {
-                let x = match o.terms[s.term as usize].term {
-                    Term::Singleton(x) => x,
-                    _ => 0.0,
-                };
-                positions.iter().position(|&p| p == x).unwrap_or(0) as u32
-            })
-            .collect();
-        return (
-            Shape::Singletons {
-                positions,
-                slot_position,
-            },
-            0,
-        );
+        return (singletons_shape(o, slots), 0);
     }
     let lists: Option<Vec<Vec<(f64, f64)>>> = o.terms.iter().map(|t| t.term.points()).collect();
     match lists {
-        Some(lists) => {
-            let xs = breakpoints(&lists, u);
-            let intervals = xs.len() - 1;
-            // each slot's non-zero pieces, slot by slot; visiting only the intervals its
-            // term can reach keeps this linear when an output has many narrow terms
-            let mut found: Vec<(u32, Entry)> = Vec::new();
-            let mut spans = vec![(u32::MAX, 0u32); slots.len()];
-            for (si, s) in slots.iter().enumerate() {
-                let p = &lists[s.term as usize];
-                for wi in reach(p, &xs) {
-                    let left = points_limit(p, xs[wi], true);
-                    let right = points_limit(p, xs[wi + 1], false);
-                    if left > 0.0 || right > 0.0 {
-                        spans[si].0 = spans[si].0.min(wi as u32);
-                        spans[si].1 = wi as u32 + 1;
-                        let slot = si as u32;
-                        found.push((wi as u32, Entry { slot, left, right }));
-                    }
-                }
+        Some(lists) => linear_shape(o.universe, &lists, slots),
+        None => (smooth_shape(o), 0),
+    }
+}
+
+/// An output of singletons: its distinct positions, sorted, and each slot's position.
+fn singletons_shape(o: &OutputVariable, slots: &[Slot]) -> Shape {
+    let mut positions: Vec<f64> = o
+        .terms
+        .iter()
+        .map(|t| match t.term {
+            Term::Singleton(x) => x,
+            _ => 0.0,
+        })
+        .collect();
+    positions.sort_by(f64::total_cmp);
+    positions.dedup();
+    let slot_position = slots
+        .iter()
+        .map(|s| {
+            let x = match o.terms[s.term as usize].term {
+                Term::Singleton(x) => x,
+                _ => 0.0,
+            };
+            positions.iter().position(|&p| p == x).unwrap_or(0) as u32
+        })
+        .collect();
+    Shape::Singletons {
+        positions,
+        slot_position,
+    }
+}
+
+/// An output of piecewise-linear terms (point `lists`) over `u`: its elementary
+/// intervals and each slot's linear piece on each interval it is non-zero on.
+fn linear_shape(u: Universe, lists: &[Vec<(f64, f64)>], slots: &[Slot]) -> (Shape, usize) {
+    let xs = breakpoints(lists, u);
+    let intervals = xs.len() - 1;
+    // each slot's non-zero pieces, slot by slot; visiting only the intervals its
+    // term can reach keeps this linear when an output has many narrow terms
+    let mut found: Vec<(u32, Entry)> = Vec::new();
+    let mut spans = vec![(u32::MAX, 0u32); slots.len()];
+    for (si, s) in slots.iter().enumerate() {
+        let p = &lists[s.term as usize];
+        for wi in reach(p, &xs) {
+            let left = points_limit(p, xs[wi], true);
+            let right = points_limit(p, xs[wi + 1], false);
+            if left > 0.0 || right > 0.0 {
+                spans[si].0 = spans[si].0.min(wi as u32);
+                spans[si].1 = wi as u32 + 1;
+                let slot = si as u32;
+                found.push((wi as u32, Entry { slot, left, right }));
             }
-            // interval by interval, slots in order within each (the sort is stable)
-            found.sort_by_key(|e| e.0);
-            let mut starts = vec![0u32; intervals + 1];
-            for &(wi, _) in &found {
-                starts[wi as usize + 1] += 1;
-            }
-            let mut max_active = 0;
-            for i in 0..intervals {
-                max_active = max_active.max(starts[i + 1] as usize);
-                starts[i + 1] += starts[i];
-            }
-            let entries: Vec<Entry> = found.into_iter().map(|e| e.1).collect();
-            (
-                Shape::Linear {
-                    xs,
-                    starts,
-                    entries,
-                    spans,
-                },
-                max_active,
-            )
         }
-        None => {
-            let mut knots = vec![u.min, u.max];
-            for t in &o.terms {
-                let extra: Vec<f64> = match &t.term {
-                    Term::Gaussian { mean, .. } => vec![*mean],
-                    Term::Bell { a, c, .. } => vec![*c - *a, *c, *c + *a],
-                    Term::Sigmoid { center, .. } => vec![*center],
-                    Term::Singleton(x) => vec![*x],
-                    other => other
-                        .points()
-                        .map(|p| p.iter().map(|q| q.0).collect())
-                        .unwrap_or_default(),
-                };
-                knots.extend(extra.into_iter().filter(|&x| x > u.min && x < u.max));
-            }
-            // a uniform grid so that no feature narrower than the universe hides
-            // between samples
-            for k in 1..SMOOTH_PANELS {
-                knots.push(u.min + u.width() * k as f64 / SMOOTH_PANELS as f64);
-            }
-            knots.sort_by(f64::total_cmp);
-            knots.dedup();
-            (
-                Shape::Smooth {
-                    terms: o.terms.iter().map(|t| t.term.clone()).collect(),
-                    lists: o.terms.iter().map(|t| t.term.points()).collect(),
-                    knots,
-                },
-                0,
-            )
-        }
+    }
+    // interval by interval, slots in order within each (the sort is stable)
+    found.sort_by_key(|e| e.0);
+    let mut starts = vec![0u32; intervals + 1];
+    for &(wi, _) in &found {
+        starts[wi as usize + 1] += 1;
+    }
+    let mut max_active = 0;
+    for i in 0..intervals {
+        max_active = max_active.max(starts[i + 1] as usize);
+        starts[i + 1] += starts[i];
+    }
+    let entries: Vec<Entry> = found.into_iter().map(|e| e.1).collect();
+    (
+        Shape::Linear {
+            xs,
+            starts,
+            entries,
+            spans,
+        },
+        max_active,
+    )
+}
+
+/// An output with a smooth term: its terms and the knots that split the universe into
+/// integration panels (the terms' features, and a uniform grid).
+fn smooth_shape(o: &OutputVariable) -> Shape {
+    let u = o.universe;
+    let mut knots = vec![u.min, u.max];
+    for t in &o.terms {
+        let extra: Vec<f64> = match &t.term {
+            Term::Gaussian { mean, .. } => vec![*mean],
+            Term::Bell { a, c, .. } => vec![*c - *a, *c, *c + *a],
+            Term::Sigmoid { center, .. } => vec![*center],
+            Term::Singleton(x) => vec![*x],
+            other => other
+                .points()
+                .map(|p| p.iter().map(|q| q.0).collect())
+                .unwrap_or_default(),
+        };
+        knots.extend(extra.into_iter().filter(|&x| x > u.min && x < u.max));
+    }
+    // a uniform grid so that no feature narrower than the universe hides
+    // between samples
+    for k in 1..SMOOTH_PANELS {
+        knots.push(u.min + u.width() * k as f64 / SMOOTH_PANELS as f64);
+    }
+    knots.sort_by(f64::total_cmp);
+    knots.dedup();
+    Shape::Smooth {
+        terms: o.terms.iter().map(|t| t.term.clone()).collect(),
+        lists: o.terms.iter().map(|t| t.term.points()).collect(),
+        knots,
     }
 }
 

@@ -162,124 +162,152 @@ impl Term {
 
     /// Every problem with the term's own parameters (not its relation to a universe).
     pub(crate) fn check(&self) -> Vec<String> {
-        let mut out = Vec::new();
+        match self {
+            Term::Points(p) => check_points(p),
+            Term::Gaussian { .. } | Term::Bell { .. } | Term::Sigmoid { .. } => {
+                self.smooth_problem().into_iter().collect()
+            }
+            _ => self.linear_problem().into_iter().collect(),
+        }
+    }
+
+    /// The problem with the parameters of a triangle, trapezoid, ramp, rectangle or
+    /// singleton: not finite, or out of order.
+    fn linear_problem(&self) -> Option<String> {
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         match *self {
             Term::Triangle { a, b, c } => {
                 if !finite(&[a, b, c]) {
-                    out.push("triangle parameters must be finite".into());
+                    Some("triangle parameters must be finite".into())
                 } else if !(a <= b && b <= c && a < c) {
-                    out.push(format!(
+                    Some(format!(
                         "triangle needs a <= b <= c and a < c, got {} {} {}",
                         Compact(a),
                         Compact(b),
                         Compact(c)
-                    ));
+                    ))
+                } else {
+                    None
                 }
             }
             Term::Trapezoid { a, b, c, d } => {
                 if !finite(&[a, b, c, d]) {
-                    out.push("trapezoid parameters must be finite".into());
+                    Some("trapezoid parameters must be finite".into())
                 } else if !(a <= b && b <= c && c <= d && a < d) {
-                    out.push(format!(
+                    Some(format!(
                         "trapezoid needs a <= b <= c <= d and a < d, got {} {} {} {}",
                         Compact(a),
                         Compact(b),
                         Compact(c),
                         Compact(d)
-                    ));
+                    ))
+                } else {
+                    None
                 }
             }
             Term::Ramp { start, end } => {
                 if !finite(&[start, end]) {
-                    out.push("ramp parameters must be finite".into());
-                } else if start == end {
-                    out.push(format!(
-                        "ramp needs start != end, got {} {}",
-                        Compact(start),
-                        Compact(end)
-                    ));
+                    Some("ramp parameters must be finite".into())
+                } else {
+                    (start == end).then(|| {
+                        format!(
+                            "ramp needs start != end, got {} {}",
+                            Compact(start),
+                            Compact(end)
+                        )
+                    })
                 }
             }
             Term::Rectangle { start, end } => {
                 if !finite(&[start, end]) {
-                    out.push("rectangle parameters must be finite".into());
-                } else if start >= end {
-                    out.push(format!(
-                        "rectangle needs start < end, got {} {}",
-                        Compact(start),
-                        Compact(end)
-                    ));
-                }
-            }
-            Term::Points(ref p) => {
-                if p.len() < 2 {
-                    out.push(format!(
-                        "a point list needs at least 2 points, got {}",
-                        p.len()
-                    ));
-                }
-                for (i, &(x, m)) in p.iter().enumerate() {
-                    if !x.is_finite() || !m.is_finite() {
-                        out.push(format!("point {} is not finite", i + 1));
-                    } else if !(0.0..=1.0).contains(&m) {
-                        out.push(format!(
-                            "point {} has membership {} outside [0, 1]",
-                            i + 1,
-                            Compact(m)
-                        ));
-                    }
-                }
-                for i in 1..p.len() {
-                    if p[i].0 < p[i - 1].0 {
-                        out.push(format!(
-                            "point {} has x = {} below the previous point's {}",
-                            i + 1,
-                            Compact(p[i].0),
-                            Compact(p[i - 1].0)
-                        ));
-                    }
-                    if i >= 2 && p[i].0 == p[i - 1].0 && p[i].0 == p[i - 2].0 {
-                        out.push(format!("more than two points at x = {}", Compact(p[i].0)));
-                    }
+                    Some("rectangle parameters must be finite".into())
+                } else {
+                    (start >= end).then(|| {
+                        format!(
+                            "rectangle needs start < end, got {} {}",
+                            Compact(start),
+                            Compact(end)
+                        )
+                    })
                 }
             }
             Term::Singleton(x) => {
-                if !x.is_finite() {
-                    out.push("singleton position must be finite".into());
-                }
+                (!x.is_finite()).then(|| "singleton position must be finite".into())
             }
+            _ => None,
+        }
+    }
+
+    /// The problem with the parameters of a gaussian, bell or sigmoid.
+    fn smooth_problem(&self) -> Option<String> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        match *self {
             Term::Gaussian { mean, sigma } => {
-                if !finite(&[mean, sigma]) || sigma <= 0.0 {
-                    out.push(format!(
+                (!finite(&[mean, sigma]) || sigma <= 0.0).then(|| {
+                    format!(
                         "gaussian needs finite mean and sigma > 0, got {} {}",
                         Compact(mean),
                         Compact(sigma)
-                    ));
-                }
+                    )
+                })
             }
-            Term::Bell { a, b, c } => {
-                if !finite(&[a, b, c]) || a <= 0.0 || b <= 0.0 {
-                    out.push(format!(
-                        "bell needs a > 0, b > 0 and finite c, got {} {} {}",
-                        Compact(a),
-                        Compact(b),
-                        Compact(c)
-                    ));
-                }
-            }
+            Term::Bell { a, b, c } => (!finite(&[a, b, c]) || a <= 0.0 || b <= 0.0).then(|| {
+                format!(
+                    "bell needs a > 0, b > 0 and finite c, got {} {} {}",
+                    Compact(a),
+                    Compact(b),
+                    Compact(c)
+                )
+            }),
             Term::Sigmoid { slope, center } => {
-                if !finite(&[slope, center]) || slope == 0.0 {
-                    out.push(format!(
+                (!finite(&[slope, center]) || slope == 0.0).then(|| {
+                    format!(
                         "sigmoid needs a finite slope != 0 and finite center, got {} {}",
                         Compact(slope),
                         Compact(center)
-                    ));
-                }
+                    )
+                })
             }
+            _ => None,
         }
-        out
     }
+}
+
+/// Every problem with a point list: too few points, points not finite or outside
+/// [0, 1], positions going back, more than two points at one position.
+fn check_points(p: &[(f64, f64)]) -> Vec<String> {
+    let mut out = Vec::new();
+    if p.len() < 2 {
+        out.push(format!(
+            "a point list needs at least 2 points, got {}",
+            p.len()
+        ));
+    }
+    for (i, &(x, m)) in p.iter().enumerate() {
+        if !x.is_finite() || !m.is_finite() {
+            out.push(format!("point {} is not finite", i + 1));
+        } else if !(0.0..=1.0).contains(&m) {
+            out.push(format!(
+                "point {} has membership {} outside [0, 1]",
+                i + 1,
+                Compact(m)
+            ));
+        }
+    }
+    for i in 1..p.len() {
+        if p[i].0 < p[i - 1].0 {
+            out.push(format!(
+                "point {} has x = {} below the previous point's {}",
+                i + 1,
+                Compact(p[i].0),
+                Compact(p[i - 1].0)
+            ));
+        }
+        if i >= 2 && p[i].0 == p[i - 1].0 && p[i].0 == p[i - 2].0 {
+            out.push(format!("more than two points at x = {}", Compact(p[i].0)));
+        }
+    }
+    out
 }
 
 /// Trapezoid membership with `a ≤ b ≤ c ≤ d`; no division by zero on shoulders.
