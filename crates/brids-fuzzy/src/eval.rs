@@ -388,19 +388,8 @@ fn defuzzify(
             entries,
             spans,
         } => {
-            // the intervals some active set touches
-            let (mut first, mut end) = (u32::MAX, 0u32);
-            for (&(f, e), &w) in spans.iter().zip(s) {
-                if w > 0.0 {
-                    first = first.min(f);
-                    end = end.max(e);
-                }
-            }
-            if first >= end {
-                return None;
-            }
             let mut lin = Linear {
-                span: (first as usize, end as usize),
+                span: active_span(spans, s)?,
                 xs,
                 starts,
                 entries,
@@ -410,119 +399,163 @@ fn defuzzify(
                 active,
                 points,
             };
-            match o.method {
-                Defuzzifier::Centroid | Defuzzifier::CentroidOfSingletons => {
-                    // 2∫μ and 6∫uμ, scaled once at the end
-                    let (mut area2, mut moment6) = (0.0, 0.0);
-                    lin.segments(|x0, m0, x1, m1| {
-                        let (a, m) = segment_integrals_scaled(x0, m0, x1, m1);
-                        area2 += a;
-                        moment6 += m;
-                        true
-                    });
-                    (area2 > 0.0).then(|| moment6 / (3.0 * area2))?
-                }
-                Defuzzifier::Bisector => {
-                    let mut area = 0.0;
-                    lin.segments(|x0, m0, x1, m1| {
-                        area += 0.5 * (x1 - x0) * (m0 + m1);
-                        true
-                    });
-                    if area <= 0.0 {
-                        return None;
-                    }
-                    let half = 0.5 * area;
-                    let (mut cum, mut z) = (0.0, u.max);
-                    lin.segments(|x0, m0, x1, m1| {
-                        let a = 0.5 * (x1 - x0) * (m0 + m1);
-                        if cum + a >= half && a > 0.0 {
-                            z = x0 + split_linear(x0, m0, x1, m1, half - cum);
-                            return false;
-                        }
-                        cum += a;
-                        true
-                    });
-                    z
-                }
-                Defuzzifier::MeanOfMaximum
-                | Defuzzifier::SmallestOfMaximum
-                | Defuzzifier::LargestOfMaximum => {
-                    let mut h: f64 = 0.0;
-                    lin.segments(|_, m0, _, m1| {
-                        h = h.max(m0).max(m1);
-                        true
-                    });
-                    if h <= 0.0 {
-                        return None;
-                    }
-                    let eps = h * 1e-12;
-                    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-                    lin.segments(|x0, m0, x1, m1| {
-                        if m0 >= h - eps {
-                            lo = lo.min(x0);
-                            hi = hi.max(x0);
-                        }
-                        if m1 >= h - eps {
-                            lo = lo.min(x1);
-                            hi = hi.max(x1);
-                        }
-                        true
-                    });
-                    pick_max(o.method, lo, hi)
-                }
-            }
+            linear_value(o.method, u, &mut lin)?
         }
         Shape::Singletons {
             positions,
             slot_position,
         } => {
             let d = &mut degrees[..positions.len()];
-            d.fill(0.0);
-            for (k, &w) in s.iter().enumerate() {
-                if w > 0.0 {
-                    let p = &mut d[slot_position[k] as usize];
-                    *p = match o.aggregation {
-                        Aggregation::Max => p.max(w),
-                        _ => *p + w,
-                    };
-                }
-            }
-            if o.aggregation == Aggregation::BoundedSum {
-                d.iter_mut().for_each(|x| *x = x.min(1.0));
-            }
+            singleton_degrees(o.aggregation, s, slot_position, d);
             singleton_value(o.method, positions, d)?
         }
         Shape::Smooth {
             terms,
             lists,
             knots,
-        } => {
-            // the terms are in the declared unit
-            let f = |x: f64, side: Side| {
-                smooth_membership(
-                    terms,
-                    lists,
-                    &o.slots,
-                    s,
-                    o.aggregation,
-                    x * o.unscale,
-                    side,
-                )
-            };
-            // a bound on the aggregate, so that the tolerance is relative to its height
-            let height = match o.aggregation {
-                Aggregation::Max => s.iter().fold(0.0f64, |m, &w| fmax(m, w)),
-                Aggregation::BoundedSum => fmin(s.iter().sum(), 1.0),
-                Aggregation::NormalizedSum => s.iter().sum(),
-            };
-            smooth_value(o.method, u, height, knots, &f)?
-        }
+        } => smooth_output_value(o, s, u, terms, lists, knots)?,
     };
     let v = v * o.unscale;
     if v.is_finite() {
         Some(v.clamp(o.universe.min, o.universe.max))
     } else {
         None
+    }
+}
+
+/// The crisp value of an output with a smooth term (its `terms` and their point lists),
+/// in scaled positions over `u`.
+fn smooth_output_value(
+    o: &COutput,
+    s: &[f64],
+    u: Universe,
+    terms: &[Term],
+    lists: &[Option<Vec<(f64, f64)>>],
+    knots: &[f64],
+) -> Option<f64> {
+    // the terms are in the declared unit
+    let f = |x: f64, side: Side| {
+        smooth_membership(
+            terms,
+            lists,
+            &o.slots,
+            s,
+            o.aggregation,
+            x * o.unscale,
+            side,
+        )
+    };
+    // a bound on the aggregate, so that the tolerance is relative to its height
+    let height = match o.aggregation {
+        Aggregation::Max => s.iter().fold(0.0f64, |m, &w| fmax(m, w)),
+        Aggregation::BoundedSum => fmin(s.iter().sum(), 1.0),
+        Aggregation::NormalizedSum => s.iter().sum(),
+    };
+    smooth_value(o.method, u, height, knots, &f)
+}
+
+/// The elementary intervals (first, end) that some set with a positive strength
+/// touches; `None` if there are none.
+fn active_span(spans: &[(u32, u32)], s: &[f64]) -> Option<(usize, usize)> {
+    let (mut first, mut end) = (u32::MAX, 0u32);
+    for (&(f, e), &w) in spans.iter().zip(s) {
+        if w > 0.0 {
+            first = first.min(f);
+            end = end.max(e);
+        }
+    }
+    (first < end).then_some((first as usize, end as usize))
+}
+
+/// The crisp value of a piecewise-linear output by `method` over universe `u`.
+fn linear_value(method: Defuzzifier, u: Universe, lin: &mut Linear) -> Option<f64> {
+    match method {
+        Defuzzifier::Centroid | Defuzzifier::CentroidOfSingletons => linear_centroid(lin),
+        Defuzzifier::Bisector => linear_bisector(lin, u),
+        Defuzzifier::MeanOfMaximum
+        | Defuzzifier::SmallestOfMaximum
+        | Defuzzifier::LargestOfMaximum => linear_maximum(method, lin),
+    }
+}
+
+/// `∫uμ / ∫μ`, summed piece by piece as 2∫μ and 6∫uμ and scaled once at the end.
+fn linear_centroid(lin: &mut Linear) -> Option<f64> {
+    let (mut area2, mut moment6) = (0.0, 0.0);
+    lin.segments(|x0, m0, x1, m1| {
+        let (a, m) = segment_integrals_scaled(x0, m0, x1, m1);
+        area2 += a;
+        moment6 += m;
+        true
+    });
+    (area2 > 0.0).then(|| moment6 / (3.0 * area2))
+}
+
+/// Where the area reaches half of the whole, found in the piece that crosses it.
+fn linear_bisector(lin: &mut Linear, u: Universe) -> Option<f64> {
+    let mut area = 0.0;
+    lin.segments(|x0, m0, x1, m1| {
+        area += 0.5 * (x1 - x0) * (m0 + m1);
+        true
+    });
+    if area <= 0.0 {
+        return None;
+    }
+    let half = 0.5 * area;
+    let (mut cum, mut z) = (0.0, u.max);
+    lin.segments(|x0, m0, x1, m1| {
+        let a = 0.5 * (x1 - x0) * (m0 + m1);
+        if cum + a >= half && a > 0.0 {
+            z = x0 + split_linear(x0, m0, x1, m1, half - cum);
+            return false;
+        }
+        cum += a;
+        true
+    });
+    Some(z)
+}
+
+/// The smallest, largest or middle position of the maximum (within a relative 1e-12 of
+/// the height), from the pieces' ends.
+fn linear_maximum(method: Defuzzifier, lin: &mut Linear) -> Option<f64> {
+    let mut h: f64 = 0.0;
+    lin.segments(|_, m0, _, m1| {
+        h = h.max(m0).max(m1);
+        true
+    });
+    if h <= 0.0 {
+        return None;
+    }
+    let eps = h * 1e-12;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    lin.segments(|x0, m0, x1, m1| {
+        if m0 >= h - eps {
+            lo = lo.min(x0);
+            hi = hi.max(x0);
+        }
+        if m1 >= h - eps {
+            lo = lo.min(x1);
+            hi = hi.max(x1);
+        }
+        true
+    });
+    Some(pick_max(method, lo, hi))
+}
+
+/// The aggregated degree of each singleton position into `d` (zeroed first): the
+/// strengths of the slots at a position combined by the output's aggregation.
+fn singleton_degrees(aggregation: Aggregation, s: &[f64], slot_position: &[u32], d: &mut [f64]) {
+    d.fill(0.0);
+    for (k, &w) in s.iter().enumerate() {
+        if w > 0.0 {
+            let p = &mut d[slot_position[k] as usize];
+            *p = match aggregation {
+                Aggregation::Max => p.max(w),
+                _ => *p + w,
+            };
+        }
+    }
+    if aggregation == Aggregation::BoundedSum {
+        d.iter_mut().for_each(|x| *x = x.min(1.0));
     }
 }
 
@@ -592,156 +625,195 @@ impl Linear<'_> {
         let by_max = self.aggregation == Aggregation::Max;
         let bounded = self.aggregation == Aggregation::BoundedSum;
         for i in self.span.0..self.span.1 {
-            let es = &self.entries[self.starts[i] as usize..self.starts[i + 1] as usize];
-            let mut n = 0;
-            for e in es {
-                let s = self.s[e.slot as usize];
-                if s > 0.0 {
-                    self.active[n] = Act {
-                        s,
-                        l0: e.left,
-                        l1: e.right - e.left,
-                        prod: self.slots[e.slot as usize].implication == Implication::Product,
-                    };
-                    n += 1;
-                }
-            }
+            let n = self.activate(i);
             if n == 0 {
                 continue;
             }
             let (a, b) = (self.xs[i], self.xs[i + 1]);
-            let w = b - a;
-            if n == 1 && !bounded {
-                // one set: clipped (two linear pieces at most) or scaled
-                let x = self.active[0];
-                let (m0, m1) = (x.at(0.0), x.at(1.0));
-                // the clip level crosses the term strictly inside the interval iff the
-                // term is above it at one end and below at the other; test the signs
-                // rather than the rounded quotient, which rounds to 1.0 for strengths
-                // below the epsilon and would lose the plateau
-                let (d0, d1) = (x.s - x.l0, x.s - (x.l0 + x.l1));
-                let cont = if !x.prod && ((d0 < 0.0 && d1 > 0.0) || (d0 > 0.0 && d1 < 0.0)) {
-                    let xc = a + w * inside_unit(d0 / x.l1);
-                    f(a, m0, xc, x.s) && f(xc, x.s, b, m1)
-                } else {
-                    f(a, m0, b, m1)
-                };
-                if !cont {
-                    return;
-                }
-                continue;
-            }
-            let act = &self.active[..n];
-            let pts = &mut *self.points;
-            pts[0] = 0.0;
-            let mut np = 1;
-            // every point inside (0, 1) where two of the lines (activated term, clip
-            // level) cross: between them the aggregate is linear
-            let mut add = |p0: f64, p1: f64, q0: f64, q1: f64| {
-                // the lines cross inside (0, 1) iff their difference changes sign there;
-                // test before dividing
-                let d0 = q0 - p0;
-                let d1 = d0 + q1 - p1;
-                if (d0 < 0.0 && d1 > 0.0) || (d0 > 0.0 && d1 < 0.0) {
-                    pts[np] = inside_unit(d0 / (p1 - q1));
-                    np += 1;
-                }
+            let cont = if n == 1 && !bounded {
+                one_set_pieces(self.active[0], a, b, &mut f)
+            } else {
+                let act = &self.active[..n];
+                let np = piece_bounds(act, by_max, self.points);
+                pieces(act, by_max, bounded, &self.points[..np], (a, b), &mut f)
             };
-            for (j, x) in act.iter().enumerate() {
-                let (xl0, xl1) = if x.prod {
-                    (x.s * x.l0, x.s * x.l1)
-                } else {
-                    add(x.l0, x.l1, x.s, 0.0);
-                    (x.l0, x.l1)
-                };
-                if by_max {
-                    for y in &act[j + 1..] {
-                        let (yl0, yl1) = if y.prod {
-                            (y.s * y.l0, y.s * y.l1)
-                        } else {
-                            add(xl0, xl1, y.s, 0.0);
-                            (y.l0, y.l1)
-                        };
-                        add(xl0, xl1, yl0, yl1);
-                        if !x.prod {
-                            add(yl0, yl1, x.s, 0.0);
-                        }
-                    }
-                }
-            }
-            pts[np] = 1.0;
-            np += 1;
-            let pts = &mut pts[..np];
-            // insertion sort: a handful of points
-            for k in 2..np - 1 {
-                let v = pts[k];
-                let mut m = k;
-                while m > 1 && pts[m - 1] > v {
-                    pts[m] = pts[m - 1];
-                    m -= 1;
-                }
-                pts[m] = v;
-            }
-            // The aggregate is linear on each piece. Its values at the piece's ends come
-            // from the piece's own linear form (which set dominates, and whether each set
-            // is clipped, decided at the midpoint), not from the aggregate at the ends:
-            // there a clipped set meets its level and rounding may put it on either side,
-            // which for strengths near the epsilon would turn a plateau into a ramp.
-            let ends = |t0: f64, t1: f64| -> (f64, f64) {
-                let tm = 0.5 * (t0 + t1);
-                let form = |x: &Act| -> (f64, f64) {
-                    if x.prod {
-                        (x.s * x.l0, x.s * x.l1)
-                    } else if x.l0 + x.l1 * tm >= x.s {
-                        (x.s, 0.0)
-                    } else {
-                        (x.l0, x.l1)
-                    }
-                };
-                let (c0, c1) = if by_max {
-                    let mut best = act[0];
-                    let mut top = best.at(tm);
-                    for x in &act[1..] {
-                        let v = x.at(tm);
-                        if v > top {
-                            top = v;
-                            best = *x;
-                        }
-                    }
-                    form(&best)
-                } else {
-                    act.iter()
-                        .map(form)
-                        .fold((0.0, 0.0), |(p, q), (u, v)| (p + u, q + v))
-                };
-                (c0 + c1 * t0, c0 + c1 * t1)
-            };
-            let mut t0 = 0.0;
-            let mut x0 = a;
-            for &t1 in &pts[1..] {
-                if t1 <= t0 {
-                    continue;
-                }
-                let (m0, m1) = ends(t0, t1);
-                let x1 = if t1 == 1.0 { b } else { a + w * t1 };
-                if bounded && (m0 - 1.0) * (m1 - 1.0) < 0.0 {
-                    let tc = (1.0 - m0) / (m1 - m0);
-                    let xc = x0 + (x1 - x0) * tc;
-                    if !f(x0, fmin(m0, 1.0), xc, 1.0) || !f(xc, 1.0, x1, fmin(m1, 1.0)) {
-                        return;
-                    }
-                } else if bounded {
-                    if !f(x0, fmin(m0, 1.0), x1, fmin(m1, 1.0)) {
-                        return;
-                    }
-                } else if !f(x0, m0, x1, m1) {
-                    return;
-                }
-                t0 = t1;
-                x0 = x1;
+            if !cont {
+                return;
             }
         }
     }
+
+    /// Puts the sets with a positive strength on elementary interval `i` first in
+    /// `active`, as linear forms in `t ∈ [0, 1]` across the interval; how many there are.
+    #[inline(always)]
+    fn activate(&mut self, i: usize) -> usize {
+        let es = &self.entries[self.starts[i] as usize..self.starts[i + 1] as usize];
+        let mut n = 0;
+        for e in es {
+            let s = self.s[e.slot as usize];
+            if s > 0.0 {
+                self.active[n] = Act {
+                    s,
+                    l0: e.left,
+                    l1: e.right - e.left,
+                    prod: self.slots[e.slot as usize].implication == Implication::Product,
+                };
+                n += 1;
+            }
+        }
+        n
+    }
+}
+
+/// The pieces of `[a, b]` with one set active and no bound on the sum: the set clipped
+/// (two linear pieces at most) or scaled. Calls `f` as [`Linear::segments`] does;
+/// false when `f` stops.
+#[inline(always)]
+fn one_set_pieces(x: Act, a: f64, b: f64, f: &mut impl FnMut(f64, f64, f64, f64) -> bool) -> bool {
+    let w = b - a;
+    let (m0, m1) = (x.at(0.0), x.at(1.0));
+    // the clip level crosses the term strictly inside the interval iff the
+    // term is above it at one end and below at the other; test the signs
+    // rather than the rounded quotient, which rounds to 1.0 for strengths
+    // below the epsilon and would lose the plateau
+    let (d0, d1) = (x.s - x.l0, x.s - (x.l0 + x.l1));
+    if !x.prod && ((d0 < 0.0 && d1 > 0.0) || (d0 > 0.0 && d1 < 0.0)) {
+        let xc = a + w * inside_unit(d0 / x.l1);
+        f(a, m0, xc, x.s) && f(xc, x.s, b, m1)
+    } else {
+        f(a, m0, b, m1)
+    }
+}
+
+/// Writes into `pts`, sorted, 0, 1 and every point inside (0, 1) where two of the lines
+/// of the sets `act` (activated term, clip level) cross: between them the aggregate is
+/// linear. Returns how many points it wrote.
+#[inline(always)]
+fn piece_bounds(act: &[Act], by_max: bool, pts: &mut [f64]) -> usize {
+    pts[0] = 0.0;
+    let mut np = 1;
+    let mut add = |p0: f64, p1: f64, q0: f64, q1: f64| {
+        // the lines cross inside (0, 1) iff their difference changes sign there;
+        // test before dividing
+        let d0 = q0 - p0;
+        let d1 = d0 + q1 - p1;
+        if (d0 < 0.0 && d1 > 0.0) || (d0 > 0.0 && d1 < 0.0) {
+            pts[np] = inside_unit(d0 / (p1 - q1));
+            np += 1;
+        }
+    };
+    for (j, x) in act.iter().enumerate() {
+        let (xl0, xl1) = if x.prod {
+            (x.s * x.l0, x.s * x.l1)
+        } else {
+            add(x.l0, x.l1, x.s, 0.0);
+            (x.l0, x.l1)
+        };
+        if by_max {
+            for y in &act[j + 1..] {
+                let (yl0, yl1) = if y.prod {
+                    (y.s * y.l0, y.s * y.l1)
+                } else {
+                    add(xl0, xl1, y.s, 0.0);
+                    (y.l0, y.l1)
+                };
+                add(xl0, xl1, yl0, yl1);
+                if !x.prod {
+                    add(yl0, yl1, x.s, 0.0);
+                }
+            }
+        }
+    }
+    pts[np] = 1.0;
+    np += 1;
+    let pts = &mut pts[..np];
+    // insertion sort: a handful of points
+    for k in 2..np - 1 {
+        let v = pts[k];
+        let mut m = k;
+        while m > 1 && pts[m - 1] > v {
+            pts[m] = pts[m - 1];
+            m -= 1;
+        }
+        pts[m] = v;
+    }
+    np
+}
+
+/// The pieces of `[a, b]` between consecutive points `pts` (from [`piece_bounds`]) of
+/// the aggregate of `act` (cut at 1 when `bounded`). Calls `f` as [`Linear::segments`]
+/// does; false when `f` stops.
+#[inline(always)]
+fn pieces(
+    act: &[Act],
+    by_max: bool,
+    bounded: bool,
+    pts: &[f64],
+    (a, b): (f64, f64),
+    f: &mut impl FnMut(f64, f64, f64, f64) -> bool,
+) -> bool {
+    let w = b - a;
+    let mut t0 = 0.0;
+    let mut x0 = a;
+    for &t1 in &pts[1..] {
+        if t1 <= t0 {
+            continue;
+        }
+        let (m0, m1) = piece_ends(act, by_max, t0, t1);
+        let x1 = if t1 == 1.0 { b } else { a + w * t1 };
+        if bounded && (m0 - 1.0) * (m1 - 1.0) < 0.0 {
+            let tc = (1.0 - m0) / (m1 - m0);
+            let xc = x0 + (x1 - x0) * tc;
+            if !f(x0, fmin(m0, 1.0), xc, 1.0) || !f(xc, 1.0, x1, fmin(m1, 1.0)) {
+                return false;
+            }
+        } else if bounded {
+            if !f(x0, fmin(m0, 1.0), x1, fmin(m1, 1.0)) {
+                return false;
+            }
+        } else if !f(x0, m0, x1, m1) {
+            return false;
+        }
+        t0 = t1;
+        x0 = x1;
+    }
+    true
+}
+
+/// The aggregate's values at `t0` and `t1`, the ends of a piece on which it is linear.
+/// They come from the piece's own linear form (which set dominates, and whether each
+/// set is clipped, decided at the midpoint), not from the aggregate at the ends: there a
+/// clipped set meets its level and rounding may put it on either side, which for
+/// strengths near the epsilon would turn a plateau into a ramp.
+#[inline(always)]
+fn piece_ends(act: &[Act], by_max: bool, t0: f64, t1: f64) -> (f64, f64) {
+    let tm = 0.5 * (t0 + t1);
+    let form = |x: &Act| -> (f64, f64) {
+        if x.prod {
+            (x.s * x.l0, x.s * x.l1)
+        } else if x.l0 + x.l1 * tm >= x.s {
+            (x.s, 0.0)
+        } else {
+            (x.l0, x.l1)
+        }
+    };
+    let (c0, c1) = if by_max {
+        let mut best = act[0];
+        let mut top = best.at(tm);
+        for x in &act[1..] {
+            let v = x.at(tm);
+            if v > top {
+                top = v;
+                best = *x;
+            }
+        }
+        form(&best)
+    } else {
+        act.iter()
+            .map(form)
+            .fold((0.0, 0.0), |(p, q), (u, v)| (p + u, q + v))
+    };
+    (c0 + c1 * t0, c0 + c1 * t1)
 }
 
 fn singleton_value(method: Defuzzifier, x: &[f64], d: &[f64]) -> Option<f64> {
@@ -911,6 +983,8 @@ fn smooth_panels(
     }
 }
 
+/// The crisp value of a smooth output by `method` over `u`, from its aggregated membership
+/// `g` (with one-sided limits at the `knots`), integrated panel by panel.
 fn smooth_value(
     method: Defuzzifier,
     u: Universe,
@@ -918,7 +992,6 @@ fn smooth_value(
     knots: &[f64],
     g: &impl Fn(f64, Side) -> f64,
 ) -> Option<f64> {
-    let f = |x: f64| g(x, Side::At);
     match method {
         Defuzzifier::Centroid | Defuzzifier::CentroidOfSingletons => {
             let (mut area, mut moment) = (0.0, 0.0);
@@ -929,96 +1002,124 @@ fn smooth_value(
             });
             (area > 0.0).then(|| moment / area)
         }
-        Defuzzifier::Bisector => {
-            let mut area = 0.0;
-            smooth_panels(u, height, knots, g, &mut |_, _, a, _| {
-                area += a;
-                true
-            });
-            if area <= 0.0 {
-                return None;
-            }
-            let half = 0.5 * area;
-            let mut cum = 0.0;
-            let mut z = u.max;
-            smooth_panels(u, height, knots, g, &mut |a, b, pa, _| {
-                if cum + pa >= half && pa > 0.0 {
-                    // the panel is small and resolved: bisect with Simpson on [a, z]
-                    let (mut lo, mut hi) = (a, b);
-                    for _ in 0..60 {
-                        let mid = 0.5 * (lo + hi);
-                        let fa = g(a, Side::FromRight);
-                        let part = simpson_rule(a, mid, fa, f(0.5 * (a + mid)), f(mid)).0;
-                        if cum + part < half {
-                            lo = mid;
-                        } else {
-                            hi = mid;
-                        }
-                    }
-                    z = 0.5 * (lo + hi);
-                    return false;
-                }
-                cum += pa;
-                true
-            });
-            Some(z)
-        }
-        _ => {
-            let n = SMOOTH_MAX_GRID;
-            let at = |k: usize| u.min + u.width() * k as f64 / n as f64;
-            let mut h = 0.0f64;
-            for k in 0..=n {
-                h = h.max(f(at(k)));
-            }
-            for &x in knots {
-                h = h.max(f(x));
-            }
-            if h <= 0.0 {
-                return None;
-            }
-            let eps = h * 1e-9;
-            let hit = |x: f64| f(x) >= h - eps;
-            // the first and last sample (grid points and knots) at the maximum
-            let mut first = (0..=n).map(at).find(|&x| hit(x)).unwrap_or(u.max);
-            let mut last = (0..=n).rev().map(at).find(|&x| hit(x)).unwrap_or(u.min);
-            if let Some(&x) = knots.iter().find(|&&x| x < first && hit(x)) {
-                first = x;
-            }
-            if let Some(&x) = knots.iter().rev().find(|&&x| x > last && hit(x)) {
-                last = x;
-            }
-            if first > last {
-                return None;
-            }
-            let cell = u.width() / n as f64;
-            // bisect between the grid point outside the maximum and the sample inside
-            let refine = |inside: f64, left: bool| -> f64 {
-                let k = ((inside - u.min) / cell).floor();
-                let mut outside = if left {
-                    let g = u.min + k * cell;
-                    if g < inside { g } else { g - cell }
+        Defuzzifier::Bisector => smooth_bisector(u, height, knots, g),
+        _ => smooth_maximum(method, u, knots, g),
+    }
+}
+
+/// Where the area reaches half of the whole: the panel that crosses it, bisected with
+/// Simpson's rule.
+fn smooth_bisector(
+    u: Universe,
+    height: f64,
+    knots: &[f64],
+    g: &impl Fn(f64, Side) -> f64,
+) -> Option<f64> {
+    let f = |x: f64| g(x, Side::At);
+    let mut area = 0.0;
+    smooth_panels(u, height, knots, g, &mut |_, _, a, _| {
+        area += a;
+        true
+    });
+    if area <= 0.0 {
+        return None;
+    }
+    let half = 0.5 * area;
+    let mut cum = 0.0;
+    let mut z = u.max;
+    smooth_panels(u, height, knots, g, &mut |a, b, pa, _| {
+        if cum + pa >= half && pa > 0.0 {
+            // the panel is small and resolved: bisect with Simpson on [a, z]
+            let (mut lo, mut hi) = (a, b);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                let fa = g(a, Side::FromRight);
+                let part = simpson_rule(a, mid, fa, f(0.5 * (a + mid)), f(mid)).0;
+                if cum + part < half {
+                    lo = mid;
                 } else {
-                    let g = u.min + (k + 1.0) * cell;
-                    if g > inside { g } else { g + cell }
-                };
-                outside = outside.clamp(u.min, u.max);
-                let mut inside = inside;
-                if outside == inside || hit(outside) {
-                    return inside;
+                    hi = mid;
                 }
-                for _ in 0..60 {
-                    let mid = 0.5 * (outside + inside);
-                    if hit(mid) {
-                        inside = mid;
-                    } else {
-                        outside = mid;
-                    }
-                }
-                inside
-            };
-            let lo = refine(first, true);
-            let hi = refine(last, false);
-            Some(pick_max(method, lo, hi))
+            }
+            z = 0.5 * (lo + hi);
+            return false;
+        }
+        cum += pa;
+        true
+    });
+    Some(z)
+}
+
+/// The smallest, largest or middle position of the maximum (within a relative 1e-9 of
+/// the height), sampled on a grid and at the knots, its edges refined by bisection.
+fn smooth_maximum(
+    method: Defuzzifier,
+    u: Universe,
+    knots: &[f64],
+    g: &impl Fn(f64, Side) -> f64,
+) -> Option<f64> {
+    let f = |x: f64| g(x, Side::At);
+    let n = SMOOTH_MAX_GRID;
+    let at = |k: usize| u.min + u.width() * k as f64 / n as f64;
+    let mut h = 0.0f64;
+    for k in 0..=n {
+        h = h.max(f(at(k)));
+    }
+    for &x in knots {
+        h = h.max(f(x));
+    }
+    if h <= 0.0 {
+        return None;
+    }
+    let eps = h * 1e-9;
+    let hit = |x: f64| f(x) >= h - eps;
+    // the first and last sample (grid points and knots) at the maximum
+    let mut first = (0..=n).map(at).find(|&x| hit(x)).unwrap_or(u.max);
+    let mut last = (0..=n).rev().map(at).find(|&x| hit(x)).unwrap_or(u.min);
+    if let Some(&x) = knots.iter().find(|&&x| x < first && hit(x)) {
+        first = x;
+    }
+    if let Some(&x) = knots.iter().rev().find(|&&x| x > last && hit(x)) {
+        last = x;
+    }
+    if first > last {
+        return None;
+    }
+    let cell = u.width() / n as f64;
+    let lo = maximum_edge(u, cell, first, true, &hit);
+    let hi = maximum_edge(u, cell, last, false, &hit);
+    Some(pick_max(method, lo, hi))
+}
+
+/// The edge of the maximum next to sample `inside` (on its `left` or right), bisected
+/// between `inside` and the grid point (of spacing `cell`) outside the maximum.
+fn maximum_edge(
+    u: Universe,
+    cell: f64,
+    inside: f64,
+    left: bool,
+    hit: &impl Fn(f64) -> bool,
+) -> f64 {
+    let k = ((inside - u.min) / cell).floor();
+    let mut outside = if left {
+        let g = u.min + k * cell;
+        if g < inside { g } else { g - cell }
+    } else {
+        let g = u.min + (k + 1.0) * cell;
+        if g > inside { g } else { g + cell }
+    };
+    outside = outside.clamp(u.min, u.max);
+    let mut inside = inside;
+    if outside == inside || hit(outside) {
+        return inside;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (outside + inside);
+        if hit(mid) {
+            inside = mid;
+        } else {
+            outside = mid;
         }
     }
+    inside
 }

@@ -1115,6 +1115,20 @@ fn compile_blocks(
     blocks
 }
 
+/// The runs of rules (positions in `order`, sorted by first atom) that share their first
+/// atom: `(first atom, first position, end position)`.
+fn first_atom_groups(order: &[usize], first_atom: impl Fn(usize) -> u32) -> Vec<(u32, u32, u32)> {
+    let mut groups: Vec<(u32, u32, u32)> = Vec::new();
+    for (pos, &k) in order.iter().enumerate() {
+        let f = first_atom(k);
+        match groups.last_mut() {
+            Some(g) if g.0 == f => g.2 = pos as u32 + 1,
+            _ => groups.push((f, pos as u32, pos as u32 + 1)),
+        }
+    }
+    groups
+}
+
 /// Block `b` (rules `range`) on the fast path, if every rule is a conjunction of the
 /// same number of atoms (at most [`SIMPLE_ATOMS`]) with one consequent, all combined
 /// the same way; its rules sorted and grouped by their first atom.
@@ -1149,14 +1163,7 @@ fn simple_block(
         Antecedent::Program { .. } => 0,
     };
     order.sort_by_key(|&k| (first_atom(k), k));
-    let mut groups: Vec<(u32, u32, u32)> = Vec::new();
-    for (pos, &k) in order.iter().enumerate() {
-        let f = first_atom(k);
-        match groups.last_mut() {
-            Some(g) if g.0 == f => g.2 = pos as u32 + 1,
-            _ => groups.push((f, pos as u32, pos as u32 + 1)),
-        }
-    }
+    let groups = first_atom_groups(&order, first_atom);
     let mut simple_rules = Vec::new();
     for k in order {
         let mut a = [0u32; SIMPLE_ATOMS];
