@@ -909,97 +909,90 @@ fn parse_unary(p: &mut Parser, depth: usize) -> Result<Expr, FuzzyError> {
 fn parse_term(p: &mut Parser) -> Result<Term, FuzzyError> {
     let loc = p.loc();
     match p.peek().clone() {
-        Tok::LParen => {
-            let mut pts = Vec::new();
-            while *p.peek() == Tok::LParen {
-                p.bump();
-                let x = p.number()?;
-                p.expect(Tok::Comma)?;
-                let m = p.number()?;
-                p.expect(Tok::RParen)?;
-                pts.push((x, m));
-            }
-            Ok(Term::Points(pts))
-        }
+        Tok::LParen => point_list(p),
         Tok::Num(v, _) => {
             p.bump();
             Ok(Term::Singleton(v))
         }
         Tok::Ident(s) => {
             p.bump();
-            let mut nums =
-                |n: usize| -> Result<Vec<f64>, FuzzyError> { (0..n).map(|_| p.number()).collect() };
-            Ok(match s.to_ascii_lowercase().as_str() {
-                "trian" | "triangle" => {
-                    let v = nums(3)?;
-                    Term::Triangle {
-                        a: v[0],
-                        b: v[1],
-                        c: v[2],
-                    }
-                }
-                "trape" | "trapezoid" => {
-                    let v = nums(4)?;
-                    Term::Trapezoid {
-                        a: v[0],
-                        b: v[1],
-                        c: v[2],
-                        d: v[3],
-                    }
-                }
-                "ramp" => {
-                    let v = nums(2)?;
-                    Term::Ramp {
-                        start: v[0],
-                        end: v[1],
-                    }
-                }
-                "rect" | "rectangle" => {
-                    let v = nums(2)?;
-                    Term::Rectangle {
-                        start: v[0],
-                        end: v[1],
-                    }
-                }
-                "gauss" | "gaussian" => {
-                    let v = nums(2)?;
-                    Term::Gaussian {
-                        mean: v[0],
-                        sigma: v[1],
-                    }
-                }
-                "gbell" | "bell" => {
-                    let v = nums(3)?;
-                    Term::Bell {
-                        a: v[0],
-                        b: v[1],
-                        c: v[2],
-                    }
-                }
-                "sigm" | "sigmoid" => {
-                    let v = nums(2)?;
-                    Term::Sigmoid {
-                        slope: v[0],
-                        center: v[1],
-                    }
-                }
-                "singleton" => Term::Singleton(nums(1)?[0]),
-                _ => {
-                    return Err(err(
-                        loc,
-                        format!(
-                            "unknown term shape `{s}` (a point list, a number, trian, trape, \
-                             ramp, rect, gauss, gbell, sigm or singleton)"
-                        ),
-                    ));
-                }
-            })
+            named_shape(p, &s, loc)
         }
         t => Err(err(
             loc,
             format!("expected a term definition, found {}", t.describe()),
         )),
     }
+}
+
+/// `(x, m) (x, m) ...`: a term given by its points.
+fn point_list(p: &mut Parser) -> Result<Term, FuzzyError> {
+    let mut pts = Vec::new();
+    while *p.peek() == Tok::LParen {
+        p.bump();
+        let x = p.number()?;
+        p.expect(Tok::Comma)?;
+        let m = p.number()?;
+        p.expect(Tok::RParen)?;
+        pts.push((x, m));
+    }
+    Ok(Term::Points(pts))
+}
+
+/// The parameters of shape `s` (named at `loc`, in any case), read after its name.
+fn named_shape(p: &mut Parser, s: &str, loc: Location) -> Result<Term, FuzzyError> {
+    Ok(match s.to_ascii_lowercase().as_str() {
+        "trian" | "triangle" => {
+            let [a, b, c] = numbers(p)?;
+            Term::Triangle { a, b, c }
+        }
+        "trape" | "trapezoid" => {
+            let [a, b, c, d] = numbers(p)?;
+            Term::Trapezoid { a, b, c, d }
+        }
+        "ramp" => {
+            let [start, end] = numbers(p)?;
+            Term::Ramp { start, end }
+        }
+        "rect" | "rectangle" => {
+            let [start, end] = numbers(p)?;
+            Term::Rectangle { start, end }
+        }
+        "gauss" | "gaussian" => {
+            let [mean, sigma] = numbers(p)?;
+            Term::Gaussian { mean, sigma }
+        }
+        "gbell" | "bell" => {
+            let [a, b, c] = numbers(p)?;
+            Term::Bell { a, b, c }
+        }
+        "sigm" | "sigmoid" => {
+            let [slope, center] = numbers(p)?;
+            Term::Sigmoid { slope, center }
+        }
+        "singleton" => {
+            let [x] = numbers(p)?;
+            Term::Singleton(x)
+        }
+        _ => {
+            return Err(err(
+                loc,
+                format!(
+                    "unknown term shape `{s}` (a point list, a number, trian, trape, \
+                     ramp, rect, gauss, gbell, sigm or singleton)"
+                ),
+            ));
+        }
+    })
+}
+
+/// `N` numbers in a row.
+fn numbers<const N: usize>(p: &mut Parser) -> Result<[f64; N], FuzzyError> {
+    let mut v = [0.0; N];
+    for x in &mut v {
+        *x = p.number()?;
+    }
+    Ok(v)
 }
 
 // ---------------------------------------------------------------- writer
