@@ -109,6 +109,17 @@ fn exp_table() -> &'static [f64; EXP_TABLE_SIZE] {
     TABLE.get_or_init(|| std::array::from_fn(|j| libm::exp2(j as f64 / EXP_TABLE_SIZE as f64)))
 }
 
+/// `y.round() as i64` for |y| < 2^62, without the call to `round` (not an instruction
+/// on baseline x86-64; it cost about 1 % of a two-robot episode): the truncation and the
+/// fraction it drops are exact, and a fraction of a half or more rounds away from zero,
+/// as `round` does.
+#[inline]
+fn round_half_away(y: f64) -> i64 {
+    let t = y as i64;
+    let frac = y - t as f64;
+    t + i64::from(frac >= 0.5) - i64::from(frac <= -0.5)
+}
+
 /// e^x, the same bits on every machine, within 1 ulp of libm's (tested).
 ///
 /// Table-driven, as the fast C libraries do: x = (64n + j) · ln2/64 + r with
@@ -121,8 +132,8 @@ pub fn exp(x: f64) -> f64 {
     if !(x > -708.0 && x < 709.0) {
         return libm::exp(x);
     }
-    let k = (x * (EXP_TABLE_SIZE as f64 / std::f64::consts::LN_2)).round();
-    let ki = k as i64;
+    let ki = round_half_away(x * (EXP_TABLE_SIZE as f64 / std::f64::consts::LN_2));
+    let k = ki as f64;
     let r = (x - k * LN2_64_HI) - k * LN2_64_LO;
     let t = exp_table()[(ki & (EXP_TABLE_SIZE as i64 - 1)) as usize];
     let p = r + r
@@ -245,6 +256,45 @@ mod tests {
     /// Distance in units in the last place between two finite doubles of one sign.
     fn ulps(a: f64, b: f64) -> u64 {
         (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    #[test]
+    fn rounding_without_round_is_round() {
+        // Halves go away from zero; the doubles next to 0.5 stay on their side
+        // (0.49999999999999994 is the largest double below 0.5, which `(y + 0.5).floor()`
+        // would get wrong); -0.3 rounds to (-)0.
+        let edges = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            0.5000000000000001,
+            -0.5000000000000001,
+            -0.3,
+            65_535.5,
+            -65_535.5,
+            65_535.499_999_999_99,
+            4_503_599_627_370_495.5,
+        ];
+        for y in edges {
+            assert_eq!(round_half_away(y), y.round() as i64, "{y}");
+        }
+        // exp's whole fast range, (−708, 709) · 64/ln 2, and a dense band near 0.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for i in 0..200_000 {
+            let y = if i % 2 == 0 {
+                (rng.random::<f64>() - 0.5) * 131_000.0
+            } else {
+                (rng.random::<f64>() - 0.5) * 8.0
+            };
+            assert_eq!(round_half_away(y), y.round() as i64, "{y}");
+        }
     }
 
     #[test]

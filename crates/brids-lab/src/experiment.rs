@@ -383,9 +383,27 @@ impl Experiment {
         r: u32,
         episode: usize,
     ) -> Result<RecordedEpisode, LabError> {
-        if episode == 0 || episode > self.preset.episodes() {
+        let mut recorded = self.record_episodes(run_seed, r, &[episode])?;
+        Ok(recorded.remove(0))
+    }
+
+    /// As [`Experiment::record_episode`] for each of `episodes` (numbers from 1, in any
+    /// order, repeats allowed), in one pass over replication `r`: episodes 1..=the
+    /// largest run once, the wanted ones recorded. The recordings come back in the order
+    /// of `episodes`, each the same as its own [`Experiment::record_episode`] (recording
+    /// does not touch the world's random streams or the actor).
+    pub(crate) fn record_episodes(
+        &self,
+        run_seed: u64,
+        r: u32,
+        episodes: &[usize],
+    ) -> Result<Vec<RecordedEpisode>, LabError> {
+        if let Some(&bad) = episodes
+            .iter()
+            .find(|&&e| e == 0 || e > self.preset.episodes())
+        {
             return Err(LabError::Usage(format!(
-                "--episode {episode} is not in 1..={} (the preset's episodes)",
+                "--episode {bad} is not in 1..={} (the preset's episodes)",
                 self.preset.episodes()
             )));
         }
@@ -393,58 +411,88 @@ impl Experiment {
         let mut env = self.replication_env(run_seed, r)?;
         let plan = self.plan(rep_seed, r);
         let mut actor = self.new_actor(rep_seed)?;
-        let (record, iterations, (learner, bandit)) =
-            record_with(&mut env, &mut actor, &plan, episode)?;
-        let trajectory = env
-            .take_trajectory()
-            .ok_or_else(|| LabError::Usage("the simulator recorded no trajectory".into()))?;
-        Ok(RecordedEpisode {
-            record,
-            arena: self.world.arena().clone(),
-            actions: self.actions.clone(),
-            trajectory,
-            iterations,
-            learner,
-            bandit,
-            encoding: self.preset.learner.state_encoding(),
-        })
+        let mut recorded: Vec<(usize, RecordedEpisode)> = Vec::new();
+        for (episode, (record, trajectory, iterations, (learner, bandit))) in
+            record_with(&mut env, &mut actor, &plan, episodes)?
+        {
+            recorded.push((
+                episode,
+                RecordedEpisode {
+                    record,
+                    arena: self.world.arena().clone(),
+                    actions: self.actions.clone(),
+                    trajectory,
+                    iterations,
+                    learner,
+                    bandit,
+                    encoding: self.preset.learner.state_encoding(),
+                },
+            ));
+        }
+        Ok(episodes
+            .iter()
+            .map(|e| {
+                let (_, rec) = recorded.iter().find(|(x, _)| x == e).expect("recorded");
+                rec.clone()
+            })
+            .collect())
     }
 }
 
 /// What an actor had learned: the paper's Team's state, the bandit's, or neither.
 type LearnedStates = (Option<LearnerState>, Option<brids_learn::BanditState>);
 
-/// Runs episodes 1..=`episode` (≥ 1) of `plan` with `actor`, recording the last one's
-/// trajectory in `env` and its iterations through a [`Recorder`]; returns the last
-/// episode's record, its iterations and the learner's (Team's or bandit's) state after it.
+/// One recorded episode: its record, its trajectory, its iterations and what the actor
+/// had learned.
+type RecordedParts = (
+    EpisodeRecord,
+    brids_sim::Trajectory,
+    Vec<IterationRecord>,
+    LearnedStates,
+);
+
+/// Runs episodes 1..=max(`episodes`) of `plan` with `actor`, recording each of
+/// `episodes` (its trajectory in `env`, its iterations through a [`Recorder`]); returns
+/// for each recorded episode (ascending, once each) its number, record, trajectory,
+/// iterations and the learner's (Team's or bandit's) state after it.
 fn record_with<A: brids_env::Actor + Checkpointed>(
     env: &mut SimReplication,
     actor: &mut A,
     plan: &ReplicationPlan,
-    episode: usize,
-) -> Result<(EpisodeRecord, Vec<IterationRecord>, LearnedStates), LabError> {
+    episodes: &[usize],
+) -> Result<Vec<(usize, RecordedParts)>, LabError> {
+    let last = episodes.iter().copied().max().unwrap_or(0);
     let mut actions = Vec::new();
-    for e in 0..episode - 1 {
-        env.set_recording(false);
+    let mut out = Vec::new();
+    for e in 0..last {
         let seed = seeds::episode_seed(plan.seed, e);
-        run_episode(env, actor, plan.beetle_of_episode[e], seed, &mut actions)?;
+        let wanted = episodes.contains(&(e + 1));
+        env.set_recording(wanted);
+        if !wanted {
+            run_episode(env, actor, plan.beetle_of_episode[e], seed, &mut actions)?;
+            continue;
+        }
+        let mut recorder = Recorder::new(actor);
+        let o = run_episode(
+            env,
+            &mut recorder,
+            plan.beetle_of_episode[e],
+            seed,
+            &mut actions,
+        )?;
+        let learned = (
+            recorder.learner().map(|t| t.state().clone()),
+            recorder.bandit().map(|b| b.state().clone()),
+        );
+        let trajectory = env
+            .take_trajectory()
+            .ok_or_else(|| LabError::Usage("the simulator recorded no trajectory".into()))?;
+        out.push((
+            e + 1,
+            (plan.record(e, &o), trajectory, recorder.iterations, learned),
+        ));
     }
-    let e = episode - 1;
-    env.set_recording(true);
-    let seed = seeds::episode_seed(plan.seed, e);
-    let mut recorder = Recorder::new(actor);
-    let out = run_episode(
-        env,
-        &mut recorder,
-        plan.beetle_of_episode[e],
-        seed,
-        &mut actions,
-    )?;
-    let learned = (
-        recorder.learner().map(|t| t.state().clone()),
-        recorder.bandit().map(|b| b.state().clone()),
-    );
-    Ok((plan.record(e, &out), recorder.iterations, learned))
+    Ok(out)
 }
 
 /// [`run_episodes`], with the actor wrapped in [`Watched`] when there is a slot.

@@ -420,6 +420,42 @@ pub(crate) struct Source {
     pub pump_on: bool,
 }
 
+/// What a beetle perceives of one source, from the geometry alone: `None` when a wall
+/// blocks the odor, else the stimulus I_k (cone factor included), the bearing factor fθ
+/// and the distance factor w_d (docs/PAPER.md §12).
+type Percept = Option<(f64, f64, f64)>;
+
+/// The last [`Percept`] of each of the first `MEMO_SOURCES` sources, with the bits of
+/// the beetle's pose and the source's position and jet it was computed from. A beetle
+/// standing still near robots standing still (most spray steps) perceives the same
+/// again: the memo gives it back without two `exp`, a square root and three divisions
+/// per source. A cache, not state: every memo compares equal, and the results are the
+/// bits a fresh computation gives.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct PerceptMemo([Option<([u64; 7], Percept)>; MEMO_SOURCES]);
+
+const MEMO_SOURCES: usize = 4;
+
+impl PartialEq for PerceptMemo {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// The exact bits a percept depends on (besides the beetle's traits and the
+/// configuration, which a beetle keeps for life).
+fn percept_key(pose: &Pose, s: &Source) -> [u64; 7] {
+    [
+        pose.pos.x.to_bits(),
+        pose.pos.y.to_bits(),
+        pose.heading_rad.to_bits(),
+        s.pos.x.to_bits(),
+        s.pos.y.to_bits(),
+        s.jet_dir.x.to_bits(),
+        s.jet_dir.y.to_bits(),
+    ]
+}
+
 /// A living beetle.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Beetle {
@@ -435,6 +471,8 @@ pub(crate) struct Beetle {
     pub flee_heading_rad: f64,
     /// The robot being followed.
     pub followed: Option<usize>,
+    /// The last percept of each source (a cache; see [`PerceptMemo`]).
+    memo: PerceptMemo,
 }
 
 impl Beetle {
@@ -458,6 +496,7 @@ impl Beetle {
             timer_s: 0.0,
             flee_heading_rad: 0.0,
             followed: None,
+            memo: PerceptMemo::default(),
         }
     }
 
@@ -496,14 +535,12 @@ impl Beetle {
     ) {
         // Perception: stimulus per robot, adaptation on the total (docs/PAPER.md §12).
         // Computed at the first pump that is on (most steps have none).
-        let mut cos_jet = f64::NAN;
         let mut i_total = 0.0;
         let mut best_f = 0.0;
         let mut best_k = None;
         let mut best_ftheta = 0.0;
         let mut followed_ftheta = None;
         let mut any_on = false;
-        let mut forward = Vec2::ZERO;
         // Whether the followed robot's odor reaches the beetle this step.
         let mut followed_perceived = false;
         // exp(−0) = 1 exactly: skip the call for a beetle without fear.
@@ -512,47 +549,19 @@ impl Beetle {
         } else {
             exp(-self.fear)
         };
+        // The jet's half-angle cosine and the heading's unit vector, when a percept
+        // has to be computed.
+        let mut fixed = None;
         for (k, s) in sources.iter().enumerate() {
             if !s.pump_on {
                 continue;
             }
-            if !any_on {
-                cos_jet = trig::cos(deg(p.jet_half_angle_deg));
-                forward = self.pose.forward();
-            }
             any_on = true;
-            let to_beetle = self.pose.pos - s.pos;
-            let dist = to_beetle.norm_plain();
-            if p.walls_block_odor && arena.crosses_wall(s.pos, self.pose.pos).is_some() {
+            let Some((i_k, ftheta, wd)) = self.percept(k, s, p, arena, &mut fixed) else {
                 continue;
-            }
-            let cos_off = if dist > 1e-9 {
-                to_beetle.dot(s.jet_dir) / dist
-            } else {
-                1.0
             };
-            let cone = if cos_off >= cos_jet {
-                1.0
-            } else {
-                p.off_jet_factor
-            };
-            let i_k = p.stimulus_ref_cm / dist.max(p.stimulus_floor_cm) * cone;
             i_total += i_k;
             let c_k = i_k / (i_k + p.compression_k + self.adaptation);
-            // cos of the bearing of the robot from the beetle's heading.
-            let cos_beta = if dist > 1e-9 {
-                -to_beetle.dot(forward) / dist
-            } else {
-                1.0
-            };
-            let ftheta = exp(self.traits.kappa * (cos_beta - 1.0));
-            let sigma = if dist > self.traits.d_star_cm {
-                p.sigma_far_cm
-            } else {
-                p.sigma_near_cm
-            };
-            let z = (dist - self.traits.d_star_cm) / sigma;
-            let wd = exp(-0.5 * z * z);
             let f = c_k * wd * ftheta * self.traits.rho * fear_factor;
             if f > best_f {
                 best_f = f;
@@ -682,11 +691,92 @@ impl Beetle {
         }
     }
 
+    /// What the beetle perceives of source `k`, `s` ([`Percept`]), from its memo when
+    /// nothing it depends on has changed. `fixed` holds (cos of the jet's half-angle,
+    /// the heading's unit vector) once a percept has needed them in this step.
+    fn percept(
+        &mut self,
+        k: usize,
+        s: &Source,
+        p: &BeetleConfig,
+        arena: &Arena,
+        fixed: &mut Option<(f64, Vec2)>,
+    ) -> Percept {
+        let key = percept_key(&self.pose, s);
+        if let Some(Some((seen, percept))) = self.memo.0.get(k) {
+            if *seen == key {
+                return *percept;
+            }
+        }
+        let (cos_jet, forward) = *fixed
+            .get_or_insert_with(|| (trig::cos(deg(p.jet_half_angle_deg)), self.pose.forward()));
+        let percept = self.perceive(s, p, arena, cos_jet, forward);
+        if let Some(slot) = self.memo.0.get_mut(k) {
+            *slot = Some((key, percept));
+        }
+        percept
+    }
+
+    /// [`Percept`] of source `s` computed afresh; `forward` is the heading's unit vector.
+    fn perceive(
+        &self,
+        s: &Source,
+        p: &BeetleConfig,
+        arena: &Arena,
+        cos_jet: f64,
+        forward: Vec2,
+    ) -> Percept {
+        let to_beetle = self.pose.pos - s.pos;
+        let dist = to_beetle.norm_plain();
+        if p.walls_block_odor && arena.crosses_wall(s.pos, self.pose.pos).is_some() {
+            return None;
+        }
+        let cos_off = if dist > 1e-9 {
+            to_beetle.dot(s.jet_dir) / dist
+        } else {
+            1.0
+        };
+        let cone = if cos_off >= cos_jet {
+            1.0
+        } else {
+            p.off_jet_factor
+        };
+        let i_k = p.stimulus_ref_cm / dist.max(p.stimulus_floor_cm) * cone;
+        // cos of the bearing of the robot from the beetle's heading.
+        let cos_beta = if dist > 1e-9 {
+            -to_beetle.dot(forward) / dist
+        } else {
+            1.0
+        };
+        let ftheta = exp(self.traits.kappa * (cos_beta - 1.0));
+        let sigma = if dist > self.traits.d_star_cm {
+            p.sigma_far_cm
+        } else {
+            p.sigma_near_cm
+        };
+        let z = (dist - self.traits.d_star_cm) / sigma;
+        let wd = exp(-0.5 * z * z);
+        Some((i_k, ftheta, wd))
+    }
+
     /// Moves `dist` cm along the heading; a wall in the way reflects the heading and the
     /// beetle stays where it was for this step ("walls block and reflect").
     fn walk(&mut self, dist: f64, radius: f64, arena: &Arena) {
         let next = self.pose.pos + self.pose.forward() * dist;
+        // Only walls whose bounding box, grown by the radius, overlaps the step's can
+        // be within `radius` of `next` or cross the step (the slack is far above the
+        // exact tests' rounding and `segments_intersect`'s 1e-12): the rest are
+        // skipped, with the same outcome as testing them.
+        let grow = radius.max(0.0) + 1e-6;
+        let p = self.pose.pos;
         for w in arena.walls() {
+            if p.x.max(next.x) < w.a.x.min(w.b.x) - grow
+                || p.x.min(next.x) > w.a.x.max(w.b.x) + grow
+                || p.y.max(next.y) < w.a.y.min(w.b.y) - grow
+                || p.y.min(next.y) > w.a.y.max(w.b.y) + grow
+            {
+                continue;
+            }
             let d_next = w.distance(next);
             if d_next < radius || brids_geom::segments_intersect(self.pose.pos, next, w.a, w.b) {
                 // Only walls we approach block (a beetle already touching may walk away).
@@ -770,6 +860,7 @@ mod tests {
             timer_s: 0.0,
             flee_heading_rad: 0.0,
             followed: None,
+            memo: PerceptMemo::default(),
         }
     }
 

@@ -68,6 +68,10 @@ pub struct Env {
     /// Where a holder goes: `None` stays where it stands (Hold); `Some` parks it out of
     /// the beetle's way ([`Arena::parking_point`]). Default `None`.
     park: Option<ParkRules>,
+    /// The last feasibility mask and the bits of beetle 0's pose it was computed for:
+    /// a beetle that has not moved over an iteration (a hidden or idle one) has the same
+    /// mask, which then costs no 24 free-space and line-of-sight tests.
+    mask_memo: Option<([u64; 3], Vec<bool>)>,
 }
 
 impl Env {
@@ -113,6 +117,7 @@ impl Env {
             trajectory: None,
             hold_allowed: false,
             park: None,
+            mask_memo: None,
         })
     }
 
@@ -236,6 +241,7 @@ impl Env {
             .recording
             .then(|| Trajectory::new(self.n_robots, self.beetles.len()));
         self.record(TrajPhase::Start);
+        self.refresh_mask_memo();
         Ok(self.observation())
     }
 
@@ -264,8 +270,26 @@ impl Env {
         let Some(b0) = self.beetles.first() else {
             return vec![false; self.actions.len()];
         };
-        self.action_rules()
-            .mask(&self.arena, &self.actions, &b0.pose)
+        match &self.mask_memo {
+            Some((key, mask)) if *key == pose_bits(&b0.pose) => mask.clone(),
+            _ => self
+                .action_rules()
+                .mask(&self.arena, &self.actions, &b0.pose),
+        }
+    }
+
+    /// Brings the memo of [`Env::feasible_mask`] up to beetle 0's pose now.
+    fn refresh_mask_memo(&mut self) {
+        let Some(b0) = self.beetles.first() else {
+            return;
+        };
+        let key = pose_bits(&b0.pose);
+        if self.mask_memo.as_ref().is_none_or(|(k, _)| *k != key) {
+            let mask = self
+                .action_rules()
+                .mask(&self.arena, &self.actions, &b0.pose);
+            self.mask_memo = Some((key, mask));
+        }
     }
 
     /// Every pose now, with each beetle's field and sub-goal as of the last iteration
@@ -463,6 +487,7 @@ impl Env {
             *f = self.arena.field_after(b.pose.pos, *f);
         }
         self.record(TrajPhase::End);
+        self.refresh_mask_memo();
         Ok(Step {
             t_s,
             observation: self.observation(),
@@ -868,12 +893,19 @@ pub(crate) fn shock_contacts(
     rng: &mut ChaCha8Rng,
 ) -> u32 {
     let contact_d = params.robot.contact_distance_cm;
+    // A beetle farther than this from the path's bounding box in x or y is farther than
+    // the contact distance from the path: no need for the exact distance (the slack is
+    // far above its rounding, so the answer is the same).
+    let reach = contact_d + 1e-6;
     let mut shocks = 0;
     for (bi, b) in beetles.iter_mut().enumerate() {
         for (k, r) in robots.iter().enumerate() {
-            let from = tick_start[k];
-            let touching =
-                point_segment_distance_sq(b.pose.pos, from, r.pose.pos) < contact_d * contact_d;
+            let (from, to, p) = (tick_start[k], r.pose.pos, b.pose.pos);
+            let far = p.x < from.x.min(to.x) - reach
+                || p.x > from.x.max(to.x) + reach
+                || p.y < from.y.min(to.y) - reach
+                || p.y > from.y.max(to.y) + reach;
+            let touching = !far && point_segment_distance_sq(p, from, to) < contact_d * contact_d;
             let idx = bi * robots.len() + k;
             if touching && !contact[idx] {
                 b.shock(r.pose.pos, params.beetle(), rng);
@@ -883,6 +915,15 @@ pub(crate) fn shock_contacts(
         }
     }
     shocks
+}
+
+/// The exact bits of a pose (a memo key: equal bits, equal results).
+fn pose_bits(p: &Pose) -> [u64; 3] {
+    [
+        p.pos.x.to_bits(),
+        p.pos.y.to_bits(),
+        p.heading_rad.to_bits(),
+    ]
 }
 
 fn bbox(v: &[Vec2]) -> (Vec2, Vec2) {

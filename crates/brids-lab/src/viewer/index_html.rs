@@ -8,7 +8,7 @@
 //! of a run and again, for an older run, by `brids open`.
 
 use super::policy_svg::policy_svg;
-use super::{record_episode, replay_html};
+use super::{RecordedEpisode, record_episodes, replay_html};
 use crate::LabError;
 use crate::plot::escape;
 use crate::preset::Preset;
@@ -90,22 +90,54 @@ fn describe(r: &EpisodeRecord) -> String {
     )
 }
 
-/// Writes the replays of the best and worst episodes of replication 0 of `preset`;
-/// returns the table row linking them.
-fn replays_row(
+/// The replays row and, for a learner (`policy_open` given), the policy section of
+/// `preset`, from one re-simulation of its replication 0 recording the best and worst
+/// episodes of `rep0` and the last.
+fn preset_sections(
     dir: &Path,
     log: &ChecksumLog,
     preset: &Preset,
     run_seed: u64,
     rep0: &[&EpisodeRecord],
-) -> Result<String, LabError> {
+    policy_open: Option<bool>,
+) -> Result<(String, String), LabError> {
     let (best, worst) = best_and_worst(rep0);
-    let mut row = format!("<tr><td>{}</td>", escape(preset.id()));
-    for pick in [best, worst] {
+    let mut wanted: Vec<usize> = [&best, &worst]
+        .into_iter()
+        .flatten()
+        .map(|r| r.episode as usize)
+        .collect();
+    if policy_open.is_some() {
+        wanted.push(preset.episodes());
+    }
+    let mut recs = if wanted.is_empty() {
+        Vec::new().into_iter()
+    } else {
+        record_episodes(preset, run_seed, 0, &wanted)?.into_iter()
+    };
+    // The recordings come in the order asked for: best, worst (those there are), last.
+    let picks = [best, worst].map(|p| p.map(|r| (r, recs.next().expect("recorded"))));
+    let row = replays_row(dir, log, preset.id(), picks)?;
+    let policy = match (policy_open, recs.next()) {
+        (Some(open), Some(last)) => policy_section(preset.id(), &last, open),
+        _ => String::new(),
+    };
+    Ok((row, policy))
+}
+
+/// Writes the replays of the best and worst episodes of replication 0 of experiment
+/// `id` (each with its recording); returns the table row linking them.
+fn replays_row(
+    dir: &Path,
+    log: &ChecksumLog,
+    id: &str,
+    picks: [Option<(EpisodeRecord, RecordedEpisode)>; 2],
+) -> Result<String, LabError> {
+    let mut row = format!("<tr><td>{}</td>", escape(id));
+    for pick in picks {
         match pick {
-            Some(r) => {
-                let rec = record_episode(preset, run_seed, 0, r.episode as usize)?;
-                let file = replay_file(preset.id(), r.episode);
+            Some((r, rec)) => {
+                let file = replay_file(id, r.episode);
                 let page = replay_html::replay_html(&rec.view());
                 log.record(&file, page.as_bytes())?;
                 write_atomic(&dir.join(&file), page.as_bytes())?;
@@ -122,18 +154,18 @@ fn replays_row(
     Ok(row)
 }
 
-/// The policy of replication 0 of a learner experiment after its last episode.
-fn policy_section(preset: &Preset, run_seed: u64, open: bool) -> Result<String, LabError> {
-    let rec = record_episode(preset, run_seed, 0, preset.episodes())?;
-    let Some(policy) = rec.policy(format!("{}, replication 0", preset.id())) else {
-        return Ok(String::new());
+/// The policy of replication 0 of learner experiment `id` after its last episode
+/// (`last`, recorded).
+fn policy_section(id: &str, last: &RecordedEpisode, open: bool) -> String {
+    let Some(policy) = last.policy(format!("{id}, replication 0")) else {
+        return String::new();
     };
-    Ok(format!(
+    format!(
         "<details{}><summary>{}</summary>\n{}</details>\n",
         if open { " open" } else { "" },
-        escape(&format!("Experiment {}", preset.id())),
+        escape(&format!("Experiment {id}")),
         policy_svg(&policy)
-    ))
+    )
 }
 
 fn header_html(dir: &Path, m: &Manifest) -> String {
@@ -255,16 +287,12 @@ pub fn write_index(dir: &Path) -> Result<PathBuf, LabError> {
                 .iter()
                 .filter(|r| r.experiment == p.id() && r.replication == 0)
                 .collect();
-            let row = replays_row(dir, &log, p, manifest.run_seed, &rep0)?;
-            let policy = if p.file.experiment.actor.learns() {
-                let first = presets[..i]
+            let policy_open = p.file.experiment.actor.learns().then(|| {
+                presets[..i]
                     .iter()
-                    .all(|q| !q.file.experiment.actor.learns());
-                policy_section(p, manifest.run_seed, first)?
-            } else {
-                String::new()
-            };
-            Ok((row, policy))
+                    .all(|q| !q.file.experiment.actor.learns())
+            });
+            preset_sections(dir, &log, p, manifest.run_seed, &rep0, policy_open)
         })
         .collect::<Result<_, LabError>>()?;
     for (row, _) in &sections {

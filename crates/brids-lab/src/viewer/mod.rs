@@ -73,6 +73,17 @@ pub fn record_episode(
     Experiment::new(preset)?.record_episode(run_seed, replication, episode)
 }
 
+/// [`record_episode`] for each of `episodes` (numbers from 1), in one pass over the
+/// replication: the same recordings, in the order of `episodes`.
+pub fn record_episodes(
+    preset: &Preset,
+    run_seed: u64,
+    replication: u32,
+    episodes: &[usize],
+) -> Result<Vec<RecordedEpisode>, LabError> {
+    Experiment::new(preset)?.record_episodes(run_seed, replication, episodes)
+}
+
 /// The preset of experiment `id` in a run (the only one when `id` is `None`).
 pub fn run_preset<'p>(
     dir: &Path,
