@@ -383,21 +383,27 @@ impl Experiment {
         r: u32,
         episode: usize,
     ) -> Result<RecordedEpisode, LabError> {
-        let mut recorded = self.record_episodes(run_seed, r, &[episode])?;
-        Ok(recorded.remove(0))
+        let mut out = None;
+        self.record_episodes(run_seed, r, &[episode], |_, rec| {
+            out = Some(rec);
+            Ok(())
+        })?;
+        out.ok_or_else(|| LabError::Usage("the simulator recorded no episode".into()))
     }
 
-    /// As [`Experiment::record_episode`] for each of `episodes` (numbers from 1, in any
+    /// As [`Experiment::record_episode`] for each of `episodes` (numbers from 1, any
     /// order, repeats allowed), in one pass over replication `r`: episodes 1..=the
-    /// largest run once, the wanted ones recorded. The recordings come back in the order
-    /// of `episodes`, each the same as its own [`Experiment::record_episode`] (recording
-    /// does not touch the world's random streams or the actor).
+    /// largest run once, and `each` gets every wanted one (its number and recording,
+    /// ascending, once each) as soon as it is recorded, so that only one recording is
+    /// held at a time. Each is the same as its own [`Experiment::record_episode`]
+    /// (recording touches neither the world's random streams nor the actor).
     pub(crate) fn record_episodes(
         &self,
         run_seed: u64,
         r: u32,
         episodes: &[usize],
-    ) -> Result<Vec<RecordedEpisode>, LabError> {
+        mut each: impl FnMut(usize, RecordedEpisode) -> Result<(), LabError>,
+    ) -> Result<(), LabError> {
         if let Some(&bad) = episodes
             .iter()
             .find(|&&e| e == 0 || e > self.preset.episodes())
@@ -411,11 +417,9 @@ impl Experiment {
         let mut env = self.replication_env(run_seed, r)?;
         let plan = self.plan(rep_seed, r);
         let mut actor = self.new_actor(rep_seed)?;
-        let mut recorded: Vec<(usize, RecordedEpisode)> = Vec::new();
-        for (episode, (record, trajectory, iterations, (learner, bandit))) in
-            record_with(&mut env, &mut actor, &plan, episodes)?
-        {
-            recorded.push((
+        record_with(&mut env, &mut actor, &plan, episodes, |episode, parts| {
+            let (record, trajectory, iterations, (learner, bandit)) = parts;
+            each(
                 episode,
                 RecordedEpisode {
                     record,
@@ -427,15 +431,8 @@ impl Experiment {
                     bandit,
                     encoding: self.preset.learner.state_encoding(),
                 },
-            ));
-        }
-        Ok(episodes
-            .iter()
-            .map(|e| {
-                let (_, rec) = recorded.iter().find(|(x, _)| x == e).expect("recorded");
-                rec.clone()
-            })
-            .collect())
+            )
+        })
     }
 }
 
@@ -452,18 +449,18 @@ type RecordedParts = (
 );
 
 /// Runs episodes 1..=max(`episodes`) of `plan` with `actor`, recording each of
-/// `episodes` (its trajectory in `env`, its iterations through a [`Recorder`]); returns
-/// for each recorded episode (ascending, once each) its number, record, trajectory,
+/// `episodes` (its trajectory in `env`, its iterations through a [`Recorder`]) and
+/// handing it to `each` (ascending, once each): its number, record, trajectory,
 /// iterations and the learner's (Team's or bandit's) state after it.
 fn record_with<A: brids_env::Actor + Checkpointed>(
     env: &mut SimReplication,
     actor: &mut A,
     plan: &ReplicationPlan,
     episodes: &[usize],
-) -> Result<Vec<(usize, RecordedParts)>, LabError> {
+    mut each: impl FnMut(usize, RecordedParts) -> Result<(), LabError>,
+) -> Result<(), LabError> {
     let last = episodes.iter().copied().max().unwrap_or(0);
     let mut actions = Vec::new();
-    let mut out = Vec::new();
     for e in 0..last {
         let seed = seeds::episode_seed(plan.seed, e);
         let wanted = episodes.contains(&(e + 1));
@@ -487,12 +484,12 @@ fn record_with<A: brids_env::Actor + Checkpointed>(
         let trajectory = env
             .take_trajectory()
             .ok_or_else(|| LabError::Usage("the simulator recorded no trajectory".into()))?;
-        out.push((
+        each(
             e + 1,
             (plan.record(e, &o), trajectory, recorder.iterations, learned),
-        ));
+        )?;
     }
-    Ok(out)
+    Ok(())
 }
 
 /// [`run_episodes`], with the actor wrapped in [`Watched`] when there is a slot.

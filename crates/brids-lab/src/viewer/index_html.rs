@@ -92,7 +92,8 @@ fn describe(r: &EpisodeRecord) -> String {
 
 /// The replays row and, for a learner (`policy_open` given), the policy section of
 /// `preset`, from one re-simulation of its replication 0 recording the best and worst
-/// episodes of `rep0` and the last.
+/// episodes of `rep0` and the last (each page written as soon as its episode is
+/// recorded, so that one recording is held at a time).
 fn preset_sections(
     dir: &Path,
     log: &ChecksumLog,
@@ -101,57 +102,54 @@ fn preset_sections(
     rep0: &[&EpisodeRecord],
     policy_open: Option<bool>,
 ) -> Result<(String, String), LabError> {
-    let (best, worst) = best_and_worst(rep0);
-    let mut wanted: Vec<usize> = [&best, &worst]
-        .into_iter()
-        .flatten()
-        .map(|r| r.episode as usize)
-        .collect();
+    let picks = {
+        let (best, worst) = best_and_worst(rep0);
+        [best, worst]
+    };
+    let mut wanted: Vec<usize> = picks.iter().flatten().map(|r| r.episode as usize).collect();
     if policy_open.is_some() {
         wanted.push(preset.episodes());
     }
-    let mut recs = if wanted.is_empty() {
-        Vec::new().into_iter()
-    } else {
-        record_episodes(preset, run_seed, 0, &wanted)?.into_iter()
-    };
-    // The recordings come in the order asked for: best, worst (those there are), last.
-    let picks = [best, worst].map(|p| p.map(|r| (r, recs.next().expect("recorded"))));
-    let row = replays_row(dir, log, preset.id(), picks)?;
-    let policy = match (policy_open, recs.next()) {
-        (Some(open), Some(last)) => policy_section(preset.id(), &last, open),
-        _ => String::new(),
-    };
+    let (mut cells, mut policy) = ([None, None], String::new());
+    if !wanted.is_empty() {
+        record_episodes(preset, run_seed, 0, &wanted, |episode, rec| {
+            // Best and worst may be one episode (a single success): both cells.
+            for (cell, pick) in cells.iter_mut().zip(&picks) {
+                if let Some(r) = pick.as_ref().filter(|r| r.episode as usize == episode) {
+                    *cell = Some(replay_cell(dir, log, preset.id(), r, &rec)?);
+                }
+            }
+            if let Some(open) = policy_open.filter(|_| episode == preset.episodes()) {
+                policy = policy_section(preset.id(), &rec, open);
+            }
+            Ok(())
+        })?;
+    }
+    let mut row = format!("<tr><td>{}</td>", escape(preset.id()));
+    for cell in cells {
+        row.push_str(cell.as_deref().unwrap_or("<td>–</td>"));
+    }
+    row.push_str("</tr>\n");
     Ok((row, policy))
 }
 
-/// Writes the replays of the best and worst episodes of replication 0 of experiment
-/// `id` (each with its recording); returns the table row linking them.
-fn replays_row(
+/// Writes the replay of episode `r` of replication 0 of experiment `id` (`rec`, its
+/// recording); returns the table cell linking it.
+fn replay_cell(
     dir: &Path,
     log: &ChecksumLog,
     id: &str,
-    picks: [Option<(EpisodeRecord, RecordedEpisode)>; 2],
+    r: &EpisodeRecord,
+    rec: &RecordedEpisode,
 ) -> Result<String, LabError> {
-    let mut row = format!("<tr><td>{}</td>", escape(id));
-    for pick in picks {
-        match pick {
-            Some((r, rec)) => {
-                let file = replay_file(id, r.episode);
-                let page = replay_html::replay_html(&rec.view());
-                log.record(&file, page.as_bytes())?;
-                write_atomic(&dir.join(&file), page.as_bytes())?;
-                let _ = write!(
-                    row,
-                    "<td><a href=\"{file}\">{}</a></td>",
-                    escape(&describe(&r))
-                );
-            }
-            None => row.push_str("<td>–</td>"),
-        }
-    }
-    row.push_str("</tr>\n");
-    Ok(row)
+    let file = replay_file(id, r.episode);
+    let page = replay_html::replay_html(&rec.view());
+    log.record(&file, page.as_bytes())?;
+    write_atomic(&dir.join(&file), page.as_bytes())?;
+    Ok(format!(
+        "<td><a href=\"{file}\">{}</a></td>",
+        escape(&describe(r))
+    ))
 }
 
 /// The policy of replication 0 of learner experiment `id` after its last episode

@@ -74,14 +74,16 @@ pub fn record_episode(
 }
 
 /// [`record_episode`] for each of `episodes` (numbers from 1), in one pass over the
-/// replication: the same recordings, in the order of `episodes`.
+/// replication: `each` gets every wanted episode's number and recording (ascending,
+/// once each) as it is recorded.
 pub fn record_episodes(
     preset: &Preset,
     run_seed: u64,
     replication: u32,
     episodes: &[usize],
-) -> Result<Vec<RecordedEpisode>, LabError> {
-    Experiment::new(preset)?.record_episodes(run_seed, replication, episodes)
+    each: impl FnMut(usize, RecordedEpisode) -> Result<(), LabError>,
+) -> Result<(), LabError> {
+    Experiment::new(preset)?.record_episodes(run_seed, replication, episodes, each)
 }
 
 /// The preset of experiment `id` in a run (the only one when `id` is `None`).
