@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod aborted;
+pub mod batch;
 pub mod checkpoint;
 pub mod episode_loop;
 mod error;
