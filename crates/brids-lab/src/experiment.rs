@@ -384,9 +384,33 @@ impl Experiment {
         r: u32,
         episode: usize,
     ) -> Result<RecordedEpisode, LabError> {
-        if episode == 0 || episode > self.preset.episodes() {
+        let mut out = None;
+        self.record_episodes(run_seed, r, &[episode], |_, rec| {
+            out = Some(rec);
+            Ok(())
+        })?;
+        out.ok_or_else(|| LabError::Usage("the simulator recorded no episode".into()))
+    }
+
+    /// As [`Experiment::record_episode`] for each of `episodes` (numbers from 1, any
+    /// order, repeats allowed), in one pass over replication `r`: episodes 1..=the
+    /// largest run once, and `each` gets every wanted one (its number and recording,
+    /// ascending, once each) as soon as it is recorded, so that only one recording is
+    /// held at a time. Each is the same as its own [`Experiment::record_episode`]
+    /// (recording touches neither the world's random streams nor the actor).
+    pub(crate) fn record_episodes(
+        &self,
+        run_seed: u64,
+        r: u32,
+        episodes: &[usize],
+        mut each: impl FnMut(usize, RecordedEpisode) -> Result<(), LabError>,
+    ) -> Result<(), LabError> {
+        if let Some(&bad) = episodes
+            .iter()
+            .find(|&&e| e == 0 || e > self.preset.episodes())
+        {
             return Err(LabError::Usage(format!(
-                "--episode {episode} is not in 1..={} (the preset's episodes)",
+                "--episode {bad} is not in 1..={} (the preset's episodes)",
                 self.preset.episodes()
             )));
         }
@@ -394,20 +418,21 @@ impl Experiment {
         let mut env = self.replication_env(run_seed, r)?;
         let plan = self.plan(rep_seed, r);
         let mut actor = self.new_actor(rep_seed)?;
-        let (record, iterations, (learner, bandit)) =
-            record_with(&mut env, &mut actor, &plan, episode)?;
-        let trajectory = env
-            .take_trajectory()
-            .ok_or_else(|| LabError::Usage("the simulator recorded no trajectory".into()))?;
-        Ok(RecordedEpisode {
-            record,
-            arena: self.world.arena().clone(),
-            actions: self.actions.clone(),
-            trajectory,
-            iterations,
-            learner,
-            bandit,
-            encoding: self.preset.learner.state_encoding(),
+        record_with(&mut env, &mut actor, &plan, episodes, |episode, parts| {
+            let (record, trajectory, iterations, (learner, bandit)) = parts;
+            each(
+                episode,
+                RecordedEpisode {
+                    record,
+                    arena: self.world.arena().clone(),
+                    actions: self.actions.clone(),
+                    trajectory,
+                    iterations,
+                    learner,
+                    bandit,
+                    encoding: self.preset.learner.state_encoding(),
+                },
+            )
         })
     }
 }
@@ -415,37 +440,57 @@ impl Experiment {
 /// What an actor had learned: the paper's Team's state, the bandit's, or neither.
 type LearnedStates = (Option<LearnerState>, Option<brids_learn::BanditState>);
 
-/// Runs episodes 1..=`episode` (≥ 1) of `plan` with `actor`, recording the last one's
-/// trajectory in `env` and its iterations through a [`Recorder`]; returns the last
-/// episode's record, its iterations and the learner's (Team's or bandit's) state after it.
+/// One recorded episode: its record, its trajectory, its iterations and what the actor
+/// had learned.
+type RecordedParts = (
+    EpisodeRecord,
+    brids_sim::Trajectory,
+    Vec<IterationRecord>,
+    LearnedStates,
+);
+
+/// Runs episodes 1..=max(`episodes`) of `plan` with `actor`, recording each of
+/// `episodes` (its trajectory in `env`, its iterations through a [`Recorder`]) and
+/// handing it to `each` (ascending, once each): its number, record, trajectory,
+/// iterations and the learner's (Team's or bandit's) state after it.
 fn record_with<A: brids_env::Actor + Checkpointed>(
     env: &mut SimReplication,
     actor: &mut A,
     plan: &ReplicationPlan,
-    episode: usize,
-) -> Result<(EpisodeRecord, Vec<IterationRecord>, LearnedStates), LabError> {
+    episodes: &[usize],
+    mut each: impl FnMut(usize, RecordedParts) -> Result<(), LabError>,
+) -> Result<(), LabError> {
+    let last = episodes.iter().copied().max().unwrap_or(0);
     let mut actions = Vec::new();
-    for e in 0..episode - 1 {
-        env.set_recording(false);
+    for e in 0..last {
         let seed = seeds::episode_seed(plan.seed, e);
-        run_episode(env, actor, plan.beetle_of_episode[e], seed, &mut actions)?;
+        let wanted = episodes.contains(&(e + 1));
+        env.set_recording(wanted);
+        if !wanted {
+            run_episode(env, actor, plan.beetle_of_episode[e], seed, &mut actions)?;
+            continue;
+        }
+        let mut recorder = Recorder::new(actor);
+        let o = run_episode(
+            env,
+            &mut recorder,
+            plan.beetle_of_episode[e],
+            seed,
+            &mut actions,
+        )?;
+        let learned = (
+            recorder.learner().map(|t| t.state().clone()),
+            recorder.bandit().map(|b| b.state().clone()),
+        );
+        let trajectory = env
+            .take_trajectory()
+            .ok_or_else(|| LabError::Usage("the simulator recorded no trajectory".into()))?;
+        each(
+            e + 1,
+            (plan.record(e, &o), trajectory, recorder.iterations, learned),
+        )?;
     }
-    let e = episode - 1;
-    env.set_recording(true);
-    let seed = seeds::episode_seed(plan.seed, e);
-    let mut recorder = Recorder::new(actor);
-    let out = run_episode(
-        env,
-        &mut recorder,
-        plan.beetle_of_episode[e],
-        seed,
-        &mut actions,
-    )?;
-    let learned = (
-        recorder.learner().map(|t| t.state().clone()),
-        recorder.bandit().map(|b| b.state().clone()),
-    );
-    Ok((plan.record(e, &out), recorder.iterations, learned))
+    Ok(())
 }
 
 /// [`run_episodes`], with the actor wrapped in [`Watched`] when there is a slot.
