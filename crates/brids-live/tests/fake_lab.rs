@@ -802,9 +802,20 @@ fn the_episode_after_one_that_ended_starts_from_its_own_placement() {
         interrupt: Arc::new(AtomicBool::new(false)),
     };
     let mut world = live_world_with(&mut lab, host, c.validate("<test>").unwrap());
-    let last = run_episode(&mut world).unwrap();
-    assert!(!last.status.is_running());
-    let old = last.observation.now.beetles[0].pose.pos;
+    // The first episode only has to end: a safety stop ends it as well as its last
+    // iteration does (a robot boxed in beside the beetle is stopped about once in 36
+    // episodes, docs/LIVE.md; CI once met it here).
+    let old = match run_episode(&mut world) {
+        Ok(last) => {
+            assert!(!last.status.is_running());
+            Some(last.observation.now.beetles[0].pose.pos)
+        }
+        Err(brids_live::LiveError::Aborted(a)) => {
+            println!("the first episode was aborted: {a:?}");
+            None
+        }
+        Err(e) => panic!("{e}"),
+    };
     // Beetle 2 for episode seed 11: another start.
     let first = world.reset(11, 1).unwrap();
     let seen = first.now.beetles[0].pose.pos;
@@ -813,10 +824,12 @@ fn the_episode_after_one_that_ended_starts_from_its_own_placement() {
     let placed = lab.placements()[1].beetle_pose.pos;
     // The new start is usually well away from where the old beetle ended (the first
     // episode's end depends on the loop's timing, so this is not asserted).
-    println!(
-        "new start {:.1} cm from the old beetle",
-        placed.dist_plain(old)
-    );
+    if let Some(old) = old {
+        println!(
+            "new start {:.1} cm from the old beetle",
+            placed.dist_plain(old)
+        );
+    }
     // Placed, then seen a frame or two later (the beetle explores at 1 cm/s).
     assert!(
         seen.dist_plain(placed) < 1.5,
