@@ -357,6 +357,21 @@ pub fn run(mut a: FakeLabArgs) -> anyhow::Result<()> {
             flag.store(true, Ordering::SeqCst);
         });
     }
+    say_ready(&lab, a.write_rig.as_deref())?;
+    crate::output::flush()?;
+    // The lab's clock against the wall's, for the robots' stop times below.
+    let started = (
+        lab.lab().world().clock_s(),
+        brids_live::frame_stream::unix_us_now() as f64 / 1e6,
+        lab.rig_file().time_scale,
+    );
+    let s = lab.run(&stop, Some(Duration::from_secs_f64(a.duration_s)))?;
+    say_ended(&lab, &s, started)?;
+    Ok(())
+}
+
+/// The lab's ready banner: time scale, tracker, table hand, each robot's port.
+fn say_ready(lab: &FakeLab, write_rig: Option<&std::path::Path>) -> anyhow::Result<()> {
     let rig = lab.rig_file();
     let to = match &rig.tracker.camera {
         Some(c) => format!("frames served at {}", c.frames),
@@ -375,17 +390,19 @@ pub fn run(mut a: FakeLabArgs) -> anyhow::Result<()> {
         let at = r.port.as_deref().or(r.address.as_deref()).unwrap_or("?");
         outln!("  robot {} (marker {}): {at}", r.id, r.marker_id)?;
     }
-    if let Some(out) = &a.write_rig {
+    if let Some(out) = write_rig {
         outln!("rig written to {}", out.display())?;
     }
-    crate::output::flush()?;
-    // The lab's clock against the wall's, for the robots' stop times below.
-    let started = (
-        lab.lab().world().clock_s(),
-        brids_live::frame_stream::unix_us_now() as f64 / 1e6,
-        lab.rig_file().time_scale,
-    );
-    let s = lab.run(&stop, Some(Duration::from_secs_f64(a.duration_s)))?;
+    Ok(())
+}
+
+/// The lab's end report: why and how much, each robot's last commands and when it was
+/// stopped for good, the camera's figures.
+fn say_ended(
+    lab: &FakeLab,
+    s: &brids_live::fake_lab::Summary,
+    started: (f64, f64, f64),
+) -> anyhow::Result<()> {
     let why = match s.ended {
         Ended::Duration => "duration reached",
         Ended::Stopped => "stopped",
